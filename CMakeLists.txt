@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(cg VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(CG_BUILD_TESTS "Build the test suite" ON)
+option(CG_BUILD_BENCH "Build the benchmarks" ON)
+option(CG_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(CG_WITH_GROMACS "Use libgromacs for .tpr topologies and as the xtc/trr test oracle" ON)
+
+find_package(PkgConfig REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+if(CG_WITH_GROMACS)
+  pkg_check_modules(GROMACS IMPORTED_TARGET libgromacs)
+  if(NOT GROMACS_FOUND)
+    message(STATUS "libgromacs not found: .tpr reading and the libgromacs oracle tests are off")
+    set(CG_WITH_GROMACS OFF)
+  endif()
+endif()
+
+add_library(cg_warnings INTERFACE)
+target_compile_options(cg_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                       -Wno-sign-conversion)
+
+add_subdirectory(libcg)
+add_subdirectory(tools)
+
+if(CG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CG_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

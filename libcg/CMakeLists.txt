@@ -1,0 +1,12 @@
+# libcg: the library every tool and test links. One folder per pipeline stage.
+add_library(cg_lib STATIC
+  core/error.cpp
+  core/frame.cpp
+  io/text_source.cpp
+  io/lammps_dump.cpp
+  io/registry.cpp
+  io/summary.cpp
+)
+target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cg_lib PUBLIC fmt::fmt PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX)
+target_compile_definitions(cg_lib PUBLIC CG_VERSION="${PROJECT_VERSION}")

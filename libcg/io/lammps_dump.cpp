@@ -1,0 +1,471 @@
+// Frame layout (LAMMPS dump_custom.cpp writes it; "ITEM: UNITS" only in the first frame):
+//   [ITEM: UNITS / unit style] [ITEM: TIME / t] ITEM: TIMESTEP / step / ITEM: NUMBER OF ATOMS / n
+//   ITEM: BOX BOUNDS [xy xz yz] f f f / 3 lines "lo hi [tilt]" / ITEM: ATOMS col... / n lines
+#include "io/lammps_dump.hpp"
+
+#include "io/text_parse.hpp"
+#include "io/text_source.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace cg::io {
+
+namespace {
+
+enum class Col : std::uint8_t { skip, id, type, mol, mass, element, pos, image, vel, force, extra };
+enum class PosKind : std::uint8_t { none, wrapped, unwrapped, scaled, scaled_unwrapped };
+
+struct Column {
+    Col kind = Col::skip;
+    std::uint8_t axis = 0;
+    std::uint32_t extra = 0; // index into extra_names
+};
+
+struct Layout {
+    std::vector<Column> columns;
+    std::array<PosKind, 3> pos{PosKind::none, PosKind::none, PosKind::none};
+    std::vector<std::string> extra_names;
+    bool has_id = false, has_type = false, has_mol = false, has_mass = false, has_element = false;
+    bool has_image = false, has_vel = false, has_force = false;
+};
+
+int axis_of(char c) { return c == 'x' ? 0 : c == 'y' ? 1 : c == 'z' ? 2 : -1; }
+
+Layout make_layout(const std::vector<std::string_view>& names) {
+    Layout L;
+    std::array<bool, 3> img{}, vel{}, frc{};
+    for (auto name : names) {
+        Column c;
+        int ax = name.empty() ? -1 : axis_of(name[0]);
+        auto suffix = ax >= 0 ? name.substr(1) : std::string_view{};
+        PosKind pk = PosKind::none;
+        if (ax >= 0) {
+            if (suffix.empty()) pk = PosKind::wrapped;
+            else if (suffix == "u") pk = PosKind::unwrapped;
+            else if (suffix == "s") pk = PosKind::scaled;
+            else if (suffix == "su") pk = PosKind::scaled_unwrapped;
+        }
+        if (name == "id" && !L.has_id) { c.kind = Col::id; L.has_id = true; }
+        else if (name == "type" && !L.has_type) { c.kind = Col::type; L.has_type = true; }
+        else if (name == "mol" && !L.has_mol) { c.kind = Col::mol; L.has_mol = true; }
+        else if (name == "mass" && !L.has_mass) { c.kind = Col::mass; L.has_mass = true; }
+        else if (name == "element" && !L.has_element) { c.kind = Col::element; L.has_element = true; }
+        else if (pk != PosKind::none && L.pos[ax] == PosKind::none) {
+            c.kind = Col::pos; c.axis = static_cast<std::uint8_t>(ax); L.pos[ax] = pk;
+        } else if (name.size() == 2 && name[0] == 'i' && axis_of(name[1]) >= 0 && !img[axis_of(name[1])]) {
+            c.kind = Col::image; c.axis = static_cast<std::uint8_t>(axis_of(name[1])); img[c.axis] = true;
+        } else if (name.size() == 2 && name[0] == 'v' && axis_of(name[1]) >= 0 && !vel[axis_of(name[1])]) {
+            c.kind = Col::vel; c.axis = static_cast<std::uint8_t>(axis_of(name[1])); vel[c.axis] = true;
+        } else if (name.size() == 2 && name[0] == 'f' && axis_of(name[1]) >= 0 && !frc[axis_of(name[1])]) {
+            c.kind = Col::force; c.axis = static_cast<std::uint8_t>(axis_of(name[1])); frc[c.axis] = true;
+        } else {
+            c.kind = Col::extra;
+            c.extra = static_cast<std::uint32_t>(L.extra_names.size());
+            L.extra_names.emplace_back(name);
+        }
+        L.columns.push_back(c);
+    }
+    // A vector quantity needs all three components; a partial one is kept as extra columns.
+    auto demote = [&](Col kind, const std::array<bool, 3>& have, bool& flag, const char* prefix) {
+        flag = have[0] && have[1] && have[2];
+        if (flag || !(have[0] || have[1] || have[2])) return;
+        for (auto& c : L.columns)
+            if (c.kind == kind) {
+                c.kind = Col::extra;
+                c.extra = static_cast<std::uint32_t>(L.extra_names.size());
+                L.extra_names.push_back(std::string(prefix) + "xyz"[c.axis]);
+            }
+    };
+    demote(Col::image, img, L.has_image, "i");
+    demote(Col::vel, vel, L.has_vel, "v");
+    demote(Col::force, frc, L.has_force, "f");
+    return L;
+}
+
+class LammpsDumpReader final : public Reader {
+  public:
+    LammpsDumpReader(const std::string& path, ReadOptions options)
+        : Reader(path, std::move(options)), src_(path) {}
+
+    std::string format() const override { return "lammps-dump"; }
+
+    bool next(Frame& frame) override {
+        Header h;
+        if (!begin_frame(h)) return false;
+        if (!read_atoms(h, frame)) return end_truncated(h);
+        last_step_ = h.step;
+        ++position_;
+        return true;
+    }
+
+    bool skip() override {
+        Header h;
+        if (!begin_frame(h)) return false;
+        if (h.natoms > 0) {
+            if (src_.skip_lines(h.natoms - 1) != h.natoms - 1) return end_truncated(h);
+            std::string_view line;
+            if (!src_.next_line(line) || !src_.last_line_complete()) return end_truncated(h);
+        }
+        last_step_ = h.step;
+        ++position_;
+        return true;
+    }
+
+    std::size_t frame_count() override {
+        if (!index_complete_) {
+            auto saved_offset = src_.offset();
+            auto saved_line = src_.line_number() + 1;
+            auto saved_pos = position_;
+            auto saved_step = last_step_;
+            if (!index_.empty()) {
+                position_ = index_.size() - 1;
+                src_.seek(index_.back().offset, index_.back().line);
+            }
+            auto saved_warn = std::move(options_.warn);
+            options_.warn = nullptr; // the scan is not the read: warn when the frame is read
+            last_step_ = std::numeric_limits<std::int64_t>::min();
+            try {
+                while (skip()) {}
+            } catch (...) {
+                options_.warn = std::move(saved_warn);
+                throw;
+            }
+            options_.warn = std::move(saved_warn);
+            index_complete_ = true;
+            src_.seek(saved_offset, saved_line);
+            position_ = saved_pos;
+            last_step_ = saved_step;
+            truncated_ = false; // reported when reached by next()
+        }
+        return n_complete_;
+    }
+
+    void seek(std::size_t index) override {
+        if (index >= index_.size() || (index_complete_ && index >= n_complete_)) {
+            if (index >= frame_count())
+                throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_,
+                                             index, n_complete_));
+        }
+        src_.seek(index_[index].offset, index_[index].line);
+        position_ = index;
+        last_step_ = std::numeric_limits<std::int64_t>::min();
+        truncated_ = false;
+    }
+
+  private:
+    struct Header {
+        std::int64_t step = -1;
+        std::optional<double> time;
+        std::size_t natoms = 0;
+        Box box;
+        const Layout* layout = nullptr;
+        std::uint64_t start = 0;
+    };
+    struct Mark {
+        std::uint64_t offset;
+        std::int64_t line;
+    };
+
+    Place here() const {
+        return Place{path_, static_cast<std::int64_t>(position_), src_.line_number(),
+                     static_cast<std::int64_t>(src_.line_offset())};
+    }
+    [[noreturn]] void fail(const std::string& why) const { throw FormatError(here(), why); }
+
+    bool end_truncated(const Header& h) {
+        if (!truncated_)
+            warn(fmt::format("{}: frame {} (step {}) is cut off; it starts at byte {} — read {} complete "
+                             "frames",
+                             path_, position_, h.step, h.start, position_));
+        truncated_ = true;
+        n_complete_ = position_;
+        index_.resize(std::min(index_.size(), position_ + 1));
+        index_complete_ = true;
+        src_.seek(h.start, index_[position_].line);
+        return false;
+    }
+
+    // Reads the header of the next frame. False at the clean end of the file or when the header
+    // itself is cut off (a warning is given).
+    bool begin_frame(Header& h) {
+        if (truncated_) return false;
+        h.start = src_.offset();
+        if (position_ == index_.size()) index_.push_back({h.start, src_.line_number() + 1});
+        std::string_view line;
+        // Blank lines between frames are tolerated.
+        do {
+            if (!src_.next_line(line)) {
+                index_.resize(position_);
+                index_complete_ = true;
+                n_complete_ = position_;
+                return false;
+            }
+        } while (trim(line).empty());
+        h.start = src_.line_offset();
+        index_[position_] = {h.start, src_.line_number()};
+        if (!src_.last_line_complete()) return end_truncated(h);
+        if (!starts_with(line, "ITEM:"))
+            fail(fmt::format("expected an 'ITEM:' line to start a frame, found '{}'", clip(line)));
+
+        bool have_step = false, have_natoms = false, have_box = false;
+        for (;;) {
+            auto item = trim(line.substr(5));
+            if (item == "UNITS") {
+                if (!value_line(line)) return end_truncated(h);
+                info_.units = std::string(trim(line));
+            } else if (item == "TIME") {
+                if (!value_line(line)) return end_truncated(h);
+                double t;
+                if (!parse_number(trim(line), t) || !std::isfinite(t))
+                    fail(fmt::format("bad time '{}'", clip(line)));
+                h.time = t;
+            } else if (item == "TIMESTEP") {
+                if (!value_line(line)) return end_truncated(h);
+                if (!parse_number(trim(line), h.step)) fail(fmt::format("bad timestep '{}'", clip(line)));
+                have_step = true;
+            } else if (item == "NUMBER OF ATOMS") {
+                if (!value_line(line)) return end_truncated(h);
+                long long n;
+                if (!parse_number(trim(line), n) || n < 0) fail(fmt::format("bad atom count '{}'", clip(line)));
+                h.natoms = static_cast<std::size_t>(n);
+                have_natoms = true;
+            } else if (starts_with(item, "BOX BOUNDS")) {
+                if (!read_box(item.substr(10), h.box)) return end_truncated(h);
+                have_box = true;
+            } else if (starts_with(item, "ATOMS")) {
+                if (!have_step || !have_natoms || !have_box)
+                    fail("ITEM: ATOMS before the timestep, atom count and box of the frame");
+                h.layout = &layout_for(trim(item.substr(5)));
+                break;
+            } else {
+                fail(fmt::format("unknown item '{}'", clip(item)));
+            }
+            if (!src_.next_line(line) || !src_.last_line_complete()) return end_truncated(h);
+            if (!starts_with(line, "ITEM:")) fail(fmt::format("expected an 'ITEM:' line, found '{}'", clip(line)));
+        }
+        if (!h.time && options_.timestep) h.time = static_cast<double>(h.step) * *options_.timestep;
+        if (natoms0_ == std::numeric_limits<std::size_t>::max()) natoms0_ = h.natoms;
+        else if (h.natoms != natoms0_)
+            fail(fmt::format("the atom count changes from {} to {}: cg needs a fixed number of atoms",
+                             natoms0_, h.natoms));
+        if (h.step < last_step_)
+            fail(fmt::format("step {} comes after step {}: steps must not decrease", h.step, last_step_));
+        return true;
+    }
+
+    bool value_line(std::string_view& line) {
+        if (!src_.next_line(line)) return false;
+        return src_.last_line_complete();
+    }
+
+    bool read_box(std::string_view flags, Box& box) {
+        const char* p = flags.data();
+        const char* e = p + flags.size();
+        std::vector<std::string_view> toks;
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) toks.push_back(t);
+        bool triclinic = toks.size() >= 3 && toks[0] == "xy" && toks[1] == "xz" && toks[2] == "yz";
+        std::size_t f0 = triclinic ? 3 : 0;
+        for (int a = 0; a < 3; ++a)
+            box.periodic[a] = toks.size() < f0 + 3 ? true : toks[f0 + a] == "pp";
+        double v[3][3] = {};
+        for (int a = 0; a < 3; ++a) {
+            std::string_view line;
+            if (!value_line(line)) return false;
+            const char* q = line.data();
+            const char* qe = q + line.size();
+            int n = 0;
+            for (auto t = next_token(q, qe); !t.empty(); t = next_token(q, qe)) {
+                if (n == 3 || !parse_number(t, v[a][n]) || !std::isfinite(v[a][n]))
+                    fail(fmt::format("bad box bounds line '{}'", clip(line)));
+                ++n;
+            }
+            if (n == 3) triclinic = true;
+            else if (n != 2 || triclinic) fail(fmt::format("bad box bounds line '{}'", clip(line)));
+        }
+        double xy = v[0][2], xz = v[1][2], yz = v[2][2];
+        // Bounding-box bounds to the cell's own bounds (LAMMPS Howto triclinic).
+        double xlo = v[0][0] - std::min({0.0, xy, xz, xy + xz});
+        double xhi = v[0][1] - std::max({0.0, xy, xz, xy + xz});
+        double ylo = v[1][0] - std::min(0.0, yz);
+        double yhi = v[1][1] - std::max(0.0, yz);
+        double zlo = v[2][0], zhi = v[2][1];
+        box.matrix = {xhi - xlo, 0, 0, xy, yhi - ylo, 0, xz, yz, zhi - zlo};
+        box.origin = {xlo, ylo, zlo};
+        return true;
+    }
+
+    const Layout& layout_for(std::string_view columns) {
+        if (columns == layout_columns_ && !layout_columns_.empty()) return layout_;
+        layout_columns_ = std::string(columns);
+        std::vector<std::string_view> names;
+        const char* p = columns.data();
+        const char* e = p + columns.size();
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) names.push_back(t);
+        if (names.empty()) // very old dumps: "ITEM: ATOMS" alone means id type xs ys zs
+            names = {"id", "type", "xs", "ys", "zs"};
+        layout_ = make_layout(names);
+        if (layout_.pos[0] == PosKind::none || layout_.pos[1] == PosKind::none ||
+            layout_.pos[2] == PosKind::none)
+            fail("the dump has no complete set of coordinates (x y z, xu yu zu, xs ys zs or xsu ysu zsu)");
+        return layout_;
+    }
+
+    bool read_atoms(const Header& h, Frame& f) {
+        const Layout& L = *h.layout;
+        const std::size_t n = h.natoms;
+        f.clear();
+        f.step = h.step;
+        f.time = h.time;
+        f.box = h.box;
+        f.natoms = n;
+        f.positions.resize(3 * n);
+        if (L.has_id) f.ids.resize(n);
+        if (L.has_type) f.types.resize(n);
+        if (L.has_mol) f.molecules.resize(n);
+        if (L.has_mass) f.masses.resize(n);
+        if (L.has_element) f.names.resize(n);
+        if (L.has_image) f.images.resize(3 * n);
+        if (L.has_vel) f.velocities.resize(3 * n);
+        if (L.has_force) f.forces.resize(3 * n);
+        f.extra_names = L.extra_names;
+        f.extras.resize(L.extra_names.size());
+        for (auto& x : f.extras) x.resize(n);
+
+        std::string_view line;
+        for (std::size_t i = 0; i < n; ++i) {
+            // A last line without its newline may have lost digits: the frame counts as cut off.
+            if (!src_.next_line(line) || !src_.last_line_complete()) return false;
+            const char* p = line.data();
+            const char* e = p + line.size();
+            std::size_t k = 0;
+            for (const Column& c : L.columns) {
+                auto tok = next_token(p, e);
+                if (tok.empty()) {
+                    if (!src_.last_line_complete()) return false;
+                    fail(fmt::format("atom line has {} values, the ITEM: ATOMS line names {}", k,
+                                     L.columns.size()));
+                }
+                bool ok = true;
+                switch (c.kind) {
+                case Col::skip: break;
+                case Col::id: ok = parse_number(tok, f.ids[i]); break;
+                case Col::type: ok = parse_number(tok, f.types[i]); break;
+                case Col::mol: ok = parse_number(tok, f.molecules[i]); break;
+                case Col::mass: ok = parse_number(tok, f.masses[i]) && std::isfinite(f.masses[i]); break;
+                case Col::element: f.names[i] = std::string(tok); break;
+                case Col::pos: {
+                    double& x = f.positions[3 * i + c.axis];
+                    ok = parse_number(tok, x) && std::isfinite(x);
+                    break;
+                }
+                case Col::image: ok = parse_number(tok, f.images[3 * i + c.axis]); break;
+                case Col::vel: {
+                    double& v = f.velocities[3 * i + c.axis];
+                    ok = parse_number(tok, v) && std::isfinite(v);
+                    break;
+                }
+                case Col::force: {
+                    double& v = f.forces[3 * i + c.axis];
+                    ok = parse_number(tok, v) && std::isfinite(v);
+                    break;
+                }
+                case Col::extra: ok = parse_number(tok, f.extras[c.extra][i]); break;
+                }
+                if (!ok) {
+                    if (!src_.last_line_complete() && p == e) return false;
+                    fail(fmt::format("column {} ('{}'): '{}' is not a {}number", k + 1, column_name(k),
+                                     clip(tok), c.kind == Col::extra ? "" : "finite "));
+                }
+                ++k;
+            }
+            if (!next_token(p, e).empty())
+                fail(fmt::format("atom line has more values than the {} the ITEM: ATOMS line names",
+                                 L.columns.size()));
+        }
+        finish_positions(L, f);
+        if (L.has_id) sort_by_id(f);
+        f.wrapped = !(L.pos[0] == PosKind::unwrapped || L.pos[0] == PosKind::scaled_unwrapped);
+        return true;
+    }
+
+    std::string column_name(std::size_t k) const {
+        const char* p = layout_columns_.data();
+        const char* e = p + layout_columns_.size();
+        std::string_view t;
+        for (std::size_t j = 0; j <= k; ++j) t = next_token(p, e);
+        return std::string(t.empty() ? "?" : t);
+    }
+
+    void finish_positions(const Layout& L, Frame& f) const {
+        bool any_scaled = false, all_scaled = true;
+        for (auto k : L.pos) {
+            bool s = k == PosKind::scaled || k == PosKind::scaled_unwrapped;
+            any_scaled |= s;
+            all_scaled &= s;
+        }
+        if (!any_scaled) return;
+        const auto& m = f.box->matrix;
+        const auto& o = f.box->origin;
+        if (!all_scaled && !f.box->is_orthogonal())
+            fail("mixed scaled and unscaled coordinates in a triclinic box");
+        for (std::size_t i = 0; i < f.natoms; ++i) {
+            double* r = &f.positions[3 * i];
+            std::array<bool, 3> s;
+            for (int a = 0; a < 3; ++a) s[a] = L.pos[a] == PosKind::scaled || L.pos[a] == PosKind::scaled_unwrapped;
+            double sx = r[0], sy = r[1], sz = r[2];
+            if (s[0]) r[0] = o[0] + sx * m[0] + sy * m[3] + sz * m[6];
+            if (s[1]) r[1] = o[1] + sy * m[4] + sz * m[7];
+            if (s[2]) r[2] = o[2] + sz * m[8];
+        }
+    }
+
+    static void sort_by_id(Frame& f) {
+        const std::size_t n = f.natoms;
+        if (std::is_sorted(f.ids.begin(), f.ids.end())) return;
+        std::vector<std::size_t> perm(n);
+        std::iota(perm.begin(), perm.end(), std::size_t{0});
+        std::sort(perm.begin(), perm.end(), [&](std::size_t a, std::size_t b) { return f.ids[a] < f.ids[b]; });
+        auto apply = [&](auto& v, std::size_t width) {
+            if (v.empty()) return;
+            auto copy = v;
+            for (std::size_t i = 0; i < n; ++i)
+                for (std::size_t c = 0; c < width; ++c) v[width * i + c] = copy[width * perm[i] + c];
+        };
+        apply(f.ids, 1); apply(f.types, 1); apply(f.molecules, 1); apply(f.masses, 1); apply(f.names, 1);
+        apply(f.positions, 3); apply(f.velocities, 3); apply(f.forces, 3); apply(f.images, 3);
+        for (auto& x : f.extras) apply(x, 1);
+    }
+
+    static std::string clip(std::string_view s) {
+        return std::string(s.substr(0, 60)) + (s.size() > 60 ? "..." : "");
+    }
+
+    TextSource src_;
+    std::vector<Mark> index_;   // start of frame k, for the frames seen so far
+    bool index_complete_ = false;
+    std::size_t n_complete_ = 0; // valid once index_complete_
+    bool truncated_ = false;
+    std::int64_t last_step_ = std::numeric_limits<std::int64_t>::min();
+    std::size_t natoms0_ = std::numeric_limits<std::size_t>::max();
+    std::string layout_columns_;
+    Layout layout_;
+};
+
+} // namespace
+
+bool sniff_lammps_dump(std::string_view head) {
+    while (!head.empty() && (head.front() == '\n' || is_blank(head.front()))) head.remove_prefix(1);
+    return starts_with(head, "ITEM: TIMESTEP") || starts_with(head, "ITEM: UNITS") ||
+           starts_with(head, "ITEM: TIME");
+}
+
+std::unique_ptr<Reader> open_lammps_dump(const std::string& path, ReadOptions options) {
+    return std::make_unique<LammpsDumpReader>(path, std::move(options));
+}
+
+} // namespace cg::io

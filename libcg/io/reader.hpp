@@ -1,0 +1,95 @@
+// The seam of the reading stage: every trajectory format implements Reader.
+#pragma once
+
+#include "core/error.hpp"
+#include "core/frame.hpp"
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cg::io {
+
+/// Options a user can give any reader.
+struct ReadOptions {
+    /// MD time step: for formats without a time (LAMMPS dumps without ITEM: TIME), time = step * dt.
+    std::optional<double> timestep;
+    WarningHandler warn;  ///< receives warnings (truncated file, ...); may be empty
+};
+
+/// What a format stores, known once the first frame is read.
+struct FileInfo {
+    std::string units;  ///< the format's unit system ("lj", "real", "nm ps", ...), empty if unknown
+};
+
+class Reader {
+  public:
+    virtual ~Reader() = default;
+
+    /// Canonical name of the format ("lammps-dump", "xtc", ...).
+    virtual std::string format() const = 0;
+    const std::string& path() const { return path_; }
+
+    /// Reads the next frame into `frame` (reusing its storage). Returns false at the end of the
+    /// trajectory, also when the last frame is cut off (a warning names the frame and byte).
+    /// Throws FormatError for malformed content.
+    virtual bool next(Frame& frame) = 0;
+
+    /// Skips the next frame without decoding more than its size. Returns false at the end.
+    virtual bool skip();
+
+    /// Number of complete frames; may scan the file once (the offsets are kept for seek).
+    virtual std::size_t frame_count() = 0;
+
+    /// Makes the next call of next() return frame `index` (0-based). Throws InputError when
+    /// index >= frame_count(). Compressed streams seek by reading from the start.
+    virtual void seek(std::size_t index) = 0;
+
+    /// Index of the frame the next call of next() returns.
+    std::size_t position() const { return position_; }
+
+    const FileInfo& info() const { return info_; }
+
+  protected:
+    explicit Reader(std::string path, ReadOptions options)
+        : path_(std::move(path)), options_(std::move(options)) {}
+    void warn(const std::string& message) const {
+        if (options_.warn) options_.warn(message);
+    }
+
+    std::string path_;
+    ReadOptions options_;
+    FileInfo info_;
+    std::size_t position_ = 0;
+};
+
+/// Opens `path`, choosing the format from `format` when given, else from the file's name and
+/// first bytes. Throws FileError (cannot open) or InputError (unknown format, with the nearest
+/// known name as a suggestion).
+std::unique_ptr<Reader> open(const std::string& path, const std::string& format = {},
+                             ReadOptions options = {});
+
+/// Which frames to visit: [begin, end) with a stride, by index, or by time when the reader has
+/// times. Unset bounds mean the whole trajectory.
+struct FrameSelection {
+    std::optional<std::size_t> begin, end;
+    std::size_t stride = 1;
+    std::optional<double> time_begin, time_end;
+};
+
+/// Visits the selected frames of `reader` in order; returns false when there are no more.
+/// Uses seek and skip, so unselected frames are not decoded.
+class SelectedFrames {
+  public:
+    SelectedFrames(Reader& reader, FrameSelection selection);
+    bool next(Frame& frame);
+
+  private:
+    Reader& reader_;
+    FrameSelection sel_;
+    bool started_ = false;
+};
+
+} // namespace cg::io

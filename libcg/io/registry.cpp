@@ -1,0 +1,162 @@
+#include "io/registry.hpp"
+
+#include "io/lammps_dump.hpp"
+#include "io/text_source.hpp"
+
+#include <fmt/format.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace cg::io {
+
+namespace {
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+// Extension of a path, without ".gz".
+std::string extension(const std::string& path) {
+    std::string p = lower(path);
+    if (p.size() > 3 && p.ends_with(".gz")) p.resize(p.size() - 3);
+    auto slash = p.find_last_of('/');
+    auto dot = p.find_last_of('.');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return {};
+    return p.substr(dot + 1);
+}
+
+std::string head_of(const std::string& path) {
+    std::string raw = TextSource::head(path, 4096);
+    if (raw.size() >= 2 && static_cast<unsigned char>(raw[0]) == 0x1f &&
+        static_cast<unsigned char>(raw[1]) == 0x8b) {
+        gzFile gz = gzopen(path.c_str(), "rb");
+        if (!gz) return {};
+        std::string s(4096, '\0');
+        int n = gzread(gz, s.data(), 4096);
+        gzclose(gz);
+        s.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+        return s;
+    }
+    return raw;
+}
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+    std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        cur[0] = i;
+        for (std::size_t j = 1; j <= b.size(); ++j)
+            cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+        std::swap(prev, cur);
+    }
+    return prev[b.size()];
+}
+
+FormatRegistry make_registry() {
+    FormatRegistry r;
+    r.add({"lammps-dump", {"dump", "lammpstrj", "lammpsdump"}, "LAMMPS text dump (custom/atom styles, gzip too)",
+           sniff_lammps_dump, open_lammps_dump});
+    return r;
+}
+
+} // namespace
+
+void FormatRegistry::add(Format format) {
+    for (const auto& f : formats_) {
+        if (f.name == format.name) throw std::logic_error("format registered twice: " + format.name);
+        for (const auto& e : format.extensions)
+            if (std::find(f.extensions.begin(), f.extensions.end(), e) != f.extensions.end())
+                throw std::logic_error(fmt::format("extension .{} claimed by {} and {}", e, f.name, format.name));
+    }
+    formats_.push_back(std::move(format));
+}
+
+const Format* FormatRegistry::find(std::string_view name) const {
+    for (const auto& f : formats_)
+        if (f.name == name) return &f;
+    return nullptr;
+}
+
+const Format* FormatRegistry::guess(const std::string& path) const {
+    std::string head = head_of(path);
+    for (const auto& f : formats_)
+        if (f.sniff && f.sniff(head)) return &f;
+    std::string ext = extension(path);
+    for (const auto& f : formats_)
+        if (std::find(f.extensions.begin(), f.extensions.end(), ext) != f.extensions.end()) return &f;
+    return nullptr;
+}
+
+std::string FormatRegistry::nearest(std::string_view name) const {
+    std::string best;
+    std::size_t best_d = std::string::npos;
+    for (const auto& f : formats_) {
+        auto d = edit_distance(name, f.name);
+        if (d < best_d) best_d = d, best = f.name;
+    }
+    return best;
+}
+
+const FormatRegistry& formats() {
+    static const FormatRegistry registry = make_registry();
+    return registry;
+}
+
+std::unique_ptr<Reader> open(const std::string& path, const std::string& format, ReadOptions options) {
+    const auto& reg = formats();
+    const Format* f = nullptr;
+    if (!format.empty()) {
+        f = reg.find(format);
+        if (!f)
+            throw InputError(fmt::format("unknown format '{}' (did you mean '{}'?)", format, reg.nearest(format)));
+    } else {
+        f = reg.guess(path);
+        if (!f) {
+            std::vector<std::string> names;
+            for (const auto& g : reg.all()) names.push_back(g.name);
+            throw InputError(fmt::format("{}: cannot tell the format from its name or content; give one of: {}",
+                                         path, fmt::join(names, ", ")));
+        }
+    }
+    return f->open(path, std::move(options));
+}
+
+bool Reader::skip() {
+    Frame scratch;
+    return next(scratch);
+}
+
+SelectedFrames::SelectedFrames(Reader& reader, FrameSelection selection)
+    : reader_(reader), sel_(std::move(selection)) {
+    if (sel_.stride == 0) throw InputError("frame stride must be at least 1");
+}
+
+bool SelectedFrames::next(Frame& frame) {
+    if (!started_) {
+        started_ = true;
+        if (sel_.begin && *sel_.begin > 0) {
+            if (*sel_.begin >= reader_.frame_count()) return false;
+            reader_.seek(*sel_.begin);
+        }
+    } else {
+        for (std::size_t k = 1; k < sel_.stride; ++k)
+            if ((sel_.end && reader_.position() >= *sel_.end) || !reader_.skip()) return false;
+    }
+    for (;;) {
+        if (sel_.end && reader_.position() >= *sel_.end) return false;
+        if (!reader_.next(frame)) return false;
+        if (sel_.time_begin && (!frame.time || *frame.time < *sel_.time_begin)) {
+            if (!frame.time) throw InputError(reader_.path() + ": selection by time, but the frames have no time");
+            continue;
+        }
+        if (sel_.time_end && frame.time && *frame.time > *sel_.time_end) return false;
+        if (sel_.time_end && !frame.time)
+            throw InputError(reader_.path() + ": selection by time, but the frames have no time");
+        return true;
+    }
+}
+
+} // namespace cg::io

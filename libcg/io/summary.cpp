@@ -1,0 +1,57 @@
+#include "io/summary.hpp"
+
+namespace cg::io {
+
+TrajectorySummary summarize(Reader& reader, bool check) {
+    TrajectorySummary s;
+    s.path = reader.path();
+    s.format = reader.format();
+    Frame f0, f;
+    if (!reader.next(f0)) {
+        s.units = reader.info().units;
+        return s;
+    }
+    s.atoms = f0.natoms;
+    s.step_first = s.step_last = f0.step;
+    s.time_first = s.time_last = f0.time;
+    s.box_first = f0.box;
+    s.has_positions = f0.has_positions();
+    s.has_velocities = f0.has_velocities();
+    s.has_forces = f0.has_forces();
+    s.has_images = f0.has_images();
+    s.has_ids = !f0.ids.empty();
+    s.has_types = !f0.types.empty();
+    s.has_masses = !f0.masses.empty();
+    s.has_molecules = !f0.molecules.empty();
+    s.has_names = !f0.names.empty();
+    s.wrapped = f0.wrapped;
+    s.precision = f0.precision;
+    s.extra_columns = f0.extra_names;
+    auto note_last = [&](const Frame& g) {
+        s.step_last = g.step;
+        s.time_last = g.time;
+    };
+    if (reader.next(f)) {
+        if (f0.step >= 0 && f.step >= 0) s.step_interval = f.step - f0.step;
+        if (f0.time && f.time) s.time_interval = *f.time - *f0.time;
+        note_last(f);
+        if (check) {
+            while (reader.next(f)) {
+                note_last(f);
+                if (f.box && s.box_first && f.box->matrix != s.box_first->matrix) s.box_changes = true;
+            }
+            s.checked = true;
+        }
+    } else {
+        s.checked = check;
+    }
+    s.frames = reader.frame_count();
+    if (!check && s.frames > 2) {
+        reader.seek(s.frames - 1);
+        if (reader.next(f)) note_last(f);
+    }
+    s.units = reader.info().units;
+    return s;
+}
+
+} // namespace cg::io

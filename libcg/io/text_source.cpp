@@ -1,0 +1,137 @@
+#include "io/text_source.hpp"
+
+#include "core/error.hpp"
+
+#include <cerrno>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <fstream>
+
+namespace cg::io {
+
+namespace {
+constexpr std::size_t gz_chunk = std::size_t(4) << 20;
+
+bool is_gzip(const std::string& head) {
+    return head.size() >= 2 && static_cast<unsigned char>(head[0]) == 0x1f &&
+           static_cast<unsigned char>(head[1]) == 0x8b;
+}
+} // namespace
+
+std::string TextSource::head(const std::string& path, std::size_t n) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw FileError(path, std::string("cannot open: ") + std::strerror(errno));
+    std::string s(n, '\0');
+    in.read(s.data(), static_cast<std::streamsize>(n));
+    s.resize(static_cast<std::size_t>(in.gcount()));
+    return s;
+}
+
+TextSource::TextSource(const std::string& path) : path_(path) {
+    if (is_gzip(head(path, 2))) {
+        gz_ = gzopen(path.c_str(), "rb");
+        if (!gz_) throw FileError(path, "cannot open gzip stream");
+        gzbuffer(gz_, 1 << 20);
+        buf_.resize(gz_chunk);
+        buf_begin_ = pos_ = end_ = line_start_ = buf_.data();
+        return;
+    }
+    int fd = ::open(path.c_str(), O_RDONLY);
+    if (fd < 0) throw FileError(path, std::string("cannot open: ") + std::strerror(errno));
+    struct stat st {};
+    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        ::close(fd);
+        throw FileError(path, "not a regular file");
+    }
+    map_size_ = static_cast<std::size_t>(st.st_size);
+    if (map_size_ > 0) {
+        map_ = mmap(nullptr, map_size_, PROT_READ, MAP_PRIVATE, fd, 0);
+        if (map_ == MAP_FAILED) {
+            ::close(fd);
+            map_ = nullptr;
+            throw FileError(path, std::string("cannot map: ") + std::strerror(errno));
+        }
+        madvise(map_, map_size_, MADV_SEQUENTIAL);
+    }
+    ::close(fd);
+    buf_begin_ = pos_ = line_start_ = static_cast<const char*>(map_);
+    end_ = buf_begin_ + map_size_;
+    eof_ = true;
+}
+
+TextSource::~TextSource() {
+    if (gz_) gzclose(gz_);
+    if (map_) munmap(map_, map_size_);
+}
+
+bool TextSource::refill() {
+    if (!gz_ || eof_) return false;
+    // Keep the unfinished line at the front of the buffer; grow for very long lines.
+    std::size_t keep = static_cast<std::size_t>(end_ - pos_);
+    std::size_t consumed = static_cast<std::size_t>(pos_ - buf_begin_);
+    if (keep > buf_.size() / 2) buf_.resize(buf_.size() * 2);
+    char* data = buf_.data();
+    std::memmove(data, pos_, keep);
+    base_ += consumed;
+    int got = gzread(gz_, data + keep, static_cast<unsigned>(buf_.size() - keep));
+    if (got < 0) {
+        int err = 0;
+        const char* msg = gzerror(gz_, &err);
+        throw FormatError(Place{path_, -1, -1, static_cast<std::int64_t>(base_ + keep)},
+                          std::string("gzip stream is corrupt: ") + msg);
+    }
+    if (got == 0) eof_ = true;
+    buf_begin_ = pos_ = line_start_ = data;
+    end_ = data + keep + got;
+    return got > 0;
+}
+
+std::size_t TextSource::skip_lines(std::size_t n) {
+    std::size_t done = 0;
+    while (done < n) {
+        const char* nl = static_cast<const char*>(std::memchr(pos_, '\n', end_ - pos_));
+        if (nl) {
+            line_start_ = pos_;
+            pos_ = nl + 1;
+            ++done;
+            ++line_number_;
+            last_line_complete_ = true;
+            continue;
+        }
+        if (!refill()) {
+            if (pos_ != end_) {
+                line_start_ = pos_;
+                pos_ = end_;
+                ++done;
+                ++line_number_;
+                last_line_complete_ = false;
+            }
+            break;
+        }
+    }
+    return done;
+}
+
+void TextSource::seek(std::uint64_t offset, std::int64_t line_number) {
+    line_number_ = line_number - 1;
+    if (!gz_) {
+        pos_ = line_start_ = buf_begin_ + std::min<std::uint64_t>(offset, map_size_);
+        return;
+    }
+    if (offset >= base_ && offset <= base_ + static_cast<std::uint64_t>(end_ - buf_begin_)) {
+        pos_ = line_start_ = buf_begin_ + (offset - base_);
+        return;
+    }
+    // gzseek decompresses from the start (or forward) to reach the offset.
+    if (gzseek(gz_, static_cast<z_off_t>(offset), SEEK_SET) < 0)
+        throw FileError(path_, "cannot seek in gzip stream");
+    eof_ = false;
+    base_ = offset;
+    buf_begin_ = pos_ = end_ = line_start_ = buf_.data();
+}
+
+} // namespace cg::io

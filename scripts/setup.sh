@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages cg needs (idempotent: does nothing when all are present),
+# then configures and builds the release preset. Run as root on a fresh machine, or as a user
+# who already has the packages.
+#   scripts/setup.sh            build dependencies + the tools the tests use
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+build_pkgs=(cmake g++ make pkg-config zlib1g-dev libhdf5-dev libfftw3-dev libgsl-dev libeigen3-dev
+            librandom123-dev libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
+            libgtest-dev libgmock-dev libbenchmark-dev libgromacs-dev)
+# The tests make data with LAMMPS, check files with gmx and cross-check readers with MDAnalysis.
+test_pkgs=(lammps gromacs python3-mdanalysis python3-h5py python3-numpy)
+
+missing=()
+for p in "${build_pkgs[@]}" "${test_pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  if [[ $(id -u) -ne 0 ]]; then
+    echo "setup: missing Debian packages: ${missing[*]} (run as root, or install them)" >&2; exit 1
+  fi
+  echo "setup: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+cmake --preset release >/dev/null
+cmake --build --preset release -j"$(nproc)"

@@ -1,0 +1,249 @@
+// LAMMPS dump reader: against the bundled real runs (data-small/in.lj, in.triclinic) and against
+// every malformed-input path.
+#include "helpers.hpp"
+
+#include "io/reader.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+using namespace cg;
+using cg::test::data;
+using cg::test::read_all;
+using cg::test::scratch;
+using cg::test::slurp;
+using cg::test::write_file;
+
+namespace {
+
+// The byte offset where frame `k` of a dump starts (count of "ITEM: TIMESTEP" lines).
+std::size_t frame_start(const std::string& text, int k) {
+    std::size_t pos = 0;
+    for (int i = 0; i <= k; ++i) {
+        pos = text.find("ITEM: TIMESTEP", i == 0 ? 0 : pos + 1);
+        if (pos == std::string::npos) return pos;
+    }
+    return pos;
+}
+
+std::string error_of(const std::string& path) {
+    try {
+        read_all(path);
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+} // namespace
+
+TEST(LammpsDump, ReadsTheBundledRun) {
+    auto frames = read_all(data("lj.dump"));
+    ASSERT_EQ(frames.size(), 51u);
+    const Frame& f = frames[0];
+    EXPECT_EQ(f.natoms, 256u);
+    EXPECT_EQ(f.step, 0);
+    EXPECT_FALSE(f.time.has_value()) << "a dump without ITEM: TIME has no time";
+    EXPECT_EQ(frames[50].step, 2000);
+    ASSERT_TRUE(f.has_velocities());
+    ASSERT_TRUE(f.has_images());
+    ASSERT_NE(f.extra("c_pe"), nullptr);
+    // Ids come out sorted although LAMMPS wrote them in storage order.
+    for (std::size_t i = 0; i < f.natoms; ++i) ASSERT_EQ(f.ids[i], static_cast<std::int64_t>(i + 1));
+    // The first atom line of the file is "4 1 0.00454478 0.675129 0.713573 -0.751102 0.885562 -0.193605 0 0 0 -6.1128".
+    EXPECT_DOUBLE_EQ(f.positions[3 * 3 + 0], 0.00454478);
+    EXPECT_DOUBLE_EQ(f.positions[3 * 3 + 1], 0.675129);
+    EXPECT_DOUBLE_EQ(f.velocities[3 * 3 + 2], -0.193605);
+    EXPECT_DOUBLE_EQ((*f.extra("c_pe"))[3], -6.1128);
+    ASSERT_TRUE(f.box);
+    EXPECT_TRUE(f.box->is_orthogonal());
+    EXPECT_DOUBLE_EQ(f.box->matrix[0], 6.7183847655300291);
+}
+
+TEST(LammpsDump, ScaledAtomStyleMatchesCustomStyleOfTheSameRun) {
+    // lj-atom.dump (xs ys zs every 400 steps, %g precision) and lj.dump (x y z every 40 steps)
+    // come from the same run: frame k of the first is frame 10k of the second.
+    auto atom = read_all(data("lj-atom.dump"));
+    auto custom = read_all(data("lj.dump"));
+    ASSERT_EQ(atom.size(), 6u);
+    for (std::size_t k = 0; k < atom.size(); ++k) {
+        const Frame& a = atom[k];
+        const Frame& c = custom[10 * k];
+        ASSERT_EQ(a.step, c.step);
+        ASSERT_TRUE(a.time);
+        EXPECT_DOUBLE_EQ(*a.time, 20.0 + 2.0 * static_cast<double>(k)); // ITEM: TIME, after reset_timestep
+        for (std::size_t i = 0; i < 3 * a.natoms; ++i) {
+            double L = a.box->matrix[0];
+            double d = std::remainder(a.positions[i] - c.positions[i], L); // 0 and L are the same place
+            // Both columns carry 6 significant digits (%g): each is off by at most 5e-6 of its
+            // magnitude (xs can exceed 1 between re-neighbourings).
+            double tol = 5e-6 * (std::abs(a.positions[i]) + std::abs(c.positions[i])) + 1e-12;
+            ASSERT_LT(std::abs(d), tol) << "frame " << k << " value " << i;
+        }
+    }
+}
+
+TEST(LammpsDump, GzipUnwrappedMatchesWrappedPlusImages) {
+    auto unwrapped = read_all(data("lj-unwrapped.dump.gz"));
+    auto wrapped = read_all(data("lj.dump"));
+    ASSERT_EQ(unwrapped.size(), wrapped.size());
+    for (std::size_t k = 0; k < wrapped.size(); ++k) {
+        const Frame& u = unwrapped[k];
+        const Frame& w = wrapped[k];
+        EXPECT_FALSE(u.wrapped);
+        double L = w.box->matrix[0];
+        for (std::size_t i = 0; i < 3 * w.natoms; ++i) {
+            double expect = w.positions[i] + L * w.images[i];
+            // Both columns carry 6 significant digits.
+            ASSERT_NEAR(u.positions[i], expect, 1e-5 * std::max(1.0, std::abs(expect)));
+            ASSERT_EQ(u.velocities[i], w.velocities[i]);
+        }
+    }
+}
+
+TEST(LammpsDump, TriclinicBoxAndScaledCoordinatesAgree) {
+    auto frames = read_all(data("triclinic.dump"));
+    ASSERT_EQ(frames.size(), 6u);
+    for (const Frame& f : frames) {
+        ASSERT_TRUE(f.box);
+        ASSERT_FALSE(f.box->is_orthogonal());
+        const auto& m = f.box->matrix;
+        const auto& o = f.box->origin;
+        const auto& xs = *f.extra("xs");
+        const auto& ys = *f.extra("ys");
+        const auto& zs = *f.extra("zs");
+        ASSERT_TRUE(f.has_forces());
+        ASSERT_EQ(f.molecules.size(), f.natoms);
+        for (std::size_t i = 0; i < f.natoms; ++i) {
+            double x = o[0] + xs[i] * m[0] + ys[i] * m[3] + zs[i] * m[6];
+            double y = o[1] + ys[i] * m[4] + zs[i] * m[7];
+            double z = o[2] + zs[i] * m[8];
+            // 6 significant digits on each of x and xs.
+            ASSERT_NEAR(f.positions[3 * i + 0], x, 2e-5);
+            ASSERT_NEAR(f.positions[3 * i + 1], y, 2e-5);
+            ASSERT_NEAR(f.positions[3 * i + 2], z, 2e-5);
+        }
+    }
+}
+
+TEST(LammpsDump, TimeFromTimestepOption) {
+    io::ReadOptions o;
+    o.timestep = 0.005;
+    auto r = io::open(data("lj.dump"), "", o);
+    Frame f;
+    ASSERT_TRUE(r->skip());
+    ASSERT_TRUE(r->next(f));
+    ASSERT_TRUE(f.time);
+    EXPECT_DOUBLE_EQ(*f.time, 40 * 0.005);
+}
+
+TEST(LammpsDump, SeekCountAndSelection) {
+    auto r = io::open(data("lj.dump"));
+    EXPECT_EQ(r->frame_count(), 51u);
+    Frame f;
+    r->seek(37);
+    ASSERT_TRUE(r->next(f));
+    EXPECT_EQ(f.step, 37 * 40);
+    r->seek(3);
+    ASSERT_TRUE(r->next(f));
+    EXPECT_EQ(f.step, 3 * 40);
+    EXPECT_THROW(r->seek(51), InputError);
+
+    io::FrameSelection sel;
+    sel.begin = 5;
+    sel.end = 20;
+    sel.stride = 4;
+    io::SelectedFrames frames(*r, sel);
+    std::vector<std::int64_t> steps;
+    while (frames.next(f)) steps.push_back(f.step / 40);
+    EXPECT_EQ(steps, (std::vector<std::int64_t>{5, 9, 13, 17}));
+
+    auto gz = io::open(data("lj-unwrapped.dump.gz"));
+    gz->seek(50);
+    ASSERT_TRUE(gz->next(f));
+    EXPECT_EQ(f.step, 2000);
+    gz->seek(1);
+    ASSERT_TRUE(gz->next(f));
+    EXPECT_EQ(f.step, 40);
+}
+
+TEST(LammpsDumpErrors, CutOffRunIsReadToItsLastCompleteFrame) {
+    std::string text = slurp(data("lj.dump"));
+    std::size_t start = frame_start(text, 10);
+    for (std::size_t cut : {start + 5, start + 200, start + 1000, frame_start(text, 11) - 3}) {
+        std::string path = scratch("cut.dump");
+        write_file(path, text.substr(0, cut));
+        std::vector<std::string> warnings;
+        auto frames = read_all(path, &warnings);
+        EXPECT_EQ(frames.size(), 10u) << "cut at byte " << cut;
+        ASSERT_EQ(warnings.size(), 1u);
+        EXPECT_NE(warnings[0].find("frame 10"), std::string::npos) << warnings[0];
+        EXPECT_NE(warnings[0].find("byte " + std::to_string(start)), std::string::npos) << warnings[0];
+        auto r = io::open(path);
+        EXPECT_EQ(r->frame_count(), 10u);
+    }
+}
+
+TEST(LammpsDumpErrors, MalformedContentNamesTheLine) {
+    std::string text = slurp(data("lj.dump"));
+    std::size_t start = frame_start(text, 2);
+    // The line number of the first atom line of frame 2: 9 header lines + 256 atoms per frame.
+    const int line = 2 * 265 + 10;
+    auto with = [&](const std::string& from, const std::string& to, std::size_t at) {
+        std::string t = text;
+        auto p = t.find(from, at);
+        t.replace(p, from.size(), to);
+        std::string path = scratch("bad.dump");
+        write_file(path, t);
+        return error_of(path);
+    };
+    std::size_t atoms = text.find("ITEM: ATOMS", start);
+    std::size_t first_atom = text.find('\n', atoms) + 1;
+    std::size_t second_space = text.find(' ', text.find(' ', first_atom) + 1);
+    std::string garbled = with(" ", " 0.1x2", second_space);
+    EXPECT_NE(garbled.find("line " + std::to_string(line)), std::string::npos) << garbled;
+    EXPECT_NE(garbled.find("frame 2"), std::string::npos) << garbled;
+    EXPECT_NE(garbled.find("'0.1x2"), std::string::npos) << garbled;
+
+    std::string nan = with(" ", " nan ", second_space);
+    EXPECT_NE(nan.find("finite"), std::string::npos) << nan;
+
+    std::size_t eol = text.find('\n', first_atom);
+    std::string extra = with("\n", " 7\n", eol);
+    EXPECT_NE(extra.find("more values"), std::string::npos) << extra;
+
+    std::size_t last_space = text.rfind(' ', eol);
+    std::string fewer = with(text.substr(last_space, eol - last_space + 1), "\n", last_space);
+    EXPECT_NE(fewer.find("values"), std::string::npos) << fewer;
+    EXPECT_NE(fewer.find("line " + std::to_string(line)), std::string::npos) << fewer;
+
+    std::string count = with("256", "255", text.find("NUMBER OF ATOMS", start));
+    EXPECT_NE(count.find("atom count changes"), std::string::npos) << count;
+
+    std::string step = with("\n80\n", "\n10\n", start);
+    EXPECT_NE(step.find("must not decrease"), std::string::npos) << step;
+
+    std::string item = with("ITEM: NUMBER OF ATOMS", "ITEM: NUMBER OF ATOMZ", start);
+    EXPECT_NE(item.find("unknown item"), std::string::npos) << item;
+}
+
+TEST(LammpsDumpErrors, FileOfAnotherKind) {
+    std::string msg;
+    try {
+        read_all(data("lj.data"), nullptr, "lammps-dump");
+    } catch (const FormatError& e) {
+        msg = e.what();
+    }
+    EXPECT_NE(msg.find("lj.data"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("line 1"), std::string::npos) << msg;
+}
+
+TEST(LammpsDumpErrors, EmptyAndMissingFiles) {
+    std::string path = scratch("empty.dump");
+    write_file(path, "");
+    EXPECT_TRUE(read_all(path, nullptr, "lammps-dump").empty());
+    EXPECT_THROW(io::open(scratch("does-not-exist.dump")), FileError);
+}

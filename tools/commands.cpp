@@ -1,0 +1,14 @@
+#include "command.hpp"
+
+namespace cg::cli {
+
+Command info_command();
+
+const std::vector<Command>& commands() {
+    static const std::vector<Command> all = {
+        info_command(),
+    };
+    return all;
+}
+
+} // namespace cg::cli

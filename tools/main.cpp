@@ -1,0 +1,44 @@
+#include "command.hpp"
+
+#include "core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <exception>
+
+namespace cg::cli {
+void warn(const Common& common, const std::string& message) {
+    if (!common.quiet) fmt::print(stderr, "cg: warning: {}\n", message);
+}
+} // namespace cg::cli
+
+int main(int argc, char** argv) {
+    using namespace cg::cli;
+    CLI::App app{"cg: coarse-graining from molecular-dynamics trajectories", "cg"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", CG_VERSION);
+    Common common;
+    std::function<int()> run;
+    for (const auto& c : commands()) {
+        CLI::App* sub = app.add_subcommand(c.name, c.summary);
+        sub->add_flag("--json", common.json, "Print one JSON document on standard output");
+        sub->add_flag("-q,--quiet", common.quiet, "No progress line and no warnings");
+        auto runner = c.setup(*sub, common);
+        sub->callback([&run, runner] { run = runner; });
+    }
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+    try {
+        return run ? run() : 0;
+    } catch (const cg::Error& e) {
+        fmt::print(stderr, "cg: error: {}\n", e.what());
+        return 1;
+    } catch (const std::exception& e) {
+        fmt::print(stderr, "cg: error: {}\n", e.what());
+        return 2;
+    }
+}
