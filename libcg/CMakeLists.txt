@@ -5,6 +5,11 @@ add_library(cg_lib STATIC
   io/text_source.cpp
   io/lammps_dump.cpp
   io/registry.cpp
+  io/binary_source.cpp
+  io/binary_reader.cpp
+  io/xtc.cpp
+  io/trr.cpp
+  io/gro.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -4,8 +4,28 @@ include(GoogleTest)
 add_executable(cg_tests
   test_lammps_dump.cpp
   test_registry.cpp
+  test_gromacs_formats.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"
                                             CG_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
 gtest_discover_tests(cg_tests DISCOVERY_TIMEOUT 60)
+
+# libgromacs as the oracle of the xtc/trr decoders (single and double precision builds).
+if(CG_WITH_GROMACS)
+  pkg_check_modules(GROMACS_D IMPORTED_TARGET libgromacs_d)
+  foreach(variant IN ITEMS "" "_d")
+    set(target cg_gromacs_oracle${variant})
+    add_executable(${target} test_gromacs_oracle.cpp)
+    target_compile_definitions(${target} PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"
+                               CG_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+    if(variant STREQUAL "")
+      target_link_libraries(${target} PRIVATE cg_lib GTest::gtest_main PkgConfig::GROMACS)
+    elseif(GROMACS_D_FOUND)
+      target_link_libraries(${target} PRIVATE cg_lib GTest::gtest_main PkgConfig::GROMACS_D)
+    else()
+      continue()
+    endif()
+    gtest_discover_tests(${target} TEST_PREFIX "gromacs${variant}." DISCOVERY_TIMEOUT 60)
+  endforeach()
+endif()

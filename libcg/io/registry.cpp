@@ -1,6 +1,9 @@
 #include "io/registry.hpp"
 
+#include "io/gro.hpp"
 #include "io/lammps_dump.hpp"
+#include "io/trr.hpp"
+#include "io/xtc.hpp"
 #include "io/text_source.hpp"
 
 #include <fmt/format.h>
@@ -59,6 +62,9 @@ FormatRegistry make_registry() {
     FormatRegistry r;
     r.add({"lammps-dump", {"dump", "lammpstrj", "lammpsdump"}, "LAMMPS text dump (custom/atom styles, gzip too)",
            sniff_lammps_dump, open_lammps_dump});
+    r.add({"xtc", {"xtc"}, "GROMACS compressed trajectory (positions)", sniff_xtc, open_xtc});
+    r.add({"trr", {"trr"}, "GROMACS full-precision trajectory (positions, velocities, forces)", sniff_trr, open_trr});
+    r.add({"gro", {"gro"}, "GROMACS structure/trajectory text file", sniff_gro, open_gro});
     return r;
 }
 

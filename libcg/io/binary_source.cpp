@@ -1,0 +1,39 @@
+#include "io/binary_source.hpp"
+
+#include "core/error.hpp"
+
+#include <cerrno>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace cg::io {
+
+BinarySource::BinarySource(const std::string& path) : path_(path) {
+    int fd = ::open(path.c_str(), O_RDONLY);
+    if (fd < 0) throw FileError(path, std::string("cannot open: ") + std::strerror(errno));
+    struct stat st {};
+    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        ::close(fd);
+        throw FileError(path, "not a regular file");
+    }
+    size_ = static_cast<std::uint64_t>(st.st_size);
+    if (size_ > 0) {
+        map_ = mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+        if (map_ == MAP_FAILED) {
+            map_ = nullptr;
+            ::close(fd);
+            throw FileError(path, std::string("cannot map: ") + std::strerror(errno));
+        }
+        madvise(map_, size_, MADV_SEQUENTIAL);
+        data_ = static_cast<const unsigned char*>(map_);
+    }
+    ::close(fd);
+}
+
+BinarySource::~BinarySource() {
+    if (map_) munmap(map_, size_);
+}
+
+} // namespace cg::io
