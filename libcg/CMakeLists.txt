@@ -10,6 +10,7 @@ add_library(cg_lib STATIC
   io/xtc.cpp
   io/trr.cpp
   io/gro.cpp
+  io/h5md.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -29,3 +29,8 @@ if(CG_WITH_GROMACS)
     gtest_discover_tests(${target} TEST_PREFIX "gromacs${variant}." DISCOVERY_TIMEOUT 60)
   endforeach()
 endif()
+
+# Readers and the H5MD writer against MDAnalysis (Debian's python3-mdanalysis).
+add_test(NAME mdanalysis_crosscheck
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck_mdanalysis.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/mdanalysis)

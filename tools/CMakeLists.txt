@@ -1,3 +1,3 @@
-add_executable(cg main.cpp commands.cpp commands/info.cpp)
+add_executable(cg main.cpp commands.cpp options.cpp commands/info.cpp commands/convert.cpp)
 target_include_directories(cg PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg PRIVATE cg_lib cg_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -3,10 +3,12 @@
 namespace cg::cli {
 
 Command info_command();
+Command convert_command();
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> all = {
         info_command(),
+        convert_command(),
     };
     return all;
 }

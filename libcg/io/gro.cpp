@@ -18,7 +18,7 @@ namespace {
 class GroReader final : public Reader {
   public:
     GroReader(const std::string& path, ReadOptions options) : Reader(path, std::move(options)), src_(path) {
-        info_.units = "nm ps";
+        info_.set_gromacs_units();
     }
     std::string format() const override { return "gro"; }
 

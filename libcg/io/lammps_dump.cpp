@@ -217,7 +217,7 @@ class LammpsDumpReader final : public Reader {
             auto item = trim(line.substr(5));
             if (item == "UNITS") {
                 if (!value_line(line)) return end_truncated(h);
-                info_.units = std::string(trim(line));
+                info_.set_lammps_units(std::string(trim(line)));
             } else if (item == "TIME") {
                 if (!value_line(line)) return end_truncated(h);
                 double t;

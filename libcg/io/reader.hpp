@@ -21,7 +21,13 @@ struct ReadOptions {
 
 /// What a format stores, known once the first frame is read.
 struct FileInfo {
-    std::string units;  ///< the format's unit system ("lj", "real", "nm ps", ...), empty if unknown
+    std::string units;  ///< a named unit system when the file names one (LAMMPS "lj", "real", ...)
+    /// Units of the stored quantities, as H5MD writes them ("nm", "ps", "nm ps-1"); empty if unknown.
+    std::string length_unit, time_unit, velocity_unit, force_unit;
+    /// Sets the four units of a GROMACS file (nm, ps).
+    void set_gromacs_units();
+    /// Sets the four units from a LAMMPS unit style, when it is one with dimensions.
+    void set_lammps_units(const std::string& style);
 };
 
 class Reader {

@@ -1,6 +1,7 @@
 #include "io/registry.hpp"
 
 #include "io/gro.hpp"
+#include "io/h5md.hpp"
 #include "io/lammps_dump.hpp"
 #include "io/trr.hpp"
 #include "io/xtc.hpp"
@@ -64,6 +65,7 @@ FormatRegistry make_registry() {
            sniff_lammps_dump, open_lammps_dump});
     r.add({"xtc", {"xtc"}, "GROMACS compressed trajectory (positions)", sniff_xtc, open_xtc});
     r.add({"trr", {"trr"}, "GROMACS full-precision trajectory (positions, velocities, forces)", sniff_trr, open_trr});
+    r.add({"h5md", {"h5md", "h5"}, "H5MD 1.1 (HDF5) trajectory", sniff_h5md, open_h5md});
     r.add({"gro", {"gro"}, "GROMACS structure/trajectory text file", sniff_gro, open_gro});
     return r;
 }
@@ -128,6 +130,37 @@ std::unique_ptr<Reader> open(const std::string& path, const std::string& format,
         }
     }
     return f->open(path, std::move(options));
+}
+
+void FileInfo::set_gromacs_units() {
+    length_unit = "nm";
+    time_unit = "ps";
+    velocity_unit = "nm ps-1";
+    force_unit = "kJ mol-1 nm-1";
+}
+
+void FileInfo::set_lammps_units(const std::string& style) {
+    units = style;
+    // LAMMPS `units` styles (documentation of the units command); lj is dimensionless. Spelled
+    // as H5MD files usually spell them ("Angstrom"), which MDAnalysis also reads.
+    struct Style {
+        const char *name, *length, *time, *velocity, *force;
+    };
+    static constexpr Style styles[] = {
+        {"real", "Angstrom", "fs", "Angstrom fs-1", "kcal mol-1 Angstrom-1"},
+        {"metal", "Angstrom", "ps", "Angstrom ps-1", "eV Angstrom-1"},
+        {"si", "m", "s", "m s-1", "N"},
+        {"cgs", "cm", "s", "cm s-1", "dyn"},
+        {"micro", "um", "us", "um us-1", "pN"},
+        {"nano", "nm", "ns", "nm ns-1", "aN"},
+    };
+    for (const auto& s : styles)
+        if (style == s.name) {
+            length_unit = s.length;
+            time_unit = s.time;
+            velocity_unit = s.velocity;
+            force_unit = s.force;
+        }
 }
 
 bool Reader::skip() {

@@ -8,7 +8,7 @@ TrajectorySummary summarize(Reader& reader, bool check) {
     s.format = reader.format();
     Frame f0, f;
     if (!reader.next(f0)) {
-        s.units = reader.info().units;
+        s.units = reader.info();
         return s;
     }
     s.atoms = f0.natoms;
@@ -50,7 +50,7 @@ TrajectorySummary summarize(Reader& reader, bool check) {
         reader.seek(s.frames - 1);
         if (reader.next(f)) note_last(f);
     }
-    s.units = reader.info().units;
+    s.units = reader.info();
     return s;
 }
 

@@ -10,7 +10,8 @@
 namespace cg::io {
 
 struct TrajectorySummary {
-    std::string path, format, units;
+    std::string path, format;
+    FileInfo units;                                 ///< unit style and units of the quantities
     std::size_t frames = 0, atoms = 0;
     std::int64_t step_first = -1, step_last = -1;
     std::optional<std::int64_t> step_interval;      ///< between frames 0 and 1

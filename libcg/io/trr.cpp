@@ -25,7 +25,7 @@ struct TrrHeader {
 class TrrReader final : public BinaryFrameReader {
   public:
     TrrReader(const std::string& path, ReadOptions options) : BinaryFrameReader(path, std::move(options)) {
-        info_.units = "nm ps";
+        info_.set_gromacs_units();
     }
     std::string format() const override { return "trr"; }
 

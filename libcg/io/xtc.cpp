@@ -208,7 +208,7 @@ constexpr std::uint64_t header_bytes = 4 * 4 + 9 * 4 + 4; // magic natoms step t
 class XtcReader final : public BinaryFrameReader {
   public:
     XtcReader(const std::string& path, ReadOptions options) : BinaryFrameReader(path, std::move(options)) {
-        info_.units = "nm ps";
+        info_.set_gromacs_units();
     }
     std::string format() const override { return "xtc"; }
 

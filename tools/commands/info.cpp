@@ -28,6 +28,15 @@ template <class T> nlohmann::json opt(const std::optional<T>& v) {
     return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
 }
 
+std::string or_unknown(const std::string& s) { return s.empty() ? "unknown" : s; }
+
+nlohmann::json units_json(const io::FileInfo& u) {
+    if (u.units.empty() && u.length_unit.empty() && u.time_unit.empty()) return nullptr;
+    auto str = [](const std::string& s) { return s.empty() ? nlohmann::json(nullptr) : nlohmann::json(s); };
+    return {{"style", str(u.units)}, {"length", str(u.length_unit)}, {"time", str(u.time_unit)},
+            {"velocity", str(u.velocity_unit)}, {"force", str(u.force_unit)}};
+}
+
 std::vector<std::string> fields(const io::TrajectorySummary& s) {
     std::vector<std::string> out;
     if (s.has_ids) out.push_back("ids");
@@ -63,7 +72,7 @@ nlohmann::json to_json(const io::TrajectorySummary& s) {
             {"fields", fields(s)},
             {"extra_columns", s.extra_columns},
             {"precision", opt(s.precision)},
-            {"units", s.units.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.units)},
+            {"units", units_json(s.units)},
             {"checked", s.checked}};
 }
 
@@ -98,7 +107,12 @@ void print_text(const io::TrajectorySummary& s) {
     fmt::print("  fields     {}\n", fmt::join(fields(s), ", "));
     if (!s.extra_columns.empty()) fmt::print("  extra      {}\n", fmt::join(s.extra_columns, ", "));
     if (s.precision) fmt::print("  precision  {:g}\n", *s.precision);
-    if (!s.units.empty()) fmt::print("  units      {}\n", s.units);
+    const auto& u = s.units;
+    if (!u.units.empty() || !u.length_unit.empty())
+        fmt::print("  units      {}{}\n", u.units.empty() ? "" : u.units + (u.length_unit.empty() ? "" : ": "),
+                   u.length_unit.empty() ? "" : fmt::format("length {}, time {}, velocity {}, force {}", or_unknown(u.length_unit),
+                                                            or_unknown(u.time_unit), or_unknown(u.velocity_unit),
+                                                            or_unknown(u.force_unit)));
 }
 
 } // namespace

@@ -1,0 +1,64 @@
+// cg convert IN OUT.h5md: any trajectory cg reads, written as H5MD.
+#include "command.hpp"
+#include "options.hpp"
+
+#include "io/h5md.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <iostream>
+
+namespace cg::cli {
+
+Command convert_command() {
+    struct Options {
+        std::string input, output;
+        InputOptions in;
+        int dimension = 3;
+    };
+    return {"convert", "Write a trajectory (or selected frames of it) as H5MD",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                app.add_option("input", o->input, "Trajectory to read")->required()->check(CLI::ExistingFile);
+                app.add_option("output", o->output, "H5MD file to write (replaced if it exists)")->required();
+                app.add_option("--dimension", o->dimension, "Write 2 or 3 components")->check(CLI::IsMember({2, 3}));
+                o->in.add_to(app);
+                return [o, &common, &app]() -> int {
+                    auto reader = o->in.open(o->input, common);
+                    io::H5mdWriteOptions wo;
+                    const auto& u = reader->info();
+                    wo.length_unit = u.length_unit;
+                    wo.time_unit = u.time_unit;
+                    wo.velocity_unit = u.velocity_unit;
+                    wo.force_unit = u.force_unit;
+                    wo.dimension = o->dimension;
+                    io::H5mdWriter writer(o->output, wo);
+                    io::SelectedFrames frames(*reader, o->in.frames(app));
+                    Frame f;
+                    std::size_t n = 0;
+                    while (frames.next(f)) {
+                        // A file with neither times nor steps (a gro without "t=") is numbered by
+                        // frame when the user gives a time step.
+                        if (!f.time && f.step < 0 && o->in.timestep > 0) {
+                            f.step = static_cast<std::int64_t>(reader->position() - 1);
+                            f.time = static_cast<double>(f.step) * o->in.timestep;
+                        }
+                        if (!f.time)
+                            throw InputError(fmt::format("{}: frame {} has no time; give --timestep", o->input,
+                                                         reader->position() - 1));
+                        writer.write(f);
+                        ++n;
+                    }
+                    writer.close();
+                    if (common.json)
+                        std::cout << nlohmann::json{{"input", o->input}, {"output", o->output}, {"frames", n}}.dump(2)
+                                  << "\n";
+                    else
+                        fmt::print("{}: {} frames written\n", o->output, n);
+                    return 0;
+                };
+            }};
+}
+
+} // namespace cg::cli
