@@ -12,3 +12,4 @@ gmx -quiet trjconv -f lj.trr -o lj.xtc 2>/dev/null <<<"0"
 printf '[ first-three ]\n1 2 3\n[ pair ]\n10 200\n' > lj.ndx
 gmx -quiet traj -f lj.trr -s lj.gro -n lj.ndx -ox lj-coords.xvg 2>/dev/null <<<"0"
 rm -f \#*
+gmx -quiet grompp -f lj.mdp -c lj.gro -p lj.top -o lj.tpr -po /tmp/cg-mdout.mdp 2>/dev/null

@@ -2,6 +2,7 @@
 add_library(cg_lib STATIC
   core/error.cpp
   core/frame.cpp
+  core/strings.cpp
   io/text_source.cpp
   io/lammps_dump.cpp
   io/registry.cpp
@@ -11,8 +12,16 @@ add_library(cg_lib STATIC
   io/trr.cpp
   io/gro.cpp
   io/h5md.cpp
+  io/table.cpp
+  io/topology.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg_lib PUBLIC fmt::fmt PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX)
 target_compile_definitions(cg_lib PUBLIC CG_VERSION="${PROJECT_VERSION}")
+
+# .tpr topologies are read by a helper process linked with libgromacs (libgromacs ends the process
+# on a bad file); cg finds it next to its own executable.
+if(CG_WITH_GROMACS)
+  target_compile_definitions(cg_lib PRIVATE CG_TPR_HELPER_BUILD="$<TARGET_FILE:cg-tpr-dump>")
+endif()

@@ -1,3 +1,9 @@
 add_executable(cg main.cpp commands.cpp options.cpp commands/info.cpp commands/convert.cpp)
 target_include_directories(cg PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg PRIVATE cg_lib cg_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+if(CG_WITH_GROMACS)
+  add_executable(cg-tpr-dump cg_tpr_dump.cpp)
+  target_link_libraries(cg-tpr-dump PRIVATE PkgConfig::GROMACS)
+  add_dependencies(cg cg-tpr-dump)
+endif()

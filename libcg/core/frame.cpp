@@ -49,10 +49,10 @@ void Frame::clear() {
     time.reset();
     box.reset();
     natoms = 0;
-    ids.clear(); types.clear(); molecules.clear(); masses.clear(); names.clear();
+    ids.clear(); types.clear(); molecules.clear(); masses.clear(); names.clear(); residues.clear();
     positions.clear(); velocities.clear(); forces.clear(); images.clear();
     wrapped = true;
-    extra_names.clear();
+    extra_names.clear(); residues.clear();
     for (auto& e : extras) e.clear();
     extras.clear();
     precision.reset();

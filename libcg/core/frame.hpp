@@ -39,6 +39,7 @@ struct Frame {
     std::vector<std::int64_t> molecules;
     std::vector<double> masses;
     std::vector<std::string> names;     ///< atom names (gro) or elements (dump 'element')
+    std::vector<std::string> residues;  ///< residue names (gro)
 
     std::vector<double> positions;      ///< 3 * natoms, x y z interleaved
     std::vector<double> velocities;     ///< 3 * natoms or empty

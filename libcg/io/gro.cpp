@@ -101,6 +101,7 @@ class GroReader final : public Reader {
             f->natoms = natoms;
             f->positions.resize(3 * natoms);
             f->names.resize(natoms);
+            f->residues.resize(natoms);
             f->molecules.resize(natoms);
         }
         std::size_t width = 0;
@@ -120,6 +121,7 @@ class GroReader final : public Reader {
             long long resnr = 0;
             if (!parse_number(trim(line.substr(0, 5)), resnr)) fail("bad residue number in columns 1-5");
             f->molecules[i] = resnr;
+            f->residues[i] = std::string(trim(line.substr(5, 5)));
             f->names[i] = std::string(trim(line.substr(10, 5)));
             for (std::size_t k = 0; k < (velocities ? 6u : 3u); ++k) {
                 auto field = trim(line.substr(20 + k * width, width));

@@ -1,5 +1,6 @@
 #include "io/registry.hpp"
 
+#include "core/strings.hpp"
 #include "io/gro.hpp"
 #include "io/h5md.hpp"
 #include "io/lammps_dump.hpp"
@@ -47,18 +48,6 @@ std::string head_of(const std::string& path) {
     return raw;
 }
 
-std::size_t edit_distance(std::string_view a, std::string_view b) {
-    std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-    for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-    for (std::size_t i = 1; i <= a.size(); ++i) {
-        cur[0] = i;
-        for (std::size_t j = 1; j <= b.size(); ++j)
-            cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
-        std::swap(prev, cur);
-    }
-    return prev[b.size()];
-}
-
 FormatRegistry make_registry() {
     FormatRegistry r;
     r.add({"lammps-dump", {"dump", "lammpstrj", "lammpsdump"}, "LAMMPS text dump (custom/atom styles, gzip too)",
@@ -99,13 +88,9 @@ const Format* FormatRegistry::guess(const std::string& path) const {
 }
 
 std::string FormatRegistry::nearest(std::string_view name) const {
-    std::string best;
-    std::size_t best_d = std::string::npos;
-    for (const auto& f : formats_) {
-        auto d = edit_distance(name, f.name);
-        if (d < best_d) best_d = d, best = f.name;
-    }
-    return best;
+    std::vector<std::string> names;
+    for (const auto& f : formats_) names.push_back(f.name);
+    return cg::nearest(name, names);
 }
 
 const FormatRegistry& formats() {

@@ -3,12 +3,16 @@
 
 #include "io/registry.hpp"
 #include "io/summary.hpp"
+#include "io/table.hpp"
+#include "io/topology.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include <iostream>
+#include <map>
+#include <set>
 
 namespace cg::cli {
 
@@ -115,6 +119,73 @@ void print_text(const io::TrajectorySummary& s) {
                                                             or_unknown(u.force_unit)));
 }
 
+nlohmann::json table_json(const io::Table& t) {
+    nlohmann::json cols = nlohmann::json::array();
+    for (std::size_t c = 0; c < t.names.size(); ++c) {
+        nlohmann::json col{{"name", t.names[c]}, {"unit", t.units[c].empty() ? nlohmann::json(nullptr) : nlohmann::json(t.units[c])}};
+        if (t.rows()) {
+            col["first"] = t.columns[c].front();
+            col["last"] = t.columns[c].back();
+        }
+        cols.push_back(col);
+    }
+    return {{"file", t.path},   {"format", t.format}, {"title", t.title}, {"rows", t.rows()},
+            {"columns", cols},  {"time_column", t.time_column ? nlohmann::json(t.names[*t.time_column]) : nlohmann::json(nullptr)},
+            {"step_column", t.step_column ? nlohmann::json(t.names[*t.step_column]) : nlohmann::json(nullptr)}};
+}
+
+void print_table(const io::Table& t) {
+    fmt::print("{}\n  format     {}\n", t.path, t.format);
+    if (!t.title.empty()) fmt::print("  title      {}\n", t.title);
+    fmt::print("  rows       {}\n  columns    {}\n", t.rows(), t.names.size());
+    for (std::size_t c = 0; c < t.names.size() && c < 12; ++c)
+        fmt::print("    {:<24} {}{}\n", t.names[c], t.units[c].empty() ? "" : "[" + t.units[c] + "] ",
+                   t.rows() ? fmt::format("{:g} .. {:g}", t.columns[c].front(), t.columns[c].back()) : "");
+    if (t.names.size() > 12) fmt::print("    ... and {} more\n", t.names.size() - 12);
+}
+
+nlohmann::json topology_json(const io::Topology& t) {
+    std::map<std::int32_t, std::size_t> per_type;
+    for (auto ty : t.types) ++per_type[ty];
+    nlohmann::json types = nlohmann::json::array();
+    for (auto [ty, n] : per_type) {
+        nlohmann::json e{{"type", ty}, {"atoms", n}};
+        if (auto it = t.type_masses.find(ty); it != t.type_masses.end()) e["mass"] = it->second;
+        types.push_back(e);
+    }
+    std::set<std::int64_t> mols(t.molecules.begin(), t.molecules.end());
+    double total_mass = 0;
+    for (double m : t.masses) total_mass += m;
+    return {{"file", t.path},
+            {"format", t.format},
+            {"atoms", t.natoms},
+            {"types", types},
+            {"molecules", t.molecules.empty() ? nlohmann::json(nullptr) : nlohmann::json(mols.size())},
+            {"has_masses", !t.masses.empty()},
+            {"has_charges", !t.charges.empty()},
+            {"total_mass", t.masses.empty() ? nlohmann::json(nullptr) : nlohmann::json(total_mass)},
+            {"box", t.box ? box_json(*t.box) : nlohmann::json(nullptr)}};
+}
+
+void print_topology(const io::Topology& t) {
+    auto j = topology_json(t);
+    fmt::print("{}\n  format     {}\n  atoms      {}\n", t.path, t.format, t.natoms);
+    for (const auto& e : j["types"])
+        fmt::print("    type {:<6} {} atoms{}\n", e["type"].get<int>(), e["atoms"].get<std::size_t>(),
+                   e.contains("mass") ? fmt::format(", mass {:g}", e["mass"].get<double>()) : "");
+    if (!j["molecules"].is_null()) fmt::print("  molecules  {}\n", j["molecules"].get<std::size_t>());
+    if (!t.masses.empty()) fmt::print("  mass       {:g} in all\n", j["total_mass"].get<double>());
+    if (!t.charges.empty()) fmt::print("  charges    yes\n");
+}
+
+nlohmann::json index_json(const std::string& path, const std::vector<io::IndexGroup>& groups) {
+    nlohmann::json g = nlohmann::json::array();
+    for (const auto& x : groups) g.push_back({{"name", x.name}, {"atoms", x.atoms.size()}});
+    return {{"file", path}, {"format", "ndx"}, {"groups", g}};
+}
+
+bool is_index(const std::string& path) { return path.ends_with(".ndx"); }
+
 } // namespace
 
 Command info_command() {
@@ -124,7 +195,7 @@ Command info_command() {
         double timestep = 0;
         bool check = false;
     };
-    return {"info", "Describe trajectory files: format, frames, atoms, times, box, fields",
+    return {"info", "Describe trajectories (format, frames, atoms, times, box, fields) and tables (columns)",
             [](CLI::App& app, const Common& common) {
                 auto o = std::make_shared<Options>();
                 app.add_option("files", o->files, "Trajectory files")->required()->check(CLI::ExistingFile);
@@ -134,6 +205,27 @@ Command info_command() {
                 return [o, &common]() -> int {
                     nlohmann::json all = nlohmann::json::array();
                     for (const auto& file : o->files) {
+                        if (o->format == "ndx" || (o->format.empty() && is_index(file))) {
+                            auto groups = io::read_index(file);
+                            if (common.json) all.push_back(index_json(file, groups));
+                            else {
+                                fmt::print("{}\n  format     ndx\n", file);
+                                for (const auto& g : groups) fmt::print("    [ {} ] {} atoms\n", g.name, g.atoms.size());
+                            }
+                            continue;
+                        }
+                        if (o->format == "lammps-data" || o->format == "tpr" || (o->format.empty() && io::is_topology(file))) {
+                            auto t = io::read_topology(file, o->format);
+                            if (common.json) all.push_back(topology_json(t));
+                            else print_topology(t);
+                            continue;
+                        }
+                        if (o->format.empty() ? io::is_table(file) : (o->format == "xvg" || o->format == "lammps-ave-time")) {
+                            auto t = io::read_table(file, o->format, [&common](const std::string& m) { warn(common, m); });
+                            if (common.json) all.push_back(table_json(t));
+                            else print_table(t);
+                            continue;
+                        }
                         io::ReadOptions ro;
                         if (o->timestep > 0) ro.timestep = o->timestep;
                         ro.warn = [&common](const std::string& m) { warn(common, m); };
