@@ -30,6 +30,7 @@ bool BinaryFrameReader::advance(Frame* frame) {
     if (position_ == index_.size()) index_.push_back(start);
     if (frame) decode(start, *frame);
     src_.seek(start + *size);
+    src_.release_before(start);
     ++position_;
     return true;
 }

@@ -32,6 +32,15 @@ BinarySource::BinarySource(const std::string& path) : path_(path) {
     ::close(fd);
 }
 
+void BinarySource::release_before(std::uint64_t offset) {
+    constexpr std::uint64_t chunk = std::uint64_t{64} << 20;
+    if (!map_ || offset < released_ + chunk) return;
+    const auto page = static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+    std::uint64_t end = offset / page * page;
+    madvise(static_cast<char*>(map_) + released_, end - released_, MADV_DONTNEED);
+    released_ = end;
+}
+
 BinarySource::~BinarySource() {
     if (map_) munmap(map_, size_);
 }

@@ -19,8 +19,15 @@ class BinarySource {
     std::uint64_t size() const { return size_; }
     std::uint64_t offset() const { return pos_; }
     std::uint64_t remaining() const { return size_ - pos_; }
-    void seek(std::uint64_t offset) { pos_ = offset <= size_ ? offset : size_; }
+    void seek(std::uint64_t offset) {
+        pos_ = offset <= size_ ? offset : size_;
+        if (pos_ < released_) released_ = 0;
+    }
     const unsigned char* data() const { return data_; }
+
+    /// Hands mapped pages before `offset` back to the kernel (bounded resident memory while a
+    /// large file streams through).
+    void release_before(std::uint64_t offset);
 
     /// False (and the position is unchanged) when fewer than n bytes remain.
     bool has(std::uint64_t n) const { return n <= size_ - pos_; }
@@ -63,6 +70,7 @@ class BinarySource {
     std::uint64_t size_ = 0;
     std::uint64_t pos_ = 0;
     void* map_ = nullptr;
+    std::uint64_t released_ = 0;
 };
 
 } // namespace cg::io

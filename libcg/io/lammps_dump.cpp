@@ -9,8 +9,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <map>
 #include <numeric>
 
 namespace cg::io {
@@ -28,6 +31,7 @@ struct Column {
 
 struct Layout {
     std::vector<Column> columns;
+    std::vector<std::string> names; // of the columns, as in the ITEM: ATOMS line
     std::array<PosKind, 3> pos{PosKind::none, PosKind::none, PosKind::none};
     std::vector<std::string> extra_names;
     bool has_id = false, has_type = false, has_mol = false, has_mass = false, has_element = false;
@@ -69,6 +73,7 @@ Layout make_layout(const std::vector<std::string_view>& names) {
             L.extra_names.emplace_back(name);
         }
         L.columns.push_back(c);
+        L.names.emplace_back(name);
     }
     // A vector quantity needs all three components; a partial one is kept as extra columns.
     auto demote = [&](Col kind, const std::array<bool, 3>& have, bool& flag, const char* prefix) {
@@ -100,6 +105,7 @@ class LammpsDumpReader final : public Reader {
         if (!read_atoms(h, frame)) return end_truncated(h);
         last_step_ = h.step;
         ++position_;
+        src_.release_before(h.start);
         return true;
     }
 
@@ -114,6 +120,53 @@ class LammpsDumpReader final : public Reader {
         last_step_ = h.step;
         ++position_;
         return true;
+    }
+
+    std::size_t next_batch(std::vector<Frame>& frames, std::size_t max) override {
+        if (frames.size() < max) frames.resize(max);
+        if (batch_headers_.size() < max) {
+            batch_headers_.resize(max);
+            batch_blocks_.resize(max);
+            batch_scratch_.resize(max);
+        }
+        // One thread finds the headers and line boundaries in order (cheap) and hands each
+        // frame's atom lines to the team as a task, so scanning and parsing overlap.
+        const std::size_t first = position_;
+        std::size_t n = 0;
+        std::vector<std::exception_ptr> errors(max);
+        std::exception_ptr scan_error;
+#pragma omp parallel
+#pragma omp single
+        {
+            try {
+                while (n < max) {
+                    Header& h = batch_headers_[n];
+                    if (!begin_frame(h)) break;
+                    if (!collect(h.natoms, batch_blocks_[n], batch_scratch_[n])) {
+                        end_truncated(h);
+                        break;
+                    }
+                    last_step_ = h.step;
+                    ++position_;
+                    const std::size_t k = n++;
+#pragma omp task firstprivate(k) shared(frames, errors)
+                    {
+                        try {
+                            parse_checked(batch_headers_[k], batch_blocks_[k], frames[k], first + k);
+                        } catch (...) {
+                            errors[k] = std::current_exception();
+                        }
+                    }
+                }
+            } catch (...) {
+                scan_error = std::current_exception();
+            }
+        }
+        if (scan_error) std::rethrow_exception(scan_error);
+        if (n) src_.release_before(batch_headers_[n - 1].start);
+        for (auto& e : errors)
+            if (e) std::rethrow_exception(e);
+        return n;
     }
 
     std::size_t frame_count() override {
@@ -299,24 +352,64 @@ class LammpsDumpReader final : public Reader {
         return true;
     }
 
+    // Layouts are kept per distinct ITEM: ATOMS line (a node map: pointers stay valid while a
+    // batch of frames waits to be parsed).
     const Layout& layout_for(std::string_view columns) {
-        if (columns == layout_columns_ && !layout_columns_.empty()) return layout_;
-        layout_columns_ = std::string(columns);
+        if (last_layout_ && columns == last_columns_) return *last_layout_;
+        if (auto it = layouts_.find(std::string(columns)); it != layouts_.end()) {
+            last_columns_ = it->first;
+            return *(last_layout_ = &it->second);
+        }
         std::vector<std::string_view> names;
         const char* p = columns.data();
         const char* e = p + columns.size();
         for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) names.push_back(t);
         if (names.empty()) // very old dumps: "ITEM: ATOMS" alone means id type xs ys zs
             names = {"id", "type", "xs", "ys", "zs"};
-        layout_ = make_layout(names);
-        if (layout_.pos[0] == PosKind::none || layout_.pos[1] == PosKind::none ||
-            layout_.pos[2] == PosKind::none)
+        Layout layout = make_layout(names);
+        if (layout.pos[0] == PosKind::none || layout.pos[1] == PosKind::none || layout.pos[2] == PosKind::none)
             fail("the dump has no complete set of coordinates (x y z, xu yu zu, xs ys zs or xsu ysu zsu)");
-        return layout_;
+        auto [it, inserted] = layouts_.emplace(std::string(columns), std::move(layout));
+        last_columns_ = it->first;
+        return *(last_layout_ = &it->second);
     }
 
-    bool read_atoms(const Header& h, Frame& f) {
-        const Layout& L = *h.layout;
+    // The atom lines of one frame: pointers into the mapped file, or into `scratch` for gzip.
+    struct Block {
+        const char* begin = nullptr;
+        const char* end = nullptr;
+        std::int64_t first_line = 0;
+        std::uint64_t offset = 0;
+    };
+    struct BlockError {
+        std::size_t line; // 0-based within the block
+        std::size_t byte; // within the block
+        std::string message;
+    };
+
+    // Finds (plain file) or copies (gzip) the n atom lines that follow the header. False when the
+    // file ends first or the last line lacks its newline (it may have lost digits).
+    bool collect(std::size_t n, Block& b, std::string& scratch) {
+        b.first_line = src_.line_number() + 1;
+        b.offset = src_.offset();
+        if (const char* base = src_.mapped_data()) {
+            b.begin = base + b.offset;
+            if (src_.skip_lines(n) != n || (n > 0 && !src_.last_line_complete())) return false;
+            b.end = base + src_.offset();
+            return true;
+        }
+        scratch.clear();
+        std::string_view line;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (!src_.next_line(line) || !src_.last_line_complete()) return false;
+            scratch.append(line).push_back('\n');
+        }
+        b.begin = scratch.data();
+        b.end = scratch.data() + scratch.size();
+        return true;
+    }
+
+    static void prepare(const Layout& L, const Header& h, Frame& f) {
         const std::size_t n = h.natoms;
         f.clear();
         f.step = h.step;
@@ -335,84 +428,155 @@ class LammpsDumpReader final : public Reader {
         f.extra_names = L.extra_names;
         f.extras.resize(L.extra_names.size());
         for (auto& x : f.extras) x.resize(n);
-
-        std::string_view line;
-        for (std::size_t i = 0; i < n; ++i) {
-            // A last line without its newline may have lost digits: the frame counts as cut off.
-            if (!src_.next_line(line) || !src_.last_line_complete()) return false;
-            const char* p = line.data();
-            const char* e = p + line.size();
-            std::size_t k = 0;
-            for (const Column& c : L.columns) {
-                auto tok = next_token(p, e);
-                if (tok.empty()) {
-                    if (!src_.last_line_complete()) return false;
-                    fail(fmt::format("atom line has {} values, the ITEM: ATOMS line names {}", k,
-                                     L.columns.size()));
-                }
-                bool ok = true;
-                switch (c.kind) {
-                case Col::skip: break;
-                case Col::id: ok = parse_number(tok, f.ids[i]); break;
-                case Col::type: ok = parse_number(tok, f.types[i]); break;
-                case Col::mol: ok = parse_number(tok, f.molecules[i]); break;
-                case Col::mass: ok = parse_number(tok, f.masses[i]) && std::isfinite(f.masses[i]); break;
-                case Col::element: f.names[i] = std::string(tok); break;
-                case Col::pos: {
-                    double& x = f.positions[3 * i + c.axis];
-                    ok = parse_number(tok, x) && std::isfinite(x);
-                    break;
-                }
-                case Col::image: ok = parse_number(tok, f.images[3 * i + c.axis]); break;
-                case Col::vel: {
-                    double& v = f.velocities[3 * i + c.axis];
-                    ok = parse_number(tok, v) && std::isfinite(v);
-                    break;
-                }
-                case Col::force: {
-                    double& v = f.forces[3 * i + c.axis];
-                    ok = parse_number(tok, v) && std::isfinite(v);
-                    break;
-                }
-                case Col::extra: ok = parse_number(tok, f.extras[c.extra][i]); break;
-                }
-                if (!ok) {
-                    if (!src_.last_line_complete() && p == e) return false;
-                    fail(fmt::format("column {} ('{}'): '{}' is not a {}number", k + 1, column_name(k),
-                                     clip(tok), c.kind == Col::extra ? "" : "finite "));
-                }
-                ++k;
-            }
-            if (!next_token(p, e).empty())
-                fail(fmt::format("atom line has more values than the {} the ITEM: ATOMS line names",
-                                 L.columns.size()));
-        }
-        finish_positions(L, f);
-        if (L.has_id) sort_by_id(f);
         f.wrapped = !(L.pos[0] == PosKind::unwrapped || L.pos[0] == PosKind::scaled_unwrapped);
+    }
+
+    // One number starting at p (blanks already skipped), ending at a blank or the line's end.
+    static bool field(const char*& p, const char* e, double& value) {
+        const char* q = parse_double(p, e, value);
+        if (!q || (q < e && !is_blank(*q) && *q != '\n')) return false;
+        p = q;
+        return true;
+    }
+    // Integers: plain decimal digits inline, anything else through std::from_chars.
+    template <class T> static bool field(const char*& p, const char* e, T& value) {
+        const char* q = p;
+        bool negative = false;
+        if (q < e && (*q == '-' || *q == '+')) negative = *q++ == '-';
+        const char* d0 = q;
+        std::uint64_t v = 0;
+        while (q < e && static_cast<unsigned>(*q - '0') < 10) v = 10 * v + static_cast<unsigned>(*q++ - '0');
+        const auto limit = static_cast<std::uint64_t>(std::numeric_limits<T>::max());
+        if (q > d0 && q - d0 <= 18 && v <= limit && (q == e || is_blank(*q) || *q == '\n')) {
+            value = static_cast<T>(negative ? -static_cast<std::int64_t>(v) : static_cast<std::int64_t>(v));
+            p = q;
+            return true;
+        }
+        const char* b = p;
+        if (b < e && *b == '+') ++b;
+        auto [end, ec] = std::from_chars(b, e, value);
+        if (ec != std::errc() || end == b || (end < e && !is_blank(*end) && *end != '\n')) return false;
+        p = end;
         return true;
     }
 
-    std::string column_name(std::size_t k) const {
-        const char* p = layout_columns_.data();
-        const char* e = p + layout_columns_.size();
-        std::string_view t;
-        for (std::size_t j = 0; j <= k; ++j) t = next_token(p, e);
-        return std::string(t.empty() ? "?" : t);
+    // Parses a block of atom lines; pure, so frames can be parsed in parallel. Throws BlockError.
+    // When ids come first and are 1..n (as LAMMPS writes them) each atom goes straight to its
+    // slot; otherwise the frame is parsed in file order and sorted by id.
+    static void parse_block(const Layout& L, const Header& h, const Block& b, Frame& f) {
+        prepare(L, h, f);
+        const bool id_first = !L.columns.empty() && L.columns.front().kind == Col::id;
+        if (id_first && parse_lines<true>(L, h, b, f)) return finish(L, f, false);
+        if (id_first) prepare(L, h, f);
+        parse_lines<false>(L, h, b, f);
+        finish(L, f, L.has_id);
     }
 
-    void finish_positions(const Layout& L, Frame& f) const {
+    static void finish(const Layout& L, Frame& f, bool sort) {
+        if (!finish_positions(L, f)) throw BlockError{0, 0, "mixed scaled and unscaled coordinates in a triclinic box"};
+        if (sort) sort_by_id(f);
+    }
+
+    // Returns false (direct placement only) when an id is not in 1..n or repeats.
+    template <bool direct> static bool parse_lines(const Layout& L, const Header& h, const Block& b, Frame& f) {
+        const char* p = b.begin;
+        const char* const e = b.end;
+        const char* line_start = p;
+        const std::size_t n = h.natoms;
+        std::size_t i = 0;
+        thread_local std::vector<unsigned char> seen;
+        if constexpr (direct) seen.assign(n, 0);
+        auto error = [&](std::string message) {
+            return BlockError{i, static_cast<std::size_t>(line_start - b.begin), std::move(message)};
+        };
+        auto skip_blanks = [&] {
+            while (p < e && is_blank(*p)) ++p;
+        };
+        auto finite = [](double v) { return std::isfinite(v); };
+        for (; i < n; ++i) {
+            line_start = p;
+            std::size_t k = 0;
+            std::size_t j = i; // the atom's slot
+            for (const Column& c : L.columns) {
+                skip_blanks();
+                if (p == e || *p == '\n')
+                    throw error(fmt::format("atom line has {} values, the ITEM: ATOMS line names {}", k, L.columns.size()));
+                const char* tok = p;
+                bool ok = true;
+                switch (c.kind) {
+                case Col::skip: break;
+                case Col::id: {
+                    std::int64_t id = 0;
+                    ok = field(p, e, id);
+                    if constexpr (direct) {
+                        if (ok && k == 0) {
+                            if (id < 1 || static_cast<std::uint64_t>(id) > n || seen[static_cast<std::size_t>(id - 1)])
+                                return false;
+                            j = static_cast<std::size_t>(id - 1);
+                            seen[j] = 1;
+                        }
+                    }
+                    f.ids[j] = id;
+                    break;
+                }
+                case Col::type: ok = field(p, e, f.types[j]); break;
+                case Col::mol: ok = field(p, e, f.molecules[j]); break;
+                case Col::mass: ok = field(p, e, f.masses[j]) && finite(f.masses[j]); break;
+                case Col::element:
+                    while (p < e && !is_blank(*p) && *p != '\n') ++p;
+                    f.names[j].assign(tok, p);
+                    break;
+                case Col::pos: ok = field(p, e, f.positions[3 * j + c.axis]) && finite(f.positions[3 * j + c.axis]); break;
+                case Col::image: ok = field(p, e, f.images[3 * j + c.axis]); break;
+                case Col::vel: ok = field(p, e, f.velocities[3 * j + c.axis]) && finite(f.velocities[3 * j + c.axis]); break;
+                case Col::force: ok = field(p, e, f.forces[3 * j + c.axis]) && finite(f.forces[3 * j + c.axis]); break;
+                case Col::extra: ok = field(p, e, f.extras[c.extra][j]); break;
+                }
+                if (!ok) {
+                    const char* te = tok;
+                    while (te < e && !is_blank(*te) && *te != '\n') ++te;
+                    throw error(fmt::format("column {} ('{}'): '{}' is not a {}number", k + 1, L.names[k],
+                                            clip(std::string_view(tok, static_cast<std::size_t>(te - tok))),
+                                            c.kind == Col::extra ? "" : "finite "));
+                }
+                ++k;
+            }
+            skip_blanks();
+            if (p < e && *p != '\n')
+                throw error(fmt::format("atom line has more values than the {} the ITEM: ATOMS line names", L.columns.size()));
+            if (p < e) ++p;
+        }
+        return true;
+    }
+
+    bool read_atoms(const Header& h, Frame& f) {
+        Block b;
+        if (!collect(h.natoms, b, scratch_)) return false;
+        parse_checked(h, b, f, position_);
+        return true;
+    }
+
+    void parse_checked(const Header& h, const Block& b, Frame& f, std::size_t frame) const {
+        try {
+            parse_block(*h.layout, h, b, f);
+        } catch (const BlockError& err) {
+            throw FormatError(Place{path_, static_cast<std::int64_t>(frame), b.first_line + static_cast<std::int64_t>(err.line),
+                                    static_cast<std::int64_t>(b.offset + err.byte)},
+                              err.message);
+        }
+    }
+
+    static bool finish_positions(const Layout& L, Frame& f) {
         bool any_scaled = false, all_scaled = true;
         for (auto k : L.pos) {
             bool s = k == PosKind::scaled || k == PosKind::scaled_unwrapped;
             any_scaled |= s;
             all_scaled &= s;
         }
-        if (!any_scaled) return;
+        if (!any_scaled) return true;
         const auto& m = f.box->matrix;
         const auto& o = f.box->origin;
-        if (!all_scaled && !f.box->is_orthogonal())
-            fail("mixed scaled and unscaled coordinates in a triclinic box");
+        if (!all_scaled && !f.box->is_orthogonal()) return false;
         for (std::size_t i = 0; i < f.natoms; ++i) {
             double* r = &f.positions[3 * i];
             std::array<bool, 3> s;
@@ -422,6 +586,7 @@ class LammpsDumpReader final : public Reader {
             if (s[1]) r[1] = o[1] + sy * m[4] + sz * m[7];
             if (s[2]) r[2] = o[2] + sz * m[8];
         }
+        return true;
     }
 
     static void sort_by_id(Frame& f) {
@@ -452,8 +617,13 @@ class LammpsDumpReader final : public Reader {
     bool truncated_ = false;
     std::int64_t last_step_ = std::numeric_limits<std::int64_t>::min();
     std::size_t natoms0_ = std::numeric_limits<std::size_t>::max();
-    std::string layout_columns_;
-    Layout layout_;
+    std::map<std::string, Layout> layouts_;
+    std::string last_columns_;
+    const Layout* last_layout_ = nullptr;
+    std::string scratch_; // atom lines of a gzip frame
+    std::vector<Header> batch_headers_;
+    std::vector<Block> batch_blocks_;
+    std::vector<std::string> batch_scratch_;
 };
 
 } // namespace

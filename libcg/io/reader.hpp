@@ -46,6 +46,11 @@ class Reader {
     /// Skips the next frame without decoding more than its size. Returns false at the end.
     virtual bool skip();
 
+    /// Reads up to `max` next frames into frames[0..n) (growing the vector if needed) and returns
+    /// n, 0 at the end. Formats that can decode frames independently do so on several threads
+    /// (OpenMP); the result is the same as n calls of next().
+    virtual std::size_t next_batch(std::vector<Frame>& frames, std::size_t max);
+
     /// Number of complete frames; may scan the file once (the offsets are kept for seek).
     virtual std::size_t frame_count() = 0;
 

@@ -153,6 +153,13 @@ bool Reader::skip() {
     return next(scratch);
 }
 
+std::size_t Reader::next_batch(std::vector<Frame>& frames, std::size_t max) {
+    if (frames.size() < max) frames.resize(max);
+    std::size_t n = 0;
+    while (n < max && next(frames[n])) ++n;
+    return n;
+}
+
 SelectedFrames::SelectedFrames(Reader& reader, FrameSelection selection)
     : reader_(reader), sel_(std::move(selection)) {
     if (sel_.stride == 0) throw InputError("frame stride must be at least 1");

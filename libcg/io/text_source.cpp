@@ -11,6 +11,10 @@
 
 #include <fstream>
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
+
 namespace cg::io {
 
 namespace {
@@ -90,17 +94,68 @@ bool TextSource::refill() {
     return got > 0;
 }
 
+namespace {
+
+// The position just after the n-th '\n' in [p, e), or nullptr when there are fewer; `seen` gets
+// the number found. 64 bytes per step with SSE2 compares: line skipping runs at memory speed.
+const char* after_newlines(const char* p, const char* e, std::size_t n, std::size_t& seen) {
+    seen = 0;
+    if (n == 0) return p;
+#ifdef __SSE2__
+    const __m128i nl = _mm_set1_epi8('\n');
+    while (e - p >= 64) {
+        auto mask16 = [&](int k) {
+            __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * k));
+            return static_cast<std::uint64_t>(static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, nl))));
+        };
+        std::uint64_t m = mask16(0) | (mask16(1) << 16) | (mask16(2) << 32) | (mask16(3) << 48);
+        auto c = static_cast<std::size_t>(__builtin_popcountll(m));
+        if (seen + c >= n) {
+            for (std::size_t k = seen + 1; k < n; ++k) m &= m - 1; // drop all but the n-th
+            seen = n;
+            return p + __builtin_ctzll(m) + 1;
+        }
+        seen += c;
+        p += 64;
+    }
+#endif
+    while (p < e) {
+        const char* q = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(e - p)));
+        if (!q) break;
+        p = q + 1;
+        if (++seen == n) return p;
+    }
+    return nullptr;
+}
+
+} // namespace
+
 std::size_t TextSource::skip_lines(std::size_t n) {
     std::size_t done = 0;
     while (done < n) {
-        const char* nl = static_cast<const char*>(std::memchr(pos_, '\n', end_ - pos_));
-        if (nl) {
-            line_start_ = pos_;
-            pos_ = nl + 1;
-            ++done;
-            ++line_number_;
+        std::size_t seen = 0;
+        const char* q = after_newlines(pos_, end_, n - done, seen);
+        if (q) {
+            // The last line skipped starts after the newline before q's.
+            const char* b = q - 1;
+            while (b > pos_ && b[-1] != '\n') --b;
+            line_start_ = b;
+            pos_ = q;
+            done += seen;
+            line_number_ += static_cast<std::int64_t>(seen);
             last_line_complete_ = true;
-            continue;
+            break;
+        }
+        // Fewer newlines than wanted in the buffer: take them and refill.
+        if (seen) {
+            const char* last = static_cast<const char*>(::memrchr(pos_, '\n', static_cast<std::size_t>(end_ - pos_)));
+            const char* b = last;
+            while (b > pos_ && b[-1] != '\n') --b;
+            line_start_ = b;
+            pos_ = last + 1;
+            done += seen;
+            line_number_ += static_cast<std::int64_t>(seen);
+            last_line_complete_ = true;
         }
         if (!refill()) {
             if (pos_ != end_) {
@@ -116,10 +171,21 @@ std::size_t TextSource::skip_lines(std::size_t n) {
     return done;
 }
 
+void TextSource::release_before(std::uint64_t offset) {
+    constexpr std::uint64_t chunk = std::uint64_t{64} << 20;
+    if (!map_ || offset < released_ + chunk) return;
+    const auto page = static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+    std::uint64_t end = offset / page * page;
+    madvise(static_cast<char*>(map_) + released_, end - released_, MADV_DONTNEED);
+    released_ = end;
+}
+
 void TextSource::seek(std::uint64_t offset, std::int64_t line_number) {
     line_number_ = line_number - 1;
     if (!gz_) {
         pos_ = line_start_ = buf_begin_ + std::min<std::uint64_t>(offset, map_size_);
+        released_ = std::min(released_, offset / static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE)) *
+                                           static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE)));
         return;
     }
     if (offset >= base_ && offset <= base_ + static_cast<std::uint64_t>(end_ - buf_begin_)) {

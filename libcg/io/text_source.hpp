@@ -63,7 +63,13 @@ class TextSource {
     /// Moves to `offset`, which must be the start of a line whose number is `line_number`.
     void seek(std::uint64_t offset, std::int64_t line_number);
 
+    /// Tells the kernel the mapped pages before `offset` are no longer needed, so that resident
+    /// memory stays bounded while a large file streams through (they are re-read on a seek back).
+    void release_before(std::uint64_t offset);
+
     bool compressed() const { return gz_ != nullptr; }
+    /// The whole file when it is memory-mapped (offsets index it directly), else nullptr.
+    const char* mapped_data() const { return gz_ ? nullptr : static_cast<const char*>(map_); }
     const std::string& path() const { return path_; }
     /// First bytes of the file as stored (for format detection).
     static std::string head(const std::string& path, std::size_t n);
@@ -83,6 +89,7 @@ class TextSource {
     std::uint64_t base_ = 0;       // offset of buf_begin_
     std::int64_t line_number_ = 0; // lines returned so far
     bool eof_ = false;             // gzip stream exhausted
+    std::uint64_t released_ = 0;   // mapped bytes before this were handed back
     bool last_line_complete_ = true;
 };
 
