@@ -10,6 +10,7 @@ option(CG_BUILD_TESTS "Build the test suite" ON)
 option(CG_BUILD_BENCH "Build the benchmarks" ON)
 option(CG_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(CG_WITH_GROMACS "Use libgromacs for .tpr topologies and as the xtc/trr test oracle" ON)
+set(CG_SANITIZE "" CACHE STRING "Sanitizers for cg's own code, e.g. address,undefined (not for libgromacs helpers)")
 
 find_package(PkgConfig REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -27,6 +28,15 @@ if(CG_WITH_GROMACS)
   endif()
 endif()
 
+# Sanitizers reach everything that links cg_lib; the libgromacs helper stays unsanitized (the
+# library's own leaks at exit are not ours to report).
+add_library(cg_sanitize INTERFACE)
+if(CG_SANITIZE)
+  target_compile_options(cg_sanitize INTERFACE -fsanitize=${CG_SANITIZE} -fno-omit-frame-pointer
+                         -fno-sanitize-recover=undefined)
+  target_link_options(cg_sanitize INTERFACE -fsanitize=${CG_SANITIZE})
+endif()
+
 add_library(cg_warnings INTERFACE)
 target_compile_options(cg_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                        -Wno-sign-conversion)
@@ -37,6 +47,15 @@ add_subdirectory(tools)
 if(CG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CG_FUZZ)
+  # One libFuzzer binary per parser (scripts/fuzz.sh runs them for a bounded time).
+  foreach(kind IN ITEMS lammps-dump gro xtc trr table lammps-data ndx)
+    add_executable(fuzz-${kind} tests/fuzz/fuzz_parser.cpp)
+    target_compile_definitions(fuzz-${kind} PRIVATE CG_FUZZ_KIND="${kind}")
+    target_link_libraries(fuzz-${kind} PRIVATE cg_lib)
+    target_link_options(fuzz-${kind} PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
 endif()
 if(CG_BUILD_BENCH)
   add_subdirectory(bench)

@@ -93,6 +93,8 @@ class GroReader final : public Reader {
         if (!parse_number(trim(line), n) || n < 0)
             fail(fmt::format("expected the atom count on the second line of a gro frame, found '{}'",
                              std::string(line.substr(0, 40))));
+        if (static_cast<std::uint64_t>(n) > src_.max_text_size() / 21) // an atom line has 21+ bytes
+            fail(fmt::format("atom count {} cannot fit in the file", n));
         if (natoms0_ >= 0 && n != natoms0_)
             fail(fmt::format("the atom count changes from {} to {}", natoms0_, n));
         natoms0_ = n;
@@ -116,7 +118,11 @@ class GroReader final : public Reader {
                 velocities = line.size() >= 20 + 6 * width;
                 if (f && velocities) f->velocities.resize(3 * natoms);
             }
-            if (line.size() < 20 + 3 * width) fail(fmt::format("atom line is {} characters, expected at least {}", line.size(), 20 + 3 * width));
+            // Every line must reach into its last field (velocities if the first line had them).
+            const std::size_t needed = 20 + ((velocities ? 6 : 3) - 1) * width + 1;
+            if (line.size() < needed)
+                fail(fmt::format("atom line is {} characters, expected at least {}{}", line.size(), needed,
+                                 velocities ? " (the first atom line has velocities)" : ""));
             if (!f) continue;
             long long resnr = 0;
             if (!parse_number(trim(line.substr(0, 5)), resnr)) fail("bad residue number in columns 1-5");

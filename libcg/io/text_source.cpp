@@ -40,6 +40,8 @@ TextSource::TextSource(const std::string& path) : path_(path) {
         gz_ = gzopen(path.c_str(), "rb");
         if (!gz_) throw FileError(path, "cannot open gzip stream");
         gzbuffer(gz_, 1 << 20);
+        struct stat st {};
+        if (stat(path.c_str(), &st) == 0) file_size_ = static_cast<std::uint64_t>(st.st_size);
         buf_.resize(gz_chunk);
         buf_begin_ = pos_ = end_ = line_start_ = buf_.data();
         return;

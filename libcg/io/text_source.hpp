@@ -24,7 +24,7 @@ class TextSource {
     /// until the next call.
     bool next_line(std::string_view& line) {
         for (;;) {
-            const char* nl = static_cast<const char*>(std::memchr(pos_, '\n', end_ - pos_));
+            const char* nl = pos_ < end_ ? static_cast<const char*>(std::memchr(pos_, '\n', end_ - pos_)) : nullptr;
             if (nl) {
                 line = std::string_view(pos_, nl - pos_);
                 if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
@@ -68,6 +68,9 @@ class TextSource {
     void release_before(std::uint64_t offset);
 
     bool compressed() const { return gz_ != nullptr; }
+    /// An upper bound of the text's size in bytes: the file size, or for gzip the compressed size
+    /// times deflate's largest ratio (1032). Used to reject impossible counts before allocating.
+    std::uint64_t max_text_size() const { return gz_ ? 1032 * file_size_ + 64 : map_size_; }
     /// The whole file when it is memory-mapped (offsets index it directly), else nullptr.
     const char* mapped_data() const { return gz_ ? nullptr : static_cast<const char*>(map_); }
     const std::string& path() const { return path_; }
@@ -81,6 +84,7 @@ class TextSource {
     gzFile gz_ = nullptr;
     void* map_ = nullptr;
     std::size_t map_size_ = 0;
+    std::uint64_t file_size_ = 0;
     std::vector<char> buf_;        // gzip only
     const char* buf_begin_ = nullptr;
     const char* pos_ = nullptr;

@@ -200,7 +200,7 @@ class DataParser {
             double q;
         };
         std::vector<Row> rows;
-        rows.reserve(natoms);
+        rows.reserve(std::min<std::size_t>(natoms, src_.max_text_size() / 8));
         section_lines(
             [&](std::string_view s) {
                 auto t = tokens(s);

@@ -230,6 +230,11 @@ class XtcReader final : public BinaryFrameReader {
         if (!src_.has(fixed)) return std::nullopt;
         src_.seek(start + header_bytes + fixed - (magic == xtc_magic_large ? 8 : 4));
         std::uint64_t nbytes = magic == xtc_magic_large ? src_.u64() : src_.u32();
+        // Every atom takes at least one bit of the stream (three packed coordinates, >= 9 bits in
+        // a run): a larger count is corruption, caught before memory is allocated for it.
+        if (static_cast<std::uint64_t>(natoms) > 8 * nbytes)
+            throw FormatError(place(start), fmt::format("{} atoms cannot fit in {} compressed bytes", natoms, nbytes));
+        if (nbytes > src_.size()) return std::nullopt;
         return header_bytes + fixed + ((nbytes + 3) & ~std::uint64_t{3});
     }
 
