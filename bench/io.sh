@@ -40,7 +40,12 @@ for f in "$dump:MDAnalysis:/usr/bin/python3 bench/mdanalysis_read.py $dump" \
   printf '%-6s %8s %10.3f %12.3f  %-12s %10.3f %7.1fx\n' "${file##*.}" "$mb" "$tc" "$t1" "$peer" "$tp" "$(awk "BEGIN{print $tp / $tc}")"
 done
 echo "ratio = peer / cg with $(nproc) threads; warm page cache; $(date -u +%F), $(lscpu | sed -n 's/Model name: *//p')"
-if [[ -x /usr/bin/time ]]; then
-  echo "peak resident memory of cg reading the dump: $(/usr/bin/time -f %M "$cg" info --check -q "$dump" 2>&1 >/dev/null | tail -1) KB"
+if [[ -x /usr/bin/time ]]; then # memory must not grow with the number of frames
+  head -c $(( $(stat -c %s "$dump") / 4 )) "$dump" >"$dir/quarter.dump"
+  for f in "$dir/quarter.dump" "$dump"; do
+    echo "peak resident memory of cg info --check on $(( $(stat -c %s "$f") / 1000000 )) MB of dump:" \
+         "$(/usr/bin/time -f %M "$cg" info --check -q "$f" 2>&1 >/dev/null | tail -1) KB"
+  done
+  rm -f "$dir/quarter.dump"
 fi
 

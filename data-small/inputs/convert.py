@@ -1,10 +1,9 @@
 """Converts the LAMMPS run in this folder to GROMACS and H5MD files with MDAnalysis.
 
-MDAnalysis takes LAMMPS lengths as angstrom and times as fs; its writers convert to nm and ps,
-and velocities as angstrom/ps, so here 1 sigma = 0.1 nm and 1 sigma/tau = 0.1 nm/ps in lj.trr,
-lj.xtc and lj.gro; lj.h5md keeps
-the LJ values without unit attributes.
-Run with Debian's python: /usr/bin/python3 convert.py
+MDAnalysis takes LAMMPS lengths as angstrom and velocities as angstrom/ps, and its GROMACS
+writers convert to nm and nm/ps: here 1 sigma = 0.1 nm and 1 sigma/tau = 0.1 nm/ps in lj.trr,
+lj.xtc and lj.gro, whose times are frame numbers (MDAnalysis gives dumps no time). lj.h5md keeps
+the LJ values, without unit attributes. Run from data-small/: /usr/bin/python3 inputs/convert.py
 """
 import warnings
 
