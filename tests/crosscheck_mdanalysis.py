@@ -100,5 +100,34 @@ for name, universe, factor, tol, with_v, has_units in cases:
               f"{name} frame {k}: MDAnalysis reads other positions from cg's H5MD")
     print(f"{name}: {pos.shape[0]} frames compared")
 
+# H5MD as other writers lay it out: fixed-interval step and time (scalars with an offset),
+# float32 values, a fixed rectangular box, 2-D positions, another group name.
+hand = os.path.join(scratch, "fixed-interval.h5md")
+rng = np.random.default_rng(3)
+xy = rng.uniform(0, 5, size=(7, 10, 2)).astype(np.float32)
+with h5py.File(hand, "w") as f:
+    f.create_group("h5md").attrs["version"] = [1, 1]
+    g = f.create_group("particles/fluid")
+    box = g.create_group("box")
+    box.attrs["dimension"] = 2
+    box.attrs["boundary"] = ["periodic", "periodic"]
+    box.create_dataset("edges", data=np.array([5.0, 4.0]))
+    pos = g.create_group("position")
+    pos.create_dataset("value", data=xy)
+    pos.create_dataset("step", data=100).attrs["offset"] = 1000
+    pos.create_dataset("time", data=0.5).attrs["offset"] = 2.0
+info = json.loads(subprocess.run([cg, "info", "--json", "--check", hand], check=True, capture_output=True,
+                                 text=True).stdout)
+check(info["frames"] == 7 and info["atoms"] == 10, f"fixed-interval H5MD: {info['frames']} frames, {info['atoms']} atoms")
+check(info["step_first"] == 1000 and info["step_last"] == 1600, f"fixed-interval H5MD steps {info['step_first']}..{info['step_last']}")
+check(info["time_first"] == 2.0 and info["time_last"] == 5.0, f"fixed-interval H5MD times {info['time_first']}..{info['time_last']}")
+check(info["box"]["matrix"][0][0] == 5.0 and info["box"]["matrix"][1][1] == 4.0, "fixed-interval H5MD box")
+out = os.path.join(scratch, "fixed-interval-copy.h5md")
+subprocess.run([cg, "convert", hand, out, "--dimension", "2", "-q"], check=True, capture_output=True)
+with h5py.File(out, "r") as f:
+    back = f["particles/trajectory/position/value"][()]
+    check(back.shape == (7, 10, 2) and np.array_equal(back, xy.astype(np.float64)),
+          "2-D positions survive cg convert --dimension 2")
+
 print(f"{passed} passed, {failed} failed")
 sys.exit(1 if failed else 0)

@@ -247,3 +247,20 @@ TEST(LammpsDumpErrors, EmptyAndMissingFiles) {
     EXPECT_TRUE(read_all(path, nullptr, "lammps-dump").empty());
     EXPECT_THROW(io::open(scratch("does-not-exist.dump")), FileError);
 }
+
+TEST(LammpsDump, SelectionByTime) {
+    // lj-atom.dump has ITEM: TIME 20, 22, ..., 30.
+    auto r = io::open(data("lj-atom.dump"));
+    io::FrameSelection sel;
+    sel.time_begin = 21.0;
+    sel.time_end = 28.0;
+    io::SelectedFrames frames(*r, sel);
+    Frame f;
+    std::vector<double> times;
+    while (frames.next(f)) times.push_back(*f.time);
+    EXPECT_EQ(times, (std::vector<double>{22, 24, 26, 28}));
+    // Without times in the file, a time window is an error, not an empty selection.
+    auto plain = io::open(data("lj.dump"));
+    io::SelectedFrames bad(*plain, sel);
+    EXPECT_THROW(bad.next(f), InputError);
+}
