@@ -14,10 +14,18 @@ add_library(cg_lib STATIC
   io/h5md.cpp
   io/table.cpp
   io/topology.cpp
+  mapping/variables.cpp
+  estimators/binning.cpp
+  estimators/correlation.cpp
+  estimators/histogram.cpp
+  estimators/canonical.cpp
+  estimators/conditional.cpp
+  estimators/kramers_moyal.cpp
+  results/result.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cg_lib PUBLIC fmt::fmt cg_sanitize PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX)
+target_link_libraries(cg_lib PUBLIC fmt::fmt cg_sanitize PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX PkgConfig::FFTW GSL::gsl Eigen3::Eigen)
 target_compile_definitions(cg_lib PUBLIC CG_VERSION="${PROJECT_VERSION}")
 
 # .tpr topologies are read by a helper process linked with libgromacs (libgromacs ends the process

@@ -7,6 +7,7 @@ add_executable(cg_tests
   test_gromacs_formats.cpp
   test_tables_topology.cpp
   test_text_parse.cpp
+  test_estimators.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"

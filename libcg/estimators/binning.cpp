@@ -1,0 +1,97 @@
+#include "estimators/binning.hpp"
+
+#include "core/error.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cg::estimators {
+
+Binning::Binning(std::vector<Axis> axes) : axes_(std::move(axes)) {
+    if (axes_.empty() || axes_.size() > 8) throw InputError("a histogram has 1 to 8 dimensions");
+    double cells = 1;
+    for (const auto& a : axes_) {
+        if (!(a.hi > a.lo) || a.bins == 0) throw InputError("each histogram axis needs hi > lo and at least one bin");
+        inv_width_.push_back(1.0 / a.width());
+        cells *= static_cast<double>(a.bins);
+    }
+    if (cells >= 1.8e19) throw InputError("too many histogram cells");
+    dense_ = cells <= static_cast<double>(std::size_t{1} << 22);
+    cells_ = dense_ ? static_cast<std::size_t>(cells) : 0;
+}
+
+std::uint64_t Binning::cell(const double* x, bool& inside) const {
+    std::uint64_t c = 0;
+    inside = true;
+    for (std::size_t d = 0; d < axes_.size(); ++d) {
+        double u = (x[d] - axes_[d].lo) * inv_width_[d];
+        if (!(u >= 0) || u >= static_cast<double>(axes_[d].bins)) {
+            // x == hi belongs to the last bin
+            if (x[d] == axes_[d].hi) u = static_cast<double>(axes_[d].bins) - 1;
+            else {
+                inside = false;
+                return 0;
+            }
+        }
+        c = c * axes_[d].bins + static_cast<std::uint64_t>(u);
+    }
+    return c;
+}
+
+std::size_t Binning::index(const double* x) {
+    bool inside;
+    std::uint64_t c = cell(x, inside);
+    if (!inside) return npos;
+    if (dense_) return static_cast<std::size_t>(c);
+    auto [it, fresh] = sparse_index_.emplace(c, sparse_cells_.size());
+    if (fresh) sparse_cells_.push_back(c);
+    return it->second;
+}
+
+std::size_t Binning::find(const double* x) const {
+    bool inside;
+    std::uint64_t c = cell(x, inside);
+    if (!inside) return npos;
+    if (dense_) return static_cast<std::size_t>(c);
+    auto it = sparse_index_.find(c);
+    return it == sparse_index_.end() ? npos : it->second;
+}
+
+std::vector<double> Binning::centre(std::size_t k) const {
+    std::uint64_t c = dense_ ? k : sparse_cells_[k];
+    std::vector<double> out(axes_.size());
+    for (std::size_t d = axes_.size(); d-- > 0;) {
+        out[d] = axes_[d].centre(static_cast<std::size_t>(c % axes_[d].bins));
+        c /= axes_[d].bins;
+    }
+    return out;
+}
+
+double Binning::volume() const {
+    double v = 1;
+    for (const auto& a : axes_) v *= a.width();
+    return v;
+}
+
+std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim, const std::vector<std::size_t>& bins) {
+    std::vector<Axis> axes(dim);
+    for (std::size_t d = 0; d < dim; ++d) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (std::size_t k = d; k < x.size(); k += dim) {
+            lo = std::min(lo, x[k]);
+            hi = std::max(hi, x[k]);
+        }
+        if (!(hi >= lo)) throw InputError("no samples to bin");
+        std::size_t nb = bins.size() == dim ? bins[d] : (bins.empty() ? 50 : bins[0]);
+        if (hi == lo) { // constant variable: one bin of unit width around it
+            axes[d] = {lo - 0.5, lo + 0.5, 1};
+            continue;
+        }
+        double half = 0.5 * (hi - lo) / static_cast<double>(nb - 1);
+        axes[d] = {lo - half, hi + half, nb};
+    }
+    return axes;
+}
+
+} // namespace cg::estimators

@@ -1,0 +1,51 @@
+// Bins of an n-D variable: dense for 1-D and 2-D grids (and any grid of at most 2^22 cells),
+// sparse (only occupied bins, by hashing the cell) beyond.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace cg::estimators {
+
+struct Axis {
+    double lo = 0, hi = 1;
+    std::size_t bins = 50;
+    double width() const { return (hi - lo) / static_cast<double>(bins); }
+    double centre(std::size_t k) const { return lo + (static_cast<double>(k) + 0.5) * width(); }
+};
+
+class Binning {
+  public:
+    explicit Binning(std::vector<Axis> axes);
+    std::size_t dim() const { return axes_.size(); }
+    const std::vector<Axis>& axes() const { return axes_; }
+    /// Index of the bin holding x (dim values), or npos when x is outside the grid. Sparse
+    /// grids assign indices to cells in the order they are first met.
+    std::size_t index(const double* x);
+    /// Index without assigning a new one (npos for an unvisited cell).
+    std::size_t find(const double* x) const;
+    std::size_t size() const { return dense_ ? cells_ : sparse_cells_.size(); }
+    bool dense() const { return dense_; }
+    /// Centre of bin k (dim values).
+    std::vector<double> centre(std::size_t k) const;
+    /// Volume of one bin (the product of the widths).
+    double volume() const;
+    static constexpr std::size_t npos = static_cast<std::size_t>(-1);
+
+  private:
+    std::uint64_t cell(const double* x, bool& inside) const;
+    std::vector<Axis> axes_;
+    std::vector<double> inv_width_;
+    bool dense_ = true;
+    std::size_t cells_ = 1;
+    std::unordered_map<std::uint64_t, std::size_t> sparse_index_;
+    std::vector<std::uint64_t> sparse_cells_;
+};
+
+/// Axes covering the data of each component (min..max, widened by half a bin at each end) when
+/// lo/hi are not given.
+std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim, const std::vector<std::size_t>& bins);
+
+} // namespace cg::estimators

@@ -1,0 +1,362 @@
+#include "estimators/canonical.hpp"
+
+#include "core/error.hpp"
+#include "estimators/histogram.hpp"
+
+#include <fmt/format.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_roots.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+
+namespace cg::estimators {
+
+// exp4 is always inlined into its callers, so the vector-ABI note GCC gives for it is moot.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+namespace {
+
+// exp on 4 doubles (GCC vector extensions): exp(a) = 2^n e^r with n = round(a / ln 2) (the
+// 1.5 * 2^52 rounding trick), r = a - n ln 2 in two parts (Cody-Waite), e^r by its Taylor series
+// to r^12 (|r| <= ln2 / 2: truncation below 2e-16), 2^n built in the exponent bits. Arguments are
+// clamped to [-700, 0]: the canonical sums only see exponents <= 0 (shifted by their maximum),
+// and weights below e^-700 do not change a sum that holds a weight of 1.
+typedef double v4d __attribute__((vector_size(32)));
+typedef long long v4i __attribute__((vector_size(32)));
+
+__attribute__((always_inline)) inline v4d exp4(v4d a) {
+    const v4d lo = {-700.0, -700.0, -700.0, -700.0};
+    const v4i small = a < lo;
+    a = (v4d)(((v4i)a & ~small) | ((v4i)lo & small));
+    const v4d magic = {0x1.8p52, 0x1.8p52, 0x1.8p52, 0x1.8p52};
+    v4d t = a * 1.4426950408889634 + magic;
+    v4d n = t - magic;
+    v4d r = a - n * 6.93145751953125e-1 - n * 1.42860682030941723212e-6;
+    v4d p = r * (1.0 / 479001600) + 1.0 / 39916800;
+    p = p * r + 1.0 / 3628800;
+    p = p * r + 1.0 / 362880;
+    p = p * r + 1.0 / 40320;
+    p = p * r + 1.0 / 5040;
+    p = p * r + 1.0 / 720;
+    p = p * r + 1.0 / 120;
+    p = p * r + 1.0 / 24;
+    p = p * r + 1.0 / 6;
+    p = p * r + 0.5;
+    p = p * r + 1.0;
+    p = p * r + 1.0;
+    v4i bits = ((v4i)t << 52) + (1023LL << 52);
+    return p * (v4d)bits;
+}
+
+// Sums of w = exp(-lambda x - shift), x w, x^2 w, w^2 over n samples (4 lanes, then the tail).
+__attribute__((always_inline)) inline void sums_body(const double* x, std::size_t n, double lambda, double shift,
+                                                     double out[4]) {
+    v4d s0 = {0, 0, 0, 0}, s1 = s0, s2 = s0, w2 = s0;
+    std::size_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        v4d xs;
+        std::memcpy(&xs, x + k, sizeof xs);
+        v4d w = exp4(-lambda * xs - shift);
+        s0 += w;
+        v4d wx = w * xs;
+        s1 += wx;
+        s2 += wx * xs;
+        w2 += w * w;
+    }
+    double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
+    for (int l = 0; l < 4; ++l) t0 += s0[l], t1 += s1[l], t2 += s2[l], t3 += w2[l];
+    for (; k < n; ++k) {
+        double w = std::exp(std::max(-lambda * x[k] - shift, -700.0));
+        t0 += w, t1 += w * x[k], t2 += w * x[k] * x[k], t3 += w * w;
+    }
+    out[0] += t0, out[1] += t1, out[2] += t2, out[3] += t3;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2,fma"))) void sums_avx2(const double* x, std::size_t n, double lambda, double shift,
+                                                   double out[4]) {
+    sums_body(x, n, lambda, shift, out);
+}
+#endif
+void sums_default(const double* x, std::size_t n, double lambda, double shift, double out[4]) {
+    sums_body(x, n, lambda, shift, out);
+}
+
+} // namespace
+
+void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas, const std::vector<double>& shift,
+                    double* s0, double* s1, double* s2, double* w2) {
+#if defined(__x86_64__) && defined(__GNUC__)
+    static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+    static const bool avx2 = false;
+#endif
+    // Chunks of samples small enough for L1, every lambda over each chunk.
+    constexpr std::size_t chunk = 2048;
+    for (std::size_t start = 0; start < n; start += chunk) {
+        const std::size_t m = std::min(chunk, n - start);
+        for (std::size_t g = 0; g < lambdas.size(); ++g) {
+            double out[4] = {0, 0, 0, 0};
+#if defined(__x86_64__) && defined(__GNUC__)
+            if (avx2) sums_avx2(x + start, m, lambdas[g], shift[g], out);
+            else
+#endif
+                sums_default(x + start, m, lambdas[g], shift[g], out);
+            s0[g] += out[0], s1[g] += out[1], s2[g] += out[2], w2[g] += out[3];
+        }
+    }
+}
+
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// Sums of one set of samples (all, or all but one block) on the lambda grid.
+struct Sums {
+    std::vector<double> s0, s1, s2, w2;
+    double n = 0;
+    explicit Sums(std::size_t g = 0) : s0(g, 0.0), s1(g, 0.0), s2(g, 0.0), w2(g, 0.0) {}
+    Sums& operator-=(const Sums& o) {
+        for (std::size_t k = 0; k < s0.size(); ++k) s0[k] -= o.s0[k], s1[k] -= o.s1[k], s2[k] -= o.s2[k], w2[k] -= o.w2[k];
+        n -= o.n;
+        return *this;
+    }
+};
+
+struct Point {
+    double ln_omega = nan, ln_omega_prefactor = nan, lambda = nan, effective = nan;
+    enum Flag { ok, outside, collapsed } flag = outside;
+};
+
+// ln Z, x* and Var on the grid from sums, then the value at x.
+class Curve {
+  public:
+    Curve(const std::vector<double>& lambdas, const std::vector<double>& shift, const Sums& s) : lam_(lambdas) {
+        const std::size_t G = lambdas.size();
+        lnz_.resize(G);
+        xs_.resize(G);
+        var_.resize(G);
+        ess_.resize(G);
+        for (std::size_t g = 0; g < G; ++g) {
+            lnz_[g] = shift[g] + std::log(s.s0[g] / s.n);
+            xs_[g] = s.s1[g] / s.s0[g];
+            var_[g] = std::max(s.s2[g] / s.s0[g] - xs_[g] * xs_[g], 0.0);
+            ess_[g] = s.s0[g] * s.s0[g] / s.w2[g];
+        }
+    }
+
+    Point at(double x, double min_effective) const {
+        Point p;
+        // x* decreases with lambda: find g with xs[g] >= x >= xs[g+1].
+        std::size_t g = lam_.size();
+        for (std::size_t k = 0; k + 1 < lam_.size(); ++k)
+            if (xs_[k] >= x && x >= xs_[k + 1] && xs_[k] > xs_[k + 1]) {
+                g = k;
+                break;
+            }
+        if (g == lam_.size()) return p;
+        const double h = lam_[g + 1] - lam_[g];
+        // Hermite interpolants: x*(lambda) with slopes -Var, ln Z(lambda) with slopes -x*.
+        auto hermite = [&](double t, double y0, double y1, double d0, double d1) {
+            double t2 = t * t, t3 = t2 * t;
+            return (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * d0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * d1;
+        };
+        struct Ctx {
+            const Curve* c;
+            std::size_t g;
+            double x;
+            decltype(hermite)* f;
+        } ctx{this, g, x, &hermite};
+        gsl_function F;
+        F.function = [](double t, void* v) {
+            auto* c = static_cast<Ctx*>(v);
+            const Curve& k = *c->c;
+            return (*c->f)(t, k.xs_[c->g], k.xs_[c->g + 1], -k.var_[c->g], -k.var_[c->g + 1]) - c->x;
+        };
+        F.params = &ctx;
+        double t = 0;
+        double f0 = F.function(0, &ctx), f1 = F.function(1, &ctx);
+        if (f0 == 0) t = 0;
+        else if (f1 == 0) t = 1;
+        else if (f0 * f1 > 0) t = (xs_[g] - x) / (xs_[g] - xs_[g + 1]); // interpolant not monotone here: linear
+        else {
+            gsl_root_fsolver* solver = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
+            gsl_root_fsolver_set(solver, &F, 0.0, 1.0);
+            for (int it = 0; it < 100; ++it) {
+                gsl_root_fsolver_iterate(solver);
+                double lo = gsl_root_fsolver_x_lower(solver), hi = gsl_root_fsolver_x_upper(solver);
+                if (gsl_root_test_interval(lo, hi, 0, 1e-13) == GSL_SUCCESS) break;
+            }
+            t = gsl_root_fsolver_root(solver);
+            gsl_root_fsolver_free(solver);
+        }
+        p.lambda = lam_[g] + t * h;
+        const double lnz = hermite(t, lnz_[g], lnz_[g + 1], -xs_[g], -xs_[g + 1]);
+        const double var = (1 - t) * var_[g] + t * var_[g + 1];
+        p.effective = std::exp((1 - t) * std::log(ess_[g]) + t * std::log(ess_[g + 1]));
+        p.flag = p.effective < min_effective ? Point::collapsed : Point::ok;
+        if (p.flag == Point::collapsed) return p;
+        p.ln_omega = lnz + p.lambda * x;
+        p.ln_omega_prefactor = p.ln_omega - 0.5 * std::log(2 * std::numbers::pi * var);
+        return p;
+    }
+
+  private:
+    std::vector<double> lam_, lnz_, xs_, var_, ess_;
+};
+
+} // namespace
+
+results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, const results::Result* histogram) {
+    if (s.dim != 1) throw InputError("the canonical route is implemented for 1-D variables");
+    const std::size_t N = s.samples();
+    if (N < 2) throw InputError("the canonical route needs samples");
+    const double* x = s.x.data();
+    double mean = 0, m2 = 0, lo = x[0], hi = x[0];
+    for (std::size_t k = 0; k < N; ++k) {
+        if (!std::isfinite(x[k])) throw NumericalError("the series has a value that is not finite");
+        mean += x[k];
+        lo = std::min(lo, x[k]);
+        hi = std::max(hi, x[k]);
+    }
+    mean /= static_cast<double>(N);
+    for (std::size_t k = 0; k < N; ++k) m2 += (x[k] - mean) * (x[k] - mean);
+    const double var = m2 / static_cast<double>(N);
+    if (!(var > 0)) throw NumericalError("the variable is constant: Z(lambda) carries no information");
+    // The lambda grid must reach x* = lo (lambda > 0) and x* = hi (lambda < 0). Start from twice
+    // what a Gaussian of this variance needs and widen each end until x* gets within 1 % of the
+    // range of the extreme sample, or the effective sample size has collapsed there.
+    auto probe = [&](double lambda, double& xstar) {
+        double sh = std::max(-lambda * lo, -lambda * hi), s0 = 0, s1 = 0, s2 = 0, w2 = 0;
+        canonical_sums(x, N, {lambda}, {sh}, &s0, &s1, &s2, &w2);
+        xstar = s1 / s0;
+        return s0 * s0 / w2;
+    };
+    double lmin = -2 * (hi - mean) / var, lmax = 2 * (mean - lo) / var;
+    const double reach = 0.01 * (hi - lo);
+    for (int it = 0; it < 20; ++it) {
+        double xs_;
+        if (probe(lmax, xs_) < 1.5 || xs_ <= lo + reach) break;
+        lmax *= 2;
+    }
+    for (int it = 0; it < 20; ++it) {
+        double xs_;
+        if (probe(lmin, xs_) < 1.5 || xs_ >= hi - reach) break;
+        lmin *= 2;
+    }
+    const std::size_t G = std::max<std::size_t>(o.grid, 11);
+    std::vector<double> lambdas(G), shift(G);
+    for (std::size_t g = 0; g < G; ++g) {
+        lambdas[g] = lmin + (lmax - lmin) * static_cast<double>(g) / static_cast<double>(G - 1);
+        shift[g] = std::max(-lambdas[g] * lo, -lambdas[g] * hi); // the largest exponent: no overflow
+    }
+    BlockPlan plan = plan_blocks(s);
+    const std::size_t B = std::max<std::size_t>(plan.count, 1);
+    std::vector<Sums> blocks(B, Sums(G));
+    for (std::size_t b = 0; b < B; ++b) {
+        std::size_t f0 = b * plan.length, f1 = b + 1 == B ? s.frames : f0 + plan.length;
+        std::size_t k0 = f0 * s.replicas, k1 = f1 * s.replicas;
+        canonical_sums(x + k0, k1 - k0, lambdas, shift, blocks[b].s0.data(), blocks[b].s1.data(), blocks[b].s2.data(),
+                       blocks[b].w2.data());
+        blocks[b].n = static_cast<double>(k1 - k0);
+    }
+    Sums all(G);
+    for (const auto& b : blocks) {
+        for (std::size_t g = 0; g < G; ++g)
+            all.s0[g] += b.s0[g], all.s1[g] += b.s1[g], all.s2[g] += b.s2[g], all.w2[g] += b.w2[g];
+        all.n += b.n;
+    }
+    Curve curve(lambdas, shift, all);
+    std::vector<Curve> leave_one_out;
+    if (B >= 2)
+        for (std::size_t b = 0; b < B; ++b) {
+            Sums part = all;
+            part -= blocks[b];
+            leave_one_out.emplace_back(lambdas, shift, part);
+        }
+
+    std::vector<double> xs = o.at;
+    if (xs.empty() && histogram && histogram->columns.size() >= 1) xs = histogram->columns.front().second;
+    if (xs.empty())
+        for (int k = 0; k < 50; ++k) xs.push_back(lo + (hi - lo) * (k + 0.5) / 50);
+
+    results::Result r;
+    r.kind = "canonical";
+    r.variable = s.name;
+    auto& cx = r.add_column(s.components.empty() ? "x" : s.components[0], xs);
+    auto& lam = r.add_column("lambda");
+    auto& ln = r.add_column("ln_omega");
+    auto& lne = r.add_column("ln_omega_error");
+    auto& lnp = r.add_column("ln_omega_prefactor");
+    auto& lnpe = r.add_column("ln_omega_prefactor_error");
+    auto& ess = r.add_column("effective_samples");
+    std::vector<std::string> flags;
+    for (double xv : cx) {
+        Point p = curve.at(xv, o.min_effective);
+        lam.push_back(p.lambda);
+        ln.push_back(p.ln_omega);
+        lnp.push_back(p.ln_omega_prefactor);
+        ess.push_back(p.effective);
+        double e1 = nan, e2 = nan;
+        if (p.flag == Point::ok && leave_one_out.size() >= 2) {
+            double a = 0, a2 = 0, c = 0, c2 = 0;
+            std::size_t used = 0;
+            for (const auto& lc : leave_one_out) {
+                Point q = lc.at(xv, 0);
+                if (q.flag != Point::ok) continue;
+                a += q.ln_omega, a2 += q.ln_omega * q.ln_omega;
+                c += q.ln_omega_prefactor, c2 += q.ln_omega_prefactor * q.ln_omega_prefactor;
+                ++used;
+            }
+            if (used >= 2) {
+                double nb = static_cast<double>(used);
+                e1 = std::sqrt(std::max(0.0, (nb - 1) / nb * (a2 - a * a / nb)));
+                e2 = std::sqrt(std::max(0.0, (nb - 1) / nb * (c2 - c * c / nb)));
+            }
+        }
+        lne.push_back(e1);
+        lnpe.push_back(e2);
+        flags.push_back(p.flag == Point::ok ? "ok" : p.flag == Point::collapsed ? "effective-sample-size-collapsed" : "outside-reachable-range");
+    }
+    // Compare with the histogram where both have values: shift ln Omega by the weighted mean of
+    // the difference (the routes agree up to a constant), flag departures beyond 3 sigma.
+    if (histogram && histogram->has_column("density") && histogram->rows() == cx.size()) {
+        const auto& d = histogram->column("density");
+        const auto& de = histogram->column("density_error");
+        double wsum = 0, dsum = 0;
+        std::vector<double> diff(cx.size(), nan), sig(cx.size(), nan);
+        for (std::size_t k = 0; k < cx.size(); ++k) {
+            if (!(d[k] > 0) || !std::isfinite(lnp[k]) || !std::isfinite(de[k]) || !std::isfinite(lnpe[k])) continue;
+            diff[k] = lnp[k] - std::log(d[k]);
+            sig[k] = std::hypot(de[k] / d[k], lnpe[k]);
+            if (sig[k] > 0) wsum += 1 / (sig[k] * sig[k]), dsum += diff[k] / (sig[k] * sig[k]);
+        }
+        std::size_t differ = 0;
+        if (wsum > 0) {
+            double offset = dsum / wsum;
+            r.scalars.emplace_back("offset_to_histogram", offset);
+            for (std::size_t k = 0; k < cx.size(); ++k)
+                if (std::isfinite(diff[k]) && std::abs(diff[k] - offset) > 3 * sig[k]) {
+                    flags[k] = "differs-from-histogram";
+                    ++differ;
+                }
+        }
+        if (differ)
+            r.warnings.push_back(fmt::format("the canonical route departs from the histogram beyond 3 sigma at {} of {} points "
+                                             "(a bimodal Omega comes out as its concave hull)",
+                                             differ, cx.size()));
+    }
+    r.labels.emplace_back("flag", std::move(flags));
+    describe_blocks(plan, r);
+    r.scalars.emplace_back("lambda_min", lmin);
+    r.scalars.emplace_back("lambda_max", lmax);
+    r.info.emplace_back("normalisation", "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
+                                         "normalised as a density by the saddle point");
+    return r;
+}
+
+} // namespace cg::estimators

@@ -1,0 +1,38 @@
+// Omega(x) by the canonical route (SPEC §2, eqs. 51-55) for a 1-D variable:
+//   Z(lambda) = <exp(-lambda X)> over all samples, for a grid of lambda in one pass, in logs;
+//   x*(lambda) = <X e^{-lambda X}> / <e^{-lambda X}>, decreasing (dx*/dlambda = -Cov_lambda(X));
+//   lambda(x) by a bracketing root finder (GSL Brent) on the Hermite interpolant of x*(lambda);
+//   ln Omega(x) = ln Z(lambda(x)) + lambda(x) x            (steepest descent, eq. 53)
+//   and with the saddle-point prefactor  - 1/2 ln(2 pi Var_lambda(X)).
+// Errors by block jackknife. Diagnosed, not hidden: the effective sample size (sum w)^2 / sum w^2
+// per lambda (x is cut where it collapses), x outside the reachable range, and — given the
+// histogram of the same series — the x where the two routes differ beyond errors (a bimodal
+// Omega comes out as its concave hull).
+#pragma once
+
+#include "mapping/series.hpp"
+#include "results/result.hpp"
+
+#include <optional>
+#include <vector>
+
+namespace cg::estimators {
+
+struct CanonicalOptions {
+    std::size_t grid = 201;       ///< lambda values
+    double min_effective = 100;   ///< effective sample size below which a point is cut
+    std::vector<double> at;       ///< x values; empty: the bin centres of `histogram`, else 50 points
+};
+
+/// The canonical route for a 1-D series; `histogram` (the histogram result of the same series)
+/// supplies the x values when none are given and the comparison flags.
+results::Result canonical(const mapping::Series& s, const CanonicalOptions& options,
+                          const results::Result* histogram = nullptr);
+
+/// The kernel: for each lambda of `lambdas`, sum_k exp(-lambda x_k - shift) and the moments
+/// sum x w, sum x^2 w, sum w^2 over n samples, into s0, s1, s2, w2 (added to). shift[g] must be
+/// >= max_k(-lambda_g x_k) so that nothing overflows.
+void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas, const std::vector<double>& shift,
+                    double* s0, double* s1, double* s2, double* w2);
+
+} // namespace cg::estimators

@@ -1,0 +1,27 @@
+// Conditional averages on bins of X (SPEC §3, eq. 46): the drift v(x) = <iLX>^x (the mean of Ẋ
+// in the bin of x) and <A>^x of any quantity A mapped on the same frames, with block errors.
+// For a variable even under time reversal the drift must vanish at equilibrium: the result says
+// whether it does (chi^2 over the bins against zero).
+#pragma once
+
+#include "estimators/binning.hpp"
+#include "mapping/series.hpp"
+#include "results/result.hpp"
+
+namespace cg::estimators {
+
+struct ConditionalOptions {
+    std::vector<std::size_t> bins{50};
+    std::vector<Axis> axes;          ///< empty: the data's range
+    std::size_t min_count = 10;      ///< fewer: flagged, left out of the zero-drift check
+};
+
+/// <A>^x for A given as values with the layout of s.x but `a_dim` components per replica.
+results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a, std::size_t a_dim,
+                                    const std::vector<std::string>& a_names, const ConditionalOptions& options,
+                                    const std::string& kind = "conditional-average");
+
+/// The drift v(x) = <Ẋ>^x; needs s.xdot. For an even variable adds the zero-drift check.
+results::Result drift(const mapping::Series& s, const ConditionalOptions& options);
+
+} // namespace cg::estimators

@@ -1,0 +1,40 @@
+// Omega(x) by histograms (SPEC §1): density-normalised 1-D, 2-D and sparse n-D histograms with
+// block-average errors per bin, the integrated autocorrelation time, the effective sample count,
+// and F(x) = -kT ln Omega(x) when kT is given. Empty and under-sampled bins are flagged.
+#pragma once
+
+#include "estimators/binning.hpp"
+#include "mapping/series.hpp"
+#include "results/result.hpp"
+
+#include <cstdint>
+#include <optional>
+
+namespace cg::estimators {
+
+/// How the frames are cut into blocks for error bars: blocks of >= 10 tau_int frames, <= 100 blocks.
+struct BlockPlan {
+    std::size_t length = 1, count = 0;
+    double tau = 0.5;             ///< tau_int of X in frames
+    bool tau_converged = true;
+    double effective_samples = 0; ///< frames * replicas / (2 tau)
+};
+BlockPlan plan_blocks(const mapping::Series& s);
+/// Adds tau, blocks and effective samples to a result, with warnings for short series.
+void describe_blocks(const BlockPlan& plan, results::Result& r);
+
+struct HistogramOptions {
+    std::vector<std::size_t> bins{50};  ///< per axis (one value: the same for all)
+    std::vector<Axis> axes;             ///< explicit ranges; empty: the data's range
+    std::optional<double> kT;           ///< gives F(x) = -kT ln Omega
+    std::size_t min_count = 10;         ///< fewer samples in a bin: flagged under-sampled
+};
+
+results::Result histogram(const mapping::Series& s, const HistogramOptions& options);
+
+/// The kernel: counts of n values x[0], x[stride], ... in `bins` equal bins over [lo, hi)
+/// (hi itself counts in the last bin); values outside are not counted. Returns how many were.
+std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double lo, double hi, std::size_t bins,
+                     std::uint64_t* counts);
+
+} // namespace cg::estimators

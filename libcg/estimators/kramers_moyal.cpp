@@ -1,0 +1,172 @@
+#include "estimators/kramers_moyal.hpp"
+
+#include "core/error.hpp"
+#include "estimators/histogram.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cg::estimators {
+
+namespace {
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// Least-squares line through (t_j, y_j): the intercept (the value at t = 0).
+double intercept(const std::vector<double>& t, const std::vector<double>& y) {
+    double n = 0, st = 0, sy = 0, stt = 0, sty = 0;
+    for (std::size_t j = 0; j < t.size(); ++j) {
+        if (!std::isfinite(y[j])) continue;
+        n += 1, st += t[j], sy += y[j], stt += t[j] * t[j], sty += t[j] * y[j];
+    }
+    if (n < 2) return nan;
+    double den = n * stt - st * st;
+    return den != 0 ? (sy * stt - st * sty) / den : nan;
+}
+} // namespace
+
+results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& o) {
+    if (o.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
+    auto lags = o.lags;
+    std::sort(lags.begin(), lags.end());
+    lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
+    if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
+    if (lags.back() >= s.frames) throw InputError(fmt::format("lag {} frames, the series has {}", lags.back(), s.frames));
+    const double dt = s.dt.value_or(1.0);
+    const std::size_t D = s.dim, L = lags.size();
+    const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
+    Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
+    BlockPlan plan = plan_blocks(s);
+    const std::size_t B = std::max<std::size_t>(plan.count, 1);
+    // acc[b][(k * L + l) * stride]: count, sum dX (D), sum dX dX (npair)
+    const std::size_t stride = 1 + D + npair;
+    std::size_t nb = bins.dense() ? bins.size() : 0;
+    std::vector<std::vector<double>> acc(B, std::vector<double>(nb * L * stride, 0.0));
+    for (std::size_t t = 0; t < s.frames; ++t) {
+        std::size_t b = std::min(t / plan.length, B - 1);
+        for (std::size_t r = 0; r < s.replicas; ++r) {
+            const double* x0 = &s.x[(t * s.replicas + r) * D];
+            std::size_t k = bins.index(x0);
+            if (k == Binning::npos) continue;
+            if (k >= nb) {
+                nb = k + 1;
+                for (auto& a : acc) a.resize(nb * L * stride, 0.0);
+            }
+            for (std::size_t l = 0; l < L; ++l) {
+                if (t + lags[l] >= s.frames) break;
+                const double* x1 = &s.x[((t + lags[l]) * s.replicas + r) * D];
+                double* a = &acc[b][(k * L + l) * stride];
+                a[0] += 1;
+                std::size_t p = 0;
+                for (std::size_t i = 0; i < D; ++i) {
+                    double di = x1[i] - x0[i];
+                    a[1 + i] += di;
+                    for (std::size_t j = i; j < D; ++j) a[1 + D + p++] += di * (x1[j] - x0[j]);
+                }
+            }
+        }
+    }
+    nb = bins.size();
+    for (auto& a : acc) a.resize(nb * L * stride, 0.0);
+    std::vector<double> total(nb * L * stride, 0.0);
+    for (const auto& a : acc)
+        for (std::size_t q = 0; q < total.size(); ++q) total[q] += a[q];
+
+    // Naive D1, D2 per bin and lag from accumulated sums, and their tau -> 0 extrapolation.
+    std::vector<double> taus;
+    for (auto l : lags) taus.push_back(static_cast<double>(l) * dt);
+    const std::size_t nq = D + npair; // D1 components, then D2 upper triangle
+    auto estimate = [&](const double* sums, std::vector<double>& naive, std::vector<double>& corrected) {
+        naive.assign(L * nq, nan);
+        corrected.assign(nq, nan);
+        for (std::size_t l = 0; l < L; ++l) {
+            const double* a = sums + l * stride;
+            if (a[0] <= 0) continue;
+            for (std::size_t i = 0; i < D; ++i) naive[l * nq + i] = a[1 + i] / a[0] / taus[l];
+            for (std::size_t p = 0; p < npair; ++p) naive[l * nq + D + p] = a[1 + D + p] / a[0] / (2 * taus[l]);
+        }
+        if (L >= 2)
+            for (std::size_t q = 0; q < nq; ++q) {
+                std::vector<double> y(L);
+                for (std::size_t l = 0; l < L; ++l) y[l] = naive[l * nq + q];
+                corrected[q] = intercept(taus, y);
+            }
+    };
+    std::vector<std::string> qnames;
+    for (std::size_t i = 0; i < D; ++i) qnames.push_back("D1_" + s.components[i]);
+    for (std::size_t i = 0; i < D; ++i)
+        for (std::size_t j = i; j < D; ++j) qnames.push_back("D2_" + s.components[i] + s.components[j]);
+
+    results::Result r;
+    r.kind = "kramers-moyal";
+    r.variable = s.name;
+    for (std::size_t d = 0; d < D; ++d) r.add_column(s.components[d]);
+    std::vector<std::size_t> col_corr(nq), col_corr_err(nq), col_naive(nq * L), col_naive_err(nq * L);
+    for (std::size_t q = 0; q < nq; ++q) {
+        col_corr[q] = r.columns.size();
+        r.add_column(qnames[q]);
+        col_corr_err[q] = r.columns.size();
+        r.add_column(qnames[q] + "_error");
+    }
+    for (std::size_t l = 0; l < L; ++l)
+        for (std::size_t q = 0; q < nq; ++q) {
+            col_naive[l * nq + q] = r.columns.size();
+            r.add_column(fmt::format("{}_lag{}", qnames[q], lags[l]));
+            col_naive_err[l * nq + q] = r.columns.size();
+            r.add_column(fmt::format("{}_lag{}_error", qnames[q], lags[l]));
+        }
+    auto& count = r.add_column("count");
+    std::vector<std::string> flags;
+    std::vector<double> naive, corr, jn, jc;
+    std::vector<double> part(L * stride);
+    for (std::size_t k = 0; k < nb; ++k) {
+        auto c = bins.centre(k);
+        for (std::size_t d = 0; d < D; ++d) r.columns[d].second.push_back(c[d]);
+        const double* tk = &total[k * L * stride];
+        estimate(tk, naive, corr);
+        count.push_back(tk[0]);
+        // Jackknife over blocks for every quantity at once.
+        std::vector<double> s1(nq * (L + 1), 0.0), s2(nq * (L + 1), 0.0);
+        std::vector<std::size_t> used(nq * (L + 1), 0);
+        if (plan.count >= 2)
+            for (std::size_t b = 0; b < B; ++b) {
+                const double* ab = &acc[b][k * L * stride];
+                for (std::size_t q = 0; q < L * stride; ++q) part[q] = tk[q] - ab[q];
+                estimate(part.data(), jn, jc);
+                for (std::size_t q = 0; q < nq; ++q) {
+                    auto add = [&](std::size_t slot, double v) {
+                        if (!std::isfinite(v)) return;
+                        s1[slot] += v, s2[slot] += v * v, ++used[slot];
+                    };
+                    add(q, jc[q]);
+                    for (std::size_t l = 0; l < L; ++l) add(nq * (l + 1) + q, jn[l * nq + q]);
+                }
+            }
+        auto jk = [&](std::size_t slot) {
+            if (used[slot] < 2) return nan;
+            double u = static_cast<double>(used[slot]);
+            return std::sqrt(std::max(0.0, (u - 1) / u * (s2[slot] - s1[slot] * s1[slot] / u)));
+        };
+        for (std::size_t q = 0; q < nq; ++q) {
+            r.columns[col_corr[q]].second.push_back(corr[q]);
+            r.columns[col_corr_err[q]].second.push_back(jk(q));
+            for (std::size_t l = 0; l < L; ++l) {
+                r.columns[col_naive[l * nq + q]].second.push_back(naive[l * nq + q]);
+                r.columns[col_naive_err[l * nq + q]].second.push_back(jk(nq * (l + 1) + q));
+            }
+        }
+        flags.push_back(tk[0] == 0 ? "empty" : tk[0] < static_cast<double>(o.min_count) ? "under-sampled" : "ok");
+    }
+    r.labels.emplace_back("flag", std::move(flags));
+    describe_blocks(plan, r);
+    r.scalars.emplace_back("dt", dt);
+    r.info.emplace_back("correction", L >= 2 ? fmt::format("linear extrapolation to lag 0 from lags {} (frames)", fmt::join(lags, ", "))
+                                             : "none (one lag: naive values only)");
+    r.info.emplace_back("unwrapping", s.unwrapping);
+    if (!s.dt) r.warnings.push_back("the series has no time step: lags and rates are per frame");
+    return r;
+}
+
+} // namespace cg::estimators

@@ -1,0 +1,24 @@
+// Drift and diffusion from positions only (SPEC §5): conditional moments at lags tau,
+//   M1 = <dX>^x, M2 = <dX dX^T>^x (dX = X(t + tau) - X(t), conditioned on X(t) in the bin of x),
+// naive D1 = M1 / tau and D2 = M2 / (2 tau), and the finite-lag correction: the naive values at
+// several lags extrapolated linearly to tau -> 0 (they are biased at first order in tau:
+// M1 = tau D1 + tau^2 (D1 D1' + D2 D1'') / 2 + O(tau^3)). Block-jackknife errors, the
+// extrapolation included.
+#pragma once
+
+#include "estimators/binning.hpp"
+#include "mapping/series.hpp"
+#include "results/result.hpp"
+
+namespace cg::estimators {
+
+struct KramersMoyalOptions {
+    std::vector<std::size_t> lags{1, 2, 3, 4};  ///< in frames
+    std::vector<std::size_t> bins{30};
+    std::vector<Axis> axes;
+    std::size_t min_count = 10;
+};
+
+results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& options);
+
+} // namespace cg::estimators

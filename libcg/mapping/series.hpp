@@ -1,0 +1,39 @@
+// The output of the mapping stage: the time series of a coarse-grained variable X (and Ẋ).
+// A coarse-grained series is small next to its trajectory (that is the point of coarse-graining),
+// so it is held in memory and every estimator reads it as often as it needs.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cg::mapping {
+
+struct Series {
+    std::string name;                     ///< e.g. "position x of type 1", "column c_press[4]"
+    std::vector<std::string> components;  ///< one name per dimension of X
+    std::size_t dim = 1;                  ///< components of X per replica
+    std::size_t replicas = 1;             ///< independent copies (atoms, molecules) pooled
+    std::size_t frames = 0;
+    std::vector<double> x;                ///< frames x replicas x dim
+    std::vector<double> xdot;             ///< the same layout, or empty
+    /// How Ẋ was obtained: "exact (velocities)", "finite difference (central)", or empty.
+    std::string xdot_route;
+    std::vector<double> time;             ///< per frame, empty when the input has no time
+    std::optional<double> dt;             ///< time between frames, when uniform and known
+    /// True for variables even under time reversal (positions, distances): their drift must vanish.
+    bool even = true;
+    std::string unwrapping;               ///< "image flags", "continuity", "none" (what was used)
+    std::vector<std::string> notes;       ///< provenance for reports
+
+    std::size_t samples() const { return frames * replicas; }
+    double at(std::size_t frame, std::size_t replica, std::size_t c) const {
+        return x[(frame * replicas + replica) * dim + c];
+    }
+    double rate_at(std::size_t frame, std::size_t replica, std::size_t c) const {
+        return xdot[(frame * replicas + replica) * dim + c];
+    }
+};
+
+} // namespace cg::mapping

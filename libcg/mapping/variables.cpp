@@ -1,0 +1,342 @@
+#include "mapping/variables.hpp"
+
+#include "io/text_parse.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+
+namespace cg::mapping {
+
+namespace {
+
+using Vec3 = std::array<double, 3>;
+
+// Minimum image of a displacement in the cell whose rows are a, b, c (lower triangular).
+Vec3 minimum_image(Vec3 d, const Box& box) {
+    const auto& m = box.matrix;
+    // Fractional coordinates by back substitution: d = s_a a + s_b b + s_c c.
+    double sc = m[8] != 0 ? d[2] / m[8] : 0;
+    double sb = m[4] != 0 ? (d[1] - sc * m[7]) / m[4] : 0;
+    double sa = m[0] != 0 ? (d[0] - sb * m[3] - sc * m[6]) / m[0] : 0;
+    double s[3] = {sa, sb, sc};
+    for (int k = 0; k < 3; ++k)
+        if (box.periodic[static_cast<std::size_t>(k)]) s[k] -= std::round(s[k]);
+    return {s[0] * m[0] + s[1] * m[3] + s[2] * m[6], s[1] * m[4] + s[2] * m[7], s[2] * m[8]};
+}
+
+std::vector<int> parse_components(const std::string& c) {
+    std::vector<int> out;
+    for (char ch : c) {
+        int a = ch == 'x' ? 0 : ch == 'y' ? 1 : ch == 'z' ? 2 : -1;
+        if (a < 0 || std::find(out.begin(), out.end(), a) != out.end())
+            throw InputError(fmt::format("components '{}': use x, y and z, each at most once (e.g. xyz)", c));
+        out.push_back(a);
+    }
+    if (out.empty()) throw InputError("no components given (x, y, z)");
+    return out;
+}
+
+// Integers and ranges "1-10 42" -> set.
+std::set<std::int64_t> parse_ids(std::string_view text, const std::string& selection) {
+    std::set<std::int64_t> ids;
+    const char* p = text.data();
+    const char* e = p + text.size();
+    for (auto tok = io::next_token(p, e); !tok.empty(); tok = io::next_token(p, e)) {
+        auto dash = tok.find('-', 1);
+        std::int64_t a = 0, b = 0;
+        bool ok = dash == std::string_view::npos ? io::parse_number(tok, a) && (b = a, true)
+                                                 : io::parse_number(tok.substr(0, dash), a) &&
+                                                       io::parse_number(tok.substr(dash + 1), b);
+        if (!ok || b < a) throw InputError(fmt::format("selection '{}': '{}' is not a number or range", selection, std::string(tok)));
+        if (b - a > 100000000) throw InputError(fmt::format("selection '{}': range too large", selection));
+        for (std::int64_t v = a; v <= b; ++v) ids.insert(v);
+    }
+    return ids;
+}
+
+// Unwraps positions frame to frame (image flags, stored-unwrapped, continuity) and returns the
+// Cartesian position of atom i.
+class Unwrapper {
+  public:
+    Unwrapper(std::string mode, std::vector<std::size_t> atoms) : mode_(std::move(mode)), atoms_(std::move(atoms)) {}
+
+    // Updates the unwrapped positions of the tracked atoms from frame f.
+    void update(const Frame& f) {
+        if (used_.empty()) {
+            if (mode_ == "auto") mode_ = f.has_images() ? "images" : (!f.wrapped ? "stored" : "continuity");
+            if (mode_ == "images" && !f.has_images()) {
+                if (!f.wrapped) mode_ = "stored";
+                else throw InputError("unwrap by image flags, but the trajectory has none (use continuity)");
+            }
+            used_ = mode_;
+        }
+        current_.resize(atoms_.size());
+        for (std::size_t k = 0; k < atoms_.size(); ++k) {
+            std::size_t i = atoms_[k];
+            Vec3 r{f.positions[3 * i], f.positions[3 * i + 1], f.positions[3 * i + 2]};
+            if (mode_ == "images" && f.box) {
+                const auto& m = f.box->matrix;
+                const auto* im = &f.images[3 * i];
+                for (int a = 0; a < 3; ++a) r[static_cast<std::size_t>(a)] += im[0] * m[static_cast<std::size_t>(a)] + im[1] * m[static_cast<std::size_t>(3 + a)] + im[2] * m[static_cast<std::size_t>(6 + a)];
+            } else if (mode_ == "continuity" && f.box && have_previous_) {
+                Vec3 d{r[0] - previous_wrapped_[k][0], r[1] - previous_wrapped_[k][1], r[2] - previous_wrapped_[k][2]};
+                d = minimum_image(d, *f.box);
+                Vec3 u = current_[k];
+                r = {u[0] + d[0], u[1] + d[1], u[2] + d[2]};
+                previous_wrapped_[k] = {f.positions[3 * i], f.positions[3 * i + 1], f.positions[3 * i + 2]};
+                current_[k] = r;
+                continue;
+            }
+            if (mode_ == "continuity") {
+                previous_wrapped_.resize(atoms_.size());
+                previous_wrapped_[k] = r;
+            }
+            current_[k] = r;
+        }
+        have_previous_ = true;
+    }
+    const Vec3& position(std::size_t k) const { return current_[k]; }
+    const std::string& used() const { return used_; }
+
+  private:
+    std::string mode_, used_;
+    std::vector<std::size_t> atoms_;
+    std::vector<Vec3> current_, previous_wrapped_;
+    bool have_previous_ = false;
+};
+
+std::string describe_unwrap(const std::string& used) {
+    if (used == "images") return "image flags";
+    if (used == "stored") return "none (the file stores unwrapped coordinates)";
+    if (used == "continuity") return "continuity (minimum image between consecutive frames)";
+    return "none (positions as stored)";
+}
+
+} // namespace
+
+std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& selection,
+                                      const std::vector<io::IndexGroup>& groups, const io::Topology* topology) {
+    std::string_view s = io::trim(selection);
+    std::vector<std::size_t> out;
+    const std::size_t n = frame.natoms;
+    auto word = [&](std::string_view w) { return s.substr(0, w.size()) == w && (s.size() == w.size() || s[w.size()] == ' '); };
+    if (s == "all") {
+        out.resize(n);
+        std::iota(out.begin(), out.end(), std::size_t{0});
+    } else if (word("type")) {
+        const auto& types = !frame.types.empty() ? frame.types : (topology ? topology->types : frame.types);
+        if (types.size() != n) throw InputError(fmt::format("selection '{}': the trajectory has no atom types", selection));
+        auto want = parse_ids(s.substr(4), selection);
+        for (std::size_t i = 0; i < n; ++i)
+            if (want.count(types[i])) out.push_back(i);
+    } else if (word("id")) {
+        auto want = parse_ids(s.substr(2), selection);
+        for (std::size_t i = 0; i < n; ++i) {
+            std::int64_t id = frame.ids.empty() ? static_cast<std::int64_t>(i + 1) : frame.ids[i];
+            if (want.count(id)) out.push_back(i);
+        }
+    } else if (word("mol")) {
+        const auto& mols = !frame.molecules.empty() ? frame.molecules : (topology ? topology->molecules : frame.molecules);
+        if (mols.size() != n) throw InputError(fmt::format("selection '{}': no molecule ids (give a topology)", selection));
+        auto want = parse_ids(s.substr(3), selection);
+        for (std::size_t i = 0; i < n; ++i)
+            if (want.count(mols[i])) out.push_back(i);
+    } else if (word("group")) {
+        std::string name(io::trim(s.substr(5)));
+        if (groups.empty()) throw InputError(fmt::format("selection '{}' needs an index file (.ndx)", selection));
+        const auto& g = io::find_group(groups, name, "index file");
+        for (auto a : g.atoms) {
+            if (a < 1 || static_cast<std::size_t>(a) > n)
+                throw InputError(fmt::format("index group '{}' names atom {}, the trajectory has {}", name, a, n));
+            out.push_back(static_cast<std::size_t>(a - 1));
+        }
+    } else {
+        throw InputError(fmt::format("selection '{}': use all, type T..., id I..., mol M..., or group NAME", selection));
+    }
+    if (out.empty()) throw InputError(fmt::format("selection '{}' matches no atom", selection));
+    return out;
+}
+
+Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, const VariableSpec& spec,
+                      const io::Topology* topology, const WarningHandler& warn) {
+    Series out;
+    std::vector<io::IndexGroup> groups;
+    if (!spec.index_file.empty()) groups = io::read_index(spec.index_file);
+    io::SelectedFrames frames(reader, selection);
+    Frame f;
+    if (!frames.next(f)) throw InputError(reader.path() + ": no frame selected");
+    if (topology && topology->natoms != f.natoms)
+        throw InputError(fmt::format("the topology {} has {} atoms, the trajectory {}", topology->path, topology->natoms, f.natoms));
+
+    const bool is_position = spec.kind == "position", is_com = spec.kind == "com", is_distance = spec.kind == "distance";
+    if (!is_position && !is_com && !is_distance)
+        throw InputError(fmt::format("variable '{}': use position, com or distance", spec.kind));
+    std::vector<int> comps = is_distance ? std::vector<int>{} : parse_components(spec.components);
+
+    // Replicas: lists of atoms whose (mass-weighted) centre is one sample.
+    std::vector<std::vector<std::size_t>> members, members_b;
+    auto atoms = select_atoms(f, spec.select, groups, topology);
+    if (is_position) {
+        for (auto i : atoms) members.push_back({i});
+    } else if (is_com && spec.per_molecule) {
+        const auto& mols = !f.molecules.empty() ? f.molecules : (topology ? topology->molecules : f.molecules);
+        if (mols.size() != f.natoms) throw InputError("com per molecule needs molecule ids (dump column mol, a data file or .tpr)");
+        std::map<std::int64_t, std::vector<std::size_t>> by_mol;
+        for (auto i : atoms) by_mol[mols[i]].push_back(i);
+        for (auto& [m, v] : by_mol) members.push_back(std::move(v));
+    } else {
+        members.push_back(atoms);
+    }
+    if (is_distance) {
+        if (spec.select_b.empty()) throw InputError("a distance needs two groups (select and select_b)");
+        members_b.push_back(select_atoms(f, spec.select_b, groups, topology));
+    }
+    // Masses: frame, topology, or per type.
+    std::vector<double> mass(f.natoms, 1.0);
+    bool need_mass = !is_position;
+    if (need_mass) {
+        if (!f.masses.empty()) mass = f.masses;
+        else if (topology && !topology->masses.empty()) mass = topology->masses;
+        else if (!spec.type_masses.empty()) {
+            const auto& types = !f.types.empty() ? f.types : (topology ? topology->types : f.types);
+            if (types.size() != f.natoms) throw InputError("masses by type, but the trajectory has no types");
+            for (std::size_t i = 0; i < f.natoms; ++i) {
+                auto it = spec.type_masses.find(types[i]);
+                if (it == spec.type_masses.end()) throw InputError(fmt::format("no mass given for atom type {}", types[i]));
+                mass[i] = it->second;
+            }
+        } else {
+            throw InputError("a centre of mass needs masses: a topology (data file, .tpr) or masses by type");
+        }
+    }
+    std::vector<std::size_t> tracked;
+    for (const auto& g : members) tracked.insert(tracked.end(), g.begin(), g.end());
+    for (const auto& g : members_b) tracked.insert(tracked.end(), g.begin(), g.end());
+    std::sort(tracked.begin(), tracked.end());
+    tracked.erase(std::unique(tracked.begin(), tracked.end()), tracked.end());
+    std::vector<std::size_t> slot(f.natoms, 0);
+    for (std::size_t k = 0; k < tracked.size(); ++k) slot[tracked[k]] = k;
+    Unwrapper unwrap(spec.unwrap == "none" ? "none" : spec.unwrap, tracked);
+    if (spec.unwrap != "auto" && spec.unwrap != "images" && spec.unwrap != "continuity" && spec.unwrap != "none")
+        throw InputError(fmt::format("unwrap '{}': use auto, images, continuity or none", spec.unwrap));
+
+    out.dim = is_distance ? 1 : comps.size();
+    out.replicas = members.size();
+    for (int c : comps) out.components.push_back(std::string(1, "xyz"[c]));
+    if (is_distance) out.components = {"r"};
+    out.name = is_distance ? fmt::format("distance between centres of mass of '{}' and '{}'", spec.select, spec.select_b)
+               : is_com    ? fmt::format("centre of mass {} of '{}'{}", spec.components, spec.select, spec.per_molecule ? " (each molecule)" : "")
+                           : fmt::format("position {} of '{}'", spec.components, spec.select);
+    const bool velocities = f.has_velocities();
+    out.xdot_route = velocities ? "exact (velocities)" : "";
+    out.even = true;
+
+    // Makes each group whole at the first frame (relative to its first atom) when unwrapping by
+    // continuity: later frames follow each atom.
+    auto centre = [&](const std::vector<std::size_t>& g, const Frame& fr, Vec3& r, Vec3& v) {
+        double mt = 0;
+        r = {0, 0, 0};
+        v = {0, 0, 0};
+        for (auto i : g) {
+            const Vec3& p = unwrap.position(slot[i]);
+            double m = mass[i];
+            mt += m;
+            for (std::size_t a = 0; a < 3; ++a) {
+                r[a] += m * p[a];
+                if (velocities) v[a] += m * fr.velocities[3 * i + a];
+            }
+        }
+        for (std::size_t a = 0; a < 3; ++a) {
+            r[a] /= mt;
+            v[a] /= mt;
+        }
+    };
+    std::size_t nframes = 0;
+    do {
+        if (f.natoms != mass.size()) throw InputError("the atom count changed");
+        if (velocities != f.has_velocities())
+            throw InputError(fmt::format("{}: frame {} lacks velocities that earlier frames have", reader.path(), reader.position() - 1));
+        unwrap.update(f);
+        if (f.time) out.time.push_back(*f.time);
+        for (std::size_t g = 0; g < members.size(); ++g) {
+            Vec3 r, v;
+            centre(members[g], f, r, v);
+            if (is_distance) {
+                Vec3 rb, vb;
+                centre(members_b[0], f, rb, vb);
+                Vec3 d{rb[0] - r[0], rb[1] - r[1], rb[2] - r[2]};
+                if (f.box) d = minimum_image(d, *f.box);
+                double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                out.x.push_back(len);
+                if (velocities) {
+                    double rate = 0;
+                    for (std::size_t a = 0; a < 3; ++a) rate += (len > 0 ? d[a] / len : 0) * (vb[a] - v[a]);
+                    out.xdot.push_back(rate);
+                }
+            } else {
+                for (int c : comps) {
+                    out.x.push_back(r[static_cast<std::size_t>(c)]);
+                    if (velocities) out.xdot.push_back(v[static_cast<std::size_t>(c)]);
+                }
+            }
+        }
+        ++nframes;
+    } while (frames.next(f));
+    out.frames = nframes;
+    out.unwrapping = describe_unwrap(unwrap.used());
+    if (out.time.size() != nframes) out.time.clear();
+    if (out.time.size() >= 2) {
+        double dt = out.time[1] - out.time[0];
+        bool uniform = true;
+        for (std::size_t k = 2; k < out.time.size(); ++k)
+            if (std::abs(out.time[k] - out.time[k - 1] - dt) > 1e-6 * std::abs(dt)) uniform = false;
+        if (uniform && dt > 0) out.dt = dt;
+        else if (warn) warn("frame times are not evenly spaced: time-correlation estimators will refuse this series");
+    }
+    if (!velocities) out.notes.push_back("no velocities in the trajectory: no exact Ẋ (use the position-only routes)");
+    return out;
+}
+
+Series map_columns(const io::Table& table, const std::vector<std::string>& columns, bool finite_difference,
+                   std::optional<double> timestep) {
+    Series out;
+    if (columns.empty()) throw InputError("no column given");
+    std::vector<const std::vector<double>*> cols;
+    for (const auto& c : columns) {
+        cols.push_back(&table.column(c));
+        out.components.push_back(table.names[table.index(c)]);
+    }
+    out.name = fmt::format("column{} {} of {}", columns.size() > 1 ? "s" : "", fmt::join(out.components, ", "), table.path);
+    out.dim = cols.size();
+    out.replicas = 1;
+    out.frames = table.rows();
+    out.x.resize(out.frames * out.dim);
+    for (std::size_t t = 0; t < out.frames; ++t)
+        for (std::size_t c = 0; c < out.dim; ++c) out.x[t * out.dim + c] = (*cols[c])[t];
+    if (table.time_column) out.time = table.columns[*table.time_column];
+    else if (table.step_column && timestep)
+        for (double s : table.columns[*table.step_column]) out.time.push_back(s * *timestep);
+    if (out.time.size() >= 2) out.dt = out.time[1] - out.time[0];
+    out.even = false; // a column's parity is unknown: no vanishing-drift check
+    out.unwrapping = "none";
+    if (finite_difference) {
+        if (!out.dt || *out.dt <= 0)
+            throw InputError(fmt::format("{}: a finite-difference Ẋ needs the time between rows (a time column, or a step column and a time step)", table.path));
+        out.xdot.resize(out.x.size());
+        const double h = *out.dt;
+        for (std::size_t t = 0; t < out.frames; ++t)
+            for (std::size_t c = 0; c < out.dim; ++c) {
+                std::size_t a = t == 0 ? 0 : t - 1, b = t + 1 == out.frames ? t : t + 1;
+                out.xdot[t * out.dim + c] = (out.x[b * out.dim + c] - out.x[a * out.dim + c]) / (static_cast<double>(b - a) * h);
+            }
+        out.xdot_route = "finite difference (central; one-sided at the ends)";
+    }
+    return out;
+}
+
+} // namespace cg::mapping

@@ -1,0 +1,50 @@
+// The seam of the mapping stage: from frames (or table rows) to the series of a coarse-grained
+// variable X and its exact time derivative Ẋ.
+#pragma once
+
+#include "io/reader.hpp"
+#include "io/table.hpp"
+#include "io/topology.hpp"
+#include "mapping/series.hpp"
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace cg::mapping {
+
+/// Which variable to map, as a user states it.
+struct VariableSpec {
+    /// "position" (of each selected atom), "com" (centre of mass of the selection, or of each
+    /// molecule in it), "distance" (between the centres of mass of `select` and `select_b`).
+    std::string kind = "position";
+    /// Atom selection: "all", "type 1 2", "id 1-10 42", "mol 3", "group NAME" (from `index_file`).
+    std::string select = "all";
+    std::string select_b;          ///< the second group of a distance
+    std::string components = "x";  ///< any of x, y, z in order ("xyz"); ignored for distance
+    bool per_molecule = false;     ///< com: one replica per molecule of the selection
+    std::string index_file;        ///< GROMACS .ndx for "group NAME"
+    /// "auto" (image flags if present, else continuity between frames), "images", "continuity",
+    /// "none" (positions as stored, wrapped).
+    std::string unwrap = "auto";
+    std::map<std::int32_t, double> type_masses; ///< masses by type when the files have none
+};
+
+/// Maps the selected frames of a trajectory to the series of the variable; masses and molecule
+/// ids come from the frames, else from `topology`, else from spec.type_masses. Throws InputError
+/// for an impossible request (naming what is missing), FormatError from the reader.
+Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, const VariableSpec& spec,
+                      const io::Topology* topology = nullptr, const WarningHandler& warn = {});
+
+/// The series of one or more table columns (X of dimension columns.size()); Ẋ by central finite
+/// differences of the rows when `finite_difference` (labelled so), else none. The time comes from
+/// the table's time column, or its step column times `timestep` when given.
+Series map_columns(const io::Table& table, const std::vector<std::string>& columns, bool finite_difference,
+                   std::optional<double> timestep = std::nullopt);
+
+/// Atom indices (frame order, 0-based) that `selection` names in `frame`. Throws InputError.
+std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& selection,
+                                      const std::vector<io::IndexGroup>& groups = {},
+                                      const io::Topology* topology = nullptr);
+
+} // namespace cg::mapping

@@ -1,0 +1,328 @@
+// Estimators on cases with exact answers (SPEC §1-§3, §5). Tolerances are multiples of the
+// errors the estimators compute (a test of the error bars too), plus stated discretisation terms.
+#include "estimators/canonical.hpp"
+#include "estimators/conditional.hpp"
+#include "estimators/histogram.hpp"
+#include "estimators/kramers_moyal.hpp"
+
+#include "core/error.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+using namespace cg;
+using cg::mapping::Series;
+
+namespace {
+
+// R independent AR(1) chains x_{t+1} = a x_t + sqrt(1 - a^2) sigma xi: an exactly sampled OU
+// process, stationary N(mu, sigma^2) from the first frame.
+Series gaussian_chains(std::size_t frames, std::size_t replicas, double a, double mu, double sigma, unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> n(0, 1);
+    Series s;
+    s.name = "gaussian";
+    s.components = {"x"};
+    s.frames = frames;
+    s.replicas = replicas;
+    s.x.resize(frames * replicas);
+    std::vector<double> state(replicas);
+    for (auto& v : state) v = n(rng);
+    for (std::size_t t = 0; t < frames; ++t)
+        for (std::size_t r = 0; r < replicas; ++r) {
+            if (t) state[r] = a * state[r] + std::sqrt(1 - a * a) * n(rng);
+            s.x[t * replicas + r] = mu + sigma * state[r];
+        }
+    s.dt = 1.0;
+    return s;
+}
+
+Series iid(std::vector<double> x) {
+    Series s;
+    s.name = "iid";
+    s.components = {"x"};
+    s.frames = x.size();
+    s.x = std::move(x);
+    return s;
+}
+
+double gauss_ln_pdf(double x, double mu, double sigma) {
+    return -0.5 * std::pow((x - mu) / sigma, 2) - std::log(sigma * std::sqrt(2 * std::numbers::pi));
+}
+
+// Fraction of rows where |value - exact| <= k * error.
+template <class F> double within(const results::Result& r, const std::string& xcol, const std::string& v,
+                                 const std::string& e, double k, F exact) {
+    const auto& x = r.column(xcol);
+    const auto& val = r.column(v);
+    const auto& err = r.column(e);
+    const auto& flags = r.label("flag");
+    std::size_t n = 0, ok = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        if (flags[i] != "ok" || !std::isfinite(err[i])) continue;
+        ++n;
+        ok += std::abs(val[i] - exact(x[i])) <= k * err[i];
+    }
+    return n ? static_cast<double>(ok) / static_cast<double>(n) : 0.0;
+}
+
+} // namespace
+
+TEST(Histogram, GaussianDensityWithinItsErrors) {
+    auto s = gaussian_chains(20000, 8, 0.9, 1.0, 2.0, 1);
+    estimators::HistogramOptions o;
+    o.bins = {40};
+    o.axes = {{-5, 7, 40}};
+    o.kT = 2.5;
+    auto h = estimators::histogram(s, o);
+    // tau_int of AR(1): (1 + a) / (2 (1 - a)) = 9.5 frames.
+    EXPECT_NEAR(h.scalar("tau_int_frames"), 9.5, 1.5);
+    // Bin averages of the pdf (the histogram estimates those, not the pdf at the centre).
+    auto exact = [](double c) {
+        double w = 12.0 / 40;
+        auto cdf = [](double x) { return 0.5 * std::erfc(-(x - 1.0) / (2.0 * std::sqrt(2.0))); };
+        return (cdf(c + w / 2) - cdf(c - w / 2)) / w;
+    };
+    double f1 = within(h, "x", "density", "density_error", 1, exact);
+    double f2 = within(h, "x", "density", "density_error", 2, exact);
+    EXPECT_GT(f1, 0.55) << "errors too small?";
+    EXPECT_GT(f2, 0.85);
+    EXPECT_LT(f1, 0.85) << "errors too large?";
+    // F = -kT ln rho, and its error kT d rho / rho.
+    EXPECT_NEAR(h.column("free_energy")[20], -2.5 * std::log(h.column("density")[20]), 1e-12);
+    EXPECT_NEAR(h.column("free_energy_error")[20], 2.5 * h.column("density_error")[20] / h.column("density")[20], 1e-12);
+}
+
+TEST(Histogram, EmptyBinsAreFlaggedNotZeroOrInfinite) {
+    auto s = iid({0.1, 0.2, 0.15, 0.9, 0.95});
+    estimators::HistogramOptions o;
+    o.axes = {{0, 1, 10}};
+    o.kT = 1;
+    auto h = estimators::histogram(s, o);
+    EXPECT_EQ(h.label("flag")[5], "empty");
+    EXPECT_TRUE(std::isnan(h.column("free_energy")[5]));
+    EXPECT_EQ(h.label("flag")[1], "under-sampled");
+    // Every sample in one bin, and a constant variable: one well-defined bin.
+    auto c = estimators::histogram(iid(std::vector<double>(100, 3.0)), {});
+    ASSERT_EQ(c.rows(), 1u);
+    EXPECT_DOUBLE_EQ(c.column("density")[0], 1.0);
+}
+
+TEST(Histogram, SparseFourDimensions) {
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> n(0, 1);
+    Series s;
+    s.name = "4-D";
+    s.components = {"a", "b", "c", "d"};
+    s.dim = 4;
+    s.frames = 20000;
+    for (std::size_t k = 0; k < 4 * s.frames; ++k) s.x.push_back(n(rng));
+    estimators::HistogramOptions o;
+    o.bins = {64}; // 64^4 = 16.8M cells: sparse
+    auto h = estimators::histogram(s, o);
+    EXPECT_EQ(h.info[0].second, "sparse (occupied bins only)");
+    double total = 0;
+    for (double c : h.column("count")) total += c;
+    EXPECT_EQ(total, 20000.0);
+    double integral = 0;
+    for (double d : h.column("density")) integral += d * h.scalar("bin_volume");
+    EXPECT_NEAR(integral, 1.0, 1e-9);
+}
+
+TEST(Canonical, GaussianIsExactUpToAConstant) {
+    auto s = gaussian_chains(50000, 4, 0.5, 0.5, 1.5, 2);
+    estimators::CanonicalOptions o;
+    o.at = {-2.0, -1.0, 0.0, 0.5, 1.0, 2.0, 3.0};
+    auto c = estimators::canonical(s, o);
+    const auto& ln = c.column("ln_omega");
+    const auto& err = c.column("ln_omega_error");
+    // Without the prefactor: -(x - mu)^2 / (2 sigma^2) + const. Fix the constant at x = mu.
+    for (std::size_t k = 0; k < o.at.size(); ++k) {
+        double expect = -0.5 * std::pow((o.at[k] - 0.5) / 1.5, 2);
+        EXPECT_NEAR(ln[k] - ln[3], expect, 4 * err[k] + 4 * err[3] + 1e-3) << "x = " << o.at[k];
+    }
+    // With the prefactor the density is normalised: the Gaussian pdf itself.
+    const auto& lp = c.column("ln_omega_prefactor");
+    const auto& lpe = c.column("ln_omega_prefactor_error");
+    for (std::size_t k = 0; k < o.at.size(); ++k)
+        EXPECT_NEAR(lp[k], gauss_ln_pdf(o.at[k], 0.5, 1.5), 4 * lpe[k] + 2e-3) << "x = " << o.at[k];
+}
+
+TEST(Canonical, GammaIsExactOnlyWithThePrefactor) {
+    // X ~ Gamma(k = 3, theta = 1): with the prefactor ln Omega is off by Stirling's remainder,
+    // +1/(12k) - 1/(360 k^3) + ..., the same at every x; without it the error grows like ln x.
+    const double k = 3;
+    std::mt19937_64 rng(3);
+    std::gamma_distribution<double> g(k, 1.0);
+    std::vector<double> x(400000);
+    for (auto& v : x) v = g(rng);
+    estimators::CanonicalOptions o;
+    o.at = {1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0};
+    auto c = estimators::canonical(iid(x), o);
+    auto exact = [&](double v) { return (k - 1) * std::log(v) - v - std::lgamma(k); };
+    const double remainder = 1 / (12 * k) - 1 / (360 * k * k * k);
+    const auto& lp = c.column("ln_omega_prefactor");
+    const auto& lpe = c.column("ln_omega_prefactor_error");
+    const auto& ln = c.column("ln_omega");
+    for (std::size_t i = 0; i < o.at.size(); ++i) {
+        EXPECT_NEAR(lp[i] - exact(o.at[i]), remainder, 4 * lpe[i] + 2e-3) << "x = " << o.at[i];
+    }
+    // Without the prefactor the shape is wrong: the difference is const + ln x (the missing
+    // -1/2 ln(2 pi x^2 / k)), so it changes by ln 6 between x = 1 and x = 6.
+    double d_lo = ln[0] - exact(1.0), d_hi = ln.back() - exact(6.0);
+    EXPECT_NEAR(d_hi - d_lo, std::log(6.0), 0.05);
+}
+
+TEST(Canonical, BimodalIsFlaggedAgainstTheHistogram) {
+    std::mt19937_64 rng(4);
+    std::normal_distribution<double> n(0, 0.4);
+    std::bernoulli_distribution coin(0.5);
+    std::vector<double> x(200000);
+    for (auto& v : x) v = (coin(rng) ? -2 : 2) + n(rng);
+    auto s = iid(x);
+    estimators::HistogramOptions ho;
+    ho.axes = {{-3, 3, 30}};
+    auto h = estimators::histogram(s, ho);
+    auto c = estimators::canonical(s, {}, &h);
+    const auto& flags = c.label("flag");
+    // The dip at 0 is lost by the canonical route (its concave hull) and flagged.
+    EXPECT_EQ(flags[15], "differs-from-histogram");
+    EXPECT_FALSE(c.warnings.empty());
+}
+
+TEST(Canonical, LargeLambdaDoesNotOverflowAndCollapseIsReported) {
+    // Values near 1000: exp(-lambda x) overflows a double for lambda < -0.71 without the shift.
+    auto s = gaussian_chains(20000, 1, 0.0, 1000.0, 0.5, 6);
+    auto c = estimators::canonical(s, {});
+    for (double v : c.column("lambda")) EXPECT_TRUE(std::isfinite(v) || std::isnan(v));
+    std::size_t ok = 0, collapsed = 0;
+    for (const auto& f : c.label("flag")) ok += f == "ok", collapsed += f == "effective-sample-size-collapsed";
+    EXPECT_GT(ok, 30u);
+    EXPECT_GT(collapsed, 0u) << "the tails have too few samples and must be cut";
+    EXPECT_THROW(estimators::canonical(iid(std::vector<double>(50, 2.0)), {}), NumericalError);
+}
+
+TEST(Drift, ZeroForAnEvenVariableAndNotForAShiftedOne) {
+    // Position-like x and its velocity-like rate from an OU in phase space is overkill: use a
+    // variable whose rate is independent noise (zero drift), then add a known drift.
+    auto s = gaussian_chains(20000, 4, 0.8, 0.0, 1.0, 7);
+    std::mt19937_64 rng(8);
+    std::normal_distribution<double> n(0, 1);
+    s.xdot.resize(s.x.size());
+    for (auto& v : s.xdot) v = n(rng);
+    s.xdot_route = "test";
+    estimators::ConditionalOptions o;
+    o.axes = {{-3, 3, 12}};
+    auto d = estimators::drift(s, o);
+    EXPECT_NE(d.info[1].second.find("passed"), std::string::npos) << d.info[1].second;
+    for (std::size_t k = 0; k < s.xdot.size(); ++k) s.xdot[k] += -0.5 * s.x[k];
+    auto biased = estimators::drift(s, o);
+    EXPECT_NE(biased.info[1].second.find("FAILED"), std::string::npos);
+    EXPECT_GT(within(biased, "x", "drift_x", "drift_x_error", 3, [](double x) { return -0.5 * x; }), 0.9);
+}
+
+TEST(KramersMoyal, OrnsteinUhlenbeckFiniteLagMomentsAndCorrection) {
+    // Exactly sampled OU with gamma = 1 - a per frame... dx = -g x dt + sqrt(2D) dW, D = g sigma^2:
+    // M1(tau) = x (e^{-g tau} - 1) exactly, so the naive D1 at lag tau is x (e^{-g tau} - 1)/tau.
+    const double g = 0.05, sigma = 1.0, D = g * sigma * sigma;
+    auto s = gaussian_chains(40000, 16, std::exp(-g), 0.0, sigma, 9);
+    estimators::KramersMoyalOptions o;
+    o.lags = {1, 4, 8, 12, 16};
+    o.axes = {{-2.5, 2.5, 10}};
+    auto km = estimators::kramers_moyal(s, o);
+    for (std::size_t l : {4ul, 16ul}) {
+        double tau = static_cast<double>(l);
+        EXPECT_GT(within(km, "x", "D1_x_lag" + std::to_string(l), "D1_x_lag" + std::to_string(l) + "_error", 3,
+                         [&](double x) { return x * (std::exp(-g * tau) - 1) / tau; }),
+                  0.8)
+            << "lag " << l;
+    }
+    // The corrected drift is -g x; at lag 16 the naive one is 33 % smaller in magnitude. The
+    // linear extrapolation leaves O((g tau)^2) of bias, so it uses the short lags.
+    o.lags = {1, 2, 3, 4, 16};
+    km = estimators::kramers_moyal(s, o);
+    o.lags = {1, 2, 3, 4};
+    auto short_lags = estimators::kramers_moyal(s, o);
+    auto err_of = [&](const std::string& col) {
+        const auto& x = km.column("x");
+        const auto& v = km.column(col);
+        double e = 0;
+        for (std::size_t k = 0; k < x.size(); ++k) e += std::pow(v[k] + g * x[k], 2);
+        return std::sqrt(e / static_cast<double>(x.size()));
+    };
+    const auto& corrected = short_lags.column("D1_x");
+    double e_corr = 0;
+    for (std::size_t k = 0; k < corrected.size(); ++k) e_corr += std::pow(corrected[k] + g * km.column("x")[k], 2);
+    e_corr = std::sqrt(e_corr / static_cast<double>(corrected.size()));
+    EXPECT_LT(e_corr, 0.5 * err_of("D1_x_lag16"));
+    EXPECT_GT(within(short_lags, "x", "D1_x", "D1_x_error", 3, [&](double x) { return -g * x; }), 0.8);
+    EXPECT_GT(within(short_lags, "x", "D2_xx", "D2_xx_error", 3, [&](double) { return D; }), 0.8);
+}
+
+TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
+    // dx = (-D(x) U'(x) + D'(x)) dt + sqrt(2 D(x)) dW with U = x^2 / 2, D = 0.2 (1 + x^2 / 2):
+    // stationary p ~ exp(-U), KM drift -D U' + D', KM diffusion D(x). Euler-Maruyama with small
+    // steps, sampled every 10 steps.
+    auto Dx = [](double x) { return 0.2 * (1 + 0.5 * x * x); };
+    auto dD = [](double x) { return 0.2 * x; };
+    auto drift = [&](double x) { return -Dx(x) * x + dD(x); };
+    const std::size_t R = 64, T = 6000, sub = 10;
+    const double h = 0.005;
+    std::mt19937_64 rng(10);
+    std::normal_distribution<double> n(0, 1);
+    Series s;
+    s.name = "ito";
+    s.components = {"x"};
+    s.frames = T;
+    s.replicas = R;
+    s.dt = h * sub;
+    s.x.resize(T * R);
+    for (std::size_t r = 0; r < R; ++r) {
+        double x = n(rng);
+        for (std::size_t t = 0; t < T; ++t) {
+            for (std::size_t k = 0; k < sub; ++k) x += drift(x) * h + std::sqrt(2 * Dx(x) * h) * n(rng);
+            s.x[t * R + r] = x;
+        }
+    }
+    estimators::KramersMoyalOptions o;
+    o.lags = {1, 2, 3, 4};
+    o.axes = {{-2, 2, 8}};
+    auto km = estimators::kramers_moyal(s, o);
+    EXPECT_GT(within(km, "x", "D2_xx", "D2_xx_error", 3, Dx), 0.75);
+    EXPECT_GT(within(km, "x", "D1_x", "D1_x_error", 3, drift), 0.75);
+    estimators::HistogramOptions ho;
+    ho.axes = {{-2.5, 2.5, 10}};
+    auto hist = estimators::histogram(s, ho);
+    auto exact = [](double c) {
+        auto cdf = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+        return (cdf(c + 0.25) - cdf(c - 0.25)) / 0.5;
+    };
+    // Euler-Maruyama's O(h) bias on p is far below these errors at h = 0.005.
+    EXPECT_GT(within(hist, "x", "density", "density_error", 3, exact), 0.8);
+}
+
+TEST(Canonical, VectorisedSumsEqualPlainExp) {
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-30, 30);
+    std::vector<double> x(10007); // not a multiple of the vector width
+    for (auto& v : x) v = u(rng);
+    std::vector<double> lambdas{-20, -1.5, -0.01, 0, 0.3, 2, 25};
+    std::vector<double> shift;
+    for (double l : lambdas) shift.push_back(std::max(-l * -30, -l * 30));
+    std::vector<double> s0(7), s1(7), s2(7), w2(7);
+    estimators::canonical_sums(x.data(), x.size(), lambdas, shift, s0.data(), s1.data(), s2.data(), w2.data());
+    for (std::size_t g = 0; g < lambdas.size(); ++g) {
+        long double r0 = 0, r1 = 0, r2 = 0, r3 = 0;
+        for (double v : x) {
+            long double w = std::exp(static_cast<long double>(-lambdas[g] * v - shift[g]));
+            r0 += w, r1 += w * v, r2 += w * v * v, r3 += w * w;
+        }
+        EXPECT_NEAR(s0[g] / static_cast<double>(r0), 1.0, 1e-13) << "lambda " << lambdas[g];
+        EXPECT_NEAR(s1[g] / static_cast<double>(r1), 1.0, 1e-12) << "lambda " << lambdas[g];
+        EXPECT_NEAR(s2[g] / static_cast<double>(r2), 1.0, 1e-13) << "lambda " << lambdas[g];
+        EXPECT_NEAR(w2[g] / static_cast<double>(r3), 1.0, 1e-13) << "lambda " << lambdas[g];
+    }
+}
