@@ -22,10 +22,11 @@ add_library(cg_lib STATIC
   estimators/conditional.cpp
   estimators/kramers_moyal.cpp
   results/result.cpp
+  results/writers.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cg_lib PUBLIC fmt::fmt cg_sanitize PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX PkgConfig::FFTW GSL::gsl Eigen3::Eigen)
+target_link_libraries(cg_lib PUBLIC fmt::fmt nlohmann_json::nlohmann_json cg_sanitize PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX PkgConfig::FFTW GSL::gsl Eigen3::Eigen)
 target_compile_definitions(cg_lib PUBLIC CG_VERSION="${PROJECT_VERSION}")
 
 # .tpr topologies are read by a helper process linked with libgromacs (libgromacs ends the process

@@ -8,10 +8,13 @@ add_executable(cg_tests
   test_tables_topology.cpp
   test_text_parse.cpp
   test_estimators.cpp
+  test_mapping.cpp
+  test_double_well.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"
-                                            CG_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+                                            CG_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+                                            CG_TEST_INPUTS="${CMAKE_CURRENT_SOURCE_DIR}/inputs")
 gtest_discover_tests(cg_tests DISCOVERY_TIMEOUT 60)
 
 # libgromacs as the oracle of the xtc/trr decoders (single and double precision builds).

@@ -123,7 +123,7 @@ TEST(Histogram, SparseFourDimensions) {
     estimators::HistogramOptions o;
     o.bins = {64}; // 64^4 = 16.8M cells: sparse
     auto h = estimators::histogram(s, o);
-    EXPECT_EQ(h.info[0].second, "sparse (occupied bins only)");
+    EXPECT_EQ(h.note("binning"), "sparse (occupied bins only)");
     double total = 0;
     for (double c : h.column("count")) total += c;
     EXPECT_EQ(total, 20000.0);
@@ -217,10 +217,10 @@ TEST(Drift, ZeroForAnEvenVariableAndNotForAShiftedOne) {
     estimators::ConditionalOptions o;
     o.axes = {{-3, 3, 12}};
     auto d = estimators::drift(s, o);
-    EXPECT_NE(d.info[1].second.find("passed"), std::string::npos) << d.info[1].second;
+    EXPECT_NE(d.note("zero_drift_check").find("passed"), std::string::npos) << d.note("zero_drift_check");
     for (std::size_t k = 0; k < s.xdot.size(); ++k) s.xdot[k] += -0.5 * s.x[k];
     auto biased = estimators::drift(s, o);
-    EXPECT_NE(biased.info[1].second.find("FAILED"), std::string::npos);
+    EXPECT_NE(biased.note("zero_drift_check").find("FAILED"), std::string::npos);
     EXPECT_GT(within(biased, "x", "drift_x", "drift_x_error", 3, [](double x) { return -0.5 * x; }), 0.9);
 }
 

@@ -4,11 +4,19 @@ namespace cg::cli {
 
 Command info_command();
 Command convert_command();
+Command omega_command();
+Command drift_command();
+Command km_command();
+Command analyze_command();
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> all = {
         info_command(),
         convert_command(),
+        omega_command(),
+        drift_command(),
+        km_command(),
+        analyze_command(),
     };
     return all;
 }

@@ -24,3 +24,40 @@ struct InputOptions {
 };
 
 } // namespace cg::cli
+
+#include "estimators/binning.hpp"
+#include "mapping/series.hpp"
+#include "mapping/variables.hpp"
+#include "results/result.hpp"
+#include "results/writers.hpp"
+
+namespace cg::cli {
+
+/// What X is: a table column, or a variable of a trajectory (position, com, distance).
+struct VariableOptions {
+    std::vector<std::string> columns;  ///< table input
+    bool finite_difference = false;
+    mapping::VariableSpec spec;
+    std::string topology;
+    std::vector<std::string> masses;   ///< "TYPE=MASS"
+
+    void add_to(CLI::App& app);
+    /// Maps `file` (a table or a trajectory) to the series of the variable.
+    mapping::Series series(const std::string& file, const InputOptions& in, const CLI::App& app, const Common& common,
+                           results::Provenance& provenance) const;
+};
+
+/// --bins and --range for estimators on bins of X.
+struct BinOptions {
+    std::vector<std::size_t> bins{50};
+    std::vector<std::string> ranges; ///< "LO:HI" per component
+    void add_to(CLI::App& app, std::size_t default_bins = 50);
+    /// Explicit axes when --range was given (else empty: the data's range).
+    std::vector<estimators::Axis> axes(std::size_t dim) const;
+};
+
+/// Writes results as the user asked: text (or JSON) on stdout, CSV and HDF5 files with -o.
+void report(const std::vector<results::Result>& results, const results::Provenance& provenance, const Common& common,
+            const std::string& output_prefix);
+
+} // namespace cg::cli

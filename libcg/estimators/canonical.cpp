@@ -255,14 +255,18 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
         shift[g] = std::max(-lambdas[g] * lo, -lambdas[g] * hi); // the largest exponent: no overflow
     }
     BlockPlan plan = plan_blocks(s);
-    const std::size_t B = std::max<std::size_t>(plan.count, 1);
+    const std::size_t B = plan.blocks();
     std::vector<Sums> blocks(B, Sums(G));
-    for (std::size_t b = 0; b < B; ++b) {
-        std::size_t f0 = b * plan.length, f1 = b + 1 == B ? s.frames : f0 + plan.length;
-        std::size_t k0 = f0 * s.replicas, k1 = f1 * s.replicas;
-        canonical_sums(x + k0, k1 - k0, lambdas, shift, blocks[b].s0.data(), blocks[b].s1.data(), blocks[b].s2.data(),
-                       blocks[b].w2.data());
-        blocks[b].n = static_cast<double>(k1 - k0);
+    {
+        // Gather each block's samples (a time block of a group of replicas) and sum them.
+        std::vector<std::vector<double>> members(B);
+        for (std::size_t t = 0; t < s.frames; ++t)
+            for (std::size_t r = 0; r < s.replicas; ++r) members[plan.block(t, r)].push_back(x[t * s.replicas + r]);
+        for (std::size_t b = 0; b < B; ++b) {
+            canonical_sums(members[b].data(), members[b].size(), lambdas, shift, blocks[b].s0.data(), blocks[b].s1.data(),
+                           blocks[b].s2.data(), blocks[b].w2.data());
+            blocks[b].n = static_cast<double>(members[b].size());
+        }
     }
     Sums all(G);
     for (const auto& b : blocks) {

@@ -16,7 +16,7 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
     if (a.size() != s.samples() * a_dim) throw InputError("the averaged quantity does not match the series");
     Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
     BlockPlan plan = plan_blocks(s);
-    const std::size_t B = std::max<std::size_t>(plan.count, 1);
+    const std::size_t B = plan.blocks();
     // Per block and bin: count and sum of each component of A.
     std::vector<std::vector<double>> cnt(B), sum(B);
     std::size_t nb = bins.dense() ? bins.size() : 0;
@@ -34,8 +34,8 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
         sum[b].resize(nb * a_dim, 0.0);
     }
     for (std::size_t t = 0; t < s.frames; ++t) {
-        std::size_t b = std::min(t / plan.length, B - 1);
         for (std::size_t r = 0; r < s.replicas; ++r) {
+            const std::size_t b = plan.block(t, r);
             std::size_t i = t * s.replicas + r;
             std::size_t k = bins.index(&s.x[i * s.dim]);
             if (k == Binning::npos) continue;

@@ -18,7 +18,13 @@ BlockPlan plan_blocks(const mapping::Series& s) {
     // Blocks of at least 10 tau_int frames, and at most 100 blocks: more add little to the
     // error estimate and cost memory (the canonical route keeps sums per block).
     p.length = std::max<std::size_t>({1, static_cast<std::size_t>(std::ceil(10 * p.tau)), (s.frames + 99) / 100});
-    p.count = s.frames / p.length;
+    p.time_blocks = s.frames / p.length;
+    p.replicas = std::max<std::size_t>(s.replicas, 1);
+    // Replicas are independent copies: groups of them add independent blocks, up to ~100 in all.
+    p.replica_groups = std::min(p.replicas, std::max<std::size_t>(1, 100 / std::max<std::size_t>(p.time_blocks, 1)));
+    if (p.time_blocks == 0 && p.replica_groups < 2) p.replica_groups = 1;
+    p.count = std::max<std::size_t>(p.time_blocks, 1) * p.replica_groups;
+    if (p.time_blocks == 0 && p.replica_groups == 1) p.count = 0;
     p.effective_samples = static_cast<double>(s.frames * s.replicas) / (2 * p.tau);
     return p;
 }
@@ -27,13 +33,17 @@ void describe_blocks(const BlockPlan& plan, results::Result& r) {
     r.scalars.emplace_back("tau_int_frames", plan.tau);
     r.scalars.emplace_back("effective_samples", plan.effective_samples);
     r.scalars.emplace_back("blocks", static_cast<double>(plan.count));
-    r.scalars.emplace_back("block_frames", static_cast<double>(plan.length));
+    r.scalars.emplace_back("block_frames", static_cast<double>(std::min(plan.length, plan.time_blocks ? plan.length : 0)));
+    r.scalars.emplace_back("replica_groups", static_cast<double>(plan.replica_groups));
+    if (plan.replica_groups > 1)
+        r.info.emplace_back("error_blocks", fmt::format("{} time blocks x {} groups of replicas (replicas taken as independent)",
+                                                        std::max<std::size_t>(plan.time_blocks, 1), plan.replica_groups));
     if (!plan.tau_converged)
         r.warnings.push_back("the integrated autocorrelation time did not converge: the series is too short for its "
                              "correlations, and the error bars are lower bounds");
-    if (plan.count < 2) r.warnings.push_back("fewer than 2 blocks of 10 tau_int: no error bars");
+    if (plan.count < 2) r.warnings.push_back("fewer than 2 independent blocks (10 tau_int each): no error bars");
     else if (plan.count < 10)
-        r.warnings.push_back(fmt::format("only {} blocks of 10 tau_int: the error bars are themselves uncertain", plan.count));
+        r.warnings.push_back(fmt::format("only {} independent blocks: the error bars are themselves uncertain", plan.count));
 }
 
 std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double lo, double hi, std::size_t bins,
@@ -63,13 +73,15 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     BlockPlan plan = plan_blocks(s);
 
     // Counts per bin, and per block for the errors.
-    const std::size_t B = std::max<std::size_t>(plan.count, 1);
+    const std::size_t B = plan.blocks();
     std::vector<std::vector<std::uint64_t>> block_counts(B);
+    std::vector<double> samples_in_block(B, 0.0);
     std::vector<std::uint64_t> total;
     std::size_t outside = 0;
     for (std::size_t t = 0; t < s.frames; ++t) {
-        std::size_t b = std::min(t / plan.length, B - 1);
         for (std::size_t r = 0; r < s.replicas; ++r) {
+            const std::size_t b = plan.block(t, r);
+            samples_in_block[b] += 1;
             std::size_t k = bins.index(&s.x[(t * s.replicas + r) * s.dim]);
             if (k == Binning::npos) {
                 ++outside;
@@ -97,13 +109,6 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     auto& error = r.add_column("density_error");
     auto& count = r.add_column("count");
     std::vector<std::string> flags;
-    // Block densities: frames of block b hold plan.length * replicas samples (the last block also
-    // gets the leftover frames).
-    std::vector<double> samples_in_block(B);
-    for (std::size_t b = 0; b < B; ++b) {
-        std::size_t first = b * plan.length, last = b + 1 == B ? s.frames : first + plan.length;
-        samples_in_block[b] = static_cast<double>((last - first) * s.replicas);
-    }
     for (std::size_t k = 0; k < nbins; ++k) {
         auto c = bins.centre(k);
         for (std::size_t d = 0; d < s.dim; ++d) r.columns[d].second.push_back(c[d]);

@@ -39,14 +39,14 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
     Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
     BlockPlan plan = plan_blocks(s);
-    const std::size_t B = std::max<std::size_t>(plan.count, 1);
+    const std::size_t B = plan.blocks();
     // acc[b][(k * L + l) * stride]: count, sum dX (D), sum dX dX (npair)
     const std::size_t stride = 1 + D + npair;
     std::size_t nb = bins.dense() ? bins.size() : 0;
     std::vector<std::vector<double>> acc(B, std::vector<double>(nb * L * stride, 0.0));
     for (std::size_t t = 0; t < s.frames; ++t) {
-        std::size_t b = std::min(t / plan.length, B - 1);
         for (std::size_t r = 0; r < s.replicas; ++r) {
+            const std::size_t b = plan.block(t, r);
             const double* x0 = &s.x[(t * s.replicas + r) * D];
             std::size_t k = bins.index(x0);
             if (k == Binning::npos) continue;

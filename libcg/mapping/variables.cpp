@@ -317,7 +317,13 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
     out.frames = table.rows();
     out.x.resize(out.frames * out.dim);
     for (std::size_t t = 0; t < out.frames; ++t)
-        for (std::size_t c = 0; c < out.dim; ++c) out.x[t * out.dim + c] = (*cols[c])[t];
+        for (std::size_t c = 0; c < out.dim; ++c) {
+            double v = (*cols[c])[t];
+            if (!std::isfinite(v))
+                throw InputError(fmt::format("{}: column '{}', row {} (data row, 1-based): the value is not finite",
+                                             table.path, out.components[c], t + 1));
+            out.x[t * out.dim + c] = v;
+        }
     if (table.time_column) out.time = table.columns[*table.time_column];
     else if (table.step_column && timestep)
         for (double s : table.columns[*table.step_column]) out.time.push_back(s * *timestep);

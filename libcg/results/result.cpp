@@ -33,4 +33,10 @@ const std::vector<std::string>& Result::label(const std::string& name) const {
     throw std::out_of_range(kind + " result has no labels " + name);
 }
 
+std::string Result::note(const std::string& key) const {
+    for (const auto& [k, v] : info)
+        if (k == key) return v;
+    return {};
+}
+
 } // namespace cg::results

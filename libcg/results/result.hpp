@@ -26,6 +26,8 @@ struct Result {
     bool has_column(const std::string& name) const;
     double scalar(const std::string& name) const;
     const std::vector<std::string>& label(const std::string& name) const;
+    /// The info entry of that key, or "" when there is none.
+    std::string note(const std::string& key) const;
     std::size_t rows() const { return columns.empty() ? 0 : columns.front().second.size(); }
 };
 

@@ -1,0 +1,214 @@
+// cg analyze SCENE.toml: one variable, every estimator the scene names, one pass over the input.
+// The scene reference is in docs/guide.md; unknown keys and wrong types are errors naming the
+// key and its line.
+#include "command.hpp"
+#include "options.hpp"
+
+#include "core/strings.hpp"
+#include "estimators/canonical.hpp"
+#include "estimators/conditional.hpp"
+#include "estimators/histogram.hpp"
+#include "estimators/kramers_moyal.hpp"
+#include "io/table.hpp"
+#include "io/topology.hpp"
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include <filesystem>
+#include <map>
+#include <set>
+
+namespace cg::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+class Scene {
+  public:
+    Scene(const std::string& path) : path_(path) {
+        try {
+            root_ = toml::parse_file(path);
+        } catch (const toml::parse_error& e) {
+            throw FormatError(Place{path, -1, static_cast<std::int64_t>(e.source().begin.line), -1}, std::string(e.description()));
+        }
+        dir_ = fs::path(path).parent_path();
+        const std::map<std::string, std::set<std::string>> known = {
+            {"input", {"file", "format", "timestep", "begin", "end", "stride"}},
+            {"variable", {"column", "finite_difference", "kind", "select", "select_b", "components", "per_molecule",
+                          "index", "topology", "masses", "unwrap"}},
+            {"histogram", {"bins", "range", "kT", "min_count"}},
+            {"canonical", {"grid", "min_effective"}},
+            {"drift", {"bins", "range"}},
+            {"kramers_moyal", {"bins", "range", "lags"}},
+            {"output", {"prefix"}},
+        };
+        std::vector<std::string> sections;
+        for (const auto& [k, v] : known) sections.push_back(k);
+        for (auto&& [key, node] : root_) {
+            std::string k(key.str());
+            auto it = known.find(k);
+            if (it == known.end()) fail(node, fmt::format("unknown section [{}] (did you mean [{}]?)", k, nearest(k, sections)));
+            if (!node.is_table()) fail(node, fmt::format("'{}' must be a section [{}]", k, k));
+            std::vector<std::string> keys(it->second.begin(), it->second.end());
+            for (auto&& [sub, subnode] : *node.as_table()) {
+                std::string s(sub.str());
+                if (!it->second.count(s))
+                    fail(subnode, fmt::format("unknown key '{}' in [{}] (did you mean '{}'?)", s, k, nearest(s, keys)));
+            }
+        }
+        if (!root_.contains("input")) throw InputError(path + ": the scene needs an [input] section with file = ...");
+    }
+
+    bool has(const char* section) const { return root_.contains(section); }
+
+    template <class T> std::optional<T> get(const char* section, const char* key) const {
+        auto node = root_[section][key];
+        if (!node) return std::nullopt;
+        if constexpr (std::is_same_v<T, double>) {
+            if (auto v = node.value<double>()) return *v;
+        } else if constexpr (std::is_same_v<T, std::size_t>) {
+            if (auto v = node.value<std::int64_t>(); v && *v >= 0) return static_cast<std::size_t>(*v);
+        } else {
+            if (auto v = node.template value<T>()) return *v;
+        }
+        fail(*node.node(), fmt::format("[{}] {} has the wrong type", section, key));
+    }
+
+    template <class T> std::vector<T> list(const char* section, const char* key) const {
+        std::vector<T> out;
+        auto node = root_[section][key];
+        if (!node) return out;
+        if (auto arr = node.as_array()) {
+            for (auto&& el : *arr) {
+                auto v = el.template value<T>();
+                if (!v) fail(el, fmt::format("[{}] {} must be a list of {}", section, key,
+                                             std::is_same_v<T, std::string> ? "strings" : "numbers"));
+                out.push_back(*v);
+            }
+            return out;
+        }
+        if (auto v = node.template value<T>()) return {*v};
+        fail(*node.node(), fmt::format("[{}] {} has the wrong type", section, key));
+    }
+
+    /// A path in the scene, relative to the scene file's folder.
+    std::string file(const std::string& p) const {
+        return fs::path(p).is_absolute() || dir_.empty() ? p : (dir_ / p).string();
+    }
+    const std::string& path() const { return path_; }
+    std::string dump() const {
+        std::ostringstream s;
+        s << toml::json_formatter{root_};
+        return s.str();
+    }
+
+  private:
+    [[noreturn]] void fail(const toml::node& node, const std::string& why) const {
+        throw InputError(fmt::format("{}, line {}: {}", path_, node.source().begin.line, why));
+    }
+    std::string path_;
+    fs::path dir_;
+    toml::table root_;
+};
+
+std::vector<estimators::Axis> axes_of(const Scene& s, const char* section, std::size_t dim, std::vector<std::size_t> bins) {
+    auto ranges = s.list<double>(section, "range");
+    if (ranges.empty()) return {};
+    if (ranges.size() != 2 * dim)
+        throw InputError(fmt::format("{}: [{}] range needs {} numbers (lo, hi per component)", s.path(), section, 2 * dim));
+    std::vector<estimators::Axis> out;
+    for (std::size_t d = 0; d < dim; ++d)
+        out.push_back({ranges[2 * d], ranges[2 * d + 1], bins.size() == dim ? bins[d] : bins.front()});
+    return out;
+}
+
+} // namespace
+
+Command analyze_command() {
+    struct Options {
+        std::string scene, output;
+    };
+    return {"analyze", "Run a scene file: one variable, every estimator it names, one pass over the input",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                app.add_option("scene", o->scene, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+                app.add_option("-o,--output", o->output, "Output prefix (overrides [output] prefix)");
+                return [o, &common]() -> int {
+                    Scene s(o->scene);
+                    results::Provenance prov;
+                    prov.command = "analyze " + o->scene;
+                    prov.options = nlohmann::json::parse(s.dump());
+                    prov.add_input(o->scene);
+                    std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
+                    if (file == s.file("")) throw InputError(o->scene + ": [input] needs file = \"...\"");
+                    // The variable.
+                    InputOptions in;
+                    in.format = s.get<std::string>("input", "format").value_or("");
+                    in.timestep = s.get<double>("input", "timestep").value_or(0);
+                    CLI::App dummy; // frame selection from the scene rather than the command line
+                    in.add_to(dummy);
+                    std::vector<std::string> args;
+                    for (const char* k : {"begin", "end", "stride"})
+                        if (auto v = s.get<std::size_t>("input", k)) {
+                            args.push_back(std::to_string(*v));
+                            args.push_back(std::string("--") + k);
+                        }
+                    dummy.parse(args);
+                    VariableOptions var;
+                    var.columns = s.list<std::string>("variable", "column");
+                    var.finite_difference = s.get<bool>("variable", "finite_difference").value_or(false);
+                    var.spec.kind = s.get<std::string>("variable", "kind").value_or("position");
+                    var.spec.select = s.get<std::string>("variable", "select").value_or("all");
+                    var.spec.select_b = s.get<std::string>("variable", "select_b").value_or("");
+                    var.spec.components = s.get<std::string>("variable", "components").value_or("x");
+                    var.spec.per_molecule = s.get<bool>("variable", "per_molecule").value_or(false);
+                    if (auto v = s.get<std::string>("variable", "index")) var.spec.index_file = s.file(*v);
+                    if (auto v = s.get<std::string>("variable", "topology")) var.topology = s.file(*v);
+                    var.masses = s.list<std::string>("variable", "masses");
+                    var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
+                    // Every option is read (and type-checked) before the input is.
+                    estimators::HistogramOptions ho;
+                    if (auto b = s.list<std::size_t>("histogram", "bins"); !b.empty()) ho.bins = b;
+                    if (auto kT = s.get<double>("histogram", "kT")) ho.kT = *kT;
+                    if (auto m = s.get<std::size_t>("histogram", "min_count")) ho.min_count = *m;
+                    estimators::CanonicalOptions co;
+                    if (auto g = s.get<std::size_t>("canonical", "grid")) co.grid = *g;
+                    if (auto m = s.get<double>("canonical", "min_effective")) co.min_effective = *m;
+                    estimators::ConditionalOptions dro;
+                    if (auto b = s.list<std::size_t>("drift", "bins"); !b.empty()) dro.bins = b;
+                    estimators::KramersMoyalOptions ko;
+                    if (auto b = s.list<std::size_t>("kramers_moyal", "bins"); !b.empty()) ko.bins = b;
+                    if (auto l = s.list<std::size_t>("kramers_moyal", "lags"); !l.empty()) ko.lags = l;
+                    std::string prefix = o->output.empty() ? s.get<std::string>("output", "prefix").value_or("") : o->output;
+                    s.list<double>("histogram", "range");
+                    s.list<double>("drift", "range");
+                    s.list<double>("kramers_moyal", "range");
+
+                    auto series = var.series(file, in, dummy, common, prov);
+                    std::vector<results::Result> out;
+                    if (s.has("histogram") || s.has("canonical")) {
+                        ho.axes = axes_of(s, "histogram", series.dim, ho.bins);
+                        out.push_back(estimators::histogram(series, ho));
+                    }
+                    if (s.has("canonical")) {
+                        auto hist = out.front();
+                        out.push_back(estimators::canonical(series, co, &hist));
+                    }
+                    if (s.has("drift")) {
+                        dro.axes = axes_of(s, "drift", series.dim, dro.bins);
+                        out.push_back(estimators::drift(series, dro));
+                    }
+                    if (s.has("kramers_moyal")) {
+                        ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
+                        out.push_back(estimators::kramers_moyal(series, ko));
+                    }
+                    if (out.empty()) throw InputError(o->scene + ": the scene names no estimator ([histogram], [canonical], [drift], [kramers_moyal])");
+                    report(out, prov, common, prefix);
+                    return 0;
+                };
+            }};
+}
+
+} // namespace cg::cli

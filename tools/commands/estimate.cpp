@@ -1,0 +1,105 @@
+// cg omega / cg drift / cg km: the equilibrium estimators on one variable, from the command line.
+#include "command.hpp"
+#include "options.hpp"
+
+#include "estimators/canonical.hpp"
+#include "estimators/conditional.hpp"
+#include "estimators/histogram.hpp"
+#include "estimators/kramers_moyal.hpp"
+
+namespace cg::cli {
+
+namespace {
+
+struct EstimateOptions {
+    std::string file, output;
+    InputOptions in;
+    VariableOptions var;
+    BinOptions bins;
+};
+
+void add_common(CLI::App& app, EstimateOptions& o, std::size_t default_bins) {
+    app.add_option("file", o.file, "Trajectory or table")->required()->check(CLI::ExistingFile);
+    app.add_option("-o,--output", o.output, "Write PREFIX.<kind>.csv files and PREFIX.h5");
+    o.in.add_to(app);
+    o.var.add_to(app);
+    o.bins.add_to(app, default_bins);
+}
+
+} // namespace
+
+Command omega_command() {
+    struct Options : EstimateOptions {
+        double kT = 0;
+        bool canonical = false;
+        std::size_t grid = 201;
+    };
+    return {"omega", "Equilibrium distribution Omega(x) by histogram (and the canonical route), with errors",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                add_common(app, *o, 50);
+                app.add_option("--kT", o->kT, "Thermal energy: also report F(x) = -kT ln Omega(x)")->check(CLI::PositiveNumber);
+                app.add_flag("--canonical", o->canonical, "Also the canonical route Z(lambda) (1-D variables)");
+                app.add_option("--lambda-grid", o->grid, "Points of the lambda grid of the canonical route");
+                return [o, &common, &app]() -> int {
+                    results::Provenance prov;
+                    prov.command = "omega";
+                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    estimators::HistogramOptions ho;
+                    ho.bins = o->bins.bins;
+                    ho.axes = o->bins.axes(s.dim);
+                    if (o->kT > 0) ho.kT = o->kT;
+                    std::vector<results::Result> out{estimators::histogram(s, ho)};
+                    if (o->canonical) {
+                        estimators::CanonicalOptions co;
+                        co.grid = o->grid;
+                        out.push_back(estimators::canonical(s, co, &out.front()));
+                    }
+                    report(out, prov, common, o->output);
+                    return 0;
+                };
+            }};
+}
+
+Command drift_command() {
+    return {"drift", "Drift v(x) = <Ẋ>^x (exact Ẋ from velocities), with the zero-drift check for even variables",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<EstimateOptions>();
+                add_common(app, *o, 20);
+                return [o, &common, &app]() -> int {
+                    results::Provenance prov;
+                    prov.command = "drift";
+                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    estimators::ConditionalOptions co;
+                    co.bins = o->bins.bins;
+                    co.axes = o->bins.axes(s.dim);
+                    report({estimators::drift(s, co)}, prov, common, o->output);
+                    return 0;
+                };
+            }};
+}
+
+Command km_command() {
+    struct Options : EstimateOptions {
+        std::vector<std::size_t> lags{1, 2, 3, 4};
+    };
+    return {"km", "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                add_common(app, *o, 20);
+                app.add_option("--lags", o->lags, "Lags in frames (at least two for the correction)")->delimiter(',');
+                return [o, &common, &app]() -> int {
+                    results::Provenance prov;
+                    prov.command = "km";
+                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    estimators::KramersMoyalOptions ko;
+                    ko.lags = o->lags;
+                    ko.bins = o->bins.bins;
+                    ko.axes = o->bins.axes(s.dim);
+                    report({estimators::kramers_moyal(s, ko)}, prov, common, o->output);
+                    return 0;
+                };
+            }};
+}
+
+} // namespace cg::cli
