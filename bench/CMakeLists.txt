@@ -1,1 +1,4 @@
-
+add_executable(cg_bench_kernels kernels.cpp)
+target_link_libraries(cg_bench_kernels PRIVATE cg_lib cg_warnings)
+add_executable(cg_bench_speed_error speed_error.cpp)
+target_link_libraries(cg_bench_speed_error PRIVATE cg_lib cg_warnings)
