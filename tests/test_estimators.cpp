@@ -326,3 +326,60 @@ TEST(Canonical, VectorisedSumsEqualPlainExp) {
         EXPECT_NEAR(w2[g] / static_cast<double>(r3), 1.0, 1e-13) << "lambda " << lambdas[g];
     }
 }
+
+TEST(Canonical, TwoDimensionalGaussianByNewton) {
+    // X ~ N(mu, Sigma) in 2-D with correlation 0.6: with the prefactor ln Omega is the pdf itself.
+    std::mt19937_64 rng(12);
+    std::normal_distribution<double> n(0, 1);
+    const double s1 = 1.0, s2 = 2.0, rho = 0.6, m1 = 0.5, m2 = -1.0;
+    Series s;
+    s.name = "2-D gaussian";
+    s.components = {"a", "b"};
+    s.dim = 2;
+    s.frames = 200000;
+    for (std::size_t k = 0; k < s.frames; ++k) {
+        double z1 = n(rng), z2 = n(rng);
+        s.x.push_back(m1 + s1 * z1);
+        s.x.push_back(m2 + s2 * (rho * z1 + std::sqrt(1 - rho * rho) * z2));
+    }
+    estimators::CanonicalOptions o;
+    o.points = {{0.5, -1.0}, {1.5, 0.0}, {-0.5, -3.0}, {0.0, 1.0}, {2.0, 2.0}};
+    auto c = estimators::canonical(s, o);
+    const double det = s1 * s1 * s2 * s2 * (1 - rho * rho);
+    auto exact = [&](double a, double b) {
+        double u = (a - m1) / s1, v = (b - m2) / s2;
+        double q = (u * u - 2 * rho * u * v + v * v) / (1 - rho * rho);
+        return -0.5 * q - 0.5 * std::log(std::pow(2 * std::numbers::pi, 2) * det);
+    };
+    const auto& lp = c.column("ln_omega_prefactor");
+    const auto& lpe = c.column("ln_omega_prefactor_error");
+    for (std::size_t k = 0; k < o.points.size(); ++k) {
+        ASSERT_EQ(c.label("flag")[k], "ok") << k;
+        EXPECT_NEAR(lp[k], exact(o.points[k][0], o.points[k][1]), 4 * lpe[k] + 2e-3) << "point " << k;
+    }
+    // lambda(x) for a Gaussian is Sigma^-1 (mu - x): at the mean it is zero.
+    EXPECT_NEAR(c.column("lambda_a")[0], 0.0, 0.02);
+    EXPECT_NEAR(c.column("lambda_b")[0], 0.0, 0.02);
+}
+
+TEST(ConstrainedAverage, BinnedAndCanonical) {
+    // A = 2 X + noise: <A>^x = 2x, and canonically <A>^lambda = 2 x*(lambda) = 2x exactly.
+    auto s = gaussian_chains(100000, 2, 0.3, 0.0, 1.0, 13);
+    std::mt19937_64 rng(14);
+    std::normal_distribution<double> n(0, 0.5);
+    s.a_names = {"A"};
+    for (double v : s.x) s.a.push_back(2 * v + n(rng));
+    estimators::CanonicalOptions o;
+    o.at = {-2.0, -1.0, 0.0, 0.7, 1.5};
+    auto c = estimators::canonical(s, o);
+    EXPECT_GT(within(c, "x", "A", "A_error", 4, [](double x) { return 2 * x; }), 0.99);
+    estimators::ConditionalOptions co;
+    co.axes = {{-2, 2, 8}};
+    auto b = estimators::conditional_average(s, s.a, 1, s.a_names, co);
+    // Bin means of 2X + noise are 2 <X>_bin (not 2 x_centre: the density tilts each bin).
+    auto xm = estimators::conditional_average(s, s.x, 1, {"mean_x"}, co);
+    const auto& A = b.column("A");
+    const auto& Ae = b.column("A_error");
+    const auto& mx = xm.column("mean_x");
+    for (std::size_t k = 0; k < A.size(); ++k) EXPECT_NEAR(A[k], 2 * mx[k], 4 * Ae[k]) << "bin " << k;
+}

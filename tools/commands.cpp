@@ -7,6 +7,7 @@ Command convert_command();
 Command omega_command();
 Command drift_command();
 Command km_command();
+Command average_command();
 Command analyze_command();
 
 const std::vector<Command>& commands() {
@@ -16,6 +17,7 @@ const std::vector<Command>& commands() {
         omega_command(),
         drift_command(),
         km_command(),
+        average_command(),
         analyze_command(),
     };
     return all;

@@ -67,9 +67,10 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
         return mapping::map_columns(table, columns, finite_difference,
-                                    in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt);
+                                    in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt, averaged);
     }
     auto spec2 = spec;
+    spec2.averaged = averaged;
     for (const auto& m : masses) {
         auto eq = m.find('=');
         std::int32_t type = 0;

@@ -40,6 +40,7 @@ struct VariableOptions {
     mapping::VariableSpec spec;
     std::string topology;
     std::vector<std::string> masses;   ///< "TYPE=MASS"
+    std::vector<std::string> averaged; ///< quantities A carried along for <A>^x
 
     void add_to(CLI::App& app);
     /// Maps `file` (a table or a trajectory) to the series of the variable.

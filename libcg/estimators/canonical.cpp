@@ -4,6 +4,7 @@
 #include "estimators/histogram.hpp"
 
 #include <fmt/format.h>
+#include <Eigen/Dense>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_roots.h>
 
@@ -118,10 +119,13 @@ constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 // Sums of one set of samples (all, or all but one block) on the lambda grid.
 struct Sums {
     std::vector<double> s0, s1, s2, w2;
+    std::vector<double> sa; // sum a_j w, G x a_dim
     double n = 0;
-    explicit Sums(std::size_t g = 0) : s0(g, 0.0), s1(g, 0.0), s2(g, 0.0), w2(g, 0.0) {}
+    explicit Sums(std::size_t g = 0, std::size_t a_dim = 0)
+        : s0(g, 0.0), s1(g, 0.0), s2(g, 0.0), w2(g, 0.0), sa(g * a_dim, 0.0) {}
     Sums& operator-=(const Sums& o) {
         for (std::size_t k = 0; k < s0.size(); ++k) s0[k] -= o.s0[k], s1[k] -= o.s1[k], s2[k] -= o.s2[k], w2[k] -= o.w2[k];
+        for (std::size_t k = 0; k < sa.size(); ++k) sa[k] -= o.sa[k];
         n -= o.n;
         return *this;
     }
@@ -130,6 +134,8 @@ struct Sums {
 struct Point {
     double ln_omega = nan, ln_omega_prefactor = nan, lambda = nan, effective = nan;
     enum Flag { ok, outside, collapsed } flag = outside;
+    std::size_t g = 0; // lambda lies between grid points g and g + 1, a fraction t of the way
+    double t = 0;
 };
 
 // ln Z, x* and Var on the grid from sums, then the value at x.
@@ -137,6 +143,10 @@ class Curve {
   public:
     Curve(const std::vector<double>& lambdas, const std::vector<double>& shift, const Sums& s) : lam_(lambdas) {
         const std::size_t G = lambdas.size();
+        a_dim_ = G ? s.sa.size() / G : 0;
+        a_.resize(s.sa.size());
+        for (std::size_t g = 0; g < G; ++g)
+            for (std::size_t j = 0; j < a_dim_; ++j) a_[g * a_dim_ + j] = s.sa[g * a_dim_ + j] / s.s0[g];
         lnz_.resize(G);
         xs_.resize(G);
         var_.resize(G);
@@ -195,6 +205,8 @@ class Curve {
             gsl_root_fsolver_free(solver);
         }
         p.lambda = lam_[g] + t * h;
+        p.g = g;
+        p.t = t;
         const double lnz = hermite(t, lnz_[g], lnz_[g + 1], -xs_[g], -xs_[g + 1]);
         const double var = (1 - t) * var_[g] + t * var_[g + 1];
         p.effective = std::exp((1 - t) * std::log(ess_[g]) + t * std::log(ess_[g + 1]));
@@ -205,14 +217,213 @@ class Curve {
         return p;
     }
 
+    /// The canonical average <A_j>^lambda at a point (linear in lambda between grid points).
+    double average(const Point& p, std::size_t j) const {
+        return (1 - p.t) * a_[p.g * a_dim_ + j] + p.t * a_[(p.g + 1) * a_dim_ + j];
+    }
+
   private:
-    std::vector<double> lam_, lnz_, xs_, var_, ess_;
+    std::vector<double> lam_, lnz_, xs_, var_, ess_, a_;
+    std::size_t a_dim_ = 0;
 };
 
 } // namespace
 
+namespace {
+
+// n-D: weighted moments of the samples at one lambda, exp(-lambda . x - shift) with shift the
+// largest exponent (computed here), for all samples and per error block.
+struct Moments {
+    double s0 = 0, w2 = 0, shift = 0;
+    Eigen::VectorXd s1;
+    Eigen::MatrixXd s2;
+};
+
+Moments moments_at(const std::vector<double>& x, std::size_t n, std::size_t d, const Eigen::VectorXd& lambda,
+                   const std::vector<std::size_t>* block_of = nullptr, std::vector<Moments>* blocks = nullptr) {
+    std::vector<double> a(n);
+    double shift = -std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < n; ++k) {
+        double v = 0;
+        for (std::size_t c = 0; c < d; ++c) v -= lambda[static_cast<Eigen::Index>(c)] * x[k * d + c];
+        a[k] = v;
+        shift = std::max(shift, v);
+    }
+    Moments m;
+    m.shift = shift;
+    m.s1 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(d));
+    m.s2 = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
+    if (blocks)
+        for (auto& b : *blocks) {
+            b = Moments{};
+            b.shift = shift;
+            b.s1 = m.s1;
+            b.s2 = m.s2;
+        }
+    for (std::size_t k = 0; k < n; ++k) {
+        double w = std::exp(std::max(a[k] - shift, -700.0));
+        Eigen::Map<const Eigen::VectorXd> xk(&x[k * d], static_cast<Eigen::Index>(d));
+        auto add = [&](Moments& t) {
+            t.s0 += w;
+            t.w2 += w * w;
+            t.s1 += w * xk;
+            t.s2.noalias() += w * xk * xk.transpose();
+        };
+        add(m);
+        if (blocks) add((*blocks)[(*block_of)[k]]);
+    }
+    return m;
+}
+
+struct NdPoint {
+    Eigen::VectorXd lambda;
+    double ln_omega = std::numeric_limits<double>::quiet_NaN(), ln_omega_prefactor = ln_omega, effective = ln_omega;
+    double ln_omega_error = ln_omega, ln_omega_prefactor_error = ln_omega;
+    std::string flag = "outside-reachable-range";
+};
+
+// ln Z + lambda . x and the prefactor version from moments (n samples).
+std::pair<double, double> values(const Moments& m, double n, const Eigen::VectorXd& lambda, const Eigen::VectorXd& x) {
+    double lnz = m.shift + std::log(m.s0 / n);
+    Eigen::VectorXd mean = m.s1 / m.s0;
+    Eigen::MatrixXd cov = m.s2 / m.s0 - mean * mean.transpose();
+    double ln = lnz + lambda.dot(x);
+    double det = (2 * std::numbers::pi * cov).determinant();
+    return {ln, det > 0 ? ln - 0.5 * std::log(det) : std::numeric_limits<double>::quiet_NaN()};
+}
+
+// lambda(x) = argmin [ln Z(lambda) + lambda . x] by Newton with the Hessian Cov_lambda and
+// backtracking; the jackknife uses lambda fixed at the optimum (first-order exact: the gradient
+// in lambda vanishes there).
+NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d, const Eigen::VectorXd& target,
+                 Eigen::VectorXd start, double min_effective, const std::vector<std::size_t>& block_of, std::size_t B) {
+    NdPoint p;
+    Eigen::VectorXd lambda = std::move(start);
+    const double dn = static_cast<double>(n);
+    auto objective = [&](const Moments& m, const Eigen::VectorXd& l) { return m.shift + std::log(m.s0 / dn) + l.dot(target); };
+    Moments m = moments_at(xs, n, d, lambda);
+    double f = objective(m, lambda);
+    bool converged = false;
+    for (int it = 0; it < 50; ++it) {
+        Eigen::VectorXd mean = m.s1 / m.s0;
+        Eigen::MatrixXd cov = m.s2 / m.s0 - mean * mean.transpose();
+        Eigen::VectorXd grad = target - mean;
+        Eigen::LDLT<Eigen::MatrixXd> ldlt(cov);
+        if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) break;
+        Eigen::VectorXd step = -ldlt.solve(grad);
+        // Converged when the step changes x* by far less than the spread.
+        if (grad.dot(ldlt.solve(grad)) < 1e-20) {
+            converged = true;
+            break;
+        }
+        double t = 1;
+        bool moved = false;
+        for (int ls = 0; ls < 30; ++ls, t *= 0.5) {
+            Eigen::VectorXd trial = lambda + t * step;
+            Moments mt = moments_at(xs, n, d, trial);
+            double ft = objective(mt, trial);
+            if (std::isfinite(ft) && ft <= f + 1e-4 * t * grad.dot(step)) {
+                lambda = trial, m = mt, f = ft, moved = true;
+                break;
+            }
+        }
+        if (!moved) {
+            converged = grad.dot(ldlt.solve(grad)) < 1e-12;
+            break;
+        }
+    }
+    p.lambda = lambda;
+    p.effective = m.s0 * m.s0 / m.w2;
+    if (!converged) return p;
+    if (p.effective < min_effective) {
+        p.flag = "effective-sample-size-collapsed";
+        return p;
+    }
+    std::vector<Moments> blocks(B);
+    Moments all = moments_at(xs, n, d, lambda, &block_of, &blocks);
+    auto [ln, lnp] = values(all, dn, lambda, target);
+    p.ln_omega = ln;
+    p.ln_omega_prefactor = lnp;
+    p.flag = "ok";
+    if (B >= 2) {
+        std::vector<std::size_t> count(B, 0);
+        for (auto b : block_of) ++count[b];
+        double a = 0, a2 = 0, c = 0, c2 = 0;
+        for (std::size_t b = 0; b < B; ++b) {
+            Moments part = all;
+            part.s0 -= blocks[b].s0, part.w2 -= blocks[b].w2, part.s1 -= blocks[b].s1, part.s2 -= blocks[b].s2;
+            auto [l1, l2] = values(part, dn - static_cast<double>(count[b]), lambda, target);
+            a += l1, a2 += l1 * l1, c += l2, c2 += l2 * l2;
+        }
+        double nb = static_cast<double>(B);
+        p.ln_omega_error = std::sqrt(std::max(0.0, (nb - 1) / nb * (a2 - a * a / nb)));
+        p.ln_omega_prefactor_error = std::sqrt(std::max(0.0, (nb - 1) / nb * (c2 - c * c / nb)));
+    }
+    return p;
+}
+
+results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o, const results::Result* histogram) {
+    const std::size_t d = s.dim, n = s.samples();
+    for (double v : s.x)
+        if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
+    BlockPlan plan = plan_blocks(s);
+    std::vector<std::size_t> block_of(n);
+    for (std::size_t t = 0; t < s.frames; ++t)
+        for (std::size_t r = 0; r < s.replicas; ++r) block_of[t * s.replicas + r] = plan.block(t, r);
+    // Targets: the histogram's bins, else its own 20-per-axis grid over the data.
+    std::vector<std::vector<double>> targets;
+    if (histogram && histogram->columns.size() >= d) {
+        for (std::size_t k = 0; k < histogram->rows(); ++k) {
+            std::vector<double> t(d);
+            for (std::size_t c = 0; c < d; ++c) t[c] = histogram->columns[c].second[k];
+            targets.push_back(t);
+        }
+    } else if (!o.points.empty()) {
+        targets = o.points;
+    } else {
+        auto axes = auto_axes(s.x, d, {20});
+        Binning grid(axes);
+        for (std::size_t k = 0; k < std::min<std::size_t>(grid.size(), 4096); ++k) targets.push_back(grid.centre(k));
+    }
+    results::Result r;
+    r.kind = "canonical";
+    r.variable = s.name;
+    for (std::size_t c = 0; c < d; ++c) r.add_column(s.components[c]);
+    for (std::size_t c = 0; c < d; ++c) r.add_column("lambda_" + s.components[c]);
+    auto& ln = r.add_column("ln_omega");
+    auto& lne = r.add_column("ln_omega_error");
+    auto& lnp = r.add_column("ln_omega_prefactor");
+    auto& lnpe = r.add_column("ln_omega_prefactor_error");
+    auto& ess = r.add_column("effective_samples");
+    std::vector<std::string> flags;
+    Eigen::VectorXd start = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(d));
+    for (const auto& t : targets) {
+        Eigen::Map<const Eigen::VectorXd> tv(t.data(), static_cast<Eigen::Index>(d));
+        NdPoint p = solve_nd(s.x, n, d, tv, start, o.min_effective, block_of, plan.blocks());
+        if (p.flag == "ok") start = p.lambda; // continuation: neighbouring targets have close lambdas
+        for (std::size_t c = 0; c < d; ++c) {
+            r.columns[c].second.push_back(t[c]);
+            r.columns[d + c].second.push_back(p.lambda[static_cast<Eigen::Index>(c)]);
+        }
+        ln.push_back(p.ln_omega);
+        lne.push_back(p.ln_omega_error);
+        lnp.push_back(p.ln_omega_prefactor);
+        lnpe.push_back(p.ln_omega_prefactor_error);
+        ess.push_back(p.effective);
+        flags.push_back(p.flag);
+    }
+    r.labels.emplace_back("flag", std::move(flags));
+    describe_blocks(plan, r);
+    r.info.emplace_back("method", "Newton with the Hessian Cov_lambda on ln Z(lambda) + lambda . x; jackknife at fixed lambda");
+    r.info.emplace_back("normalisation", "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
+                                         "normalised as a density by the saddle point");
+    return r;
+}
+
+} // namespace
+
 results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, const results::Result* histogram) {
-    if (s.dim != 1) throw InputError("the canonical route is implemented for 1-D variables");
+    if (s.dim > 1) return canonical_nd(s, o, histogram);
     const std::size_t N = s.samples();
     if (N < 2) throw InputError("the canonical route needs samples");
     const double* x = s.x.data();
@@ -256,22 +467,34 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
     }
     BlockPlan plan = plan_blocks(s);
     const std::size_t B = plan.blocks();
-    std::vector<Sums> blocks(B, Sums(G));
+    const std::size_t A = s.a_names.size();
+    std::vector<Sums> blocks(B, Sums(G, A));
     {
         // Gather each block's samples (a time block of a group of replicas) and sum them.
-        std::vector<std::vector<double>> members(B);
+        std::vector<std::vector<double>> members(B), avals(B);
         for (std::size_t t = 0; t < s.frames; ++t)
-            for (std::size_t r = 0; r < s.replicas; ++r) members[plan.block(t, r)].push_back(x[t * s.replicas + r]);
+            for (std::size_t r = 0; r < s.replicas; ++r) {
+                const std::size_t k = t * s.replicas + r, b = plan.block(t, r);
+                members[b].push_back(x[k]);
+                for (std::size_t j = 0; j < A; ++j) avals[b].push_back(s.a[k * A + j]);
+            }
         for (std::size_t b = 0; b < B; ++b) {
             canonical_sums(members[b].data(), members[b].size(), lambdas, shift, blocks[b].s0.data(), blocks[b].s1.data(),
                            blocks[b].s2.data(), blocks[b].w2.data());
             blocks[b].n = static_cast<double>(members[b].size());
+            // <A>^lambda: the weighted sums of the carried quantity (plain exp: not the hot path).
+            for (std::size_t g = 0; g < G && A; ++g)
+                for (std::size_t k = 0; k < members[b].size(); ++k) {
+                    double w = std::exp(std::max(-lambdas[g] * members[b][k] - shift[g], -700.0));
+                    for (std::size_t j = 0; j < A; ++j) blocks[b].sa[g * A + j] += w * avals[b][k * A + j];
+                }
         }
     }
-    Sums all(G);
+    Sums all(G, A);
     for (const auto& b : blocks) {
         for (std::size_t g = 0; g < G; ++g)
             all.s0[g] += b.s0[g], all.s1[g] += b.s1[g], all.s2[g] += b.s2[g], all.w2[g] += b.w2[g];
+        for (std::size_t q = 0; q < all.sa.size(); ++q) all.sa[q] += b.sa[q];
         all.n += b.n;
     }
     Curve curve(lambdas, shift, all);
@@ -298,9 +521,34 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
     auto& lnp = r.add_column("ln_omega_prefactor");
     auto& lnpe = r.add_column("ln_omega_prefactor_error");
     auto& ess = r.add_column("effective_samples");
+    std::vector<std::vector<double>*> acol(A), aerr(A);
+    for (std::size_t j = 0; j < A; ++j) {
+        acol[j] = &r.add_column(s.a_names[j]);
+        aerr[j] = &r.add_column(s.a_names[j] + "_error");
+    }
     std::vector<std::string> flags;
     for (double xv : cx) {
         Point p = curve.at(xv, o.min_effective);
+        for (std::size_t j = 0; j < A; ++j) {
+            double v = nan, e = nan;
+            if (p.flag == Point::ok) {
+                v = curve.average(p, j);
+                double m = 0, m2 = 0;
+                std::size_t used = 0;
+                for (const auto& lc : leave_one_out) {
+                    Point q = lc.at(xv, 0);
+                    if (q.flag != Point::ok) continue;
+                    double u = lc.average(q, j);
+                    m += u, m2 += u * u, ++used;
+                }
+                if (used >= 2) {
+                    double nb = static_cast<double>(used);
+                    e = std::sqrt(std::max(0.0, (nb - 1) / nb * (m2 - m * m / nb)));
+                }
+            }
+            acol[j]->push_back(v);
+            aerr[j]->push_back(e);
+        }
         lam.push_back(p.lambda);
         ln.push_back(p.ln_omega);
         lnp.push_back(p.ln_omega_prefactor);

@@ -1,9 +1,11 @@
-// Omega(x) by the canonical route (SPEC §2, eqs. 51-55) for a 1-D variable:
+// Omega(x) by the canonical route (SPEC §2, eqs. 51-55). For a 1-D variable:
 //   Z(lambda) = <exp(-lambda X)> over all samples, for a grid of lambda in one pass, in logs;
 //   x*(lambda) = <X e^{-lambda X}> / <e^{-lambda X}>, decreasing (dx*/dlambda = -Cov_lambda(X));
 //   lambda(x) by a bracketing root finder (GSL Brent) on the Hermite interpolant of x*(lambda);
 //   ln Omega(x) = ln Z(lambda(x)) + lambda(x) x            (steepest descent, eq. 53)
 //   and with the saddle-point prefactor  - 1/2 ln(2 pi Var_lambda(X)).
+// For n-D variables lambda(x) = argmin [ln Z(lambda) + lambda . x] (convex) by Newton with the
+// Hessian Cov_lambda, evaluated exactly over the samples, with the prefactor -1/2 ln det(2 pi Cov).
 // Errors by block jackknife. Diagnosed, not hidden: the effective sample size (sum w)^2 / sum w^2
 // per lambda (x is cut where it collapses), x outside the reachable range, and — given the
 // histogram of the same series — the x where the two routes differ beyond errors (a bimodal
@@ -21,10 +23,11 @@ namespace cg::estimators {
 struct CanonicalOptions {
     std::size_t grid = 201;       ///< lambda values
     double min_effective = 100;   ///< effective sample size below which a point is cut
-    std::vector<double> at;       ///< x values; empty: the bin centres of `histogram`, else 50 points
+    std::vector<double> at;       ///< 1-D x values; empty: the bin centres of `histogram`, else 50 points
+    std::vector<std::vector<double>> points; ///< n-D x values when there is no histogram
 };
 
-/// The canonical route for a 1-D series; `histogram` (the histogram result of the same series)
+/// The canonical route for a series; `histogram` (the histogram result of the same series)
 /// supplies the x values when none are given and the comparison flags.
 results::Result canonical(const mapping::Series& s, const CanonicalOptions& options,
                           const results::Result* histogram = nullptr);

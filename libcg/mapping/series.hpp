@@ -25,6 +25,10 @@ struct Series {
     /// True for variables even under time reversal (positions, distances): their drift must vanish.
     bool even = true;
     std::string unwrapping;               ///< "image flags", "continuity", "none" (what was used)
+    /// A quantity mapped on the same samples, for constrained averages <A>^x: frames x replicas
+    /// x a_names.size() values, or empty.
+    std::vector<double> a;
+    std::vector<std::string> a_names;
     std::vector<std::string> notes;       ///< provenance for reports
 
     std::size_t samples() const { return frames * replicas; }

@@ -234,6 +234,14 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
                            : fmt::format("position {} of '{}'", spec.components, spec.select);
     const bool velocities = f.has_velocities();
     out.xdot_route = velocities ? "exact (velocities)" : "";
+    if (!spec.averaged.empty() && !is_position)
+        throw InputError("per-atom columns to average go with a position variable (one atom per replica)");
+    out.a_names = spec.averaged;
+    auto extra_column = [&](const Frame& fr, const std::string& name) -> const std::vector<double>& {
+        if (const auto* e = fr.extra(name)) return *e;
+        throw InputError(fmt::format("{}: frame {} has no per-atom column '{}' (columns: {})", reader.path(),
+                                     reader.position() - 1, name, fmt::join(fr.extra_names, ", ")));
+    };
     out.even = true;
 
     // Makes each group whole at the first frame (relative to its first atom) when unwrapping by
@@ -283,6 +291,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
                     out.x.push_back(r[static_cast<std::size_t>(c)]);
                     if (velocities) out.xdot.push_back(v[static_cast<std::size_t>(c)]);
                 }
+                for (const auto& name : spec.averaged) out.a.push_back(extra_column(f, name)[members[g][0]]);
             }
         }
         ++nframes;
@@ -303,7 +312,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
 }
 
 Series map_columns(const io::Table& table, const std::vector<std::string>& columns, bool finite_difference,
-                   std::optional<double> timestep) {
+                   std::optional<double> timestep, const std::vector<std::string>& averaged) {
     Series out;
     if (columns.empty()) throw InputError("no column given");
     std::vector<const std::vector<double>*> cols;
@@ -324,6 +333,12 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
                                              table.path, out.components[c], t + 1));
             out.x[t * out.dim + c] = v;
         }
+    for (const auto& name : averaged) out.a_names.push_back(table.names[table.index(name)]);
+    out.a.resize(out.frames * averaged.size());
+    for (std::size_t j = 0; j < averaged.size(); ++j) {
+        const auto& col = table.column(averaged[j]);
+        for (std::size_t t = 0; t < out.frames; ++t) out.a[t * averaged.size() + j] = col[t];
+    }
     if (table.time_column) out.time = table.columns[*table.time_column];
     else if (table.step_column && timestep)
         for (double s : table.columns[*table.step_column]) out.time.push_back(s * *timestep);

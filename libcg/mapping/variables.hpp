@@ -28,6 +28,8 @@ struct VariableSpec {
     /// "none" (positions as stored, wrapped).
     std::string unwrap = "auto";
     std::map<std::int32_t, double> type_masses; ///< masses by type when the files have none
+    /// Per-atom columns (LAMMPS c_*, v_*, ...) to carry along as A for <A>^x: position only.
+    std::vector<std::string> averaged;
 };
 
 /// Maps the selected frames of a trajectory to the series of the variable; masses and molecule
@@ -40,7 +42,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
 /// differences of the rows when `finite_difference` (labelled so), else none. The time comes from
 /// the table's time column, or its step column times `timestep` when given.
 Series map_columns(const io::Table& table, const std::vector<std::string>& columns, bool finite_difference,
-                   std::optional<double> timestep = std::nullopt);
+                   std::optional<double> timestep = std::nullopt, const std::vector<std::string>& averaged = {});
 
 /// Atom indices (frame order, 0-based) that `selection` names in `frame`. Throws InputError.
 std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& selection,

@@ -42,6 +42,7 @@ class Scene {
             {"canonical", {"grid", "min_effective"}},
             {"drift", {"bins", "range"}},
             {"kramers_moyal", {"bins", "range", "lags"}},
+            {"average", {"of", "bins", "range", "canonical"}},
             {"output", {"prefix"}},
         };
         std::vector<std::string> sections;
@@ -168,6 +169,9 @@ Command analyze_command() {
                     if (auto v = s.get<std::string>("variable", "topology")) var.topology = s.file(*v);
                     var.masses = s.list<std::string>("variable", "masses");
                     var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
+                    var.averaged = s.list<std::string>("average", "of");
+                    if (s.has("average") && var.averaged.empty())
+                        throw InputError(o->scene + ": [average] needs of = [\"column\", ...]");
                     // Every option is read (and type-checked) before the input is.
                     estimators::HistogramOptions ho;
                     if (auto b = s.list<std::size_t>("histogram", "bins"); !b.empty()) ho.bins = b;
@@ -185,6 +189,10 @@ Command analyze_command() {
                     s.list<double>("histogram", "range");
                     s.list<double>("drift", "range");
                     s.list<double>("kramers_moyal", "range");
+                    s.list<double>("average", "range");
+                    estimators::ConditionalOptions avo;
+                    if (auto b = s.list<std::size_t>("average", "bins"); !b.empty()) avo.bins = b;
+                    const bool average_canonical = s.get<bool>("average", "canonical").value_or(false);
 
                     auto series = var.series(file, in, dummy, common, prov);
                     std::vector<results::Result> out;
@@ -200,11 +208,20 @@ Command analyze_command() {
                         dro.axes = axes_of(s, "drift", series.dim, dro.bins);
                         out.push_back(estimators::drift(series, dro));
                     }
+                    if (s.has("average")) {
+                        avo.axes = axes_of(s, "average", series.dim, avo.bins);
+                        out.push_back(estimators::conditional_average(series, series.a, series.a_names.size(), series.a_names, avo));
+                        if (average_canonical) {
+                            estimators::CanonicalOptions cao;
+                            cao.at = out.back().columns.front().second;
+                            out.push_back(estimators::canonical(series, cao));
+                        }
+                    }
                     if (s.has("kramers_moyal")) {
                         ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
                         out.push_back(estimators::kramers_moyal(series, ko));
                     }
-                    if (out.empty()) throw InputError(o->scene + ": the scene names no estimator ([histogram], [canonical], [drift], [kramers_moyal])");
+                    if (out.empty()) throw InputError(o->scene + ": the scene names no estimator ([histogram], [canonical], [drift], [average], [kramers_moyal])");
                     report(out, prov, common, prefix);
                     return 0;
                 };

@@ -79,6 +79,40 @@ Command drift_command() {
             }};
 }
 
+Command average_command() {
+    struct Options : EstimateOptions {
+        std::vector<std::string> of;
+        bool canonical = false;
+    };
+    return {"average", "Constrained averages <A>^x of other columns on bins of X (and by canonical reweighting)",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                add_common(app, *o, 20);
+                app.add_option("--of", o->of, "Quantity A: a table column, or a per-atom dump column with --var position")
+                    ->required();
+                app.add_flag("--canonical", o->canonical, "Also <A>^lambda(x) by canonical reweighting (1-D X)");
+                return [o, &common, &app]() -> int {
+                    results::Provenance prov;
+                    prov.command = "average";
+                    VariableOptions var = o->var;
+                    var.averaged = o->of;
+                    auto s = var.series(o->file, o->in, app, common, prov);
+                    estimators::ConditionalOptions co;
+                    co.bins = o->bins.bins;
+                    co.axes = o->bins.axes(s.dim);
+                    std::vector<results::Result> out{
+                        estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
+                    if (o->canonical) {
+                        estimators::CanonicalOptions cao;
+                        cao.at = out.front().columns.front().second;
+                        out.push_back(estimators::canonical(s, cao));
+                    }
+                    report(out, prov, common, o->output);
+                    return 0;
+                };
+            }};
+}
+
 Command km_command() {
     struct Options : EstimateOptions {
         std::vector<std::size_t> lags{1, 2, 3, 4};
