@@ -40,3 +40,8 @@ endif()
 add_test(NAME mdanalysis_crosscheck
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crosscheck_mdanalysis.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/mdanalysis)
+
+# The command line end to end (estimators on every reader, scenes, outputs, errors).
+add_test(NAME cli
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/cli)

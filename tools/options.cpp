@@ -46,8 +46,12 @@ namespace cg::cli {
 void VariableOptions::add_to(CLI::App& app) {
     app.add_option("--column", columns, "Table column(s) to use as X (name or 1-based number); repeat for n-D");
     app.add_flag("--finite-difference", finite_difference, "Table input: Ẋ by central differences of the rows");
-    app.add_option("--var", spec.kind, "Trajectory variable: position, com or distance")
-        ->check(CLI::IsMember({"position", "com", "distance"}));
+    app.add_option("--var", spec.kind, "Trajectory variable: position, com, distance or cells")
+        ->check(CLI::IsMember({"position", "com", "distance", "cells"}));
+    app.add_option("--cells", spec.cells, "cells: grid size NX,NY,NZ (>= 3 each)")->delimiter(',');
+    app.add_option("--field", spec.field, "cells: mass, momentum (with --components) or energy")
+        ->check(CLI::IsMember({"mass", "momentum", "energy"}));
+    app.add_option("--energy-column", spec.energy_column, "cells, energy: per-atom potential energy column (e.g. c_pe)");
     app.add_option("--select", spec.select, "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'");
     app.add_option("--select-b", spec.select_b, "Second group of a distance");
     app.add_option("--components", spec.components, "Components of positions and centres of mass (x, y, z, xyz...)");

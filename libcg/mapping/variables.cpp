@@ -162,6 +162,125 @@ std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& sel
     return out;
 }
 
+namespace {
+
+// The quadratic B-spline (TSC) weight of a point at u (in cell units, relative to a cell centre)
+// and its derivative: support |u| < 3/2, C1, and the weights of all cells sum to 1 (a partition
+// of unity: the cell masses add up to the total mass at every instant).
+inline void tsc(double u, double& w, double& dw) {
+    double a = std::abs(u);
+    if (a < 0.5) {
+        w = 0.75 - u * u;
+        dw = -2 * u;
+    } else if (a < 1.5) {
+        double b = 1.5 - a;
+        w = 0.5 * b * b;
+        dw = (u > 0 ? -1.0 : 1.0) * b;
+    } else {
+        w = dw = 0;
+    }
+}
+
+Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const VariableSpec& spec,
+                 const std::vector<double>& mass) {
+    Series out;
+    if (!f.box || !f.box->is_orthogonal())
+        throw InputError("cell fields need an orthogonal periodic box (triclinic cells are not implemented)");
+    const auto& n = spec.cells;
+    for (auto c : n)
+        if (c < 3) throw InputError("cell fields need at least 3 cells per edge (the smooth weight spans 3)");
+    const bool mass_field = spec.field == "mass", momentum = spec.field == "momentum", energy = spec.field == "energy";
+    if (!mass_field && !momentum && !energy) throw InputError(fmt::format("cell field '{}': use mass, momentum or energy", spec.field));
+    std::vector<int> comps = momentum ? parse_components(spec.components) : std::vector<int>{};
+    const std::size_t ncell = n[0] * n[1] * n[2];
+    out.replicas = ncell;
+    out.dim = momentum ? comps.size() : 1;
+    if (momentum)
+        for (int c : comps) out.components.push_back(std::string("p") + "xyz"[c]);
+    else
+        out.components = {mass_field ? "mass" : "energy"};
+    out.name = fmt::format("cell {} on a {}x{}x{} grid (quadratic B-spline cells)", spec.field, n[0], n[1], n[2]);
+    out.even = mass_field || energy; // momentum is odd under time reversal
+    out.unwrapping = "none (cells are periodic)";
+    const bool velocities = f.has_velocities();
+    bool exact_rate = mass_field ? velocities : momentum ? velocities && f.has_forces() : false;
+    out.xdot_route = exact_rate ? (mass_field ? "exact (velocities)" : "exact (velocities and forces)") : "";
+    if (!exact_rate)
+        out.notes.push_back(energy ? "cell energy has no exact Ẋ here (it needs pair forces): use the Helfand route"
+                                   : "no exact Ẋ: the trajectory lacks velocities (or forces, for momentum)");
+    if (energy && !velocities) throw InputError("cell energy needs velocities (the kinetic part)");
+    std::vector<double> x(ncell * out.dim), xd(ncell * out.dim);
+    std::size_t frames_read = 0;
+    do {
+        if (f.has_velocities() != velocities) throw InputError("velocities appear or disappear between frames");
+        const auto& m = f.box->matrix;
+        const auto& o = f.box->origin;
+        const std::array<double, 3> L{m[0], m[4], m[8]};
+        const double* pe = nullptr;
+        if (energy && !spec.energy_column.empty()) {
+            const auto* col = f.extra(spec.energy_column);
+            if (!col) throw InputError(fmt::format("{}: no per-atom column '{}'", reader.path(), spec.energy_column));
+            pe = col->data();
+        }
+        std::fill(x.begin(), x.end(), 0.0);
+        std::fill(xd.begin(), xd.end(), 0.0);
+        for (std::size_t i = 0; i < f.natoms; ++i) {
+            // Per axis: the 3 nearest cells, their weights and derivatives (per unit length).
+            std::size_t idx[3][3];
+            double w[3][3], dw[3][3];
+            for (int a = 0; a < 3; ++a) {
+                const auto na = static_cast<double>(n[static_cast<std::size_t>(a)]);
+                double u = (f.positions[3 * i + static_cast<std::size_t>(a)] - o[static_cast<std::size_t>(a)]) / L[static_cast<std::size_t>(a)] * na;
+                u -= na * std::floor(u / na);       // wrap into [0, n)
+                double c = std::floor(u);            // the cell holding the atom
+                for (int k = -1; k <= 1; ++k) {
+                    double centre = c + k + 0.5;
+                    tsc(u - centre, w[a][k + 1], dw[a][k + 1]);
+                    dw[a][k + 1] *= na / L[static_cast<std::size_t>(a)];
+                    long cell = static_cast<long>(c) + k;
+                    long nn = static_cast<long>(n[static_cast<std::size_t>(a)]);
+                    idx[a][k + 1] = static_cast<std::size_t>(((cell % nn) + nn) % nn);
+                }
+            }
+            const double mi = mass[i];
+            const double* v = velocities ? &f.velocities[3 * i] : nullptr;
+            double e = 0;
+            if (energy) e = 0.5 * mi * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + (pe ? pe[i] : 0.0);
+            for (int p = 0; p < 3; ++p)
+                for (int q = 0; q < 3; ++q)
+                    for (int r = 0; r < 3; ++r) {
+                        const double psi = w[0][p] * w[1][q] * w[2][r];
+                        const std::size_t cell = (idx[0][p] * n[1] + idx[1][q]) * n[2] + idx[2][r];
+                        // d psi / dt = grad psi . v
+                        double dpsi = 0;
+                        if (v)
+                            dpsi = dw[0][p] * w[1][q] * w[2][r] * v[0] + w[0][p] * dw[1][q] * w[2][r] * v[1] +
+                                   w[0][p] * w[1][q] * dw[2][r] * v[2];
+                        if (mass_field) {
+                            x[cell] += mi * psi;
+                            xd[cell] += mi * dpsi;
+                        } else if (momentum) {
+                            for (std::size_t c = 0; c < comps.size(); ++c) {
+                                const auto a = static_cast<std::size_t>(comps[c]);
+                                x[cell * out.dim + c] += mi * v[a] * psi;
+                                if (exact_rate) xd[cell * out.dim + c] += f.forces[3 * i + a] * psi + mi * v[a] * dpsi;
+                            }
+                        } else {
+                            x[cell] += e * psi;
+                        }
+                    }
+        }
+        out.x.insert(out.x.end(), x.begin(), x.end());
+        if (exact_rate) out.xdot.insert(out.xdot.end(), xd.begin(), xd.end());
+        if (f.time) out.time.push_back(*f.time);
+        ++frames_read;
+    } while (frames.next(f));
+    out.frames = frames_read;
+    return out;
+}
+
+} // namespace
+
 Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, const VariableSpec& spec,
                       const io::Topology* topology, const WarningHandler& warn) {
     Series out;
@@ -174,9 +293,10 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
         throw InputError(fmt::format("the topology {} has {} atoms, the trajectory {}", topology->path, topology->natoms, f.natoms));
 
     const bool is_position = spec.kind == "position", is_com = spec.kind == "com", is_distance = spec.kind == "distance";
-    if (!is_position && !is_com && !is_distance)
-        throw InputError(fmt::format("variable '{}': use position, com or distance", spec.kind));
-    std::vector<int> comps = is_distance ? std::vector<int>{} : parse_components(spec.components);
+    const bool is_cells = spec.kind == "cells";
+    if (!is_position && !is_com && !is_distance && !is_cells)
+        throw InputError(fmt::format("variable '{}': use position, com, distance or cells", spec.kind));
+    std::vector<int> comps = is_distance || is_cells ? std::vector<int>{} : parse_components(spec.components);
 
     // Replicas: lists of atoms whose (mass-weighted) centre is one sample.
     std::vector<std::vector<std::size_t>> members, members_b;
@@ -213,6 +333,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
         } else {
             throw InputError("a centre of mass needs masses: a topology (data file, .tpr) or masses by type");
         }
+    }
+    if (is_cells) {
+        Series cells = map_cells(frames, f, reader, spec, mass);
+        if (cells.time.size() != cells.frames) cells.time.clear();
+        if (cells.time.size() >= 2) cells.dt = cells.time[1] - cells.time[0];
+        (void)warn;
+        return cells;
     }
     std::vector<std::size_t> tracked;
     for (const auto& g : members) tracked.insert(tracked.end(), g.begin(), g.end());

@@ -7,6 +7,7 @@
 #include "io/topology.hpp"
 #include "mapping/series.hpp"
 
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -30,6 +31,13 @@ struct VariableSpec {
     std::map<std::int32_t, double> type_masses; ///< masses by type when the files have none
     /// Per-atom columns (LAMMPS c_*, v_*, ...) to carry along as A for <A>^x: position only.
     std::vector<std::string> averaged;
+
+    // kind = "cells": fields of a grid of smooth cells (eq. 93), one replica per cell.
+    std::array<std::size_t, 3> cells{4, 4, 4};  ///< cells per box edge
+    /// "mass" (exact Ẋ from velocities), "momentum" (components; exact Ẋ needs forces),
+    /// "energy" (kinetic + energy_column per atom; no exact Ẋ: use the Helfand route).
+    std::string field = "mass";
+    std::string energy_column;                  ///< per-atom potential energy, e.g. c_pe
 };
 
 /// Maps the selected frames of a trajectory to the series of the variable; masses and molecule

@@ -37,7 +37,7 @@ class Scene {
         const std::map<std::string, std::set<std::string>> known = {
             {"input", {"file", "format", "timestep", "begin", "end", "stride"}},
             {"variable", {"column", "finite_difference", "kind", "select", "select_b", "components", "per_molecule",
-                          "index", "topology", "masses", "unwrap"}},
+                          "index", "topology", "masses", "unwrap", "cells", "field", "energy_column"}},
             {"histogram", {"bins", "range", "kT", "min_count"}},
             {"canonical", {"grid", "min_effective"}},
             {"drift", {"bins", "range"}},
@@ -142,6 +142,8 @@ Command analyze_command() {
                     prov.command = "analyze " + o->scene;
                     prov.options = nlohmann::json::parse(s.dump());
                     prov.add_input(o->scene);
+                    if (!s.has("histogram") && !s.has("canonical") && !s.has("drift") && !s.has("average") && !s.has("kramers_moyal"))
+                        throw InputError(o->scene + ": the scene names no estimator ([histogram], [canonical], [drift], [average], [kramers_moyal])");
                     std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
                     if (file == s.file("")) throw InputError(o->scene + ": [input] needs file = \"...\"");
                     // The variable.
@@ -170,6 +172,12 @@ Command analyze_command() {
                     var.masses = s.list<std::string>("variable", "masses");
                     var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
                     var.averaged = s.list<std::string>("average", "of");
+                    if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
+                        if (c.size() != 3) throw InputError(o->scene + ": [variable] cells = [nx, ny, nz]");
+                        var.spec.cells = {c[0], c[1], c[2]};
+                    }
+                    var.spec.field = s.get<std::string>("variable", "field").value_or("mass");
+                    var.spec.energy_column = s.get<std::string>("variable", "energy_column").value_or("");
                     if (s.has("average") && var.averaged.empty())
                         throw InputError(o->scene + ": [average] needs of = [\"column\", ...]");
                     // Every option is read (and type-checked) before the input is.
@@ -221,7 +229,6 @@ Command analyze_command() {
                         ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
                         out.push_back(estimators::kramers_moyal(series, ko));
                     }
-                    if (out.empty()) throw InputError(o->scene + ": the scene names no estimator ([histogram], [canonical], [drift], [average], [kramers_moyal])");
                     report(out, prov, common, prefix);
                     return 0;
                 };

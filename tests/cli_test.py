@@ -1,0 +1,96 @@
+"""The cg command line end to end: every estimator subcommand on data from every reader, the
+scene runner, its outputs (JSON, CSV, HDF5), and its errors.
+
+usage: cli_test.py CG_BINARY DATA_DIR SCRATCH_DIR
+"""
+import json
+import os
+import subprocess
+import sys
+import warnings
+
+warnings.simplefilter("ignore")
+import h5py  # noqa: E402
+
+cg, data, scratch = sys.argv[1:4]
+os.makedirs(scratch, exist_ok=True)
+passed = failed = 0
+
+
+def check(ok, what):
+    global passed, failed
+    if ok:
+        passed += 1
+    else:
+        failed += 1
+        print("FAIL:", what)
+
+
+def run(*args, expect=0):
+    p = subprocess.run([cg, *args], capture_output=True, text=True)
+    check(p.returncode == expect, f"cg {' '.join(args)} exited {p.returncode}, expected {expect}: {p.stderr.strip()[:300]}")
+    return p
+
+
+def d(name):
+    return os.path.join(data, name)
+
+
+def density_integral(result):
+    dens = [v for v in result["columns"]["density"] if v is not None]
+    return sum(dens) * result["scalars"]["bin_volume"]
+
+
+# Omega(x) of x positions from every trajectory reader; drift where there are velocities; KM
+# from positions only (xtc has no velocities).
+readers = {"lj.dump": True, "lj-unwrapped.dump.gz": True, "lj-atom.dump": False, "triclinic.dump": True,
+           "lj.xtc": False, "lj.trr": True, "lj.gro": True, "lj.h5md": True}
+for name, has_v in readers.items():
+    p = run("omega", d(name), "--var", "position", "--components", "x", "--unwrap", "none", "--bins", "10", "--json")
+    if p.returncode == 0:
+        r = json.loads(p.stdout)["results"][0]
+        check(abs(density_integral(r) - 1) < 1e-9, f"{name}: the histogram integrates to {density_integral(r)}")
+    p = run("drift", d(name), "--var", "position", "--components", "x", "--bins", "4", "--json", expect=0 if has_v else 1)
+    if not has_v:
+        check("velocities" in p.stderr, f"{name}: drift without velocities should say so: {p.stderr}")
+    if name not in ("lj.gro", "lj-atom.dump"):  # one frame / six frames: too short for lags
+        run("km", d(name), "--var", "position", "--components", "x", "--lags", "1,2", "--bins", "4", "--json")
+
+# Centres of mass and cells need masses: from the data file; tables by column name.
+run("omega", d("lj.dump"), "--var", "com", "--select", "type 1", "--topology", d("lj.data"), "--components", "z", "--json")
+p = run("omega", d("lj.dump"), "--var", "com", "--per-molecule", "--topology", d("lj.data"), "--json", expect=1)
+check("molecule ids" in p.stderr, "com per molecule without molecule ids says what is missing")
+run("omega", d("lj.dump"), "--var", "cells", "--cells", "3,3,3", "--topology", d("lj.data"), "--json")
+run("omega", d("lj.trr"), "--var", "distance", "--select", "group pair", "--select-b", "group first-three",
+    "--index", d("lj.ndx"), "--mass", "1=1", "--json", expect=1)  # gro-converted trr has no types: masses by type fail
+run("omega", d("lj.trr"), "--var", "distance", "--select", "group pair", "--select-b", "group first-three",
+    "--index", d("lj.ndx"), "--topology", d("lj.tpr"), "--json")
+run("omega", d("lj-coords.xvg"), "--column", "atom 2 Y", "--canonical", "--json")
+run("average", d("lj.dump"), "--var", "position", "--components", "z", "--of", "c_pe", "--canonical", "--json")
+
+# The scene: outputs on disk.
+prefix = os.path.join(scratch, "pressure")
+p = run("analyze", d("pressure.toml"), "-o", prefix)
+for kind in ("histogram", "canonical", "kramers-moyal"):
+    path = f"{prefix}.{kind}.csv"
+    check(os.path.exists(path) and open(path).readline().startswith("c_press[4],"), f"{path} header")
+with h5py.File(prefix + ".h5", "r") as f:
+    check("provenance" in f and len(f["results"]) == 3, "HDF5 layout")
+    check(f["provenance"].attrs["cg_version"] != "", "provenance version")
+    g = f["results/0_histogram"]
+    check(g["density"].shape == (16,) and g.attrs["blocks"] >= 2, "HDF5 histogram datasets")
+
+# Scene errors name the key and the line.
+bad = os.path.join(scratch, "bad.toml")
+for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "line 4: unknown key 'binz' in [histogram] (did you mean 'bins'?)"),
+                     ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", "line 4: [histogram] bins has the wrong type"),
+                     ("[input]\nfile = 'missing.dump'\n[histogram]\n", "missing.dump"),
+                     ("[input]\nfile = 'lj.dump'\n", "names no estimator"),
+                     ("[input\n", "bad.toml, line 1")]:
+    with open(bad, "w") as f:
+        f.write(text)
+    p = run("analyze", bad, expect=1)
+    check(expect in p.stderr, f"scene error should contain {expect!r}: {p.stderr.strip()}")
+
+print(f"{passed} passed, {failed} failed")
+sys.exit(1 if failed else 0)
