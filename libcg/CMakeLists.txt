@@ -6,7 +6,7 @@ add_library(cg_lib STATIC
   io/text_source.cpp
   io/lammps_dump.cpp
   io/registry.cpp
-  io/binary_source.cpp
+  io/mapped_file.cpp
   io/binary_reader.cpp
   io/xtc.cpp
   io/trr.cpp

@@ -14,16 +14,8 @@ import h5py  # noqa: E402
 
 cg, data, scratch = sys.argv[1:4]
 os.makedirs(scratch, exist_ok=True)
-passed = failed = 0
-
-
-def check(ok, what):
-    global passed, failed
-    if ok:
-        passed += 1
-    else:
-        failed += 1
-        print("FAIL:", what)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
 
 
 def run(*args, expect=0):
@@ -92,5 +84,4 @@ for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "lin
     p = run("analyze", bad, expect=1)
     check(expect in p.stderr, f"scene error should contain {expect!r}: {p.stderr.strip()}")
 
-print(f"{passed} passed, {failed} failed")
-sys.exit(1 if failed else 0)
+finish()

@@ -52,16 +52,8 @@ cases = [
     ("lj.h5md", lambda: mda.Universe(d("lj.gro"), d("lj.h5md"), convert_units=False), 1.0, 1e-5, True, False),
 ]
 
-passed = failed = 0
-
-
-def check(ok, what):
-    global passed, failed
-    if ok:
-        passed += 1
-    else:
-        failed += 1
-        print("FAIL:", what)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
 
 
 for name, universe, factor, tol, with_v, has_units in cases:
@@ -129,5 +121,4 @@ with h5py.File(out, "r") as f:
     check(back.shape == (7, 10, 2) and np.array_equal(back, xy.astype(np.float64)),
           "2-D positions survive cg convert --dimension 2")
 
-print(f"{passed} passed, {failed} failed")
-sys.exit(1 if failed else 0)
+finish()

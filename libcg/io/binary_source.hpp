@@ -1,6 +1,8 @@
 // A memory-mapped binary file with bounds-checked, big-endian (XDR) reads.
 #pragma once
 
+#include "io/mapped_file.hpp"
+
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -10,8 +12,8 @@ namespace cg::io {
 class BinarySource {
   public:
     /// Maps `path` read-only. Throws FileError.
-    explicit BinarySource(const std::string& path);
-    ~BinarySource();
+    explicit BinarySource(const std::string& path)
+        : path_(path), map_(path), data_(reinterpret_cast<const unsigned char*>(map_.data())), size_(map_.size()) {}
     BinarySource(const BinarySource&) = delete;
     BinarySource& operator=(const BinarySource&) = delete;
 
@@ -21,13 +23,13 @@ class BinarySource {
     std::uint64_t remaining() const { return size_ - pos_; }
     void seek(std::uint64_t offset) {
         pos_ = offset <= size_ ? offset : size_;
-        if (pos_ < released_) released_ = 0;
+        map_.moved_to(pos_);
     }
     const unsigned char* data() const { return data_; }
 
     /// Hands mapped pages before `offset` back to the kernel (bounded resident memory while a
     /// large file streams through).
-    void release_before(std::uint64_t offset);
+    void release_before(std::uint64_t offset) { map_.release_before(offset); }
 
     /// False (and the position is unchanged) when fewer than n bytes remain.
     bool has(std::uint64_t n) const { return n <= size_ - pos_; }
@@ -66,11 +68,10 @@ class BinarySource {
 
   private:
     std::string path_;
+    MappedFile map_;
     const unsigned char* data_ = nullptr;
     std::uint64_t size_ = 0;
     std::uint64_t pos_ = 0;
-    void* map_ = nullptr;
-    std::uint64_t released_ = 0;
 };
 
 } // namespace cg::io

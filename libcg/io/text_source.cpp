@@ -3,10 +3,7 @@
 #include "core/error.hpp"
 
 #include <cerrno>
-#include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
-#include <unistd.h>
 #include <zlib.h>
 
 #include <fstream>
@@ -46,32 +43,14 @@ TextSource::TextSource(const std::string& path) : path_(path) {
         buf_begin_ = pos_ = end_ = line_start_ = buf_.data();
         return;
     }
-    int fd = ::open(path.c_str(), O_RDONLY);
-    if (fd < 0) throw FileError(path, std::string("cannot open: ") + std::strerror(errno));
-    struct stat st {};
-    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-        ::close(fd);
-        throw FileError(path, "not a regular file");
-    }
-    map_size_ = static_cast<std::size_t>(st.st_size);
-    if (map_size_ > 0) {
-        map_ = mmap(nullptr, map_size_, PROT_READ, MAP_PRIVATE, fd, 0);
-        if (map_ == MAP_FAILED) {
-            ::close(fd);
-            map_ = nullptr;
-            throw FileError(path, std::string("cannot map: ") + std::strerror(errno));
-        }
-        madvise(map_, map_size_, MADV_SEQUENTIAL);
-    }
-    ::close(fd);
-    buf_begin_ = pos_ = line_start_ = static_cast<const char*>(map_);
-    end_ = buf_begin_ + map_size_;
+    map_ = std::make_unique<MappedFile>(path);
+    buf_begin_ = pos_ = line_start_ = map_->data();
+    end_ = buf_begin_ + map_->size();
     eof_ = true;
 }
 
 TextSource::~TextSource() {
     if (gz_) gzclose(gz_);
-    if (map_) munmap(map_, map_size_);
 }
 
 bool TextSource::refill() {
@@ -174,20 +153,14 @@ std::size_t TextSource::skip_lines(std::size_t n) {
 }
 
 void TextSource::release_before(std::uint64_t offset) {
-    constexpr std::uint64_t chunk = std::uint64_t{64} << 20;
-    if (!map_ || offset < released_ + chunk) return;
-    const auto page = static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
-    std::uint64_t end = offset / page * page;
-    madvise(static_cast<char*>(map_) + released_, end - released_, MADV_DONTNEED);
-    released_ = end;
+    if (map_) map_->release_before(offset);
 }
 
 void TextSource::seek(std::uint64_t offset, std::int64_t line_number) {
     line_number_ = line_number - 1;
     if (!gz_) {
-        pos_ = line_start_ = buf_begin_ + std::min<std::uint64_t>(offset, map_size_);
-        released_ = std::min(released_, offset / static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE)) *
-                                           static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE)));
+        pos_ = line_start_ = buf_begin_ + std::min<std::uint64_t>(offset, map_->size());
+        map_->moved_to(offset);
         return;
     }
     if (offset >= base_ && offset <= base_ + static_cast<std::uint64_t>(end_ - buf_begin_)) {

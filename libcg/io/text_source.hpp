@@ -2,7 +2,10 @@
 // bounded buffer). Byte offsets are positions in the uncompressed text.
 #pragma once
 
+#include "io/mapped_file.hpp"
+
 #include <cstdint>
+#include <memory>
 #include <cstring>
 #include <string>
 #include <string_view>
@@ -70,9 +73,9 @@ class TextSource {
     bool compressed() const { return gz_ != nullptr; }
     /// An upper bound of the text's size in bytes: the file size, or for gzip the compressed size
     /// times deflate's largest ratio (1032). Used to reject impossible counts before allocating.
-    std::uint64_t max_text_size() const { return gz_ ? 1032 * file_size_ + 64 : map_size_; }
+    std::uint64_t max_text_size() const { return gz_ ? 1032 * file_size_ + 64 : map_->size(); }
     /// The whole file when it is memory-mapped (offsets index it directly), else nullptr.
-    const char* mapped_data() const { return gz_ ? nullptr : static_cast<const char*>(map_); }
+    const char* mapped_data() const { return map_ ? map_->data() : nullptr; }
     const std::string& path() const { return path_; }
     /// First bytes of the file as stored (for format detection).
     static std::string head(const std::string& path, std::size_t n);
@@ -82,8 +85,7 @@ class TextSource {
 
     std::string path_;
     gzFile gz_ = nullptr;
-    void* map_ = nullptr;
-    std::size_t map_size_ = 0;
+    std::unique_ptr<MappedFile> map_; // plain files
     std::uint64_t file_size_ = 0;
     std::vector<char> buf_;        // gzip only
     const char* buf_begin_ = nullptr;
@@ -93,7 +95,6 @@ class TextSource {
     std::uint64_t base_ = 0;       // offset of buf_begin_
     std::int64_t line_number_ = 0; // lines returned so far
     bool eof_ = false;             // gzip stream exhausted
-    std::uint64_t released_ = 0;   // mapped bytes before this were handed back
     bool last_line_complete_ = true;
 };
 

@@ -1,8 +1,10 @@
-#include "io/binary_source.hpp"
+#include "io/mapped_file.hpp"
 
 #include "core/error.hpp"
 
+#include <algorithm>
 #include <cerrno>
+#include <cstring>
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -10,7 +12,7 @@
 
 namespace cg::io {
 
-BinarySource::BinarySource(const std::string& path) : path_(path) {
+MappedFile::MappedFile(const std::string& path) {
     int fd = ::open(path.c_str(), O_RDONLY);
     if (fd < 0) throw FileError(path, std::string("cannot open: ") + std::strerror(errno));
     struct stat st {};
@@ -27,22 +29,26 @@ BinarySource::BinarySource(const std::string& path) : path_(path) {
             throw FileError(path, std::string("cannot map: ") + std::strerror(errno));
         }
         madvise(map_, size_, MADV_SEQUENTIAL);
-        data_ = static_cast<const unsigned char*>(map_);
     }
     ::close(fd);
 }
 
-void BinarySource::release_before(std::uint64_t offset) {
+MappedFile::~MappedFile() {
+    if (map_) munmap(map_, size_);
+}
+
+void MappedFile::release_before(std::uint64_t offset) {
     constexpr std::uint64_t chunk = std::uint64_t{64} << 20;
     if (!map_ || offset < released_ + chunk) return;
     const auto page = static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
-    std::uint64_t end = offset / page * page;
+    const std::uint64_t end = std::min(offset, size_) / page * page;
     madvise(static_cast<char*>(map_) + released_, end - released_, MADV_DONTNEED);
     released_ = end;
 }
 
-BinarySource::~BinarySource() {
-    if (map_) munmap(map_, size_);
+void MappedFile::moved_to(std::uint64_t offset) {
+    const auto page = static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+    released_ = std::min(released_, offset / page * page);
 }
 
 } // namespace cg::io
