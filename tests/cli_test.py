@@ -72,6 +72,32 @@ with h5py.File(prefix + ".h5", "r") as f:
     g = f["results/0_histogram"]
     check(g["density"].shape == (16,) and g.attrs["blocks"] >= 2, "HDF5 histogram datasets")
 
+# A scene over a trajectory: positions of type-1 atoms with every estimator, frames selected.
+traj_scene = os.path.join(scratch, "positions.toml")
+with open(traj_scene, "w") as f:
+    f.write(f"""[input]
+file = "{os.path.abspath(d('lj.trr'))}"
+begin = 1
+stride = 2
+[variable]
+kind = "position"
+select = "all"
+components = "x"
+[histogram]
+bins = 8
+[drift]
+bins = 4
+[kramers_moyal]
+lags = [1, 2]
+bins = 4
+""")
+p = run("analyze", traj_scene, "--json")
+if p.returncode == 0:
+    out = json.loads(p.stdout)
+    kinds = [r["kind"] for r in out["results"]]
+    check(kinds == ["histogram", "drift", "kramers-moyal"], f"scene estimators {kinds}")
+    check(out["results"][0]["scalars"]["samples"] == 25 * 256, "begin = 1, stride = 2 select 25 of 51 frames")
+
 # Scene errors name the key and the line.
 bad = os.path.join(scratch, "bad.toml")
 for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "line 4: unknown key 'binz' in [histogram] (did you mean 'bins'?)"),
