@@ -21,6 +21,7 @@ add_library(cg_lib STATIC
   estimators/canonical.cpp
   estimators/conditional.cpp
   estimators/kramers_moyal.cpp
+  estimators/green_kubo.cpp
   results/result.cpp
   results/writers.cpp
   io/summary.cpp

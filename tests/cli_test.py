@@ -60,6 +60,18 @@ run("omega", d("lj.trr"), "--var", "distance", "--select", "group pair", "--sele
 run("omega", d("lj-coords.xvg"), "--column", "atom 2 Y", "--canonical", "--json")
 run("average", d("lj.dump"), "--var", "position", "--components", "z", "--of", "c_pe", "--canonical", "--json")
 
+# Green-Kubo: the viscosity preset on the bundled pressure tensor (10 tau only: a wide error).
+p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--column", "c_press[5]", "--column", "c_press[6]",
+        "--preset", "viscosity", "--volume", str(256 / 0.8442), "--kT", "0.722", "--timestep", "0.005",
+        "--max-lag", "200", "--json")
+if p.returncode == 0:
+    r = json.loads(p.stdout)["results"][0]
+    eta, err = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
+    check(r["info"]["D_flag"] in ("ok", "methods-disagree", "too-short"), f"gk flag {r['info']['D_flag']}")
+    # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
+    check(eta is not None and abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
+run("gk", d("lj-pressure.ave"), "--preset", "viscosity", "--column", "c_press[4]", expect=1)  # no volume, kT
+
 # The scene: outputs on disk.
 prefix = os.path.join(scratch, "pressure")
 p = run("analyze", d("pressure.toml"), "-o", prefix)

@@ -8,6 +8,7 @@ Command omega_command();
 Command drift_command();
 Command km_command();
 Command average_command();
+Command gk_command();
 Command analyze_command();
 
 const std::vector<Command>& commands() {
@@ -18,6 +19,7 @@ const std::vector<Command>& commands() {
         drift_command(),
         km_command(),
         average_command(),
+        gk_command(),
         analyze_command(),
     };
     return all;

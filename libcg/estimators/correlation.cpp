@@ -54,6 +54,56 @@ std::vector<double> autocovariance(const double* a, std::size_t n, std::size_t m
     return out;
 }
 
+std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_t d, std::size_t stride,
+                                      std::size_t max_lag, const double* means) {
+    max_lag = std::min(max_lag, n ? n - 1 : 0);
+    std::vector<double> out((max_lag + 1) * d * d, 0.0);
+    if (n == 0 || d == 0) return out;
+    const std::size_t m = padded_size(n), h = m / 2 + 1;
+    double* buf = fftw_alloc_real(m);
+    fftw_complex* spec = fftw_alloc_complex(h * d);
+    fftw_complex* prod = fftw_alloc_complex(h);
+    fftw_plan fwd, bwd;
+    {
+        std::lock_guard<std::mutex> lock(planner_mutex);
+        // Unaligned: the per-component spectra are executed at offsets into one array.
+        fwd = fftw_plan_dft_r2c_1d(static_cast<int>(m), buf, spec, FFTW_ESTIMATE | FFTW_UNALIGNED);
+        bwd = fftw_plan_dft_c2r_1d(static_cast<int>(m), prod, buf, FFTW_ESTIMATE | FFTW_UNALIGNED);
+    }
+    for (std::size_t c = 0; c < d; ++c) {
+        double mean = 0;
+        if (means) mean = means[c];
+        else {
+            for (std::size_t k = 0; k < n; ++k) mean += x[k * stride + c];
+            mean /= static_cast<double>(n);
+        }
+        for (std::size_t k = 0; k < m; ++k) buf[k] = k < n ? x[k * stride + c] - mean : 0.0;
+        fftw_execute_dft_r2c(fwd, buf, spec + c * h);
+    }
+    for (std::size_t i = 0; i < d; ++i)
+        for (std::size_t j = 0; j < d; ++j) {
+            // sum_s a_i(s + t) a_j(s)  <->  F_i conj(F_j)
+            const fftw_complex* fi = spec + i * h;
+            const fftw_complex* fj = spec + j * h;
+            for (std::size_t k = 0; k < h; ++k) {
+                prod[k][0] = fi[k][0] * fj[k][0] + fi[k][1] * fj[k][1];
+                prod[k][1] = fi[k][1] * fj[k][0] - fi[k][0] * fj[k][1];
+            }
+            fftw_execute_dft_c2r(bwd, prod, buf);
+            for (std::size_t t = 0; t <= max_lag; ++t)
+                out[(t * d + i) * d + j] = buf[t] / static_cast<double>(m) / static_cast<double>(n - t);
+        }
+    {
+        std::lock_guard<std::mutex> lock(planner_mutex);
+        fftw_destroy_plan(fwd);
+        fftw_destroy_plan(bwd);
+    }
+    fftw_free(buf);
+    fftw_free(spec);
+    fftw_free(prod);
+    return out;
+}
+
 IntegratedTime integrated_time(const std::vector<double>& rho, double c) {
     IntegratedTime r;
     double tau = 0.5;

@@ -27,3 +27,15 @@ IntegratedTime integrated_time(const std::vector<double>& rho, double c = 5.0);
 IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames, std::size_t replicas, std::size_t dim);
 
 } // namespace cg::estimators
+
+namespace cg::estimators {
+
+/// Cross-covariances C_ij(t) = <δx_i(s + t) δx_j(s)>_s, t = 0..max_lag, of the d components of
+/// one series x[k * stride + c] (k = 0..n-1), over all time origins by FFT (each component
+/// transformed once). Returned as (max_lag + 1) x d x d, row-major.
+/// `means`: the value removed from each component; nullptr: the series' own mean (which biases
+/// the integral of C by about -2 tau D / T; a mean pooled over many series biases it far less).
+std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_t d, std::size_t stride,
+                                      std::size_t max_lag, const double* means = nullptr);
+
+} // namespace cg::estimators
