@@ -71,6 +71,16 @@ if p.returncode == 0:
     # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
     check(eta is not None and abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
 run("gk", d("lj-pressure.ave"), "--preset", "viscosity", "--column", "c_press[4]", expect=1)  # no volume, kT
+# Self-diffusion from the dump's velocities (every 40 steps: coarse), with the Yeh-Hummer term.
+p = run("gk", d("lj.dump"), "--preset", "self-diffusion", "--timestep", "0.005", "--max-lag", "10",
+        "--yeh-hummer", "3.26", "--kT", "0.722", "--box-length", "6.7183847655300291", "--json")
+if p.returncode == 0:
+    r = json.loads(p.stdout)["results"][0]
+    expect = 0.722 * 2.837298 / (6 * 3.141592653589793 * 3.26 * 6.7183847655300291)
+    check(abs(r["scalars"]["yeh_hummer_correction"] - expect) < 1e-12, "Yeh-Hummer correction")
+    check(r["info"]["quantity"].startswith("self-diffusion"), "self-diffusion preset")
+    # Frames 0.2 tau apart do not resolve the LJ velocity correlation: said, not hidden.
+    check(any("too coarse" in w for w in r["warnings"]), "coarse sampling of the VACF is reported")
 
 # The scene: outputs on disk.
 prefix = os.path.join(scratch, "pressure")

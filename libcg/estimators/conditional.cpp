@@ -28,7 +28,6 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
             sum[b].resize(nb * a_dim, 0.0);
         }
     };
-    grow(nb);
     for (std::size_t b = 0; b < B; ++b) {
         cnt[b].resize(nb, 0.0);
         sum[b].resize(nb * a_dim, 0.0);

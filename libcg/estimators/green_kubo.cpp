@@ -213,6 +213,13 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
             r.add_column(d == 1 ? "C" : "C_" + name.substr(2), corr);
             r.add_column(name, mean);
             r.add_column(name + "_error", err);
+            // The trapezoid rule needs the correlation resolved: it must not lose half its value
+            // within one sampling interval.
+            if (i == j && L >= 1 && corr[0] > 0 && corr[1] < 0.5 * corr[0])
+                r.warnings.push_back(fmt::format("{}: the correlation falls to {:.2f} of its start within one frame: "
+                                                 "the sampling is too coarse to resolve it and the integral is biased "
+                                                 "(sample the flux more often)",
+                                                 name, corr[1] / corr[0]));
             Plateau pl = statistical_plateau(mean, err);
             // The plateau problem: after the window the integral falls toward zero beyond errors.
             if (pl.flag == "ok") {

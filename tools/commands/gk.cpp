@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include <numbers>
+
 namespace cg::cli {
 
 namespace {
@@ -35,6 +37,7 @@ Command gk_command() {
         double prefactor = 1, volume = 0, kT = 0;
         bool flux_columns = false;
         std::string heat_flux = "JV";
+        double box_length = 0, viscosity = 0;
     };
     return {"gk", "Green-Kubo diffusion tensors and transport coefficients with automatic plateau detection",
             [](CLI::App& app, const Common& common) {
@@ -54,6 +57,10 @@ Command gk_command() {
                 app.add_option("--kT", o->kT, "k_B T (viscosity, thermal conductivity)");
                 app.add_option("--heat-flux", o->heat_flux, "thermal-conductivity: the columns hold J*V (as LAMMPS compute heat/flux writes) or J")
                     ->check(CLI::IsMember({"JV", "J"}));
+                app.add_option("--yeh-hummer", o->viscosity,
+                               "self-diffusion: add D_inf = D + kT xi / (6 pi eta L) for this shear viscosity eta "
+                               "(cubic box, xi = 2.837298; needs --kT and --box-length)");
+                app.add_option("--box-length", o->box_length, "Edge L of the cubic box, for --yeh-hummer");
                 return [o, &common, &app]() -> int {
                     results::Provenance prov;
                     prov.command = "gk";
@@ -94,6 +101,19 @@ Command gk_command() {
                     }
                     auto r = estimators::green_kubo(s, go);
                     r.info.emplace_back("quantity", what);
+                    if (o->viscosity > 0) {
+                        if (o->preset != "self-diffusion") throw InputError("--yeh-hummer goes with --preset self-diffusion");
+                        if (!(o->kT > 0) || !(o->box_length > 0)) throw InputError("--yeh-hummer needs --kT and --box-length");
+                        // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
+                        const double xi = 2.837298;
+                        const double shift = o->kT * xi / (6 * std::numbers::pi * o->viscosity * o->box_length);
+                        for (const char* m : {"D_plateau", "D_spectral"}) {
+                            double v = r.scalar(m);
+                            r.scalars.emplace_back(std::string(m) + "_infinite_box", v + shift);
+                        }
+                        r.scalars.emplace_back("yeh_hummer_correction", shift);
+                        r.info.emplace_back("finite_size", "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
+                    }
                     report({r}, prov, common, o->output);
                     return 0;
                 };
