@@ -46,3 +46,9 @@ add_test(NAME mdanalysis_crosscheck
 add_test(NAME cli
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/cli)
+
+# Green-Kubo on a real LAMMPS LJ run (about a minute of lmp).
+add_test(NAME lj_transport
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lj_transport_test.py $<TARGET_FILE:cg>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/lj_transport)
+set_tests_properties(lj_transport PROPERTIES TIMEOUT 900)

@@ -139,19 +139,24 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     std::size_t L = o.max_lag ? o.max_lag : std::max<std::size_t>(T / 10, 2);
     L = std::min(L, T / 2);
     // The series whose spread gives sigma: groups of replicas, or time blocks of one series.
+    // The independent estimates whose spread gives sigma: each replica over the whole run, or
+    // time blocks of the replica average (few replicas, or replicas coupled to one another, such
+    // as the atoms of one liquid, whose collective motion their spread would miss).
     struct Part {
-        std::size_t replica, first, length;
+        std::size_t first, length;
+        std::vector<std::size_t> replicas;
     };
     std::vector<Part> parts;
-    if (R >= 8) { // enough replicas: their spread is the error
-        for (std::size_t r = 0; r < R; ++r) parts.push_back({r, 0, T});
-    } else {      // few replicas: time blocks of each
+    const bool by_replica = o.independent_replicas && R >= 8;
+    if (by_replica) {
+        for (std::size_t r = 0; r < R; ++r) parts.push_back({0, T, {r}});
+    } else {
         std::size_t B = o.blocks ? o.blocks : std::min<std::size_t>(50, T / (5 * L));
         if (B < 2) B = std::min<std::size_t>(2, T / L);
         B = std::max<std::size_t>(B, 1);
-        std::size_t len = T / B;
-        for (std::size_t r = 0; r < R; ++r)
-            for (std::size_t b = 0; b < B; ++b) parts.push_back({r, b * len, len});
+        std::vector<std::size_t> all(R);
+        std::iota(all.begin(), all.end(), std::size_t{0});
+        for (std::size_t b = 0; b < B; ++b) parts.push_back({b * (T / B), T / B, all});
     }
     const std::size_t P = parts.size(), dd = d * d;
     // dJ = J - <J> with <J> pooled over every replica and frame: a per-series mean would bias
@@ -166,30 +171,57 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     // Periodogram of each component (diagonal), averaged, for the spectral method.
     std::vector<std::vector<double>> pgram(d);
     std::size_t npg = 0;
+    // Per component: the periodogram averaged within each part, and over parts its sum and sum
+    // of squares (their spread measures the noise of the average, whatever couples the replicas).
+    std::vector<std::vector<double>> pg_part(d), pg_sq(d);
     for (std::size_t p = 0; p < P; ++p) {
-        const double* base = J.data() + (parts[p].first * R + parts[p].replica) * d;
-        auto C = cross_covariances(base, parts[p].length, d, R * d, L, mean_flux.data());
+        const std::size_t n = parts[p].length;
+        for (std::size_t c = 0; c < d; ++c) pg_part[c].assign(n / 2 + 1, 0.0);
+        std::vector<double> C((L + 1) * dd, 0.0);
+        std::vector<double> buf(n);
+        std::vector<fftw_complex> spec(n / 2 + 1);
+        fftw_plan plan = fftw_plan_dft_r2c_1d(static_cast<int>(n), buf.data(), spec.data(), FFTW_ESTIMATE);
+        for (std::size_t rep : parts[p].replicas) {
+            const double* base = J.data() + (parts[p].first * R + rep) * d;
+            auto Cr = cross_covariances(base, n, d, R * d, L, mean_flux.data());
+            for (std::size_t q = 0; q < C.size(); ++q) C[q] += Cr[q] / static_cast<double>(parts[p].replicas.size());
+            // Periodogram P(w_k) = dt / n |sum_t dJ(t) e^{-i w_k t}|^2 of each component.
+            for (std::size_t c = 0; c < d; ++c) {
+                for (std::size_t k = 0; k < n; ++k) buf[k] = base[k * R * d + c] - mean_flux[c];
+                fftw_execute(plan);
+                for (std::size_t k = 0; k < n / 2 + 1; ++k)
+                    pg_part[c][k] += dt / static_cast<double>(n) * (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]) /
+                                     static_cast<double>(parts[p].replicas.size());
+            }
+        }
+        fftw_destroy_plan(plan);
+        for (std::size_t c = 0; c < d; ++c) {
+            if (pgram[c].empty()) pgram[c].assign(n / 2 + 1, 0.0), pg_sq[c].assign(n / 2 + 1, 0.0);
+            for (std::size_t k = 0; k < n / 2 + 1 && k < pgram[c].size(); ++k)
+                pgram[c][k] += pg_part[c][k], pg_sq[c][k] += pg_part[c][k] * pg_part[c][k];
+        }
         for (std::size_t q = 0; q < C.size(); ++q) Cmean[q] += C[q] / static_cast<double>(P);
         for (std::size_t t = 1; t <= L; ++t)
             for (std::size_t q = 0; q < dd; ++q)
                 I[p][t * dd + q] = I[p][(t - 1) * dd + q] + 0.5 * dt * (C[(t - 1) * dd + q] + C[t * dd + q]);
-        // Periodogram P(w_k) = dt / n |sum_t dJ(t) e^{-i w_k t}|^2 of each component.
-        const std::size_t n = parts[p].length;
-        std::vector<double> buf(n);
-        std::vector<fftw_complex> spec(n / 2 + 1);
-        fftw_plan plan = fftw_plan_dft_r2c_1d(static_cast<int>(n), buf.data(), spec.data(), FFTW_ESTIMATE);
-        for (std::size_t c = 0; c < d; ++c) {
-            for (std::size_t k = 0; k < n; ++k) buf[k] = base[k * R * d + c] - mean_flux[c];
-            fftw_execute(plan);
-            if (pgram[c].empty()) pgram[c].assign(n / 2 + 1, 0.0);
-            for (std::size_t k = 0; k < n / 2 + 1 && k < pgram[c].size(); ++k)
-                pgram[c][k] += dt / static_cast<double>(n) * (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]);
-        }
-        fftw_destroy_plan(plan);
         npg = n;
     }
-    for (auto& pg : pgram)
-        for (auto& v : pg) v /= static_cast<double>(P);
+    // The averaged periodogram's noise: var(P_k) = S_k^2 / M_eff, with M_eff measured from the
+    // spread of the parts over the lower half of the frequencies (one part: M = 1, a single
+    // periodogram).
+    std::vector<double> effective_periodograms(d, 1.0);
+    for (std::size_t c = 0; c < d; ++c) {
+        double rel = 0;
+        std::size_t used = 0;
+        for (std::size_t k = 1; k < pgram[c].size() / 2; ++k) {
+            double m = pgram[c][k] / static_cast<double>(P);
+            if (!(m > 0) || P < 2) continue;
+            double var = (pg_sq[c][k] / static_cast<double>(P) - m * m) * static_cast<double>(P) / static_cast<double>(P - 1);
+            rel += var / (m * m), ++used;
+        }
+        if (used && rel > 0) effective_periodograms[c] = static_cast<double>(P) / (rel / static_cast<double>(used));
+        for (auto& v : pgram[c]) v /= static_cast<double>(P);
+    }
 
     results::Result r;
     r.kind = "green-kubo";
@@ -248,7 +280,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
             std::string flag = pl.flag;
             if (i == j && npg > 0) {
                 double dw = 2 * std::numbers::pi / (static_cast<double>(npg) * dt);
-                Spectral sp = spectral_zero(pgram[i], dw, static_cast<double>(P));
+                Spectral sp = spectral_zero(pgram[i], dw, effective_periodograms[i]);
                 double v = sp.ok ? o.prefactor * sp.value : nan, e = sp.ok ? o.prefactor * sp.error : nan;
                 r.scalars.emplace_back(name + "_spectral", v);
                 r.scalars.emplace_back(name + "_spectral_error", e);
@@ -265,8 +297,9 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
         }
     r.scalars.emplace_back("dt", dt);
     r.scalars.emplace_back("series_for_errors", static_cast<double>(P));
-    r.info.emplace_back("errors", R >= 8 ? fmt::format("spread of {} replicas", R)
-                                         : fmt::format("spread of {} time blocks ({} per replica)", P, P / R));
+    r.info.emplace_back("errors", by_replica ? fmt::format("spread of {} replicas", R)
+                                             : fmt::format("spread of {} time blocks of the average over {} replica{}", P, R,
+                                                           R == 1 ? "" : "s"));
     r.info.emplace_back("flux", o.use_x_as_flux ? "the variable itself" : s.xdot_route);
     if (!s.dt) r.warnings.push_back("the series has no time step: times are in frames");
     if (P < 2) r.warnings.push_back("fewer than 2 independent series: no error bars");

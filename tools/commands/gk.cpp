@@ -83,16 +83,19 @@ Command gk_command() {
                     std::string what = "diffusion tensor";
                     if (o->preset == "self-diffusion") {
                         s = pool_components(std::move(s), false); // D = (1/3) sum_a int <v_a v_a>: the pooled mean
+                        go.independent_replicas = false; // atoms of one fluid move together (hydrodynamics)
                         what = "self-diffusion coefficient D = (1/3) int <v(0).v(t)> dt";
                     } else if (o->preset == "viscosity") {
                         // eta = V / kT int <P_ab(0) P_ab(t)> dt, averaged over the off-diagonal components.
                         s = pool_components(std::move(s), true);
+                        go.independent_replicas = false; // the three components come from one system
                         go.prefactor *= o->volume / o->kT;
                         what = "shear viscosity eta = V/kT int <P_ab(0) P_ab(t)> dt, off-diagonal components pooled";
                     } else if (o->preset == "thermal-conductivity") {
                         // kappa = V / (kT^2) (1/d) int <J(0).J(t)> dt with k_B T given as kT in energy units:
                         // the columns are J V (LAMMPS) or J.
                         s = pool_components(std::move(s), true);
+                        go.independent_replicas = false;
                         double v2 = o->heat_flux == "JV" ? 1.0 / (o->volume * o->volume) : 1.0;
                         go.prefactor *= o->volume / (o->kT * o->kT) * v2;
                         what = fmt::format("thermal conductivity kappa = V/(k_B T^2) (1/3) int <J(0).J(t)> dt (columns hold {}; "

@@ -1,0 +1,43 @@
+"""Green-Kubo on a real LAMMPS run at the state of SPEC's reference values (LJ, rho* = 0.8442,
+T* = 0.722, cut 2.5, N = 1372, 300 tau: about a minute of lmp): the self-diffusion coefficient
+must match D* = 0.0325 (N = 1372) within 2 sigma. The viscosity of so short a run is reported
+with its diagnosis; its validation against eta* = 3.24-3.28 is open (issue 4).
+
+usage: lj_transport_test.py CG_BINARY INPUTS_DIR SCRATCH_DIR
+"""
+import json
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
+cg, inputs, scratch = sys.argv[1:4]
+os.makedirs(scratch, exist_ok=True)
+subprocess.run(["lmp", "-var", "steps", "60000", "-var", "dir", scratch, "-in", os.path.join(inputs, "lj_transport.lmp"),
+                "-log", os.path.join(scratch, "log.lammps"), "-screen", "none"], check=True)
+
+
+def gk(*args):
+    p = subprocess.run([cg, "gk", *args, "--json", "-q"], capture_output=True, text=True)
+    check(p.returncode == 0, f"cg gk {' '.join(args)}: {p.stderr.strip()}")
+    return json.loads(p.stdout)["results"][0] if p.returncode == 0 else None
+
+
+r = gk(os.path.join(scratch, "velocities.dump"), "--preset", "self-diffusion", "--timestep", "0.005", "--max-lag", "400")
+if r:
+    D, e = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
+    print(f"D* = {D:.5f} +- {e:.5f} (reference 0.0325), spectral {r['scalars']['D_spectral']:.5f}, flag {r['info']['D_flag']}")
+    check(abs(D - 0.0325) < 2 * e + 0.0005, f"D* = {D} +- {e}, reference 0.0325 (+- 0.0005 for the reference itself)")
+    check(r["info"]["D_flag"] == "ok", f"self-diffusion flag {r['info']['D_flag']}")
+r = gk(os.path.join(scratch, "pressure.ave"), "--column", "c_press[4]", "--column", "c_press[5]", "--column",
+       "c_press[6]", "--preset", "viscosity", "--volume", str(1372 / 0.8442), "--kT", "0.722", "--timestep", "0.005",
+       "--max-lag", "1000")
+if r:
+    eta, e = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
+    print(f"eta* = {eta:.3f} +- {e:.3f} (reference 3.24-3.28), spectral {r['scalars']['D_spectral']:.3f}, "
+          f"flag {r['info']['D_flag']}")
+    check(eta is not None and e is not None and e > 0, "the viscosity has a value and an error")
+    check(r["info"]["D_flag"] in ("ok", "methods-disagree", "too-short", "plateau-problem"), "the viscosity is diagnosed")
+finish()
