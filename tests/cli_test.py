@@ -67,9 +67,14 @@ p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--column", "c_pre
 if p.returncode == 0:
     r = json.loads(p.stdout)["results"][0]
     eta, err = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
-    check(r["info"]["D_flag"] in ("ok", "methods-disagree", "too-short"), f"gk flag {r['info']['D_flag']}")
-    # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
-    check(eta is not None and abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
+    flag = r["info"]["D_flag"]
+    check(flag in ("ok", "methods-disagree", "too-short", "no-plateau"), f"gk flag {flag}")
+    if flag == "no-plateau":
+        # 10 tau of stress is too short to find one: no number, and a warning that says so.
+        check(eta is None and any("no plateau" in w for w in r["warnings"]), "no plateau is reported as such")
+    else:
+        # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
+        check(abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
 run("gk", d("lj-pressure.ave"), "--preset", "viscosity", "--column", "c_press[4]", expect=1)  # no volume, kT
 # Self-diffusion from the dump's velocities (every 40 steps: coarse), with the Yeh-Hummer term.
 p = run("gk", d("lj.dump"), "--preset", "self-diffusion", "--timestep", "0.005", "--max-lag", "10",
