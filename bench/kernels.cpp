@@ -33,12 +33,15 @@ int main(int argc, char** argv) {
     std::vector<double> x(n);
     {
         std::ifstream in(argv[1], std::ios::binary);
-        if (!in.read(reinterpret_cast<char*>(x.data()), static_cast<std::streamsize>(n * sizeof(double)))) {
+        if (!in.read(reinterpret_cast<char*>(x.data()),
+                     static_cast<std::streamsize>(n * sizeof(double)))) {
             std::mt19937_64 rng(1);
             std::normal_distribution<double> g(0, 1);
-            for (auto& v : x) v = g(rng);
-            std::ofstream(argv[1], std::ios::binary).write(reinterpret_cast<const char*>(x.data()),
-                                                           static_cast<std::streamsize>(n * sizeof(double)));
+            for (auto& v : x)
+                v = g(rng);
+            std::ofstream(argv[1], std::ios::binary)
+                .write(reinterpret_cast<const char*>(x.data()),
+                       static_cast<std::streamsize>(n * sizeof(double)));
         }
     }
     std::vector<std::uint64_t> counts(100);
@@ -46,7 +49,8 @@ int main(int argc, char** argv) {
         std::fill(counts.begin(), counts.end(), 0);
         cg::estimators::count_1d(x.data(), n, 1, -5, 5, 100, counts.data());
     });
-    std::printf("cg histogram 1-D: %zu samples, 100 bins: %.4f s, %.3g samples/s\n", n, th, static_cast<double>(n) / th);
+    std::printf("cg histogram 1-D: %zu samples, 100 bins: %.4f s, %.3g samples/s\n", n, th,
+                static_cast<double>(n) / th);
     const std::size_t m = 1'000'000; // the first 1e6 samples, 100 lambdas
     std::vector<double> lambdas(100), shift(100);
     for (std::size_t g = 0; g < 100; ++g) {
@@ -56,9 +60,11 @@ int main(int argc, char** argv) {
     std::vector<double> s0(100), s1(100), s2(100), w2(100);
     double tc = median_seconds([&] {
         std::fill(s0.begin(), s0.end(), 0);
-        cg::estimators::canonical_sums(x.data(), m, lambdas, shift, s0.data(), s1.data(), s2.data(), w2.data());
+        cg::estimators::canonical_sums(x.data(), m, lambdas, shift, s0.data(), s1.data(), s2.data(),
+                                       w2.data());
     });
-    std::printf("cg canonical sums: %zu samples x 100 lambdas (Z, <x>, <x^2>, sum w^2): %.4f s, %.3g terms/s\n", m, tc,
-                static_cast<double>(m) * 100 / tc);
+    std::printf("cg canonical sums: %zu samples x 100 lambdas (Z, <x>, <x^2>, sum w^2): %.4f s, "
+                "%.3g terms/s\n",
+                m, tc, static_cast<double>(m) * 100 / tc);
     return 0;
 }

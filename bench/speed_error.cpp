@@ -15,7 +15,8 @@ int main() {
     auto U = [](double x) { return 2.0 * std::pow(x * x - 1, 2); };
     std::mt19937_64 rng(2024);
     std::uniform_real_distribution<double> u(-2.5, 2.5), v(0, 1);
-    std::printf("%10s  %-10s %12s %14s %10s\n", "samples", "route", "wall (s)", "RMS F error", "points");
+    std::printf("%10s  %-10s %12s %14s %10s\n", "samples", "route", "wall (s)", "RMS F error",
+                "points");
     for (std::size_t n : {1000ul, 10000ul, 100000ul, 1000000ul}) {
         cg::mapping::Series s;
         s.name = "double well";
@@ -34,7 +35,8 @@ int main() {
         auto c = cg::estimators::canonical(s, {}, &h);
         double tc = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         // RMS of (estimate - exact) after removing the mean offset, over points with a value.
-        auto rms = [&](const std::vector<double>& x, const std::vector<double>& F, std::size_t& used) {
+        auto rms = [&](const std::vector<double>& x, const std::vector<double>& F,
+                       std::size_t& used) {
             double mean = 0;
             used = 0;
             for (std::size_t k = 0; k < x.size(); ++k)
@@ -48,8 +50,10 @@ int main() {
         };
         const auto& x = h.column("x");
         std::vector<double> Fh, Fc;
-        for (double d : h.column("density")) Fh.push_back(d > 0 ? -std::log(d) : std::numeric_limits<double>::quiet_NaN());
-        for (double l : c.column("ln_omega_prefactor")) Fc.push_back(-l);
+        for (double d : h.column("density"))
+            Fh.push_back(d > 0 ? -std::log(d) : std::numeric_limits<double>::quiet_NaN());
+        for (double l : c.column("ln_omega_prefactor"))
+            Fc.push_back(-l);
         std::size_t uh, uc;
         double eh = rms(x, Fh, uh), ec = rms(x, Fc, uc);
         std::printf("%10zu  %-10s %12.5f %14.4f %7zu/30\n", n, "histogram", th, eh, uh);

@@ -10,7 +10,9 @@
 
 namespace cg::test {
 
-inline std::string data(const std::string& name) { return std::string(CG_DATA_DIR) + "/" + name; }
+inline std::string data(const std::string& name) {
+    return std::string(CG_DATA_DIR) + "/" + name;
+}
 
 /// A scratch file path under the build tree (the folder is created).
 inline std::string scratch(const std::string& name) {
@@ -28,14 +30,16 @@ inline void write_file(const std::string& path, const std::string& text) {
 }
 
 /// Reads every frame, collecting warnings.
-inline std::vector<Frame> read_all(const std::string& path, std::vector<std::string>* warnings = nullptr,
+inline std::vector<Frame> read_all(const std::string& path,
+                                   std::vector<std::string>* warnings = nullptr,
                                    const std::string& format = {}) {
     io::ReadOptions o;
     if (warnings) o.warn = [warnings](const std::string& w) { warnings->push_back(w); };
     auto r = io::open(path, format, o);
     std::vector<Frame> frames;
     Frame f;
-    while (r->next(f)) frames.push_back(f);
+    while (r->next(f))
+        frames.push_back(f);
     return frames;
 }
 

@@ -14,10 +14,12 @@
 using namespace cg;
 
 TEST(DoubleWell, LammpsLangevinSamplesBoltzmann) {
-    if (std::system("command -v lmp > /dev/null") != 0) GTEST_SKIP() << "lmp (Debian package lammps) is not installed";
+    if (std::system("command -v lmp > /dev/null") != 0)
+        GTEST_SKIP() << "lmp (Debian package lammps) is not installed";
     const std::string out = test::scratch("double_well.dump");
-    const std::string cmd = "cd " + std::string(CG_TEST_TMP) + " && lmp -in " + std::string(CG_TEST_INPUTS) +
-                            "/double_well.lmp -var out " + out + " -log none -screen none";
+    const std::string cmd = "cd " + std::string(CG_TEST_TMP) + " && lmp -in " +
+                            std::string(CG_TEST_INPUTS) + "/double_well.lmp -var out " + out +
+                            " -log none -screen none";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     auto reader = io::open(out);
     mapping::VariableSpec spec; // position x of every atom
@@ -32,7 +34,8 @@ TEST(DoubleWell, LammpsLangevinSamplesBoltzmann) {
     auto U = [](double x) { return 2.0 * std::pow(x * x - 1, 2); };
     double Z = 0;
     const double dx = 1e-4;
-    for (double x = -4; x < 4; x += dx) Z += std::exp(-U(x)) * dx;
+    for (double x = -4; x < 4; x += dx)
+        Z += std::exp(-U(x)) * dx;
     const auto& c = h.column("x");
     const auto& d = h.column("density");
     const auto& e = h.column("density_error");
@@ -40,16 +43,19 @@ TEST(DoubleWell, LammpsLangevinSamplesBoltzmann) {
     for (std::size_t k = 0; k < c.size(); ++k) {
         double avg = 0;
         const double w = 3.6 / 24;
-        for (double x = c[k] - w / 2; x < c[k] + w / 2; x += dx) avg += std::exp(-U(x)) * dx;
+        for (double x = c[k] - w / 2; x < c[k] + w / 2; x += dx)
+            avg += std::exp(-U(x)) * dx;
         avg /= w * Z;
         // The tails beyond |x| = 1.8 are outside: the histogram normalises over all samples,
         // so compare densities directly.
         ++n;
         ok += std::abs(d[k] - avg) <= 3 * e[k];
     }
-    EXPECT_GE(static_cast<double>(ok) / static_cast<double>(n), 0.9) << ok << " of " << n << " bins within 3 sigma";
+    EXPECT_GE(static_cast<double>(ok) / static_cast<double>(n), 0.9)
+        << ok << " of " << n << " bins within 3 sigma";
     estimators::ConditionalOptions co;
     co.axes = {{-1.6, 1.6, 8}};
     auto v = estimators::drift(s, co);
-    EXPECT_NE(v.note("zero_drift_check").find("passed"), std::string::npos) << v.note("zero_drift_check");
+    EXPECT_NE(v.note("zero_drift_check").find("passed"), std::string::npos)
+        << v.note("zero_drift_check");
 }

@@ -20,7 +20,8 @@ namespace {
 
 // R independent AR(1) chains x_{t+1} = a x_t + sqrt(1 - a^2) sigma xi: an exactly sampled OU
 // process, stationary N(mu, sigma^2) from the first frame.
-Series gaussian_chains(std::size_t frames, std::size_t replicas, double a, double mu, double sigma, unsigned seed) {
+Series gaussian_chains(std::size_t frames, std::size_t replicas, double a, double mu, double sigma,
+                       unsigned seed) {
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> n(0, 1);
     Series s;
@@ -30,7 +31,8 @@ Series gaussian_chains(std::size_t frames, std::size_t replicas, double a, doubl
     s.replicas = replicas;
     s.x.resize(frames * replicas);
     std::vector<double> state(replicas);
-    for (auto& v : state) v = n(rng);
+    for (auto& v : state)
+        v = n(rng);
     for (std::size_t t = 0; t < frames; ++t)
         for (std::size_t r = 0; r < replicas; ++r) {
             if (t) state[r] = a * state[r] + std::sqrt(1 - a * a) * n(rng);
@@ -54,8 +56,9 @@ double gauss_ln_pdf(double x, double mu, double sigma) {
 }
 
 // Fraction of rows where |value - exact| <= k * error.
-template <class F> double within(const results::Result& r, const std::string& xcol, const std::string& v,
-                                 const std::string& e, double k, F exact) {
+template <class F>
+double within(const results::Result& r, const std::string& xcol, const std::string& v,
+              const std::string& e, double k, F exact) {
     const auto& x = r.column(xcol);
     const auto& val = r.column(v);
     const auto& err = r.column(e);
@@ -93,7 +96,8 @@ TEST(Histogram, GaussianDensityWithinItsErrors) {
     EXPECT_LT(f1, 0.85) << "errors too large?";
     // F = -kT ln rho, and its error kT d rho / rho.
     EXPECT_NEAR(h.column("free_energy")[20], -2.5 * std::log(h.column("density")[20]), 1e-12);
-    EXPECT_NEAR(h.column("free_energy_error")[20], 2.5 * h.column("density_error")[20] / h.column("density")[20], 1e-12);
+    EXPECT_NEAR(h.column("free_energy_error")[20],
+                2.5 * h.column("density_error")[20] / h.column("density")[20], 1e-12);
 }
 
 TEST(Histogram, EmptyBinsAreFlaggedNotZeroOrInfinite) {
@@ -119,16 +123,19 @@ TEST(Histogram, SparseFourDimensions) {
     s.components = {"a", "b", "c", "d"};
     s.dim = 4;
     s.frames = 20000;
-    for (std::size_t k = 0; k < 4 * s.frames; ++k) s.x.push_back(n(rng));
+    for (std::size_t k = 0; k < 4 * s.frames; ++k)
+        s.x.push_back(n(rng));
     estimators::HistogramOptions o;
     o.bins = {64}; // 64^4 = 16.8M cells: sparse
     auto h = estimators::histogram(s, o);
     EXPECT_EQ(h.note("binning"), "sparse (occupied bins only)");
     double total = 0;
-    for (double c : h.column("count")) total += c;
+    for (double c : h.column("count"))
+        total += c;
     EXPECT_EQ(total, 20000.0);
     double integral = 0;
-    for (double d : h.column("density")) integral += d * h.scalar("bin_volume");
+    for (double d : h.column("density"))
+        integral += d * h.scalar("bin_volume");
     EXPECT_NEAR(integral, 1.0, 1e-9);
 }
 
@@ -158,7 +165,8 @@ TEST(Canonical, GammaIsExactOnlyWithThePrefactor) {
     std::mt19937_64 rng(3);
     std::gamma_distribution<double> g(k, 1.0);
     std::vector<double> x(400000);
-    for (auto& v : x) v = g(rng);
+    for (auto& v : x)
+        v = g(rng);
     estimators::CanonicalOptions o;
     o.at = {1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0};
     auto c = estimators::canonical(iid(x), o);
@@ -181,7 +189,8 @@ TEST(Canonical, BimodalIsFlaggedAgainstTheHistogram) {
     std::normal_distribution<double> n(0, 0.4);
     std::bernoulli_distribution coin(0.5);
     std::vector<double> x(200000);
-    for (auto& v : x) v = (coin(rng) ? -2 : 2) + n(rng);
+    for (auto& v : x)
+        v = (coin(rng) ? -2 : 2) + n(rng);
     auto s = iid(x);
     estimators::HistogramOptions ho;
     ho.axes = {{-3, 3, 30}};
@@ -197,9 +206,11 @@ TEST(Canonical, LargeLambdaDoesNotOverflowAndCollapseIsReported) {
     // Values near 1000: exp(-lambda x) overflows a double for lambda < -0.71 without the shift.
     auto s = gaussian_chains(20000, 1, 0.0, 1000.0, 0.5, 6);
     auto c = estimators::canonical(s, {});
-    for (double v : c.column("lambda")) EXPECT_TRUE(std::isfinite(v) || std::isnan(v));
+    for (double v : c.column("lambda"))
+        EXPECT_TRUE(std::isfinite(v) || std::isnan(v));
     std::size_t ok = 0, collapsed = 0;
-    for (const auto& f : c.label("flag")) ok += f == "ok", collapsed += f == "effective-sample-size-collapsed";
+    for (const auto& f : c.label("flag"))
+        ok += f == "ok", collapsed += f == "effective-sample-size-collapsed";
     EXPECT_GT(ok, 30u);
     EXPECT_GT(collapsed, 0u) << "the tails have too few samples and must be cut";
     EXPECT_THROW(estimators::canonical(iid(std::vector<double>(50, 2.0)), {}), NumericalError);
@@ -212,16 +223,20 @@ TEST(Drift, ZeroForAnEvenVariableAndNotForAShiftedOne) {
     std::mt19937_64 rng(8);
     std::normal_distribution<double> n(0, 1);
     s.xdot.resize(s.x.size());
-    for (auto& v : s.xdot) v = n(rng);
+    for (auto& v : s.xdot)
+        v = n(rng);
     s.xdot_route = "test";
     estimators::ConditionalOptions o;
     o.axes = {{-3, 3, 12}};
     auto d = estimators::drift(s, o);
-    EXPECT_NE(d.note("zero_drift_check").find("passed"), std::string::npos) << d.note("zero_drift_check");
-    for (std::size_t k = 0; k < s.xdot.size(); ++k) s.xdot[k] += -0.5 * s.x[k];
+    EXPECT_NE(d.note("zero_drift_check").find("passed"), std::string::npos)
+        << d.note("zero_drift_check");
+    for (std::size_t k = 0; k < s.xdot.size(); ++k)
+        s.xdot[k] += -0.5 * s.x[k];
     auto biased = estimators::drift(s, o);
     EXPECT_NE(biased.note("zero_drift_check").find("FAILED"), std::string::npos);
-    EXPECT_GT(within(biased, "x", "drift_x", "drift_x_error", 3, [](double x) { return -0.5 * x; }), 0.9);
+    EXPECT_GT(within(biased, "x", "drift_x", "drift_x_error", 3, [](double x) { return -0.5 * x; }),
+              0.9);
 }
 
 TEST(KramersMoyal, OrnsteinUhlenbeckFiniteLagMomentsAndCorrection) {
@@ -235,7 +250,8 @@ TEST(KramersMoyal, OrnsteinUhlenbeckFiniteLagMomentsAndCorrection) {
     auto km = estimators::kramers_moyal(s, o);
     for (std::size_t l : {4ul, 16ul}) {
         double tau = static_cast<double>(l);
-        EXPECT_GT(within(km, "x", "D1_x_lag" + std::to_string(l), "D1_x_lag" + std::to_string(l) + "_error", 3,
+        EXPECT_GT(within(km, "x", "D1_x_lag" + std::to_string(l),
+                         "D1_x_lag" + std::to_string(l) + "_error", 3,
                          [&](double x) { return x * (std::exp(-g * tau) - 1) / tau; }),
                   0.8)
             << "lag " << l;
@@ -250,15 +266,18 @@ TEST(KramersMoyal, OrnsteinUhlenbeckFiniteLagMomentsAndCorrection) {
         const auto& x = km.column("x");
         const auto& v = km.column(col);
         double e = 0;
-        for (std::size_t k = 0; k < x.size(); ++k) e += std::pow(v[k] + g * x[k], 2);
+        for (std::size_t k = 0; k < x.size(); ++k)
+            e += std::pow(v[k] + g * x[k], 2);
         return std::sqrt(e / static_cast<double>(x.size()));
     };
     const auto& corrected = short_lags.column("D1_x");
     double e_corr = 0;
-    for (std::size_t k = 0; k < corrected.size(); ++k) e_corr += std::pow(corrected[k] + g * km.column("x")[k], 2);
+    for (std::size_t k = 0; k < corrected.size(); ++k)
+        e_corr += std::pow(corrected[k] + g * km.column("x")[k], 2);
     e_corr = std::sqrt(e_corr / static_cast<double>(corrected.size()));
     EXPECT_LT(e_corr, 0.5 * err_of("D1_x_lag16"));
-    EXPECT_GT(within(short_lags, "x", "D1_x", "D1_x_error", 3, [&](double x) { return -g * x; }), 0.8);
+    EXPECT_GT(within(short_lags, "x", "D1_x", "D1_x_error", 3, [&](double x) { return -g * x; }),
+              0.8);
     EXPECT_GT(within(short_lags, "x", "D2_xx", "D2_xx_error", 3, [&](double) { return D; }), 0.8);
 }
 
@@ -283,7 +302,8 @@ TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
     for (std::size_t r = 0; r < R; ++r) {
         double x = n(rng);
         for (std::size_t t = 0; t < T; ++t) {
-            for (std::size_t k = 0; k < sub; ++k) x += drift(x) * h + std::sqrt(2 * Dx(x) * h) * n(rng);
+            for (std::size_t k = 0; k < sub; ++k)
+                x += drift(x) * h + std::sqrt(2 * Dx(x) * h) * n(rng);
             s.x[t * R + r] = x;
         }
     }
@@ -308,12 +328,15 @@ TEST(Canonical, VectorisedSumsEqualPlainExp) {
     std::mt19937_64 rng(11);
     std::uniform_real_distribution<double> u(-30, 30);
     std::vector<double> x(10007); // not a multiple of the vector width
-    for (auto& v : x) v = u(rng);
+    for (auto& v : x)
+        v = u(rng);
     std::vector<double> lambdas{-20, -1.5, -0.01, 0, 0.3, 2, 25};
     std::vector<double> shift;
-    for (double l : lambdas) shift.push_back(std::max(-l * -30, -l * 30));
+    for (double l : lambdas)
+        shift.push_back(std::max(-l * -30, -l * 30));
     std::vector<double> s0(7), s1(7), s2(7), w2(7);
-    estimators::canonical_sums(x.data(), x.size(), lambdas, shift, s0.data(), s1.data(), s2.data(), w2.data());
+    estimators::canonical_sums(x.data(), x.size(), lambdas, shift, s0.data(), s1.data(), s2.data(),
+                               w2.data());
     for (std::size_t g = 0; g < lambdas.size(); ++g) {
         long double r0 = 0, r1 = 0, r2 = 0, r3 = 0;
         for (double v : x) {
@@ -355,7 +378,8 @@ TEST(Canonical, TwoDimensionalGaussianByNewton) {
     const auto& lpe = c.column("ln_omega_prefactor_error");
     for (std::size_t k = 0; k < o.points.size(); ++k) {
         ASSERT_EQ(c.label("flag")[k], "ok") << k;
-        EXPECT_NEAR(lp[k], exact(o.points[k][0], o.points[k][1]), 4 * lpe[k] + 2e-3) << "point " << k;
+        EXPECT_NEAR(lp[k], exact(o.points[k][0], o.points[k][1]), 4 * lpe[k] + 2e-3)
+            << "point " << k;
     }
     // lambda(x) for a Gaussian is Sigma^-1 (mu - x): at the mean it is zero.
     EXPECT_NEAR(c.column("lambda_a")[0], 0.0, 0.02);
@@ -368,7 +392,8 @@ TEST(ConstrainedAverage, BinnedAndCanonical) {
     std::mt19937_64 rng(14);
     std::normal_distribution<double> n(0, 0.5);
     s.a_names = {"A"};
-    for (double v : s.x) s.a.push_back(2 * v + n(rng));
+    for (double v : s.x)
+        s.a.push_back(2 * v + n(rng));
     estimators::CanonicalOptions o;
     o.at = {-2.0, -1.0, 0.0, 0.7, 1.5};
     auto c = estimators::canonical(s, o);
@@ -381,5 +406,6 @@ TEST(ConstrainedAverage, BinnedAndCanonical) {
     const auto& A = b.column("A");
     const auto& Ae = b.column("A_error");
     const auto& mx = xm.column("mean_x");
-    for (std::size_t k = 0; k < A.size(); ++k) EXPECT_NEAR(A[k], 2 * mx[k], 4 * Ae[k]) << "bin " << k;
+    for (std::size_t k = 0; k < A.size(); ++k)
+        EXPECT_NEAR(A[k], 2 * mx[k], 4 * Ae[k]) << "bin " << k;
 }

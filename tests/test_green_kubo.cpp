@@ -28,7 +28,8 @@ mapping::Series ou_flux(std::size_t T, std::size_t R, double a, double sigma, un
     s.x.assign(T * R, 0.0);
     s.xdot.resize(T * R);
     std::vector<double> v(R);
-    for (auto& x : v) x = sigma * n(rng);
+    for (auto& x : v)
+        x = sigma * n(rng);
     for (std::size_t t = 0; t < T; ++t)
         for (std::size_t r = 0; r < R; ++r) {
             if (t) v[r] = a * v[r] + std::sqrt(1 - a * a) * sigma * n(rng);
@@ -38,7 +39,9 @@ mapping::Series ou_flux(std::size_t T, std::size_t R, double a, double sigma, un
     return s;
 }
 
-double exact_D(double a, double sigma, double dt) { return dt * sigma * sigma * (1 + a) / (2 * (1 - a)); }
+double exact_D(double a, double sigma, double dt) {
+    return dt * sigma * sigma * (1 + a) / (2 * (1 - a));
+}
 
 } // namespace
 
@@ -80,7 +83,8 @@ TEST(GreenKubo, BoundedVariableShowsThePlateauProblem) {
     s.x.resize(T * R);
     s.xdot.resize(T * R);
     std::vector<double> x(R), v(R);
-    for (auto& z : x) z = n(rng);
+    for (auto& z : x)
+        z = n(rng);
     for (std::size_t t = 0; t < T; ++t)
         for (std::size_t r = 0; r < R; ++r) {
             v[r] = 0.3 * v[r] + n(rng) - 0.01 * x[r];

@@ -1,5 +1,6 @@
 // xtc, trr and gro: the bundled conversions of the LAMMPS run agree with the dump, and damaged
-// files give errors that name the byte (binary) or line (text), or are read to the last whole frame.
+// files give errors that name the byte (binary) or line (text), or are read to the last whole
+// frame.
 #include "helpers.hpp"
 
 #include <gtest/gtest.h>
@@ -21,7 +22,8 @@ void expect_matches_dump(const std::vector<Frame>& frames, double position_tol, 
         ASSERT_EQ(frames[k].natoms, dump[k].natoms);
         EXPECT_NEAR(frames[k].box->matrix[0], 0.1 * dump[k].box->matrix[0], 1e-6);
         for (std::size_t i = 0; i < 3 * dump[k].natoms; ++i) {
-            ASSERT_NEAR(frames[k].positions[i], 0.1 * dump[k].positions[i], position_tol) << "frame " << k;
+            ASSERT_NEAR(frames[k].positions[i], 0.1 * dump[k].positions[i], position_tol)
+                << "frame " << k;
             if (velocities) {
                 ASSERT_NEAR(frames[k].velocities[i], 0.1 * dump[k].velocities[i], 1e-6);
             }
@@ -45,7 +47,8 @@ template <class E> std::string error_of(const std::string& path) {
 }
 
 void put_be32(std::string& s, std::size_t at, std::uint32_t v) {
-    for (int b = 0; b < 4; ++b) s[at + static_cast<std::size_t>(b)] = static_cast<char>((v >> (24 - 8 * b)) & 0xff);
+    for (int b = 0; b < 4; ++b)
+        s[at + static_cast<std::size_t>(b)] = static_cast<char>((v >> (24 - 8 * b)) & 0xff);
 }
 
 } // namespace
@@ -61,7 +64,7 @@ TEST(Gromacs, TrrXtcGroAgreeWithTheDump) {
     EXPECT_EQ(gro[0].names[0], "LJ");
     auto dump = read_all(data("lj.dump"));
     for (std::size_t i = 0; i < 3 * gro[0].natoms; ++i) {
-        ASSERT_NEAR(gro[0].positions[i], 0.1 * dump[0].positions[i], 0.0005 + 1e-9); // %8.3f
+        ASSERT_NEAR(gro[0].positions[i], 0.1 * dump[0].positions[i], 0.0005 + 1e-9);    // %8.3f
         ASSERT_NEAR(gro[0].velocities[i], 0.1 * dump[0].velocities[i], 0.00005 + 1e-9); // %8.4f
     }
 }
@@ -77,7 +80,8 @@ TEST(Gromacs, CutOffBinaryFilesReadToTheLastWholeFrame) {
         EXPECT_GE(frames.size(), 19u) << name;
         EXPECT_LE(frames.size(), 20u) << name;
         ASSERT_EQ(warnings.size(), 1u) << name;
-        EXPECT_NE(warnings[0].find("frame " + std::to_string(frames.size()) + " is cut off"), std::string::npos)
+        EXPECT_NE(warnings[0].find("frame " + std::to_string(frames.size()) + " is cut off"),
+                  std::string::npos)
             << warnings[0];
         EXPECT_EQ(io::open(path)->frame_count(), frames.size());
     }
@@ -136,7 +140,8 @@ TEST(Gromacs, DamagedBinaryHeadersNameTheByte) {
 TEST(Gromacs, DamagedGroNamesTheLine) {
     std::string gro = test::slurp(data("lj.gro"));
     std::string bad = gro;
-    auto line4 = bad.find('\n', bad.find('\n', bad.find('\n') + 1) + 1) + 1; // 4th line: second atom
+    auto line4 =
+        bad.find('\n', bad.find('\n', bad.find('\n') + 1) + 1) + 1; // 4th line: second atom
     bad.replace(line4 + 22, 3, "x.y");
     auto msg = error_of<FormatError>(damaged("coord", bad, ".gro"));
     EXPECT_NE(msg.find("line 4"), std::string::npos) << msg;

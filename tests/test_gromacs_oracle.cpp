@@ -26,8 +26,8 @@ struct Case {
     const char* name;
     int natoms;
     real precision;
-    double extent;   // coordinates spread over [-extent/2, extent/2] (plus an offset)
-    double cluster;  // > 0: atoms come in groups of three within this distance (water-like)
+    double extent;  // coordinates spread over [-extent/2, extent/2] (plus an offset)
+    double cluster; // > 0: atoms come in groups of three within this distance (water-like)
     int frames;
 };
 
@@ -41,8 +41,9 @@ std::string write_with_gromacs(const Case& c, const char* ext, bool velocities, 
     for (int k = 0; k < c.frames; ++k) {
         for (int i = 0; i < c.natoms; ++i) {
             for (int d = 0; d < 3; ++d) {
-                double base = (c.cluster > 0 && i % 3 != 0) ? x[static_cast<std::size_t>(i - i % 3)][d] + c.cluster * u(rng)
-                                                            : c.extent * u(rng) + 0.1 * c.extent;
+                double base = (c.cluster > 0 && i % 3 != 0)
+                                  ? x[static_cast<std::size_t>(i - i % 3)][d] + c.cluster * u(rng)
+                                  : c.extent * u(rng) + 0.1 * c.extent;
                 x[static_cast<std::size_t>(i)][d] = static_cast<real>(base);
                 v[static_cast<std::size_t>(i)][d] = static_cast<real>(u(rng) * 3);
             }
@@ -62,7 +63,8 @@ std::string write_with_gromacs(const Case& c, const char* ext, bool velocities, 
         fr.v = v.data();
         fr.bBox = TRUE;
         for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) fr.box[a][b] = static_cast<real>(a == b ? c.extent : (a > b ? 0.1 * (a + b) : 0));
+            for (int b = 0; b < 3; ++b)
+                fr.box[a][b] = static_cast<real>(a == b ? c.extent : (a > b ? 0.1 * (a + b) : 0));
         write_trxframe(out, &fr, nullptr);
     }
     close_trx(out);
@@ -75,7 +77,8 @@ void compare(const std::string& path, int expected_frames) {
     output_env_init_default(&oenv);
     t_trxstatus* status = nullptr;
     t_trxframe gfr;
-    ASSERT_TRUE(read_first_frame(oenv, &status, path.c_str(), &gfr, TRX_READ_X | TRX_READ_V | TRX_READ_F));
+    ASSERT_TRUE(
+        read_first_frame(oenv, &status, path.c_str(), &gfr, TRX_READ_X | TRX_READ_V | TRX_READ_F));
     auto reader = io::open(path);
     Frame f;
     int n = 0;
@@ -87,7 +90,8 @@ void compare(const std::string& path, int expected_frames) {
         EXPECT_EQ(static_cast<real>(*f.time), gfr.time);
         ASSERT_TRUE(f.box);
         for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) EXPECT_EQ(static_cast<real>(f.box->matrix[3 * a + b]), gfr.box[a][b]);
+            for (int b = 0; b < 3; ++b)
+                EXPECT_EQ(static_cast<real>(f.box->matrix[3 * a + b]), gfr.box[a][b]);
         if (gfr.bPrec && gfr.natoms > 9) {
             ASSERT_TRUE(f.precision);
             EXPECT_EQ(static_cast<real>(*f.precision), gfr.prec);
@@ -99,14 +103,17 @@ void compare(const std::string& path, int expected_frames) {
                     real a = static_cast<real>(mine[static_cast<std::size_t>(3 * i + d)]);
                     // Bit for bit: the same real, and the double is that real exactly.
                     ASSERT_EQ(std::memcmp(&a, &theirs[i][d], sizeof(real)), 0)
-                        << path << " frame " << n << " " << what << " atom " << i << " axis " << d << ": cg "
-                        << mine[static_cast<std::size_t>(3 * i + d)] << ", gromacs " << theirs[i][d];
+                        << path << " frame " << n << " " << what << " atom " << i << " axis " << d
+                        << ": cg " << mine[static_cast<std::size_t>(3 * i + d)] << ", gromacs "
+                        << theirs[i][d];
                     ASSERT_EQ(static_cast<double>(a), mine[static_cast<std::size_t>(3 * i + d)]);
                 }
         };
         same(f.positions, gfr.x, "x");
-        if (gfr.bV) same(f.velocities, gfr.v, "v");
-        else EXPECT_FALSE(f.has_velocities());
+        if (gfr.bV)
+            same(f.velocities, gfr.v, "v");
+        else
+            EXPECT_FALSE(f.has_velocities());
         if (gfr.bF) same(f.forces, gfr.f, "f");
         ++n;
     } while (read_next_frame(oenv, status, &gfr));
@@ -119,16 +126,16 @@ void compare(const std::string& path, int expected_frames) {
 
 const Case cases[] = {
     {"one_atom", 1, 1000, 3, 0, 3},
-    {"nine_atoms", 9, 1000, 3, 0, 3},           // the largest count stored uncompressed
-    {"ten_atoms", 10, 1000, 3, 0, 3},           // the smallest compressed
+    {"nine_atoms", 9, 1000, 3, 0, 3}, // the largest count stored uncompressed
+    {"ten_atoms", 10, 1000, 3, 0, 3}, // the smallest compressed
     {"few_low_precision", 11, 10, 2, 0, 4},
     {"liquid", 3000, 1000, 5, 0, 3},
     {"water_like_runs", 3000, 1000, 5, 0.1, 3}, // runs of close atoms, changing smallidx
     {"tight_runs", 999, 1000, 4, 0.004, 3},
-    {"high_precision", 500, 1e6, 30, 0.05, 2},  // ranges beyond 2^24: per-axis bit sizes
-    {"large_coordinates", 400, 1000, 2e4, 0, 2},// 2e7 nm * 1000 > 2^24 as well
+    {"high_precision", 500, 1e6, 30, 0.05, 2},   // ranges beyond 2^24: per-axis bit sizes
+    {"large_coordinates", 400, 1000, 2e4, 0, 2}, // 2e7 nm * 1000 > 2^24 as well
     {"huge_box_runs", 600, 1000, 3e4, 0.2, 2},
-    {"flat", 50, 1000, 0, 0, 2},                // every coordinate the same
+    {"flat", 50, 1000, 0, 0, 2}, // every coordinate the same
 };
 
 } // namespace

@@ -52,8 +52,10 @@ TEST(LammpsDump, ReadsTheBundledRun) {
     ASSERT_TRUE(f.has_images());
     ASSERT_NE(f.extra("c_pe"), nullptr);
     // Ids come out sorted although LAMMPS wrote them in storage order.
-    for (std::size_t i = 0; i < f.natoms; ++i) ASSERT_EQ(f.ids[i], static_cast<std::int64_t>(i + 1));
-    // The first atom line of the file is "4 1 0.00454478 0.675129 0.713573 -0.751102 0.885562 -0.193605 0 0 0 -6.1128".
+    for (std::size_t i = 0; i < f.natoms; ++i)
+        ASSERT_EQ(f.ids[i], static_cast<std::int64_t>(i + 1));
+    // The first atom line of the file is "4 1 0.00454478 0.675129 0.713573 -0.751102 0.885562
+    // -0.193605 0 0 0 -6.1128".
     EXPECT_DOUBLE_EQ(f.positions[3 * 3 + 0], 0.00454478);
     EXPECT_DOUBLE_EQ(f.positions[3 * 3 + 1], 0.675129);
     EXPECT_DOUBLE_EQ(f.velocities[3 * 3 + 2], -0.193605);
@@ -74,10 +76,12 @@ TEST(LammpsDump, ScaledAtomStyleMatchesCustomStyleOfTheSameRun) {
         const Frame& c = custom[10 * k];
         ASSERT_EQ(a.step, c.step);
         ASSERT_TRUE(a.time);
-        EXPECT_DOUBLE_EQ(*a.time, 20.0 + 2.0 * static_cast<double>(k)); // ITEM: TIME, after reset_timestep
+        EXPECT_DOUBLE_EQ(*a.time,
+                         20.0 + 2.0 * static_cast<double>(k)); // ITEM: TIME, after reset_timestep
         for (std::size_t i = 0; i < 3 * a.natoms; ++i) {
             double L = a.box->matrix[0];
-            double d = std::remainder(a.positions[i] - c.positions[i], L); // 0 and L are the same place
+            double d =
+                std::remainder(a.positions[i] - c.positions[i], L); // 0 and L are the same place
             // Both columns carry 6 significant digits (%g): each is off by at most 5e-6 of its
             // magnitude (xs can exceed 1 between re-neighbourings).
             double tol = 5e-6 * (std::abs(a.positions[i]) + std::abs(c.positions[i])) + 1e-12;
@@ -158,7 +162,8 @@ TEST(LammpsDump, SeekCountAndSelection) {
     sel.stride = 4;
     io::SelectedFrames frames(*r, sel);
     std::vector<std::int64_t> steps;
-    while (frames.next(f)) steps.push_back(f.step / 40);
+    while (frames.next(f))
+        steps.push_back(f.step / 40);
     EXPECT_EQ(steps, (std::vector<std::int64_t>{5, 9, 13, 17}));
 
     auto gz = io::open(data("lj-unwrapped.dump.gz"));
@@ -181,7 +186,8 @@ TEST(LammpsDumpErrors, CutOffRunIsReadToItsLastCompleteFrame) {
         EXPECT_EQ(frames.size(), 10u) << "cut at byte " << cut;
         ASSERT_EQ(warnings.size(), 1u);
         EXPECT_NE(warnings[0].find("frame 10"), std::string::npos) << warnings[0];
-        EXPECT_NE(warnings[0].find("byte " + std::to_string(start)), std::string::npos) << warnings[0];
+        EXPECT_NE(warnings[0].find("byte " + std::to_string(start)), std::string::npos)
+            << warnings[0];
         auto r = io::open(path);
         EXPECT_EQ(r->frame_count(), 10u);
     }
@@ -257,7 +263,8 @@ TEST(LammpsDump, SelectionByTime) {
     io::SelectedFrames frames(*r, sel);
     Frame f;
     std::vector<double> times;
-    while (frames.next(f)) times.push_back(*f.time);
+    while (frames.next(f))
+        times.push_back(*f.time);
     EXPECT_EQ(times, (std::vector<double>{22, 24, 26, 28}));
     // Without times in the file, a time window is an error, not an empty selection.
     auto plain = io::open(data("lj.dump"));

@@ -154,9 +154,11 @@ TEST(Mapping, SmoothCellFieldsConserveMassAndGiveExactRates) {
     // Two atoms in a 6 x 6 x 6 box, 3 cells per edge (width 2); frame 2 is frame 1 advanced by
     // v dt with dt = 1e-4, so a central difference of the cell masses checks the exact rate.
     auto frame = [](int step, double dt) {
-        double x1 = 1.0 + 0.7 * dt, y1 = 1.2 - 0.3 * dt, z1 = 5.9 + 1.1 * dt; // atom 1 near the z boundary
+        double x1 = 1.0 + 0.7 * dt, y1 = 1.2 - 0.3 * dt,
+               z1 = 5.9 + 1.1 * dt; // atom 1 near the z boundary
         double x2 = 3.4 - 0.2 * dt, y2 = 2.5 + 0.9 * dt, z2 = 0.4 + 0.1 * dt;
-        return fmt::format("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 6\n0 6\n0 6\n"
+        return fmt::format("ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp "
+                           "pp\n0 6\n0 6\n0 6\n"
                            "ITEM: ATOMS id mass x y z vx vy vz fx fy fz c_pe\n"
                            "1 2.0 {:.12f} {:.12f} {:.12f} 0.7 -0.3 1.1 0.5 0 -1 -3.0\n"
                            "2 1.0 {:.12f} {:.12f} {:.12f} -0.2 0.9 0.1 0 2 0 -2.5\n",
@@ -173,7 +175,8 @@ TEST(Mapping, SmoothCellFieldsConserveMassAndGiveExactRates) {
     ASSERT_EQ(s.replicas, 27u);
     ASSERT_EQ(s.frames, 3u);
     double total = 0;
-    for (std::size_t c = 0; c < 27; ++c) total += s.at(1, c, 0);
+    for (std::size_t c = 0; c < 27; ++c)
+        total += s.at(1, c, 0);
     EXPECT_NEAR(total, 3.0, 1e-12); // a partition of unity
     // Atom 2 at (3.4, 2.5, 0.4): in cell (1, 1, 0); along x it sits 0.2 cell widths from the
     // centre: weight 0.75 - 0.2^2 = 0.71 there.
@@ -187,17 +190,22 @@ TEST(Mapping, SmoothCellFieldsConserveMassAndGiveExactRates) {
     auto p = mapping::map_trajectory(*r, {}, spec);
     EXPECT_EQ(p.xdot_route, "exact (velocities and forces)");
     double px = 0;
-    for (std::size_t c = 0; c < 27; ++c) px += p.at(1, c, 0);
+    for (std::size_t c = 0; c < 27; ++c)
+        px += p.at(1, c, 0);
     EXPECT_NEAR(px, 2.0 * 0.7 + 1.0 * -0.2, 1e-12);
     double fz = 0;
-    for (std::size_t c = 0; c < 27; ++c) fz += p.rate_at(1, c, 2);
+    for (std::size_t c = 0; c < 27; ++c)
+        fz += p.rate_at(1, c, 2);
     EXPECT_NEAR(fz, -1.0, 1e-12); // total momentum rate: the total force
     spec.field = "energy";
     spec.energy_column = "c_pe";
     r = io::open(path);
     auto e = mapping::map_trajectory(*r, {}, spec);
     double etot = 0;
-    for (std::size_t c = 0; c < 27; ++c) etot += e.at(1, c, 0);
-    EXPECT_NEAR(etot, 0.5 * 2.0 * (0.49 + 0.09 + 1.21) - 3.0 + 0.5 * 1.0 * (0.04 + 0.81 + 0.01) - 2.5, 1e-12);
+    for (std::size_t c = 0; c < 27; ++c)
+        etot += e.at(1, c, 0);
+    EXPECT_NEAR(etot,
+                0.5 * 2.0 * (0.49 + 0.09 + 1.21) - 3.0 + 0.5 * 1.0 * (0.04 + 0.81 + 0.01) - 2.5,
+                1e-12);
     EXPECT_TRUE(e.xdot.empty());
 }

@@ -34,7 +34,8 @@ TEST(Tables, XvgColumnsByLegendMatchTheTrajectory) {
         t.column("atom 2 W");
         FAIL();
     } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("did you mean 'atom 2 X'"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("did you mean 'atom 2 X'"), std::string::npos)
+            << e.what();
     }
 }
 
@@ -42,13 +43,14 @@ TEST(Tables, AveTimeScalarAndVectorModes) {
     auto p = io::read_table(data("lj-pressure.ave"));
     EXPECT_EQ(p.format, "lammps-ave-time");
     ASSERT_EQ(p.rows(), 2001u); // every step of a 2000-step run
-    EXPECT_EQ(p.names, (std::vector<std::string>{"TimeStep", "c_press[4]", "c_press[5]", "c_press[6]"}));
+    EXPECT_EQ(p.names,
+              (std::vector<std::string>{"TimeStep", "c_press[4]", "c_press[5]", "c_press[6]"}));
     EXPECT_EQ(p.column("TimeStep")[1234], 1234.0);
     EXPECT_DOUBLE_EQ(p.column("c_press[4]")[0], -0.230933); // the file's first row
 
     auto rdf = io::read_table(data("lj-rdf.ave"));
-    ASSERT_EQ(rdf.rows(), 21u);            // every 100 steps
-    ASSERT_EQ(rdf.names.size(), 1u + 20 * 3); // 20 bins x (r, g, coordination)
+    ASSERT_EQ(rdf.rows(), 21u);                            // every 100 steps
+    ASSERT_EQ(rdf.names.size(), 1u + 20 * 3);              // 20 bins x (r, g, coordination)
     EXPECT_DOUBLE_EQ(rdf.column("c_rdf[1]@1")[0], 0.0625); // bin centre 2.5/20/2
     // g(r) tends to 1 beyond the first shells: the last bin at r = 2.44 sigma.
     EXPECT_NEAR(rdf.column("c_rdf[2]@20")[20], 1.0, 0.3);
@@ -87,9 +89,10 @@ TEST(Topology, LammpsDataFile) {
 
     // A full-style file written by hand: molecules and charges, atoms out of order, image flags.
     std::string path = test::scratch("full.data");
-    test::write_file(path, "hand-made\n\n3 atoms\n2 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\n"
-                           "Masses\n\n1 12.011\n2 1.008\n\nAtoms # full\n\n"
-                           "2 1 2 0.4 1.0 2.0 3.0 0 0 1\n1 1 1 -0.8 0.5 0.5 0.5\n3 2 2 0.4 4 4 4\n");
+    test::write_file(
+        path, "hand-made\n\n3 atoms\n2 atom types\n0 10 xlo xhi\n0 10 ylo yhi\n0 10 zlo zhi\n\n"
+              "Masses\n\n1 12.011\n2 1.008\n\nAtoms # full\n\n"
+              "2 1 2 0.4 1.0 2.0 3.0 0 0 1\n1 1 1 -0.8 0.5 0.5 0.5\n3 2 2 0.4 4 4 4\n");
     t = io::read_topology(path);
     EXPECT_EQ(t.molecules, (std::vector<std::int64_t>{1, 1, 2}));
     EXPECT_EQ(t.charges, (std::vector<double>{-0.8, 0.4, 0.4}));
@@ -127,7 +130,8 @@ TEST(Topology, GroTprAndIndex) {
         io::read_topology(bad);
         FAIL();
     } catch (const FormatError& e) {
-        EXPECT_NE(std::string(e.what()).find("libgromacs cannot read"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("libgromacs cannot read"), std::string::npos)
+            << e.what();
     }
 
     auto groups = io::read_index(data("lj.ndx"));

@@ -23,17 +23,20 @@ int main(int argc, char** argv) {
     const t_atoms& a = top.atoms;
     std::vector<int> molecule(static_cast<std::size_t>(a.nr), 0);
     for (int m = 0; m < top.mols.nr; ++m)
-        for (int i = top.mols.index[m]; i < top.mols.index[m + 1]; ++i) molecule[static_cast<std::size_t>(i)] = m + 1;
+        for (int i = top.mols.index[m]; i < top.mols.index[m + 1]; ++i)
+            molecule[static_cast<std::size_t>(i)] = m + 1;
     std::printf("cg-tpr 1\nnatoms %d\n", a.nr);
     std::printf("box");
     for (auto& row : box)
-        for (real c : row) std::printf(" %.9g", static_cast<double>(c));
+        for (real c : row)
+            std::printf(" %.9g", static_cast<double>(c));
     std::printf("\n");
     for (int i = 0; i < a.nr; ++i) {
         const t_atom& at = a.atom[i];
-        std::printf("atom %.9g %.9g %d %d %d %s %s\n", static_cast<double>(at.m), static_cast<double>(at.q),
-                    static_cast<int>(at.type), a.resinfo[at.resind].nr, molecule[static_cast<std::size_t>(i)],
-                    *a.atomname[i], *a.resinfo[at.resind].name);
+        std::printf("atom %.9g %.9g %d %d %d %s %s\n", static_cast<double>(at.m),
+                    static_cast<double>(at.q), static_cast<int>(at.type), a.resinfo[at.resind].nr,
+                    molecule[static_cast<std::size_t>(i)], *a.atomname[i],
+                    *a.resinfo[at.resind].name);
     }
     std::printf("end\n");
     done_top(&top);

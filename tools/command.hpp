@@ -11,8 +11,8 @@ namespace cg::cli {
 
 /// Options every subcommand shares.
 struct Common {
-    bool json = false;   ///< print one JSON document on stdout
-    bool quiet = false;  ///< no progress, no warnings on stderr
+    bool json = false;  ///< print one JSON document on stdout
+    bool quiet = false; ///< no progress, no warnings on stderr
 };
 
 struct Command {

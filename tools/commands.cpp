@@ -13,14 +13,8 @@ Command analyze_command();
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> all = {
-        info_command(),
-        convert_command(),
-        omega_command(),
-        drift_command(),
-        km_command(),
-        average_command(),
-        gk_command(),
-        analyze_command(),
+        info_command(), convert_command(), omega_command(), drift_command(),
+        km_command(),   average_command(), gk_command(),    analyze_command(),
     };
     return all;
 }

@@ -3,12 +3,15 @@
 namespace cg::cli {
 
 void InputOptions::add_to(CLI::App& app) {
-    app.add_option("--format", format, "Input format, when the file's name and content do not tell");
-    app.add_option("--timestep", timestep, "MD time step, for formats that store only steps (time = step x dt)")
+    app.add_option("--format", format,
+                   "Input format, when the file's name and content do not tell");
+    app.add_option("--timestep", timestep,
+                   "MD time step, for formats that store only steps (time = step x dt)")
         ->check(CLI::PositiveNumber);
     app.add_option("--begin", begin, "First frame (0-based index)");
     app.add_option("--end", end, "Stop before this frame index");
-    app.add_option("--stride", selection.stride, "Visit every n-th frame")->check(CLI::PositiveNumber);
+    app.add_option("--stride", selection.stride, "Visit every n-th frame")
+        ->check(CLI::PositiveNumber);
     app.add_option("--time-begin", time_begin, "First time to visit (needs frame times)");
     app.add_option("--time-end", time_end, "Last time to visit (needs frame times)");
 }
@@ -22,7 +25,8 @@ io::FrameSelection InputOptions::frames(const CLI::App& app) const {
     return s;
 }
 
-std::unique_ptr<io::Reader> InputOptions::open(const std::string& path, const Common& common) const {
+std::unique_ptr<io::Reader> InputOptions::open(const std::string& path,
+                                               const Common& common) const {
     io::ReadOptions ro;
     if (timestep > 0) ro.timestep = timestep;
     ro.warn = [&common](const std::string& m) { warn(common, m); };
@@ -44,34 +48,44 @@ std::unique_ptr<io::Reader> InputOptions::open(const std::string& path, const Co
 namespace cg::cli {
 
 void VariableOptions::add_to(CLI::App& app) {
-    app.add_option("--column", columns, "Table column(s) to use as X (name or 1-based number); repeat for n-D");
-    app.add_flag("--finite-difference", finite_difference, "Table input: Ẋ by central differences of the rows");
+    app.add_option("--column", columns,
+                   "Table column(s) to use as X (name or 1-based number); repeat for n-D");
+    app.add_flag("--finite-difference", finite_difference,
+                 "Table input: Ẋ by central differences of the rows");
     app.add_option("--var", spec.kind, "Trajectory variable: position, com, distance or cells")
         ->check(CLI::IsMember({"position", "com", "distance", "cells"}));
     app.add_option("--cells", spec.cells, "cells: grid size NX,NY,NZ (>= 3 each)")->delimiter(',');
     app.add_option("--field", spec.field, "cells: mass, momentum (with --components) or energy")
         ->check(CLI::IsMember({"mass", "momentum", "energy"}));
-    app.add_option("--energy-column", spec.energy_column, "cells, energy: per-atom potential energy column (e.g. c_pe)");
-    app.add_option("--select", spec.select, "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'");
+    app.add_option("--energy-column", spec.energy_column,
+                   "cells, energy: per-atom potential energy column (e.g. c_pe)");
+    app.add_option("--select", spec.select,
+                   "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'");
     app.add_option("--select-b", spec.select_b, "Second group of a distance");
-    app.add_option("--components", spec.components, "Components of positions and centres of mass (x, y, z, xyz...)");
-    app.add_flag("--per-molecule", spec.per_molecule, "com: one centre of mass per molecule of the selection");
-    app.add_option("--index", spec.index_file, "GROMACS .ndx file for 'group NAME'")->check(CLI::ExistingFile);
-    app.add_option("--topology", topology, "Masses, types and molecules: LAMMPS data file, .tpr or .gro")
+    app.add_option("--components", spec.components,
+                   "Components of positions and centres of mass (x, y, z, xyz...)");
+    app.add_flag("--per-molecule", spec.per_molecule,
+                 "com: one centre of mass per molecule of the selection");
+    app.add_option("--index", spec.index_file, "GROMACS .ndx file for 'group NAME'")
+        ->check(CLI::ExistingFile);
+    app.add_option("--topology", topology,
+                   "Masses, types and molecules: LAMMPS data file, .tpr or .gro")
         ->check(CLI::ExistingFile);
     app.add_option("--mass", masses, "Mass of an atom type, TYPE=MASS (repeat)");
     app.add_option("--unwrap", spec.unwrap, "auto, images, continuity or none")
         ->check(CLI::IsMember({"auto", "images", "continuity", "none"}));
 }
 
-mapping::Series VariableOptions::series(const std::string& file, const InputOptions& in, const CLI::App& app,
-                                        const Common& common, results::Provenance& provenance) const {
+mapping::Series VariableOptions::series(const std::string& file, const InputOptions& in,
+                                        const CLI::App& app, const Common& common,
+                                        results::Provenance& provenance) const {
     provenance.add_input(file);
     if (!columns.empty() || io::is_table(file)) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
-        return mapping::map_columns(table, columns, finite_difference,
-                                    in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt, averaged);
+        return mapping::map_columns(
+            table, columns, finite_difference,
+            in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt, averaged);
     }
     auto spec2 = spec;
     spec2.averaged = averaged;
@@ -96,18 +110,23 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
 
 void BinOptions::add_to(CLI::App& app, std::size_t default_bins) {
     bins = {default_bins};
-    app.add_option("--bins", bins, "Bins per component (one value for all)")->check(CLI::PositiveNumber);
-    app.add_option("--range", ranges, "LO:HI of the bins, per component (default: the data's range)");
+    app.add_option("--bins", bins, "Bins per component (one value for all)")
+        ->check(CLI::PositiveNumber);
+    app.add_option("--range", ranges,
+                   "LO:HI of the bins, per component (default: the data's range)");
 }
 
 std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
     std::vector<estimators::Axis> out;
     if (ranges.empty()) return out;
-    if (ranges.size() != dim) throw InputError(fmt::format("--range given {} times for a {}-component variable", ranges.size(), dim));
+    if (ranges.size() != dim)
+        throw InputError(
+            fmt::format("--range given {} times for a {}-component variable", ranges.size(), dim));
     for (std::size_t d = 0; d < dim; ++d) {
         auto colon = ranges[d].find(':');
         double lo = 0, hi = 0;
-        if (colon == std::string::npos || !io::parse_number(std::string_view(ranges[d]).substr(0, colon), lo) ||
+        if (colon == std::string::npos ||
+            !io::parse_number(std::string_view(ranges[d]).substr(0, colon), lo) ||
             !io::parse_number(std::string_view(ranges[d]).substr(colon + 1), hi) || !(hi > lo))
             throw InputError(fmt::format("--range {}: write LO:HI with HI > LO", ranges[d]));
         out.push_back({lo, hi, bins.size() == dim ? bins[d] : bins.front()});
@@ -115,8 +134,8 @@ std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
     return out;
 }
 
-void report(const std::vector<results::Result>& results, const results::Provenance& provenance, const Common& common,
-            const std::string& output_prefix) {
+void report(const std::vector<results::Result>& results, const results::Provenance& provenance,
+            const Common& common, const std::string& output_prefix) {
     std::vector<std::string> files;
     if (!output_prefix.empty()) {
         for (std::size_t i = 0; i < results.size(); ++i) {
@@ -128,37 +147,50 @@ void report(const std::vector<results::Result>& results, const results::Provenan
         files.push_back(output_prefix + ".h5");
     }
     if (common.json) {
-        nlohmann::json j{{"provenance", results::to_json(provenance)}, {"results", nlohmann::json::array()}, {"files", files}};
-        for (const auto& r : results) j["results"].push_back(results::to_json(r));
+        nlohmann::json j{{"provenance", results::to_json(provenance)},
+                         {"results", nlohmann::json::array()},
+                         {"files", files}};
+        for (const auto& r : results)
+            j["results"].push_back(results::to_json(r));
         std::cout << j.dump(1) << "\n";
         return;
     }
     for (const auto& r : results) {
         fmt::print("# {} of {}\n", r.kind, r.variable);
-        for (const auto& [k, v] : r.info) fmt::print("#   {}: {}\n", k, v);
-        for (const auto& [k, v] : r.scalars) fmt::print("#   {} = {:.6g}\n", k, v);
-        for (const auto& w : r.warnings) fmt::print("#   warning: {}\n", w);
+        for (const auto& [k, v] : r.info)
+            fmt::print("#   {}: {}\n", k, v);
+        for (const auto& [k, v] : r.scalars)
+            fmt::print("#   {} = {:.6g}\n", k, v);
+        for (const auto& w : r.warnings)
+            fmt::print("#   warning: {}\n", w);
         std::vector<std::string> names;
-        for (const auto& c : r.columns) names.push_back(c.first);
-        for (const auto& l : r.labels) names.push_back(l.first);
+        for (const auto& c : r.columns)
+            names.push_back(c.first);
+        for (const auto& l : r.labels)
+            names.push_back(l.first);
         // At most the first 8 numeric columns on a terminal; the files have them all.
         std::size_t shown = std::min<std::size_t>(r.columns.size(), 8);
         std::string head;
-        for (std::size_t c = 0; c < shown; ++c) head += fmt::format("{:>14} ", r.columns[c].first.substr(0, 14));
-        for (const auto& l : r.labels) head += l.first;
+        for (std::size_t c = 0; c < shown; ++c)
+            head += fmt::format("{:>14} ", r.columns[c].first.substr(0, 14));
+        for (const auto& l : r.labels)
+            head += l.first;
         fmt::print("{}\n", head);
         for (std::size_t k = 0; k < r.rows(); ++k) {
             std::string line;
             for (std::size_t c = 0; c < shown; ++c) {
                 double v = r.columns[c].second[k];
-                line += std::isfinite(v) ? fmt::format("{:>14.6g} ", v) : fmt::format("{:>14} ", "-");
+                line +=
+                    std::isfinite(v) ? fmt::format("{:>14.6g} ", v) : fmt::format("{:>14} ", "-");
             }
-            for (const auto& l : r.labels) line += l.second[k];
+            for (const auto& l : r.labels)
+                line += l.second[k];
             fmt::print("{}\n", line);
         }
         fmt::print("\n");
     }
-    for (const auto& f : files) fmt::print("wrote {}\n", f);
+    for (const auto& f : files)
+        fmt::print("wrote {}\n", f);
 }
 
 } // namespace cg::cli

@@ -35,7 +35,7 @@ namespace cg::cli {
 
 /// What X is: a table column, or a variable of a trajectory (position, com, distance).
 struct VariableOptions {
-    std::vector<std::string> columns;  ///< table input
+    std::vector<std::string> columns; ///< table input
     bool finite_difference = false;
     mapping::VariableSpec spec;
     std::string topology;
@@ -44,8 +44,8 @@ struct VariableOptions {
 
     void add_to(CLI::App& app);
     /// Maps `file` (a table or a trajectory) to the series of the variable.
-    mapping::Series series(const std::string& file, const InputOptions& in, const CLI::App& app, const Common& common,
-                           results::Provenance& provenance) const;
+    mapping::Series series(const std::string& file, const InputOptions& in, const CLI::App& app,
+                           const Common& common, results::Provenance& provenance) const;
 };
 
 /// --bins and --range for estimators on bins of X.
@@ -58,7 +58,7 @@ struct BinOptions {
 };
 
 /// Writes results as the user asked: text (or JSON) on stdout, CSV and HDF5 files with -o.
-void report(const std::vector<results::Result>& results, const results::Provenance& provenance, const Common& common,
-            const std::string& output_prefix);
+void report(const std::vector<results::Result>& results, const results::Provenance& provenance,
+            const Common& common, const std::string& output_prefix);
 
 } // namespace cg::cli

@@ -13,8 +13,8 @@ Box Box::orthogonal(double lx, double ly, double lz) {
 }
 
 bool Box::is_orthogonal() const {
-    return matrix[1] == 0 && matrix[2] == 0 && matrix[3] == 0 && matrix[5] == 0 &&
-           matrix[6] == 0 && matrix[7] == 0;
+    return matrix[1] == 0 && matrix[2] == 0 && matrix[3] == 0 && matrix[5] == 0 && matrix[6] == 0 &&
+           matrix[7] == 0;
 }
 
 double Box::volume() const {
@@ -24,13 +24,16 @@ double Box::volume() const {
 }
 
 std::array<double, 6> Box::lengths_angles() const {
-    auto row = [&](int i) { return std::array<double, 3>{matrix[3 * i], matrix[3 * i + 1], matrix[3 * i + 2]}; };
+    auto row = [&](int i) {
+        return std::array<double, 3>{matrix[3 * i], matrix[3 * i + 1], matrix[3 * i + 2]};
+    };
     auto dot = [](const std::array<double, 3>& u, const std::array<double, 3>& v) {
         return u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
     };
     auto a = row(0), b = row(1), c = row(2);
     double la = std::sqrt(dot(a, a)), lb = std::sqrt(dot(b, b)), lc = std::sqrt(dot(c, c));
-    auto angle = [&](const std::array<double, 3>& u, const std::array<double, 3>& v, double lu, double lv) {
+    auto angle = [&](const std::array<double, 3>& u, const std::array<double, 3>& v, double lu,
+                     double lv) {
         if (lu == 0 || lv == 0) return 90.0;
         return std::acos(std::clamp(dot(u, v) / (lu * lv), -1.0, 1.0)) * 180.0 / std::numbers::pi;
     };
@@ -49,11 +52,21 @@ void Frame::clear() {
     time.reset();
     box.reset();
     natoms = 0;
-    ids.clear(); types.clear(); molecules.clear(); masses.clear(); names.clear(); residues.clear();
-    positions.clear(); velocities.clear(); forces.clear(); images.clear();
+    ids.clear();
+    types.clear();
+    molecules.clear();
+    masses.clear();
+    names.clear();
+    residues.clear();
+    positions.clear();
+    velocities.clear();
+    forces.clear();
+    images.clear();
     wrapped = true;
-    extra_names.clear(); residues.clear();
-    for (auto& e : extras) e.clear();
+    extra_names.clear();
+    residues.clear();
+    for (auto& e : extras)
+        e.clear();
     extras.clear();
     precision.reset();
 }

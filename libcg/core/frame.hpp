@@ -29,29 +29,29 @@ struct Box {
 };
 
 struct Frame {
-    std::int64_t step = -1;      ///< MD step, -1 when the format has none
-    std::optional<double> time;  ///< simulation time, absent unless the file (or the user) says
+    std::int64_t step = -1;     ///< MD step, -1 when the format has none
+    std::optional<double> time; ///< simulation time, absent unless the file (or the user) says
     std::optional<Box> box;
 
     std::size_t natoms = 0;
-    std::vector<std::int64_t> ids;      ///< LAMMPS ids / GROMACS residue-independent atom numbers
-    std::vector<std::int32_t> types;    ///< LAMMPS types
+    std::vector<std::int64_t> ids;   ///< LAMMPS ids / GROMACS residue-independent atom numbers
+    std::vector<std::int32_t> types; ///< LAMMPS types
     std::vector<std::int64_t> molecules;
     std::vector<double> masses;
-    std::vector<std::string> names;     ///< atom names (gro) or elements (dump 'element')
-    std::vector<std::string> residues;  ///< residue names (gro)
+    std::vector<std::string> names;    ///< atom names (gro) or elements (dump 'element')
+    std::vector<std::string> residues; ///< residue names (gro)
 
-    std::vector<double> positions;      ///< 3 * natoms, x y z interleaved
-    std::vector<double> velocities;     ///< 3 * natoms or empty
-    std::vector<double> forces;         ///< 3 * natoms or empty
-    std::vector<std::int32_t> images;   ///< 3 * natoms or empty
-    bool wrapped = true;                ///< false when the file stores unwrapped coordinates
+    std::vector<double> positions;    ///< 3 * natoms, x y z interleaved
+    std::vector<double> velocities;   ///< 3 * natoms or empty
+    std::vector<double> forces;       ///< 3 * natoms or empty
+    std::vector<std::int32_t> images; ///< 3 * natoms or empty
+    bool wrapped = true;              ///< false when the file stores unwrapped coordinates
 
     /// Extra per-atom columns (LAMMPS c_*, v_*, f_*, charges, ...), each natoms long.
     std::vector<std::string> extra_names;
     std::vector<std::vector<double>> extras;
 
-    std::optional<double> precision;    ///< xtc compression precision (1/nm) when known
+    std::optional<double> precision; ///< xtc compression precision (1/nm) when known
 
     bool has_positions() const { return !positions.empty(); }
     bool has_velocities() const { return !velocities.empty(); }

@@ -12,7 +12,8 @@ Binning::Binning(std::vector<Axis> axes) : axes_(std::move(axes)) {
     if (axes_.empty() || axes_.size() > 8) throw InputError("a histogram has 1 to 8 dimensions");
     double cells = 1;
     for (const auto& a : axes_) {
-        if (!(a.hi > a.lo) || a.bins == 0) throw InputError("each histogram axis needs hi > lo and at least one bin");
+        if (!(a.hi > a.lo) || a.bins == 0)
+            throw InputError("each histogram axis needs hi > lo and at least one bin");
         inv_width_.push_back(1.0 / a.width());
         cells *= static_cast<double>(a.bins);
     }
@@ -28,7 +29,8 @@ std::uint64_t Binning::cell(const double* x, bool& inside) const {
         double u = (x[d] - axes_[d].lo) * inv_width_[d];
         if (!(u >= 0) || u >= static_cast<double>(axes_[d].bins)) {
             // x == hi belongs to the last bin
-            if (x[d] == axes_[d].hi) u = static_cast<double>(axes_[d].bins) - 1;
+            if (x[d] == axes_[d].hi)
+                u = static_cast<double>(axes_[d].bins) - 1;
             else {
                 inside = false;
                 return 0;
@@ -70,11 +72,13 @@ std::vector<double> Binning::centre(std::size_t k) const {
 
 double Binning::volume() const {
     double v = 1;
-    for (const auto& a : axes_) v *= a.width();
+    for (const auto& a : axes_)
+        v *= a.width();
     return v;
 }
 
-std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim, const std::vector<std::size_t>& bins) {
+std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
+                            const std::vector<std::size_t>& bins) {
     std::vector<Axis> axes(dim);
     for (std::size_t d = 0; d < dim; ++d) {
         double lo = std::numeric_limits<double>::infinity(), hi = -lo;

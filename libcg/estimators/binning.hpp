@@ -46,6 +46,7 @@ class Binning {
 
 /// Axes covering the data of each component (min..max, widened by half a bin at each end) when
 /// lo/hi are not given.
-std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim, const std::vector<std::size_t>& bins);
+std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
+                            const std::vector<std::size_t>& bins);
 
 } // namespace cg::estimators

@@ -3,8 +3,8 @@
 #include "core/error.hpp"
 #include "estimators/histogram.hpp"
 
-#include <fmt/format.h>
 #include <Eigen/Dense>
+#include <fmt/format.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_roots.h>
 
@@ -54,8 +54,8 @@ __attribute__((always_inline)) inline v4d exp4(v4d a) {
 }
 
 // Sums of w = exp(-lambda x - shift), x w, x^2 w, w^2 over n samples (4 lanes, then the tail).
-__attribute__((always_inline)) inline void sums_body(const double* x, std::size_t n, double lambda, double shift,
-                                                     double out[4]) {
+__attribute__((always_inline)) inline void sums_body(const double* x, std::size_t n, double lambda,
+                                                     double shift, double out[4]) {
     v4d s0 = {0, 0, 0, 0}, s1 = s0, s2 = s0, w2 = s0;
     std::size_t k = 0;
     for (; k + 4 <= n; k += 4) {
@@ -69,7 +69,8 @@ __attribute__((always_inline)) inline void sums_body(const double* x, std::size_
         w2 += w * w;
     }
     double t0 = 0, t1 = 0, t2 = 0, t3 = 0;
-    for (int l = 0; l < 4; ++l) t0 += s0[l], t1 += s1[l], t2 += s2[l], t3 += w2[l];
+    for (int l = 0; l < 4; ++l)
+        t0 += s0[l], t1 += s1[l], t2 += s2[l], t3 += w2[l];
     for (; k < n; ++k) {
         double w = std::exp(std::max(-lambda * x[k] - shift, -700.0));
         t0 += w, t1 += w * x[k], t2 += w * x[k] * x[k], t3 += w * w;
@@ -78,8 +79,8 @@ __attribute__((always_inline)) inline void sums_body(const double* x, std::size_
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target("avx2,fma"))) void sums_avx2(const double* x, std::size_t n, double lambda, double shift,
-                                                   double out[4]) {
+__attribute__((target("avx2,fma"))) void sums_avx2(const double* x, std::size_t n, double lambda,
+                                                   double shift, double out[4]) {
     sums_body(x, n, lambda, shift, out);
 }
 #endif
@@ -89,8 +90,9 @@ void sums_default(const double* x, std::size_t n, double lambda, double shift, d
 
 } // namespace
 
-void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas, const std::vector<double>& shift,
-                    double* s0, double* s1, double* s2, double* w2) {
+void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas,
+                    const std::vector<double>& shift, double* s0, double* s1, double* s2,
+                    double* w2) {
 #if defined(__x86_64__) && defined(__GNUC__)
     static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 #else
@@ -103,7 +105,8 @@ void canonical_sums(const double* x, std::size_t n, const std::vector<double>& l
         for (std::size_t g = 0; g < lambdas.size(); ++g) {
             double out[4] = {0, 0, 0, 0};
 #if defined(__x86_64__) && defined(__GNUC__)
-            if (avx2) sums_avx2(x + start, m, lambdas[g], shift[g], out);
+            if (avx2)
+                sums_avx2(x + start, m, lambdas[g], shift[g], out);
             else
 #endif
                 sums_default(x + start, m, lambdas[g], shift[g], out);
@@ -124,8 +127,10 @@ struct Sums {
     explicit Sums(std::size_t g = 0, std::size_t a_dim = 0)
         : s0(g, 0.0), s1(g, 0.0), s2(g, 0.0), w2(g, 0.0), sa(g * a_dim, 0.0) {}
     Sums& operator-=(const Sums& o) {
-        for (std::size_t k = 0; k < s0.size(); ++k) s0[k] -= o.s0[k], s1[k] -= o.s1[k], s2[k] -= o.s2[k], w2[k] -= o.w2[k];
-        for (std::size_t k = 0; k < sa.size(); ++k) sa[k] -= o.sa[k];
+        for (std::size_t k = 0; k < s0.size(); ++k)
+            s0[k] -= o.s0[k], s1[k] -= o.s1[k], s2[k] -= o.s2[k], w2[k] -= o.w2[k];
+        for (std::size_t k = 0; k < sa.size(); ++k)
+            sa[k] -= o.sa[k];
         n -= o.n;
         return *this;
     }
@@ -141,12 +146,14 @@ struct Point {
 // ln Z, x* and Var on the grid from sums, then the value at x.
 class Curve {
   public:
-    Curve(const std::vector<double>& lambdas, const std::vector<double>& shift, const Sums& s) : lam_(lambdas) {
+    Curve(const std::vector<double>& lambdas, const std::vector<double>& shift, const Sums& s)
+        : lam_(lambdas) {
         const std::size_t G = lambdas.size();
         a_dim_ = G ? s.sa.size() / G : 0;
         a_.resize(s.sa.size());
         for (std::size_t g = 0; g < G; ++g)
-            for (std::size_t j = 0; j < a_dim_; ++j) a_[g * a_dim_ + j] = s.sa[g * a_dim_ + j] / s.s0[g];
+            for (std::size_t j = 0; j < a_dim_; ++j)
+                a_[g * a_dim_ + j] = s.sa[g * a_dim_ + j] / s.s0[g];
         lnz_.resize(G);
         xs_.resize(G);
         var_.resize(G);
@@ -173,7 +180,8 @@ class Curve {
         // Hermite interpolants: x*(lambda) with slopes -Var, ln Z(lambda) with slopes -x*.
         auto hermite = [&](double t, double y0, double y1, double d0, double d1) {
             double t2 = t * t, t3 = t2 * t;
-            return (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * d0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * d1;
+            return (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * d0 +
+                   (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * d1;
         };
         struct Ctx {
             const Curve* c;
@@ -185,14 +193,18 @@ class Curve {
         F.function = [](double t, void* v) {
             auto* c = static_cast<Ctx*>(v);
             const Curve& k = *c->c;
-            return (*c->f)(t, k.xs_[c->g], k.xs_[c->g + 1], -k.var_[c->g], -k.var_[c->g + 1]) - c->x;
+            return (*c->f)(t, k.xs_[c->g], k.xs_[c->g + 1], -k.var_[c->g], -k.var_[c->g + 1]) -
+                   c->x;
         };
         F.params = &ctx;
         double t = 0;
         double f0 = F.function(0, &ctx), f1 = F.function(1, &ctx);
-        if (f0 == 0) t = 0;
-        else if (f1 == 0) t = 1;
-        else if (f0 * f1 > 0) t = (xs_[g] - x) / (xs_[g] - xs_[g + 1]); // interpolant not monotone here: linear
+        if (f0 == 0)
+            t = 0;
+        else if (f1 == 0)
+            t = 1;
+        else if (f0 * f1 > 0)
+            t = (xs_[g] - x) / (xs_[g] - xs_[g + 1]); // interpolant not monotone here: linear
         else {
             gsl_root_fsolver* solver = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
             gsl_root_fsolver_set(solver, &F, 0.0, 1.0);
@@ -239,13 +251,16 @@ struct Moments {
     Eigen::MatrixXd s2;
 };
 
-Moments moments_at(const std::vector<double>& x, std::size_t n, std::size_t d, const Eigen::VectorXd& lambda,
-                   const std::vector<std::size_t>* block_of = nullptr, std::vector<Moments>* blocks = nullptr) {
+Moments moments_at(const std::vector<double>& x, std::size_t n, std::size_t d,
+                   const Eigen::VectorXd& lambda,
+                   const std::vector<std::size_t>* block_of = nullptr,
+                   std::vector<Moments>* blocks = nullptr) {
     std::vector<double> a(n);
     double shift = -std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < n; ++k) {
         double v = 0;
-        for (std::size_t c = 0; c < d; ++c) v -= lambda[static_cast<Eigen::Index>(c)] * x[k * d + c];
+        for (std::size_t c = 0; c < d; ++c)
+            v -= lambda[static_cast<Eigen::Index>(c)] * x[k * d + c];
         a[k] = v;
         shift = std::max(shift, v);
     }
@@ -277,13 +292,15 @@ Moments moments_at(const std::vector<double>& x, std::size_t n, std::size_t d, c
 
 struct NdPoint {
     Eigen::VectorXd lambda;
-    double ln_omega = std::numeric_limits<double>::quiet_NaN(), ln_omega_prefactor = ln_omega, effective = ln_omega;
+    double ln_omega = std::numeric_limits<double>::quiet_NaN(), ln_omega_prefactor = ln_omega,
+           effective = ln_omega;
     double ln_omega_error = ln_omega, ln_omega_prefactor_error = ln_omega;
     std::string flag = "outside-reachable-range";
 };
 
 // ln Z + lambda . x and the prefactor version from moments (n samples).
-std::pair<double, double> values(const Moments& m, double n, const Eigen::VectorXd& lambda, const Eigen::VectorXd& x) {
+std::pair<double, double> values(const Moments& m, double n, const Eigen::VectorXd& lambda,
+                                 const Eigen::VectorXd& x) {
     double lnz = m.shift + std::log(m.s0 / n);
     Eigen::VectorXd mean = m.s1 / m.s0;
     Eigen::MatrixXd cov = m.s2 / m.s0 - mean * mean.transpose();
@@ -295,12 +312,15 @@ std::pair<double, double> values(const Moments& m, double n, const Eigen::Vector
 // lambda(x) = argmin [ln Z(lambda) + lambda . x] by Newton with the Hessian Cov_lambda and
 // backtracking; the jackknife uses lambda fixed at the optimum (first-order exact: the gradient
 // in lambda vanishes there).
-NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d, const Eigen::VectorXd& target,
-                 Eigen::VectorXd start, double min_effective, const std::vector<std::size_t>& block_of, std::size_t B) {
+NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d,
+                 const Eigen::VectorXd& target, Eigen::VectorXd start, double min_effective,
+                 const std::vector<std::size_t>& block_of, std::size_t B) {
     NdPoint p;
     Eigen::VectorXd lambda = std::move(start);
     const double dn = static_cast<double>(n);
-    auto objective = [&](const Moments& m, const Eigen::VectorXd& l) { return m.shift + std::log(m.s0 / dn) + l.dot(target); };
+    auto objective = [&](const Moments& m, const Eigen::VectorXd& l) {
+        return m.shift + std::log(m.s0 / dn) + l.dot(target);
+    };
     Moments m = moments_at(xs, n, d, lambda);
     double f = objective(m, lambda);
     bool converged = false;
@@ -347,11 +367,13 @@ NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d, co
     p.flag = "ok";
     if (B >= 2) {
         std::vector<std::size_t> count(B, 0);
-        for (auto b : block_of) ++count[b];
+        for (auto b : block_of)
+            ++count[b];
         double a = 0, a2 = 0, c = 0, c2 = 0;
         for (std::size_t b = 0; b < B; ++b) {
             Moments part = all;
-            part.s0 -= blocks[b].s0, part.w2 -= blocks[b].w2, part.s1 -= blocks[b].s1, part.s2 -= blocks[b].s2;
+            part.s0 -= blocks[b].s0, part.w2 -= blocks[b].w2, part.s1 -= blocks[b].s1,
+                part.s2 -= blocks[b].s2;
             auto [l1, l2] = values(part, dn - static_cast<double>(count[b]), lambda, target);
             a += l1, a2 += l1 * l1, c += l2, c2 += l2 * l2;
         }
@@ -362,20 +384,23 @@ NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d, co
     return p;
 }
 
-results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o, const results::Result* histogram) {
+results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o,
+                             const results::Result* histogram) {
     const std::size_t d = s.dim, n = s.samples();
     for (double v : s.x)
         if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
     BlockPlan plan = plan_blocks(s);
     std::vector<std::size_t> block_of(n);
     for (std::size_t t = 0; t < s.frames; ++t)
-        for (std::size_t r = 0; r < s.replicas; ++r) block_of[t * s.replicas + r] = plan.block(t, r);
+        for (std::size_t r = 0; r < s.replicas; ++r)
+            block_of[t * s.replicas + r] = plan.block(t, r);
     // Targets: the histogram's bins, else its own 20-per-axis grid over the data.
     std::vector<std::vector<double>> targets;
     if (histogram && histogram->columns.size() >= d) {
         for (std::size_t k = 0; k < histogram->rows(); ++k) {
             std::vector<double> t(d);
-            for (std::size_t c = 0; c < d; ++c) t[c] = histogram->columns[c].second[k];
+            for (std::size_t c = 0; c < d; ++c)
+                t[c] = histogram->columns[c].second[k];
             targets.push_back(t);
         }
     } else if (!o.points.empty()) {
@@ -383,13 +408,16 @@ results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o
     } else {
         auto axes = auto_axes(s.x, d, {20});
         Binning grid(axes);
-        for (std::size_t k = 0; k < std::min<std::size_t>(grid.size(), 4096); ++k) targets.push_back(grid.centre(k));
+        for (std::size_t k = 0; k < std::min<std::size_t>(grid.size(), 4096); ++k)
+            targets.push_back(grid.centre(k));
     }
     results::Result r;
     r.kind = "canonical";
     r.variable = s.name;
-    for (std::size_t c = 0; c < d; ++c) r.add_column(s.components[c]);
-    for (std::size_t c = 0; c < d; ++c) r.add_column("lambda_" + s.components[c]);
+    for (std::size_t c = 0; c < d; ++c)
+        r.add_column(s.components[c]);
+    for (std::size_t c = 0; c < d; ++c)
+        r.add_column("lambda_" + s.components[c]);
     auto& ln = r.add_column("ln_omega");
     auto& lne = r.add_column("ln_omega_error");
     auto& lnp = r.add_column("ln_omega_prefactor");
@@ -400,7 +428,8 @@ results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o
     for (const auto& t : targets) {
         Eigen::Map<const Eigen::VectorXd> tv(t.data(), static_cast<Eigen::Index>(d));
         NdPoint p = solve_nd(s.x, n, d, tv, start, o.min_effective, block_of, plan.blocks());
-        if (p.flag == "ok") start = p.lambda; // continuation: neighbouring targets have close lambdas
+        if (p.flag == "ok")
+            start = p.lambda; // continuation: neighbouring targets have close lambdas
         for (std::size_t c = 0; c < d; ++c) {
             r.columns[c].second.push_back(t[c]);
             r.columns[d + c].second.push_back(p.lambda[static_cast<Eigen::Index>(c)]);
@@ -414,15 +443,18 @@ results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o
     }
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
-    r.info.emplace_back("method", "Newton with the Hessian Cov_lambda on ln Z(lambda) + lambda . x; jackknife at fixed lambda");
-    r.info.emplace_back("normalisation", "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
-                                         "normalised as a density by the saddle point");
+    r.info.emplace_back("method", "Newton with the Hessian Cov_lambda on ln Z(lambda) + lambda . "
+                                  "x; jackknife at fixed lambda");
+    r.info.emplace_back("normalisation",
+                        "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
+                        "normalised as a density by the saddle point");
     return r;
 }
 
 } // namespace
 
-results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, const results::Result* histogram) {
+results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
+                          const results::Result* histogram) {
     if (s.dim > 1) return canonical_nd(s, o, histogram);
     const std::size_t N = s.samples();
     if (N < 2) throw InputError("the canonical route needs samples");
@@ -435,9 +467,11 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
         hi = std::max(hi, x[k]);
     }
     mean /= static_cast<double>(N);
-    for (std::size_t k = 0; k < N; ++k) m2 += (x[k] - mean) * (x[k] - mean);
+    for (std::size_t k = 0; k < N; ++k)
+        m2 += (x[k] - mean) * (x[k] - mean);
     const double var = m2 / static_cast<double>(N);
-    if (!(var > 0)) throw NumericalError("the variable is constant: Z(lambda) carries no information");
+    if (!(var > 0))
+        throw NumericalError("the variable is constant: Z(lambda) carries no information");
     // The lambda grid must reach x* = lo (lambda > 0) and x* = hi (lambda < 0). Start from twice
     // what a Gaussian of this variance needs and widen each end until x* gets within 1 % of the
     // range of the extreme sample, or the effective sample size has collapsed there.
@@ -463,7 +497,8 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
     std::vector<double> lambdas(G), shift(G);
     for (std::size_t g = 0; g < G; ++g) {
         lambdas[g] = lmin + (lmax - lmin) * static_cast<double>(g) / static_cast<double>(G - 1);
-        shift[g] = std::max(-lambdas[g] * lo, -lambdas[g] * hi); // the largest exponent: no overflow
+        shift[g] =
+            std::max(-lambdas[g] * lo, -lambdas[g] * hi); // the largest exponent: no overflow
     }
     BlockPlan plan = plan_blocks(s);
     const std::size_t B = plan.blocks();
@@ -476,17 +511,20 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
             for (std::size_t r = 0; r < s.replicas; ++r) {
                 const std::size_t k = t * s.replicas + r, b = plan.block(t, r);
                 members[b].push_back(x[k]);
-                for (std::size_t j = 0; j < A; ++j) avals[b].push_back(s.a[k * A + j]);
+                for (std::size_t j = 0; j < A; ++j)
+                    avals[b].push_back(s.a[k * A + j]);
             }
         for (std::size_t b = 0; b < B; ++b) {
-            canonical_sums(members[b].data(), members[b].size(), lambdas, shift, blocks[b].s0.data(), blocks[b].s1.data(),
-                           blocks[b].s2.data(), blocks[b].w2.data());
+            canonical_sums(members[b].data(), members[b].size(), lambdas, shift,
+                           blocks[b].s0.data(), blocks[b].s1.data(), blocks[b].s2.data(),
+                           blocks[b].w2.data());
             blocks[b].n = static_cast<double>(members[b].size());
             // <A>^lambda: the weighted sums of the carried quantity (plain exp: not the hot path).
             for (std::size_t g = 0; g < G && A; ++g)
                 for (std::size_t k = 0; k < members[b].size(); ++k) {
                     double w = std::exp(std::max(-lambdas[g] * members[b][k] - shift[g], -700.0));
-                    for (std::size_t j = 0; j < A; ++j) blocks[b].sa[g * A + j] += w * avals[b][k * A + j];
+                    for (std::size_t j = 0; j < A; ++j)
+                        blocks[b].sa[g * A + j] += w * avals[b][k * A + j];
                 }
         }
     }
@@ -494,7 +532,8 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
     for (const auto& b : blocks) {
         for (std::size_t g = 0; g < G; ++g)
             all.s0[g] += b.s0[g], all.s1[g] += b.s1[g], all.s2[g] += b.s2[g], all.w2[g] += b.w2[g];
-        for (std::size_t q = 0; q < all.sa.size(); ++q) all.sa[q] += b.sa[q];
+        for (std::size_t q = 0; q < all.sa.size(); ++q)
+            all.sa[q] += b.sa[q];
         all.n += b.n;
     }
     Curve curve(lambdas, shift, all);
@@ -507,9 +546,11 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
         }
 
     std::vector<double> xs = o.at;
-    if (xs.empty() && histogram && histogram->columns.size() >= 1) xs = histogram->columns.front().second;
+    if (xs.empty() && histogram && histogram->columns.size() >= 1)
+        xs = histogram->columns.front().second;
     if (xs.empty())
-        for (int k = 0; k < 50; ++k) xs.push_back(lo + (hi - lo) * (k + 0.5) / 50);
+        for (int k = 0; k < 50; ++k)
+            xs.push_back(lo + (hi - lo) * (k + 0.5) / 50);
 
     results::Result r;
     r.kind = "canonical";
@@ -533,17 +574,17 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
             double v = nan, e = nan;
             if (p.flag == Point::ok) {
                 v = curve.average(p, j);
-                double m = 0, m2 = 0;
+                double am = 0, am2 = 0;
                 std::size_t used = 0;
                 for (const auto& lc : leave_one_out) {
                     Point q = lc.at(xv, 0);
                     if (q.flag != Point::ok) continue;
                     double u = lc.average(q, j);
-                    m += u, m2 += u * u, ++used;
+                    am += u, am2 += u * u, ++used;
                 }
                 if (used >= 2) {
                     double nb = static_cast<double>(used);
-                    e = std::sqrt(std::max(0.0, (nb - 1) / nb * (m2 - m * m / nb)));
+                    e = std::sqrt(std::max(0.0, (nb - 1) / nb * (am2 - am * am / nb)));
                 }
             }
             acol[j]->push_back(v);
@@ -572,7 +613,9 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
         }
         lne.push_back(e1);
         lnpe.push_back(e2);
-        flags.push_back(p.flag == Point::ok ? "ok" : p.flag == Point::collapsed ? "effective-sample-size-collapsed" : "outside-reachable-range");
+        flags.push_back(p.flag == Point::ok          ? "ok"
+                        : p.flag == Point::collapsed ? "effective-sample-size-collapsed"
+                                                     : "outside-reachable-range");
     }
     // Compare with the histogram where both have values: shift ln Omega by the weighted mean of
     // the difference (the routes agree up to a constant), flag departures beyond 3 sigma.
@@ -582,7 +625,9 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
         double wsum = 0, dsum = 0;
         std::vector<double> diff(cx.size(), nan), sig(cx.size(), nan);
         for (std::size_t k = 0; k < cx.size(); ++k) {
-            if (!(d[k] > 0) || !std::isfinite(lnp[k]) || !std::isfinite(de[k]) || !std::isfinite(lnpe[k])) continue;
+            if (!(d[k] > 0) || !std::isfinite(lnp[k]) || !std::isfinite(de[k]) ||
+                !std::isfinite(lnpe[k]))
+                continue;
             diff[k] = lnp[k] - std::log(d[k]);
             sig[k] = std::hypot(de[k] / d[k], lnpe[k]);
             if (sig[k] > 0) wsum += 1 / (sig[k] * sig[k]), dsum += diff[k] / (sig[k] * sig[k]);
@@ -598,16 +643,18 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o, c
                 }
         }
         if (differ)
-            r.warnings.push_back(fmt::format("the canonical route departs from the histogram beyond 3 sigma at {} of {} points "
-                                             "(a bimodal Omega comes out as its concave hull)",
-                                             differ, cx.size()));
+            r.warnings.push_back(fmt::format(
+                "the canonical route departs from the histogram beyond 3 sigma at {} of {} points "
+                "(a bimodal Omega comes out as its concave hull)",
+                differ, cx.size()));
     }
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("lambda_min", lmin);
     r.scalars.emplace_back("lambda_max", lmax);
-    r.info.emplace_back("normalisation", "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
-                                         "normalised as a density by the saddle point");
+    r.info.emplace_back("normalisation",
+                        "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
+                        "normalised as a density by the saddle point");
     return r;
 }
 

@@ -21,9 +21,9 @@
 namespace cg::estimators {
 
 struct CanonicalOptions {
-    std::size_t grid = 201;       ///< lambda values
-    double min_effective = 100;   ///< effective sample size below which a point is cut
-    std::vector<double> at;       ///< 1-D x values; empty: the bin centres of `histogram`, else 50 points
+    std::size_t grid = 201;     ///< lambda values
+    double min_effective = 100; ///< effective sample size below which a point is cut
+    std::vector<double> at; ///< 1-D x values; empty: the bin centres of `histogram`, else 50 points
     std::vector<std::vector<double>> points; ///< n-D x values when there is no histogram
 };
 
@@ -35,7 +35,8 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& opti
 /// The kernel: for each lambda of `lambdas`, sum_k exp(-lambda x_k - shift) and the moments
 /// sum x w, sum x^2 w, sum w^2 over n samples, into s0, s1, s2, w2 (added to). shift[g] must be
 /// >= max_k(-lambda_g x_k) so that nothing overflows.
-void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas, const std::vector<double>& shift,
-                    double* s0, double* s1, double* s2, double* w2);
+void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas,
+                    const std::vector<double>& shift, double* s0, double* s1, double* s2,
+                    double* w2);
 
 } // namespace cg::estimators

@@ -10,10 +10,11 @@
 
 namespace cg::estimators {
 
-results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a, std::size_t a_dim,
-                                    const std::vector<std::string>& a_names, const ConditionalOptions& o,
-                                    const std::string& kind) {
-    if (a.size() != s.samples() * a_dim) throw InputError("the averaged quantity does not match the series");
+results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a,
+                                    std::size_t a_dim, const std::vector<std::string>& a_names,
+                                    const ConditionalOptions& o, const std::string& kind) {
+    if (a.size() != s.samples() * a_dim)
+        throw InputError("the averaged quantity does not match the series");
     Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
     BlockPlan plan = plan_blocks(s);
     const std::size_t B = plan.blocks();
@@ -40,7 +41,8 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
             if (k == Binning::npos) continue;
             grow(k + 1);
             cnt[b][k] += 1;
-            for (std::size_t c = 0; c < a_dim; ++c) sum[b][k * a_dim + c] += a[i * a_dim + c];
+            for (std::size_t c = 0; c < a_dim; ++c)
+                sum[b][k * a_dim + c] += a[i * a_dim + c];
         }
     }
     nb = bins.size();
@@ -48,7 +50,8 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
     results::Result res;
     res.kind = kind;
     res.variable = s.name;
-    for (std::size_t d = 0; d < s.dim; ++d) res.add_column(s.components[d]);
+    for (std::size_t d = 0; d < s.dim; ++d)
+        res.add_column(s.components[d]);
     std::vector<std::size_t> mean_col(a_dim), err_col(a_dim);
     for (std::size_t c = 0; c < a_dim; ++c) {
         mean_col[c] = res.columns.size();
@@ -61,13 +64,16 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
     const double nan = std::numeric_limits<double>::quiet_NaN();
     for (std::size_t k = 0; k < nb; ++k) {
         auto centre = bins.centre(k);
-        for (std::size_t d = 0; d < s.dim; ++d) res.columns[d].second.push_back(centre[d]);
+        for (std::size_t d = 0; d < s.dim; ++d)
+            res.columns[d].second.push_back(centre[d]);
         double n = 0;
-        for (std::size_t b = 0; b < B; ++b) n += cnt[b][k];
+        for (std::size_t b = 0; b < B; ++b)
+            n += cnt[b][k];
         count.push_back(n);
         for (std::size_t c = 0; c < a_dim; ++c) {
             double total = 0;
-            for (std::size_t b = 0; b < B; ++b) total += sum[b][k * a_dim + c];
+            for (std::size_t b = 0; b < B; ++b)
+                total += sum[b][k * a_dim + c];
             double mean = n > 0 ? total / n : nan;
             // Block error of a ratio: jackknife over blocks (handles unequal counts per block).
             double err = nan;
@@ -89,7 +95,9 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
             res.columns[mean_col[c]].second.push_back(mean);
             res.columns[err_col[c]].second.push_back(err);
         }
-        flags.push_back(n == 0 ? "empty" : n < static_cast<double>(o.min_count) ? "under-sampled" : "ok");
+        flags.push_back(n == 0                                 ? "empty"
+                        : n < static_cast<double>(o.min_count) ? "under-sampled"
+                                                               : "ok");
     }
     res.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, res);
@@ -98,9 +106,11 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
 
 results::Result drift(const mapping::Series& s, const ConditionalOptions& o) {
     if (s.xdot.empty())
-        throw InputError(s.name + ": no Ẋ (the trajectory has no velocities); use the Kramers-Moyal route from positions");
+        throw InputError(s.name + ": no Ẋ (the trajectory has no velocities); use the "
+                                  "Kramers-Moyal route from positions");
     std::vector<std::string> names;
-    for (const auto& c : s.components) names.push_back("drift_" + c);
+    for (const auto& c : s.components)
+        names.push_back("drift_" + c);
     auto r = conditional_average(s, s.xdot, s.dim, names, o, "drift");
     r.info.emplace_back("xdot_route", s.xdot_route);
     if (s.even) {
@@ -124,14 +134,17 @@ results::Result drift(const mapping::Series& s, const ConditionalOptions& o) {
         r.scalars.emplace_back("zero_drift_dof", static_cast<double>(dof));
         r.scalars.emplace_back("zero_drift_max_sigma", worst);
         // chi^2 with dof degrees of freedom: mean dof, sd sqrt(2 dof); 4 sd is far out.
-        bool ok = dof == 0 || chi2 <= static_cast<double>(dof) + 4 * std::sqrt(2.0 * static_cast<double>(dof));
-        r.info.emplace_back("zero_drift_check", dof == 0 ? "not possible (no bin with an error bar)"
-                                                : ok     ? "passed: the drift of this even variable is zero within errors"
-                                                         : "FAILED: the drift of an even variable is not zero");
+        bool ok = dof == 0 ||
+                  chi2 <= static_cast<double>(dof) + 4 * std::sqrt(2.0 * static_cast<double>(dof));
+        r.info.emplace_back("zero_drift_check",
+                            dof == 0 ? "not possible (no bin with an error bar)"
+                            : ok ? "passed: the drift of this even variable is zero within errors"
+                                 : "FAILED: the drift of an even variable is not zero");
         if (!ok)
-            r.warnings.push_back(fmt::format("the drift of {} is not zero (chi2 = {:.1f} for {} bins): the data may not be "
-                                             "at equilibrium, or were not read right",
-                                             s.name, chi2, dof));
+            r.warnings.push_back(fmt::format(
+                "the drift of {} is not zero (chi2 = {:.1f} for {} bins): the data may not be "
+                "at equilibrium, or were not read right",
+                s.name, chi2, dof));
     }
     return r;
 }

@@ -12,13 +12,14 @@ namespace cg::estimators {
 
 struct ConditionalOptions {
     std::vector<std::size_t> bins{50};
-    std::vector<Axis> axes;          ///< empty: the data's range
-    std::size_t min_count = 10;      ///< fewer: flagged, left out of the zero-drift check
+    std::vector<Axis> axes;     ///< empty: the data's range
+    std::size_t min_count = 10; ///< fewer: flagged, left out of the zero-drift check
 };
 
 /// <A>^x for A given as values with the layout of s.x but `a_dim` components per replica.
-results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a, std::size_t a_dim,
-                                    const std::vector<std::string>& a_names, const ConditionalOptions& options,
+results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a,
+                                    std::size_t a_dim, const std::vector<std::string>& a_names,
+                                    const ConditionalOptions& options,
                                     const std::string& kind = "conditional-average");
 
 /// The drift v(x) = <Ẋ>^x; needs s.xdot. For an even variable adds the zero-drift check.

@@ -20,10 +20,10 @@
 namespace cg::estimators {
 
 struct GreenKuboOptions {
-    std::size_t max_lag = 0;   ///< frames of the correlation and running integral; 0: frames / 10
-    double prefactor = 1.0;    ///< multiplies the integrals (V / kT for a viscosity, 1/d for D, ...)
-    bool use_x_as_flux = false;///< the series' X is the flux (a table column), else its Ẋ
-    std::size_t blocks = 0;    ///< time blocks for sigma when they are used; 0: automatic
+    std::size_t max_lag = 0; ///< frames of the correlation and running integral; 0: frames / 10
+    double prefactor = 1.0;  ///< multiplies the integrals (V / kT for a viscosity, 1/d for D, ...)
+    bool use_x_as_flux = false; ///< the series' X is the flux (a table column), else its Ẋ
+    std::size_t blocks = 0;     ///< time blocks for sigma when they are used; 0: automatic
     /// Replicas are independent copies (separate runs, non-interacting particles): with 8 or more
     /// their spread gives sigma. False for coupled ones (atoms of one liquid): time blocks of
     /// their average then give it.

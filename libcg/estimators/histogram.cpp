@@ -17,11 +17,13 @@ BlockPlan plan_blocks(const mapping::Series& s) {
     p.tau_converged = it.converged;
     // Blocks of at least 10 tau_int frames, and at most 100 blocks: more add little to the
     // error estimate and cost memory (the canonical route keeps sums per block).
-    p.length = std::max<std::size_t>({1, static_cast<std::size_t>(std::ceil(10 * p.tau)), (s.frames + 99) / 100});
+    p.length = std::max<std::size_t>(
+        {1, static_cast<std::size_t>(std::ceil(10 * p.tau)), (s.frames + 99) / 100});
     p.time_blocks = s.frames / p.length;
     p.replicas = std::max<std::size_t>(s.replicas, 1);
     // Replicas are independent copies: groups of them add independent blocks, up to ~100 in all.
-    p.replica_groups = std::min(p.replicas, std::max<std::size_t>(1, 100 / std::max<std::size_t>(p.time_blocks, 1)));
+    p.replica_groups = std::min(
+        p.replicas, std::max<std::size_t>(1, 100 / std::max<std::size_t>(p.time_blocks, 1)));
     if (p.time_blocks == 0 && p.replica_groups < 2) p.replica_groups = 1;
     p.count = std::max<std::size_t>(p.time_blocks, 1) * p.replica_groups;
     if (p.time_blocks == 0 && p.replica_groups == 1) p.count = 0;
@@ -33,21 +35,27 @@ void describe_blocks(const BlockPlan& plan, results::Result& r) {
     r.scalars.emplace_back("tau_int_frames", plan.tau);
     r.scalars.emplace_back("effective_samples", plan.effective_samples);
     r.scalars.emplace_back("blocks", static_cast<double>(plan.count));
-    r.scalars.emplace_back("block_frames", static_cast<double>(std::min(plan.length, plan.time_blocks ? plan.length : 0)));
+    r.scalars.emplace_back("block_frames", static_cast<double>(std::min(
+                                               plan.length, plan.time_blocks ? plan.length : 0)));
     r.scalars.emplace_back("replica_groups", static_cast<double>(plan.replica_groups));
     if (plan.replica_groups > 1)
-        r.info.emplace_back("error_blocks", fmt::format("{} time blocks x {} groups of replicas (replicas taken as independent)",
-                                                        std::max<std::size_t>(plan.time_blocks, 1), plan.replica_groups));
+        r.info.emplace_back(
+            "error_blocks",
+            fmt::format("{} time blocks x {} groups of replicas (replicas taken as independent)",
+                        std::max<std::size_t>(plan.time_blocks, 1), plan.replica_groups));
     if (!plan.tau_converged)
-        r.warnings.push_back("the integrated autocorrelation time did not converge: the series is too short for its "
-                             "correlations, and the error bars are lower bounds");
-    if (plan.count < 2) r.warnings.push_back("fewer than 2 independent blocks (10 tau_int each): no error bars");
+        r.warnings.push_back(
+            "the integrated autocorrelation time did not converge: the series is too short for its "
+            "correlations, and the error bars are lower bounds");
+    if (plan.count < 2)
+        r.warnings.push_back("fewer than 2 independent blocks (10 tau_int each): no error bars");
     else if (plan.count < 10)
-        r.warnings.push_back(fmt::format("only {} independent blocks: the error bars are themselves uncertain", plan.count));
+        r.warnings.push_back(fmt::format(
+            "only {} independent blocks: the error bars are themselves uncertain", plan.count));
 }
 
-std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double lo, double hi, std::size_t bins,
-                     std::uint64_t* counts) {
+std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double lo, double hi,
+                     std::size_t bins, std::uint64_t* counts) {
     const double scale = static_cast<double>(bins) / (hi - lo);
     const auto last = static_cast<std::int64_t>(bins) - 1;
     std::size_t inside = 0;
@@ -69,7 +77,9 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     for (double v : s.x)
         if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
     Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
-    if (bins.dim() != s.dim) throw InputError(fmt::format("{} histogram axes for a {}-component variable", bins.dim(), s.dim));
+    if (bins.dim() != s.dim)
+        throw InputError(
+            fmt::format("{} histogram axes for a {}-component variable", bins.dim(), s.dim));
     BlockPlan plan = plan_blocks(s);
 
     // Counts per bin, and per block for the errors.
@@ -104,14 +114,16 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     results::Result r;
     r.kind = "histogram";
     r.variable = s.name;
-    for (std::size_t d = 0; d < s.dim; ++d) r.add_column(s.components[d]);
+    for (std::size_t d = 0; d < s.dim; ++d)
+        r.add_column(s.components[d]);
     auto& density = r.add_column("density");
     auto& error = r.add_column("density_error");
     auto& count = r.add_column("count");
     std::vector<std::string> flags;
     for (std::size_t k = 0; k < nbins; ++k) {
         auto c = bins.centre(k);
-        for (std::size_t d = 0; d < s.dim; ++d) r.columns[d].second.push_back(c[d]);
+        for (std::size_t d = 0; d < s.dim; ++d)
+            r.columns[d].second.push_back(c[d]);
         double rho = static_cast<double>(total[k]) / (N * vol);
         density.push_back(rho);
         count.push_back(static_cast<double>(total[k]));
@@ -119,12 +131,15 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
         if (plan.count >= 2) {
             double m = 0, m2 = 0;
             for (std::size_t b = 0; b < B; ++b) {
-                double v = (k < block_counts[b].size() ? static_cast<double>(block_counts[b][k]) : 0.0) / (samples_in_block[b] * vol);
+                double v =
+                    (k < block_counts[b].size() ? static_cast<double>(block_counts[b][k]) : 0.0) /
+                    (samples_in_block[b] * vol);
                 m += v;
                 m2 += v * v;
             }
             m /= static_cast<double>(B);
-            double var = std::max(0.0, m2 / static_cast<double>(B) - m * m) * static_cast<double>(B) / static_cast<double>(B - 1);
+            double var = std::max(0.0, m2 / static_cast<double>(B) - m * m) *
+                         static_cast<double>(B) / static_cast<double>(B - 1);
             err = std::sqrt(var / static_cast<double>(B));
         }
         error.push_back(err);
@@ -135,8 +150,10 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
         auto& Fe = r.add_column("free_energy_error");
         for (std::size_t k = 0; k < nbins; ++k) {
             bool usable = total[k] > 0;
-            F.push_back(usable ? -*o.kT * std::log(density[k]) : std::numeric_limits<double>::quiet_NaN());
-            Fe.push_back(usable ? *o.kT * error[k] / density[k] : std::numeric_limits<double>::quiet_NaN());
+            F.push_back(usable ? -*o.kT * std::log(density[k])
+                               : std::numeric_limits<double>::quiet_NaN());
+            Fe.push_back(usable ? *o.kT * error[k] / density[k]
+                                : std::numeric_limits<double>::quiet_NaN());
         }
         r.scalars.emplace_back("kT", *o.kT);
     }
@@ -145,7 +162,9 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     r.scalars.emplace_back("samples", N);
     r.scalars.emplace_back("outside", static_cast<double>(outside));
     r.scalars.emplace_back("bin_volume", vol);
-    if (outside) r.warnings.push_back(fmt::format("{} samples fall outside the histogram range and are not counted", outside));
+    if (outside)
+        r.warnings.push_back(fmt::format(
+            "{} samples fall outside the histogram range and are not counted", outside));
     r.info.emplace_back("binning", bins.dense() ? "dense" : "sparse (occupied bins only)");
     return r;
 }

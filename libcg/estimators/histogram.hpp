@@ -17,12 +17,12 @@ namespace cg::estimators {
 /// groups of replicas (independent copies: atoms, molecules), at most about 100 blocks in all.
 /// Every block is one independent estimate; the spread of the blocks gives the error.
 struct BlockPlan {
-    std::size_t length = 1;       ///< frames per time block
+    std::size_t length = 1; ///< frames per time block
     std::size_t time_blocks = 0;
     std::size_t replica_groups = 1;
     std::size_t replicas = 1;
-    std::size_t count = 0;        ///< time_blocks * replica_groups
-    double tau = 0.5;             ///< tau_int of X in frames
+    std::size_t count = 0; ///< time_blocks * replica_groups
+    double tau = 0.5;      ///< tau_int of X in frames
     bool tau_converged = true;
     double effective_samples = 0; ///< frames * replicas / (2 tau)
     /// The block of the sample of replica r at frame t (the last time block takes leftovers).
@@ -37,17 +37,17 @@ BlockPlan plan_blocks(const mapping::Series& s);
 void describe_blocks(const BlockPlan& plan, results::Result& r);
 
 struct HistogramOptions {
-    std::vector<std::size_t> bins{50};  ///< per axis (one value: the same for all)
-    std::vector<Axis> axes;             ///< explicit ranges; empty: the data's range
-    std::optional<double> kT;           ///< gives F(x) = -kT ln Omega
-    std::size_t min_count = 10;         ///< fewer samples in a bin: flagged under-sampled
+    std::vector<std::size_t> bins{50}; ///< per axis (one value: the same for all)
+    std::vector<Axis> axes;            ///< explicit ranges; empty: the data's range
+    std::optional<double> kT;          ///< gives F(x) = -kT ln Omega
+    std::size_t min_count = 10;        ///< fewer samples in a bin: flagged under-sampled
 };
 
 results::Result histogram(const mapping::Series& s, const HistogramOptions& options);
 
 /// The kernel: counts of n values x[0], x[stride], ... in `bins` equal bins over [lo, hi)
 /// (hi itself counts in the last bin); values outside are not counted. Returns how many were.
-std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double lo, double hi, std::size_t bins,
-                     std::uint64_t* counts);
+std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double lo, double hi,
+                     std::size_t bins, std::uint64_t* counts);
 
 } // namespace cg::estimators

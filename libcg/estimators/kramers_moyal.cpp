@@ -33,7 +33,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     std::sort(lags.begin(), lags.end());
     lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
     if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
-    if (lags.back() >= s.frames) throw InputError(fmt::format("lag {} frames, the series has {}", lags.back(), s.frames));
+    if (lags.back() >= s.frames)
+        throw InputError(fmt::format("lag {} frames, the series has {}", lags.back(), s.frames));
     const double dt = s.dt.value_or(1.0);
     const std::size_t D = s.dim, L = lags.size();
     const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
@@ -52,7 +53,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             if (k == Binning::npos) continue;
             if (k >= nb) {
                 nb = k + 1;
-                for (auto& a : acc) a.resize(nb * L * stride, 0.0);
+                for (auto& a : acc)
+                    a.resize(nb * L * stride, 0.0);
             }
             for (std::size_t l = 0; l < L; ++l) {
                 if (t + lags[l] >= s.frames) break;
@@ -63,47 +65,59 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                 for (std::size_t i = 0; i < D; ++i) {
                     double di = x1[i] - x0[i];
                     a[1 + i] += di;
-                    for (std::size_t j = i; j < D; ++j) a[1 + D + p++] += di * (x1[j] - x0[j]);
+                    for (std::size_t j = i; j < D; ++j)
+                        a[1 + D + p++] += di * (x1[j] - x0[j]);
                 }
             }
         }
     }
     nb = bins.size();
-    for (auto& a : acc) a.resize(nb * L * stride, 0.0);
+    for (auto& a : acc)
+        a.resize(nb * L * stride, 0.0);
     std::vector<double> total(nb * L * stride, 0.0);
     for (const auto& a : acc)
-        for (std::size_t q = 0; q < total.size(); ++q) total[q] += a[q];
+        for (std::size_t q = 0; q < total.size(); ++q)
+            total[q] += a[q];
 
     // Naive D1, D2 per bin and lag from accumulated sums, and their tau -> 0 extrapolation.
     std::vector<double> taus;
-    for (auto l : lags) taus.push_back(static_cast<double>(l) * dt);
+    for (auto l : lags)
+        taus.push_back(static_cast<double>(l) * dt);
     const std::size_t nq = D + npair; // D1 components, then D2 upper triangle
-    auto estimate = [&](const double* sums, std::vector<double>& naive, std::vector<double>& corrected) {
+    auto estimate = [&](const double* sums, std::vector<double>& naive,
+                        std::vector<double>& corrected) {
         naive.assign(L * nq, nan);
         corrected.assign(nq, nan);
         for (std::size_t l = 0; l < L; ++l) {
             const double* a = sums + l * stride;
             if (a[0] <= 0) continue;
-            for (std::size_t i = 0; i < D; ++i) naive[l * nq + i] = a[1 + i] / a[0] / taus[l];
-            for (std::size_t p = 0; p < npair; ++p) naive[l * nq + D + p] = a[1 + D + p] / a[0] / (2 * taus[l]);
+            for (std::size_t i = 0; i < D; ++i)
+                naive[l * nq + i] = a[1 + i] / a[0] / taus[l];
+            for (std::size_t p = 0; p < npair; ++p)
+                naive[l * nq + D + p] = a[1 + D + p] / a[0] / (2 * taus[l]);
         }
         if (L >= 2)
             for (std::size_t q = 0; q < nq; ++q) {
                 std::vector<double> y(L);
-                for (std::size_t l = 0; l < L; ++l) y[l] = naive[l * nq + q];
+                for (std::size_t l = 0; l < L; ++l)
+                    y[l] = naive[l * nq + q];
                 corrected[q] = intercept(taus, y);
             }
     };
     std::vector<std::string> qnames;
-    for (std::size_t i = 0; i < D; ++i) qnames.push_back("D1_" + s.components[i]);
     for (std::size_t i = 0; i < D; ++i)
-        for (std::size_t j = i; j < D; ++j) qnames.push_back("D2_" + s.components[i] + s.components[j]);
+        qnames.push_back("D1_" + s.components[i]);
+    for (std::size_t i = 0; i < D; ++i)
+        for (std::size_t j = i; j < D; ++j)
+            qnames.push_back("D2_" + s.components[i] + s.components[j]);
 
     results::Result r;
     r.kind = "kramers-moyal";
     r.variable = s.name;
-    for (std::size_t d = 0; d < D; ++d) r.add_column(s.components[d]);
-    std::vector<std::size_t> col_corr(nq), col_corr_err(nq), col_naive(nq * L), col_naive_err(nq * L);
+    for (std::size_t d = 0; d < D; ++d)
+        r.add_column(s.components[d]);
+    std::vector<std::size_t> col_corr(nq), col_corr_err(nq), col_naive(nq * L),
+        col_naive_err(nq * L);
     for (std::size_t q = 0; q < nq; ++q) {
         col_corr[q] = r.columns.size();
         r.add_column(qnames[q]);
@@ -123,7 +137,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     std::vector<double> part(L * stride);
     for (std::size_t k = 0; k < nb; ++k) {
         auto c = bins.centre(k);
-        for (std::size_t d = 0; d < D; ++d) r.columns[d].second.push_back(c[d]);
+        for (std::size_t d = 0; d < D; ++d)
+            r.columns[d].second.push_back(c[d]);
         const double* tk = &total[k * L * stride];
         estimate(tk, naive, corr);
         count.push_back(tk[0]);
@@ -133,7 +148,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         if (plan.count >= 2)
             for (std::size_t b = 0; b < B; ++b) {
                 const double* ab = &acc[b][k * L * stride];
-                for (std::size_t q = 0; q < L * stride; ++q) part[q] = tk[q] - ab[q];
+                for (std::size_t q = 0; q < L * stride; ++q)
+                    part[q] = tk[q] - ab[q];
                 estimate(part.data(), jn, jc);
                 for (std::size_t q = 0; q < nq; ++q) {
                     auto add = [&](std::size_t slot, double v) {
@@ -141,7 +157,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                         s1[slot] += v, s2[slot] += v * v, ++used[slot];
                     };
                     add(q, jc[q]);
-                    for (std::size_t l = 0; l < L; ++l) add(nq * (l + 1) + q, jn[l * nq + q]);
+                    for (std::size_t l = 0; l < L; ++l)
+                        add(nq * (l + 1) + q, jn[l * nq + q]);
                 }
             }
         auto jk = [&](std::size_t slot) {
@@ -157,13 +174,17 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                 r.columns[col_naive_err[l * nq + q]].second.push_back(jk(nq * (l + 1) + q));
             }
         }
-        flags.push_back(tk[0] == 0 ? "empty" : tk[0] < static_cast<double>(o.min_count) ? "under-sampled" : "ok");
+        flags.push_back(tk[0] == 0                                 ? "empty"
+                        : tk[0] < static_cast<double>(o.min_count) ? "under-sampled"
+                                                                   : "ok");
     }
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("dt", dt);
-    r.info.emplace_back("correction", L >= 2 ? fmt::format("linear extrapolation to lag 0 from lags {} (frames)", fmt::join(lags, ", "))
-                                             : "none (one lag: naive values only)");
+    r.info.emplace_back("correction",
+                        L >= 2 ? fmt::format("linear extrapolation to lag 0 from lags {} (frames)",
+                                             fmt::join(lags, ", "))
+                               : "none (one lag: naive values only)");
     r.info.emplace_back("unwrapping", s.unwrapping);
     if (!s.dt) r.warnings.push_back("the series has no time step: lags and rates are per frame");
     return r;

@@ -13,7 +13,7 @@
 namespace cg::estimators {
 
 struct KramersMoyalOptions {
-    std::vector<std::size_t> lags{1, 2, 3, 4};  ///< in frames
+    std::vector<std::size_t> lags{1, 2, 3, 4}; ///< in frames
     std::vector<std::size_t> bins{30};
     std::vector<Axis> axes;
     std::size_t min_count = 10;

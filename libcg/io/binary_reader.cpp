@@ -18,9 +18,10 @@ bool BinaryFrameReader::advance(Frame* frame) {
     auto size = frame_size(start);
     if (!size || *size > src_.size() - start) {
         if (!truncated_ && frame)
-            warn(fmt::format("{}: frame {} is cut off; it starts at byte {} and the file ends at byte {} — "
-                             "read {} complete frames",
-                             path_, position_, start, src_.size(), position_));
+            warn(fmt::format(
+                "{}: frame {} is cut off; it starts at byte {} and the file ends at byte {} — "
+                "read {} complete frames",
+                path_, position_, start, src_.size(), position_));
         truncated_ = true;
         index_.resize(position_);
         index_complete_ = true;
@@ -35,9 +36,13 @@ bool BinaryFrameReader::advance(Frame* frame) {
     return true;
 }
 
-bool BinaryFrameReader::next(Frame& frame) { return advance(&frame); }
+bool BinaryFrameReader::next(Frame& frame) {
+    return advance(&frame);
+}
 
-bool BinaryFrameReader::skip() { return advance(nullptr); }
+bool BinaryFrameReader::skip() {
+    return advance(nullptr);
+}
 
 std::size_t BinaryFrameReader::frame_count() {
     if (!index_complete_) {
@@ -47,7 +52,8 @@ std::size_t BinaryFrameReader::frame_count() {
             position_ = index_.size() - 1;
             src_.seek(index_.back());
         }
-        while (advance(nullptr)) {}
+        while (advance(nullptr)) {
+        }
         truncated_ = false; // warned about when next() reaches it
         src_.seek(saved);
         position_ = saved_pos;
@@ -57,7 +63,8 @@ std::size_t BinaryFrameReader::frame_count() {
 
 void BinaryFrameReader::seek(std::size_t index) {
     if (index >= index_.size() && index >= frame_count())
-        throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_, index, index_.size()));
+        throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_, index,
+                                     index_.size()));
     src_.seek(index_[index]);
     position_ = index;
     truncated_ = false;

@@ -27,7 +27,8 @@ class BinaryFrameReader : public Reader {
     virtual void decode(std::uint64_t start, Frame& frame) = 0;
 
     Place place(std::uint64_t byte) const {
-        return Place{path_, static_cast<std::int64_t>(position_), -1, static_cast<std::int64_t>(byte)};
+        return Place{path_, static_cast<std::int64_t>(position_), -1,
+                     static_cast<std::int64_t>(byte)};
     }
 
     BinarySource src_;

@@ -13,7 +13,8 @@ class BinarySource {
   public:
     /// Maps `path` read-only. Throws FileError.
     explicit BinarySource(const std::string& path)
-        : path_(path), map_(path), data_(reinterpret_cast<const unsigned char*>(map_.data())), size_(map_.size()) {}
+        : path_(path), map_(path), data_(reinterpret_cast<const unsigned char*>(map_.data())),
+          size_(map_.size()) {}
     BinarySource(const BinarySource&) = delete;
     BinarySource& operator=(const BinarySource&) = delete;
 

@@ -17,7 +17,8 @@ namespace {
 
 class GroReader final : public Reader {
   public:
-    GroReader(const std::string& path, ReadOptions options) : Reader(path, std::move(options)), src_(path) {
+    GroReader(const std::string& path, ReadOptions options)
+        : Reader(path, std::move(options)), src_(path) {
         info_.set_gromacs_units();
     }
     std::string format() const override { return "gro"; }
@@ -36,7 +37,8 @@ class GroReader final : public Reader {
             }
             auto saved = std::move(options_.warn);
             options_.warn = nullptr;
-            while (read(nullptr)) {}
+            while (read(nullptr)) {
+            }
             options_.warn = std::move(saved);
             truncated_ = false;
             src_.seek(off, line);
@@ -47,7 +49,8 @@ class GroReader final : public Reader {
 
     void seek(std::size_t index) override {
         if (index >= index_.size() && index >= frame_count())
-            throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_, index, index_.size()));
+            throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_,
+                                         index, index_.size()));
         src_.seek(index_[index].first, index_[index].second);
         position_ = index;
         truncated_ = false;
@@ -61,8 +64,8 @@ class GroReader final : public Reader {
     }
 
     bool cut(std::uint64_t start) {
-        warn(fmt::format("{}: frame {} is cut off; it starts at byte {} — read {} complete frames", path_, position_,
-                         start, position_));
+        warn(fmt::format("{}: frame {} is cut off; it starts at byte {} — read {} complete frames",
+                         path_, position_, start, position_));
         truncated_ = true;
         complete_ = true;
         index_.resize(position_);
@@ -91,8 +94,9 @@ class GroReader final : public Reader {
         if (!src_.next_line(line) || !src_.last_line_complete()) return cut(start);
         long long n = 0;
         if (!parse_number(trim(line), n) || n < 0)
-            fail(fmt::format("expected the atom count on the second line of a gro frame, found '{}'",
-                             std::string(line.substr(0, 40))));
+            fail(
+                fmt::format("expected the atom count on the second line of a gro frame, found '{}'",
+                            std::string(line.substr(0, 40))));
         if (static_cast<std::uint64_t>(n) > src_.max_text_size() / 21) // an atom line has 21+ bytes
             fail(fmt::format("atom count {} cannot fit in the file", n));
         if (natoms0_ >= 0 && n != natoms0_)
@@ -113,7 +117,8 @@ class GroReader final : public Reader {
             if (i == 0) {
                 auto p1 = line.find('.', 20);
                 auto p2 = p1 == std::string_view::npos ? p1 : line.find('.', p1 + 1);
-                if (p2 == std::string_view::npos) fail("atom line has no coordinates after column 20");
+                if (p2 == std::string_view::npos)
+                    fail("atom line has no coordinates after column 20");
                 width = p2 - p1;
                 velocities = line.size() >= 20 + 6 * width;
                 if (f && velocities) f->velocities.resize(3 * natoms);
@@ -121,11 +126,13 @@ class GroReader final : public Reader {
             // Every line must reach into its last field (velocities if the first line had them).
             const std::size_t needed = 20 + ((velocities ? 6 : 3) - 1) * width + 1;
             if (line.size() < needed)
-                fail(fmt::format("atom line is {} characters, expected at least {}{}", line.size(), needed,
+                fail(fmt::format("atom line is {} characters, expected at least {}{}", line.size(),
+                                 needed,
                                  velocities ? " (the first atom line has velocities)" : ""));
             if (!f) continue;
             long long resnr = 0;
-            if (!parse_number(trim(line.substr(0, 5)), resnr)) fail("bad residue number in columns 1-5");
+            if (!parse_number(trim(line.substr(0, 5)), resnr))
+                fail("bad residue number in columns 1-5");
             f->molecules[i] = resnr;
             f->residues[i] = std::string(trim(line.substr(5, 5)));
             f->names[i] = std::string(trim(line.substr(10, 5)));
@@ -133,8 +140,8 @@ class GroReader final : public Reader {
                 auto field = trim(line.substr(20 + k * width, width));
                 double v;
                 if (!parse_number(field, v) || !std::isfinite(v))
-                    fail(fmt::format("'{}' in columns {}-{} is not a finite number", std::string(field),
-                                     21 + k * width, 20 + (k + 1) * width));
+                    fail(fmt::format("'{}' in columns {}-{} is not a finite number",
+                                     std::string(field), 21 + k * width, 20 + (k + 1) * width));
                 (k < 3 ? f->positions[3 * i + k] : f->velocities[3 * i + k - 3]) = v;
             }
         }
@@ -177,7 +184,8 @@ class GroReader final : public Reader {
             std::int64_t v;
             if (parse_number(*s, v)) f.step = v;
         }
-        if (!f.time && f.step >= 0 && options_.timestep) f.time = static_cast<double>(f.step) * *options_.timestep;
+        if (!f.time && f.step >= 0 && options_.timestep)
+            f.time = static_cast<double>(f.step) * *options_.timestep;
     }
 
     TextSource src_;
@@ -198,7 +206,8 @@ bool sniff_gro(std::string_view head) {
     long long n;
     if (!parse_number(count, n) || n < 0) return false;
     auto nl3 = head.find('\n', nl2 + 1);
-    auto atom = head.substr(nl2 + 1, nl3 == std::string_view::npos ? std::string_view::npos : nl3 - nl2 - 1);
+    auto atom = head.substr(nl2 + 1,
+                            nl3 == std::string_view::npos ? std::string_view::npos : nl3 - nl2 - 1);
     return n == 0 || (atom.size() > 28 && atom.find('.', 20) != std::string_view::npos);
 }
 

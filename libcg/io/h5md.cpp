@@ -43,7 +43,9 @@ class Hid {
     herr_t (*close_)(hid_t) = nullptr;
 };
 
-void quiet_hdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+void quiet_hdf5() {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+}
 
 // True when every component of `path` (relative to loc) exists.
 bool exists(hid_t loc, const std::string& path) {
@@ -141,7 +143,8 @@ class H5mdReader final : public Reader {
         quiet_hdf5();
         file_ = Hid(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
         if (!file_.valid()) throw FileError(path, "cannot open as an HDF5 file");
-        if (!is_group(file_.get(), "particles")) fail("no /particles group: not an H5MD trajectory");
+        if (!is_group(file_.get(), "particles"))
+            fail("no /particles group: not an H5MD trajectory");
         Hid particles(H5Gopen2(file_.get(), "particles", H5P_DEFAULT), H5Gclose);
         auto groups = members(particles.get());
         std::string chosen;
@@ -172,14 +175,19 @@ class H5mdReader final : public Reader {
             std::vector<double> im;
             read_vectors(image_ds_, k, im, "image", false);
             f.images.resize(im.size());
-            for (std::size_t i = 0; i < im.size(); ++i) f.images[i] = static_cast<std::int32_t>(std::lround(im[i]));
+            for (std::size_t i = 0; i < im.size(); ++i)
+                f.images[i] = static_cast<std::int32_t>(std::lround(im[i]));
         }
         for (const auto& s : scalars_) {
             std::vector<double> v(natoms_);
-            read_rows(s.ds, s.time_dependent ? k : 0, s.time_dependent, 1, v.data(), s.name.c_str());
-            if (s.name == "id") f.ids.assign(v.begin(), v.end());
-            else if (s.name == "species") f.types.assign(v.begin(), v.end());
-            else if (s.name == "mass") f.masses = std::move(v);
+            read_rows(s.ds, s.time_dependent ? k : 0, s.time_dependent, 1, v.data(),
+                      s.name.c_str());
+            if (s.name == "id")
+                f.ids.assign(v.begin(), v.end());
+            else if (s.name == "species")
+                f.types.assign(v.begin(), v.end());
+            else if (s.name == "mass")
+                f.masses = std::move(v);
             else {
                 f.extra_names.push_back(s.name);
                 f.extras.push_back(std::move(v));
@@ -198,7 +206,8 @@ class H5mdReader final : public Reader {
     std::size_t frame_count() override { return nframes_; }
     void seek(std::size_t index) override {
         if (index >= nframes_)
-            throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_, index, nframes_));
+            throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_,
+                                         index, nframes_));
         position_ = index;
     }
 
@@ -235,13 +244,14 @@ class H5mdReader final : public Reader {
             if (!exists(group_.get(), p)) return;
             ds = dataset(p);
             if (auto u = string_attribute(ds.get(), "unit"))
-                (std::string_view(name) == "velocity" ? info_.velocity_unit : info_.force_unit) = *u;
+                (std::string_view(name) == "velocity" ? info_.velocity_unit : info_.force_unit) =
+                    *u;
             auto e = dims_of(ds.get());
             if (e.size() != 3 || e[1] != natoms_ || e[2] != dim_)
                 fail(fmt::format("{}/{} has a shape unlike position's", group_name_, p));
             if (e[0] < nframes_) {
-                warn(fmt::format("{}: {} has {} frames, position {}: reading the first {}", path_, name, e[0], nframes_,
-                                 e[0]));
+                warn(fmt::format("{}: {} has {} frames, position {}: reading the first {}", path_,
+                                 name, e[0], nframes_, e[0]));
                 nframes_ = e[0];
             }
         };
@@ -249,25 +259,29 @@ class H5mdReader final : public Reader {
         vector_element("force", force_ds_);
         vector_element("image", image_ds_);
         for (const auto& m : members(group_.get())) {
-            if (m == "position" || m == "velocity" || m == "force" || m == "image" || m == "box") continue;
+            if (m == "position" || m == "velocity" || m == "force" || m == "image" || m == "box")
+                continue;
             bool td = is_group(group_.get(), m);
             std::string p = td ? m + "/value" : m;
             if (!exists(group_.get(), p)) continue;
             Hid ds = dataset(p);
             auto e = dims_of(ds.get());
-            bool per_atom = td ? (e.size() == 2 && e[1] == natoms_ && e[0] >= nframes_) : (e.size() == 1 && e[0] == natoms_);
+            bool per_atom = td ? (e.size() == 2 && e[1] == natoms_ && e[0] >= nframes_)
+                               : (e.size() == 1 && e[0] == natoms_);
             if (per_atom) scalars_.push_back({m, std::move(ds), td});
         }
         // The box.
         if (is_group(group_.get(), "box")) {
             Hid box(H5Gopen2(group_.get(), "box", H5P_DEFAULT), H5Gclose);
             auto boundary = string_array_attribute(box.get(), "boundary");
-            for (std::size_t a = 0; a < 3 && a < boundary.size(); ++a) periodic_[a] = boundary[a] == "periodic";
+            for (std::size_t a = 0; a < 3 && a < boundary.size(); ++a)
+                periodic_[a] = boundary[a] == "periodic";
             if (is_group(group_.get(), "box/edges")) {
                 box_kind_ = BoxKind::varying;
                 box_ds_ = dataset("box/edges/value");
                 auto e = dims_of(box_ds_.get());
-                if (!((e.size() == 2 && e[1] == dim_) || (e.size() == 3 && e[1] == dim_ && e[2] == dim_)) ||
+                if (!((e.size() == 2 && e[1] == dim_) ||
+                      (e.size() == 3 && e[1] == dim_ && e[2] == dim_)) ||
                     e[0] < nframes_)
                     fail("box/edges/value must be [frames][D] or [frames][D][D]");
                 box_matrix_ = e.size() == 3;
@@ -275,7 +289,8 @@ class H5mdReader final : public Reader {
                 box_kind_ = BoxKind::fixed;
                 box_ds_ = dataset("box/edges");
                 auto e = dims_of(box_ds_.get());
-                if (!((e.size() == 1 && e[0] == dim_) || (e.size() == 2 && e[0] == dim_ && e[1] == dim_)))
+                if (!((e.size() == 1 && e[0] == dim_) ||
+                      (e.size() == 2 && e[0] == dim_ && e[1] == dim_)))
                     fail("box/edges must be [D] or [D][D]");
                 box_matrix_ = e.size() == 2;
             }
@@ -296,11 +311,13 @@ class H5mdReader final : public Reader {
                     Hid a(H5Aopen(ds.get(), "offset", H5P_DEFAULT), H5Aclose);
                     H5Aread(a.get(), memtype, &offset);
                 }
-                for (std::size_t k = 0; k < nframes_; ++k) out[k] = offset + static_cast<T>(k) * interval;
+                for (std::size_t k = 0; k < nframes_; ++k)
+                    out[k] = offset + static_cast<T>(k) * interval;
                 return ds;
             }
             if (e.size() != 1 || e[0] < nframes_)
-                fail(fmt::format("{}/{}/{} must have one value per frame", group_name_, element, name));
+                fail(fmt::format("{}/{}/{} must have one value per frame", group_name_, element,
+                                 name));
             std::vector<T> all(e[0]);
             if (H5Dread(ds.get(), memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, all.data()) < 0)
                 fail(fmt::format("cannot read {}/{}/{}", group_name_, element, name));
@@ -314,13 +331,15 @@ class H5mdReader final : public Reader {
         }
         for (std::size_t k = 1; k < nframes_; ++k)
             if (steps_[k] < steps_[k - 1])
-                throw FormatError(Place{path_, static_cast<std::int64_t>(k), -1, -1},
-                                  fmt::format("step {} comes after step {}: steps must not decrease", steps_[k],
-                                              steps_[k - 1]));
+                throw FormatError(
+                    Place{path_, static_cast<std::int64_t>(k), -1, -1},
+                    fmt::format("step {} comes after step {}: steps must not decrease", steps_[k],
+                                steps_[k - 1]));
     }
 
     // Reads `rows` x natoms x width values of frame k (or of a fixed dataset) as doubles.
-    void read_rows(const Hid& ds, hsize_t k, bool time_dependent, hsize_t width, double* out, const char* what) const {
+    void read_rows(const Hid& ds, hsize_t k, bool time_dependent, hsize_t width, double* out,
+                   const char* what) const {
         Hid file_space(H5Dget_space(ds.get()), H5Sclose);
         int rank = H5Sget_simple_extent_ndims(file_space.get());
         std::vector<hsize_t> start(static_cast<std::size_t>(rank), 0), count = dims_of(ds.get());
@@ -328,19 +347,22 @@ class H5mdReader final : public Reader {
             start[0] = k;
             count[0] = 1;
         }
-        H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+        H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                            nullptr);
         hsize_t n = natoms_ * width;
         Hid mem(H5Screate_simple(1, &n, nullptr), H5Sclose);
         if (H5Dread(ds.get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), H5P_DEFAULT, out) < 0)
             fail(fmt::format("cannot read {}/{} of frame {}", group_name_, what, k));
     }
 
-    void read_vectors(const Hid& ds, hsize_t k, std::vector<double>& out, const char* what, bool finite = true) {
+    void read_vectors(const Hid& ds, hsize_t k, std::vector<double>& out, const char* what,
+                      bool finite = true) {
         buffer_.resize(natoms_ * dim_);
         read_rows(ds, k, true, dim_, buffer_.data(), what);
         out.assign(3 * natoms_, 0.0);
         for (std::size_t i = 0; i < natoms_; ++i)
-            for (std::size_t a = 0; a < dim_; ++a) out[3 * i + a] = buffer_[dim_ * i + a];
+            for (std::size_t a = 0; a < dim_; ++a)
+                out[3 * i + a] = buffer_[dim_ * i + a];
         if (finite)
             for (double v : buffer_)
                 if (!std::isfinite(v)) fail(fmt::format("a {} value is not finite", what));
@@ -353,7 +375,8 @@ class H5mdReader final : public Reader {
             start[0] = k;
             count[0] = 1;
         }
-        H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+        H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                            nullptr);
         hsize_t n = box_matrix_ ? dim_ * dim_ : dim_;
         double v[9] = {};
         Hid mem(H5Screate_simple(1, &n, nullptr), H5Sclose);
@@ -404,9 +427,11 @@ void write_string_attribute(hid_t obj, const char* name, const std::string& valu
     H5Awrite(attr.get(), type.get(), &p);
 }
 
-void write_string_array_attribute(hid_t obj, const char* name, const std::vector<std::string>& values) {
+void write_string_array_attribute(hid_t obj, const char* name,
+                                  const std::vector<std::string>& values) {
     std::vector<const char*> ptrs;
-    for (const auto& v : values) ptrs.push_back(v.c_str());
+    for (const auto& v : values)
+        ptrs.push_back(v.c_str());
     Hid type = vlen_string_type();
     hsize_t n = values.size();
     Hid space(H5Screate_simple(1, &n, nullptr), H5Sclose);
@@ -414,7 +439,8 @@ void write_string_array_attribute(hid_t obj, const char* name, const std::vector
     H5Awrite(attr.get(), type.get(), ptrs.data());
 }
 
-template <class T> void write_scalar_attribute(hid_t obj, const char* name, hid_t type, const std::vector<T>& v) {
+template <class T>
+void write_scalar_attribute(hid_t obj, const char* name, hid_t type, const std::vector<T>& v) {
     hsize_t n = v.size();
     Hid space(H5Screate_simple(1, &n, nullptr), H5Sclose);
     Hid attr(H5Acreate2(obj, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
@@ -427,7 +453,8 @@ struct Series {
     std::vector<hsize_t> shape; // one frame's
     hid_t memtype = H5T_NATIVE_DOUBLE;
 
-    static Series create(hid_t loc, const char* name, hid_t filetype, hid_t memtype, std::vector<hsize_t> shape) {
+    static Series create(hid_t loc, const char* name, hid_t filetype, hid_t memtype,
+                         std::vector<hsize_t> shape) {
         Series s;
         s.shape = shape;
         s.memtype = memtype;
@@ -441,10 +468,13 @@ struct Series {
         }
         // Chunks of about 1 MiB or more frames for small ones.
         chunk[0] = std::max<hsize_t>(1, (hsize_t{1} << 17) / per_frame);
-        Hid space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), maxdims.data()), H5Sclose);
+        Hid space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), maxdims.data()),
+                  H5Sclose);
         Hid props(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
         H5Pset_chunk(props.get(), static_cast<int>(chunk.size()), chunk.data());
-        s.ds = Hid(H5Dcreate2(loc, name, filetype, space.get(), H5P_DEFAULT, props.get(), H5P_DEFAULT), H5Dclose);
+        s.ds =
+            Hid(H5Dcreate2(loc, name, filetype, space.get(), H5P_DEFAULT, props.get(), H5P_DEFAULT),
+                H5Dclose);
         if (!s.ds.valid()) throw Error(std::string("cannot create HDF5 dataset ") + name);
         return s;
     }
@@ -458,7 +488,8 @@ struct Series {
         }
         if (H5Dset_extent(ds.get(), dims.data()) < 0) throw Error("cannot extend an HDF5 dataset");
         Hid space(H5Dget_space(ds.get()), H5Sclose);
-        H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+        H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                            nullptr);
         Hid mem(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose);
         if (H5Dwrite(ds.get(), memtype, mem.get(), space.get(), H5P_DEFAULT, data) < 0)
             throw Error("cannot write an HDF5 dataset");
@@ -496,30 +527,36 @@ struct H5mdWriter::Impl {
         auto particles = make_group(file.get(), "particles");
         group = make_group(particles.get(), opt.group);
 
-        auto element = [&](const char* name, hid_t filetype, hid_t memtype, std::vector<hsize_t> shape,
-                           const std::string& unit) {
+        auto element = [&](const char* name, hid_t filetype, hid_t memtype,
+                           std::vector<hsize_t> shape, const std::string& unit) {
             auto g = make_group(group.get(), name);
             Series s = Series::create(g.get(), "value", filetype, memtype, std::move(shape));
             if (!unit.empty()) write_string_attribute(s.ds.get(), "unit", unit);
             return s;
         };
-        position = element("position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms, D}, opt.length_unit);
+        position =
+            element("position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms, D}, opt.length_unit);
         {
             Hid g(H5Gopen2(group.get(), "position", H5P_DEFAULT), H5Gclose);
             step = Series::create(g.get(), "step", H5T_STD_I64LE, H5T_NATIVE_INT64, {});
             time = Series::create(g.get(), "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {});
-            if (!opt.time_unit.empty()) write_string_attribute(time.ds.get(), "unit", opt.time_unit);
+            if (!opt.time_unit.empty())
+                write_string_attribute(time.ds.get(), "unit", opt.time_unit);
         }
         auto link_step_time = [&](const std::string& name) {
-            H5Lcreate_hard(group.get(), "position/step", group.get(), (name + "/step").c_str(), H5P_DEFAULT, H5P_DEFAULT);
-            H5Lcreate_hard(group.get(), "position/time", group.get(), (name + "/time").c_str(), H5P_DEFAULT, H5P_DEFAULT);
+            H5Lcreate_hard(group.get(), "position/step", group.get(), (name + "/step").c_str(),
+                           H5P_DEFAULT, H5P_DEFAULT);
+            H5Lcreate_hard(group.get(), "position/time", group.get(), (name + "/time").c_str(),
+                           H5P_DEFAULT, H5P_DEFAULT);
         };
         if (has_velocity) {
-            velocity = element("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms, D}, opt.velocity_unit);
+            velocity = element("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms, D},
+                               opt.velocity_unit);
             link_step_time("velocity");
         }
         if (has_force) {
-            force = element("force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms, D}, opt.force_unit);
+            force =
+                element("force", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms, D}, opt.force_unit);
             link_step_time("force");
         }
         if (has_image) {
@@ -527,15 +564,17 @@ struct H5mdWriter::Impl {
             link_step_time("image");
         }
         for (std::size_t e = 0; e < f.extra_names.size(); ++e) {
-            extras.emplace_back(f.extra_names[e],
-                                element(f.extra_names[e].c_str(), H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {natoms}, ""));
+            extras.emplace_back(f.extra_names[e], element(f.extra_names[e].c_str(), H5T_IEEE_F64LE,
+                                                          H5T_NATIVE_DOUBLE, {natoms}, ""));
             link_step_time(f.extra_names[e]);
         }
         // Per-particle constants of the first frame as fixed (time-independent) datasets.
         auto fixed = [&](const char* name, hid_t filetype, hid_t memtype, const void* data) {
             hsize_t n = natoms;
             Hid space(H5Screate_simple(1, &n, nullptr), H5Sclose);
-            Hid ds(H5Dcreate2(group.get(), name, filetype, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+            Hid ds(H5Dcreate2(group.get(), name, filetype, space.get(), H5P_DEFAULT, H5P_DEFAULT,
+                              H5P_DEFAULT),
+                   H5Dclose);
             if (!ds.valid() || H5Dwrite(ds.get(), memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
                 throw Error(std::string("cannot write HDF5 dataset ") + name);
         };
@@ -543,10 +582,12 @@ struct H5mdWriter::Impl {
         if (!f.types.empty()) fixed("species", H5T_STD_I32LE, H5T_NATIVE_INT32, f.types.data());
         if (!f.masses.empty()) fixed("mass", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, f.masses.data());
         auto boxg = make_group(group.get(), "box");
-        write_scalar_attribute(boxg.get(), "dimension", H5T_NATIVE_INT, std::vector<int>{opt.dimension});
+        write_scalar_attribute(boxg.get(), "dimension", H5T_NATIVE_INT,
+                               std::vector<int>{opt.dimension});
         std::vector<std::string> boundary;
         for (int a = 0; a < opt.dimension; ++a)
-            boundary.push_back(has_box && f.box->periodic[static_cast<std::size_t>(a)] ? "periodic" : "none");
+            boundary.push_back(has_box && f.box->periodic[static_cast<std::size_t>(a)] ? "periodic"
+                                                                                       : "none");
         write_string_array_attribute(boxg.get(), "boundary", boundary);
         if (has_box) {
             box = element("box/edges", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {D, D}, opt.length_unit);
@@ -555,23 +596,28 @@ struct H5mdWriter::Impl {
     }
 
     void check_same_fields(const Frame& f) const {
-        if (f.natoms != natoms || f.has_velocities() != has_velocity || f.has_forces() != has_force ||
-            f.has_images() != has_image || f.box.has_value() != has_box)
-            throw InputError(fmt::format("{}: frame {} has other atoms or fields than the first frame", path, frames));
+        if (f.natoms != natoms || f.has_velocities() != has_velocity ||
+            f.has_forces() != has_force || f.has_images() != has_image ||
+            f.box.has_value() != has_box)
+            throw InputError(fmt::format(
+                "{}: frame {} has other atoms or fields than the first frame", path, frames));
     }
 
     void vectors(const Series& s, const std::vector<double>& v) {
         const auto D = static_cast<std::size_t>(opt.dimension);
         buf.resize(natoms * D);
         for (std::size_t i = 0; i < natoms; ++i)
-            for (std::size_t a = 0; a < D; ++a) buf[D * i + a] = v[3 * i + a];
+            for (std::size_t a = 0; a < D; ++a)
+                buf[D * i + a] = v[3 * i + a];
         s.append(frames, buf.data());
     }
 };
 
-H5mdWriter::H5mdWriter(const std::string& path, H5mdWriteOptions options) : impl_(std::make_unique<Impl>()) {
+H5mdWriter::H5mdWriter(const std::string& path, H5mdWriteOptions options)
+    : impl_(std::make_unique<Impl>()) {
     quiet_hdf5();
-    if (options.dimension != 2 && options.dimension != 3) throw InputError("H5MD dimension must be 2 or 3");
+    if (options.dimension != 2 && options.dimension != 3)
+        throw InputError("H5MD dimension must be 2 or 3");
     impl_->path = path;
     impl_->opt = std::move(options);
     impl_->file = Hid(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
@@ -588,10 +634,15 @@ H5mdWriter::~H5mdWriter() {
 void H5mdWriter::write(const Frame& f) {
     auto& m = *impl_;
     if (!m.file.valid()) throw InputError(m.path + ": writer is closed");
-    if (!f.time) throw InputError(fmt::format("{}: H5MD needs a time for every frame (frame {} has none; give a time step)", m.path, m.frames));
+    if (!f.time)
+        throw InputError(fmt::format(
+            "{}: H5MD needs a time for every frame (frame {} has none; give a time step)", m.path,
+            m.frames));
     if (!f.has_positions()) throw InputError(m.path + ": frame without positions");
-    if (m.frames == 0) m.start(f);
-    else m.check_same_fields(f);
+    if (m.frames == 0)
+        m.start(f);
+    else
+        m.check_same_fields(f);
     const std::int64_t step = f.step;
     const double t = *f.time;
     m.step.append(m.frames, &step);
@@ -603,19 +654,23 @@ void H5mdWriter::write(const Frame& f) {
         const auto D = static_cast<std::size_t>(m.opt.dimension);
         m.ibuf.resize(m.natoms * D);
         for (std::size_t i = 0; i < m.natoms; ++i)
-            for (std::size_t a = 0; a < D; ++a) m.ibuf[D * i + a] = f.images[3 * i + a];
+            for (std::size_t a = 0; a < D; ++a)
+                m.ibuf[D * i + a] = f.images[3 * i + a];
         m.image.append(m.frames, m.ibuf.data());
     }
     for (auto& [name, series] : m.extras) {
         const auto* v = f.extra(name);
-        if (!v) throw InputError(fmt::format("{}: frame {} lacks the column {}", m.path, m.frames, name));
+        if (!v)
+            throw InputError(
+                fmt::format("{}: frame {} lacks the column {}", m.path, m.frames, name));
         series.append(m.frames, v->data());
     }
     if (m.has_box) {
         const auto D = std::min<std::size_t>(static_cast<std::size_t>(m.opt.dimension), 3);
         double b[9];
         for (std::size_t a = 0; a < D; ++a)
-            for (std::size_t c = 0; c < D; ++c) b[D * a + c] = f.box->matrix[3 * a + c];
+            for (std::size_t c = 0; c < D; ++c)
+                b[D * a + c] = f.box->matrix[3 * a + c];
         m.box.append(m.frames, b);
     }
     ++m.frames;
@@ -625,7 +680,8 @@ void H5mdWriter::close() {
     if (!impl_ || !impl_->file.valid()) return;
     H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL);
     impl_->extras.clear();
-    impl_->position = {}, impl_->velocity = {}, impl_->force = {}, impl_->image = {}, impl_->box = {};
+    impl_->position = {}, impl_->velocity = {}, impl_->force = {}, impl_->image = {},
+    impl_->box = {};
     impl_->step = {}, impl_->time = {};
     impl_->group.reset();
     impl_->file.reset();

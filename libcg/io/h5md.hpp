@@ -19,7 +19,7 @@ struct H5mdWriteOptions {
     std::string creator = "cg";
     std::string author = "N/A";
     std::string length_unit, time_unit, velocity_unit, force_unit; ///< empty: no unit attribute
-    int dimension = 3;                ///< 2 writes only x and y
+    int dimension = 3;                                             ///< 2 writes only x and y
 };
 
 /// Writes frames to a new H5MD file: position (and velocity, force, image, per-particle extras

@@ -38,7 +38,9 @@ struct Layout {
     bool has_image = false, has_vel = false, has_force = false;
 };
 
-int axis_of(char c) { return c == 'x' ? 0 : c == 'y' ? 1 : c == 'z' ? 2 : -1; }
+int axis_of(char c) {
+    return c == 'x' ? 0 : c == 'y' ? 1 : c == 'z' ? 2 : -1;
+}
 
 Layout make_layout(const std::vector<std::string_view>& names) {
     Layout L;
@@ -49,24 +51,49 @@ Layout make_layout(const std::vector<std::string_view>& names) {
         auto suffix = ax >= 0 ? name.substr(1) : std::string_view{};
         PosKind pk = PosKind::none;
         if (ax >= 0) {
-            if (suffix.empty()) pk = PosKind::wrapped;
-            else if (suffix == "u") pk = PosKind::unwrapped;
-            else if (suffix == "s") pk = PosKind::scaled;
-            else if (suffix == "su") pk = PosKind::scaled_unwrapped;
+            if (suffix.empty())
+                pk = PosKind::wrapped;
+            else if (suffix == "u")
+                pk = PosKind::unwrapped;
+            else if (suffix == "s")
+                pk = PosKind::scaled;
+            else if (suffix == "su")
+                pk = PosKind::scaled_unwrapped;
         }
-        if (name == "id" && !L.has_id) { c.kind = Col::id; L.has_id = true; }
-        else if (name == "type" && !L.has_type) { c.kind = Col::type; L.has_type = true; }
-        else if (name == "mol" && !L.has_mol) { c.kind = Col::mol; L.has_mol = true; }
-        else if (name == "mass" && !L.has_mass) { c.kind = Col::mass; L.has_mass = true; }
-        else if (name == "element" && !L.has_element) { c.kind = Col::element; L.has_element = true; }
-        else if (pk != PosKind::none && L.pos[ax] == PosKind::none) {
-            c.kind = Col::pos; c.axis = static_cast<std::uint8_t>(ax); L.pos[ax] = pk;
-        } else if (name.size() == 2 && name[0] == 'i' && axis_of(name[1]) >= 0 && !img[axis_of(name[1])]) {
-            c.kind = Col::image; c.axis = static_cast<std::uint8_t>(axis_of(name[1])); img[c.axis] = true;
-        } else if (name.size() == 2 && name[0] == 'v' && axis_of(name[1]) >= 0 && !vel[axis_of(name[1])]) {
-            c.kind = Col::vel; c.axis = static_cast<std::uint8_t>(axis_of(name[1])); vel[c.axis] = true;
-        } else if (name.size() == 2 && name[0] == 'f' && axis_of(name[1]) >= 0 && !frc[axis_of(name[1])]) {
-            c.kind = Col::force; c.axis = static_cast<std::uint8_t>(axis_of(name[1])); frc[c.axis] = true;
+        if (name == "id" && !L.has_id) {
+            c.kind = Col::id;
+            L.has_id = true;
+        } else if (name == "type" && !L.has_type) {
+            c.kind = Col::type;
+            L.has_type = true;
+        } else if (name == "mol" && !L.has_mol) {
+            c.kind = Col::mol;
+            L.has_mol = true;
+        } else if (name == "mass" && !L.has_mass) {
+            c.kind = Col::mass;
+            L.has_mass = true;
+        } else if (name == "element" && !L.has_element) {
+            c.kind = Col::element;
+            L.has_element = true;
+        } else if (pk != PosKind::none && L.pos[ax] == PosKind::none) {
+            c.kind = Col::pos;
+            c.axis = static_cast<std::uint8_t>(ax);
+            L.pos[ax] = pk;
+        } else if (name.size() == 2 && name[0] == 'i' && axis_of(name[1]) >= 0 &&
+                   !img[axis_of(name[1])]) {
+            c.kind = Col::image;
+            c.axis = static_cast<std::uint8_t>(axis_of(name[1]));
+            img[c.axis] = true;
+        } else if (name.size() == 2 && name[0] == 'v' && axis_of(name[1]) >= 0 &&
+                   !vel[axis_of(name[1])]) {
+            c.kind = Col::vel;
+            c.axis = static_cast<std::uint8_t>(axis_of(name[1]));
+            vel[c.axis] = true;
+        } else if (name.size() == 2 && name[0] == 'f' && axis_of(name[1]) >= 0 &&
+                   !frc[axis_of(name[1])]) {
+            c.kind = Col::force;
+            c.axis = static_cast<std::uint8_t>(axis_of(name[1]));
+            frc[c.axis] = true;
         } else {
             c.kind = Col::extra;
             c.extra = static_cast<std::uint32_t>(L.extra_names.size());
@@ -152,7 +179,8 @@ class LammpsDumpReader final : public Reader {
 #pragma omp task firstprivate(k) shared(frames, errors)
                     {
                         try {
-                            parse_checked(batch_headers_[k], batch_blocks_[k], frames[k], first + k);
+                            parse_checked(batch_headers_[k], batch_blocks_[k], frames[k],
+                                          first + k);
                         } catch (...) {
                             errors[k] = std::current_exception();
                         }
@@ -183,7 +211,8 @@ class LammpsDumpReader final : public Reader {
             options_.warn = nullptr; // the scan is not the read: warn when the frame is read
             last_step_ = std::numeric_limits<std::int64_t>::min();
             try {
-                while (skip()) {}
+                while (skip()) {
+                }
             } catch (...) {
                 options_.warn = std::move(saved_warn);
                 throw;
@@ -201,8 +230,8 @@ class LammpsDumpReader final : public Reader {
     void seek(std::size_t index) override {
         if (index >= index_.size() || (index_complete_ && index >= n_complete_)) {
             if (index >= frame_count())
-                throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_,
-                                             index, n_complete_));
+                throw InputError(fmt::format("{}: frame {} requested, the file has {} frames",
+                                             path_, index, n_complete_));
         }
         src_.seek(index_[index].offset, index_[index].line);
         position_ = index;
@@ -228,13 +257,16 @@ class LammpsDumpReader final : public Reader {
         return Place{path_, static_cast<std::int64_t>(position_), src_.line_number(),
                      static_cast<std::int64_t>(src_.line_offset())};
     }
-    [[noreturn]] void fail(const std::string& why) const { throw FormatError(here(), why); }
+    [[noreturn]] void fail(const std::string& why) const {
+        throw FormatError(here(), why);
+    }
 
     bool end_truncated(const Header& h) {
         if (!truncated_)
-            warn(fmt::format("{}: frame {} (step {}) is cut off; it starts at byte {} — read {} complete "
-                             "frames",
-                             path_, position_, h.step, h.start, position_));
+            warn(fmt::format(
+                "{}: frame {} (step {}) is cut off; it starts at byte {} — read {} complete "
+                "frames",
+                path_, position_, h.step, h.start, position_));
         truncated_ = true;
         n_complete_ = position_;
         index_.resize(std::min(index_.size(), position_ + 1));
@@ -279,12 +311,14 @@ class LammpsDumpReader final : public Reader {
                 h.time = t;
             } else if (item == "TIMESTEP") {
                 if (!value_line(line)) return end_truncated(h);
-                if (!parse_number(trim(line), h.step)) fail(fmt::format("bad timestep '{}'", clip(line)));
+                if (!parse_number(trim(line), h.step))
+                    fail(fmt::format("bad timestep '{}'", clip(line)));
                 have_step = true;
             } else if (item == "NUMBER OF ATOMS") {
                 if (!value_line(line)) return end_truncated(h);
                 long long n;
-                if (!parse_number(trim(line), n) || n < 0) fail(fmt::format("bad atom count '{}'", clip(line)));
+                if (!parse_number(trim(line), n) || n < 0)
+                    fail(fmt::format("bad atom count '{}'", clip(line)));
                 h.natoms = static_cast<std::size_t>(n);
                 have_natoms = true;
             } else if (starts_with(item, "BOX BOUNDS")) {
@@ -299,15 +333,19 @@ class LammpsDumpReader final : public Reader {
                 fail(fmt::format("unknown item '{}'", clip(item)));
             }
             if (!src_.next_line(line) || !src_.last_line_complete()) return end_truncated(h);
-            if (!starts_with(line, "ITEM:")) fail(fmt::format("expected an 'ITEM:' line, found '{}'", clip(line)));
+            if (!starts_with(line, "ITEM:"))
+                fail(fmt::format("expected an 'ITEM:' line, found '{}'", clip(line)));
         }
         if (!h.time && options_.timestep) h.time = static_cast<double>(h.step) * *options_.timestep;
-        if (natoms0_ == std::numeric_limits<std::size_t>::max()) natoms0_ = h.natoms;
+        if (natoms0_ == std::numeric_limits<std::size_t>::max())
+            natoms0_ = h.natoms;
         else if (h.natoms != natoms0_)
-            fail(fmt::format("the atom count changes from {} to {}: cg needs a fixed number of atoms",
-                             natoms0_, h.natoms));
+            fail(fmt::format(
+                "the atom count changes from {} to {}: cg needs a fixed number of atoms", natoms0_,
+                h.natoms));
         if (h.step < last_step_)
-            fail(fmt::format("step {} comes after step {}: steps must not decrease", h.step, last_step_));
+            fail(fmt::format("step {} comes after step {}: steps must not decrease", h.step,
+                             last_step_));
         return true;
     }
 
@@ -320,7 +358,8 @@ class LammpsDumpReader final : public Reader {
         const char* p = flags.data();
         const char* e = p + flags.size();
         std::vector<std::string_view> toks;
-        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) toks.push_back(t);
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
+            toks.push_back(t);
         bool triclinic = toks.size() >= 3 && toks[0] == "xy" && toks[1] == "xz" && toks[2] == "yz";
         std::size_t f0 = triclinic ? 3 : 0;
         for (int a = 0; a < 3; ++a)
@@ -337,8 +376,10 @@ class LammpsDumpReader final : public Reader {
                     fail(fmt::format("bad box bounds line '{}'", clip(line)));
                 ++n;
             }
-            if (n == 3) triclinic = true;
-            else if (n != 2 || triclinic) fail(fmt::format("bad box bounds line '{}'", clip(line)));
+            if (n == 3)
+                triclinic = true;
+            else if (n != 2 || triclinic)
+                fail(fmt::format("bad box bounds line '{}'", clip(line)));
         }
         double xy = v[0][2], xz = v[1][2], yz = v[2][2];
         // Bounding-box bounds to the cell's own bounds (LAMMPS Howto triclinic).
@@ -363,12 +404,15 @@ class LammpsDumpReader final : public Reader {
         std::vector<std::string_view> names;
         const char* p = columns.data();
         const char* e = p + columns.size();
-        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) names.push_back(t);
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
+            names.push_back(t);
         if (names.empty()) // very old dumps: "ITEM: ATOMS" alone means id type xs ys zs
             names = {"id", "type", "xs", "ys", "zs"};
         Layout layout = make_layout(names);
-        if (layout.pos[0] == PosKind::none || layout.pos[1] == PosKind::none || layout.pos[2] == PosKind::none)
-            fail("the dump has no complete set of coordinates (x y z, xu yu zu, xs ys zs or xsu ysu zsu)");
+        if (layout.pos[0] == PosKind::none || layout.pos[1] == PosKind::none ||
+            layout.pos[2] == PosKind::none)
+            fail("the dump has no complete set of coordinates (x y z, xu yu zu, xs ys zs or xsu "
+                 "ysu zsu)");
         auto [it, inserted] = layouts_.emplace(std::string(columns), std::move(layout));
         last_columns_ = it->first;
         return *(last_layout_ = &it->second);
@@ -427,7 +471,8 @@ class LammpsDumpReader final : public Reader {
         if (L.has_force) f.forces.resize(3 * n);
         f.extra_names = L.extra_names;
         f.extras.resize(L.extra_names.size());
-        for (auto& x : f.extras) x.resize(n);
+        for (auto& x : f.extras)
+            x.resize(n);
         f.wrapped = !(L.pos[0] == PosKind::unwrapped || L.pos[0] == PosKind::scaled_unwrapped);
     }
 
@@ -445,17 +490,20 @@ class LammpsDumpReader final : public Reader {
         if (q < e && (*q == '-' || *q == '+')) negative = *q++ == '-';
         const char* d0 = q;
         std::uint64_t v = 0;
-        while (q < e && static_cast<unsigned>(*q - '0') < 10) v = 10 * v + static_cast<unsigned>(*q++ - '0');
+        while (q < e && static_cast<unsigned>(*q - '0') < 10)
+            v = 10 * v + static_cast<unsigned>(*q++ - '0');
         const auto limit = static_cast<std::uint64_t>(std::numeric_limits<T>::max());
         if (q > d0 && q - d0 <= 18 && v <= limit && (q == e || is_blank(*q) || *q == '\n')) {
-            value = static_cast<T>(negative ? -static_cast<std::int64_t>(v) : static_cast<std::int64_t>(v));
+            value = static_cast<T>(negative ? -static_cast<std::int64_t>(v)
+                                            : static_cast<std::int64_t>(v));
             p = q;
             return true;
         }
         const char* b = p;
         if (b < e && *b == '+') ++b;
         auto [end, ec] = std::from_chars(b, e, value);
-        if (ec != std::errc() || end == b || (end < e && !is_blank(*end) && *end != '\n')) return false;
+        if (ec != std::errc() || end == b || (end < e && !is_blank(*end) && *end != '\n'))
+            return false;
         p = end;
         return true;
     }
@@ -473,12 +521,14 @@ class LammpsDumpReader final : public Reader {
     }
 
     static void finish(const Layout& L, Frame& f, bool sort) {
-        if (!finish_positions(L, f)) throw BlockError{0, 0, "mixed scaled and unscaled coordinates in a triclinic box"};
+        if (!finish_positions(L, f))
+            throw BlockError{0, 0, "mixed scaled and unscaled coordinates in a triclinic box"};
         if (sort) sort_by_id(f);
     }
 
     // Returns false (direct placement only) when an id is not in 1..n or repeats.
-    template <bool direct> static bool parse_lines(const Layout& L, const Header& h, const Block& b, Frame& f) {
+    template <bool direct>
+    static bool parse_lines(const Layout& L, const Header& h, const Block& b, Frame& f) {
         const char* p = b.begin;
         const char* const e = b.end;
         const char* line_start = p;
@@ -487,10 +537,12 @@ class LammpsDumpReader final : public Reader {
         thread_local std::vector<unsigned char> seen;
         if constexpr (direct) seen.assign(n, 0);
         auto error = [&](std::string message) {
-            return BlockError{i, static_cast<std::size_t>(line_start - b.begin), std::move(message)};
+            return BlockError{i, static_cast<std::size_t>(line_start - b.begin),
+                              std::move(message)};
         };
         auto skip_blanks = [&] {
-            while (p < e && is_blank(*p)) ++p;
+            while (p < e && is_blank(*p))
+                ++p;
         };
         auto finite = [](double v) { return std::isfinite(v); };
         for (; i < n; ++i) {
@@ -500,17 +552,21 @@ class LammpsDumpReader final : public Reader {
             for (const Column& c : L.columns) {
                 skip_blanks();
                 if (p == e || *p == '\n')
-                    throw error(fmt::format("atom line has {} values, the ITEM: ATOMS line names {}", k, L.columns.size()));
+                    throw error(
+                        fmt::format("atom line has {} values, the ITEM: ATOMS line names {}", k,
+                                    L.columns.size()));
                 const char* tok = p;
                 bool ok = true;
                 switch (c.kind) {
-                case Col::skip: break;
+                case Col::skip:
+                    break;
                 case Col::id: {
                     std::int64_t id = 0;
                     ok = field(p, e, id);
                     if constexpr (direct) {
                         if (ok && k == 0) {
-                            if (id < 1 || static_cast<std::uint64_t>(id) > n || seen[static_cast<std::size_t>(id - 1)])
+                            if (id < 1 || static_cast<std::uint64_t>(id) > n ||
+                                seen[static_cast<std::size_t>(id - 1)])
                                 return false;
                             j = static_cast<std::size_t>(id - 1);
                             seen[j] = 1;
@@ -519,31 +575,54 @@ class LammpsDumpReader final : public Reader {
                     f.ids[j] = id;
                     break;
                 }
-                case Col::type: ok = field(p, e, f.types[j]); break;
-                case Col::mol: ok = field(p, e, f.molecules[j]); break;
-                case Col::mass: ok = field(p, e, f.masses[j]) && finite(f.masses[j]); break;
+                case Col::type:
+                    ok = field(p, e, f.types[j]);
+                    break;
+                case Col::mol:
+                    ok = field(p, e, f.molecules[j]);
+                    break;
+                case Col::mass:
+                    ok = field(p, e, f.masses[j]) && finite(f.masses[j]);
+                    break;
                 case Col::element:
-                    while (p < e && !is_blank(*p) && *p != '\n') ++p;
+                    while (p < e && !is_blank(*p) && *p != '\n')
+                        ++p;
                     f.names[j].assign(tok, p);
                     break;
-                case Col::pos: ok = field(p, e, f.positions[3 * j + c.axis]) && finite(f.positions[3 * j + c.axis]); break;
-                case Col::image: ok = field(p, e, f.images[3 * j + c.axis]); break;
-                case Col::vel: ok = field(p, e, f.velocities[3 * j + c.axis]) && finite(f.velocities[3 * j + c.axis]); break;
-                case Col::force: ok = field(p, e, f.forces[3 * j + c.axis]) && finite(f.forces[3 * j + c.axis]); break;
-                case Col::extra: ok = field(p, e, f.extras[c.extra][j]); break;
+                case Col::pos:
+                    ok = field(p, e, f.positions[3 * j + c.axis]) &&
+                         finite(f.positions[3 * j + c.axis]);
+                    break;
+                case Col::image:
+                    ok = field(p, e, f.images[3 * j + c.axis]);
+                    break;
+                case Col::vel:
+                    ok = field(p, e, f.velocities[3 * j + c.axis]) &&
+                         finite(f.velocities[3 * j + c.axis]);
+                    break;
+                case Col::force:
+                    ok = field(p, e, f.forces[3 * j + c.axis]) && finite(f.forces[3 * j + c.axis]);
+                    break;
+                case Col::extra:
+                    ok = field(p, e, f.extras[c.extra][j]);
+                    break;
                 }
                 if (!ok) {
                     const char* te = tok;
-                    while (te < e && !is_blank(*te) && *te != '\n') ++te;
-                    throw error(fmt::format("column {} ('{}'): '{}' is not a {}number", k + 1, L.names[k],
-                                            clip(std::string_view(tok, static_cast<std::size_t>(te - tok))),
-                                            c.kind == Col::extra ? "" : "finite "));
+                    while (te < e && !is_blank(*te) && *te != '\n')
+                        ++te;
+                    throw error(
+                        fmt::format("column {} ('{}'): '{}' is not a {}number", k + 1, L.names[k],
+                                    clip(std::string_view(tok, static_cast<std::size_t>(te - tok))),
+                                    c.kind == Col::extra ? "" : "finite "));
                 }
                 ++k;
             }
             skip_blanks();
             if (p < e && *p != '\n')
-                throw error(fmt::format("atom line has more values than the {} the ITEM: ATOMS line names", L.columns.size()));
+                throw error(
+                    fmt::format("atom line has more values than the {} the ITEM: ATOMS line names",
+                                L.columns.size()));
             if (p < e) ++p;
         }
         return true;
@@ -560,7 +639,8 @@ class LammpsDumpReader final : public Reader {
         try {
             parse_block(*h.layout, h, b, f);
         } catch (const BlockError& err) {
-            throw FormatError(Place{path_, static_cast<std::int64_t>(frame), b.first_line + static_cast<std::int64_t>(err.line),
+            throw FormatError(Place{path_, static_cast<std::int64_t>(frame),
+                                    b.first_line + static_cast<std::int64_t>(err.line),
                                     static_cast<std::int64_t>(b.offset + err.byte)},
                               err.message);
         }
@@ -580,7 +660,8 @@ class LammpsDumpReader final : public Reader {
         for (std::size_t i = 0; i < f.natoms; ++i) {
             double* r = &f.positions[3 * i];
             std::array<bool, 3> s;
-            for (int a = 0; a < 3; ++a) s[a] = L.pos[a] == PosKind::scaled || L.pos[a] == PosKind::scaled_unwrapped;
+            for (int a = 0; a < 3; ++a)
+                s[a] = L.pos[a] == PosKind::scaled || L.pos[a] == PosKind::scaled_unwrapped;
             double sx = r[0], sy = r[1], sz = r[2];
             if (s[0]) r[0] = o[0] + sx * m[0] + sy * m[3] + sz * m[6];
             if (s[1]) r[1] = o[1] + sy * m[4] + sz * m[7];
@@ -594,16 +675,26 @@ class LammpsDumpReader final : public Reader {
         if (std::is_sorted(f.ids.begin(), f.ids.end())) return;
         std::vector<std::size_t> perm(n);
         std::iota(perm.begin(), perm.end(), std::size_t{0});
-        std::sort(perm.begin(), perm.end(), [&](std::size_t a, std::size_t b) { return f.ids[a] < f.ids[b]; });
+        std::sort(perm.begin(), perm.end(),
+                  [&](std::size_t a, std::size_t b) { return f.ids[a] < f.ids[b]; });
         auto apply = [&](auto& v, std::size_t width) {
             if (v.empty()) return;
             auto copy = v;
             for (std::size_t i = 0; i < n; ++i)
-                for (std::size_t c = 0; c < width; ++c) v[width * i + c] = copy[width * perm[i] + c];
+                for (std::size_t c = 0; c < width; ++c)
+                    v[width * i + c] = copy[width * perm[i] + c];
         };
-        apply(f.ids, 1); apply(f.types, 1); apply(f.molecules, 1); apply(f.masses, 1); apply(f.names, 1);
-        apply(f.positions, 3); apply(f.velocities, 3); apply(f.forces, 3); apply(f.images, 3);
-        for (auto& x : f.extras) apply(x, 1);
+        apply(f.ids, 1);
+        apply(f.types, 1);
+        apply(f.molecules, 1);
+        apply(f.masses, 1);
+        apply(f.names, 1);
+        apply(f.positions, 3);
+        apply(f.velocities, 3);
+        apply(f.forces, 3);
+        apply(f.images, 3);
+        for (auto& x : f.extras)
+            apply(x, 1);
     }
 
     static std::string clip(std::string_view s) {
@@ -611,7 +702,7 @@ class LammpsDumpReader final : public Reader {
     }
 
     TextSource src_;
-    std::vector<Mark> index_;   // start of frame k, for the frames seen so far
+    std::vector<Mark> index_; // start of frame k, for the frames seen so far
     bool index_complete_ = false;
     std::size_t n_complete_ = 0; // valid once index_complete_
     bool truncated_ = false;
@@ -629,7 +720,8 @@ class LammpsDumpReader final : public Reader {
 } // namespace
 
 bool sniff_lammps_dump(std::string_view head) {
-    while (!head.empty() && (head.front() == '\n' || is_blank(head.front()))) head.remove_prefix(1);
+    while (!head.empty() && (head.front() == '\n' || is_blank(head.front())))
+        head.remove_prefix(1);
     return starts_with(head, "ITEM: TIMESTEP") || starts_with(head, "ITEM: UNITS") ||
            starts_with(head, "ITEM: TIME");
 }

@@ -14,15 +14,17 @@ namespace cg::io {
 
 /// Options a user can give any reader.
 struct ReadOptions {
-    /// MD time step: for formats without a time (LAMMPS dumps without ITEM: TIME), time = step * dt.
+    /// MD time step: for formats without a time (LAMMPS dumps without ITEM: TIME), time = step *
+    /// dt.
     std::optional<double> timestep;
-    WarningHandler warn;  ///< receives warnings (truncated file, ...); may be empty
+    WarningHandler warn; ///< receives warnings (truncated file, ...); may be empty
 };
 
 /// What a format stores, known once the first frame is read.
 struct FileInfo {
-    std::string units;  ///< a named unit system when the file names one (LAMMPS "lj", "real", ...)
-    /// Units of the stored quantities, as H5MD writes them ("nm", "ps", "nm ps-1"); empty if unknown.
+    std::string units; ///< a named unit system when the file names one (LAMMPS "lj", "real", ...)
+    /// Units of the stored quantities, as H5MD writes them ("nm", "ps", "nm ps-1"); empty if
+    /// unknown.
     std::string length_unit, time_unit, velocity_unit, force_unit;
     /// Sets the four units of a GROMACS file (nm, ps).
     void set_gromacs_units();

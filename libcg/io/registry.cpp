@@ -4,9 +4,9 @@
 #include "io/gro.hpp"
 #include "io/h5md.hpp"
 #include "io/lammps_dump.hpp"
+#include "io/text_source.hpp"
 #include "io/trr.hpp"
 #include "io/xtc.hpp"
-#include "io/text_source.hpp"
 
 #include <fmt/format.h>
 #include <zlib.h>
@@ -19,7 +19,8 @@ namespace cg::io {
 namespace {
 
 std::string lower(std::string s) {
-    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    std::transform(s.begin(), s.end(), s.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     return s;
 }
 
@@ -50,10 +51,17 @@ std::string head_of(const std::string& path) {
 
 FormatRegistry make_registry() {
     FormatRegistry r;
-    r.add({"lammps-dump", {"dump", "lammpstrj", "lammpsdump"}, "LAMMPS text dump (custom/atom styles, gzip too)",
-           sniff_lammps_dump, open_lammps_dump});
+    r.add({"lammps-dump",
+           {"dump", "lammpstrj", "lammpsdump"},
+           "LAMMPS text dump (custom/atom styles, gzip too)",
+           sniff_lammps_dump,
+           open_lammps_dump});
     r.add({"xtc", {"xtc"}, "GROMACS compressed trajectory (positions)", sniff_xtc, open_xtc});
-    r.add({"trr", {"trr"}, "GROMACS full-precision trajectory (positions, velocities, forces)", sniff_trr, open_trr});
+    r.add({"trr",
+           {"trr"},
+           "GROMACS full-precision trajectory (positions, velocities, forces)",
+           sniff_trr,
+           open_trr});
     r.add({"h5md", {"h5md", "h5"}, "H5MD 1.1 (HDF5) trajectory", sniff_h5md, open_h5md});
     r.add({"gro", {"gro"}, "GROMACS structure/trajectory text file", sniff_gro, open_gro});
     return r;
@@ -63,10 +71,12 @@ FormatRegistry make_registry() {
 
 void FormatRegistry::add(Format format) {
     for (const auto& f : formats_) {
-        if (f.name == format.name) throw std::logic_error("format registered twice: " + format.name);
+        if (f.name == format.name)
+            throw std::logic_error("format registered twice: " + format.name);
         for (const auto& e : format.extensions)
             if (std::find(f.extensions.begin(), f.extensions.end(), e) != f.extensions.end())
-                throw std::logic_error(fmt::format("extension .{} claimed by {} and {}", e, f.name, format.name));
+                throw std::logic_error(
+                    fmt::format("extension .{} claimed by {} and {}", e, f.name, format.name));
     }
     formats_.push_back(std::move(format));
 }
@@ -83,13 +93,15 @@ const Format* FormatRegistry::guess(const std::string& path) const {
         if (f.sniff && f.sniff(head)) return &f;
     std::string ext = extension(path);
     for (const auto& f : formats_)
-        if (std::find(f.extensions.begin(), f.extensions.end(), ext) != f.extensions.end()) return &f;
+        if (std::find(f.extensions.begin(), f.extensions.end(), ext) != f.extensions.end())
+            return &f;
     return nullptr;
 }
 
 std::string FormatRegistry::nearest(std::string_view name) const {
     std::vector<std::string> names;
-    for (const auto& f : formats_) names.push_back(f.name);
+    for (const auto& f : formats_)
+        names.push_back(f.name);
     return cg::nearest(name, names);
 }
 
@@ -98,20 +110,24 @@ const FormatRegistry& formats() {
     return registry;
 }
 
-std::unique_ptr<Reader> open(const std::string& path, const std::string& format, ReadOptions options) {
+std::unique_ptr<Reader> open(const std::string& path, const std::string& format,
+                             ReadOptions options) {
     const auto& reg = formats();
     const Format* f = nullptr;
     if (!format.empty()) {
         f = reg.find(format);
         if (!f)
-            throw InputError(fmt::format("unknown format '{}' (did you mean '{}'?)", format, reg.nearest(format)));
+            throw InputError(fmt::format("unknown format '{}' (did you mean '{}'?)", format,
+                                         reg.nearest(format)));
     } else {
         f = reg.guess(path);
         if (!f) {
             std::vector<std::string> names;
-            for (const auto& g : reg.all()) names.push_back(g.name);
-            throw InputError(fmt::format("{}: cannot tell the format from its name or content; give one of: {}",
-                                         path, fmt::join(names, ", ")));
+            for (const auto& g : reg.all())
+                names.push_back(g.name);
+            throw InputError(
+                fmt::format("{}: cannot tell the format from its name or content; give one of: {}",
+                            path, fmt::join(names, ", ")));
         }
     }
     return f->open(path, std::move(options));
@@ -156,7 +172,8 @@ bool Reader::skip() {
 std::size_t Reader::next_batch(std::vector<Frame>& frames, std::size_t max) {
     if (frames.size() < max) frames.resize(max);
     std::size_t n = 0;
-    while (n < max && next(frames[n])) ++n;
+    while (n < max && next(frames[n]))
+        ++n;
     return n;
 }
 
@@ -180,7 +197,9 @@ bool SelectedFrames::next(Frame& frame) {
         if (sel_.end && reader_.position() >= *sel_.end) return false;
         if (!reader_.next(frame)) return false;
         if (sel_.time_begin && (!frame.time || *frame.time < *sel_.time_begin)) {
-            if (!frame.time) throw InputError(reader_.path() + ": selection by time, but the frames have no time");
+            if (!frame.time)
+                throw InputError(reader_.path() +
+                                 ": selection by time, but the frames have no time");
             continue;
         }
         if (sel_.time_end && frame.time && *frame.time > *sel_.time_end) return false;

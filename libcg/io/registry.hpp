@@ -11,8 +11,9 @@
 namespace cg::io {
 
 struct Format {
-    std::string name;                     ///< canonical name, e.g. "lammps-dump"
-    std::vector<std::string> extensions;  ///< without the dot, lower case, e.g. {"dump", "lammpstrj"}
+    std::string name; ///< canonical name, e.g. "lammps-dump"
+    std::vector<std::string>
+        extensions; ///< without the dot, lower case, e.g. {"dump", "lammpstrj"}
     std::string description;
     /// True when the first bytes of a file (up to 4 KiB, decompressed when gzip) are this format.
     std::function<bool(std::string_view head)> sniff;

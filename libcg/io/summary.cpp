@@ -40,10 +40,12 @@ TrajectorySummary summarize(Reader& reader, bool check) {
         if (check) {
             std::vector<Frame> batch;
             // About 64 MiB of decoded frames at a time.
-            const std::size_t per_batch = std::clamp<std::size_t>((std::size_t{64} << 20) / (100 * s.atoms + 1), 2, 64);
+            const std::size_t per_batch =
+                std::clamp<std::size_t>((std::size_t{64} << 20) / (100 * s.atoms + 1), 2, 64);
             while (std::size_t n = reader.next_batch(batch, per_batch)) {
                 for (std::size_t k = 0; k < n; ++k)
-                    if (batch[k].box && s.box_first && batch[k].box->matrix != s.box_first->matrix) s.box_changes = true;
+                    if (batch[k].box && s.box_first && batch[k].box->matrix != s.box_first->matrix)
+                        s.box_changes = true;
                 note_last(batch[n - 1]);
             }
             s.checked = true;

@@ -17,7 +17,8 @@ namespace {
 
 std::string lower(std::string_view s) {
     std::string out(s);
-    std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    std::transform(out.begin(), out.end(), out.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     return out;
 }
 
@@ -25,18 +26,22 @@ std::string first_lines(const std::string& path) {
     TextSource src(path);
     std::string head;
     std::string_view line;
-    for (int i = 0; i < 40 && src.next_line(line); ++i) head.append(line).push_back('\n');
+    for (int i = 0; i < 40 && src.next_line(line); ++i)
+        head.append(line).push_back('\n');
     return head;
 }
 
-bool looks_like_ave_time(std::string_view head) { return starts_with(head, "# Time-averaged data for fix"); }
+bool looks_like_ave_time(std::string_view head) {
+    return starts_with(head, "# Time-averaged data for fix");
+}
 
 bool looks_like_xvg(std::string_view head) {
     // gmx tools start with '#' comment lines and '@' directives.
     std::size_t pos = 0;
     while (pos < head.size()) {
         auto nl = head.find('\n', pos);
-        auto line = trim(head.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos));
+        auto line = trim(
+            head.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos));
         if (!line.empty() && line[0] == '@') return true;
         if (!line.empty() && line[0] != '#') return false;
         if (nl == std::string_view::npos) break;
@@ -50,7 +55,8 @@ std::pair<std::string, std::string> split_unit(std::string_view label) {
     label = trim(label);
     auto open = label.rfind('(');
     if (open != std::string_view::npos && label.back() == ')')
-        return {std::string(trim(label.substr(0, open))), std::string(label.substr(open + 1, label.size() - open - 2))};
+        return {std::string(trim(label.substr(0, open))),
+                std::string(label.substr(open + 1, label.size() - open - 2))};
     return {std::string(label), ""};
 }
 
@@ -63,7 +69,9 @@ std::string quoted(std::string_view s) {
 
 class TableParser {
   public:
-    TableParser(const std::string& path, const WarningHandler& warn) : src_(path), warn_(warn) { t_.path = path; }
+    TableParser(const std::string& path, const WarningHandler& warn) : src_(path), warn_(warn) {
+        t_.path = path;
+    }
 
     Table xvg() {
         t_.format = "xvg";
@@ -78,20 +86,31 @@ class TableParser {
                 if (data) continue;
                 auto body = trim(s.substr(1));
                 auto words = lower(body);
-                if (starts_with(words, "title")) t_.title = quoted(body);
-                else if (starts_with(words, "xaxis") && words.find("label") != std::string::npos) xlabel = quoted(body);
-                else if (starts_with(words, "yaxis") && words.find("label") != std::string::npos) ylabel = quoted(body);
-                else if (body.size() > 1 && (body[0] == 's' || body[0] == 'S') && std::isdigit(static_cast<unsigned char>(body[1]))) {
+                if (starts_with(words, "title"))
+                    t_.title = quoted(body);
+                else if (starts_with(words, "xaxis") && words.find("label") != std::string::npos)
+                    xlabel = quoted(body);
+                else if (starts_with(words, "yaxis") && words.find("label") != std::string::npos)
+                    ylabel = quoted(body);
+                else if (body.size() > 1 && (body[0] == 's' || body[0] == 'S') &&
+                         std::isdigit(static_cast<unsigned char>(body[1]))) {
                     const char* p = body.data() + 1;
                     int k = 0;
-                    while (p < body.data() + body.size() && std::isdigit(static_cast<unsigned char>(*p))) k = 10 * k + (*p++ - '0');
-                    auto rest = lower(std::string_view(p, static_cast<std::size_t>(body.data() + body.size() - p)));
-                    if (trim(rest).substr(0, 6) == "legend") legends[k] = quoted(std::string_view(p, static_cast<std::size_t>(body.data() + body.size() - p)));
+                    while (p < body.data() + body.size() &&
+                           std::isdigit(static_cast<unsigned char>(*p)))
+                        k = 10 * k + (*p++ - '0');
+                    auto rest = lower(std::string_view(
+                        p, static_cast<std::size_t>(body.data() + body.size() - p)));
+                    if (trim(rest).substr(0, 6) == "legend")
+                        legends[k] = quoted(std::string_view(
+                            p, static_cast<std::size_t>(body.data() + body.size() - p)));
                 }
                 continue;
             }
             if (s == "&") {
-                if (warn_) warn_(fmt::format("{}, line {}: only the first data set of the file is read", t_.path, src_.line_number()));
+                if (warn_)
+                    warn_(fmt::format("{}, line {}: only the first data set of the file is read",
+                                      t_.path, src_.line_number()));
                 break;
             }
             if (!data) {
@@ -104,7 +123,7 @@ class TableParser {
                 if (lower(xn).starts_with("time")) t_.time_column = 0;
                 for (std::size_t c = 1; c < t_.names.size(); ++c) {
                     auto it = legends.find(static_cast<int>(c - 1));
-                    t_.names[c] = it != legends.end() ? it->second
+                    t_.names[c] = it != legends.end()                   ? it->second
                                   : t_.names.size() == 2 && !yn.empty() ? yn
                                                                         : fmt::format("y{}", c);
                     t_.units[c] = yu;
@@ -134,7 +153,8 @@ class TableParser {
             }
             // Scalar mode: "# TimeStep name..." then one row per step. Vector mode:
             // "# TimeStep Number-of-rows" / "# Row name..." then blocks "step n" + n rows.
-            bool vector_mode = nheader == 2 && header[0].size() == 2 && header[0][1] == "Number-of-rows";
+            bool vector_mode =
+                nheader == 2 && header[0].size() == 2 && header[0][1] == "Number-of-rows";
             if (!vector_mode) {
                 if (nheader < 1) fail("no '# TimeStep ...' column header");
                 start_columns(header[0].size());
@@ -157,21 +177,25 @@ class TableParser {
 
   private:
     [[noreturn]] void fail(const std::string& why) const {
-        throw FormatError(Place{t_.path, -1, src_.line_number(), static_cast<std::int64_t>(src_.line_offset())}, why);
+        throw FormatError(
+            Place{t_.path, -1, src_.line_number(), static_cast<std::int64_t>(src_.line_offset())},
+            why);
     }
 
     static std::vector<std::string> tokens(std::string_view s) {
         std::vector<std::string> out;
         const char* p = s.data();
         const char* e = p + s.size();
-        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) out.emplace_back(t);
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
+            out.emplace_back(t);
         return out;
     }
     static std::size_t count_tokens(std::string_view s) {
         const char* p = s.data();
         const char* e = p + s.size();
         std::size_t n = 0;
-        while (!next_token(p, e).empty()) ++n;
+        while (!next_token(p, e).empty())
+            ++n;
         return n;
     }
 
@@ -189,10 +213,13 @@ class TableParser {
         values_.clear();
         for (auto tok = next_token(p, e); !tok.empty(); tok = next_token(p, e), ++c) {
             double v;
-            if (c >= t_.columns.size()) fail(fmt::format("row has more than the {} columns of the table", t_.columns.size()));
+            if (c >= t_.columns.size())
+                fail(fmt::format("row has more than the {} columns of the table",
+                                 t_.columns.size()));
             if (!parse_number(tok, v)) {
                 if (!src_.last_line_complete()) return cut();
-                fail(fmt::format("column {} ('{}'): '{}' is not a number", c + 1, t_.names[c], std::string(tok.substr(0, 40))));
+                fail(fmt::format("column {} ('{}'): '{}' is not a number", c + 1, t_.names[c],
+                                 std::string(tok.substr(0, 40))));
             }
             values_.push_back(v);
         }
@@ -201,14 +228,16 @@ class TableParser {
             fail(fmt::format("row has {} values, the table has {} columns", c, t_.columns.size()));
         }
         if (!src_.last_line_complete()) return cut();
-        for (std::size_t k = 0; k < c; ++k) t_.columns[k].push_back(values_[k]);
+        for (std::size_t k = 0; k < c; ++k)
+            t_.columns[k].push_back(values_[k]);
         return true;
     }
 
     bool cut() {
         if (warn_)
-            warn_(fmt::format("{}, line {} (byte {}): the last row is cut off and is not read; {} complete rows",
-                              t_.path, src_.line_number(), src_.line_offset(), t_.rows()));
+            warn_(fmt::format(
+                "{}, line {} (byte {}): the last row is cut off and is not read; {} complete rows",
+                t_.path, src_.line_number(), src_.line_offset(), t_.rows()));
         return false;
     }
 
@@ -221,13 +250,15 @@ class TableParser {
         for (;;) {
             auto head = tokens(s);
             long long step = 0, n = 0;
-            if (head.size() != 2 || !parse_number(head[0], step) || !parse_number(head[1], n) || n < 0)
+            if (head.size() != 2 || !parse_number(head[0], step) || !parse_number(head[1], n) ||
+                n < 0)
                 fail("expected a block header 'TimeStep Number-of-rows'");
             if (!started) {
                 nrows = static_cast<std::size_t>(n);
                 std::vector<std::string> names{"TimeStep"};
                 for (std::size_t r = 1; r <= nrows; ++r)
-                    for (std::size_t c = 1; c < row_header.size(); ++c) names.push_back(fmt::format("{}@{}", row_header[c], r));
+                    for (std::size_t c = 1; c < row_header.size(); ++c)
+                        names.push_back(fmt::format("{}@{}", row_header[c], r));
                 start_columns(names.size());
                 t_.names = names;
                 t_.step_column = 0;
@@ -243,14 +274,17 @@ class TableParser {
                 }
                 auto vals = tokens(line);
                 if (vals.size() != row_header.size())
-                    fail(fmt::format("row has {} values, the header names {}", vals.size(), row_header.size()));
+                    fail(fmt::format("row has {} values, the header names {}", vals.size(),
+                                     row_header.size()));
                 for (std::size_t c = 1; c < vals.size(); ++c) {
                     double v;
-                    if (!parse_number(vals[c], v)) fail(fmt::format("'{}' is not a number", vals[c]));
+                    if (!parse_number(vals[c], v))
+                        fail(fmt::format("'{}' is not a number", vals[c]));
                     flat.push_back(v);
                 }
             }
-            for (std::size_t k = 0; k < flat.size(); ++k) t_.columns[k].push_back(flat[k]);
+            for (std::size_t k = 0; k < flat.size(); ++k)
+                t_.columns[k].push_back(flat[k]);
             do {
                 if (!src_.next_line(line)) return;
             } while (trim(line).empty());
@@ -287,16 +321,20 @@ std::size_t Table::index(std::string_view name) const {
     if (parse_number(name, k) && k >= 1 && k <= names.size()) return k - 1;
     std::string best = nearest(name, names);
     throw InputError(fmt::format("{}: no column '{}'{}; columns: {}", path, name,
-                                 best.empty() ? "" : fmt::format(" (did you mean '{}'?)", best), fmt::join(names, ", ")));
+                                 best.empty() ? "" : fmt::format(" (did you mean '{}'?)", best),
+                                 fmt::join(names, ", ")));
 }
 
 Table read_table(const std::string& path, const std::string& format, const WarningHandler& warn) {
     std::string f = format;
     if (f.empty()) {
         std::string head = first_lines(path);
-        if (looks_like_ave_time(head)) f = "lammps-ave-time";
-        else if (looks_like_xvg(head) || path.ends_with(".xvg")) f = "xvg";
-        else throw InputError(path + ": not a table cg knows (GROMACS .xvg or LAMMPS fix ave/time)");
+        if (looks_like_ave_time(head))
+            f = "lammps-ave-time";
+        else if (looks_like_xvg(head) || path.ends_with(".xvg"))
+            f = "xvg";
+        else
+            throw InputError(path + ": not a table cg knows (GROMACS .xvg or LAMMPS fix ave/time)");
     }
     TableParser parser(path, warn);
     if (f == "xvg") return parser.xvg();

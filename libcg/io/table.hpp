@@ -13,13 +13,13 @@ namespace cg::io {
 
 struct Table {
     std::string path;
-    std::string format;                         ///< "xvg" or "lammps-ave-time"
-    std::string title;                          ///< xvg title or the ave/time fix line
-    std::vector<std::string> names;             ///< one per column
-    std::vector<std::string> units;             ///< per column where the file says (xvg axis labels)
-    std::vector<std::vector<double>> columns;   ///< columns[c][row]
-    std::optional<std::size_t> time_column;     ///< xvg x-axis when labelled as time
-    std::optional<std::size_t> step_column;     ///< ave/time TimeStep
+    std::string format;                       ///< "xvg" or "lammps-ave-time"
+    std::string title;                        ///< xvg title or the ave/time fix line
+    std::vector<std::string> names;           ///< one per column
+    std::vector<std::string> units;           ///< per column where the file says (xvg axis labels)
+    std::vector<std::vector<double>> columns; ///< columns[c][row]
+    std::optional<std::size_t> time_column;   ///< xvg x-axis when labelled as time
+    std::optional<std::size_t> step_column;   ///< ave/time TimeStep
 
     std::size_t rows() const { return columns.empty() ? 0 : columns.front().size(); }
     /// Index of the column called `name`: exact, then ignoring case, then a 1-based number
@@ -30,7 +30,8 @@ struct Table {
 
 /// Reads a table; `format` empty means guess from the content. Throws FileError, FormatError
 /// (naming the line); a last line cut off is dropped with a warning.
-Table read_table(const std::string& path, const std::string& format = {}, const WarningHandler& warn = {});
+Table read_table(const std::string& path, const std::string& format = {},
+                 const WarningHandler& warn = {});
 
 /// True when the file looks like a table cg reads (for `cg info`).
 bool is_table(const std::string& path);

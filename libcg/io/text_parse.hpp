@@ -9,13 +9,17 @@
 
 namespace cg::io {
 
-inline bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+inline bool is_blank(char c) {
+    return c == ' ' || c == '\t' || c == '\r';
+}
 
 /// Moves `p` over blanks, then returns the next token in [p, end) (empty at the end of the line).
 inline std::string_view next_token(const char*& p, const char* end) {
-    while (p < end && is_blank(*p)) ++p;
+    while (p < end && is_blank(*p))
+        ++p;
     const char* b = p;
-    while (p < end && !is_blank(*p)) ++p;
+    while (p < end && !is_blank(*p))
+        ++p;
     return {b, static_cast<std::size_t>(p - b)};
 }
 
@@ -24,20 +28,23 @@ inline std::string_view next_token(const char*& p, const char* end) {
 /// ten is at most 22, m * 10^k is one correctly rounded operation (Clinger's fast path); every
 /// other input goes to std::from_chars. Returns the end of the number, or nullptr if none.
 inline const char* parse_double(const char* p, const char* e, double& value) {
-    static constexpr double pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
-                                       1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    static constexpr double pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                       1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                       1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
     const char* s = p;
     bool negative = false;
     if (s < e && (*s == '-' || *s == '+')) negative = *s++ == '-';
     // Up to 19 digits cannot overflow 64 bits; longer mantissas go to from_chars.
     std::uint64_t m = 0;
     const char* d0 = s;
-    while (s < e && static_cast<unsigned>(*s - '0') < 10) m = 10 * m + static_cast<unsigned>(*s++ - '0');
+    while (s < e && static_cast<unsigned>(*s - '0') < 10)
+        m = 10 * m + static_cast<unsigned>(*s++ - '0');
     std::ptrdiff_t digits = s - d0;
     int exp10 = 0;
     if (s < e && *s == '.') {
         const char* f0 = ++s;
-        while (s < e && static_cast<unsigned>(*s - '0') < 10) m = 10 * m + static_cast<unsigned>(*s++ - '0');
+        while (s < e && static_cast<unsigned>(*s - '0') < 10)
+            m = 10 * m + static_cast<unsigned>(*s++ - '0');
         exp10 = -static_cast<int>(s - f0);
         digits += s - f0;
     }
@@ -48,7 +55,8 @@ inline const char* parse_double(const char* p, const char* e, double& value) {
         if (x < e && (*x == '-' || *x == '+')) eneg = *x++ == '-';
         int ev = 0;
         const char* x0 = x;
-        while (x < e && static_cast<unsigned>(*x - '0') < 10 && x - x0 < 6) ev = 10 * ev + (*x++ - '0');
+        while (x < e && static_cast<unsigned>(*x - '0') < 10 && x - x0 < 6)
+            ev = 10 * ev + (*x++ - '0');
         ok = x > x0 && !(x < e && static_cast<unsigned>(*x - '0') < 10);
         exp10 += eneg ? -ev : ev;
         s = x;
@@ -79,8 +87,10 @@ template <class T> inline bool parse_number(std::string_view tok, T& value) {
 }
 
 inline std::string_view trim(std::string_view s) {
-    while (!s.empty() && (is_blank(s.front()) || s.front() == '\n')) s.remove_prefix(1);
-    while (!s.empty() && (is_blank(s.back()) || s.back() == '\n')) s.remove_suffix(1);
+    while (!s.empty() && (is_blank(s.front()) || s.front() == '\n'))
+        s.remove_prefix(1);
+    while (!s.empty() && (is_blank(s.back()) || s.back() == '\n'))
+        s.remove_suffix(1);
     return s;
 }
 

@@ -87,12 +87,14 @@ const char* after_newlines(const char* p, const char* e, std::size_t n, std::siz
     while (e - p >= 64) {
         auto mask16 = [&](int k) {
             __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * k));
-            return static_cast<std::uint64_t>(static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, nl))));
+            return static_cast<std::uint64_t>(
+                static_cast<std::uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(v, nl))));
         };
         std::uint64_t m = mask16(0) | (mask16(1) << 16) | (mask16(2) << 32) | (mask16(3) << 48);
         auto c = static_cast<std::size_t>(__builtin_popcountll(m));
         if (seen + c >= n) {
-            for (std::size_t k = seen + 1; k < n; ++k) m &= m - 1; // drop all but the n-th
+            for (std::size_t k = seen + 1; k < n; ++k)
+                m &= m - 1; // drop all but the n-th
             seen = n;
             return p + __builtin_ctzll(m) + 1;
         }
@@ -101,7 +103,8 @@ const char* after_newlines(const char* p, const char* e, std::size_t n, std::siz
     }
 #endif
     while (p < e) {
-        const char* q = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(e - p)));
+        const char* q =
+            static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(e - p)));
         if (!q) break;
         p = q + 1;
         if (++seen == n) return p;
@@ -119,7 +122,8 @@ std::size_t TextSource::skip_lines(std::size_t n) {
         if (q) {
             // The last line skipped starts after the newline before q's.
             const char* b = q - 1;
-            while (b > pos_ && b[-1] != '\n') --b;
+            while (b > pos_ && b[-1] != '\n')
+                --b;
             line_start_ = b;
             pos_ = q;
             done += seen;
@@ -129,9 +133,11 @@ std::size_t TextSource::skip_lines(std::size_t n) {
         }
         // Fewer newlines than wanted in the buffer: take them and refill.
         if (seen) {
-            const char* last = static_cast<const char*>(::memrchr(pos_, '\n', static_cast<std::size_t>(end_ - pos_)));
+            const char* last = static_cast<const char*>(
+                ::memrchr(pos_, '\n', static_cast<std::size_t>(end_ - pos_)));
             const char* b = last;
-            while (b > pos_ && b[-1] != '\n') --b;
+            while (b > pos_ && b[-1] != '\n')
+                --b;
             line_start_ = b;
             pos_ = last + 1;
             done += seen;

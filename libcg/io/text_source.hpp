@@ -5,8 +5,8 @@
 #include "io/mapped_file.hpp"
 
 #include <cstdint>
-#include <memory>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -27,7 +27,9 @@ class TextSource {
     /// until the next call.
     bool next_line(std::string_view& line) {
         for (;;) {
-            const char* nl = pos_ < end_ ? static_cast<const char*>(std::memchr(pos_, '\n', end_ - pos_)) : nullptr;
+            const char* nl = pos_ < end_
+                                 ? static_cast<const char*>(std::memchr(pos_, '\n', end_ - pos_))
+                                 : nullptr;
             if (nl) {
                 line = std::string_view(pos_, nl - pos_);
                 if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
@@ -87,7 +89,7 @@ class TextSource {
     gzFile gz_ = nullptr;
     std::unique_ptr<MappedFile> map_; // plain files
     std::uint64_t file_size_ = 0;
-    std::vector<char> buf_;        // gzip only
+    std::vector<char> buf_; // gzip only
     const char* buf_begin_ = nullptr;
     const char* pos_ = nullptr;
     const char* end_ = nullptr;

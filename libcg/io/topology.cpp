@@ -9,8 +9,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cerrno>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <numeric>
@@ -34,9 +34,11 @@ struct AtomStyle {
 
 // Columns of the Atoms section per atom style (LAMMPS read_data documentation).
 constexpr AtomStyle atom_styles[] = {
-    {"atomic", 0, 1, -1, -1, 2, 5},    {"charge", 0, 1, -1, 2, 3, 6},  {"bond", 0, 2, 1, -1, 3, 6},
-    {"angle", 0, 2, 1, -1, 3, 6},      {"molecular", 0, 2, 1, -1, 3, 6}, {"full", 0, 2, 1, 3, 4, 7},
-    {"sphere", 0, 1, -1, -1, 4, 7},    {"dipole", 0, 1, -1, 2, 3, 9},  {"ellipsoid", 0, 1, -1, -1, 4, 7},
+    {"atomic", 0, 1, -1, -1, 2, 5},    {"charge", 0, 1, -1, 2, 3, 6},
+    {"bond", 0, 2, 1, -1, 3, 6},       {"angle", 0, 2, 1, -1, 3, 6},
+    {"molecular", 0, 2, 1, -1, 3, 6},  {"full", 0, 2, 1, 3, 4, 7},
+    {"sphere", 0, 1, -1, -1, 4, 7},    {"dipole", 0, 1, -1, 2, 3, 9},
+    {"ellipsoid", 0, 1, -1, -1, 4, 7},
 };
 
 class DataParser {
@@ -63,23 +65,28 @@ class DataParser {
                 note_style(line);
                 break;
             }
-            if (toks.size() >= 2 && toks.back() == "atoms" && toks.size() == 2) natoms = count(toks[0]);
-            else if (toks.size() == 3 && toks[1] == "atom" && toks[2] == "types") ntypes = count(toks[0]);
-            else if (toks.size() == 4 && toks[2].size() == 3 && toks[2].substr(1) == "lo" && toks[3].size() == 3 && toks[3].substr(1) == "hi") {
+            if (toks.size() >= 2 && toks.back() == "atoms" && toks.size() == 2)
+                natoms = count(toks[0]);
+            else if (toks.size() == 3 && toks[1] == "atom" && toks[2] == "types")
+                ntypes = count(toks[0]);
+            else if (toks.size() == 4 && toks[2].size() == 3 && toks[2].substr(1) == "lo" &&
+                     toks[3].size() == 3 && toks[3].substr(1) == "hi") {
                 int a = toks[2][0] - 'x';
                 if (a < 0 || a > 2) fail("bad box line");
                 lo[a] = number(toks[0]);
                 hi[a] = number(toks[1]);
                 have_box = true;
             } else if (toks.size() == 6 && toks[3] == "xy") {
-                for (int k = 0; k < 3; ++k) tilt[k] = number(toks[static_cast<std::size_t>(k)]);
+                for (int k = 0; k < 3; ++k)
+                    tilt[k] = number(toks[static_cast<std::size_t>(k)]);
             }
         }
         if (natoms == 0) fail("no 'N atoms' line in the header");
         t_.natoms = natoms;
         if (have_box) {
             Box b;
-            b.matrix = {hi[0] - lo[0], 0, 0, tilt[0], hi[1] - lo[1], 0, tilt[1], tilt[2], hi[2] - lo[2]};
+            b.matrix = {hi[0] - lo[0], 0, 0, tilt[0], hi[1] - lo[1], 0, tilt[1], tilt[2],
+                        hi[2] - lo[2]};
             b.origin = {lo[0], lo[1], lo[2]};
             t_.box = b;
         }
@@ -87,11 +94,13 @@ class DataParser {
         while (!section.empty()) {
             std::string style = section_style_;
             std::string next;
-            if (section == "Masses") read_masses(ntypes, next);
+            if (section == "Masses")
+                read_masses(ntypes, next);
             else if (section == "Atoms") {
                 read_atoms(natoms, style, next);
                 have_atoms = true;
-            } else skip_section(next);
+            } else
+                skip_section(next);
             section = next;
         }
         if (!have_atoms) fail("no Atoms section");
@@ -111,7 +120,9 @@ class DataParser {
 
   private:
     [[noreturn]] void fail(const std::string& why) const {
-        throw FormatError(Place{t_.path, -1, src_.line_number(), static_cast<std::int64_t>(src_.line_offset())}, why);
+        throw FormatError(
+            Place{t_.path, -1, src_.line_number(), static_cast<std::int64_t>(src_.line_offset())},
+            why);
     }
     std::string_view strip_comment(std::string_view line) {
         auto h = line.find('#');
@@ -121,7 +132,8 @@ class DataParser {
         std::vector<std::string_view> out;
         const char* p = s.data();
         const char* e = p + s.size();
-        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) out.push_back(t);
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
+            out.push_back(t);
         return out;
     }
     static std::string join(const std::vector<std::string_view>& t) {
@@ -148,7 +160,8 @@ class DataParser {
     }
     double number(std::string_view t) {
         double v;
-        if (!parse_number(t, v) || !std::isfinite(v)) fail(fmt::format("'{}' is not a finite number", std::string(t)));
+        if (!parse_number(t, v) || !std::isfinite(v))
+            fail(fmt::format("'{}' is not a finite number", std::string(t)));
         return v;
     }
 
@@ -184,12 +197,14 @@ class DataParser {
                 auto t = tokens(s);
                 if (t.size() < 2) fail("Masses line needs 'type mass'");
                 long long type;
-                if (!parse_number(t[0], type)) fail(fmt::format("bad atom type '{}'", std::string(t[0])));
+                if (!parse_number(t[0], type))
+                    fail(fmt::format("bad atom type '{}'", std::string(t[0])));
                 t_.type_masses[static_cast<std::int32_t>(type)] = number(t[1]);
             },
             next);
         if (ntypes && t_.type_masses.size() != ntypes)
-            fail(fmt::format("Masses section has {} types, the header says {}", t_.type_masses.size(), ntypes));
+            fail(fmt::format("Masses section has {} types, the header says {}",
+                             t_.type_masses.size(), ntypes));
     }
     void read_atoms(std::size_t natoms, std::string style, std::string& next) {
         if (!opt_.atom_style.empty()) style = opt_.atom_style;
@@ -205,25 +220,32 @@ class DataParser {
             [&](std::string_view s) {
                 auto t = tokens(s);
                 if (!st) st = choose_style(style, t.size());
-                if (t.size() != static_cast<std::size_t>(st->columns) && t.size() != static_cast<std::size_t>(st->columns + 3))
-                    fail(fmt::format("Atoms line has {} values; atom style {} has {} (or {} with image flags)", t.size(),
-                                     st->name, st->columns, st->columns + 3));
+                if (t.size() != static_cast<std::size_t>(st->columns) &&
+                    t.size() != static_cast<std::size_t>(st->columns + 3))
+                    fail(fmt::format(
+                        "Atoms line has {} values; atom style {} has {} (or {} with image flags)",
+                        t.size(), st->name, st->columns, st->columns + 3));
                 Row r{0, 0, 0, 0.0};
                 if (!parse_number(t[static_cast<std::size_t>(st->id)], r.id)) fail("bad atom id");
                 long long type;
-                if (!parse_number(t[static_cast<std::size_t>(st->type)], type)) fail("bad atom type");
+                if (!parse_number(t[static_cast<std::size_t>(st->type)], type))
+                    fail("bad atom type");
                 r.type = static_cast<std::int32_t>(type);
-                if (st->mol >= 0 && !parse_number(t[static_cast<std::size_t>(st->mol)], r.mol)) fail("bad molecule id");
+                if (st->mol >= 0 && !parse_number(t[static_cast<std::size_t>(st->mol)], r.mol))
+                    fail("bad molecule id");
                 if (st->q >= 0) r.q = number(t[static_cast<std::size_t>(st->q)]);
-                for (int k = 0; k < 3; ++k) number(t[static_cast<std::size_t>(st->x + k)]);
+                for (int k = 0; k < 3; ++k)
+                    number(t[static_cast<std::size_t>(st->x + k)]);
                 rows.push_back(r);
             },
             next);
         if (rows.size() != natoms)
-            fail(fmt::format("Atoms section has {} lines, the header says {} atoms", rows.size(), natoms));
+            fail(fmt::format("Atoms section has {} lines, the header says {} atoms", rows.size(),
+                             natoms));
         std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.id < b.id; });
         for (std::size_t i = 1; i < rows.size(); ++i)
-            if (rows[i].id == rows[i - 1].id) fail(fmt::format("atom id {} appears twice", rows[i].id));
+            if (rows[i].id == rows[i - 1].id)
+                fail(fmt::format("atom id {} appears twice", rows[i].id));
         for (const auto& r : rows) {
             t_.ids.push_back(r.id);
             t_.types.push_back(r.type);
@@ -236,13 +258,17 @@ class DataParser {
             for (const auto& s : atom_styles)
                 if (style == s.name) return &s;
             std::vector<std::string> names;
-            for (const auto& s : atom_styles) names.emplace_back(s.name);
-            fail(fmt::format("atom style '{}' is not one cg reads (did you mean '{}'?)", style, nearest(style, names)));
+            for (const auto& s : atom_styles)
+                names.emplace_back(s.name);
+            fail(fmt::format("atom style '{}' is not one cg reads (did you mean '{}'?)", style,
+                             nearest(style, names)));
         }
         // No style comment: only unambiguous column counts are accepted.
         if (ncols == 5 || ncols == 8) return &atom_styles[0];
         if (ncols == 7 || ncols == 10) return &atom_styles[5];
-        fail(fmt::format("cannot tell the atom style of {} columns: write 'Atoms # style' or give the atom style", ncols));
+        fail(fmt::format("cannot tell the atom style of {} columns: write 'Atoms # style' or give "
+                         "the atom style",
+                         ncols));
     }
 
     TextSource src_;
@@ -275,13 +301,17 @@ std::string helper_path() {
 }
 
 Topology read_tpr(const std::string& path) {
-    // The file must start as every .tpr does (an XDR string "VERSION ...") before libgromacs sees it.
+    // The file must start as every .tpr does (an XDR string "VERSION ...") before libgromacs sees
+    // it.
     std::string head = TextSource::head(path, 16);
     if (head.size() < 16 || head.substr(8, 8) != "VERSION ")
-        throw FormatError(Place{path, -1, -1, 8}, "not a GROMACS .tpr file (no 'VERSION' string at byte 8)");
+        throw FormatError(Place{path, -1, -1, 8},
+                          "not a GROMACS .tpr file (no 'VERSION' string at byte 8)");
     std::string helper = helper_path();
     if (helper.empty() || access(helper.c_str(), X_OK) != 0)
-        throw FileError(path, "reading .tpr needs the cg-tpr-dump helper (built with libgromacs); it was not found");
+        throw FileError(
+            path,
+            "reading .tpr needs the cg-tpr-dump helper (built with libgromacs); it was not found");
     int out[2], err[2];
     if (pipe(out) != 0 || pipe(err) != 0) throw FileError(path, "cannot create a pipe");
     posix_spawn_file_actions_t fa;
@@ -306,7 +336,8 @@ Topology read_tpr(const std::string& path) {
         std::string s;
         char buf[65536];
         ssize_t n;
-        while ((n = read(fd, buf, sizeof buf)) > 0) s.append(buf, static_cast<std::size_t>(n));
+        while ((n = read(fd, buf, sizeof buf)) > 0)
+            s.append(buf, static_cast<std::size_t>(n));
         close(fd);
         return s;
     };
@@ -320,19 +351,24 @@ Topology read_tpr(const std::string& path) {
         std::string why;
         for (auto pos = errors.find("Fatal error:"); pos != std::string::npos;) {
             auto end = errors.find("\nFor more information", pos);
-            why = std::string(trim(errors.substr(pos + 12, end == std::string::npos ? 300 : end - pos - 12)));
+            why = std::string(
+                trim(errors.substr(pos + 12, end == std::string::npos ? 300 : end - pos - 12)));
             break;
         }
         std::replace(why.begin(), why.end(), '\n', ' ');
-        throw FormatError(Place{path, -1, -1, -1},
-                          "libgromacs cannot read this .tpr" + (why.empty() ? std::string() : ": " + why));
+        throw FormatError(Place{path, -1, -1, -1}, "libgromacs cannot read this .tpr" +
+                                                       (why.empty() ? std::string() : ": " + why));
     }
     Topology t;
     t.path = path;
     t.format = "tpr";
     const char* p = text.data();
     const char* e = p + text.size();
-    auto line_end = [&]() { const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(e - p))); return nl ? nl : e; };
+    auto line_end = [&]() {
+        const char* nl =
+            static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(e - p)));
+        return nl ? nl : e;
+    };
     while (p < e) {
         const char* le = line_end();
         const char* q = p;
@@ -343,7 +379,8 @@ Topology read_tpr(const std::string& path) {
             t.natoms = n;
         } else if (key == "box") {
             Box b;
-            for (auto& v : b.matrix) parse_number(next_token(q, le), v);
+            for (auto& v : b.matrix)
+                parse_number(next_token(q, le), v);
             t.box = b;
         } else if (key == "atom") {
             double m = 0, charge = 0;
@@ -363,7 +400,8 @@ Topology read_tpr(const std::string& path) {
         }
         p = le + 1;
     }
-    if (t.masses.size() != t.natoms) throw FormatError(Place{path, -1, -1, -1}, "cg-tpr-dump gave an incomplete atom list");
+    if (t.masses.size() != t.natoms)
+        throw FormatError(Place{path, -1, -1, -1}, "cg-tpr-dump gave an incomplete atom list");
     return t;
 }
 
@@ -398,13 +436,18 @@ bool looks_like_data(const std::string& path) {
 
 } // namespace
 
-Topology read_topology(const std::string& path, const std::string& format, const TopologyOptions& options) {
+Topology read_topology(const std::string& path, const std::string& format,
+                       const TopologyOptions& options) {
     std::string f = format;
     if (f.empty()) {
-        if (path.ends_with(".tpr")) f = "tpr";
-        else if (path.ends_with(".gro")) f = "gro";
-        else if (looks_like_data(path)) f = "lammps-data";
-        else throw InputError(path + ": not a topology cg reads (LAMMPS data file, .gro, .tpr)");
+        if (path.ends_with(".tpr"))
+            f = "tpr";
+        else if (path.ends_with(".gro"))
+            f = "gro";
+        else if (looks_like_data(path))
+            f = "lammps-data";
+        else
+            throw InputError(path + ": not a topology cg reads (LAMMPS data file, .gro, .tpr)");
     }
     if (f == "lammps-data") return DataParser(path, options).parse();
     if (f == "tpr") return read_tpr(path);
@@ -425,7 +468,9 @@ std::vector<IndexGroup> read_index(const std::string& path) {
         auto s = trim(line);
         if (s.empty()) continue;
         auto fail = [&](const std::string& why) {
-            throw FormatError(Place{path, -1, src.line_number(), static_cast<std::int64_t>(src.line_offset())}, why);
+            throw FormatError(
+                Place{path, -1, src.line_number(), static_cast<std::int64_t>(src.line_offset())},
+                why);
         };
         if (s.front() == '[') {
             if (s.back() != ']') fail("group header must be '[ name ]'");
@@ -437,19 +482,23 @@ std::vector<IndexGroup> read_index(const std::string& path) {
         const char* e = p + s.size();
         for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) {
             std::int64_t a;
-            if (!parse_number(t, a) || a < 1) fail(fmt::format("'{}' is not an atom number (1-based)", std::string(t)));
+            if (!parse_number(t, a) || a < 1)
+                fail(fmt::format("'{}' is not an atom number (1-based)", std::string(t)));
             groups.back().atoms.push_back(a);
         }
     }
     return groups;
 }
 
-const IndexGroup& find_group(const std::vector<IndexGroup>& groups, const std::string& name, const std::string& path) {
+const IndexGroup& find_group(const std::vector<IndexGroup>& groups, const std::string& name,
+                             const std::string& path) {
     for (const auto& g : groups)
         if (g.name == name) return g;
     std::vector<std::string> names;
-    for (const auto& g : groups) names.push_back(g.name);
-    throw InputError(fmt::format("{}: no index group '{}' (did you mean '{}'?)", path, name, nearest(name, names)));
+    for (const auto& g : groups)
+        names.push_back(g.name);
+    throw InputError(fmt::format("{}: no index group '{}' (did you mean '{}'?)", path, name,
+                                 nearest(name, names)));
 }
 
 } // namespace cg::io

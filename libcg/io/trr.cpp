@@ -24,7 +24,8 @@ struct TrrHeader {
 
 class TrrReader final : public BinaryFrameReader {
   public:
-    TrrReader(const std::string& path, ReadOptions options) : BinaryFrameReader(path, std::move(options)) {
+    TrrReader(const std::string& path, ReadOptions options)
+        : BinaryFrameReader(path, std::move(options)) {
         info_.set_gromacs_units();
     }
     std::string format() const override { return "trr"; }
@@ -33,7 +34,8 @@ class TrrReader final : public BinaryFrameReader {
     std::optional<std::uint64_t> frame_size(std::uint64_t start) override {
         TrrHeader h;
         if (!read_header(start, h)) return std::nullopt;
-        return int_header + 2 * h.real + static_cast<std::uint64_t>(h.box) + h.vir + h.pres + h.x + h.v + h.f;
+        return int_header + 2 * h.real + static_cast<std::uint64_t>(h.box) + h.vir + h.pres + h.x +
+               h.v + h.f;
     }
 
     void decode(std::uint64_t start, Frame& f) override {
@@ -46,7 +48,8 @@ class TrrReader final : public BinaryFrameReader {
         (h.real == 8) ? (void)src_.f64() : (void)src_.f32(); // lambda
         f.time = t;
         auto reals = [&](std::size_t n, auto&& sink) {
-            for (std::size_t k = 0; k < n; ++k) sink(k, h.real == 8 ? src_.f64() : static_cast<double>(src_.f32()));
+            for (std::size_t k = 0; k < n; ++k)
+                sink(k, h.real == 8 ? src_.f64() : static_cast<double>(src_.f32()));
         };
         if (h.box) {
             Box b;
@@ -60,7 +63,8 @@ class TrrReader final : public BinaryFrameReader {
             out.resize(3 * f.natoms);
             reals(out.size(), [&](std::size_t k, double v) { out[k] = v; });
             for (double v : out)
-                if (!std::isfinite(v)) throw FormatError(place(at), fmt::format("a {} value is not finite", what));
+                if (!std::isfinite(v))
+                    throw FormatError(place(at), fmt::format("a {} value is not finite", what));
         };
         vec(h.x, f.positions, "position");
         vec(h.v, f.velocities, "velocity");
@@ -73,31 +77,41 @@ class TrrReader final : public BinaryFrameReader {
         if (!src_.has(int_header)) return false;
         std::int32_t magic = src_.i32();
         if (magic != trr_magic)
-            throw FormatError(place(start), fmt::format("not a trr frame: magic number {}, expected {}", magic, trr_magic));
+            throw FormatError(
+                place(start),
+                fmt::format("not a trr frame: magic number {}, expected {}", magic, trr_magic));
         std::int32_t slen = src_.i32(), len = src_.i32();
         const unsigned char* text = src_.bytes(12);
-        if (slen != 13 || len != 12 || std::string_view(reinterpret_cast<const char*>(text), 12) != "GMX_trn_file")
-            throw FormatError(place(start + 4), "not a trr frame: the version string is not GMX_trn_file");
+        if (slen != 13 || len != 12 ||
+            std::string_view(reinterpret_cast<const char*>(text), 12) != "GMX_trn_file")
+            throw FormatError(place(start + 4),
+                              "not a trr frame: the version string is not GMX_trn_file");
         std::int32_t s[13];
-        for (auto& v : s) v = src_.i32();
-        h.box = s[2], h.vir = s[3], h.pres = s[4], h.x = s[7], h.v = s[8], h.f = s[9], h.natoms = s[10],
-        h.step = s[11];
+        for (auto& v : s)
+            v = src_.i32();
+        h.box = s[2], h.vir = s[3], h.pres = s[4], h.x = s[7], h.v = s[8], h.f = s[9],
+        h.natoms = s[10], h.step = s[11];
         for (int k : {0, 1, 5, 6})
             if (s[k] != 0)
-                throw FormatError(place(start), "trr frame with input-record, energy or topology blocks: not supported");
+                throw FormatError(
+                    place(start),
+                    "trr frame with input-record, energy or topology blocks: not supported");
         for (int k = 0; k < 11; ++k)
             if (s[k] < 0) throw FormatError(place(start), "negative block size in trr header");
         const std::uint64_t n3 = 3 * static_cast<std::uint64_t>(h.natoms);
-        std::uint64_t real = h.box ? static_cast<std::uint64_t>(h.box) / 9
+        std::uint64_t real = h.box       ? static_cast<std::uint64_t>(h.box) / 9
                              : h.x && n3 ? static_cast<std::uint64_t>(h.x) / n3
                              : h.v && n3 ? static_cast<std::uint64_t>(h.v) / n3
                              : h.f && n3 ? static_cast<std::uint64_t>(h.f) / n3
                                          : 4;
-        if (real != 4 && real != 8) throw FormatError(place(start), "cannot tell single from double precision");
+        if (real != 4 && real != 8)
+            throw FormatError(place(start), "cannot tell single from double precision");
         h.real = static_cast<std::uint32_t>(real);
         auto check = [&](std::int32_t size, std::uint64_t count, const char* what) {
             if (size && static_cast<std::uint64_t>(size) != count * real)
-                throw FormatError(place(start), fmt::format("trr {} block has {} bytes, expected {}", what, size, count * real));
+                throw FormatError(place(start),
+                                  fmt::format("trr {} block has {} bytes, expected {}", what, size,
+                                              count * real));
         };
         check(h.box, 9, "box");
         check(h.vir, 9, "virial");
@@ -105,9 +119,11 @@ class TrrReader final : public BinaryFrameReader {
         check(h.x, n3, "position");
         check(h.v, n3, "velocity");
         check(h.f, n3, "force");
-        if (natoms0_ < 0) natoms0_ = h.natoms;
+        if (natoms0_ < 0)
+            natoms0_ = h.natoms;
         else if (h.natoms != natoms0_)
-            throw FormatError(place(start), fmt::format("the atom count changes from {} to {}", natoms0_, h.natoms));
+            throw FormatError(place(start), fmt::format("the atom count changes from {} to {}",
+                                                        natoms0_, h.natoms));
         return src_.has(2 * real);
     }
     std::int32_t natoms0_ = -1;

@@ -113,9 +113,9 @@ int bits_for_product(const std::uint32_t sizes[3]) { // sizeofints: bit length o
 
 } // namespace
 
-bool decode_coordinates(const unsigned char* data, std::size_t nbytes, std::size_t natoms, float precision,
-                        const std::int32_t minint[3], const std::int32_t maxint[3], std::int32_t smallidx,
-                        float* out) {
+bool decode_coordinates(const unsigned char* data, std::size_t nbytes, std::size_t natoms,
+                        float precision, const std::int32_t minint[3], const std::int32_t maxint[3],
+                        std::int32_t smallidx, float* out) {
     if (smallidx < firstidx || smallidx > lastidx || !(precision > 0)) return false;
     std::uint32_t sizeint[3];
     int bitsizeint[3] = {0, 0, 0};
@@ -128,7 +128,8 @@ bool decode_coordinates(const unsigned char* data, std::size_t nbytes, std::size
     }
     int bitsize = 0;
     if (large)
-        for (int k = 0; k < 3; ++k) bitsizeint[k] = bits_for(sizeint[k]);
+        for (int k = 0; k < 3; ++k)
+            bitsizeint[k] = bits_for(sizeint[k]);
     else
         bitsize = bits_for_product(sizeint);
 
@@ -144,17 +145,20 @@ bool decode_coordinates(const unsigned char* data, std::size_t nbytes, std::size
     int run = 0;
     float* p = out;
     auto put = [&](const std::int32_t c[3]) {
-        for (int k = 0; k < 3; ++k) *p++ = static_cast<float>(c[k]) * inv_precision;
+        for (int k = 0; k < 3; ++k)
+            *p++ = static_cast<float>(c[k]) * inv_precision;
     };
     while (i < natoms) {
         std::int32_t thiscoord[3], prevcoord[3];
         if (large)
-            for (int k = 0; k < 3; ++k) thiscoord[k] = static_cast<std::int32_t>(in.bits(bitsizeint[k]));
+            for (int k = 0; k < 3; ++k)
+                thiscoord[k] = static_cast<std::int32_t>(in.bits(bitsizeint[k]));
         else
             in.ints(bitsize, sizeint, thiscoord);
         ++i;
         for (int k = 0; k < 3; ++k) {
-            thiscoord[k] = static_cast<std::int32_t>(static_cast<std::int64_t>(thiscoord[k]) + minint[k]);
+            thiscoord[k] =
+                static_cast<std::int32_t>(static_cast<std::int64_t>(thiscoord[k]) + minint[k]);
             prevcoord[k] = thiscoord[k];
         }
         int is_smaller = 0;
@@ -169,13 +173,16 @@ bool decode_coordinates(const unsigned char* data, std::size_t nbytes, std::size
             for (int k = 0; k < run; k += 3) {
                 in.ints(smallidx, sizesmall, thiscoord);
                 ++i;
-                for (int d = 0; d < 3; ++d) thiscoord[d] += prevcoord[d] - smallnum;
+                for (int d = 0; d < 3; ++d)
+                    thiscoord[d] += prevcoord[d] - smallnum;
                 if (k == 0) {
                     // The first two atoms of a run are stored swapped (water compresses better).
-                    for (int d = 0; d < 3; ++d) std::swap(thiscoord[d], prevcoord[d]);
+                    for (int d = 0; d < 3; ++d)
+                        std::swap(thiscoord[d], prevcoord[d]);
                     put(prevcoord);
                 } else {
-                    for (int d = 0; d < 3; ++d) prevcoord[d] = thiscoord[d];
+                    for (int d = 0; d < 3; ++d)
+                        prevcoord[d] = thiscoord[d];
                 }
                 put(thiscoord);
             }
@@ -191,7 +198,8 @@ bool decode_coordinates(const unsigned char* data, std::size_t nbytes, std::size
             smaller = smallnum;
             smallnum = magicints[smallidx] / 2;
         }
-        sizesmall[0] = sizesmall[1] = sizesmall[2] = static_cast<std::uint32_t>(magicints[smallidx]);
+        sizesmall[0] = sizesmall[1] = sizesmall[2] =
+            static_cast<std::uint32_t>(magicints[smallidx]);
         if (!in.ok()) return false;
     }
     return in.ok();
@@ -207,7 +215,8 @@ constexpr std::uint64_t header_bytes = 4 * 4 + 9 * 4 + 4; // magic natoms step t
 
 class XtcReader final : public BinaryFrameReader {
   public:
-    XtcReader(const std::string& path, ReadOptions options) : BinaryFrameReader(path, std::move(options)) {
+    XtcReader(const std::string& path, ReadOptions options)
+        : BinaryFrameReader(path, std::move(options)) {
         info_.set_gromacs_units();
     }
     std::string format() const override { return "xtc"; }
@@ -217,13 +226,15 @@ class XtcReader final : public BinaryFrameReader {
         if (!src_.has(header_bytes)) return std::nullopt;
         std::int32_t magic = src_.i32();
         if (magic != xtc_magic && magic != xtc_magic_large)
-            throw FormatError(place(start), fmt::format("not an xtc frame: magic number {}, expected {}", magic,
-                                                        xtc_magic));
+            throw FormatError(
+                place(start),
+                fmt::format("not an xtc frame: magic number {}, expected {}", magic, xtc_magic));
         std::int32_t natoms = src_.i32();
         src_.seek(start + header_bytes - 4);
         std::int32_t natoms2 = src_.i32();
         if (natoms < 0 || natoms != natoms2)
-            throw FormatError(place(start), fmt::format("inconsistent atom counts {} and {}", natoms, natoms2));
+            throw FormatError(place(start),
+                              fmt::format("inconsistent atom counts {} and {}", natoms, natoms2));
         check_natoms(static_cast<std::size_t>(natoms), start);
         if (natoms <= 9) return header_bytes + 12 * static_cast<std::uint64_t>(natoms);
         const std::uint64_t fixed = 4 + 12 + 12 + 4 + (magic == xtc_magic_large ? 8 : 4);
@@ -233,7 +244,9 @@ class XtcReader final : public BinaryFrameReader {
         // Every atom takes at least one bit of the stream (three packed coordinates, >= 9 bits in
         // a run): a larger count is corruption, caught before memory is allocated for it.
         if (static_cast<std::uint64_t>(natoms) > 8 * nbytes)
-            throw FormatError(place(start), fmt::format("{} atoms cannot fit in {} compressed bytes", natoms, nbytes));
+            throw FormatError(
+                place(start),
+                fmt::format("{} atoms cannot fit in {} compressed bytes", natoms, nbytes));
         if (nbytes > src_.size()) return std::nullopt;
         return header_bytes + fixed + ((nbytes + 3) & ~std::uint64_t{3});
     }
@@ -248,23 +261,29 @@ class XtcReader final : public BinaryFrameReader {
         float t = src_.f32();
         f.time = t;
         Box box;
-        for (int k = 0; k < 9; ++k) box.matrix[k] = src_.f32();
+        for (int k = 0; k < 9; ++k)
+            box.matrix[k] = src_.f32();
         f.box = box;
         src_.i32();
         coords_.resize(3 * natoms);
         if (natoms <= 9) {
-            for (auto& c : coords_) c = src_.f32();
+            for (auto& c : coords_)
+                c = src_.f32();
         } else {
             float precision = src_.f32();
             std::int32_t minint[3], maxint[3];
-            for (auto& v : minint) v = src_.i32();
-            for (auto& v : maxint) v = src_.i32();
+            for (auto& v : minint)
+                v = src_.i32();
+            for (auto& v : maxint)
+                v = src_.i32();
             std::int32_t smallidx = src_.i32();
             std::uint64_t nbytes = magic == xtc_magic_large ? src_.u64() : src_.u32();
             std::uint64_t at = src_.offset();
-            if (!xtc::decode_coordinates(src_.bytes(nbytes), nbytes, natoms, precision, minint, maxint, smallidx,
-                                         coords_.data()))
-                throw FormatError(place(at), "corrupt xtc coordinate data (the compressed stream is inconsistent)");
+            if (!xtc::decode_coordinates(src_.bytes(nbytes), nbytes, natoms, precision, minint,
+                                         maxint, smallidx, coords_.data()))
+                throw FormatError(
+                    place(at),
+                    "corrupt xtc coordinate data (the compressed stream is inconsistent)");
             f.precision = precision;
         }
         f.positions.assign(coords_.begin(), coords_.end());
@@ -274,9 +293,11 @@ class XtcReader final : public BinaryFrameReader {
 
   private:
     void check_natoms(std::size_t n, std::uint64_t start) {
-        if (natoms0_ < 0) natoms0_ = static_cast<std::int64_t>(n);
+        if (natoms0_ < 0)
+            natoms0_ = static_cast<std::int64_t>(n);
         else if (static_cast<std::int64_t>(n) != natoms0_)
-            throw FormatError(place(start), fmt::format("the atom count changes from {} to {}", natoms0_, n));
+            throw FormatError(place(start),
+                              fmt::format("the atom count changes from {} to {}", natoms0_, n));
     }
     std::vector<float> coords_;
     std::int64_t natoms0_ = -1;
@@ -287,7 +308,8 @@ class XtcReader final : public BinaryFrameReader {
 bool sniff_xtc(std::string_view head) {
     if (head.size() < 4) return false;
     auto b = reinterpret_cast<const unsigned char*>(head.data());
-    std::uint32_t magic = (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) | (std::uint32_t{b[2]} << 8) | b[3];
+    std::uint32_t magic = (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) |
+                          (std::uint32_t{b[2]} << 8) | b[3];
     return magic == 1995 || magic == 2023;
 }
 

@@ -11,25 +11,25 @@
 namespace cg::mapping {
 
 struct Series {
-    std::string name;                     ///< e.g. "position x of type 1", "column c_press[4]"
-    std::vector<std::string> components;  ///< one name per dimension of X
-    std::size_t dim = 1;                  ///< components of X per replica
-    std::size_t replicas = 1;             ///< independent copies (atoms, molecules) pooled
+    std::string name;                    ///< e.g. "position x of type 1", "column c_press[4]"
+    std::vector<std::string> components; ///< one name per dimension of X
+    std::size_t dim = 1;                 ///< components of X per replica
+    std::size_t replicas = 1;            ///< independent copies (atoms, molecules) pooled
     std::size_t frames = 0;
-    std::vector<double> x;                ///< frames x replicas x dim
-    std::vector<double> xdot;             ///< the same layout, or empty
+    std::vector<double> x;    ///< frames x replicas x dim
+    std::vector<double> xdot; ///< the same layout, or empty
     /// How Ẋ was obtained: "exact (velocities)", "finite difference (central)", or empty.
     std::string xdot_route;
-    std::vector<double> time;             ///< per frame, empty when the input has no time
-    std::optional<double> dt;             ///< time between frames, when uniform and known
+    std::vector<double> time; ///< per frame, empty when the input has no time
+    std::optional<double> dt; ///< time between frames, when uniform and known
     /// True for variables even under time reversal (positions, distances): their drift must vanish.
     bool even = true;
-    std::string unwrapping;               ///< "image flags", "continuity", "none" (what was used)
+    std::string unwrapping; ///< "image flags", "continuity", "none" (what was used)
     /// A quantity mapped on the same samples, for constrained averages <A>^x: frames x replicas
     /// x a_names.size() values, or empty.
     std::vector<double> a;
     std::vector<std::string> a_names;
-    std::vector<std::string> notes;       ///< provenance for reports
+    std::vector<std::string> notes; ///< provenance for reports
 
     std::size_t samples() const { return frames * replicas; }
     double at(std::size_t frame, std::size_t replica, std::size_t c) const {

@@ -34,7 +34,8 @@ std::vector<int> parse_components(const std::string& c) {
     for (char ch : c) {
         int a = ch == 'x' ? 0 : ch == 'y' ? 1 : ch == 'z' ? 2 : -1;
         if (a < 0 || std::find(out.begin(), out.end(), a) != out.end())
-            throw InputError(fmt::format("components '{}': use x, y and z, each at most once (e.g. xyz)", c));
+            throw InputError(
+                fmt::format("components '{}': use x, y and z, each at most once (e.g. xyz)", c));
         out.push_back(a);
     }
     if (out.empty()) throw InputError("no components given (x, y, z)");
@@ -52,9 +53,13 @@ std::set<std::int64_t> parse_ids(std::string_view text, const std::string& selec
         bool ok = dash == std::string_view::npos ? io::parse_number(tok, a) && (b = a, true)
                                                  : io::parse_number(tok.substr(0, dash), a) &&
                                                        io::parse_number(tok.substr(dash + 1), b);
-        if (!ok || b < a) throw InputError(fmt::format("selection '{}': '{}' is not a number or range", selection, std::string(tok)));
-        if (b - a > 100000000) throw InputError(fmt::format("selection '{}': range too large", selection));
-        for (std::int64_t v = a; v <= b; ++v) ids.insert(v);
+        if (!ok || b < a)
+            throw InputError(fmt::format("selection '{}': '{}' is not a number or range", selection,
+                                         std::string(tok)));
+        if (b - a > 100000000)
+            throw InputError(fmt::format("selection '{}': range too large", selection));
+        for (std::int64_t v = a; v <= b; ++v)
+            ids.insert(v);
     }
     return ids;
 }
@@ -63,15 +68,20 @@ std::set<std::int64_t> parse_ids(std::string_view text, const std::string& selec
 // Cartesian position of atom i.
 class Unwrapper {
   public:
-    Unwrapper(std::string mode, std::vector<std::size_t> atoms) : mode_(std::move(mode)), atoms_(std::move(atoms)) {}
+    Unwrapper(std::string mode, std::vector<std::size_t> atoms)
+        : mode_(std::move(mode)), atoms_(std::move(atoms)) {}
 
     // Updates the unwrapped positions of the tracked atoms from frame f.
     void update(const Frame& f) {
         if (used_.empty()) {
-            if (mode_ == "auto") mode_ = f.has_images() ? "images" : (!f.wrapped ? "stored" : "continuity");
+            if (mode_ == "auto")
+                mode_ = f.has_images() ? "images" : (!f.wrapped ? "stored" : "continuity");
             if (mode_ == "images" && !f.has_images()) {
-                if (!f.wrapped) mode_ = "stored";
-                else throw InputError("unwrap by image flags, but the trajectory has none (use continuity)");
+                if (!f.wrapped)
+                    mode_ = "stored";
+                else
+                    throw InputError(
+                        "unwrap by image flags, but the trajectory has none (use continuity)");
             }
             used_ = mode_;
         }
@@ -82,13 +92,18 @@ class Unwrapper {
             if (mode_ == "images" && f.box) {
                 const auto& m = f.box->matrix;
                 const auto* im = &f.images[3 * i];
-                for (int a = 0; a < 3; ++a) r[static_cast<std::size_t>(a)] += im[0] * m[static_cast<std::size_t>(a)] + im[1] * m[static_cast<std::size_t>(3 + a)] + im[2] * m[static_cast<std::size_t>(6 + a)];
+                for (int a = 0; a < 3; ++a)
+                    r[static_cast<std::size_t>(a)] += im[0] * m[static_cast<std::size_t>(a)] +
+                                                      im[1] * m[static_cast<std::size_t>(3 + a)] +
+                                                      im[2] * m[static_cast<std::size_t>(6 + a)];
             } else if (mode_ == "continuity" && f.box && have_previous_) {
-                Vec3 d{r[0] - previous_wrapped_[k][0], r[1] - previous_wrapped_[k][1], r[2] - previous_wrapped_[k][2]};
+                Vec3 d{r[0] - previous_wrapped_[k][0], r[1] - previous_wrapped_[k][1],
+                       r[2] - previous_wrapped_[k][2]};
                 d = minimum_image(d, *f.box);
                 Vec3 u = current_[k];
                 r = {u[0] + d[0], u[1] + d[1], u[2] + d[2]};
-                previous_wrapped_[k] = {f.positions[3 * i], f.positions[3 * i + 1], f.positions[3 * i + 2]};
+                previous_wrapped_[k] = {f.positions[3 * i], f.positions[3 * i + 1],
+                                        f.positions[3 * i + 2]};
                 current_[k] = r;
                 continue;
             }
@@ -120,17 +135,23 @@ std::string describe_unwrap(const std::string& used) {
 } // namespace
 
 std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& selection,
-                                      const std::vector<io::IndexGroup>& groups, const io::Topology* topology) {
+                                      const std::vector<io::IndexGroup>& groups,
+                                      const io::Topology* topology) {
     std::string_view s = io::trim(selection);
     std::vector<std::size_t> out;
     const std::size_t n = frame.natoms;
-    auto word = [&](std::string_view w) { return s.substr(0, w.size()) == w && (s.size() == w.size() || s[w.size()] == ' '); };
+    auto word = [&](std::string_view w) {
+        return s.substr(0, w.size()) == w && (s.size() == w.size() || s[w.size()] == ' ');
+    };
     if (s == "all") {
         out.resize(n);
         std::iota(out.begin(), out.end(), std::size_t{0});
     } else if (word("type")) {
-        const auto& types = !frame.types.empty() ? frame.types : (topology ? topology->types : frame.types);
-        if (types.size() != n) throw InputError(fmt::format("selection '{}': the trajectory has no atom types", selection));
+        const auto& types =
+            !frame.types.empty() ? frame.types : (topology ? topology->types : frame.types);
+        if (types.size() != n)
+            throw InputError(
+                fmt::format("selection '{}': the trajectory has no atom types", selection));
         auto want = parse_ids(s.substr(4), selection);
         for (std::size_t i = 0; i < n; ++i)
             if (want.count(types[i])) out.push_back(i);
@@ -141,22 +162,29 @@ std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& sel
             if (want.count(id)) out.push_back(i);
         }
     } else if (word("mol")) {
-        const auto& mols = !frame.molecules.empty() ? frame.molecules : (topology ? topology->molecules : frame.molecules);
-        if (mols.size() != n) throw InputError(fmt::format("selection '{}': no molecule ids (give a topology)", selection));
+        const auto& mols = !frame.molecules.empty()
+                               ? frame.molecules
+                               : (topology ? topology->molecules : frame.molecules);
+        if (mols.size() != n)
+            throw InputError(
+                fmt::format("selection '{}': no molecule ids (give a topology)", selection));
         auto want = parse_ids(s.substr(3), selection);
         for (std::size_t i = 0; i < n; ++i)
             if (want.count(mols[i])) out.push_back(i);
     } else if (word("group")) {
         std::string name(io::trim(s.substr(5)));
-        if (groups.empty()) throw InputError(fmt::format("selection '{}' needs an index file (.ndx)", selection));
+        if (groups.empty())
+            throw InputError(fmt::format("selection '{}' needs an index file (.ndx)", selection));
         const auto& g = io::find_group(groups, name, "index file");
         for (auto a : g.atoms) {
             if (a < 1 || static_cast<std::size_t>(a) > n)
-                throw InputError(fmt::format("index group '{}' names atom {}, the trajectory has {}", name, a, n));
+                throw InputError(fmt::format(
+                    "index group '{}' names atom {}, the trajectory has {}", name, a, n));
             out.push_back(static_cast<std::size_t>(a - 1));
         }
     } else {
-        throw InputError(fmt::format("selection '{}': use all, type T..., id I..., mol M..., or group NAME", selection));
+        throw InputError(fmt::format(
+            "selection '{}': use all, type T..., id I..., mol M..., or group NAME", selection));
     }
     if (out.empty()) throw InputError(fmt::format("selection '{}' matches no atom", selection));
     return out;
@@ -185,41 +213,53 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
                  const std::vector<double>& mass) {
     Series out;
     if (!f.box || !f.box->is_orthogonal())
-        throw InputError("cell fields need an orthogonal periodic box (triclinic cells are not implemented)");
+        throw InputError(
+            "cell fields need an orthogonal periodic box (triclinic cells are not implemented)");
     const auto& n = spec.cells;
     for (auto c : n)
-        if (c < 3) throw InputError("cell fields need at least 3 cells per edge (the smooth weight spans 3)");
-    const bool mass_field = spec.field == "mass", momentum = spec.field == "momentum", energy = spec.field == "energy";
-    if (!mass_field && !momentum && !energy) throw InputError(fmt::format("cell field '{}': use mass, momentum or energy", spec.field));
+        if (c < 3)
+            throw InputError(
+                "cell fields need at least 3 cells per edge (the smooth weight spans 3)");
+    const bool mass_field = spec.field == "mass", momentum = spec.field == "momentum",
+               energy = spec.field == "energy";
+    if (!mass_field && !momentum && !energy)
+        throw InputError(fmt::format("cell field '{}': use mass, momentum or energy", spec.field));
     std::vector<int> comps = momentum ? parse_components(spec.components) : std::vector<int>{};
     const std::size_t ncell = n[0] * n[1] * n[2];
     out.replicas = ncell;
     out.dim = momentum ? comps.size() : 1;
     if (momentum)
-        for (int c : comps) out.components.push_back(std::string("p") + "xyz"[c]);
+        for (int c : comps)
+            out.components.push_back(std::string("p") + "xyz"[c]);
     else
         out.components = {mass_field ? "mass" : "energy"};
-    out.name = fmt::format("cell {} on a {}x{}x{} grid (quadratic B-spline cells)", spec.field, n[0], n[1], n[2]);
+    out.name = fmt::format("cell {} on a {}x{}x{} grid (quadratic B-spline cells)", spec.field,
+                           n[0], n[1], n[2]);
     out.even = mass_field || energy; // momentum is odd under time reversal
     out.unwrapping = "none (cells are periodic)";
     const bool velocities = f.has_velocities();
     bool exact_rate = mass_field ? velocities : momentum ? velocities && f.has_forces() : false;
-    out.xdot_route = exact_rate ? (mass_field ? "exact (velocities)" : "exact (velocities and forces)") : "";
+    out.xdot_route =
+        exact_rate ? (mass_field ? "exact (velocities)" : "exact (velocities and forces)") : "";
     if (!exact_rate)
-        out.notes.push_back(energy ? "cell energy has no exact Ẋ here (it needs pair forces): use the Helfand route"
-                                   : "no exact Ẋ: the trajectory lacks velocities (or forces, for momentum)");
+        out.notes.push_back(
+            energy ? "cell energy has no exact Ẋ here (it needs pair forces): use the Helfand route"
+                   : "no exact Ẋ: the trajectory lacks velocities (or forces, for momentum)");
     if (energy && !velocities) throw InputError("cell energy needs velocities (the kinetic part)");
     std::vector<double> x(ncell * out.dim), xd(ncell * out.dim);
     std::size_t frames_read = 0;
     do {
-        if (f.has_velocities() != velocities) throw InputError("velocities appear or disappear between frames");
+        if (f.has_velocities() != velocities)
+            throw InputError("velocities appear or disappear between frames");
         const auto& m = f.box->matrix;
         const auto& o = f.box->origin;
         const std::array<double, 3> L{m[0], m[4], m[8]};
         const double* pe = nullptr;
         if (energy && !spec.energy_column.empty()) {
             const auto* col = f.extra(spec.energy_column);
-            if (!col) throw InputError(fmt::format("{}: no per-atom column '{}'", reader.path(), spec.energy_column));
+            if (!col)
+                throw InputError(
+                    fmt::format("{}: no per-atom column '{}'", reader.path(), spec.energy_column));
             pe = col->data();
         }
         std::fill(x.begin(), x.end(), 0.0);
@@ -230,9 +270,11 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
             double w[3][3], dw[3][3];
             for (int a = 0; a < 3; ++a) {
                 const auto na = static_cast<double>(n[static_cast<std::size_t>(a)]);
-                double u = (f.positions[3 * i + static_cast<std::size_t>(a)] - o[static_cast<std::size_t>(a)]) / L[static_cast<std::size_t>(a)] * na;
-                u -= na * std::floor(u / na);       // wrap into [0, n)
-                double c = std::floor(u);            // the cell holding the atom
+                double u = (f.positions[3 * i + static_cast<std::size_t>(a)] -
+                            o[static_cast<std::size_t>(a)]) /
+                           L[static_cast<std::size_t>(a)] * na;
+                u -= na * std::floor(u / na); // wrap into [0, n)
+                double c = std::floor(u);     // the cell holding the atom
                 for (int k = -1; k <= 1; ++k) {
                     double centre = c + k + 0.5;
                     tsc(u - centre, w[a][k + 1], dw[a][k + 1]);
@@ -245,7 +287,8 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
             const double mi = mass[i];
             const double* v = velocities ? &f.velocities[3 * i] : nullptr;
             double e = 0;
-            if (energy) e = 0.5 * mi * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + (pe ? pe[i] : 0.0);
+            if (energy)
+                e = 0.5 * mi * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + (pe ? pe[i] : 0.0);
             for (int p = 0; p < 3; ++p)
                 for (int q = 0; q < 3; ++q)
                     for (int r = 0; r < 3; ++r) {
@@ -254,7 +297,8 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
                         // d psi / dt = grad psi . v
                         double dpsi = 0;
                         if (v)
-                            dpsi = dw[0][p] * w[1][q] * w[2][r] * v[0] + w[0][p] * dw[1][q] * w[2][r] * v[1] +
+                            dpsi = dw[0][p] * w[1][q] * w[2][r] * v[0] +
+                                   w[0][p] * dw[1][q] * w[2][r] * v[1] +
                                    w[0][p] * w[1][q] * dw[2][r] * v[2];
                         if (mass_field) {
                             x[cell] += mi * psi;
@@ -263,7 +307,9 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
                             for (std::size_t c = 0; c < comps.size(); ++c) {
                                 const auto a = static_cast<std::size_t>(comps[c]);
                                 x[cell * out.dim + c] += mi * v[a] * psi;
-                                if (exact_rate) xd[cell * out.dim + c] += f.forces[3 * i + a] * psi + mi * v[a] * dpsi;
+                                if (exact_rate)
+                                    xd[cell * out.dim + c] +=
+                                        f.forces[3 * i + a] * psi + mi * v[a] * dpsi;
                             }
                         } else {
                             x[cell] += e * psi;
@@ -281,8 +327,9 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
 
 } // namespace
 
-Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, const VariableSpec& spec,
-                      const io::Topology* topology, const WarningHandler& warn) {
+Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
+                      const VariableSpec& spec, const io::Topology* topology,
+                      const WarningHandler& warn) {
     Series out;
     std::vector<io::IndexGroup> groups;
     if (!spec.index_file.empty()) groups = io::read_index(spec.index_file);
@@ -290,48 +337,64 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
     Frame f;
     if (!frames.next(f)) throw InputError(reader.path() + ": no frame selected");
     if (topology && topology->natoms != f.natoms)
-        throw InputError(fmt::format("the topology {} has {} atoms, the trajectory {}", topology->path, topology->natoms, f.natoms));
+        throw InputError(fmt::format("the topology {} has {} atoms, the trajectory {}",
+                                     topology->path, topology->natoms, f.natoms));
 
-    const bool is_position = spec.kind == "position", is_com = spec.kind == "com", is_distance = spec.kind == "distance";
+    const bool is_position = spec.kind == "position", is_com = spec.kind == "com",
+               is_distance = spec.kind == "distance";
     const bool is_cells = spec.kind == "cells";
     if (!is_position && !is_com && !is_distance && !is_cells)
-        throw InputError(fmt::format("variable '{}': use position, com, distance or cells", spec.kind));
-    std::vector<int> comps = is_distance || is_cells ? std::vector<int>{} : parse_components(spec.components);
+        throw InputError(
+            fmt::format("variable '{}': use position, com, distance or cells", spec.kind));
+    std::vector<int> comps =
+        is_distance || is_cells ? std::vector<int>{} : parse_components(spec.components);
 
     // Replicas: lists of atoms whose (mass-weighted) centre is one sample.
     std::vector<std::vector<std::size_t>> members, members_b;
     auto atoms = select_atoms(f, spec.select, groups, topology);
     if (is_position) {
-        for (auto i : atoms) members.push_back({i});
+        for (auto i : atoms)
+            members.push_back({i});
     } else if (is_com && spec.per_molecule) {
-        const auto& mols = !f.molecules.empty() ? f.molecules : (topology ? topology->molecules : f.molecules);
-        if (mols.size() != f.natoms) throw InputError("com per molecule needs molecule ids (dump column mol, a data file or .tpr)");
+        const auto& mols =
+            !f.molecules.empty() ? f.molecules : (topology ? topology->molecules : f.molecules);
+        if (mols.size() != f.natoms)
+            throw InputError(
+                "com per molecule needs molecule ids (dump column mol, a data file or .tpr)");
         std::map<std::int64_t, std::vector<std::size_t>> by_mol;
-        for (auto i : atoms) by_mol[mols[i]].push_back(i);
-        for (auto& [m, v] : by_mol) members.push_back(std::move(v));
+        for (auto i : atoms)
+            by_mol[mols[i]].push_back(i);
+        for (auto& [m, v] : by_mol)
+            members.push_back(std::move(v));
     } else {
         members.push_back(atoms);
     }
     if (is_distance) {
-        if (spec.select_b.empty()) throw InputError("a distance needs two groups (select and select_b)");
+        if (spec.select_b.empty())
+            throw InputError("a distance needs two groups (select and select_b)");
         members_b.push_back(select_atoms(f, spec.select_b, groups, topology));
     }
     // Masses: frame, topology, or per type.
     std::vector<double> mass(f.natoms, 1.0);
     bool need_mass = !is_position;
     if (need_mass) {
-        if (!f.masses.empty()) mass = f.masses;
-        else if (topology && !topology->masses.empty()) mass = topology->masses;
+        if (!f.masses.empty())
+            mass = f.masses;
+        else if (topology && !topology->masses.empty())
+            mass = topology->masses;
         else if (!spec.type_masses.empty()) {
             const auto& types = !f.types.empty() ? f.types : (topology ? topology->types : f.types);
-            if (types.size() != f.natoms) throw InputError("masses by type, but the trajectory has no types");
+            if (types.size() != f.natoms)
+                throw InputError("masses by type, but the trajectory has no types");
             for (std::size_t i = 0; i < f.natoms; ++i) {
                 auto it = spec.type_masses.find(types[i]);
-                if (it == spec.type_masses.end()) throw InputError(fmt::format("no mass given for atom type {}", types[i]));
+                if (it == spec.type_masses.end())
+                    throw InputError(fmt::format("no mass given for atom type {}", types[i]));
                 mass[i] = it->second;
             }
         } else {
-            throw InputError("a centre of mass needs masses: a topology (data file, .tpr) or masses by type");
+            throw InputError(
+                "a centre of mass needs masses: a topology (data file, .tpr) or masses by type");
         }
     }
     if (is_cells) {
@@ -342,32 +405,43 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
         return cells;
     }
     std::vector<std::size_t> tracked;
-    for (const auto& g : members) tracked.insert(tracked.end(), g.begin(), g.end());
-    for (const auto& g : members_b) tracked.insert(tracked.end(), g.begin(), g.end());
+    for (const auto& g : members)
+        tracked.insert(tracked.end(), g.begin(), g.end());
+    for (const auto& g : members_b)
+        tracked.insert(tracked.end(), g.begin(), g.end());
     std::sort(tracked.begin(), tracked.end());
     tracked.erase(std::unique(tracked.begin(), tracked.end()), tracked.end());
     std::vector<std::size_t> slot(f.natoms, 0);
-    for (std::size_t k = 0; k < tracked.size(); ++k) slot[tracked[k]] = k;
+    for (std::size_t k = 0; k < tracked.size(); ++k)
+        slot[tracked[k]] = k;
     Unwrapper unwrap(spec.unwrap == "none" ? "none" : spec.unwrap, tracked);
-    if (spec.unwrap != "auto" && spec.unwrap != "images" && spec.unwrap != "continuity" && spec.unwrap != "none")
-        throw InputError(fmt::format("unwrap '{}': use auto, images, continuity or none", spec.unwrap));
+    if (spec.unwrap != "auto" && spec.unwrap != "images" && spec.unwrap != "continuity" &&
+        spec.unwrap != "none")
+        throw InputError(
+            fmt::format("unwrap '{}': use auto, images, continuity or none", spec.unwrap));
 
     out.dim = is_distance ? 1 : comps.size();
     out.replicas = members.size();
-    for (int c : comps) out.components.push_back(std::string(1, "xyz"[c]));
+    for (int c : comps)
+        out.components.push_back(std::string(1, "xyz"[c]));
     if (is_distance) out.components = {"r"};
-    out.name = is_distance ? fmt::format("distance between centres of mass of '{}' and '{}'", spec.select, spec.select_b)
-               : is_com    ? fmt::format("centre of mass {} of '{}'{}", spec.components, spec.select, spec.per_molecule ? " (each molecule)" : "")
-                           : fmt::format("position {} of '{}'", spec.components, spec.select);
+    out.name = is_distance ? fmt::format("distance between centres of mass of '{}' and '{}'",
+                                         spec.select, spec.select_b)
+               : is_com ? fmt::format("centre of mass {} of '{}'{}", spec.components, spec.select,
+                                      spec.per_molecule ? " (each molecule)" : "")
+                        : fmt::format("position {} of '{}'", spec.components, spec.select);
     const bool velocities = f.has_velocities();
     out.xdot_route = velocities ? "exact (velocities)" : "";
     if (!spec.averaged.empty() && !is_position)
-        throw InputError("per-atom columns to average go with a position variable (one atom per replica)");
+        throw InputError(
+            "per-atom columns to average go with a position variable (one atom per replica)");
     out.a_names = spec.averaged;
-    auto extra_column = [&](const Frame& fr, const std::string& name) -> const std::vector<double>& {
+    auto extra_column = [&](const Frame& fr,
+                            const std::string& name) -> const std::vector<double>& {
         if (const auto* e = fr.extra(name)) return *e;
-        throw InputError(fmt::format("{}: frame {} has no per-atom column '{}' (columns: {})", reader.path(),
-                                     reader.position() - 1, name, fmt::join(fr.extra_names, ", ")));
+        throw InputError(fmt::format("{}: frame {} has no per-atom column '{}' (columns: {})",
+                                     reader.path(), reader.position() - 1, name,
+                                     fmt::join(fr.extra_names, ", ")));
     };
     out.even = true;
 
@@ -395,7 +469,8 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
     do {
         if (f.natoms != mass.size()) throw InputError("the atom count changed");
         if (velocities != f.has_velocities())
-            throw InputError(fmt::format("{}: frame {} lacks velocities that earlier frames have", reader.path(), reader.position() - 1));
+            throw InputError(fmt::format("{}: frame {} lacks velocities that earlier frames have",
+                                         reader.path(), reader.position() - 1));
         unwrap.update(f);
         if (f.time) out.time.push_back(*f.time);
         for (std::size_t g = 0; g < members.size(); ++g) {
@@ -410,7 +485,8 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
                 out.x.push_back(len);
                 if (velocities) {
                     double rate = 0;
-                    for (std::size_t a = 0; a < 3; ++a) rate += (len > 0 ? d[a] / len : 0) * (vb[a] - v[a]);
+                    for (std::size_t a = 0; a < 3; ++a)
+                        rate += (len > 0 ? d[a] / len : 0) * (vb[a] - v[a]);
                     out.xdot.push_back(rate);
                 }
             } else {
@@ -418,7 +494,8 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
                     out.x.push_back(r[static_cast<std::size_t>(c)]);
                     if (velocities) out.xdot.push_back(v[static_cast<std::size_t>(c)]);
                 }
-                for (const auto& name : spec.averaged) out.a.push_back(extra_column(f, name)[members[g][0]]);
+                for (const auto& name : spec.averaged)
+                    out.a.push_back(extra_column(f, name)[members[g][0]]);
             }
         }
         ++nframes;
@@ -431,15 +508,21 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, c
         bool uniform = true;
         for (std::size_t k = 2; k < out.time.size(); ++k)
             if (std::abs(out.time[k] - out.time[k - 1] - dt) > 1e-6 * std::abs(dt)) uniform = false;
-        if (uniform && dt > 0) out.dt = dt;
-        else if (warn) warn("frame times are not evenly spaced: time-correlation estimators will refuse this series");
+        if (uniform && dt > 0)
+            out.dt = dt;
+        else if (warn)
+            warn("frame times are not evenly spaced: time-correlation estimators will refuse this "
+                 "series");
     }
-    if (!velocities) out.notes.push_back("no velocities in the trajectory: no exact Ẋ (use the position-only routes)");
+    if (!velocities)
+        out.notes.push_back(
+            "no velocities in the trajectory: no exact Ẋ (use the position-only routes)");
     return out;
 }
 
-Series map_columns(const io::Table& table, const std::vector<std::string>& columns, bool finite_difference,
-                   std::optional<double> timestep, const std::vector<std::string>& averaged) {
+Series map_columns(const io::Table& table, const std::vector<std::string>& columns,
+                   bool finite_difference, std::optional<double> timestep,
+                   const std::vector<std::string>& averaged) {
     Series out;
     if (columns.empty()) throw InputError("no column given");
     std::vector<const std::vector<double>*> cols;
@@ -447,7 +530,8 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
         cols.push_back(&table.column(c));
         out.components.push_back(table.names[table.index(c)]);
     }
-    out.name = fmt::format("column{} {} of {}", columns.size() > 1 ? "s" : "", fmt::join(out.components, ", "), table.path);
+    out.name = fmt::format("column{} {} of {}", columns.size() > 1 ? "s" : "",
+                           fmt::join(out.components, ", "), table.path);
     out.dim = cols.size();
     out.replicas = 1;
     out.frames = table.rows();
@@ -456,31 +540,39 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
         for (std::size_t c = 0; c < out.dim; ++c) {
             double v = (*cols[c])[t];
             if (!std::isfinite(v))
-                throw InputError(fmt::format("{}: column '{}', row {} (data row, 1-based): the value is not finite",
-                                             table.path, out.components[c], t + 1));
+                throw InputError(fmt::format(
+                    "{}: column '{}', row {} (data row, 1-based): the value is not finite",
+                    table.path, out.components[c], t + 1));
             out.x[t * out.dim + c] = v;
         }
-    for (const auto& name : averaged) out.a_names.push_back(table.names[table.index(name)]);
+    for (const auto& name : averaged)
+        out.a_names.push_back(table.names[table.index(name)]);
     out.a.resize(out.frames * averaged.size());
     for (std::size_t j = 0; j < averaged.size(); ++j) {
         const auto& col = table.column(averaged[j]);
-        for (std::size_t t = 0; t < out.frames; ++t) out.a[t * averaged.size() + j] = col[t];
+        for (std::size_t t = 0; t < out.frames; ++t)
+            out.a[t * averaged.size() + j] = col[t];
     }
-    if (table.time_column) out.time = table.columns[*table.time_column];
+    if (table.time_column)
+        out.time = table.columns[*table.time_column];
     else if (table.step_column && timestep)
-        for (double s : table.columns[*table.step_column]) out.time.push_back(s * *timestep);
+        for (double s : table.columns[*table.step_column])
+            out.time.push_back(s * *timestep);
     if (out.time.size() >= 2) out.dt = out.time[1] - out.time[0];
     out.even = false; // a column's parity is unknown: no vanishing-drift check
     out.unwrapping = "none";
     if (finite_difference) {
         if (!out.dt || *out.dt <= 0)
-            throw InputError(fmt::format("{}: a finite-difference Ẋ needs the time between rows (a time column, or a step column and a time step)", table.path));
+            throw InputError(fmt::format("{}: a finite-difference Ẋ needs the time between rows (a "
+                                         "time column, or a step column and a time step)",
+                                         table.path));
         out.xdot.resize(out.x.size());
         const double h = *out.dt;
         for (std::size_t t = 0; t < out.frames; ++t)
             for (std::size_t c = 0; c < out.dim; ++c) {
                 std::size_t a = t == 0 ? 0 : t - 1, b = t + 1 == out.frames ? t : t + 1;
-                out.xdot[t * out.dim + c] = (out.x[b * out.dim + c] - out.x[a * out.dim + c]) / (static_cast<double>(b - a) * h);
+                out.xdot[t * out.dim + c] = (out.x[b * out.dim + c] - out.x[a * out.dim + c]) /
+                                            (static_cast<double>(b - a) * h);
             }
         out.xdot_route = "finite difference (central; one-sided at the ends)";
     }

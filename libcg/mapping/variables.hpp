@@ -21,10 +21,10 @@ struct VariableSpec {
     std::string kind = "position";
     /// Atom selection: "all", "type 1 2", "id 1-10 42", "mol 3", "group NAME" (from `index_file`).
     std::string select = "all";
-    std::string select_b;          ///< the second group of a distance
-    std::string components = "x";  ///< any of x, y, z in order ("xyz"); ignored for distance
-    bool per_molecule = false;     ///< com: one replica per molecule of the selection
-    std::string index_file;        ///< GROMACS .ndx for "group NAME"
+    std::string select_b;         ///< the second group of a distance
+    std::string components = "x"; ///< any of x, y, z in order ("xyz"); ignored for distance
+    bool per_molecule = false;    ///< com: one replica per molecule of the selection
+    std::string index_file;       ///< GROMACS .ndx for "group NAME"
     /// "auto" (image flags if present, else continuity between frames), "images", "continuity",
     /// "none" (positions as stored, wrapped).
     std::string unwrap = "auto";
@@ -33,24 +33,26 @@ struct VariableSpec {
     std::vector<std::string> averaged;
 
     // kind = "cells": fields of a grid of smooth cells (eq. 93), one replica per cell.
-    std::array<std::size_t, 3> cells{4, 4, 4};  ///< cells per box edge
+    std::array<std::size_t, 3> cells{4, 4, 4}; ///< cells per box edge
     /// "mass" (exact Ẋ from velocities), "momentum" (components; exact Ẋ needs forces),
     /// "energy" (kinetic + energy_column per atom; no exact Ẋ: use the Helfand route).
     std::string field = "mass";
-    std::string energy_column;                  ///< per-atom potential energy, e.g. c_pe
+    std::string energy_column; ///< per-atom potential energy, e.g. c_pe
 };
 
 /// Maps the selected frames of a trajectory to the series of the variable; masses and molecule
 /// ids come from the frames, else from `topology`, else from spec.type_masses. Throws InputError
 /// for an impossible request (naming what is missing), FormatError from the reader.
-Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection, const VariableSpec& spec,
-                      const io::Topology* topology = nullptr, const WarningHandler& warn = {});
+Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
+                      const VariableSpec& spec, const io::Topology* topology = nullptr,
+                      const WarningHandler& warn = {});
 
 /// The series of one or more table columns (X of dimension columns.size()); Ẋ by central finite
 /// differences of the rows when `finite_difference` (labelled so), else none. The time comes from
 /// the table's time column, or its step column times `timestep` when given.
-Series map_columns(const io::Table& table, const std::vector<std::string>& columns, bool finite_difference,
-                   std::optional<double> timestep = std::nullopt, const std::vector<std::string>& averaged = {});
+Series map_columns(const io::Table& table, const std::vector<std::string>& columns,
+                   bool finite_difference, std::optional<double> timestep = std::nullopt,
+                   const std::vector<std::string>& averaged = {});
 
 /// Atom indices (frame order, 0-based) that `selection` names in `frame`. Throws InputError.
 std::vector<std::size_t> select_atoms(const Frame& frame, const std::string& selection,

@@ -11,8 +11,8 @@
 namespace cg::results {
 
 struct Result {
-    std::string kind;      ///< "histogram", "canonical", "drift", "conditional-average", "kramers-moyal"
-    std::string variable;  ///< what X is
+    std::string kind; ///< "histogram", "canonical", "drift", "conditional-average", "kramers-moyal"
+    std::string variable; ///< what X is
     /// A deque: add_column keeps earlier columns (and references to them) in place.
     std::deque<std::pair<std::string, std::vector<double>>> columns;
     std::vector<std::pair<std::string, std::vector<std::string>>> labels; ///< per-row text (flags)

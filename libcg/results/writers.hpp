@@ -33,6 +33,7 @@ void write_csv(const Result& r, const std::string& path);
 
 /// One HDF5 file: /provenance (attributes) and /results/<index>_<kind> groups holding each
 /// column as a dataset, labels as string datasets, scalars, info and warnings as attributes.
-void write_hdf5(const std::vector<Result>& results, const Provenance& provenance, const std::string& path);
+void write_hdf5(const std::vector<Result>& results, const Provenance& provenance,
+                const std::string& path);
 
 } // namespace cg::results

@@ -30,7 +30,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             auto reader = cg::io::open(path, kind);
             cg::Frame frame;
             std::size_t n = 0;
-            while (reader->next(frame) && n < 1000) ++n;
+            while (reader->next(frame) && n < 1000)
+                ++n;
             if (n > 0) {
                 reader->frame_count();
                 reader->seek(0);

@@ -31,13 +31,16 @@ class Scene {
         try {
             root_ = toml::parse_file(path);
         } catch (const toml::parse_error& e) {
-            throw FormatError(Place{path, -1, static_cast<std::int64_t>(e.source().begin.line), -1}, std::string(e.description()));
+            throw FormatError(Place{path, -1, static_cast<std::int64_t>(e.source().begin.line), -1},
+                              std::string(e.description()));
         }
         dir_ = fs::path(path).parent_path();
         const std::map<std::string, std::set<std::string>> known = {
             {"input", {"file", "format", "timestep", "begin", "end", "stride"}},
-            {"variable", {"column", "finite_difference", "kind", "select", "select_b", "components", "per_molecule",
-                          "index", "topology", "masses", "unwrap", "cells", "field", "energy_column"}},
+            {"variable",
+             {"column", "finite_difference", "kind", "select", "select_b", "components",
+              "per_molecule", "index", "topology", "masses", "unwrap", "cells", "field",
+              "energy_column"}},
             {"histogram", {"bins", "range", "kT", "min_count"}},
             {"canonical", {"grid", "min_effective"}},
             {"drift", {"bins", "range"}},
@@ -46,20 +49,25 @@ class Scene {
             {"output", {"prefix"}},
         };
         std::vector<std::string> sections;
-        for (const auto& [k, v] : known) sections.push_back(k);
+        for (const auto& [k, v] : known)
+            sections.push_back(k);
         for (auto&& [key, node] : root_) {
             std::string k(key.str());
             auto it = known.find(k);
-            if (it == known.end()) fail(node, fmt::format("unknown section [{}] (did you mean [{}]?)", k, nearest(k, sections)));
+            if (it == known.end())
+                fail(node, fmt::format("unknown section [{}] (did you mean [{}]?)", k,
+                                       nearest(k, sections)));
             if (!node.is_table()) fail(node, fmt::format("'{}' must be a section [{}]", k, k));
             std::vector<std::string> keys(it->second.begin(), it->second.end());
             for (auto&& [sub, subnode] : *node.as_table()) {
                 std::string s(sub.str());
                 if (!it->second.count(s))
-                    fail(subnode, fmt::format("unknown key '{}' in [{}] (did you mean '{}'?)", s, k, nearest(s, keys)));
+                    fail(subnode, fmt::format("unknown key '{}' in [{}] (did you mean '{}'?)", s, k,
+                                              nearest(s, keys)));
             }
         }
-        if (!root_.contains("input")) throw InputError(path + ": the scene needs an [input] section with file = ...");
+        if (!root_.contains("input"))
+            throw InputError(path + ": the scene needs an [input] section with file = ...");
     }
 
     bool has(const char* section) const { return root_.contains(section); }
@@ -70,7 +78,8 @@ class Scene {
         if constexpr (std::is_same_v<T, double>) {
             if (auto v = node.value<double>()) return *v;
         } else if constexpr (std::is_same_v<T, std::size_t>) {
-            if (auto v = node.value<std::int64_t>(); v && *v >= 0) return static_cast<std::size_t>(*v);
+            if (auto v = node.value<std::int64_t>(); v && *v >= 0)
+                return static_cast<std::size_t>(*v);
         } else {
             if (auto v = node.template value<T>()) return *v;
         }
@@ -84,8 +93,9 @@ class Scene {
         if (auto arr = node.as_array()) {
             for (auto&& el : *arr) {
                 auto v = el.template value<T>();
-                if (!v) fail(el, fmt::format("[{}] {} must be a list of {}", section, key,
-                                             std::is_same_v<T, std::string> ? "strings" : "numbers"));
+                if (!v)
+                    fail(el, fmt::format("[{}] {} must be a list of {}", section, key,
+                                         std::is_same_v<T, std::string> ? "strings" : "numbers"));
                 out.push_back(*v);
             }
             return out;
@@ -114,14 +124,17 @@ class Scene {
     toml::table root_;
 };
 
-std::vector<estimators::Axis> axes_of(const Scene& s, const char* section, std::size_t dim, std::vector<std::size_t> bins) {
+std::vector<estimators::Axis> axes_of(const Scene& s, const char* section, std::size_t dim,
+                                      std::vector<std::size_t> bins) {
     auto ranges = s.list<double>(section, "range");
     if (ranges.empty()) return {};
     if (ranges.size() != 2 * dim)
-        throw InputError(fmt::format("{}: [{}] range needs {} numbers (lo, hi per component)", s.path(), section, 2 * dim));
+        throw InputError(fmt::format("{}: [{}] range needs {} numbers (lo, hi per component)",
+                                     s.path(), section, 2 * dim));
     std::vector<estimators::Axis> out;
     for (std::size_t d = 0; d < dim; ++d)
-        out.push_back({ranges[2 * d], ranges[2 * d + 1], bins.size() == dim ? bins[d] : bins.front()});
+        out.push_back(
+            {ranges[2 * d], ranges[2 * d + 1], bins.size() == dim ? bins[d] : bins.front()});
     return out;
 }
 
@@ -131,108 +144,123 @@ Command analyze_command() {
     struct Options {
         std::string scene, output;
     };
-    return {"analyze", "Run a scene file: one variable, every estimator it names, one pass over the input",
-            [](CLI::App& app, const Common& common) {
-                auto o = std::make_shared<Options>();
-                app.add_option("scene", o->scene, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
-                app.add_option("-o,--output", o->output, "Output prefix (overrides [output] prefix)");
-                return [o, &common]() -> int {
-                    Scene s(o->scene);
-                    results::Provenance prov;
-                    prov.command = "analyze " + o->scene;
-                    prov.options = nlohmann::json::parse(s.dump());
-                    prov.add_input(o->scene);
-                    if (!s.has("histogram") && !s.has("canonical") && !s.has("drift") && !s.has("average") && !s.has("kramers_moyal"))
-                        throw InputError(o->scene + ": the scene names no estimator ([histogram], [canonical], [drift], [average], [kramers_moyal])");
-                    std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
-                    if (file == s.file("")) throw InputError(o->scene + ": [input] needs file = \"...\"");
-                    // The variable.
-                    InputOptions in;
-                    in.format = s.get<std::string>("input", "format").value_or("");
-                    in.timestep = s.get<double>("input", "timestep").value_or(0);
-                    CLI::App dummy; // frame selection from the scene rather than the command line
-                    in.add_to(dummy);
-                    std::vector<std::string> args;
-                    for (const char* k : {"begin", "end", "stride"})
-                        if (auto v = s.get<std::size_t>("input", k)) {
-                            args.push_back(std::to_string(*v));
-                            args.push_back(std::string("--") + k);
-                        }
-                    dummy.parse(args);
-                    VariableOptions var;
-                    var.columns = s.list<std::string>("variable", "column");
-                    var.finite_difference = s.get<bool>("variable", "finite_difference").value_or(false);
-                    var.spec.kind = s.get<std::string>("variable", "kind").value_or("position");
-                    var.spec.select = s.get<std::string>("variable", "select").value_or("all");
-                    var.spec.select_b = s.get<std::string>("variable", "select_b").value_or("");
-                    var.spec.components = s.get<std::string>("variable", "components").value_or("x");
-                    var.spec.per_molecule = s.get<bool>("variable", "per_molecule").value_or(false);
-                    if (auto v = s.get<std::string>("variable", "index")) var.spec.index_file = s.file(*v);
-                    if (auto v = s.get<std::string>("variable", "topology")) var.topology = s.file(*v);
-                    var.masses = s.list<std::string>("variable", "masses");
-                    var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
-                    var.averaged = s.list<std::string>("average", "of");
-                    if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
-                        if (c.size() != 3) throw InputError(o->scene + ": [variable] cells = [nx, ny, nz]");
-                        var.spec.cells = {c[0], c[1], c[2]};
+    return {
+        "analyze",
+        "Run a scene file: one variable, every estimator it names, one pass over the input",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            app.add_option("scene", o->scene, "Scene file (TOML)")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("-o,--output", o->output, "Output prefix (overrides [output] prefix)");
+            return [o, &common]() -> int {
+                Scene s(o->scene);
+                results::Provenance prov;
+                prov.command = "analyze " + o->scene;
+                prov.options = nlohmann::json::parse(s.dump());
+                prov.add_input(o->scene);
+                if (!s.has("histogram") && !s.has("canonical") && !s.has("drift") &&
+                    !s.has("average") && !s.has("kramers_moyal"))
+                    throw InputError(o->scene +
+                                     ": the scene names no estimator ([histogram], [canonical], "
+                                     "[drift], [average], [kramers_moyal])");
+                std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
+                if (file == s.file(""))
+                    throw InputError(o->scene + ": [input] needs file = \"...\"");
+                // The variable.
+                InputOptions in;
+                in.format = s.get<std::string>("input", "format").value_or("");
+                in.timestep = s.get<double>("input", "timestep").value_or(0);
+                CLI::App dummy; // frame selection from the scene rather than the command line
+                in.add_to(dummy);
+                std::vector<std::string> args;
+                for (const char* k : {"begin", "end", "stride"})
+                    if (auto v = s.get<std::size_t>("input", k)) {
+                        args.push_back(std::to_string(*v));
+                        args.push_back(std::string("--") + k);
                     }
-                    var.spec.field = s.get<std::string>("variable", "field").value_or("mass");
-                    var.spec.energy_column = s.get<std::string>("variable", "energy_column").value_or("");
-                    if (s.has("average") && var.averaged.empty())
-                        throw InputError(o->scene + ": [average] needs of = [\"column\", ...]");
-                    // Every option is read (and type-checked) before the input is.
-                    estimators::HistogramOptions ho;
-                    if (auto b = s.list<std::size_t>("histogram", "bins"); !b.empty()) ho.bins = b;
-                    if (auto kT = s.get<double>("histogram", "kT")) ho.kT = *kT;
-                    if (auto m = s.get<std::size_t>("histogram", "min_count")) ho.min_count = *m;
-                    estimators::CanonicalOptions co;
-                    if (auto g = s.get<std::size_t>("canonical", "grid")) co.grid = *g;
-                    if (auto m = s.get<double>("canonical", "min_effective")) co.min_effective = *m;
-                    estimators::ConditionalOptions dro;
-                    if (auto b = s.list<std::size_t>("drift", "bins"); !b.empty()) dro.bins = b;
-                    estimators::KramersMoyalOptions ko;
-                    if (auto b = s.list<std::size_t>("kramers_moyal", "bins"); !b.empty()) ko.bins = b;
-                    if (auto l = s.list<std::size_t>("kramers_moyal", "lags"); !l.empty()) ko.lags = l;
-                    std::string prefix = o->output.empty() ? s.get<std::string>("output", "prefix").value_or("") : o->output;
-                    s.list<double>("histogram", "range");
-                    s.list<double>("drift", "range");
-                    s.list<double>("kramers_moyal", "range");
-                    s.list<double>("average", "range");
-                    estimators::ConditionalOptions avo;
-                    if (auto b = s.list<std::size_t>("average", "bins"); !b.empty()) avo.bins = b;
-                    const bool average_canonical = s.get<bool>("average", "canonical").value_or(false);
+                dummy.parse(args);
+                VariableOptions var;
+                var.columns = s.list<std::string>("variable", "column");
+                var.finite_difference =
+                    s.get<bool>("variable", "finite_difference").value_or(false);
+                var.spec.kind = s.get<std::string>("variable", "kind").value_or("position");
+                var.spec.select = s.get<std::string>("variable", "select").value_or("all");
+                var.spec.select_b = s.get<std::string>("variable", "select_b").value_or("");
+                var.spec.components = s.get<std::string>("variable", "components").value_or("x");
+                var.spec.per_molecule = s.get<bool>("variable", "per_molecule").value_or(false);
+                if (auto v = s.get<std::string>("variable", "index"))
+                    var.spec.index_file = s.file(*v);
+                if (auto v = s.get<std::string>("variable", "topology")) var.topology = s.file(*v);
+                var.masses = s.list<std::string>("variable", "masses");
+                var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
+                var.averaged = s.list<std::string>("average", "of");
+                if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
+                    if (c.size() != 3)
+                        throw InputError(o->scene + ": [variable] cells = [nx, ny, nz]");
+                    var.spec.cells = {c[0], c[1], c[2]};
+                }
+                var.spec.field = s.get<std::string>("variable", "field").value_or("mass");
+                var.spec.energy_column =
+                    s.get<std::string>("variable", "energy_column").value_or("");
+                if (s.has("average") && var.averaged.empty())
+                    throw InputError(o->scene + ": [average] needs of = [\"column\", ...]");
+                // Every option is read (and type-checked) before the input is.
+                estimators::HistogramOptions ho;
+                if (auto b = s.list<std::size_t>("histogram", "bins"); !b.empty()) ho.bins = b;
+                if (auto kT = s.get<double>("histogram", "kT")) ho.kT = *kT;
+                if (auto m = s.get<std::size_t>("histogram", "min_count")) ho.min_count = *m;
+                estimators::CanonicalOptions co;
+                if (auto g = s.get<std::size_t>("canonical", "grid")) co.grid = *g;
+                if (auto m = s.get<double>("canonical", "min_effective")) co.min_effective = *m;
+                estimators::ConditionalOptions dro;
+                if (auto b = s.list<std::size_t>("drift", "bins"); !b.empty()) dro.bins = b;
+                estimators::KramersMoyalOptions ko;
+                if (auto b = s.list<std::size_t>("kramers_moyal", "bins"); !b.empty()) ko.bins = b;
+                if (auto l = s.list<std::size_t>("kramers_moyal", "lags"); !l.empty()) ko.lags = l;
+                std::string prefix = o->output.empty()
+                                         ? s.get<std::string>("output", "prefix").value_or("")
+                                         : o->output;
+                s.list<double>("histogram", "range");
+                s.list<double>("drift", "range");
+                s.list<double>("kramers_moyal", "range");
+                s.list<double>("average", "range");
+                estimators::ConditionalOptions avo;
+                if (auto b = s.list<std::size_t>("average", "bins"); !b.empty()) avo.bins = b;
+                const bool average_canonical = s.get<bool>("average", "canonical").value_or(false);
 
-                    auto series = var.series(file, in, dummy, common, prov);
-                    std::vector<results::Result> out;
-                    if (s.has("histogram") || s.has("canonical")) {
-                        ho.axes = axes_of(s, "histogram", series.dim, ho.bins);
-                        out.push_back(estimators::histogram(series, ho));
+                auto series = var.series(file, in, dummy, common, prov);
+                std::vector<results::Result> out;
+                if (s.has("histogram") || s.has("canonical")) {
+                    ho.axes = axes_of(s, "histogram", series.dim, ho.bins);
+                    out.push_back(estimators::histogram(series, ho));
+                }
+                if (s.has("canonical")) {
+                    auto hist = out.front();
+                    out.push_back(estimators::canonical(series, co, &hist));
+                }
+                if (s.has("drift")) {
+                    dro.axes = axes_of(s, "drift", series.dim, dro.bins);
+                    out.push_back(estimators::drift(series, dro));
+                }
+                if (s.has("average")) {
+                    avo.axes = axes_of(s, "average", series.dim, avo.bins);
+                    out.push_back(estimators::conditional_average(
+                        series, series.a, series.a_names.size(), series.a_names, avo));
+                    if (average_canonical) {
+                        estimators::CanonicalOptions cao;
+                        cao.at = out.back().columns.front().second;
+                        out.push_back(estimators::canonical(series, cao));
                     }
-                    if (s.has("canonical")) {
-                        auto hist = out.front();
-                        out.push_back(estimators::canonical(series, co, &hist));
-                    }
-                    if (s.has("drift")) {
-                        dro.axes = axes_of(s, "drift", series.dim, dro.bins);
-                        out.push_back(estimators::drift(series, dro));
-                    }
-                    if (s.has("average")) {
-                        avo.axes = axes_of(s, "average", series.dim, avo.bins);
-                        out.push_back(estimators::conditional_average(series, series.a, series.a_names.size(), series.a_names, avo));
-                        if (average_canonical) {
-                            estimators::CanonicalOptions cao;
-                            cao.at = out.back().columns.front().second;
-                            out.push_back(estimators::canonical(series, cao));
-                        }
-                    }
-                    if (s.has("kramers_moyal")) {
-                        ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
-                        out.push_back(estimators::kramers_moyal(series, ko));
-                    }
-                    report(out, prov, common, prefix);
-                    return 0;
-                };
-            }};
+                }
+                if (s.has("kramers_moyal")) {
+                    ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
+                    out.push_back(estimators::kramers_moyal(series, ko));
+                }
+                report(out, prov, common, prefix);
+                return 0;
+            };
+        }};
 }
 
 } // namespace cg::cli

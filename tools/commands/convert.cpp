@@ -20,9 +20,13 @@ Command convert_command() {
     return {"convert", "Write a trajectory (or selected frames of it) as H5MD",
             [](CLI::App& app, const Common& common) {
                 auto o = std::make_shared<Options>();
-                app.add_option("input", o->input, "Trajectory to read")->required()->check(CLI::ExistingFile);
-                app.add_option("output", o->output, "H5MD file to write (replaced if it exists)")->required();
-                app.add_option("--dimension", o->dimension, "Write 2 or 3 components")->check(CLI::IsMember({2, 3}));
+                app.add_option("input", o->input, "Trajectory to read")
+                    ->required()
+                    ->check(CLI::ExistingFile);
+                app.add_option("output", o->output, "H5MD file to write (replaced if it exists)")
+                    ->required();
+                app.add_option("--dimension", o->dimension, "Write 2 or 3 components")
+                    ->check(CLI::IsMember({2, 3}));
                 o->in.add_to(app);
                 return [o, &common, &app]() -> int {
                     auto reader = o->in.open(o->input, common);
@@ -45,14 +49,18 @@ Command convert_command() {
                             f.time = static_cast<double>(f.step) * o->in.timestep;
                         }
                         if (!f.time)
-                            throw InputError(fmt::format("{}: frame {} has no time; give --timestep", o->input,
-                                                         reader->position() - 1));
+                            throw InputError(
+                                fmt::format("{}: frame {} has no time; give --timestep", o->input,
+                                            reader->position() - 1));
                         writer.write(f);
                         ++n;
                     }
                     writer.close();
                     if (common.json)
-                        std::cout << nlohmann::json{{"input", o->input}, {"output", o->output}, {"frames", n}}.dump(2)
+                        std::cout << nlohmann::json{{"input", o->input},
+                                                    {"output", o->output},
+                                                    {"frames", n}}
+                                         .dump(2)
                                   << "\n";
                     else
                         fmt::print("{}: {} frames written\n", o->output, n);

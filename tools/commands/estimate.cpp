@@ -34,13 +34,17 @@ Command omega_command() {
         bool canonical = false;
         std::size_t grid = 201;
     };
-    return {"omega", "Equilibrium distribution Omega(x) by histogram (and the canonical route), with errors",
+    return {"omega",
+            "Equilibrium distribution Omega(x) by histogram (and the canonical route), with errors",
             [](CLI::App& app, const Common& common) {
                 auto o = std::make_shared<Options>();
                 add_common(app, *o, 50);
-                app.add_option("--kT", o->kT, "Thermal energy: also report F(x) = -kT ln Omega(x)")->check(CLI::PositiveNumber);
-                app.add_flag("--canonical", o->canonical, "Also the canonical route Z(lambda) (1-D variables)");
-                app.add_option("--lambda-grid", o->grid, "Points of the lambda grid of the canonical route");
+                app.add_option("--kT", o->kT, "Thermal energy: also report F(x) = -kT ln Omega(x)")
+                    ->check(CLI::PositiveNumber);
+                app.add_flag("--canonical", o->canonical,
+                             "Also the canonical route Z(lambda) (1-D variables)");
+                app.add_option("--lambda-grid", o->grid,
+                               "Points of the lambda grid of the canonical route");
                 return [o, &common, &app]() -> int {
                     results::Provenance prov;
                     prov.command = "omega";
@@ -62,7 +66,9 @@ Command omega_command() {
 }
 
 Command drift_command() {
-    return {"drift", "Drift v(x) = <Ẋ>^x (exact Ẋ from velocities), with the zero-drift check for even variables",
+    return {"drift",
+            "Drift v(x) = <Ẋ>^x (exact Ẋ from velocities), with the zero-drift check for even "
+            "variables",
             [](CLI::App& app, const Common& common) {
                 auto o = std::make_shared<EstimateOptions>();
                 add_common(app, *o, 20);
@@ -84,56 +90,63 @@ Command average_command() {
         std::vector<std::string> of;
         bool canonical = false;
     };
-    return {"average", "Constrained averages <A>^x of other columns on bins of X (and by canonical reweighting)",
-            [](CLI::App& app, const Common& common) {
-                auto o = std::make_shared<Options>();
-                add_common(app, *o, 20);
-                app.add_option("--of", o->of, "Quantity A: a table column, or a per-atom dump column with --var position")
-                    ->required();
-                app.add_flag("--canonical", o->canonical, "Also <A>^lambda(x) by canonical reweighting (1-D X)");
-                return [o, &common, &app]() -> int {
-                    results::Provenance prov;
-                    prov.command = "average";
-                    VariableOptions var = o->var;
-                    var.averaged = o->of;
-                    auto s = var.series(o->file, o->in, app, common, prov);
-                    estimators::ConditionalOptions co;
-                    co.bins = o->bins.bins;
-                    co.axes = o->bins.axes(s.dim);
-                    std::vector<results::Result> out{
-                        estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
-                    if (o->canonical) {
-                        estimators::CanonicalOptions cao;
-                        cao.at = out.front().columns.front().second;
-                        out.push_back(estimators::canonical(s, cao));
-                    }
-                    report(out, prov, common, o->output);
-                    return 0;
-                };
-            }};
+    return {
+        "average",
+        "Constrained averages <A>^x of other columns on bins of X (and by canonical reweighting)",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            add_common(app, *o, 20);
+            app.add_option(
+                   "--of", o->of,
+                   "Quantity A: a table column, or a per-atom dump column with --var position")
+                ->required();
+            app.add_flag("--canonical", o->canonical,
+                         "Also <A>^lambda(x) by canonical reweighting (1-D X)");
+            return [o, &common, &app]() -> int {
+                results::Provenance prov;
+                prov.command = "average";
+                VariableOptions var = o->var;
+                var.averaged = o->of;
+                auto s = var.series(o->file, o->in, app, common, prov);
+                estimators::ConditionalOptions co;
+                co.bins = o->bins.bins;
+                co.axes = o->bins.axes(s.dim);
+                std::vector<results::Result> out{
+                    estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
+                if (o->canonical) {
+                    estimators::CanonicalOptions cao;
+                    cao.at = out.front().columns.front().second;
+                    out.push_back(estimators::canonical(s, cao));
+                }
+                report(out, prov, common, o->output);
+                return 0;
+            };
+        }};
 }
 
 Command km_command() {
     struct Options : EstimateOptions {
         std::vector<std::size_t> lags{1, 2, 3, 4};
     };
-    return {"km", "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
-            [](CLI::App& app, const Common& common) {
-                auto o = std::make_shared<Options>();
-                add_common(app, *o, 20);
-                app.add_option("--lags", o->lags, "Lags in frames (at least two for the correction)")->delimiter(',');
-                return [o, &common, &app]() -> int {
-                    results::Provenance prov;
-                    prov.command = "km";
-                    auto s = o->var.series(o->file, o->in, app, common, prov);
-                    estimators::KramersMoyalOptions ko;
-                    ko.lags = o->lags;
-                    ko.bins = o->bins.bins;
-                    ko.axes = o->bins.axes(s.dim);
-                    report({estimators::kramers_moyal(s, ko)}, prov, common, o->output);
-                    return 0;
-                };
-            }};
+    return {
+        "km", "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            add_common(app, *o, 20);
+            app.add_option("--lags", o->lags, "Lags in frames (at least two for the correction)")
+                ->delimiter(',');
+            return [o, &common, &app]() -> int {
+                results::Provenance prov;
+                prov.command = "km";
+                auto s = o->var.series(o->file, o->in, app, common, prov);
+                estimators::KramersMoyalOptions ko;
+                ko.lags = o->lags;
+                ko.bins = o->bins.bins;
+                ko.axes = o->bins.axes(s.dim);
+                report({estimators::kramers_moyal(s, ko)}, prov, common, o->output);
+                return 0;
+            };
+        }};
 }
 
 } // namespace cg::cli

@@ -39,88 +39,119 @@ Command gk_command() {
         std::string heat_flux = "JV";
         double box_length = 0, viscosity = 0;
     };
-    return {"gk", "Green-Kubo diffusion tensors and transport coefficients with automatic plateau detection",
-            [](CLI::App& app, const Common& common) {
-                auto o = std::make_shared<Options>();
-                app.add_option("file", o->file, "Trajectory or table")->required()->check(CLI::ExistingFile);
-                app.add_option("-o,--output", o->output, "Write PREFIX.green-kubo.csv and PREFIX.h5");
-                o->in.add_to(app);
-                o->var.add_to(app);
-                app.add_option("--max-lag", o->max_lag, "Frames of the correlation and running integral (default: frames/10)");
-                app.add_option("--prefactor", o->prefactor, "Multiply the integrals by this");
-                app.add_flag("--flux", o->flux_columns, "Table input: the columns are the flux (else their finite-difference rate)");
-                app.add_option("--preset", o->preset,
-                               "self-diffusion (velocities of the selected atoms, D = (1/3) sum), viscosity (columns "
-                               "Pxy Pxz Pyz, with --volume and --kT), thermal-conductivity (heat-flux columns, --volume, --kT)")
-                    ->check(CLI::IsMember({"none", "self-diffusion", "viscosity", "thermal-conductivity"}));
-                app.add_option("--volume", o->volume, "Volume (viscosity, thermal conductivity)");
-                app.add_option("--kT", o->kT, "k_B T (viscosity, thermal conductivity)");
-                app.add_option("--heat-flux", o->heat_flux, "thermal-conductivity: the columns hold J*V (as LAMMPS compute heat/flux writes) or J")
-                    ->check(CLI::IsMember({"JV", "J"}));
-                app.add_option("--yeh-hummer", o->viscosity,
-                               "self-diffusion: add D_inf = D + kT xi / (6 pi eta L) for this shear viscosity eta "
-                               "(cubic box, xi = 2.837298; needs --kT and --box-length)");
-                app.add_option("--box-length", o->box_length, "Edge L of the cubic box, for --yeh-hummer");
-                return [o, &common, &app]() -> int {
-                    results::Provenance prov;
-                    prov.command = "gk";
-                    VariableOptions var = o->var;
-                    estimators::GreenKuboOptions go;
-                    go.max_lag = o->max_lag;
-                    go.prefactor = o->prefactor;
-                    const bool table = !var.columns.empty();
-                    go.use_x_as_flux = table && (o->flux_columns || o->preset == "viscosity" || o->preset == "thermal-conductivity");
-                    if (o->preset == "self-diffusion") {
-                        if (table) throw InputError("self-diffusion takes velocities from a trajectory, not table columns");
-                        var.spec.kind = "position";
-                        var.spec.components = "xyz";
+    return {
+        "gk",
+        "Green-Kubo diffusion tensors and transport coefficients with automatic plateau detection",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            app.add_option("file", o->file, "Trajectory or table")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("-o,--output", o->output, "Write PREFIX.green-kubo.csv and PREFIX.h5");
+            o->in.add_to(app);
+            o->var.add_to(app);
+            app.add_option("--max-lag", o->max_lag,
+                           "Frames of the correlation and running integral (default: frames/10)");
+            app.add_option("--prefactor", o->prefactor, "Multiply the integrals by this");
+            app.add_flag(
+                "--flux", o->flux_columns,
+                "Table input: the columns are the flux (else their finite-difference rate)");
+            app.add_option("--preset", o->preset,
+                           "self-diffusion (velocities of the selected atoms, D = (1/3) sum), "
+                           "viscosity (columns "
+                           "Pxy Pxz Pyz, with --volume and --kT), thermal-conductivity (heat-flux "
+                           "columns, --volume, --kT)")
+                ->check(
+                    CLI::IsMember({"none", "self-diffusion", "viscosity", "thermal-conductivity"}));
+            app.add_option("--volume", o->volume, "Volume (viscosity, thermal conductivity)");
+            app.add_option("--kT", o->kT, "k_B T (viscosity, thermal conductivity)");
+            app.add_option("--heat-flux", o->heat_flux,
+                           "thermal-conductivity: the columns hold J*V (as LAMMPS compute "
+                           "heat/flux writes) or J")
+                ->check(CLI::IsMember({"JV", "J"}));
+            app.add_option(
+                "--yeh-hummer", o->viscosity,
+                "self-diffusion: add D_inf = D + kT xi / (6 pi eta L) for this shear viscosity eta "
+                "(cubic box, xi = 2.837298; needs --kT and --box-length)");
+            app.add_option("--box-length", o->box_length,
+                           "Edge L of the cubic box, for --yeh-hummer");
+            return [o, &common, &app]() -> int {
+                results::Provenance prov;
+                prov.command = "gk";
+                VariableOptions var = o->var;
+                estimators::GreenKuboOptions go;
+                go.max_lag = o->max_lag;
+                go.prefactor = o->prefactor;
+                const bool table = !var.columns.empty();
+                go.use_x_as_flux = table && (o->flux_columns || o->preset == "viscosity" ||
+                                             o->preset == "thermal-conductivity");
+                if (o->preset == "self-diffusion") {
+                    if (table)
+                        throw InputError(
+                            "self-diffusion takes velocities from a trajectory, not table columns");
+                    var.spec.kind = "position";
+                    var.spec.components = "xyz";
+                }
+                if (o->preset == "viscosity" || o->preset == "thermal-conductivity") {
+                    if (!table)
+                        throw InputError(
+                            fmt::format("{} needs flux columns: --column ...", o->preset));
+                    if (!(o->volume > 0) || !(o->kT > 0))
+                        throw InputError(fmt::format("{} needs --volume and --kT", o->preset));
+                }
+                auto s = var.series(o->file, o->in, app, common, prov);
+                std::string what = "diffusion tensor";
+                if (o->preset == "self-diffusion") {
+                    s = pool_components(std::move(s),
+                                        false); // D = (1/3) sum_a int <v_a v_a>: the pooled mean
+                    go.independent_replicas =
+                        false; // atoms of one fluid move together (hydrodynamics)
+                    what = "self-diffusion coefficient D = (1/3) int <v(0).v(t)> dt";
+                } else if (o->preset == "viscosity") {
+                    // eta = V / kT int <P_ab(0) P_ab(t)> dt, averaged over the off-diagonal
+                    // components.
+                    s = pool_components(std::move(s), true);
+                    go.independent_replicas = false; // the three components come from one system
+                    go.prefactor *= o->volume / o->kT;
+                    what = "shear viscosity eta = V/kT int <P_ab(0) P_ab(t)> dt, off-diagonal "
+                           "components pooled";
+                } else if (o->preset == "thermal-conductivity") {
+                    // kappa = V / (kT^2) (1/d) int <J(0).J(t)> dt with k_B T given as kT in energy
+                    // units: the columns are J V (LAMMPS) or J.
+                    s = pool_components(std::move(s), true);
+                    go.independent_replicas = false;
+                    double v2 = o->heat_flux == "JV" ? 1.0 / (o->volume * o->volume) : 1.0;
+                    go.prefactor *= o->volume / (o->kT * o->kT) * v2;
+                    what = fmt::format("thermal conductivity kappa = V/(k_B T^2) (1/3) int "
+                                       "<J(0).J(t)> dt (columns hold {}; "
+                                       "k_B = 1 in the units of kT)",
+                                       o->heat_flux == "JV" ? "J*V" : "J");
+                }
+                auto r = estimators::green_kubo(s, go);
+                r.info.emplace_back("quantity", what);
+                if (o->viscosity > 0) {
+                    if (o->preset != "self-diffusion")
+                        throw InputError("--yeh-hummer goes with --preset self-diffusion");
+                    if (!(o->kT > 0) || !(o->box_length > 0))
+                        throw InputError("--yeh-hummer needs --kT and --box-length");
+                    // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta
+                    // L).
+                    const double xi = 2.837298;
+                    const double shift =
+                        o->kT * xi / (6 * std::numbers::pi * o->viscosity * o->box_length);
+                    for (const char* m : {"D_plateau", "D_spectral"}) {
+                        double v = r.scalar(m);
+                        r.scalars.emplace_back(std::string(m) + "_infinite_box", v + shift);
                     }
-                    if (o->preset == "viscosity" || o->preset == "thermal-conductivity") {
-                        if (!table) throw InputError(fmt::format("{} needs flux columns: --column ...", o->preset));
-                        if (!(o->volume > 0) || !(o->kT > 0)) throw InputError(fmt::format("{} needs --volume and --kT", o->preset));
-                    }
-                    auto s = var.series(o->file, o->in, app, common, prov);
-                    std::string what = "diffusion tensor";
-                    if (o->preset == "self-diffusion") {
-                        s = pool_components(std::move(s), false); // D = (1/3) sum_a int <v_a v_a>: the pooled mean
-                        go.independent_replicas = false; // atoms of one fluid move together (hydrodynamics)
-                        what = "self-diffusion coefficient D = (1/3) int <v(0).v(t)> dt";
-                    } else if (o->preset == "viscosity") {
-                        // eta = V / kT int <P_ab(0) P_ab(t)> dt, averaged over the off-diagonal components.
-                        s = pool_components(std::move(s), true);
-                        go.independent_replicas = false; // the three components come from one system
-                        go.prefactor *= o->volume / o->kT;
-                        what = "shear viscosity eta = V/kT int <P_ab(0) P_ab(t)> dt, off-diagonal components pooled";
-                    } else if (o->preset == "thermal-conductivity") {
-                        // kappa = V / (kT^2) (1/d) int <J(0).J(t)> dt with k_B T given as kT in energy units:
-                        // the columns are J V (LAMMPS) or J.
-                        s = pool_components(std::move(s), true);
-                        go.independent_replicas = false;
-                        double v2 = o->heat_flux == "JV" ? 1.0 / (o->volume * o->volume) : 1.0;
-                        go.prefactor *= o->volume / (o->kT * o->kT) * v2;
-                        what = fmt::format("thermal conductivity kappa = V/(k_B T^2) (1/3) int <J(0).J(t)> dt (columns hold {}; "
-                                           "k_B = 1 in the units of kT)",
-                                           o->heat_flux == "JV" ? "J*V" : "J");
-                    }
-                    auto r = estimators::green_kubo(s, go);
-                    r.info.emplace_back("quantity", what);
-                    if (o->viscosity > 0) {
-                        if (o->preset != "self-diffusion") throw InputError("--yeh-hummer goes with --preset self-diffusion");
-                        if (!(o->kT > 0) || !(o->box_length > 0)) throw InputError("--yeh-hummer needs --kT and --box-length");
-                        // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
-                        const double xi = 2.837298;
-                        const double shift = o->kT * xi / (6 * std::numbers::pi * o->viscosity * o->box_length);
-                        for (const char* m : {"D_plateau", "D_spectral"}) {
-                            double v = r.scalar(m);
-                            r.scalars.emplace_back(std::string(m) + "_infinite_box", v + shift);
-                        }
-                        r.scalars.emplace_back("yeh_hummer_correction", shift);
-                        r.info.emplace_back("finite_size", "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
-                    }
-                    report({r}, prov, common, o->output);
-                    return 0;
-                };
-            }};
+                    r.scalars.emplace_back("yeh_hummer_correction", shift);
+                    r.info.emplace_back(
+                        "finite_size",
+                        "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
+                }
+                report({r}, prov, common, o->output);
+                return 0;
+            };
+        }};
 }
 
 } // namespace cg::cli

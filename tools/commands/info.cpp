@@ -19,9 +19,10 @@ namespace cg::cli {
 namespace {
 
 nlohmann::json box_json(const Box& b) {
-    return {{"matrix", {{b.matrix[0], b.matrix[1], b.matrix[2]},
-                        {b.matrix[3], b.matrix[4], b.matrix[5]},
-                        {b.matrix[6], b.matrix[7], b.matrix[8]}}},
+    return {{"matrix",
+             {{b.matrix[0], b.matrix[1], b.matrix[2]},
+              {b.matrix[3], b.matrix[4], b.matrix[5]},
+              {b.matrix[6], b.matrix[7], b.matrix[8]}}},
             {"origin", b.origin},
             {"orthogonal", b.is_orthogonal()},
             {"periodic", b.periodic},
@@ -32,13 +33,20 @@ template <class T> nlohmann::json opt(const std::optional<T>& v) {
     return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
 }
 
-std::string or_unknown(const std::string& s) { return s.empty() ? "unknown" : s; }
+std::string or_unknown(const std::string& s) {
+    return s.empty() ? "unknown" : s;
+}
 
 nlohmann::json units_json(const io::FileInfo& u) {
     if (u.units.empty() && u.length_unit.empty() && u.time_unit.empty()) return nullptr;
-    auto str = [](const std::string& s) { return s.empty() ? nlohmann::json(nullptr) : nlohmann::json(s); };
-    return {{"style", str(u.units)}, {"length", str(u.length_unit)}, {"time", str(u.time_unit)},
-            {"velocity", str(u.velocity_unit)}, {"force", str(u.force_unit)}};
+    auto str = [](const std::string& s) {
+        return s.empty() ? nlohmann::json(nullptr) : nlohmann::json(s);
+    };
+    return {{"style", str(u.units)},
+            {"length", str(u.length_unit)},
+            {"time", str(u.time_unit)},
+            {"velocity", str(u.velocity_unit)},
+            {"force", str(u.force_unit)}};
 }
 
 std::vector<std::string> fields(const io::TrajectorySummary& s) {
@@ -96,11 +104,13 @@ void print_text(const io::TrajectorySummary& s) {
     if (s.box_first) {
         const auto& b = *s.box_first;
         if (b.is_orthogonal())
-            fmt::print("  box        orthogonal {:g} x {:g} x {:g}", b.matrix[0], b.matrix[4], b.matrix[8]);
+            fmt::print("  box        orthogonal {:g} x {:g} x {:g}", b.matrix[0], b.matrix[4],
+                       b.matrix[8]);
         else {
             auto la = b.lengths_angles();
-            fmt::print("  box        triclinic a={:g} b={:g} c={:g} alpha={:g} beta={:g} gamma={:g}", la[0], la[1],
-                       la[2], la[3], la[4], la[5]);
+            fmt::print(
+                "  box        triclinic a={:g} b={:g} c={:g} alpha={:g} beta={:g} gamma={:g}",
+                la[0], la[1], la[2], la[3], la[4], la[5]);
         }
         if (b.origin != std::array<double, 3>{0, 0, 0})
             fmt::print(", origin ({:g}, {:g}, {:g})", b.origin[0], b.origin[1], b.origin[2]);
@@ -113,25 +123,36 @@ void print_text(const io::TrajectorySummary& s) {
     if (s.precision) fmt::print("  precision  {:g}\n", *s.precision);
     const auto& u = s.units;
     if (!u.units.empty() || !u.length_unit.empty())
-        fmt::print("  units      {}{}\n", u.units.empty() ? "" : u.units + (u.length_unit.empty() ? "" : ": "),
-                   u.length_unit.empty() ? "" : fmt::format("length {}, time {}, velocity {}, force {}", or_unknown(u.length_unit),
-                                                            or_unknown(u.time_unit), or_unknown(u.velocity_unit),
-                                                            or_unknown(u.force_unit)));
+        fmt::print("  units      {}{}\n",
+                   u.units.empty() ? "" : u.units + (u.length_unit.empty() ? "" : ": "),
+                   u.length_unit.empty()
+                       ? ""
+                       : fmt::format("length {}, time {}, velocity {}, force {}",
+                                     or_unknown(u.length_unit), or_unknown(u.time_unit),
+                                     or_unknown(u.velocity_unit), or_unknown(u.force_unit)));
 }
 
 nlohmann::json table_json(const io::Table& t) {
     nlohmann::json cols = nlohmann::json::array();
     for (std::size_t c = 0; c < t.names.size(); ++c) {
-        nlohmann::json col{{"name", t.names[c]}, {"unit", t.units[c].empty() ? nlohmann::json(nullptr) : nlohmann::json(t.units[c])}};
+        nlohmann::json col{
+            {"name", t.names[c]},
+            {"unit", t.units[c].empty() ? nlohmann::json(nullptr) : nlohmann::json(t.units[c])}};
         if (t.rows()) {
             col["first"] = t.columns[c].front();
             col["last"] = t.columns[c].back();
         }
         cols.push_back(col);
     }
-    return {{"file", t.path},   {"format", t.format}, {"title", t.title}, {"rows", t.rows()},
-            {"columns", cols},  {"time_column", t.time_column ? nlohmann::json(t.names[*t.time_column]) : nlohmann::json(nullptr)},
-            {"step_column", t.step_column ? nlohmann::json(t.names[*t.step_column]) : nlohmann::json(nullptr)}};
+    return {{"file", t.path},
+            {"format", t.format},
+            {"title", t.title},
+            {"rows", t.rows()},
+            {"columns", cols},
+            {"time_column",
+             t.time_column ? nlohmann::json(t.names[*t.time_column]) : nlohmann::json(nullptr)},
+            {"step_column",
+             t.step_column ? nlohmann::json(t.names[*t.step_column]) : nlohmann::json(nullptr)}};
 }
 
 void print_table(const io::Table& t) {
@@ -139,14 +160,16 @@ void print_table(const io::Table& t) {
     if (!t.title.empty()) fmt::print("  title      {}\n", t.title);
     fmt::print("  rows       {}\n  columns    {}\n", t.rows(), t.names.size());
     for (std::size_t c = 0; c < t.names.size() && c < 12; ++c)
-        fmt::print("    {:<24} {}{}\n", t.names[c], t.units[c].empty() ? "" : "[" + t.units[c] + "] ",
-                   t.rows() ? fmt::format("{:g} .. {:g}", t.columns[c].front(), t.columns[c].back()) : "");
+        fmt::print(
+            "    {:<24} {}{}\n", t.names[c], t.units[c].empty() ? "" : "[" + t.units[c] + "] ",
+            t.rows() ? fmt::format("{:g} .. {:g}", t.columns[c].front(), t.columns[c].back()) : "");
     if (t.names.size() > 12) fmt::print("    ... and {} more\n", t.names.size() - 12);
 }
 
 nlohmann::json topology_json(const io::Topology& t) {
     std::map<std::int32_t, std::size_t> per_type;
-    for (auto ty : t.types) ++per_type[ty];
+    for (auto ty : t.types)
+        ++per_type[ty];
     nlohmann::json types = nlohmann::json::array();
     for (auto [ty, n] : per_type) {
         nlohmann::json e{{"type", ty}, {"atoms", n}};
@@ -155,36 +178,43 @@ nlohmann::json topology_json(const io::Topology& t) {
     }
     std::set<std::int64_t> mols(t.molecules.begin(), t.molecules.end());
     double total_mass = 0;
-    for (double m : t.masses) total_mass += m;
-    return {{"file", t.path},
-            {"format", t.format},
-            {"atoms", t.natoms},
-            {"types", types},
-            {"molecules", t.molecules.empty() ? nlohmann::json(nullptr) : nlohmann::json(mols.size())},
-            {"has_masses", !t.masses.empty()},
-            {"has_charges", !t.charges.empty()},
-            {"total_mass", t.masses.empty() ? nlohmann::json(nullptr) : nlohmann::json(total_mass)},
-            {"box", t.box ? box_json(*t.box) : nlohmann::json(nullptr)}};
+    for (double m : t.masses)
+        total_mass += m;
+    return {
+        {"file", t.path},
+        {"format", t.format},
+        {"atoms", t.natoms},
+        {"types", types},
+        {"molecules", t.molecules.empty() ? nlohmann::json(nullptr) : nlohmann::json(mols.size())},
+        {"has_masses", !t.masses.empty()},
+        {"has_charges", !t.charges.empty()},
+        {"total_mass", t.masses.empty() ? nlohmann::json(nullptr) : nlohmann::json(total_mass)},
+        {"box", t.box ? box_json(*t.box) : nlohmann::json(nullptr)}};
 }
 
 void print_topology(const io::Topology& t) {
     auto j = topology_json(t);
     fmt::print("{}\n  format     {}\n  atoms      {}\n", t.path, t.format, t.natoms);
     for (const auto& e : j["types"])
-        fmt::print("    type {:<6} {} atoms{}\n", e["type"].get<int>(), e["atoms"].get<std::size_t>(),
+        fmt::print("    type {:<6} {} atoms{}\n", e["type"].get<int>(),
+                   e["atoms"].get<std::size_t>(),
                    e.contains("mass") ? fmt::format(", mass {:g}", e["mass"].get<double>()) : "");
-    if (!j["molecules"].is_null()) fmt::print("  molecules  {}\n", j["molecules"].get<std::size_t>());
+    if (!j["molecules"].is_null())
+        fmt::print("  molecules  {}\n", j["molecules"].get<std::size_t>());
     if (!t.masses.empty()) fmt::print("  mass       {:g} in all\n", j["total_mass"].get<double>());
     if (!t.charges.empty()) fmt::print("  charges    yes\n");
 }
 
 nlohmann::json index_json(const std::string& path, const std::vector<io::IndexGroup>& groups) {
     nlohmann::json g = nlohmann::json::array();
-    for (const auto& x : groups) g.push_back({{"name", x.name}, {"atoms", x.atoms.size()}});
+    for (const auto& x : groups)
+        g.push_back({{"name", x.name}, {"atoms", x.atoms.size()}});
     return {{"file", path}, {"format", "ndx"}, {"groups", g}};
 }
 
-bool is_index(const std::string& path) { return path.ends_with(".ndx"); }
+bool is_index(const std::string& path) {
+    return path.ends_with(".ndx");
+}
 
 } // namespace
 
@@ -195,49 +225,67 @@ Command info_command() {
         double timestep = 0;
         bool check = false;
     };
-    return {"info", "Describe trajectories (format, frames, atoms, times, box, fields) and tables (columns)",
-            [](CLI::App& app, const Common& common) {
-                auto o = std::make_shared<Options>();
-                app.add_option("files", o->files, "Trajectory files")->required()->check(CLI::ExistingFile);
-                app.add_option("--format", o->format, "Format name, when the file name does not tell");
-                app.add_option("--timestep", o->timestep, "MD time step, for formats that store only steps");
-                app.add_flag("--check", o->check, "Decode every frame (slower; validates the whole file)");
-                return [o, &common]() -> int {
-                    nlohmann::json all = nlohmann::json::array();
-                    for (const auto& file : o->files) {
-                        if (o->format == "ndx" || (o->format.empty() && is_index(file))) {
-                            auto groups = io::read_index(file);
-                            if (common.json) all.push_back(index_json(file, groups));
-                            else {
-                                fmt::print("{}\n  format     ndx\n", file);
-                                for (const auto& g : groups) fmt::print("    [ {} ] {} atoms\n", g.name, g.atoms.size());
-                            }
-                            continue;
+    return {
+        "info",
+        "Describe trajectories (format, frames, atoms, times, box, fields) and tables (columns)",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            app.add_option("files", o->files, "Trajectory files")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("--format", o->format, "Format name, when the file name does not tell");
+            app.add_option("--timestep", o->timestep,
+                           "MD time step, for formats that store only steps");
+            app.add_flag("--check", o->check,
+                         "Decode every frame (slower; validates the whole file)");
+            return [o, &common]() -> int {
+                nlohmann::json all = nlohmann::json::array();
+                for (const auto& file : o->files) {
+                    if (o->format == "ndx" || (o->format.empty() && is_index(file))) {
+                        auto groups = io::read_index(file);
+                        if (common.json)
+                            all.push_back(index_json(file, groups));
+                        else {
+                            fmt::print("{}\n  format     ndx\n", file);
+                            for (const auto& g : groups)
+                                fmt::print("    [ {} ] {} atoms\n", g.name, g.atoms.size());
                         }
-                        if (o->format == "lammps-data" || o->format == "tpr" || (o->format.empty() && io::is_topology(file))) {
-                            auto t = io::read_topology(file, o->format);
-                            if (common.json) all.push_back(topology_json(t));
-                            else print_topology(t);
-                            continue;
-                        }
-                        if (o->format.empty() ? io::is_table(file) : (o->format == "xvg" || o->format == "lammps-ave-time")) {
-                            auto t = io::read_table(file, o->format, [&common](const std::string& m) { warn(common, m); });
-                            if (common.json) all.push_back(table_json(t));
-                            else print_table(t);
-                            continue;
-                        }
-                        io::ReadOptions ro;
-                        if (o->timestep > 0) ro.timestep = o->timestep;
-                        ro.warn = [&common](const std::string& m) { warn(common, m); };
-                        auto reader = io::open(file, o->format, ro);
-                        auto s = io::summarize(*reader, o->check);
-                        if (common.json) all.push_back(to_json(s));
-                        else print_text(s);
+                        continue;
                     }
-                    if (common.json) std::cout << (all.size() == 1 ? all[0] : all).dump(2) << "\n";
-                    return 0;
-                };
-            }};
+                    if (o->format == "lammps-data" || o->format == "tpr" ||
+                        (o->format.empty() && io::is_topology(file))) {
+                        auto t = io::read_topology(file, o->format);
+                        if (common.json)
+                            all.push_back(topology_json(t));
+                        else
+                            print_topology(t);
+                        continue;
+                    }
+                    if (o->format.empty()
+                            ? io::is_table(file)
+                            : (o->format == "xvg" || o->format == "lammps-ave-time")) {
+                        auto t = io::read_table(
+                            file, o->format, [&common](const std::string& m) { warn(common, m); });
+                        if (common.json)
+                            all.push_back(table_json(t));
+                        else
+                            print_table(t);
+                        continue;
+                    }
+                    io::ReadOptions ro;
+                    if (o->timestep > 0) ro.timestep = o->timestep;
+                    ro.warn = [&common](const std::string& m) { warn(common, m); };
+                    auto reader = io::open(file, o->format, ro);
+                    auto s = io::summarize(*reader, o->check);
+                    if (common.json)
+                        all.push_back(to_json(s));
+                    else
+                        print_text(s);
+                }
+                if (common.json) std::cout << (all.size() == 1 ? all[0] : all).dump(2) << "\n";
+                return 0;
+            };
+        }};
 }
 
 } // namespace cg::cli
