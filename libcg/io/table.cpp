@@ -176,19 +176,11 @@ class TableParser {
     }
 
   private:
-    [[noreturn]] void fail(const std::string& why) const {
-        throw FormatError(
-            Place{t_.path, -1, src_.line_number(), static_cast<std::int64_t>(src_.line_offset())},
-            why);
-    }
+    [[noreturn]] void fail(const std::string& why) const { throw FormatError(src_.place(), why); }
 
     static std::vector<std::string> tokens(std::string_view s) {
-        std::vector<std::string> out;
-        const char* p = s.data();
-        const char* e = p + s.size();
-        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
-            out.emplace_back(t);
-        return out;
+        auto views = split_tokens(s);
+        return {views.begin(), views.end()};
     }
     static std::size_t count_tokens(std::string_view s) {
         const char* p = s.data();

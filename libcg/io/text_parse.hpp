@@ -6,6 +6,7 @@
 #include <string_view>
 #include <system_error>
 #include <type_traits>
+#include <vector>
 
 namespace cg::io {
 
@@ -21,6 +22,16 @@ inline std::string_view next_token(const char*& p, const char* end) {
     while (p < end && !is_blank(*p))
         ++p;
     return {b, static_cast<std::size_t>(p - b)};
+}
+
+/// The whitespace-separated tokens of s (views into it).
+inline std::vector<std::string_view> split_tokens(std::string_view s) {
+    std::vector<std::string_view> out;
+    const char* p = s.data();
+    const char* e = p + s.size();
+    for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
+        out.push_back(t);
+    return out;
 }
 
 /// Parses a decimal number at [p, e) like std::from_chars (the same, correctly rounded double),

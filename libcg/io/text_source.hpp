@@ -2,6 +2,7 @@
 // bounded buffer). Byte offsets are positions in the uncompressed text.
 #pragma once
 
+#include "core/error.hpp"
 #include "io/mapped_file.hpp"
 
 #include <cstdint>
@@ -64,6 +65,11 @@ class TextSource {
     std::int64_t line_number() const { return line_number_; }
     /// False when the last line returned ended at the end of the data without a newline.
     bool last_line_complete() const { return last_line_complete_; }
+
+    /// The place of the line last returned (for errors), in frame `frame` (-1: none).
+    Place place(std::int64_t frame = -1) const {
+        return Place{path_, frame, line_number_, static_cast<std::int64_t>(line_offset())};
+    }
 
     /// Moves to `offset`, which must be the start of a line whose number is `line_number`.
     void seek(std::uint64_t offset, std::int64_t line_number);

@@ -59,7 +59,7 @@ class DataParser {
         while (src_.next_line(line)) {
             auto s = strip_comment(line);
             if (s.empty()) continue;
-            auto toks = tokens(s);
+            auto toks = split_tokens(s);
             if (is_section(toks)) {
                 section = join(toks);
                 note_style(line);
@@ -119,22 +119,10 @@ class DataParser {
     }
 
   private:
-    [[noreturn]] void fail(const std::string& why) const {
-        throw FormatError(
-            Place{t_.path, -1, src_.line_number(), static_cast<std::int64_t>(src_.line_offset())},
-            why);
-    }
+    [[noreturn]] void fail(const std::string& why) const { throw FormatError(src_.place(), why); }
     std::string_view strip_comment(std::string_view line) {
         auto h = line.find('#');
         return trim(h == std::string_view::npos ? line : line.substr(0, h));
-    }
-    static std::vector<std::string_view> tokens(std::string_view s) {
-        std::vector<std::string_view> out;
-        const char* p = s.data();
-        const char* e = p + s.size();
-        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e))
-            out.push_back(t);
-        return out;
     }
     static std::string join(const std::vector<std::string_view>& t) {
         std::string s;
@@ -183,7 +171,7 @@ class DataParser {
         while (src_.next_line(line)) {
             auto s = strip_comment(line);
             if (s.empty()) continue;
-            next = join(tokens(s));
+            next = join(split_tokens(s));
             note_style(line);
             return;
         }
@@ -194,7 +182,7 @@ class DataParser {
     void read_masses(std::size_t ntypes, std::string& next) {
         section_lines(
             [&](std::string_view s) {
-                auto t = tokens(s);
+                auto t = split_tokens(s);
                 if (t.size() < 2) fail("Masses line needs 'type mass'");
                 long long type;
                 if (!parse_number(t[0], type))
@@ -218,7 +206,7 @@ class DataParser {
         rows.reserve(std::min<std::size_t>(natoms, src_.max_text_size() / 8));
         section_lines(
             [&](std::string_view s) {
-                auto t = tokens(s);
+                auto t = split_tokens(s);
                 if (!st) st = choose_style(style, t.size());
                 if (t.size() != static_cast<std::size_t>(st->columns) &&
                     t.size() != static_cast<std::size_t>(st->columns + 3))
