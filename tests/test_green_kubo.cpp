@@ -1,12 +1,14 @@
 // Green-Kubo on exact cases: the OU velocity (D = sigma^2 / gamma), a flux with a known
 // spectrum, a bounded variable (the plateau problem), and the calibration of the error bars.
 #include "estimators/green_kubo.hpp"
+#include "estimators/correlation.hpp"
 
 #include "core/error.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <random>
 
 using namespace cg;
@@ -125,4 +127,154 @@ TEST(GreenKubo, ErrorBarsAreCalibratedOnOU) {
     EXPECT_GT(f1, 0.50) << f1;
     EXPECT_LT(f1, 0.85) << f1;
     EXPECT_GT(f2, 0.85) << f2;
+}
+
+TEST(Correlation, DirectSumEqualsTheFFT) {
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> n(0, 1);
+    const std::size_t N = 3000, d = 2;
+    std::vector<double> x(N * d);
+    double prev = 0;
+    for (std::size_t k = 0; k < N; ++k) {
+        prev = 0.8 * prev + n(rng);
+        x[k * d] = prev + 0.3;
+        x[k * d + 1] = 0.5 * prev + n(rng);
+    }
+    // max_lag 100 goes through the FFT, the direct sum is the reference.
+    auto fft = estimators::cross_covariances(x.data(), N, d, d, 100);
+    auto direct = estimators::cross_covariances_direct(x.data(), N, d, d, 100);
+    ASSERT_EQ(fft.size(), direct.size());
+    for (std::size_t q = 0; q < fft.size(); ++q)
+        EXPECT_NEAR(fft[q], direct[q], 1e-12 * std::abs(direct[0]) + 1e-12) << q;
+    // The periodogram from the accumulated spectrum equals |DFT|^2 dt / n computed directly.
+    const double means[2] = {0.3, 0.0};
+    estimators::CorrelationSums sums(N, d, 10);
+    sums.add(x.data(), d, means);
+    auto pg = sums.periodogram(0, 0.5);
+    for (std::size_t k : {1u, 17u, 400u, 1500u}) {
+        std::complex<double> f = 0;
+        for (std::size_t t = 0; t < N; ++t)
+            f += (x[t * d] - 0.3) * std::polar(1.0, -2 * M_PI * double(k * t) / double(N));
+        EXPECT_NEAR(pg[k], 0.5 / N * std::norm(f), 1e-9 * std::norm(f)) << k;
+    }
+}
+
+TEST(GreenKubo, EinsteinRouteIsExactForCoarseSampling) {
+    // Positions integrated from an OU velocity on a fine step (0.1), then kept every 20th frame
+    // (every 4 correlation times): the Green-Kubo integral of the subsampled velocity is biased,
+    // the slope of the MSD is not.
+    const double a = std::exp(-0.1 * 0.5), sigma = 1.0, dt = 0.1;
+    const std::size_t T = 400000, R = 16, every = 20;
+    auto fine = ou_flux(T, R, a, sigma, 11);
+    mapping::Series s;
+    s.name = "walker";
+    s.components = {"x"};
+    s.replicas = R;
+    s.frames = T / every;
+    s.dt = dt * every;
+    s.x.resize(s.frames * R);
+    s.xdot.resize(s.frames * R);
+    std::vector<double> pos(R, 0.0);
+    for (std::size_t t = 0; t < T; ++t)
+        for (std::size_t r = 0; r < R; ++r) {
+            if (t % every == 0) {
+                s.x[(t / every) * R + r] = pos[r];
+                s.xdot[(t / every) * R + r] = fine.xdot[t * R + r];
+            }
+            pos[r] += dt * fine.xdot[t * R + r];
+        }
+    s.xdot_route = "test";
+    const double D = exact_D(a, sigma, dt);
+    estimators::GreenKuboOptions o;
+    o.max_lag = 50;
+    o.route = estimators::GreenKuboOptions::Route::einstein;
+    auto e = estimators::green_kubo(s, o);
+    EXPECT_NEAR(e.scalar("D_plateau"), D, 3 * e.scalar("D_plateau_error"));
+    EXPECT_NEAR(e.scalar("D_spectral"), D, 3 * e.scalar("D_spectral_error"));
+    EXPECT_LT(e.scalar("D_plateau_error"), 0.05 * D);
+    EXPECT_TRUE(e.has_column("MSD"));
+    // MSD(tau) -> 2 D tau at long times.
+    EXPECT_NEAR(e.column("D_msd_ratio").back(), D, 0.1 * D);
+    o.route = estimators::GreenKuboOptions::Route::green_kubo;
+    auto g = estimators::green_kubo(s, o);
+    EXPECT_GT(std::abs(g.scalar("D_plateau") - D), 3 * g.scalar("D_plateau_error"));
+    bool warned = false;
+    for (const auto& w : g.warnings)
+        warned |= w.find("too coarse") != std::string::npos;
+    EXPECT_TRUE(warned);
+}
+
+namespace {
+// Replicas that sit still at X = 0.25 (half of them) or 0.75 with OU fluxes of different
+// strength: D(x) is exact_D(sigma_1) in the left bin and exact_D(sigma_2) in the right one.
+mapping::Series two_kinds(double a, double s1, double s2, unsigned seed) {
+    const std::size_t T = 20000, R = 16;
+    auto s = ou_flux(T, R, a, 1.0, seed);
+    for (std::size_t t = 0; t < T; ++t)
+        for (std::size_t r = 0; r < R; ++r) {
+            s.x[t * R + r] = r < R / 2 ? 0.25 : 0.75;
+            s.xdot[t * R + r] *= r < R / 2 ? s1 : s2;
+        }
+    return s;
+}
+} // namespace
+
+TEST(GreenKubo, ConditionalDiffusionPerBin) {
+    const double a = std::exp(-0.1 * 0.5);
+    auto s = two_kinds(a, 1.0, 2.0, 5);
+    estimators::GreenKuboOptions o;
+    o.max_lag = 300;
+    estimators::ConditionalGreenKuboOptions co;
+    co.axes = {{0.0, 1.0, 2}};
+    auto out = estimators::green_kubo_conditional(s, o, co);
+    ASSERT_EQ(out.size(), 2u);
+    const auto& D = out[0].column("D");
+    const auto& e = out[0].column("D_error");
+    EXPECT_NEAR(D[0], exact_D(a, 1.0, 0.1), 3 * e[0]);
+    EXPECT_NEAR(D[1], exact_D(a, 2.0, 0.1), 3 * e[1]);
+    EXPECT_EQ(out[0].label("D_flag")[0], "ok");
+    EXPECT_TRUE(out[1].has_column("D@bin1"));
+    // One bin over everything is the global integral: jackknife over parts of a pooled mean is
+    // the standard error of the parts, so the curves agree to rounding.
+    co.axes = {{0.0, 1.0, 1}};
+    auto one = estimators::green_kubo_conditional(s, o, co);
+    auto global = estimators::green_kubo(s, o);
+    const auto& I1 = one[1].column("D@bin0");
+    const auto& E1 = one[1].column("D@bin0_error");
+    const auto& Ig = global.column("D");
+    const auto& Eg = global.column("D_error");
+    for (std::size_t t = 0; t < Ig.size(); t += 37) {
+        EXPECT_NEAR(I1[t], Ig[t], 1e-9 * std::abs(Ig.back()));
+        if (t) {
+            EXPECT_NEAR(E1[t], Eg[t], 1e-6 * Eg[t]);
+        }
+    }
+}
+
+TEST(GreenKubo, TensorPropertiesAndDegeneracy) {
+    // Two fluxes that are exact opposites (the mass rates of two cells that trade mass): the
+    // tensor is D [[1, -1], [-1, 1]], positive semidefinite with eigenvalues 0 and 2 D, and the
+    // total mass (gradient (1, 1)) is an invariant; (1, 0) is not.
+    const double a = std::exp(-0.1 * 0.5);
+    auto one = ou_flux(20000, 16, a, 1.0, 9);
+    mapping::Series s = one;
+    s.dim = 2;
+    s.components = {"a", "b"};
+    s.x.assign(one.frames * one.replicas * 2, 0.0);
+    s.xdot.resize(s.x.size());
+    for (std::size_t k = 0; k < one.xdot.size(); ++k)
+        s.xdot[2 * k] = one.xdot[k], s.xdot[2 * k + 1] = -one.xdot[k];
+    estimators::GreenKuboOptions o;
+    o.max_lag = 300;
+    o.invariants = {{1.0, 1.0}, {1.0, 0.0}};
+    auto r = estimators::green_kubo(s, o);
+    const double D = exact_D(a, 1.0, 0.1);
+    EXPECT_NEAR(r.scalar("sym_aa"), D, 3 * r.scalar("sym_aa_error"));
+    EXPECT_NEAR(r.scalar("sym_ab"), -D, 3 * r.scalar("sym_ab_error"));
+    EXPECT_NEAR(r.scalar("anti_ab"), 0.0, 1e-12);
+    EXPECT_NEAR(r.scalar("eigenvalue_1"), 0.0, 1e-9 * D);
+    EXPECT_NEAR(r.scalar("eigenvalue_2"), 2 * D, 6 * r.scalar("sym_aa_error"));
+    EXPECT_NE(r.note("positive_semidefinite"), "no");
+    EXPECT_EQ(r.note("invariant_1"), "degenerate within errors (M g = 0)");
+    EXPECT_NE(r.note("invariant_2"), "degenerate within errors (M g = 0)");
 }

@@ -22,60 +22,16 @@ std::size_t padded_size(std::size_t n) {
 
 std::vector<double> autocovariance(const double* a, std::size_t n, std::size_t max_lag,
                                    std::size_t stride) {
-    max_lag = std::min(max_lag, n ? n - 1 : 0);
-    std::vector<double> out(max_lag + 1, 0.0);
-    if (n == 0) return out;
-    double mean = 0;
-    for (std::size_t k = 0; k < n; ++k)
-        mean += a[k * stride];
-    mean /= static_cast<double>(n);
-    const std::size_t m = padded_size(n);
-    double* buf = fftw_alloc_real(m);
-    fftw_complex* spec = fftw_alloc_complex(m / 2 + 1);
-    fftw_plan fwd, bwd;
-    {
-        std::lock_guard<std::mutex> lock(planner_mutex);
-        fwd = fftw_plan_dft_r2c_1d(static_cast<int>(m), buf, spec, FFTW_ESTIMATE);
-        bwd = fftw_plan_dft_c2r_1d(static_cast<int>(m), spec, buf, FFTW_ESTIMATE);
-    }
-    for (std::size_t k = 0; k < m; ++k)
-        buf[k] = k < n ? a[k * stride] - mean : 0.0;
-    fftw_execute(fwd);
-    for (std::size_t k = 0; k < m / 2 + 1; ++k) {
-        double re = spec[k][0], im = spec[k][1];
-        spec[k][0] = re * re + im * im;
-        spec[k][1] = 0;
-    }
-    fftw_execute(bwd);
-    for (std::size_t t = 0; t <= max_lag; ++t)
-        out[t] = buf[t] / static_cast<double>(m) / static_cast<double>(n - t);
-    {
-        std::lock_guard<std::mutex> lock(planner_mutex);
-        fftw_destroy_plan(fwd);
-        fftw_destroy_plan(bwd);
-    }
-    fftw_free(buf);
-    fftw_free(spec);
-    return out;
+    return cross_covariances(a, n, 1, stride, max_lag, nullptr);
 }
 
-std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_t d,
-                                      std::size_t stride, std::size_t max_lag,
-                                      const double* means) {
+std::vector<double> cross_covariances_direct(const double* x, std::size_t n, std::size_t d,
+                                             std::size_t stride, std::size_t max_lag,
+                                             const double* means) {
     max_lag = std::min(max_lag, n ? n - 1 : 0);
     std::vector<double> out((max_lag + 1) * d * d, 0.0);
     if (n == 0 || d == 0) return out;
-    const std::size_t m = padded_size(n), h = m / 2 + 1;
-    double* buf = fftw_alloc_real(m);
-    fftw_complex* spec = fftw_alloc_complex(h * d);
-    fftw_complex* prod = fftw_alloc_complex(h);
-    fftw_plan fwd, bwd;
-    {
-        std::lock_guard<std::mutex> lock(planner_mutex);
-        // Unaligned: the per-component spectra are executed at offsets into one array.
-        fwd = fftw_plan_dft_r2c_1d(static_cast<int>(m), buf, spec, FFTW_ESTIMATE | FFTW_UNALIGNED);
-        bwd = fftw_plan_dft_c2r_1d(static_cast<int>(m), prod, buf, FFTW_ESTIMATE | FFTW_UNALIGNED);
-    }
+    std::vector<double> dx(n * d);
     for (std::size_t c = 0; c < d; ++c) {
         double mean = 0;
         if (means)
@@ -85,32 +41,237 @@ std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_
                 mean += x[k * stride + c];
             mean /= static_cast<double>(n);
         }
-        for (std::size_t k = 0; k < m; ++k)
-            buf[k] = k < n ? x[k * stride + c] - mean : 0.0;
-        fftw_execute_dft_r2c(fwd, buf, spec + c * h);
+        for (std::size_t k = 0; k < n; ++k)
+            dx[k * d + c] = x[k * stride + c] - mean;
     }
-    for (std::size_t i = 0; i < d; ++i)
-        for (std::size_t j = 0; j < d; ++j) {
-            // sum_s a_i(s + t) a_j(s)  <->  F_i conj(F_j)
-            const fftw_complex* fi = spec + i * h;
-            const fftw_complex* fj = spec + j * h;
-            for (std::size_t k = 0; k < h; ++k) {
-                prod[k][0] = fi[k][0] * fj[k][0] + fi[k][1] * fj[k][1];
-                prod[k][1] = fi[k][1] * fj[k][0] - fi[k][0] * fj[k][1];
-            }
-            fftw_execute_dft_c2r(bwd, prod, buf);
-            for (std::size_t t = 0; t <= max_lag; ++t)
-                out[(t * d + i) * d + j] =
-                    buf[t] / static_cast<double>(m) / static_cast<double>(n - t);
+    for (std::size_t t = 0; t <= max_lag; ++t) {
+        double* o = &out[t * d * d];
+        for (std::size_t s = 0; s + t < n; ++s)
+            for (std::size_t i = 0; i < d; ++i)
+                for (std::size_t j = 0; j < d; ++j)
+                    o[i * d + j] += dx[(s + t) * d + i] * dx[s * d + j];
+        for (std::size_t q = 0; q < d * d; ++q)
+            o[q] /= static_cast<double>(n - t);
+    }
+    return out;
+}
+
+std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_t d,
+                                      std::size_t stride, std::size_t max_lag,
+                                      const double* means) {
+    max_lag = std::min(max_lag, n ? n - 1 : 0);
+    if (max_lag + 1 <= 32) return cross_covariances_direct(x, n, d, stride, max_lag, means);
+    CorrelationSums sums(n, d, max_lag);
+    std::vector<double> own(d, 0.0);
+    if (!means) {
+        for (std::size_t c = 0; c < d; ++c) {
+            for (std::size_t k = 0; k < n; ++k)
+                own[c] += x[k * stride + c];
+            own[c] /= static_cast<double>(n);
         }
-    {
-        std::lock_guard<std::mutex> lock(planner_mutex);
-        fftw_destroy_plan(fwd);
-        fftw_destroy_plan(bwd);
+        means = own.data();
     }
-    fftw_free(buf);
-    fftw_free(spec);
-    fftw_free(prod);
+    sums.add(x, stride, means);
+    return sums.covariances();
+}
+
+namespace {
+fftw_plan make_r2c(std::size_t m, double* in, std::complex<double>* out) {
+    std::lock_guard<std::mutex> lock(planner_mutex);
+    // Unaligned: executed on other arrays and at offsets into one array.
+    return fftw_plan_dft_r2c_1d(static_cast<int>(m), in, reinterpret_cast<fftw_complex*>(out),
+                                FFTW_ESTIMATE | FFTW_UNALIGNED);
+}
+fftw_plan make_c2r(std::size_t m, std::complex<double>* in, double* out) {
+    std::lock_guard<std::mutex> lock(planner_mutex);
+    return fftw_plan_dft_c2r_1d(static_cast<int>(m), reinterpret_cast<fftw_complex*>(in), out,
+                                FFTW_ESTIMATE | FFTW_UNALIGNED);
+}
+void destroy(fftw_plan p) {
+    std::lock_guard<std::mutex> lock(planner_mutex);
+    fftw_destroy_plan(p);
+}
+void r2c(void* plan, double* in, std::complex<double>* out) {
+    fftw_execute_dft_r2c(static_cast<fftw_plan>(plan), in, reinterpret_cast<fftw_complex*>(out));
+}
+// Inverse transforms of spectra, one at a time, into a real buffer of the padded length.
+struct Inverse {
+    std::size_t m;
+    std::vector<std::complex<double>> in;
+    std::vector<double> out;
+    fftw_plan plan;
+    explicit Inverse(std::size_t m_) : m(m_), in(m_ / 2 + 1), out(m_) {
+        plan = make_c2r(m, in.data(), out.data());
+    }
+    ~Inverse() { destroy(plan); }
+    const std::vector<double>& operator()() {
+        fftw_execute_dft_c2r(plan, reinterpret_cast<fftw_complex*>(in.data()), out.data());
+        return out;
+    }
+};
+} // namespace
+
+CorrelationSums::CorrelationSums(std::size_t n, std::size_t d, std::size_t max_lag)
+    : n_(n), d_(d), L_(std::min(max_lag, n ? n - 1 : 0)), m_(padded_size(n)), h_(m_ / 2 + 1),
+      sums_(d * d * h_) {
+    buf_ = fftw_alloc_real(m_);
+    spec_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(d * h_));
+    fwd_ = make_r2c(m_, buf_, spec_);
+}
+
+CorrelationSums::~CorrelationSums() {
+    destroy(static_cast<fftw_plan>(fwd_));
+    fftw_free(buf_);
+    fftw_free(spec_);
+}
+
+void CorrelationSums::add(const double* x, std::size_t stride, const double* means) {
+    for (std::size_t c = 0; c < d_; ++c) {
+        for (std::size_t k = 0; k < m_; ++k)
+            buf_[k] = k < n_ ? x[k * stride + c] - means[c] : 0.0;
+        r2c(fwd_, buf_, spec_ + c * h_);
+    }
+    // sum_s a_i(s + t) a_j(s)  <->  F_i conj(F_j)
+    for (std::size_t i = 0; i < d_; ++i)
+        for (std::size_t j = i; j < d_; ++j) {
+            const std::complex<double>* fi = spec_ + i * h_;
+            const std::complex<double>* fj = spec_ + j * h_;
+            std::complex<double>* acc = &sums_[(i * d_ + j) * h_];
+            for (std::size_t k = 0; k < h_; ++k)
+                acc[k] += fi[k] * std::conj(fj[k]);
+        }
+    ++count_;
+}
+
+void CorrelationSums::merge(const CorrelationSums& o) {
+    for (std::size_t k = 0; k < sums_.size(); ++k)
+        sums_[k] += o.sums_[k];
+    count_ += o.count_;
+}
+
+// sum over series of sum_s dx_i(s + t) dx_j(s), t < lags.
+std::vector<double> CorrelationSums::raw_lags(std::size_t i, std::size_t j,
+                                              std::size_t lags) const {
+    Inverse inv(m_);
+    const bool swap = i > j;
+    const std::complex<double>* s = &sums_[((swap ? j : i) * d_ + (swap ? i : j)) * h_];
+    for (std::size_t k = 0; k < h_; ++k)
+        inv.in[k] = swap ? std::conj(s[k]) : s[k];
+    const auto& out = inv();
+    std::vector<double> r(lags);
+    for (std::size_t t = 0; t < lags; ++t)
+        r[t] = out[t] / static_cast<double>(m_);
+    return r;
+}
+
+std::vector<double> CorrelationSums::covariances() const {
+    std::vector<double> out((L_ + 1) * d_ * d_, 0.0);
+    if (count_ == 0) return out;
+    for (std::size_t i = 0; i < d_; ++i)
+        for (std::size_t j = 0; j < d_; ++j) {
+            auto r = raw_lags(i, j, L_ + 1);
+            for (std::size_t t = 0; t <= L_; ++t)
+                out[(t * d_ + i) * d_ + j] =
+                    r[t] / static_cast<double>(n_ - t) / static_cast<double>(count_);
+        }
+    return out;
+}
+
+std::vector<double> CorrelationSums::periodogram(std::size_t c, double dt) const {
+    // P_k = dt / n sum_{|t| < n} a(t) e^{-2 pi i k t / n}, a(t) = sum_s dx(s) dx(s + t): on the
+    // circle of length n, a(t) and a(-(n - t)) fall on the same point.
+    auto a = raw_lags(c, c, n_);
+    std::vector<double> g(n_);
+    std::vector<std::complex<double>> G(n_ / 2 + 1);
+    g[0] = a[0];
+    for (std::size_t t = 1; t < n_; ++t)
+        g[t] = a[t] + a[n_ - t];
+    fftw_plan p = make_r2c(n_, g.data(), G.data());
+    fftw_execute(p);
+    destroy(p);
+    std::vector<double> out(n_ / 2 + 1);
+    for (std::size_t k = 0; k < out.size(); ++k)
+        out[k] = dt / static_cast<double>(n_) * G[k].real() /
+                 static_cast<double>(std::max<std::size_t>(count_, 1));
+    return out;
+}
+
+ConditionalCorrelationSums::ConditionalCorrelationSums(std::size_t n, std::size_t d,
+                                                       std::size_t max_lag, std::size_t bins)
+    : n_(n), d_(d), L_(std::min(max_lag, n ? n - 1 : 0)), B_(bins), m_(padded_size(n)),
+      h_(m_ / 2 + 1), sums_(bins * d * d * h_), shift_sums_(bins * (L_ + 1) * d * d, 0.0),
+      origins_(bins * (L_ + 1), 0.0) {
+    buf_ = fftw_alloc_real(m_);
+    spec_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(2 * d * h_));
+    fwd_ = make_r2c(m_, buf_, spec_);
+}
+
+ConditionalCorrelationSums::~ConditionalCorrelationSums() {
+    destroy(static_cast<fftw_plan>(fwd_));
+    fftw_free(buf_);
+    fftw_free(spec_);
+}
+
+void ConditionalCorrelationSums::add(const double* x, std::size_t stride, const std::size_t* bin,
+                                     const double* shifts) {
+    // X_i: the transform of the raw component (the shift of the origin's bin is removed from
+    // the lagged factor afterwards, through prefix sums of y).
+    for (std::size_t c = 0; c < d_; ++c) {
+        for (std::size_t k = 0; k < m_; ++k)
+            buf_[k] = k < n_ ? x[k * stride + c] : 0.0;
+        r2c(fwd_, buf_, spec_ + c * h_);
+    }
+    std::vector<std::size_t> occupied;
+    {
+        std::vector<char> seen(B_, 0);
+        for (std::size_t s = 0; s < n_; ++s)
+            if (bin[s] < B_ && !seen[bin[s]]) seen[bin[s]] = 1, occupied.push_back(bin[s]);
+    }
+    std::vector<double> tail(n_ + 1);
+    for (std::size_t b : occupied) {
+        const double* v = shifts + b * d_;
+        // Origins per lag: sum over s < n - t of 1_b(s).
+        tail[0] = 0;
+        for (std::size_t s = 0; s < n_; ++s)
+            tail[s + 1] = tail[s] + (bin[s] == b ? 1.0 : 0.0);
+        for (std::size_t t = 0; t <= L_; ++t)
+            origins_[b * (L_ + 1) + t] += tail[n_ - t];
+        for (std::size_t j = 0; j < d_; ++j) {
+            // y_j(s) = 1_b(s) (x_j(s) - v_bj)
+            for (std::size_t k = 0; k < m_; ++k)
+                buf_[k] = k < n_ && bin[k] == b ? x[k * stride + j] - v[j] : 0.0;
+            tail[0] = 0;
+            for (std::size_t s = 0; s < n_; ++s)
+                tail[s + 1] = tail[s] + buf_[s];
+            for (std::size_t i = 0; i < d_; ++i)
+                for (std::size_t t = 0; t <= L_; ++t)
+                    shift_sums_[((b * (L_ + 1) + t) * d_ + i) * d_ + j] += v[i] * tail[n_ - t];
+            std::complex<double>* yj = spec_ + (d_ + j) * h_;
+            r2c(fwd_, buf_, yj);
+            for (std::size_t i = 0; i < d_; ++i) {
+                const std::complex<double>* xi = spec_ + i * h_;
+                std::complex<double>* acc = &sums_[((b * d_ + i) * d_ + j) * h_];
+                for (std::size_t k = 0; k < h_; ++k)
+                    acc[k] += xi[k] * std::conj(yj[k]);
+            }
+        }
+    }
+}
+
+std::vector<double> ConditionalCorrelationSums::numerators() const {
+    std::vector<double> out(B_ * (L_ + 1) * d_ * d_, 0.0);
+    Inverse inv(m_);
+    for (std::size_t b = 0; b < B_; ++b)
+        for (std::size_t i = 0; i < d_; ++i)
+            for (std::size_t j = 0; j < d_; ++j) {
+                const std::complex<double>* s = &sums_[((b * d_ + i) * d_ + j) * h_];
+                std::copy(s, s + h_, inv.in.begin());
+                const auto& r = inv();
+                for (std::size_t t = 0; t <= L_; ++t) {
+                    std::size_t q = ((b * (L_ + 1) + t) * d_ + i) * d_ + j;
+                    out[q] = r[t] / static_cast<double>(m_) - shift_sums_[q];
+                }
+            }
     return out;
 }
 

@@ -1,8 +1,11 @@
-// Time correlations on FFTW: autocorrelation over all time origins (zero-padded to >= 2N and
-// normalised by the number of origins per lag), and the integrated autocorrelation time with
-// Sokal's automatic window.
+// Time correlations on FFTW: auto- and cross-correlations over all time origins (zero-padded to
+// >= 2N and normalised by the number of origins per lag), summed over many series of one length
+// (replicas, particles) with one forward transform per series and component, optionally
+// conditioned on the bin of the origin; a direct-sum path for short lags; and the integrated
+// autocorrelation time with Sokal's automatic window.
 #pragma once
 
+#include <complex>
 #include <cstddef>
 #include <vector>
 
@@ -37,8 +40,72 @@ namespace cg::estimators {
 /// transformed once). Returned as (max_lag + 1) x d x d, row-major.
 /// `means`: the value removed from each component; nullptr: the series' own mean (which biases
 /// the integral of C by about -2 tau D / T; a mean pooled over many series biases it far less).
+/// Short lags (max_lag + 1 <= 32) are summed directly, longer ones by FFT.
 std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_t d,
                                       std::size_t stride, std::size_t max_lag,
                                       const double* means = nullptr);
+
+/// The same by direct summation over origins: O(n max_lag d^2), the reference for the FFT.
+std::vector<double> cross_covariances_direct(const double* x, std::size_t n, std::size_t d,
+                                             std::size_t stride, std::size_t max_lag,
+                                             const double* means = nullptr);
+
+/// Sums over many series of length n with d components (replicas, particles of one kind) of
+/// their cross-spectra F_i conj(F_j), one forward FFT per series and component; the inverse
+/// transforms are done once, when the covariances or periodograms are asked for.
+class CorrelationSums {
+  public:
+    CorrelationSums(std::size_t n, std::size_t d, std::size_t max_lag);
+    ~CorrelationSums();
+    CorrelationSums(const CorrelationSums&) = delete;
+    CorrelationSums& operator=(const CorrelationSums&) = delete;
+
+    /// One series x[k * stride + c], k < n, with `means[c]` removed from component c.
+    void add(const double* x, std::size_t stride, const double* means);
+    /// Adds the sums of another accumulator of the same shape (threads, parts).
+    void merge(const CorrelationSums& other);
+    std::size_t count() const { return count_; }
+    /// C_ij(t) = <dx_i(s + t) dx_j(s)>, t = 0..max_lag, averaged over the series:
+    /// (max_lag + 1) x d x d.
+    std::vector<double> covariances() const;
+    /// The periodogram of component c averaged over the series, P(w_k) = dt / n |sum_s dx(s)
+    /// e^{-i w_k s}|^2 at w_k = 2 pi k / (n dt), k = 0..n/2 (from the full autocovariance).
+    std::vector<double> periodogram(std::size_t c, double dt) const;
+
+  private:
+    std::vector<double> raw_lags(std::size_t i, std::size_t j, std::size_t lags) const;
+    std::size_t n_, d_, L_, m_, h_, count_ = 0;
+    std::vector<std::complex<double>> sums_; // d x d x h, i <= j filled
+    double* buf_;
+    std::complex<double>* spec_; // d x h
+    void* fwd_;
+};
+
+/// Cross-correlations conditioned on the bin of the origin (SPEC §4):
+///   C_ij(t | b) = <(x_i(s + t) - v_bi) (x_j(s) - v_bj) | X(s) in b>,
+/// the sums over series of the numerators and of the origins per lag, so that parts can be
+/// left out (jackknife). `bin[s]` is the bin of origin s (npos: none); v_b are the shifts.
+class ConditionalCorrelationSums {
+  public:
+    ConditionalCorrelationSums(std::size_t n, std::size_t d, std::size_t max_lag, std::size_t bins);
+    ~ConditionalCorrelationSums();
+    ConditionalCorrelationSums(const ConditionalCorrelationSums&) = delete;
+    ConditionalCorrelationSums& operator=(const ConditionalCorrelationSums&) = delete;
+
+    void add(const double* x, std::size_t stride, const std::size_t* bin, const double* shifts);
+    /// Numerators sum_s 1_b(s) dx_j(s) dx_i(s + t) per bin: bins x (max_lag + 1) x d x d.
+    std::vector<double> numerators() const;
+    /// Origins per bin and lag, sum_s 1_b(s) over s + t < n: bins x (max_lag + 1).
+    const std::vector<double>& origins() const { return origins_; }
+
+  private:
+    std::size_t n_, d_, L_, B_, m_, h_;
+    std::vector<std::complex<double>> sums_; // B x d x d x h
+    std::vector<double> shift_sums_;         // B x (L+1) x d x d: v_bi sum_{s<n-t} y_bj(s)
+    std::vector<double> origins_;            // B x (L+1)
+    double* buf_;
+    std::complex<double>* spec_; // (d + d) x h: X_i, then Y_bj of the current bin
+    void* fwd_;
+};
 
 } // namespace cg::estimators

@@ -3,7 +3,7 @@
 #include "core/error.hpp"
 #include "estimators/correlation.hpp"
 
-#include <fftw3.h>
+#include <Eigen/Dense>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -11,6 +11,7 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <omp.h>
 
 namespace cg::estimators {
 
@@ -134,95 +135,285 @@ Spectral spectral_zero(const std::vector<double>& P, double dw, double M) {
     return out;
 }
 
-} // namespace
+// The flux, its mean, and the independent parts whose spread gives sigma.
+struct Prepared {
+    std::vector<double> own; // the finite-difference flux of the Einstein route
+    const double* J = nullptr;
+    std::size_t T = 0, R = 0, d = 0, L = 0;
+    double dt = 1;
+    std::vector<double> mean_flux;
+    struct Part {
+        std::size_t first, length;
+    };
+    std::vector<Part> parts; // time windows; with by_replica, each replica is a part
+    bool by_replica = false;
+    std::string flux;
+    std::size_t count() const { return by_replica ? R : parts.size(); }
+    // The series of part p, replica r (of those in the part): pointer, length.
+    const double* series(std::size_t p, std::size_t r) const {
+        return J + ((by_replica ? 0 : parts[p].first) * R + (by_replica ? p : r)) * d;
+    }
+    std::size_t length(std::size_t p) const { return by_replica ? T : parts[p].length; }
+    std::size_t members(std::size_t) const { return by_replica ? 1 : R; }
+};
 
-results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) {
-    const std::vector<double>& J = o.use_x_as_flux ? s.x : s.xdot;
-    if (J.empty())
-        throw InputError(s.name +
-                         ": no flux (Ẋ needs velocities; or use the column itself as the flux)");
-    const std::size_t d = s.dim, R = s.replicas, T = s.frames;
+Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
+    Prepared pr;
+    pr.d = s.dim, pr.R = s.replicas, pr.T = s.frames;
+    pr.dt = s.dt.value_or(1.0);
+    if (o.route == GreenKuboOptions::Route::einstein) {
+        // Helfand/Einstein: the rate of X over each sampling interval; the integral of its
+        // correlation is half the slope of the MSD, exactly, whatever the interval.
+        if (s.x.empty() || s.frames < 2) throw InputError(s.name + ": no positions");
+        pr.T = s.frames - 1;
+        pr.own.resize(pr.T * pr.R * pr.d);
+        for (std::size_t k = 0; k < pr.own.size(); ++k)
+            pr.own[k] = (s.x[k + pr.R * pr.d] - s.x[k]) / pr.dt;
+        pr.J = pr.own.data();
+        pr.flux = "finite differences of X (Einstein/Helfand route: D(tau) = (1/2) dMSD/dtau)";
+    } else {
+        const std::vector<double>& J = o.use_x_as_flux ? s.x : s.xdot;
+        if (J.empty())
+            throw InputError(s.name + ": no flux (Ẋ needs velocities; use --route einstein "
+                                      "for positions only, or the column itself as the flux)");
+        pr.J = J.data();
+        pr.flux = o.use_x_as_flux ? "the variable itself" : s.xdot_route;
+    }
+    const std::size_t T = pr.T, R = pr.R, d = pr.d;
     if (T < 20) throw InputError("a Green-Kubo integral needs a longer series");
-    const double dt = s.dt.value_or(1.0);
     std::size_t L = o.max_lag ? o.max_lag : std::max<std::size_t>(T / 10, 2);
-    L = std::min(L, T / 2);
-    // The series whose spread gives sigma: groups of replicas, or time blocks of one series.
+    pr.L = std::min(L, T / 2);
     // The independent estimates whose spread gives sigma: each replica over the whole run, or
     // time blocks of the replica average (few replicas, or replicas coupled to one another, such
     // as the atoms of one liquid, whose collective motion their spread would miss).
-    struct Part {
-        std::size_t first, length;
-        std::vector<std::size_t> replicas;
-    };
-    std::vector<Part> parts;
-    const bool by_replica = o.independent_replicas && R >= 8;
-    if (by_replica) {
-        for (std::size_t r = 0; r < R; ++r)
-            parts.push_back({0, T, {r}});
-    } else {
-        std::size_t B = o.blocks ? o.blocks : std::min<std::size_t>(50, T / (5 * L));
-        if (B < 2) B = std::min<std::size_t>(2, T / L);
+    pr.by_replica = o.independent_replicas && R >= 8;
+    if (!pr.by_replica) {
+        std::size_t B = o.blocks ? o.blocks : std::min<std::size_t>(50, T / (5 * pr.L));
+        if (B < 2) B = std::min<std::size_t>(2, T / pr.L);
         B = std::max<std::size_t>(B, 1);
-        std::vector<std::size_t> all(R);
-        std::iota(all.begin(), all.end(), std::size_t{0});
         for (std::size_t b = 0; b < B; ++b)
-            parts.push_back({b * (T / B), T / B, all});
+            pr.parts.push_back({b * (T / B), T / B});
     }
-    const std::size_t P = parts.size(), dd = d * d;
     // dJ = J - <J> with <J> pooled over every replica and frame: a per-series mean would bias
     // each integral by about -2 tau D / T_series.
-    std::vector<double> mean_flux(d, 0.0);
+    pr.mean_flux.assign(d, 0.0);
     for (std::size_t k = 0; k < T * R; ++k)
         for (std::size_t c = 0; c < d; ++c)
-            mean_flux[c] += J[k * d + c];
-    for (auto& m : mean_flux)
+            pr.mean_flux[c] += pr.J[k * d + c];
+    for (auto& m : pr.mean_flux)
         m /= static_cast<double>(T * R);
-    // Per part: C_ij(t) and the running integral.
-    std::vector<std::vector<double>> I(P, std::vector<double>((L + 1) * dd, 0.0));
-    std::vector<double> Cmean((L + 1) * dd, 0.0);
-    // Periodogram of each component (diagonal), averaged, for the spectral method.
-    std::vector<std::vector<double>> pgram(d);
-    std::size_t npg = 0;
-    // Per component: the periodogram averaged within each part, and over parts its sum and sum
-    // of squares (their spread measures the noise of the average, whatever couples the replicas).
-    std::vector<std::vector<double>> pg_part(d), pg_sq(d);
+    return pr;
+}
+
+// Trapezoid running integral of C ((L + 1) x dd) times dt.
+std::vector<double> running_integral(const std::vector<double>& C, std::size_t dd, double dt) {
+    std::vector<double> I(C.size(), 0.0);
+    for (std::size_t t = 1; t * dd < C.size(); ++t)
+        for (std::size_t q = 0; q < dd; ++q)
+            I[t * dd + q] = I[(t - 1) * dd + q] + 0.5 * dt * (C[(t - 1) * dd + q] + C[t * dd + q]);
+    return I;
+}
+
+// The statistical plateau and its flag: ok, plateau-problem (the integral falls toward zero
+// beyond errors after the window), too-short (the error comparable to the value), no-plateau.
+Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err,
+                 const std::vector<double>& tau, const std::string& name,
+                 std::vector<std::string>* warnings) {
+    Plateau pl = statistical_plateau(mean, err);
+    auto warn = [&](std::string w) {
+        if (warnings) warnings->push_back(std::move(w));
+    };
+    if (pl.flag == "ok") {
+        bool turns = false;
+        for (std::size_t t = pl.b + 1; t < mean.size(); ++t)
+            if (std::abs(mean[t]) < std::abs(pl.value) - 3 * err[t] &&
+                std::abs(mean[t]) < std::abs(pl.value))
+                turns = true;
+        if (turns) {
+            pl.flag = "plateau-problem";
+            warn(fmt::format("{}: the running integral turns over toward zero after its plateau "
+                             "(the plateau problem, eq. 58): the value is the plateau before the "
+                             "turn, tau in [{:g}, {:g}]",
+                             name, tau[pl.a], tau[pl.b]));
+        } else if (!(std::abs(pl.value) > 2 * pl.error)) {
+            pl.flag = "too-short";
+            warn(fmt::format("{}: the error is comparable to the value: the series is too short",
+                             name));
+        }
+    } else {
+        warn(fmt::format("{}: no plateau found (no window where the running integral is flat "
+                         "within its errors): reported as no value",
+                         name));
+    }
+    return pl;
+}
+
+std::string element_name(const mapping::Series& s, std::size_t i, std::size_t j) {
+    return s.dim == 1 ? "D" : fmt::format("D_{}{}", s.components[i], s.components[j]);
+}
+
+// Symmetric and antisymmetric parts, eigenvalues of the symmetric part (the smallest with a
+// jackknife error over the parts), and the degeneracy for named invariants (SPEC §6). The
+// tensor of each part is its running integral averaged over the plateau window of the trace.
+void tensor_properties(const mapping::Series& s, const std::vector<std::vector<double>>& I,
+                       const std::vector<double>& tau, const GreenKuboOptions& o,
+                       results::Result& r) {
+    const std::size_t d = s.dim, dd = d * d, P = I.size(), L = tau.size() - 1;
+    if (P < 2) return;
+    auto spread = [P](const std::vector<double>& v, double& mean) {
+        mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(P);
+        double ss = 0;
+        for (double x : v)
+            ss += (x - mean) * (x - mean);
+        return std::sqrt(ss / static_cast<double>(P - 1) / static_cast<double>(P));
+    };
+    std::vector<double> tr(L + 1), tr_err(L + 1);
+    for (std::size_t t = 0; t <= L; ++t) {
+        std::vector<double> v(P);
+        for (std::size_t p = 0; p < P; ++p)
+            for (std::size_t i = 0; i < d; ++i)
+                v[p] += o.prefactor * I[p][t * dd + i * d + i];
+        tr_err[t] = spread(v, tr[t]);
+    }
+    Plateau pl = diagnose(tr, tr_err, tau, "trace", nullptr);
+    if (pl.flag == "no-plateau") {
+        r.info.emplace_back("tensor", "not analysed: the trace of the running integral has no "
+                                      "plateau, so there is no common window");
+        return;
+    }
+    r.scalars.emplace_back("trace_plateau", pl.value);
+    r.scalars.emplace_back("trace_plateau_error", pl.error);
+    r.scalars.emplace_back("tensor_window_start", tau[pl.a]);
+    r.scalars.emplace_back("tensor_window_end", tau[pl.b]);
+    // Per part: the tensor averaged over the window.
+    std::vector<Eigen::MatrixXd> Dp(P, Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d),
+                                                             static_cast<Eigen::Index>(d)));
     for (std::size_t p = 0; p < P; ++p) {
-        const std::size_t n = parts[p].length;
-        for (std::size_t c = 0; c < d; ++c)
-            pg_part[c].assign(n / 2 + 1, 0.0);
-        std::vector<double> C((L + 1) * dd, 0.0);
-        std::vector<double> buf(n);
-        std::vector<fftw_complex> spec(n / 2 + 1);
-        fftw_plan plan =
-            fftw_plan_dft_r2c_1d(static_cast<int>(n), buf.data(), spec.data(), FFTW_ESTIMATE);
-        for (std::size_t rep : parts[p].replicas) {
-            const double* base = J.data() + (parts[p].first * R + rep) * d;
-            auto Cr = cross_covariances(base, n, d, R * d, L, mean_flux.data());
-            for (std::size_t q = 0; q < C.size(); ++q)
-                C[q] += Cr[q] / static_cast<double>(parts[p].replicas.size());
-            // Periodogram P(w_k) = dt / n |sum_t dJ(t) e^{-i w_k t}|^2 of each component.
-            for (std::size_t c = 0; c < d; ++c) {
-                for (std::size_t k = 0; k < n; ++k)
-                    buf[k] = base[k * R * d + c] - mean_flux[c];
-                fftw_execute(plan);
-                for (std::size_t k = 0; k < n / 2 + 1; ++k)
-                    pg_part[c][k] += dt / static_cast<double>(n) *
-                                     (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]) /
-                                     static_cast<double>(parts[p].replicas.size());
+        for (std::size_t t = pl.a; t <= pl.b; ++t)
+            for (std::size_t i = 0; i < d; ++i)
+                for (std::size_t j = 0; j < d; ++j)
+                    Dp[p](static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) +=
+                        o.prefactor * I[p][t * dd + i * d + j];
+        Dp[p] /= static_cast<double>(pl.b - pl.a + 1);
+    }
+    Eigen::MatrixXd mean = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d),
+                                                 static_cast<Eigen::Index>(d));
+    for (const auto& m : Dp)
+        mean += m / static_cast<double>(P);
+    auto comp = [&](std::size_t i) { return s.components[i]; };
+    for (std::size_t i = 0; i < d; ++i)
+        for (std::size_t j = i; j < d; ++j) {
+            auto ii = static_cast<Eigen::Index>(i), jj = static_cast<Eigen::Index>(j);
+            std::vector<double> sym(P), anti(P);
+            for (std::size_t p = 0; p < P; ++p)
+                sym[p] = 0.5 * (Dp[p](ii, jj) + Dp[p](jj, ii)),
+                anti[p] = 0.5 * (Dp[p](ii, jj) - Dp[p](jj, ii));
+            double ms, ma;
+            double es = spread(sym, ms), ea = spread(anti, ma);
+            r.scalars.emplace_back(fmt::format("sym_{}{}", comp(i), comp(j)), ms);
+            r.scalars.emplace_back(fmt::format("sym_{}{}_error", comp(i), comp(j)), es);
+            if (i != j) {
+                r.scalars.emplace_back(fmt::format("anti_{}{}", comp(i), comp(j)), ma);
+                r.scalars.emplace_back(fmt::format("anti_{}{}_error", comp(i), comp(j)), ea);
             }
         }
-        fftw_destroy_plan(plan);
-        for (std::size_t c = 0; c < d; ++c) {
-            if (pgram[c].empty()) pgram[c].assign(n / 2 + 1, 0.0), pg_sq[c].assign(n / 2 + 1, 0.0);
-            for (std::size_t k = 0; k < n / 2 + 1 && k < pgram[c].size(); ++k)
-                pgram[c][k] += pg_part[c][k], pg_sq[c][k] += pg_part[c][k] * pg_part[c][k];
+    auto eig = [](const Eigen::MatrixXd& m) {
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (m + m.transpose()),
+                                                          Eigen::EigenvaluesOnly);
+        return Eigen::VectorXd(es.eigenvalues()); // ascending
+    };
+    Eigen::VectorXd lam = eig(mean);
+    for (std::size_t k = 0; k < d; ++k)
+        r.scalars.emplace_back(fmt::format("eigenvalue_{}", k + 1),
+                               lam[static_cast<Eigen::Index>(k)]);
+    // Jackknife: leave one part out.
+    std::vector<double> loo(P);
+    for (std::size_t p = 0; p < P; ++p)
+        loo[p] = eig((mean * static_cast<double>(P) - Dp[p]) / static_cast<double>(P - 1))[0];
+    double lm = std::accumulate(loo.begin(), loo.end(), 0.0) / static_cast<double>(P), ss = 0;
+    for (double v : loo)
+        ss += (v - lm) * (v - lm);
+    const double lam_err = std::sqrt(static_cast<double>(P - 1) / static_cast<double>(P) * ss);
+    r.scalars.emplace_back("eigenvalue_min_error", lam_err);
+    if (lam[0] >= 0)
+        r.info.emplace_back("positive_semidefinite", "yes");
+    else if (lam[0] >= -2 * lam_err)
+        r.info.emplace_back("positive_semidefinite",
+                            fmt::format("yes within errors (smallest eigenvalue {:.3g} +- {:.2g})",
+                                        lam[0], lam_err));
+    else {
+        r.info.emplace_back("positive_semidefinite", "no");
+        r.warnings.push_back(fmt::format(
+            "the symmetric part is not positive semidefinite: its smallest eigenvalue {:.3g} is "
+            "{:.1f} sigma below zero (too short a run, or a flux that is not Ẋ)",
+            lam[0], -lam[0] / lam_err));
+    }
+    // Degeneracy M g = 0 for each named invariant's gradient g.
+    for (std::size_t k = 0; k < o.invariants.size(); ++k) {
+        const auto& g = o.invariants[k];
+        if (g.size() != d)
+            throw InputError(fmt::format("invariant {}: its gradient needs {} numbers, not {}",
+                                         k + 1, d, g.size()));
+        Eigen::Map<const Eigen::VectorXd> gv(g.data(), static_cast<Eigen::Index>(d));
+        double chi2 = 0, norm = 0;
+        for (std::size_t i = 0; i < d; ++i) {
+            std::vector<double> v(P);
+            for (std::size_t p = 0; p < P; ++p)
+                v[p] = Dp[p].row(static_cast<Eigen::Index>(i)).dot(gv);
+            double m;
+            double e = spread(v, m);
+            chi2 += e > 0 ? (m / e) * (m / e) : 0;
+            norm += m * m;
         }
+        const double rel = std::sqrt(norm) / (mean.norm() * gv.norm());
+        r.scalars.emplace_back(fmt::format("invariant_{}_chi2", k + 1), chi2);
+        r.scalars.emplace_back(fmt::format("invariant_{}_relative", k + 1), rel);
+        const bool ok = chi2 <= static_cast<double>(d) + 4 * std::sqrt(2.0 * static_cast<double>(d));
+        r.info.emplace_back(fmt::format("invariant_{}", k + 1),
+                            ok ? "degenerate within errors (M g = 0)"
+                               : "NOT degenerate: M g differs from 0 beyond errors");
+        if (!ok)
+            r.warnings.push_back(fmt::format(
+                "invariant {}: M g = 0 fails (chi2 = {:.1f} for {} components, |M g| / (|M| |g|) "
+                "= {:.2g})",
+                k + 1, chi2, d, rel));
+    }
+}
+
+} // namespace
+
+results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) {
+    const Prepared pr = prepare(s, o);
+    const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d;
+    const double dt = pr.dt;
+    const bool einstein = o.route == GreenKuboOptions::Route::einstein;
+    // Per part: C_ij(t), the running integral, and the periodogram of each diagonal component.
+    std::vector<std::vector<double>> I(P);
+    std::vector<double> Cmean((L + 1) * dd, 0.0);
+    std::vector<std::vector<double>> pgram(d), pg_sq(d);
+    std::size_t npg = 0;
+    for (std::size_t p = 0; p < P; ++p) {
+        const std::size_t n = pr.length(p), members = pr.members(p);
+        CorrelationSums total(n, d, L);
+#pragma omp parallel if (members >= 16)
+        {
+            CorrelationSums mine(n, d, L);
+#pragma omp for schedule(static)
+            for (std::size_t r = 0; r < members; ++r)
+                mine.add(pr.series(p, r), pr.R * d, pr.mean_flux.data());
+#pragma omp critical
+            total.merge(mine);
+        }
+        auto C = total.covariances();
         for (std::size_t q = 0; q < C.size(); ++q)
             Cmean[q] += C[q] / static_cast<double>(P);
-        for (std::size_t t = 1; t <= L; ++t)
-            for (std::size_t q = 0; q < dd; ++q)
-                I[p][t * dd + q] =
-                    I[p][(t - 1) * dd + q] + 0.5 * dt * (C[(t - 1) * dd + q] + C[t * dd + q]);
+        I[p] = running_integral(C, dd, dt);
+        for (std::size_t c = 0; c < d; ++c) {
+            auto pg = total.periodogram(c, dt);
+            if (pgram[c].empty()) pgram[c].assign(pg.size(), 0.0), pg_sq[c].assign(pg.size(), 0.0);
+            for (std::size_t k = 0; k < pg.size() && k < pgram[c].size(); ++k)
+                pgram[c][k] += pg[k], pg_sq[c][k] += pg[k] * pg[k];
+        }
         npg = n;
     }
     // The averaged periodogram's noise: var(P_k) = S_k^2 / M_eff, with M_eff measured from the
@@ -254,8 +445,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     for (std::size_t i = 0; i < d; ++i)
         for (std::size_t j = 0; j < d; ++j) {
             const std::size_t q = i * d + j;
-            std::string name =
-                d == 1 ? "D" : fmt::format("D_{}{}", s.components[i], s.components[j]);
+            const std::string name = element_name(s, i, j);
             std::vector<double> mean(L + 1, 0.0), err(L + 1, 0.0), corr(L + 1);
             for (std::size_t t = 0; t <= L; ++t) {
                 double m = 0, m2 = 0;
@@ -273,46 +463,35 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
             r.add_column(d == 1 ? "C" : "C_" + name.substr(2), corr);
             r.add_column(name, mean);
             r.add_column(name + "_error", err);
+            if (einstein && i == j) {
+                // The mean squared displacement the correlation implies, MSD(m dt) =
+                // dt^2 [m C(0) + 2 sum_{0<t<m} (m - t) C(t)], and its plain Einstein ratio
+                // MSD / (2 tau), which converges only as 1/tau.
+                std::vector<double> msd(L + 1, 0.0), ratio(L + 1, nan);
+                for (std::size_t m = 1; m <= L; ++m) {
+                    double v = static_cast<double>(m) * corr[0];
+                    for (std::size_t t = 1; t < m; ++t)
+                        v += 2 * static_cast<double>(m - t) * corr[t];
+                    msd[m] = dt * dt * v / o.prefactor;
+                    ratio[m] = o.prefactor * msd[m] / (2 * tau[m]);
+                }
+                r.add_column(d == 1 ? "MSD" : "MSD_" + name.substr(2), msd);
+                r.add_column(d == 1 ? "D_msd_ratio" : name + "_msd_ratio", ratio);
+            }
             // The trapezoid rule needs the correlation resolved: it must not lose half its value
-            // within one sampling interval.
-            if (i == j && L >= 1 && corr[0] > 0 && corr[1] < 0.5 * corr[0])
+            // within one sampling interval (the Einstein route has no such bias).
+            if (!einstein && i == j && L >= 1 && corr[0] > 0 && corr[1] < 0.5 * corr[0])
                 r.warnings.push_back(fmt::format(
                     "{}: the correlation falls to {:.2f} of its start within one frame: "
                     "the sampling is too coarse to resolve it and the integral is biased "
-                    "(sample the flux more often)",
+                    "(sample the flux more often, or use the Einstein route from positions)",
                     name, corr[1] / corr[0]));
-            Plateau pl = statistical_plateau(mean, err);
-            // The plateau problem: after the window the integral falls toward zero beyond errors.
-            if (pl.flag == "ok") {
-                bool turns = false;
-                for (std::size_t t = pl.b + 1; t <= L; ++t)
-                    if (std::abs(mean[t]) < std::abs(pl.value) - 3 * err[t] &&
-                        std::abs(mean[t]) < std::abs(pl.value))
-                        turns = true;
-                if (turns) {
-                    pl.flag = "plateau-problem";
-                    r.warnings.push_back(fmt::format(
-                        "{}: the running integral turns over toward zero after its plateau "
-                        "(the plateau problem, eq. 58): the value is the plateau before the "
-                        "turn, tau in [{:g}, {:g}]",
-                        name, tau[pl.a], tau[pl.b]));
-                } else if (!(std::abs(pl.value) > 2 * pl.error)) {
-                    pl.flag = "too-short";
-                    r.warnings.push_back(fmt::format(
-                        "{}: the error is comparable to the value: the series is too short", name));
-                }
-            } else {
-                r.warnings.push_back(fmt::format(
-                    "{}: no plateau found (no window where the running integral is flat "
-                    "within its errors): reported as no value",
-                    name));
-            }
-            r.scalars.emplace_back(name + "_plateau", pl.flag == "no-plateau" ? nan : pl.value);
-            r.scalars.emplace_back(name + "_plateau_error",
-                                   pl.flag == "no-plateau" ? nan : pl.error);
-            r.scalars.emplace_back(name + "_window_start",
-                                   pl.flag == "no-plateau" ? nan : tau[pl.a]);
-            r.scalars.emplace_back(name + "_window_end", pl.flag == "no-plateau" ? nan : tau[pl.b]);
+            Plateau pl = diagnose(mean, err, tau, name, &r.warnings);
+            const bool none = pl.flag == "no-plateau";
+            r.scalars.emplace_back(name + "_plateau", none ? nan : pl.value);
+            r.scalars.emplace_back(name + "_plateau_error", none ? nan : pl.error);
+            r.scalars.emplace_back(name + "_window_start", none ? nan : tau[pl.a]);
+            r.scalars.emplace_back(name + "_window_end", none ? nan : tau[pl.b]);
             std::string flag = pl.flag;
             if (i == j && npg > 0) {
                 double dw = 2 * std::numbers::pi / (static_cast<double>(npg) * dt);
@@ -323,7 +502,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                 r.scalars.emplace_back(name + "_spectral_error", e);
                 r.scalars.emplace_back(name + "_spectral_cutoff",
                                        sp.ok ? static_cast<double>(sp.cutoff) * dw : nan);
-                if (sp.ok && pl.flag != "no-plateau" &&
+                if (sp.ok && !none &&
                     std::abs(v - pl.value) > 3 * std::sqrt(e * e + pl.error * pl.error)) {
                     r.warnings.push_back(fmt::format(
                         "{}: the statistical plateau ({:.4g} +- {:.2g}) and the spectral "
@@ -334,17 +513,164 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
             }
             r.info.emplace_back(name + "_flag", flag);
         }
+    if (d > 1) tensor_properties(s, I, tau, o, r);
     r.scalars.emplace_back("dt", dt);
     r.scalars.emplace_back("series_for_errors", static_cast<double>(P));
+    r.info.emplace_back("route", einstein ? "einstein" : "green-kubo");
     r.info.emplace_back(
-        "errors", by_replica
-                      ? fmt::format("spread of {} replicas", R)
+        "errors", pr.by_replica
+                      ? fmt::format("spread of {} replicas", pr.R)
                       : fmt::format("spread of {} time blocks of the average over {} replica{}", P,
-                                    R, R == 1 ? "" : "s"));
-    r.info.emplace_back("flux", o.use_x_as_flux ? "the variable itself" : s.xdot_route);
+                                    pr.R, pr.R == 1 ? "" : "s"));
+    r.info.emplace_back("flux", pr.flux);
     if (!s.dt) r.warnings.push_back("the series has no time step: times are in frames");
     if (P < 2) r.warnings.push_back("fewer than 2 independent series: no error bars");
     return r;
+}
+
+std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
+                                                    const GreenKuboOptions& o,
+                                                    const ConditionalGreenKuboOptions& co) {
+    const Prepared pr = prepare(s, o);
+    const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d, R = pr.R;
+    const double dt = pr.dt;
+    Binning bins(co.axes.empty() ? auto_axes(s.x, s.dim, co.bins) : co.axes);
+    if (!bins.dense()) throw InputError("D(x) needs a grid of at most 2^22 bins");
+    const std::size_t B = bins.size();
+    // The bin of every origin (frames of the flux x replicas), and the drift v_b of each bin
+    // (the mean flux of the origins in it), removed from both factors (SPEC §4).
+    std::vector<std::size_t> label(pr.T * R);
+    std::vector<double> shift(B * d, 0.0), cnt(B, 0.0);
+    for (std::size_t k = 0; k < pr.T * R; ++k) {
+        label[k] = bins.find(&s.x[k * d]);
+        if (label[k] == Binning::npos) continue;
+        cnt[label[k]] += 1;
+        for (std::size_t c = 0; c < d; ++c)
+            shift[label[k] * d + c] += pr.J[k * d + c];
+    }
+    for (std::size_t b = 0; b < B; ++b)
+        for (std::size_t c = 0; c < d; ++c)
+            shift[b * d + c] = cnt[b] > 0 ? shift[b * d + c] / cnt[b] : 0.0;
+    // Per part: numerators and origins; then pooled ratios and leave-one-part-out ratios.
+    std::vector<std::vector<double>> num(P), org(P);
+    for (std::size_t p = 0; p < P; ++p) {
+        const std::size_t n = pr.length(p);
+        ConditionalCorrelationSums sums(n, d, L, B);
+        std::vector<std::size_t> lab(n);
+        for (std::size_t r = 0; r < pr.members(p); ++r) {
+            const double* x = pr.series(p, r);
+            const std::size_t offset = static_cast<std::size_t>(x - pr.J) / d; // frame*R + rep
+            for (std::size_t t = 0; t < n; ++t)
+                lab[t] = label[offset + t * R];
+            sums.add(x, R * d, lab.data(), shift.data());
+        }
+        num[p] = sums.numerators();
+        org[p] = sums.origins();
+    }
+    std::vector<double> num_all(B * (L + 1) * dd, 0.0), org_all(B * (L + 1), 0.0);
+    for (std::size_t p = 0; p < P; ++p) {
+        for (std::size_t q = 0; q < num_all.size(); ++q)
+            num_all[q] += num[p][q];
+        for (std::size_t q = 0; q < org_all.size(); ++q)
+            org_all[q] += org[p][q];
+    }
+    // Running integrals of bin b from numerators and origins (leaving part `skip` out).
+    auto integral = [&](std::size_t b, std::size_t skip) {
+        std::vector<double> C((L + 1) * dd, nan);
+        for (std::size_t t = 0; t <= L; ++t) {
+            double n = org_all[b * (L + 1) + t] - (skip < P ? org[skip][b * (L + 1) + t] : 0.0);
+            for (std::size_t q = 0; q < dd; ++q) {
+                std::size_t k = (b * (L + 1) + t) * dd + q;
+                double v = num_all[k] - (skip < P ? num[skip][k] : 0.0);
+                C[t * dd + q] = n > 0 ? o.prefactor * v / n : nan;
+            }
+        }
+        return running_integral(C, dd, dt);
+    };
+    results::Result r, run;
+    r.kind = "green-kubo-conditional";
+    run.kind = "green-kubo-conditional-running";
+    r.variable = run.variable = s.name;
+    for (std::size_t c = 0; c < d; ++c)
+        r.add_column(s.components[c]);
+    auto& count = r.add_column("origins");
+    auto& tau = run.add_column("tau");
+    for (std::size_t t = 0; t <= L; ++t)
+        tau.push_back(static_cast<double>(t) * dt);
+    std::vector<std::vector<std::string>> flags(dd);
+    std::vector<std::size_t> value_col(dd);
+    for (std::size_t q = 0; q < dd; ++q) {
+        const std::string name = element_name(s, q / d, q % d);
+        value_col[q] = r.columns.size();
+        for (const char* suffix : {"", "_error", "_window_start", "_window_end"})
+            r.add_column(name + suffix);
+    }
+    std::size_t missing = 0;
+    for (std::size_t b = 0; b < B; ++b) {
+        auto centre = bins.centre(b);
+        for (std::size_t c = 0; c < d; ++c)
+            r.columns[c].second.push_back(centre[c]);
+        count.push_back(org_all[b * (L + 1)]);
+        const bool sampled = org_all[b * (L + 1) + L] >= static_cast<double>(co.min_origins);
+        std::vector<double> Ib, Ijk;
+        std::vector<std::vector<double>> loo;
+        if (sampled) {
+            Ib = integral(b, P);
+            for (std::size_t p = 0; p < P; ++p)
+                loo.push_back(integral(b, p));
+        }
+        for (std::size_t q = 0; q < dd; ++q) {
+            const std::string name = element_name(s, q / d, q % d);
+            std::vector<double> mean(L + 1, nan), err(L + 1, nan);
+            Plateau pl;
+            if (sampled) {
+                for (std::size_t t = 0; t <= L; ++t) {
+                    mean[t] = Ib[t * dd + q];
+                    double m = 0, ss = 0;
+                    std::size_t used = 0;
+                    for (const auto& v : loo)
+                        if (std::isfinite(v[t * dd + q])) m += v[t * dd + q], ++used;
+                    if (used < 2) continue;
+                    m /= static_cast<double>(used);
+                    for (const auto& v : loo)
+                        if (std::isfinite(v[t * dd + q]))
+                            ss += (v[t * dd + q] - m) * (v[t * dd + q] - m);
+                    err[t] = std::sqrt(static_cast<double>(used - 1) /
+                                       static_cast<double>(used) * ss);
+                }
+                pl = diagnose(mean, err, tau, name, nullptr);
+            } else {
+                pl.flag = "under-sampled";
+            }
+            const bool has = pl.flag != "no-plateau" && pl.flag != "under-sampled";
+            r.columns[value_col[q]].second.push_back(has ? pl.value : nan);
+            r.columns[value_col[q] + 1].second.push_back(has ? pl.error : nan);
+            r.columns[value_col[q] + 2].second.push_back(has ? tau[pl.a] : nan);
+            r.columns[value_col[q] + 3].second.push_back(has ? tau[pl.b] : nan);
+            flags[q].push_back(pl.flag);
+            if (!has) ++missing;
+            if (q / d == q % d) {
+                run.add_column(fmt::format("{}@bin{}", name, b), mean);
+                run.add_column(fmt::format("{}@bin{}_error", name, b), err);
+            }
+        }
+    }
+    for (std::size_t q = 0; q < dd; ++q)
+        r.labels.emplace_back(element_name(s, q / d, q % d) + "_flag", std::move(flags[q]));
+    if (missing)
+        r.warnings.push_back(fmt::format(
+            "D(x): {} of {} bin values have no plateau or too few origins (flagged, no value)",
+            missing, B * dd));
+    r.scalars.emplace_back("dt", dt);
+    r.scalars.emplace_back("series_for_errors", static_cast<double>(P));
+    r.info.emplace_back("route", o.route == GreenKuboOptions::Route::einstein ? "einstein"
+                                                                              : "green-kubo");
+    r.info.emplace_back("errors", fmt::format("jackknife over {} {}", P,
+                                              pr.by_replica ? "replicas" : "time blocks"));
+    r.info.emplace_back("flux", pr.flux);
+    r.info.emplace_back("conditioning", "on X(0) in the bin; the bin's drift removed from both "
+                                        "factors");
+    return {r, run};
 }
 
 } // namespace cg::estimators

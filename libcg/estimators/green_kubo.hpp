@@ -12,8 +12,15 @@
 // Flags: ok, no-plateau, plateau-problem (the integral turns over toward zero after the plateau:
 // the plateau before the turn is reported, with a warning), too-short (sigma comparable to the
 // value), methods-disagree.
+// The Einstein/Helfand route takes the flux as the finite-difference rate of X itself (positions
+// only): its running integral is half the slope of the mean squared displacement,
+// (MSD(tau + dt) - MSD(tau - dt)) / (4 dt), exact for any sampling interval.
+// Tensors (d > 1) get their symmetric and antisymmetric parts, the eigenvalues of the symmetric
+// part with the smallest one's error (positive semidefinite within errors?), and the degeneracy
+// M g = 0 for invariants with gradient g that the user names (SPEC §6).
 #pragma once
 
+#include "estimators/binning.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -28,8 +35,26 @@ struct GreenKuboOptions {
     /// their spread gives sigma. False for coupled ones (atoms of one liquid): time blocks of
     /// their average then give it.
     bool independent_replicas = true;
+    enum class Route { green_kubo, einstein };
+    Route route = Route::green_kubo;
+    /// Gradients dI/dx of invariants (d values each): the tensor must annihilate them.
+    std::vector<std::vector<double>> invariants;
 };
 
 results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options);
+
+struct ConditionalGreenKuboOptions {
+    std::vector<std::size_t> bins{20};
+    std::vector<Axis> axes; ///< empty: the data's range
+    std::size_t min_origins = 100; ///< fewer origins in a bin: flagged under-sampled, no value
+};
+
+/// D_ij(x; tau) = int_0^tau <dẊ_j(0) dẊ_i(t)>^x, dẊ = Ẋ - v(X(0)), conditioned on X(0) in the
+/// bin of x (SPEC §4), with jackknife errors over the same parts as the global integral and the
+/// statistical plateau per bin. Returns the per-bin values ("green-kubo-conditional") and the
+/// running integrals of the diagonal per bin ("green-kubo-conditional-running").
+std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
+                                                    const GreenKuboOptions& options,
+                                                    const ConditionalGreenKuboOptions& bins);
 
 } // namespace cg::estimators
