@@ -1,8 +1,12 @@
 // Timings of cg's estimator kernels on samples shared with the numpy peer (bench/estimators.sh):
-// the 1-D histogram count and the canonical route's per-sample sums over a lambda grid.
+// the 1-D histogram count and the canonical route's per-sample sums over a lambda grid; and the
+// correlation of a 10^6-sample series against a bare FFTW forward + inverse at the padded length.
 // usage: cg_bench_kernels SAMPLES.bin   (little-endian doubles, written here if missing)
 #include "estimators/canonical.hpp"
+#include "estimators/correlation.hpp"
 #include "estimators/histogram.hpp"
+
+#include <fftw3.h>
 
 #include <algorithm>
 #include <chrono>
@@ -66,5 +70,29 @@ int main(int argc, char** argv) {
     std::printf("cg canonical sums: %zu samples x 100 lambdas (Z, <x>, <x^2>, sum w^2): %.4f s, "
                 "%.3g terms/s\n",
                 m, tc, static_cast<double>(m) * 100 / tc);
+    // Autocovariance of 10^6 samples (all lags up to 1000, mean removed, normalised per lag)
+    // against FFTW alone: r2c, |F|^2, c2r at the padded length 2^21, the plans made beforehand.
+    std::vector<double> cov;
+    double tr = median_seconds([&] { cov = cg::estimators::autocovariance(x.data(), m, 1000); });
+    const std::size_t padded = std::size_t{1} << 21;
+    double* buf = fftw_alloc_real(padded);
+    fftw_complex* spec = fftw_alloc_complex(padded / 2 + 1);
+    fftw_plan fwd = fftw_plan_dft_r2c_1d(static_cast<int>(padded), buf, spec, FFTW_ESTIMATE);
+    fftw_plan bwd = fftw_plan_dft_c2r_1d(static_cast<int>(padded), spec, buf, FFTW_ESTIMATE);
+    double tf = median_seconds([&] {
+        std::copy(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(m), buf);
+        std::fill(buf + m, buf + padded, 0.0);
+        fftw_execute(fwd);
+        for (std::size_t k = 0; k < padded / 2 + 1; ++k)
+            spec[k][0] = spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1], spec[k][1] = 0;
+        fftw_execute(bwd);
+    });
+    fftw_destroy_plan(fwd);
+    fftw_destroy_plan(bwd);
+    fftw_free(buf);
+    fftw_free(spec);
+    std::printf("cg correlation: %zu samples, lags 0..1000: %.4f s; bare FFTW forward+inverse at "
+                "%zu: %.4f s; ratio %.2f (C(1)/C(0) = %.4f)\n",
+                m, tr, padded, tf, tr / tf, cov[1] / cov[0]);
     return 0;
 }

@@ -1,7 +1,8 @@
 """Green-Kubo on a real LAMMPS run at the state of SPEC's reference values (LJ, rho* = 0.8442,
 T* = 0.722, cut 2.5, N = 1372, 300 tau: about a minute of lmp): the self-diffusion coefficient
-must match D* = 0.0325 (N = 1372) within 2 sigma. The viscosity of so short a run is reported
-with its diagnosis; its validation against eta* = 3.24-3.28 is open (issue 4).
+must match D* = 0.0325 (N = 1372) and the shear viscosity (from all six stress components, the
+traceless symmetric route) eta* = 3.24-3.28 within 2 sigma, with both plateau methods agreeing.
+The same state run ten times longer is bench/lj_validation.sh.
 
 usage: lj_transport_test.py CG_BINARY INPUTS_DIR SCRATCH_DIR
 """
@@ -31,13 +32,20 @@ if r:
     print(f"D* = {D:.5f} +- {e:.5f} (reference 0.0325), spectral {r['scalars']['D_spectral']:.5f}, flag {r['info']['D_flag']}")
     check(abs(D - 0.0325) < 2 * e + 0.0005, f"D* = {D} +- {e}, reference 0.0325 (+- 0.0005 for the reference itself)")
     check(r["info"]["D_flag"] == "ok", f"self-diffusion flag {r['info']['D_flag']}")
-r = gk(os.path.join(scratch, "pressure.ave"), "--column", "c_press[4]", "--column", "c_press[5]", "--column",
-       "c_press[6]", "--preset", "viscosity", "--volume", str(1372 / 0.8442), "--kT", "0.722", "--timestep", "0.005",
-       "--max-lag", "1000")
+r = gk(os.path.join(scratch, "velocities.dump"), "--preset", "self-diffusion", "--route", "einstein", "--timestep",
+       "0.005", "--max-lag", "400")
+if r:
+    D, e = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
+    print(f"D* (Einstein, positions unwrapped by continuity) = {D:.5f} +- {e:.5f}, flag {r['info']['D_flag']}")
+    check(abs(D - 0.0325) < 2 * e + 0.0005, f"Einstein D* = {D} +- {e}, reference 0.0325")
+columns = [a for c in range(1, 7) for a in ("--column", f"c_press[{c}]")]
+r = gk(os.path.join(scratch, "pressure.ave"), *columns, "--preset", "viscosity", "--volume", str(1372 / 0.8442),
+       "--kT", "0.722", "--timestep", "0.005", "--max-lag", "1000")
 if r:
     eta, e = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
-    print(f"eta* = {eta:.3f} +- {e:.3f} (reference 3.24-3.28), spectral {r['scalars']['D_spectral']:.3f}, "
-          f"flag {r['info']['D_flag']}")
-    check(eta is not None and e is not None and e > 0, "the viscosity has a value and an error")
-    check(r["info"]["D_flag"] in ("ok", "methods-disagree", "too-short", "plateau-problem"), "the viscosity is diagnosed")
+    print(f"eta* = {eta:.3f} +- {e:.3f} (reference 3.24-3.28), spectral {r['scalars']['D_spectral']:.3f} "
+          f"+- {r['scalars']['D_spectral_error']:.3f}, flag {r['info']['D_flag']}")
+    check(e is not None and e > 0, "the viscosity has an error bar")
+    check(eta is not None and (3.24 - 2 * e <= eta <= 3.28 + 2 * e), f"eta* = {eta} +- {e}, reference 3.24-3.28")
+    check(r["info"]["D_flag"] == "ok", f"viscosity flag {r['info']['D_flag']}")
 finish()

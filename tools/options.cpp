@@ -83,6 +83,8 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     if (!columns.empty() || io::is_table(file)) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
+        io::select_rows(table, in.frames(app),
+                        in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt);
         return mapping::map_columns(
             table, columns, finite_difference,
             in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt, averaged);

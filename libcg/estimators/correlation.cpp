@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <map>
 #include <mutex>
 
 namespace cg::estimators {
@@ -76,20 +77,37 @@ std::vector<double> cross_covariances(const double* x, std::size_t n, std::size_
 }
 
 namespace {
-fftw_plan make_r2c(std::size_t m, double* in, std::complex<double>* out) {
+// Plans are made once per length and kind and kept (making one costs as much as running it a few
+// times at 2^21), and executed on other arrays of the same alignment (every array comes from
+// fftw_alloc), so they keep FFTW's SIMD codelets. Executing one plan from several threads at once
+// is safe; making plans is not, hence the lock.
+fftw_plan cached_plan(bool forward, std::size_t m) {
+    static std::map<std::pair<bool, std::size_t>, fftw_plan> cache;
     std::lock_guard<std::mutex> lock(planner_mutex);
-    // Unaligned: executed on other arrays and at offsets into one array.
-    return fftw_plan_dft_r2c_1d(static_cast<int>(m), in, reinterpret_cast<fftw_complex*>(out),
-                                FFTW_ESTIMATE | FFTW_UNALIGNED);
+    auto [it, fresh] = cache.try_emplace({forward, m}, nullptr);
+    if (fresh) {
+        double* real = fftw_alloc_real(m);
+        fftw_complex* cplx = fftw_alloc_complex(m / 2 + 1);
+        it->second = forward ? fftw_plan_dft_r2c_1d(static_cast<int>(m), real, cplx, FFTW_ESTIMATE)
+                             : fftw_plan_dft_c2r_1d(static_cast<int>(m), cplx, real, FFTW_ESTIMATE);
+        fftw_free(real);
+        fftw_free(cplx);
+    }
+    return it->second;
 }
-fftw_plan make_c2r(std::size_t m, std::complex<double>* in, double* out) {
-    std::lock_guard<std::mutex> lock(planner_mutex);
-    return fftw_plan_dft_c2r_1d(static_cast<int>(m), reinterpret_cast<fftw_complex*>(in), out,
-                                FFTW_ESTIMATE | FFTW_UNALIGNED);
+std::complex<double>* alloc_complex(std::size_t n) {
+    return reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(n));
 }
-void destroy(fftw_plan p) {
-    std::lock_guard<std::mutex> lock(planner_mutex);
-    fftw_destroy_plan(p);
+// acc += a conj(b), written out (std::complex's operator* checks for NaN and infinities).
+void add_product(std::complex<double>* acc, const std::complex<double>* a,
+                 const std::complex<double>* b, std::size_t n) {
+    auto* o = reinterpret_cast<double*>(acc);
+    const auto* x = reinterpret_cast<const double*>(a);
+    const auto* y = reinterpret_cast<const double*>(b);
+    for (std::size_t k = 0; k < n; ++k) {
+        o[2 * k] += x[2 * k] * y[2 * k] + x[2 * k + 1] * y[2 * k + 1];
+        o[2 * k + 1] += x[2 * k + 1] * y[2 * k] - x[2 * k] * y[2 * k + 1];
+    }
 }
 void r2c(void* plan, double* in, std::complex<double>* out) {
     fftw_execute_dft_r2c(static_cast<fftw_plan>(plan), in, reinterpret_cast<fftw_complex*>(out));
@@ -97,15 +115,20 @@ void r2c(void* plan, double* in, std::complex<double>* out) {
 // Inverse transforms of spectra, one at a time, into a real buffer of the padded length.
 struct Inverse {
     std::size_t m;
-    std::vector<std::complex<double>> in;
-    std::vector<double> out;
+    std::complex<double>* in;
+    double* out;
     fftw_plan plan;
-    explicit Inverse(std::size_t m_) : m(m_), in(m_ / 2 + 1), out(m_) {
-        plan = make_c2r(m, in.data(), out.data());
+    explicit Inverse(std::size_t m_) : m(m_), in(alloc_complex(m_ / 2 + 1)), out(fftw_alloc_real(m_)) {
+        plan = cached_plan(false, m);
     }
-    ~Inverse() { destroy(plan); }
-    const std::vector<double>& operator()() {
-        fftw_execute_dft_c2r(plan, reinterpret_cast<fftw_complex*>(in.data()), out.data());
+    ~Inverse() {
+        fftw_free(in);
+        fftw_free(out);
+    }
+    Inverse(const Inverse&) = delete;
+    Inverse& operator=(const Inverse&) = delete;
+    const double* operator()() {
+        fftw_execute_dft_c2r(plan, reinterpret_cast<fftw_complex*>(in), out);
         return out;
     }
 };
@@ -115,31 +138,27 @@ CorrelationSums::CorrelationSums(std::size_t n, std::size_t d, std::size_t max_l
     : n_(n), d_(d), L_(std::min(max_lag, n ? n - 1 : 0)), m_(padded_size(n)), h_(m_ / 2 + 1),
       sums_(d * d * h_) {
     buf_ = fftw_alloc_real(m_);
-    spec_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(d * h_));
-    fwd_ = make_r2c(m_, buf_, spec_);
+    for (std::size_t c = 0; c < d; ++c)
+        spec_.push_back(alloc_complex(h_));
+    fwd_ = cached_plan(true, m_);
 }
 
 CorrelationSums::~CorrelationSums() {
-    destroy(static_cast<fftw_plan>(fwd_));
     fftw_free(buf_);
-    fftw_free(spec_);
+    for (auto* p : spec_)
+        fftw_free(p);
 }
 
 void CorrelationSums::add(const double* x, std::size_t stride, const double* means) {
     for (std::size_t c = 0; c < d_; ++c) {
         for (std::size_t k = 0; k < m_; ++k)
             buf_[k] = k < n_ ? x[k * stride + c] - means[c] : 0.0;
-        r2c(fwd_, buf_, spec_ + c * h_);
+        r2c(fwd_, buf_, spec_[c]);
     }
     // sum_s a_i(s + t) a_j(s)  <->  F_i conj(F_j)
     for (std::size_t i = 0; i < d_; ++i)
-        for (std::size_t j = i; j < d_; ++j) {
-            const std::complex<double>* fi = spec_ + i * h_;
-            const std::complex<double>* fj = spec_ + j * h_;
-            std::complex<double>* acc = &sums_[(i * d_ + j) * h_];
-            for (std::size_t k = 0; k < h_; ++k)
-                acc[k] += fi[k] * std::conj(fj[k]);
-        }
+        for (std::size_t j = i; j < d_; ++j)
+            add_product(&sums_[(i * d_ + j) * h_], spec_[i], spec_[j], h_);
     ++count_;
 }
 
@@ -157,7 +176,7 @@ std::vector<double> CorrelationSums::raw_lags(std::size_t i, std::size_t j,
     const std::complex<double>* s = &sums_[((swap ? j : i) * d_ + (swap ? i : j)) * h_];
     for (std::size_t k = 0; k < h_; ++k)
         inv.in[k] = swap ? std::conj(s[k]) : s[k];
-    const auto& out = inv();
+    const double* out = inv();
     std::vector<double> r(lags);
     for (std::size_t t = 0; t < lags; ++t)
         r[t] = out[t] / static_cast<double>(m_);
@@ -181,18 +200,19 @@ std::vector<double> CorrelationSums::periodogram(std::size_t c, double dt) const
     // P_k = dt / n sum_{|t| < n} a(t) e^{-2 pi i k t / n}, a(t) = sum_s dx(s) dx(s + t): on the
     // circle of length n, a(t) and a(-(n - t)) fall on the same point.
     auto a = raw_lags(c, c, n_);
-    std::vector<double> g(n_);
-    std::vector<std::complex<double>> G(n_ / 2 + 1);
+    double* g = fftw_alloc_real(n_);
+    std::complex<double>* G = alloc_complex(n_ / 2 + 1);
+    fftw_plan p = cached_plan(true, n_);
     g[0] = a[0];
     for (std::size_t t = 1; t < n_; ++t)
         g[t] = a[t] + a[n_ - t];
-    fftw_plan p = make_r2c(n_, g.data(), G.data());
-    fftw_execute(p);
-    destroy(p);
+    fftw_execute_dft_r2c(p, g, reinterpret_cast<fftw_complex*>(G));
     std::vector<double> out(n_ / 2 + 1);
     for (std::size_t k = 0; k < out.size(); ++k)
         out[k] = dt / static_cast<double>(n_) * G[k].real() /
                  static_cast<double>(std::max<std::size_t>(count_, 1));
+    fftw_free(g);
+    fftw_free(G);
     return out;
 }
 
@@ -202,14 +222,15 @@ ConditionalCorrelationSums::ConditionalCorrelationSums(std::size_t n, std::size_
       h_(m_ / 2 + 1), sums_(bins * d * d * h_), shift_sums_(bins * (L_ + 1) * d * d, 0.0),
       origins_(bins * (L_ + 1), 0.0) {
     buf_ = fftw_alloc_real(m_);
-    spec_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(2 * d * h_));
-    fwd_ = make_r2c(m_, buf_, spec_);
+    for (std::size_t c = 0; c < 2 * d; ++c)
+        spec_.push_back(alloc_complex(h_));
+    fwd_ = cached_plan(true, m_);
 }
 
 ConditionalCorrelationSums::~ConditionalCorrelationSums() {
-    destroy(static_cast<fftw_plan>(fwd_));
     fftw_free(buf_);
-    fftw_free(spec_);
+    for (auto* p : spec_)
+        fftw_free(p);
 }
 
 void ConditionalCorrelationSums::add(const double* x, std::size_t stride, const std::size_t* bin,
@@ -219,7 +240,7 @@ void ConditionalCorrelationSums::add(const double* x, std::size_t stride, const 
     for (std::size_t c = 0; c < d_; ++c) {
         for (std::size_t k = 0; k < m_; ++k)
             buf_[k] = k < n_ ? x[k * stride + c] : 0.0;
-        r2c(fwd_, buf_, spec_ + c * h_);
+        r2c(fwd_, buf_, spec_[c]);
     }
     std::vector<std::size_t> occupied;
     {
@@ -246,14 +267,10 @@ void ConditionalCorrelationSums::add(const double* x, std::size_t stride, const 
             for (std::size_t i = 0; i < d_; ++i)
                 for (std::size_t t = 0; t <= L_; ++t)
                     shift_sums_[((b * (L_ + 1) + t) * d_ + i) * d_ + j] += v[i] * tail[n_ - t];
-            std::complex<double>* yj = spec_ + (d_ + j) * h_;
+            std::complex<double>* yj = spec_[d_ + j];
             r2c(fwd_, buf_, yj);
-            for (std::size_t i = 0; i < d_; ++i) {
-                const std::complex<double>* xi = spec_ + i * h_;
-                std::complex<double>* acc = &sums_[((b * d_ + i) * d_ + j) * h_];
-                for (std::size_t k = 0; k < h_; ++k)
-                    acc[k] += xi[k] * std::conj(yj[k]);
-            }
+            for (std::size_t i = 0; i < d_; ++i)
+                add_product(&sums_[((b * d_ + i) * d_ + j) * h_], spec_[i], yj, h_);
         }
     }
 }
@@ -265,8 +282,8 @@ std::vector<double> ConditionalCorrelationSums::numerators() const {
         for (std::size_t i = 0; i < d_; ++i)
             for (std::size_t j = 0; j < d_; ++j) {
                 const std::complex<double>* s = &sums_[((b * d_ + i) * d_ + j) * h_];
-                std::copy(s, s + h_, inv.in.begin());
-                const auto& r = inv();
+                std::copy(s, s + h_, inv.in);
+                const double* r = inv();
                 for (std::size_t t = 0; t <= L_; ++t) {
                     std::size_t q = ((b * (L_ + 1) + t) * d_ + i) * d_ + j;
                     out[q] = r[t] / static_cast<double>(m_) - shift_sums_[q];

@@ -77,7 +77,7 @@ class CorrelationSums {
     std::size_t n_, d_, L_, m_, h_, count_ = 0;
     std::vector<std::complex<double>> sums_; // d x d x h, i <= j filled
     double* buf_;
-    std::complex<double>* spec_; // d x h
+    std::vector<std::complex<double>*> spec_; // d spectra of h values, FFTW-aligned
     void* fwd_;
 };
 
@@ -104,7 +104,7 @@ class ConditionalCorrelationSums {
     std::vector<double> shift_sums_;         // B x (L+1) x d x d: v_bi sum_{s<n-t} y_bj(s)
     std::vector<double> origins_;            // B x (L+1)
     double* buf_;
-    std::complex<double>* spec_; // (d + d) x h: X_i, then Y_bj of the current bin
+    std::vector<std::complex<double>*> spec_; // 2 d spectra: X_i, then Y_bj of the current bin
     void* fwd_;
 };
 

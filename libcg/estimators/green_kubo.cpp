@@ -77,58 +77,76 @@ struct Spectral {
     bool ok = false;
 };
 
+// Weighted least-squares fit of 1 / S(w) = sum_{q < npar} c_q w^{2q} to P_1..P_K (each with
+// variance S^2 / M), by Gauss-Newton. Returns false when it does not converge to a positive model.
+struct PadeFit {
+    Eigen::VectorXd c;
+    double chi2 = 0, var_c0 = 0;
+};
+bool fit_pade(const std::vector<double>& P, double dw, double M, std::size_t K, int npar,
+              PadeFit& f) {
+    double mean = 0;
+    for (std::size_t k = 1; k <= K; ++k)
+        mean += P[k];
+    mean /= static_cast<double>(K);
+    if (!(mean > 0)) return false;
+    Eigen::VectorXd& c = f.c;
+    c = Eigen::VectorXd::Zero(npar);
+    c[0] = 1 / mean;
+    Eigen::MatrixXd A(npar, npar);
+    Eigen::VectorXd g(npar), jac(npar);
+    auto model = [&](double w2) {
+        double den = 0, pw = 1;
+        for (int q = 0; q < npar; ++q, pw *= w2)
+            den += c[q] * pw, jac[q] = pw;
+        return den;
+    };
+    for (int it = 0; it < 100; ++it) {
+        A.setZero(), g.setZero();
+        for (std::size_t k = 1; k <= K; ++k) {
+            const double den = model(std::pow(static_cast<double>(k) * dw, 2));
+            if (!(den > 0)) return false;
+            const double m = 1 / den, wt = M / (m * m);
+            jac *= -m * m;
+            A += wt * jac * jac.transpose();
+            g += wt * jac * (P[k] - m);
+        }
+        Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+        if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) return false;
+        Eigen::VectorXd step = ldlt.solve(g);
+        c += step;
+        if (std::abs(step[0]) < 1e-10 * std::abs(c[0])) break;
+    }
+    if (!(c[0] > 0)) return false;
+    f.chi2 = 0;
+    for (std::size_t k = 1; k <= K; ++k) {
+        const double den = model(std::pow(static_cast<double>(k) * dw, 2));
+        if (!(den > 0)) return false;
+        f.chi2 += M * std::pow(P[k] * den - 1, 2);
+    }
+    f.var_c0 = A.inverse()(0, 0);
+    return true;
+}
+
 // (b) S(0) from the averaged periodogram P(w_k), k >= 1, of M series (each P_k then has
-// variance S_k^2 / M): a Pade model S(w) = 1 / (c0 + c1 w^2) fitted by Gauss-Newton with weights
-// M / S^2 to the lowest K frequencies, K the largest (geometric steps) whose fit still passes
-// chi^2 <= dof + 3 sqrt(2 dof); D = S(0) / 2 = 1 / (2 c0).
+// variance S_k^2 / M): a Pade model S(w) = 1 / (c0 + c1 w^2) fitted to the lowest K frequencies,
+// K the largest (geometric steps) for which the model is still adequate: its chi^2 is within
+// 3 sigma of the degrees of freedom, and one more term (c2 w^4) does not fit significantly
+// better (a likelihood-ratio test, delta chi^2 < 4). The second test is the one that matters for
+// spectra with a cusp at zero (the t^{-3/2} tail of a stress correlation): there a global chi^2
+// still passes long after c0 has been pulled away by the higher frequencies. D = S(0) / 2.
 Spectral spectral_zero(const std::vector<double>& P, double dw, double M) {
     Spectral out;
     const std::size_t n = P.size();
     for (std::size_t K = 6; K < n;
          K = std::max(K + 1, static_cast<std::size_t>(static_cast<double>(K) * 1.3))) {
-        double mean = 0;
-        for (std::size_t k = 1; k <= K; ++k)
-            mean += P[k];
-        mean /= static_cast<double>(K);
-        if (!(mean > 0)) break;
-        double c0 = 1 / mean, c1 = 0, var_c0 = nan;
-        bool ok = true;
-        for (int it = 0; it < 50 && ok; ++it) {
-            double a00 = 0, a01 = 0, a11 = 0, g0 = 0, g1 = 0;
-            for (std::size_t k = 1; k <= K; ++k) {
-                double w2 = std::pow(static_cast<double>(k) * dw, 2);
-                double den = c0 + c1 * w2;
-                if (!(den > 0)) {
-                    ok = false;
-                    break;
-                }
-                double m = 1 / den, wt = M / (m * m);
-                double j0 = -m * m, j1 = -w2 * m * m, res = P[k] - m;
-                a00 += wt * j0 * j0, a01 += wt * j0 * j1, a11 += wt * j1 * j1, g0 += wt * j0 * res,
-                    g1 += wt * j1 * res;
-            }
-            double det = a00 * a11 - a01 * a01;
-            if (!ok || !(det > 0)) {
-                ok = false;
-                break;
-            }
-            double d0 = (a11 * g0 - a01 * g1) / det, d1 = (a00 * g1 - a01 * g0) / det;
-            c0 += d0, c1 += d1;
-            var_c0 = a11 / det;
-            if (std::abs(d0) < 1e-12 * std::abs(c0) &&
-                std::abs(d1) <= 1e-12 * (std::abs(c1) + 1e-300))
-                break;
-        }
-        if (!ok || !(c0 > 0)) break;
-        double chi2 = 0;
-        for (std::size_t k = 1; k <= K; ++k) {
-            double m = 1 / (c0 + c1 * std::pow(static_cast<double>(k) * dw, 2));
-            chi2 += M * std::pow(P[k] - m, 2) / (m * m);
-        }
-        double dof = static_cast<double>(K) - 2;
-        if (!(chi2 <= dof + 3 * std::sqrt(2 * dof))) break;
-        out.value = 0.5 / c0;
-        out.error = 0.5 * std::sqrt(var_c0) / (c0 * c0);
+        PadeFit two, three;
+        if (!fit_pade(P, dw, M, K, 2, two)) break;
+        const double dof = static_cast<double>(K) - 2;
+        if (!(two.chi2 <= dof + 3 * std::sqrt(2 * dof))) break;
+        if (fit_pade(P, dw, M, K, 3, three) && two.chi2 - three.chi2 > 4) break;
+        out.value = 0.5 / two.c[0];
+        out.error = 0.5 * std::sqrt(two.var_c0) / (two.c[0] * two.c[0]);
         out.cutoff = K;
         out.ok = true;
     }
@@ -181,12 +199,14 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
     }
     const std::size_t T = pr.T, R = pr.R, d = pr.d;
     if (T < 20) throw InputError("a Green-Kubo integral needs a longer series");
-    std::size_t L = o.max_lag ? o.max_lag : std::max<std::size_t>(T / 10, 2);
-    pr.L = std::min(L, T / 2);
     // The independent estimates whose spread gives sigma: each replica over the whole run, or
     // time blocks of the replica average (few replicas, or replicas coupled to one another, such
-    // as the atoms of one liquid, whose collective motion their spread would miss).
+    // as the atoms of one liquid, whose collective motion their spread would miss). By default
+    // the lags reach a tenth of the run with replicas, and a fiftieth with time blocks (ten
+    // blocks of five times the longest lag).
     pr.by_replica = o.independent_replicas && R >= 8;
+    std::size_t L = o.max_lag ? o.max_lag : std::max<std::size_t>(T / (pr.by_replica ? 10 : 50), 2);
+    pr.L = std::min(L, T / 2);
     if (!pr.by_replica) {
         std::size_t B = o.blocks ? o.blocks : std::min<std::size_t>(50, T / (5 * pr.L));
         if (B < 2) B = std::min<std::size_t>(2, T / pr.L);

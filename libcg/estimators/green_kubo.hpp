@@ -28,6 +28,7 @@ namespace cg::estimators {
 
 struct GreenKuboOptions {
     std::size_t max_lag = 0; ///< frames of the correlation and running integral; 0: frames / 10
+                             ///< with replicas for errors, frames / 50 with time blocks
     double prefactor = 1.0;  ///< multiplies the integrals (V / kT for a viscosity, 1/d for D, ...)
     bool use_x_as_flux = false; ///< the series' X is the flux (a table column), else its Ẋ
     std::size_t blocks = 0;     ///< time blocks for sigma when they are used; 0: automatic

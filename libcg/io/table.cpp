@@ -339,4 +339,29 @@ bool is_table(const std::string& path) {
     return looks_like_ave_time(head) || looks_like_xvg(head);
 }
 
+void select_rows(Table& t, const FrameSelection& sel, std::optional<double> timestep) {
+    const bool by_time = sel.time_begin || sel.time_end;
+    if (by_time && !t.time_column && !(t.step_column && timestep))
+        throw InputError(t.path + ": a time range needs times (a time column, or steps and "
+                                  "--timestep)");
+    const std::size_t n = t.rows(), end = std::min(sel.end.value_or(n), n);
+    std::vector<std::size_t> keep;
+    for (std::size_t r = sel.begin.value_or(0); r < end; r += std::max<std::size_t>(sel.stride, 1)) {
+        if (by_time) {
+            double time = t.time_column ? t.columns[*t.time_column][r]
+                                        : t.columns[*t.step_column][r] * *timestep;
+            if ((sel.time_begin && time < *sel.time_begin) || (sel.time_end && time > *sel.time_end))
+                continue;
+        }
+        keep.push_back(r);
+    }
+    if (keep.size() == n) return;
+    for (auto& c : t.columns) {
+        std::vector<double> kept(keep.size());
+        for (std::size_t k = 0; k < keep.size(); ++k)
+            kept[k] = c[keep[k]];
+        c = std::move(kept);
+    }
+}
+
 } // namespace cg::io

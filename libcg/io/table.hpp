@@ -3,6 +3,7 @@
 #pragma once
 
 #include "core/error.hpp"
+#include "io/reader.hpp"
 
 #include <optional>
 #include <string>
@@ -35,5 +36,11 @@ Table read_table(const std::string& path, const std::string& format = {},
 
 /// True when the file looks like a table cg reads (for `cg info`).
 bool is_table(const std::string& path);
+
+/// Keeps the rows a frame selection names: begin/end/stride by row index; a time range by the
+/// time column, or the step column times `timestep`. Throws InputError when a time range is
+/// asked of a table without times.
+void select_rows(Table& table, const FrameSelection& selection,
+                 std::optional<double> timestep = std::nullopt);
 
 } // namespace cg::io
