@@ -87,6 +87,23 @@ if p.returncode == 0:
     # Frames 0.2 tau apart do not resolve the LJ velocity correlation: said, not hidden.
     check(any("too coarse" in w for w in r["warnings"]), "coarse sampling of the VACF is reported")
 
+# The Einstein route from positions alone (the xtc has no velocities), for the same atoms: it needs
+# no resolved velocity correlation, so no coarse-sampling warning; the MSD is in the result.
+p = run("gk", d("lj.xtc"), "--preset", "self-diffusion", "--route", "einstein", "--max-lag", "10", "--json")
+if p.returncode == 0:
+    r = json.loads(p.stdout)["results"][0]
+    check(r["info"]["route"] == "einstein" and "MSD" in r["columns"], "Einstein route with its MSD")
+    check(not any("too coarse" in w for w in r["warnings"]), "no coarse-sampling warning on the Einstein route")
+# D(x) on bins of z of all atoms, and a tensor with an invariant: each named in the output.
+p = run("gk", d("lj.dump"), "--var", "position", "--components", "xy", "--conditional", "--bins", "3",
+        "--max-lag", "5", "--invariant", "1,1", "--json")
+if p.returncode == 0:
+    kinds = [r["kind"] for r in json.loads(p.stdout)["results"]]
+    check(kinds == ["green-kubo", "green-kubo-conditional", "green-kubo-conditional-running"], f"gk kinds {kinds}")
+run("gk", d("lj.dump"), "--var", "position", "--components", "xy", "--invariant", "1,x", expect=1)
+run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--route", "einstein", "--preset", "viscosity",
+    "--volume", "1", "--kT", "1", expect=1)
+
 # The scene: outputs on disk.
 prefix = os.path.join(scratch, "pressure")
 p = run("analyze", d("pressure.toml"), "-o", prefix)
@@ -131,7 +148,11 @@ for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "lin
                      ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", "line 4: [histogram] bins has the wrong type"),
                      ("[input]\nfile = 'missing.dump'\n[histogram]\n", "missing.dump"),
                      ("[input]\nfile = 'lj.dump'\n", "names no estimator"),
-                     ("[input\n", "bad.toml, line 1")]:
+                     ("[input\n", "bad.toml, line 1"),
+                     ("[input]\nfile = 'lj-pressure.ave'\n[variable]\ncolumn = ['c_press[4]']\n[green_kubo]\n"
+                      "preset = 'viscocity'\n", "'viscocity' is not one of"),
+                     ("[input]\nfile = 'lj-pressure.ave'\n[variable]\ncolumn = ['c_press[4]']\n[green_kubo]\n"
+                      "invariants = [1, 1]\n", "line 6: [green_kubo] invariants must be a list of lists")]:
     with open(bad, "w") as f:
         f.write(text)
     p = run("analyze", bad, expect=1)

@@ -15,6 +15,7 @@ class BinaryFrameReader : public Reader {
     bool skip() override;
     std::size_t frame_count() override;
     void seek(std::size_t index) override;
+    Progress progress() const override { return {src_.offset(), src_.size()}; }
 
   protected:
     BinaryFrameReader(const std::string& path, ReadOptions options);

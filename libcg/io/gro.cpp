@@ -26,6 +26,11 @@ class GroReader final : public Reader {
     bool next(Frame& f) override { return read(&f); }
     bool skip() override { return read(nullptr); }
 
+    Progress progress() const override {
+        if (src_.compressed()) return {};
+        return {src_.offset(), src_.max_text_size()};
+    }
+
     std::size_t frame_count() override {
         if (!complete_) {
             auto off = src_.offset();

@@ -197,6 +197,11 @@ class LammpsDumpReader final : public Reader {
         return n;
     }
 
+    Progress progress() const override {
+        if (src_.compressed()) return {};
+        return {src_.offset(), src_.max_text_size()};
+    }
+
     std::size_t frame_count() override {
         if (!index_complete_) {
             auto saved_offset = src_.offset();

@@ -63,6 +63,13 @@ class Reader {
     /// Index of the frame the next call of next() returns.
     std::size_t position() const { return position_; }
 
+    /// Bytes of the file read so far and the file's size, for progress lines and size estimates;
+    /// {0, 0} where unknown (compressed streams).
+    struct Progress {
+        std::uint64_t done = 0, total = 0;
+    };
+    virtual Progress progress() const { return {}; }
+
     const FileInfo& info() const { return info_; }
 
   protected:
@@ -93,16 +100,20 @@ struct FrameSelection {
 };
 
 /// Visits the selected frames of `reader` in order; returns false when there are no more.
-/// Uses seek and skip, so unselected frames are not decoded.
+/// Uses seek and skip, so unselected frames are not decoded. Without a stride, frames are read
+/// ahead in batches (Reader::next_batch), so that formats that decode frames in parallel do so.
 class SelectedFrames {
   public:
     SelectedFrames(Reader& reader, FrameSelection selection);
     bool next(Frame& frame);
 
   private:
+    bool next_one(Frame& frame);
     Reader& reader_;
     FrameSelection sel_;
     bool started_ = false;
+    std::vector<Frame> ahead_;
+    std::size_t ahead_next_ = 0, ahead_count_ = 0;
 };
 
 } // namespace cg::io

@@ -183,19 +183,8 @@ SelectedFrames::SelectedFrames(Reader& reader, FrameSelection selection)
 }
 
 bool SelectedFrames::next(Frame& frame) {
-    if (!started_) {
-        started_ = true;
-        if (sel_.begin && *sel_.begin > 0) {
-            if (*sel_.begin >= reader_.frame_count()) return false;
-            reader_.seek(*sel_.begin);
-        }
-    } else {
-        for (std::size_t k = 1; k < sel_.stride; ++k)
-            if ((sel_.end && reader_.position() >= *sel_.end) || !reader_.skip()) return false;
-    }
     for (;;) {
-        if (sel_.end && reader_.position() >= *sel_.end) return false;
-        if (!reader_.next(frame)) return false;
+        if (!next_one(frame)) return false;
         if (sel_.time_begin && (!frame.time || *frame.time < *sel_.time_begin)) {
             if (!frame.time)
                 throw InputError(reader_.path() +
@@ -207,6 +196,39 @@ bool SelectedFrames::next(Frame& frame) {
             throw InputError(reader_.path() + ": selection by time, but the frames have no time");
         return true;
     }
+}
+
+bool SelectedFrames::next_one(Frame& frame) {
+    if (!started_) {
+        started_ = true;
+        if (sel_.begin && *sel_.begin > 0) {
+            if (*sel_.begin >= reader_.frame_count()) return false;
+            reader_.seek(*sel_.begin);
+        }
+        // The first frame alone: it tells how large a batch may be.
+        if (sel_.end && reader_.position() >= *sel_.end) return false;
+        return reader_.next(frame);
+    }
+    if (sel_.stride > 1) {
+        for (std::size_t k = 1; k < sel_.stride; ++k)
+            if ((sel_.end && reader_.position() >= *sel_.end) || !reader_.skip()) return false;
+        if (sel_.end && reader_.position() >= *sel_.end) return false;
+        return reader_.next(frame);
+    }
+    if (ahead_next_ == ahead_count_) {
+        // About 64 MB of frames at a time (at ~100 bytes per atom), 2 to 64 of them.
+        std::size_t batch = std::clamp<std::size_t>(
+            (std::size_t{64} << 20) / (100 * std::max<std::size_t>(frame.natoms, 1)), 2, 64);
+        if (sel_.end) {
+            if (reader_.position() >= *sel_.end) return false;
+            batch = std::min(batch, *sel_.end - reader_.position());
+        }
+        ahead_count_ = reader_.next_batch(ahead_, batch);
+        ahead_next_ = 0;
+        if (ahead_count_ == 0) return false;
+    }
+    std::swap(frame, ahead_[ahead_next_++]); // the caller's old storage is reused
+    return true;
 }
 
 } // namespace cg::io

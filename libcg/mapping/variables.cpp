@@ -465,6 +465,16 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             v[a] /= mt;
         }
     };
+    // Room for every frame at once (growing vectors of this size cost more in page faults and
+    // copies than the mapping itself): the file's size over the first frame's.
+    if (const auto p = reader.progress(); p.done > 0 && p.total > 0 && !selection.begin) {
+        std::size_t expected = static_cast<std::size_t>(p.total / p.done) + 1;
+        if (selection.end) expected = std::min(expected, *selection.end);
+        expected = expected / std::max<std::size_t>(selection.stride, 1) + 1;
+        const std::size_t per_frame = members.size() * out.dim;
+        out.x.reserve(expected * per_frame);
+        if (velocities) out.xdot.reserve(expected * per_frame);
+    }
     std::size_t nframes = 0;
     do {
         if (f.natoms != mass.size()) throw InputError("the atom count changed");

@@ -11,8 +11,10 @@
 #include "estimators/kramers_moyal.hpp"
 #include "io/table.hpp"
 #include "io/topology.hpp"
+#include "transport.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <toml++/toml.h>
 
 #include <filesystem>
@@ -46,6 +48,9 @@ class Scene {
             {"drift", {"bins", "range"}},
             {"kramers_moyal", {"bins", "range", "lags"}},
             {"average", {"of", "bins", "range", "canonical"}},
+            {"green_kubo",
+             {"preset", "route", "max_lag", "prefactor", "flux", "volume", "kT", "heat_flux",
+              "yeh_hummer_eta", "box_length", "conditional", "bins", "range", "invariants"}},
             {"output", {"prefix"}},
         };
         std::vector<std::string> sections;
@@ -104,6 +109,28 @@ class Scene {
         fail(*node.node(), fmt::format("[{}] {} has the wrong type", section, key));
     }
 
+    /// A list of lists of numbers (e.g. invariants = [[1, 1, 1]]).
+    std::vector<std::vector<double>> matrix(const char* section, const char* key) const {
+        std::vector<std::vector<double>> out;
+        auto node = root_[section][key];
+        if (!node) return out;
+        auto arr = node.as_array();
+        if (!arr) fail(*node.node(), fmt::format("[{}] {} must be a list of lists", section, key));
+        for (auto&& row : *arr) {
+            auto inner = row.as_array();
+            if (!inner)
+                fail(row, fmt::format("[{}] {} must be a list of lists of numbers", section, key));
+            std::vector<double> v;
+            for (auto&& el : *inner) {
+                auto x = el.value<double>();
+                if (!x) fail(el, fmt::format("[{}] {}: not a number", section, key));
+                v.push_back(*x);
+            }
+            out.push_back(std::move(v));
+        }
+        return out;
+    }
+
     /// A path in the scene, relative to the scene file's folder.
     std::string file(const std::string& p) const {
         return fs::path(p).is_absolute() || dir_.empty() ? p : (dir_ / p).string();
@@ -160,10 +187,10 @@ Command analyze_command() {
                 prov.options = nlohmann::json::parse(s.dump());
                 prov.add_input(o->scene);
                 if (!s.has("histogram") && !s.has("canonical") && !s.has("drift") &&
-                    !s.has("average") && !s.has("kramers_moyal"))
+                    !s.has("average") && !s.has("kramers_moyal") && !s.has("green_kubo"))
                     throw InputError(o->scene +
                                      ": the scene names no estimator ([histogram], [canonical], "
-                                     "[drift], [average], [kramers_moyal])");
+                                     "[drift], [average], [kramers_moyal], [green_kubo])");
                 std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
                 if (file == s.file(""))
                     throw InputError(o->scene + ": [input] needs file = \"...\"");
@@ -228,6 +255,37 @@ Command analyze_command() {
                 estimators::ConditionalOptions avo;
                 if (auto b = s.list<std::size_t>("average", "bins"); !b.empty()) avo.bins = b;
                 const bool average_canonical = s.get<bool>("average", "canonical").value_or(false);
+                GreenKuboRequest gk;
+                if (s.has("green_kubo")) {
+                    const char* g = "green_kubo";
+                    gk.preset = s.get<std::string>(g, "preset").value_or("none");
+                    gk.route = s.get<std::string>(g, "route").value_or("green-kubo");
+                    for (const auto& [value, allowed] :
+                         {std::pair{gk.preset, std::vector<std::string>{"none", "self-diffusion",
+                                                                         "viscosity",
+                                                                         "thermal-conductivity"}},
+                          std::pair{gk.route, std::vector<std::string>{"green-kubo", "einstein"}}})
+                        if (std::find(allowed.begin(), allowed.end(), value) == allowed.end())
+                            throw InputError(fmt::format("{}: [green_kubo] '{}' is not one of "
+                                                         "{}",
+                                                         o->scene, value,
+                                                         fmt::join(allowed, ", ")));
+                    gk.max_lag = s.get<std::size_t>(g, "max_lag").value_or(0);
+                    gk.prefactor = s.get<double>(g, "prefactor").value_or(1.0);
+                    gk.flux_columns = s.get<bool>(g, "flux").value_or(false);
+                    gk.volume = s.get<double>(g, "volume").value_or(0);
+                    gk.kT = s.get<double>(g, "kT").value_or(0);
+                    gk.heat_flux = s.get<std::string>(g, "heat_flux").value_or("JV");
+                    if (gk.heat_flux != "JV" && gk.heat_flux != "J")
+                        throw InputError(o->scene + ": [green_kubo] heat_flux is \"JV\" or \"J\"");
+                    gk.yeh_hummer_eta = s.get<double>(g, "yeh_hummer_eta").value_or(0);
+                    gk.box_length = s.get<double>(g, "box_length").value_or(0);
+                    gk.conditional = s.get<bool>(g, "conditional").value_or(false);
+                    if (auto b = s.list<std::size_t>(g, "bins"); !b.empty()) gk.bins = b;
+                    s.list<double>(g, "range");
+                    gk.invariants = s.matrix(g, "invariants");
+                    gk.prepare(var);
+                }
 
                 auto series = var.series(file, in, dummy, common, prov);
                 std::vector<results::Result> out;
@@ -256,6 +314,11 @@ Command analyze_command() {
                 if (s.has("kramers_moyal")) {
                     ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
                     out.push_back(estimators::kramers_moyal(series, ko));
+                }
+                if (s.has("green_kubo")) {
+                    gk.axes = axes_of(s, "green_kubo", series.dim, gk.bins);
+                    for (auto& r : gk.run(series, !var.columns.empty()))
+                        out.push_back(std::move(r));
                 }
                 report(out, prov, common, prefix);
                 return 0;

@@ -1,0 +1,150 @@
+#include "transport.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+namespace cg::cli {
+
+namespace {
+
+// Components of one replica become replicas of a 1-D flux (isotropic systems: each Cartesian
+// component of each atom, or each off-diagonal stress component, is an equivalent copy). The
+// layout frames x replicas x dim is already frames x (replicas * dim) x 1.
+mapping::Series pool_components(mapping::Series s) {
+    s.replicas *= s.dim;
+    s.dim = 1;
+    s.components = {"pooled"};
+    s.name += " (components pooled)";
+    return s;
+}
+
+// The shear-viscosity copies of the stress: from Pxy Pxz Pyz alone, or from all six components
+// through the traceless symmetric tensor P° (SPEC §4): eta = V / (10 kT) int <P°(0):P°(t)> dt =
+// V/kT int (1/10) [2 sum_{a<b} C_ab + sum_a C°_aa]. As a mean over six copies that is the
+// off-diagonal components scaled by sqrt(6 * 2/10) and the diagonal of P° by sqrt(6/10); for an
+// isotropic fluid each copy then has the correlation of P_xy, and five independent components
+// instead of three shrink the error.
+mapping::Series stress_copies(mapping::Series s) {
+    if (s.dim == 3) return pool_components(std::move(s));
+    if (s.dim != 6)
+        throw InputError("viscosity takes 3 columns (Pxy Pxz Pyz) or 6 (Pxx Pyy Pzz Pxy Pxz Pyz)");
+    const double off = std::sqrt(1.2), diag = std::sqrt(0.6);
+    for (std::size_t k = 0; k < s.frames * s.replicas; ++k) {
+        double* p = &s.x[k * 6];
+        const double mean = (p[0] + p[1] + p[2]) / 3;
+        for (int c = 0; c < 3; ++c)
+            p[c] = diag * (p[c] - mean), p[3 + c] *= off;
+    }
+    const std::string name = s.name;
+    s = pool_components(std::move(s));
+    s.name = name + " (traceless symmetric stress, 5 independent components)";
+    return s;
+}
+
+} // namespace
+
+std::vector<double> parse_vector(const std::string& text, const std::string& what) {
+    std::vector<double> v;
+    std::stringstream in(text);
+    for (std::string tok; std::getline(in, tok, ',');) {
+        try {
+            std::size_t used = 0;
+            v.push_back(std::stod(tok, &used));
+            if (tok.find_first_not_of(" \t", used) != std::string::npos) throw std::exception();
+        } catch (const std::exception&) {
+            throw InputError(fmt::format("{} {}: not a comma-separated list of numbers", what, text));
+        }
+    }
+    return v;
+}
+
+void GreenKuboRequest::prepare(VariableOptions& var) const {
+    const bool table = !var.columns.empty();
+    if (route == "einstein" && preset != "none" && preset != "self-diffusion")
+        throw InputError("the Einstein route takes positions: preset self-diffusion or none");
+    if (preset == "self-diffusion") {
+        if (table)
+            throw InputError("self-diffusion takes velocities (or positions) from a trajectory, "
+                             "not table columns");
+        var.spec.kind = "position";
+        var.spec.components = "xyz";
+    }
+    if (preset == "viscosity" || preset == "thermal-conductivity") {
+        if (!table) throw InputError(fmt::format("{} needs flux columns (--column ...)", preset));
+        if (!(volume > 0) || !(kT > 0))
+            throw InputError(fmt::format("{} needs the volume and kT", preset));
+    }
+    if (yeh_hummer_eta > 0) {
+        if (preset != "self-diffusion")
+            throw InputError("the Yeh-Hummer term goes with the self-diffusion preset");
+        if (!(kT > 0) || !(box_length > 0))
+            throw InputError("the Yeh-Hummer term needs kT and the box length");
+    }
+    if (conditional && preset != "none")
+        throw InputError("D(x) goes with a CG variable, not a transport preset");
+}
+
+std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table) const {
+    estimators::GreenKuboOptions go;
+    go.max_lag = max_lag;
+    go.prefactor = prefactor;
+    go.invariants = invariants;
+    go.use_x_as_flux = table && (flux_columns || preset == "viscosity" ||
+                                 preset == "thermal-conductivity");
+    const bool einstein = route == "einstein";
+    if (einstein) go.route = estimators::GreenKuboOptions::Route::einstein;
+    std::string what = "diffusion tensor";
+    if (preset == "self-diffusion") {
+        // D = (1/3) sum_a int <v_a v_a>: the pooled mean. The atoms of one fluid move together
+        // (hydrodynamics): their spread would miss that, time blocks do not.
+        s = pool_components(std::move(s));
+        go.independent_replicas = false;
+        what = einstein ? "self-diffusion coefficient D = (1/6) dMSD/dtau (Einstein)"
+                        : "self-diffusion coefficient D = (1/3) int <v(0).v(t)> dt";
+    } else if (preset == "viscosity") {
+        const bool six = s.dim == 6;
+        s = stress_copies(std::move(s));
+        go.independent_replicas = false; // the components come from one system
+        go.prefactor *= volume / kT;
+        what = six ? "shear viscosity eta = V/(10 kT) int <P°(0):P°(t)> dt (P° the traceless "
+                     "symmetric stress)"
+                   : "shear viscosity eta = V/kT int <P_ab(0) P_ab(t)> dt, off-diagonal "
+                     "components pooled";
+    } else if (preset == "thermal-conductivity") {
+        // kappa = V / (kT^2) (1/d) int <J(0).J(t)> dt with k_B T given as kT in energy units: the
+        // columns are J V (LAMMPS) or J.
+        s = pool_components(std::move(s));
+        go.independent_replicas = false;
+        const double v2 = heat_flux == "JV" ? 1.0 / (volume * volume) : 1.0;
+        go.prefactor *= volume / (kT * kT) * v2;
+        what = fmt::format("thermal conductivity kappa = V/(k_B T^2) (1/3) int <J(0).J(t)> dt "
+                           "(columns hold {}; k_B = 1 in the units of kT)",
+                           heat_flux == "JV" ? "J*V" : "J");
+    }
+    std::vector<results::Result> out{estimators::green_kubo(s, go)};
+    auto& r = out.front();
+    r.info.emplace_back("quantity", what);
+    if (yeh_hummer_eta > 0) {
+        // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
+        const double xi = 2.837298;
+        const double shift = kT * xi / (6 * std::numbers::pi * yeh_hummer_eta * box_length);
+        for (const char* m : {"D_plateau", "D_spectral"})
+            r.scalars.emplace_back(std::string(m) + "_infinite_box", r.scalar(m) + shift);
+        r.scalars.emplace_back("yeh_hummer_correction", shift);
+        r.info.emplace_back("finite_size",
+                            "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
+    }
+    if (conditional) {
+        estimators::ConditionalGreenKuboOptions co;
+        co.bins = bins;
+        co.axes = axes;
+        for (auto& c : estimators::green_kubo_conditional(s, go, co))
+            out.push_back(std::move(c));
+    }
+    return out;
+}
+
+} // namespace cg::cli
