@@ -1,15 +1,97 @@
-// Speed against error for Omega(x) on the double well U = dU (x^2 - 1)^2, beta dU = 2: the RMS
-// error of F(x) = -ln Omega(x) (kT = 1, up to a constant fitted away) over |x| <= 1.5, against the
-// number of samples and the wall time, for the histogram and the canonical route. Samples are
-// exact and independent (rejection sampling), so the error is the estimators' own.
+// Speed against error.
+// (1) Omega(x) on the double well U = dU (x^2 - 1)^2, beta dU = 2: the RMS error of F(x) =
+// -ln Omega(x) (kT = 1, up to a constant fitted away) over |x| <= 1.5, against the number of
+// samples and the wall time, for the histogram and the canonical route. Samples are exact and
+// independent (rejection sampling), so the error is the estimators' own.
+// (2) D of 64 independent Langevin particles (kT/m = 1, gamma = 1: D = 1), against the length of
+// the trajectory and the wall time, by Green-Kubo (velocities), Einstein (positions) and
+// Kramers-Moyal (positions, the naive D2 at the longest lag): frames every 0.5 / gamma.
 #include "estimators/canonical.hpp"
+#include "estimators/green_kubo.hpp"
 #include "estimators/histogram.hpp"
+#include "estimators/kramers_moyal.hpp"
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
+
+namespace {
+void diffusion() {
+    const double step = 0.05, a = std::exp(-step); // gamma = 1, the OU velocity's exact update
+    // x += v step: the discrete process diffuses with D = step (1 + a) / (2 (1 - a)) = 1.0002.
+    const double D = step * (1 + a) / (2 * (1 - a));
+    const std::size_t R = 64, every = 10;
+    std::printf("\nD = %.5f of %zu Langevin particles, frames every %.2f / gamma\n", D, R,
+                step * every);
+    std::printf("%10s  %-14s %10s %22s %12s %10s\n", "frames", "route", "wall (s)",
+                "estimate", "|error|/D", "flag");
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> g(0, 1);
+    for (std::size_t T : {1000ul, 10000ul, 100000ul}) {
+        cg::mapping::Series s;
+        s.name = "Langevin particles";
+        s.components = {"x"};
+        s.frames = T;
+        s.replicas = R;
+        s.dt = step * static_cast<double>(every);
+        s.x.resize(T * R);
+        s.xdot.resize(T * R);
+        s.xdot_route = "exact";
+        std::vector<double> x(R, 0.0), v(R);
+        for (auto& u : v)
+            u = g(rng);
+        for (std::size_t t = 0; t < T; ++t)
+            for (std::size_t k = 0; k < every; ++k)
+                for (std::size_t r = 0; r < R; ++r) {
+                    if (k == 0) s.x[t * R + r] = x[r], s.xdot[t * R + r] = v[r];
+                    x[r] += step * v[r];
+                    v[r] = a * v[r] + std::sqrt(1 - a * a) * g(rng);
+                }
+        auto report = [&](const char* route, double sec, double value, double error,
+                          const std::string& flag) {
+            std::printf("%10zu  %-14s %10.4f %12.4f +- %7.4f %12.4f %10s\n", T, route, sec, value,
+                        error, std::abs(value - D) / D, flag.c_str());
+        };
+        cg::estimators::GreenKuboOptions o;
+        o.max_lag = 40; // 20 / gamma
+        for (auto route : {cg::estimators::GreenKuboOptions::Route::green_kubo,
+                           cg::estimators::GreenKuboOptions::Route::einstein}) {
+            o.route = route;
+            auto t0 = std::chrono::steady_clock::now();
+            auto r = cg::estimators::green_kubo(s, o);
+            double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            report(route == cg::estimators::GreenKuboOptions::Route::einstein ? "Einstein"
+                                                                              : "Green-Kubo",
+                   sec, r.scalar("D_plateau"), r.scalar("D_plateau_error"), r.note("D_flag"));
+            if (std::getenv("CG_DEBUG"))
+                for (std::size_t t = 0; t < r.rows(); ++t)
+                    std::printf("   %g %g %g\n", r.column("tau")[t], r.column("D")[t],
+                                r.column("D_error")[t]);
+        }
+        cg::estimators::KramersMoyalOptions ko;
+        ko.lags = {5, 10, 20, 40};
+        ko.axes = {{-1e9, 1e9, 1}}; // one bin: D does not depend on x here
+        auto t0 = std::chrono::steady_clock::now();
+        auto km = cg::estimators::kramers_moyal(s, ko);
+        double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::string naive;
+        for (const auto& [name, col] : km.columns)
+            if (name == "D2_x_lag40" || name == "D2_xx_lag40") naive = name;
+        if (naive.empty()) {
+            std::printf("%10zu  %-14s (no D2 column at lag 40:", T, "Kramers-Moyal");
+            for (const auto& [name, col] : km.columns)
+                std::printf(" %s", name.c_str());
+            std::printf(")\n");
+            continue;
+        }
+        report("Kramers-Moyal", sec, km.column(naive)[0], km.column(naive + "_error")[0],
+               "lag 20/gamma");
+    }
+}
+} // namespace
 
 int main() {
     auto U = [](double x) { return 2.0 * std::pow(x * x - 1, 2); };
@@ -59,5 +141,6 @@ int main() {
         std::printf("%10zu  %-10s %12.5f %14.4f %7zu/30\n", n, "histogram", th, eh, uh);
         std::printf("%10zu  %-10s %12.5f %14.4f %7zu/30\n", n, "canonical", tc, ec, uc);
     }
+    diffusion();
     return 0;
 }

@@ -144,6 +144,28 @@ TEST(LammpsDump, TimeFromTimestepOption) {
     EXPECT_DOUBLE_EQ(*f.time, 40 * 0.005);
 }
 
+TEST(LammpsDump, BatchesGiveWhatSingleFramesGive) {
+    // Batches of 7 reuse their headers from batch to batch: every frame's time must still be its
+    // own (a stale time once made every batch after the first repeat the first batch's times).
+    io::ReadOptions o;
+    o.timestep = 0.005;
+    auto one = io::open(data("lj.dump"), "", o);
+    auto many = io::open(data("lj.dump"), "", o);
+    std::vector<Frame> batch;
+    Frame f;
+    std::size_t k = 0;
+    while (std::size_t n = many->next_batch(batch, 7))
+        for (std::size_t i = 0; i < n; ++i, ++k) {
+            ASSERT_TRUE(one->next(f));
+            ASSERT_TRUE(batch[i].time) << k;
+            EXPECT_EQ(*batch[i].time, *f.time) << k;
+            EXPECT_EQ(batch[i].step, f.step) << k;
+            EXPECT_EQ(batch[i].positions, f.positions) << k;
+        }
+    EXPECT_EQ(k, 51u);
+    EXPECT_FALSE(one->next(f));
+}
+
 TEST(LammpsDump, SeekCountAndSelection) {
     auto r = io::open(data("lj.dump"));
     EXPECT_EQ(r->frame_count(), 51u);

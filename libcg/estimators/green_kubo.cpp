@@ -23,24 +23,25 @@ struct Plateau {
     double value = nan, error = nan;
     std::size_t a = 0, b = 0; // window [a, b] in lags
     std::string flag = "no-plateau";
+    double tolerance = 1; // in sigma, of the flatness test that found the window
 };
 
 // (a) The first plateau: the earliest start a for which some window [a, b] (b >= 2a, on a log
-// grid) has every point of I within 1 sigma of the window's mean and its two ends within
-// 1 sigma(b) of each other; of those windows the longest. The value is the plain mean over the
+// grid) has every point of I within k sigma of the window's mean and its two ends within
+// k sigma(b) of each other; of those windows the longest. The value is the plain mean over the
 // window and its error the mean sigma (the points are strongly correlated: averaging them does
 // not shrink the error). Measured on OU over 200 seeds (tests, docs/performance.md) this gives
 // calibrated error bars; the 1/sigma^2-weighted mean and a 2-sigma tolerance, which favour the
 // earliest, not yet converged lags, covered the exact value in only 41 % (1 sigma) and 76 %
 // (2 sigma) of the runs. Later flat stretches, such as the zero a bounded variable's integral
 // decays to, are not the plateau: the earliest one is.
-Plateau statistical_plateau(const std::vector<double>& I, const std::vector<double>& sig) {
+Plateau flat_window(const std::vector<double>& I, const std::vector<double>& sig, double k) {
     Plateau best;
     const std::size_t L = I.size() - 1;
     std::vector<std::size_t> grid;
     for (double g = 1; g <= static_cast<double>(L); g *= 1.15) {
-        auto k = static_cast<std::size_t>(std::lround(g));
-        if (grid.empty() || k != grid.back()) grid.push_back(k);
+        auto q = static_cast<std::size_t>(std::lround(g));
+        if (grid.empty() || q != grid.back()) grid.push_back(q);
     }
     if (grid.empty() || grid.back() != L) grid.push_back(L);
     for (std::size_t ia = 0; ia < grid.size() && best.flag != "ok"; ++ia)
@@ -49,18 +50,18 @@ Plateau statistical_plateau(const std::vector<double>& I, const std::vector<doub
             if (b < 2 * a) break;
             double sum = 0, sum_sig = 0;
             bool ok = true;
-            for (std::size_t k = a; k <= b; ++k) {
-                if (!(sig[k] > 0)) {
+            for (std::size_t q = a; q <= b; ++q) {
+                if (!(sig[q] > 0)) {
                     ok = false;
                     break;
                 }
-                sum += I[k], sum_sig += sig[k];
+                sum += I[q], sum_sig += sig[q];
             }
             if (!ok) continue;
             const double count = static_cast<double>(b - a + 1), mean = sum / count;
-            if (std::abs(I[b] - I[a]) > sig[b]) continue;
-            for (std::size_t k = a; k <= b && ok; ++k)
-                ok = std::abs(I[k] - mean) <= sig[k];
+            if (std::abs(I[b] - I[a]) > k * sig[b]) continue;
+            for (std::size_t q = a; q <= b && ok; ++q)
+                ok = std::abs(I[q] - mean) <= k * sig[q];
             if (!ok) continue;
             best.value = mean;
             best.error = sum_sig / count;
@@ -69,6 +70,20 @@ Plateau statistical_plateau(const std::vector<double>& I, const std::vector<doub
             break; // the longest window from this start
         }
     return best;
+}
+
+// The strict test first; when no window passes it (a single realisation's running integral
+// wanders like a random walk, and now and then leaves every 1-sigma window), 1.5 and then 2
+// sigma: a curve flat within 2 sigma has a plateau, and saying "none" would be wrong. The
+// tolerance used is reported.
+Plateau statistical_plateau(const std::vector<double>& I, const std::vector<double>& sig) {
+    Plateau p;
+    for (double k : {1.0, 1.5, 2.0}) {
+        p = flat_window(I, sig, k);
+        p.tolerance = k;
+        if (p.flag == "ok") break;
+    }
+    return p;
 }
 
 struct Spectral {
@@ -512,6 +527,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
             r.scalars.emplace_back(name + "_plateau_error", none ? nan : pl.error);
             r.scalars.emplace_back(name + "_window_start", none ? nan : tau[pl.a]);
             r.scalars.emplace_back(name + "_window_end", none ? nan : tau[pl.b]);
+            r.scalars.emplace_back(name + "_window_tolerance", none ? nan : pl.tolerance);
             std::string flag = pl.flag;
             if (i == j && npg > 0) {
                 double dw = 2 * std::numbers::pi / (static_cast<double>(npg) * dt);
