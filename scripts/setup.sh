@@ -9,11 +9,13 @@ cd "$(dirname "$0")/.."
 build_pkgs=(cmake g++ make pkg-config zlib1g-dev libhdf5-dev libfftw3-dev libgsl-dev libeigen3-dev
             librandom123-dev libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
             libgtest-dev libgmock-dev libbenchmark-dev libgromacs-dev)
+# cg draws its plots with gnuplot (the cairo PNG and SVG terminals).
+run_pkgs=(gnuplot-nox)
 # The tests make data with LAMMPS, check files with gmx and cross-check readers with MDAnalysis.
 test_pkgs=(lammps gromacs python3-mdanalysis python3-h5py python3-numpy)
 
 missing=()
-for p in "${build_pkgs[@]}" "${test_pkgs[@]}"; do
+for p in "${build_pkgs[@]}" "${run_pkgs[@]}" "${test_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
 done
 if ((${#missing[@]})); then

@@ -71,6 +71,8 @@ void GreenKuboRequest::prepare(VariableOptions& var) const {
                              "not table columns");
         var.spec.kind = "position";
         var.spec.components = "xyz";
+        // The velocity route needs no positions: they are neither unwrapped nor kept.
+        var.spec.positions = route == "einstein";
     }
     if (preset == "viscosity" || preset == "thermal-conductivity") {
         if (!table) throw InputError(fmt::format("{} needs flux columns (--column ...)", preset));
@@ -90,6 +92,7 @@ void GreenKuboRequest::prepare(VariableOptions& var) const {
 std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table) const {
     estimators::GreenKuboOptions go;
     go.max_lag = max_lag;
+    go.blocks = blocks;
     go.prefactor = prefactor;
     go.invariants = invariants;
     go.use_x_as_flux = table && (flux_columns || preset == "viscosity" ||

@@ -101,19 +101,25 @@ struct FrameSelection {
 
 /// Visits the selected frames of `reader` in order; returns false when there are no more.
 /// Uses seek and skip, so unselected frames are not decoded. Without a stride, frames are read
-/// ahead in batches (Reader::next_batch), so that formats that decode frames in parallel do so.
+/// ahead in batches (Reader::next_batch, which formats that can decode frames independently run
+/// on several threads): the reader's position is then ahead of the frame last returned.
 class SelectedFrames {
   public:
     SelectedFrames(Reader& reader, FrameSelection selection);
     bool next(Frame& frame);
+    /// Index in the file of the frame the last call of next() returned.
+    std::size_t index() const { return index_; }
 
   private:
     bool next_one(Frame& frame);
+    std::size_t batch_size(std::size_t first, std::size_t natoms) const;
     Reader& reader_;
     FrameSelection sel_;
     bool started_ = false;
+    std::size_t index_ = 0;
     std::vector<Frame> ahead_;
-    std::size_t ahead_next_ = 0, ahead_count_ = 0;
+    std::size_t ahead_next_ = 0, ahead_count_ = 0, ahead_first_ = 0;
+    bool at_end_ = false;
 };
 
 } // namespace cg::io

@@ -198,6 +198,15 @@ bool SelectedFrames::next(Frame& frame) {
     }
 }
 
+// About 64 MB of frames at a time (at ~100 bytes per atom), 2 to 64 of them, not past the end
+// of the selection.
+std::size_t SelectedFrames::batch_size(std::size_t first, std::size_t natoms) const {
+    std::size_t batch = std::clamp<std::size_t>(
+        (std::size_t{64} << 20) / (100 * std::max<std::size_t>(natoms, 1)), 2, 64);
+    if (sel_.end) batch = first < *sel_.end ? std::min(batch, *sel_.end - first) : 0;
+    return batch;
+}
+
 bool SelectedFrames::next_one(Frame& frame) {
     if (!started_) {
         started_ = true;
@@ -207,26 +216,27 @@ bool SelectedFrames::next_one(Frame& frame) {
         }
         // The first frame alone: it tells how large a batch may be.
         if (sel_.end && reader_.position() >= *sel_.end) return false;
+        index_ = reader_.position();
         return reader_.next(frame);
     }
     if (sel_.stride > 1) {
         for (std::size_t k = 1; k < sel_.stride; ++k)
             if ((sel_.end && reader_.position() >= *sel_.end) || !reader_.skip()) return false;
         if (sel_.end && reader_.position() >= *sel_.end) return false;
+        index_ = reader_.position();
         return reader_.next(frame);
     }
     if (ahead_next_ == ahead_count_) {
-        // About 64 MB of frames at a time (at ~100 bytes per atom), 2 to 64 of them.
-        std::size_t batch = std::clamp<std::size_t>(
-            (std::size_t{64} << 20) / (100 * std::max<std::size_t>(frame.natoms, 1)), 2, 64);
-        if (sel_.end) {
-            if (reader_.position() >= *sel_.end) return false;
-            batch = std::min(batch, *sel_.end - reader_.position());
-        }
-        ahead_count_ = reader_.next_batch(ahead_, batch);
+        // (Reading the next batch in the background while the caller maps this one was tried:
+        // on 2 cores, where the batch already runs on both, it was no faster.)
+        ahead_first_ = reader_.position();
+        const std::size_t batch = at_end_ ? 0 : batch_size(ahead_first_, frame.natoms);
+        ahead_count_ = batch ? reader_.next_batch(ahead_, batch) : 0;
+        at_end_ = ahead_count_ < batch;
         ahead_next_ = 0;
         if (ahead_count_ == 0) return false;
     }
+    index_ = ahead_first_ + ahead_next_;
     std::swap(frame, ahead_[ahead_next_++]); // the caller's old storage is reused
     return true;
 }

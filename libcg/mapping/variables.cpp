@@ -10,6 +10,8 @@
 #include <numeric>
 #include <set>
 
+#include <sys/mman.h>
+
 namespace cg::mapping {
 
 namespace {
@@ -84,33 +86,32 @@ class Unwrapper {
                         "unwrap by image flags, but the trajectory has none (use continuity)");
             }
             used_ = mode_;
+            how_ = mode_ == "images" ? How::images
+                   : mode_ == "continuity" ? How::continuity
+                                           : How::as_stored;
         }
         current_.resize(atoms_.size());
+        const bool images = how_ == How::images && f.box;
+        const bool follow = how_ == How::continuity && f.box && have_previous_;
+        if (how_ == How::continuity) previous_wrapped_.resize(atoms_.size());
         for (std::size_t k = 0; k < atoms_.size(); ++k) {
             std::size_t i = atoms_[k];
             Vec3 r{f.positions[3 * i], f.positions[3 * i + 1], f.positions[3 * i + 2]};
-            if (mode_ == "images" && f.box) {
+            if (images) {
                 const auto& m = f.box->matrix;
                 const auto* im = &f.images[3 * i];
-                for (int a = 0; a < 3; ++a)
-                    r[static_cast<std::size_t>(a)] += im[0] * m[static_cast<std::size_t>(a)] +
-                                                      im[1] * m[static_cast<std::size_t>(3 + a)] +
-                                                      im[2] * m[static_cast<std::size_t>(6 + a)];
-            } else if (mode_ == "continuity" && f.box && have_previous_) {
+                for (std::size_t a = 0; a < 3; ++a)
+                    r[a] += im[0] * m[a] + im[1] * m[3 + a] + im[2] * m[6 + a];
+            } else if (follow) {
                 Vec3 d{r[0] - previous_wrapped_[k][0], r[1] - previous_wrapped_[k][1],
                        r[2] - previous_wrapped_[k][2]};
                 d = minimum_image(d, *f.box);
-                Vec3 u = current_[k];
-                r = {u[0] + d[0], u[1] + d[1], u[2] + d[2]};
-                previous_wrapped_[k] = {f.positions[3 * i], f.positions[3 * i + 1],
-                                        f.positions[3 * i + 2]};
-                current_[k] = r;
+                const Vec3& u = current_[k];
+                previous_wrapped_[k] = r;
+                current_[k] = {u[0] + d[0], u[1] + d[1], u[2] + d[2]};
                 continue;
             }
-            if (mode_ == "continuity") {
-                previous_wrapped_.resize(atoms_.size());
-                previous_wrapped_[k] = r;
-            }
+            if (how_ == How::continuity) previous_wrapped_[k] = r;
             current_[k] = r;
         }
         have_previous_ = true;
@@ -119,11 +120,28 @@ class Unwrapper {
     const std::string& used() const { return used_; }
 
   private:
+    enum class How { as_stored, images, continuity };
     std::string mode_, used_;
+    How how_ = How::as_stored;
     std::vector<std::size_t> atoms_;
     std::vector<Vec3> current_, previous_wrapped_;
     bool have_previous_ = false;
 };
+
+// Asks for transparent huge pages on a large reserved vector: filling a few hundred MB of 4 kB
+// pages costs more in page faults than the mapping that fills them.
+void advise_huge_pages(std::vector<double>& v) {
+#ifdef MADV_HUGEPAGE
+    const std::size_t huge = std::size_t{2} << 20;
+    auto begin = reinterpret_cast<std::uintptr_t>(v.data());
+    auto end = begin + v.capacity() * sizeof(double);
+    begin = (begin + huge - 1) / huge * huge;
+    if (end > begin + huge)
+        madvise(reinterpret_cast<void*>(begin), (end - begin) / huge * huge, MADV_HUGEPAGE);
+#else
+    (void)v;
+#endif
+}
 
 std::string describe_unwrap(const std::string& used) {
     if (used == "images") return "image flags";
@@ -414,7 +432,9 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     std::vector<std::size_t> slot(f.natoms, 0);
     for (std::size_t k = 0; k < tracked.size(); ++k)
         slot[tracked[k]] = k;
-    Unwrapper unwrap(spec.unwrap == "none" ? "none" : spec.unwrap, tracked);
+    const bool positions = spec.positions || is_distance || !spec.averaged.empty();
+    Unwrapper unwrap(spec.unwrap == "none" ? "none" : spec.unwrap,
+                     positions ? tracked : std::vector<std::size_t>{});
     if (spec.unwrap != "auto" && spec.unwrap != "images" && spec.unwrap != "continuity" &&
         spec.unwrap != "none")
         throw InputError(
@@ -440,7 +460,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                             const std::string& name) -> const std::vector<double>& {
         if (const auto* e = fr.extra(name)) return *e;
         throw InputError(fmt::format("{}: frame {} has no per-atom column '{}' (columns: {})",
-                                     reader.path(), reader.position() - 1, name,
+                                     reader.path(), frames.index(), name,
                                      fmt::join(fr.extra_names, ", ")));
     };
     out.even = true;
@@ -448,17 +468,25 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     // Makes each group whole at the first frame (relative to its first atom) when unwrapping by
     // continuity: later frames follow each atom.
     auto centre = [&](const std::vector<std::size_t>& g, const Frame& fr, Vec3& r, Vec3& v) {
+        if (g.size() == 1) { // one atom: its own position and velocity
+            const std::size_t i = g.front();
+            if (positions) r = unwrap.position(slot[i]);
+            if (velocities)
+                v = {fr.velocities[3 * i], fr.velocities[3 * i + 1], fr.velocities[3 * i + 2]};
+            return;
+        }
         double mt = 0;
         r = {0, 0, 0};
         v = {0, 0, 0};
         for (auto i : g) {
-            const Vec3& p = unwrap.position(slot[i]);
             double m = mass[i];
             mt += m;
-            for (std::size_t a = 0; a < 3; ++a) {
-                r[a] += m * p[a];
-                if (velocities) v[a] += m * fr.velocities[3 * i + a];
-            }
+            if (positions)
+                for (std::size_t a = 0; a < 3; ++a)
+                    r[a] += m * unwrap.position(slot[i])[a];
+            if (velocities)
+                for (std::size_t a = 0; a < 3; ++a)
+                    v[a] += m * fr.velocities[3 * i + a];
         }
         for (std::size_t a = 0; a < 3; ++a) {
             r[a] /= mt;
@@ -466,28 +494,30 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         }
     };
     // Room for every frame at once (growing vectors of this size cost more in page faults and
-    // copies than the mapping itself): the file's size over the first frame's.
+    // copies than the mapping itself): the file's size over the first frame's, with a margin
+    // (frames differ in size by a few digits; one frame too many would double the memory).
     if (const auto p = reader.progress(); p.done > 0 && p.total > 0 && !selection.begin) {
-        std::size_t expected = static_cast<std::size_t>(p.total / p.done) + 1;
+        std::size_t expected =
+            static_cast<std::size_t>(1.02 * static_cast<double>(p.total) / static_cast<double>(p.done)) + 2;
         if (selection.end) expected = std::min(expected, *selection.end);
         expected = expected / std::max<std::size_t>(selection.stride, 1) + 1;
         const std::size_t per_frame = members.size() * out.dim;
-        out.x.reserve(expected * per_frame);
-        if (velocities) out.xdot.reserve(expected * per_frame);
+        if (positions) out.x.reserve(expected * per_frame), advise_huge_pages(out.x);
+        if (velocities) out.xdot.reserve(expected * per_frame), advise_huge_pages(out.xdot);
     }
     std::size_t nframes = 0;
     do {
         if (f.natoms != mass.size()) throw InputError("the atom count changed");
         if (velocities != f.has_velocities())
             throw InputError(fmt::format("{}: frame {} lacks velocities that earlier frames have",
-                                         reader.path(), reader.position() - 1));
+                                         reader.path(), frames.index()));
         unwrap.update(f);
         if (f.time) out.time.push_back(*f.time);
         for (std::size_t g = 0; g < members.size(); ++g) {
-            Vec3 r, v;
+            Vec3 r{}, v{};
             centre(members[g], f, r, v);
             if (is_distance) {
-                Vec3 rb, vb;
+                Vec3 rb{}, vb{};
                 centre(members_b[0], f, rb, vb);
                 Vec3 d{rb[0] - r[0], rb[1] - r[1], rb[2] - r[2]};
                 if (f.box) d = minimum_image(d, *f.box);
@@ -501,7 +531,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                 }
             } else {
                 for (int c : comps) {
-                    out.x.push_back(r[static_cast<std::size_t>(c)]);
+                    if (positions) out.x.push_back(r[static_cast<std::size_t>(c)]);
                     if (velocities) out.xdot.push_back(v[static_cast<std::size_t>(c)]);
                 }
                 for (const auto& name : spec.averaged)
@@ -511,7 +541,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         ++nframes;
     } while (frames.next(f));
     out.frames = nframes;
-    out.unwrapping = describe_unwrap(unwrap.used());
+    out.unwrapping = positions ? describe_unwrap(unwrap.used()) : "not needed (no positions kept)";
     if (out.time.size() != nframes) out.time.clear();
     if (out.time.size() >= 2) {
         double dt = out.time[1] - out.time[0];

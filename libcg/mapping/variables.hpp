@@ -31,6 +31,9 @@ struct VariableSpec {
     std::map<std::int32_t, double> type_masses; ///< masses by type when the files have none
     /// Per-atom columns (LAMMPS c_*, v_*, ...) to carry along as A for <A>^x: position only.
     std::vector<std::string> averaged;
+    /// False when only Ẋ is wanted (a Green-Kubo integral of velocities): X is then neither
+    /// unwrapped nor stored (Series::x stays empty). Position and com variables only.
+    bool positions = true;
 
     // kind = "cells": fields of a grid of smooth cells (eq. 93), one replica per cell.
     std::array<std::size_t, 3> cells{4, 4, 4}; ///< cells per box edge

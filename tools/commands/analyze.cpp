@@ -49,7 +49,7 @@ class Scene {
             {"kramers_moyal", {"bins", "range", "lags"}},
             {"average", {"of", "bins", "range", "canonical"}},
             {"green_kubo",
-             {"preset", "route", "max_lag", "prefactor", "flux", "volume", "kT", "heat_flux",
+             {"preset", "route", "max_lag", "blocks", "prefactor", "flux", "volume", "kT", "heat_flux",
               "yeh_hummer_eta", "box_length", "conditional", "bins", "range", "invariants"}},
             {"output", {"prefix"}},
         };
@@ -271,6 +271,7 @@ Command analyze_command() {
                                                          o->scene, value,
                                                          fmt::join(allowed, ", ")));
                     gk.max_lag = s.get<std::size_t>(g, "max_lag").value_or(0);
+                    gk.blocks = s.get<std::size_t>(g, "blocks").value_or(0);
                     gk.prefactor = s.get<double>(g, "prefactor").value_or(1.0);
                     gk.flux_columns = s.get<bool>(g, "flux").value_or(false);
                     gk.volume = s.get<double>(g, "volume").value_or(0);

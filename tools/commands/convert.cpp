@@ -45,13 +45,13 @@ Command convert_command() {
                         // A file with neither times nor steps (a gro without "t=") is numbered by
                         // frame when the user gives a time step.
                         if (!f.time && f.step < 0 && o->in.timestep > 0) {
-                            f.step = static_cast<std::int64_t>(reader->position() - 1);
+                            f.step = static_cast<std::int64_t>(frames.index());
                             f.time = static_cast<double>(f.step) * o->in.timestep;
                         }
                         if (!f.time)
                             throw InputError(
                                 fmt::format("{}: frame {} has no time; give --timestep", o->input,
-                                            reader->position() - 1));
+                                            frames.index()));
                         writer.write(f);
                         ++n;
                     }

@@ -33,6 +33,9 @@ Command gk_command() {
             app.add_option("--max-lag", o->gk.max_lag,
                            "Frames of the correlation and running integral (default: frames/10 when "
                            "independent replicas give the errors, frames/50 with time blocks)");
+            app.add_option("--blocks", o->gk.blocks,
+                           "Time blocks for the errors, when blocks give them (default: up to "
+                           "50, each at least 5 times --max-lag)");
             app.add_option("--prefactor", o->gk.prefactor, "Multiply the integrals by this");
             app.add_flag(
                 "--flux", o->gk.flux_columns,
