@@ -6,6 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 lmp -in inputs/in.lj -log none -screen none
 lmp -in inputs/in.triclinic -log none -screen none
+lmp -in inputs/in.well -log none -screen none
 /usr/bin/python3 inputs/convert.py
 export GMX_MAXBACKUP=-1
 gmx -quiet trjconv -f lj.trr -o lj.xtc 2>/dev/null <<<"0"

@@ -24,6 +24,7 @@ add_library(cg_lib STATIC
   estimators/green_kubo.cpp
   results/result.cpp
   results/writers.cpp
+  results/plot.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

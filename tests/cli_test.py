@@ -76,6 +76,16 @@ if p.returncode == 0:
         # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
         check(abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
 run("gk", d("lj-pressure.ave"), "--preset", "viscosity", "--column", "c_press[4]", expect=1)  # no volume, kT
+# Thermal conductivity: the columns as J*V (LAMMPS heat/flux) or as J differ by exactly 1/V^2.
+kappa = {}
+for hf in ("JV", "J"):
+    p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--column", "c_press[5]", "--column", "c_press[6]",
+            "--preset", "thermal-conductivity", "--heat-flux", hf, "--volume", "2", "--kT", "0.5", "--timestep", "0.005",
+            "--max-lag", "40", "--json")
+    if p.returncode == 0:
+        kappa[hf] = json.loads(p.stdout)["results"][0]["columns"]["D"][-1]
+if len(kappa) == 2:
+    check(abs(kappa["JV"] * 4 - kappa["J"]) < 1e-9 * abs(kappa["J"]), f"J*V against J: {kappa}")
 # Self-diffusion from the dump's velocities (every 40 steps: coarse), with the Yeh-Hummer term.
 p = run("gk", d("lj.dump"), "--preset", "self-diffusion", "--timestep", "0.005", "--max-lag", "10",
         "--yeh-hummer", "3.26", "--kT", "0.722", "--box-length", "6.7183847655300291", "--json")

@@ -13,6 +13,7 @@ namespace cg::cli {
 struct Common {
     bool json = false;  ///< print one JSON document on stdout
     bool quiet = false; ///< no progress, no warnings on stderr
+    bool plot = false;  ///< also draw the results (PNG and SVG, with -o)
 };
 
 struct Command {
@@ -20,6 +21,7 @@ struct Command {
     const char* summary;
     /// Declares the subcommand's options on `app`; returns the function that runs it (exit code).
     std::function<std::function<int()>(CLI::App& app, const Common& common)> setup;
+    bool writes_results = true; ///< takes --plot (results go through report())
 };
 
 /// Every subcommand, in the order `cg --help` lists them.

@@ -1,5 +1,11 @@
 #include "options.hpp"
 
+#include "progress.hpp"
+#include "results/plot.hpp"
+
+#include <filesystem>
+#include <fstream>
+
 namespace cg::cli {
 
 void InputOptions::add_to(CLI::App& app) {
@@ -85,9 +91,14 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
         io::select_rows(table, in.frames(app),
                         in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt);
-        return mapping::map_columns(
+        auto s = mapping::map_columns(
             table, columns, finite_difference,
             in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt, averaged);
+        if (table.units.size() == table.names.size()) {
+            s.x_unit = table.units[table.index(columns.front())];
+            if (table.time_column) s.time_unit = table.units[*table.time_column];
+        }
+        return s;
     }
     auto spec2 = spec;
     spec2.averaged = averaged;
@@ -106,8 +117,20 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
         provenance.add_input(topology);
     }
     auto reader = in.open(file, common);
-    return mapping::map_trajectory(*reader, in.frames(app), spec2, top ? &*top : nullptr,
-                                   [&common](const std::string& m) { warn(common, m); });
+    ProgressLine progress(common, "reading " + file);
+    auto s = mapping::map_trajectory(
+        *reader, in.frames(app), spec2, top ? &*top : nullptr,
+        [&common](const std::string& m) { warn(common, m); },
+        [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
+            progress(n, done, total);
+        });
+    const auto& info = reader->info();
+    if (spec2.kind != "cells") {
+        const bool lj = info.units == "lj";
+        s.x_unit = lj ? "σ" : info.length_unit;
+        s.time_unit = lj ? "τ" : info.time_unit;
+    }
+    return s;
 }
 
 void BinOptions::add_to(CLI::App& app, std::size_t default_bins) {
@@ -136,10 +159,20 @@ std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
     return out;
 }
 
-void report(const std::vector<results::Result>& results, const results::Provenance& provenance,
-            const Common& common, const std::string& output_prefix) {
+void report(std::vector<results::Result> results, const results::Provenance& provenance,
+            const Common& common, const std::string& output_prefix,
+            const mapping::Series* series, bool summary) {
+    if (series)
+        for (auto& r : results) {
+            if (!series->x_unit.empty()) r.info.emplace_back("x_unit", series->x_unit);
+            if (!series->time_unit.empty()) r.info.emplace_back("time_unit", series->time_unit);
+        }
     std::vector<std::string> files;
+    if (common.plot && output_prefix.empty())
+        throw InputError("--plot needs -o PREFIX (the plots go next to the result files)");
     if (!output_prefix.empty()) {
+        const auto dir = std::filesystem::path(output_prefix).parent_path();
+        if (!dir.empty()) std::filesystem::create_directories(dir);
         for (std::size_t i = 0; i < results.size(); ++i) {
             std::string path = fmt::format("{}.{}.csv", output_prefix, results[i].kind);
             results::write_csv(results[i], path);
@@ -147,6 +180,18 @@ void report(const std::vector<results::Result>& results, const results::Provenan
         }
         results::write_hdf5(results, provenance, output_prefix + ".h5");
         files.push_back(output_prefix + ".h5");
+        if (common.plot)
+            for (auto& f : results::plot(results, output_prefix))
+                files.push_back(std::move(f));
+        const std::string path = output_prefix + ".report.txt";
+        files.push_back(path);
+        std::ofstream out(path);
+        out << results::report_text(results, provenance, files);
+        if (!out) throw FileError(path, "cannot write the report");
+    }
+    if (summary && !common.json) {
+        fmt::print("{}", results::report_text(results, provenance, files));
+        return;
     }
     if (common.json) {
         nlohmann::json j{{"provenance", results::to_json(provenance)},

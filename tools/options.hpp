@@ -57,8 +57,11 @@ struct BinOptions {
     std::vector<estimators::Axis> axes(std::size_t dim) const;
 };
 
-/// Writes results as the user asked: text (or JSON) on stdout, CSV and HDF5 files with -o.
-void report(const std::vector<results::Result>& results, const results::Provenance& provenance,
-            const Common& common, const std::string& output_prefix);
+/// Writes results as the user asked: text (or JSON) on stdout; with -o, CSV and HDF5 files, a
+/// text report (PREFIX.report.txt) and with --plot the plots. `series` gives the units for
+/// labels. With `summary`, stdout gets the report instead of every table (cg analyze).
+void report(std::vector<results::Result> results, const results::Provenance& provenance,
+            const Common& common, const std::string& output_prefix,
+            const mapping::Series* series = nullptr, bool summary = false);
 
 } // namespace cg::cli

@@ -56,4 +56,9 @@ class NumericalError : public Error {
 /// Where the library sends warnings (a truncated file, a fallback used). The CLI prints them.
 using WarningHandler = std::function<void(const std::string&)>;
 
+/// Where long reads report how far they are: frames done, bytes of the file read and its size
+/// (0 when unknown, as for compressed streams). The CLI shows it as one line on a terminal.
+using ProgressHandler =
+    std::function<void(std::size_t frames, std::uint64_t bytes_done, std::uint64_t bytes_total)>;
+
 } // namespace cg

@@ -4,7 +4,7 @@
 
 namespace cg::io {
 
-TrajectorySummary summarize(Reader& reader, bool check) {
+TrajectorySummary summarize(Reader& reader, bool check, const ProgressHandler& progress) {
     TrajectorySummary s;
     s.path = reader.path();
     s.format = reader.format();
@@ -47,6 +47,10 @@ TrajectorySummary summarize(Reader& reader, bool check) {
                     if (batch[k].box && s.box_first && batch[k].box->matrix != s.box_first->matrix)
                         s.box_changes = true;
                 note_last(batch[n - 1]);
+                if (progress) {
+                    const auto p = reader.progress();
+                    progress(reader.position(), p.done, p.total);
+                }
             }
             s.checked = true;
         }

@@ -28,6 +28,7 @@ struct TrajectorySummary {
 };
 
 /// Reads the first two frames and the last one (all frames when `check`) to describe the file.
-TrajectorySummary summarize(Reader& reader, bool check = false);
+TrajectorySummary summarize(Reader& reader, bool check = false,
+                            const ProgressHandler& progress = {});
 
 } // namespace cg::io

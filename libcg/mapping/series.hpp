@@ -25,6 +25,7 @@ struct Series {
     /// True for variables even under time reversal (positions, distances): their drift must vanish.
     bool even = true;
     std::string unwrapping; ///< "image flags", "continuity", "none" (what was used)
+    std::string x_unit, time_unit; ///< where the input says (for labels); empty if unknown
     /// A quantity mapped on the same samples, for constrained averages <A>^x: frames x replicas
     /// x a_names.size() values, or empty.
     std::vector<double> a;

@@ -347,7 +347,7 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
 
 Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                       const VariableSpec& spec, const io::Topology* topology,
-                      const WarningHandler& warn) {
+                      const WarningHandler& warn, const ProgressHandler& progress) {
     Series out;
     std::vector<io::IndexGroup> groups;
     if (!spec.index_file.empty()) groups = io::read_index(spec.index_file);
@@ -539,6 +539,10 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             }
         }
         ++nframes;
+        if (progress && nframes % 64 == 0) {
+            const auto p = reader.progress();
+            progress(nframes, p.done, p.total);
+        }
     } while (frames.next(f));
     out.frames = nframes;
     out.unwrapping = positions ? describe_unwrap(unwrap.used()) : "not needed (no positions kept)";

@@ -48,7 +48,7 @@ struct VariableSpec {
 /// for an impossible request (naming what is missing), FormatError from the reader.
 Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                       const VariableSpec& spec, const io::Topology* topology = nullptr,
-                      const WarningHandler& warn = {});
+                      const WarningHandler& warn = {}, const ProgressHandler& progress = {});
 
 /// The series of one or more table columns (X of dimension columns.size()); Ẋ by central finite
 /// differences of the rows when `finite_difference` (labelled so), else none. The time comes from

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <sys/stat.h>
 
 namespace cg::results {
@@ -160,10 +161,16 @@ void write_hdf5(const std::vector<Result>& results, const Provenance& p, const s
                 fmt::format("{} (size {}, fingerprint {})", i.path, i.size, i.fingerprint));
         strings_dataset(g.id, "inputs", ins);
     }
-    H top{H5Gcreate2(file.id, "results", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose};
+    H tcpl{H5Pcreate(H5P_GROUP_CREATE), H5Pclose};
+    H5Pset_link_creation_order(tcpl.id, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
+    H top{H5Gcreate2(file.id, "results", H5P_DEFAULT, tcpl.id, H5P_DEFAULT), H5Gclose};
     for (std::size_t i = 0; i < results.size(); ++i) {
         const auto& r = results[i];
-        H g{H5Gcreate2(top.id, fmt::format("{}_{}", i, r.kind).c_str(), H5P_DEFAULT, H5P_DEFAULT,
+        // Creation order is kept, so that read_hdf5 gives the columns back in their order.
+        H gcpl{H5Pcreate(H5P_GROUP_CREATE), H5Pclose};
+        H5Pset_link_creation_order(gcpl.id, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
+        H5Pset_attr_creation_order(gcpl.id, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
+        H g{H5Gcreate2(top.id, fmt::format("{}_{}", i, r.kind).c_str(), H5P_DEFAULT, gcpl.id,
                        H5P_DEFAULT),
             H5Gclose};
         attr_string(g.id, "kind", r.kind);
@@ -185,6 +192,194 @@ void write_hdf5(const std::vector<Result>& results, const Provenance& p, const s
             attr_string(g.id, name, v);
         strings_dataset(g.id, "warnings", r.warnings);
     }
+}
+
+namespace {
+
+std::string read_string_attr(hid_t attr) {
+    H type{H5Aget_type(attr), H5Tclose};
+    if (H5Tget_class(type.id) != H5T_STRING) return {};
+    if (H5Tis_variable_str(type.id) > 0) {
+        char* p = nullptr;
+        H mem{H5Tcopy(H5T_C_S1), H5Tclose};
+        H5Tset_size(mem.id, H5T_VARIABLE);
+        H5Tset_cset(mem.id, H5T_CSET_UTF8);
+        if (H5Aread(attr, mem.id, &p) < 0 || !p) return {};
+        std::string s(p);
+        H space{H5Aget_space(attr), H5Sclose};
+        H5Dvlen_reclaim(mem.id, space.id, H5P_DEFAULT, &p);
+        return s;
+    }
+    std::string s(H5Tget_size(type.id), '\0');
+    H5Aread(attr, type.id, s.data());
+    return s.substr(0, s.find('\0'));
+}
+
+std::vector<std::string> read_strings(hid_t d) {
+    H space{H5Dget_space(d), H5Sclose};
+    hssize_t n = H5Sget_simple_extent_npoints(space.id);
+    std::vector<char*> p(static_cast<std::size_t>(std::max<hssize_t>(n, 0)), nullptr);
+    H mem{H5Tcopy(H5T_C_S1), H5Tclose};
+    H5Tset_size(mem.id, H5T_VARIABLE);
+    H5Tset_cset(mem.id, H5T_CSET_UTF8);
+    std::vector<std::string> out;
+    if (n > 0 && H5Dread(d, mem.id, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()) >= 0) {
+        for (char* c : p)
+            out.emplace_back(c ? c : "");
+        H5Dvlen_reclaim(mem.id, space.id, H5P_DEFAULT, p.data());
+    }
+    return out;
+}
+
+// Names of the links (or attributes) of a group, in creation order when it was tracked.
+std::vector<std::string> names_in_order(hid_t g, bool attributes) {
+    std::vector<std::string> out;
+    H cpl{H5Gget_create_plist(g), H5Pclose};
+    unsigned flags = 0;
+    if (attributes)
+        H5Pget_attr_creation_order(cpl.id, &flags);
+    else
+        H5Pget_link_creation_order(cpl.id, &flags);
+    const H5_index_t index = (flags & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME;
+    hsize_t n = 0;
+    if (attributes) {
+        H5O_info_t info;
+        H5Oget_info2(g, &info, H5O_INFO_NUM_ATTRS);
+        n = info.num_attrs;
+    } else {
+        H5G_info_t info;
+        H5Gget_info(g, &info);
+        n = info.nlinks;
+    }
+    for (hsize_t k = 0; k < n; ++k) {
+        ssize_t len = attributes ? H5Aget_name_by_idx(g, ".", index, H5_ITER_INC, k, nullptr, 0,
+                                                      H5P_DEFAULT)
+                                 : H5Lget_name_by_idx(g, ".", index, H5_ITER_INC, k, nullptr, 0,
+                                                      H5P_DEFAULT);
+        if (len < 0) continue;
+        std::string name(static_cast<std::size_t>(len) + 1, '\0');
+        if (attributes)
+            H5Aget_name_by_idx(g, ".", index, H5_ITER_INC, k, name.data(), name.size(),
+                               H5P_DEFAULT);
+        else
+            H5Lget_name_by_idx(g, ".", index, H5_ITER_INC, k, name.data(), name.size(),
+                               H5P_DEFAULT);
+        name.resize(static_cast<std::size_t>(len));
+        out.push_back(name);
+    }
+    return out;
+}
+
+} // namespace
+
+std::vector<Result> read_hdf5(const std::string& path) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    H file{H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose};
+    if (file.id < 0) throw FileError(path, "cannot open as HDF5 (is it a cg results file?)");
+    H top{H5Gopen2(file.id, "results", H5P_DEFAULT), H5Gclose};
+    if (top.id < 0) throw FormatError(Place{path, -1, -1, -1}, "no /results group: not a cg results file");
+    std::vector<Result> out;
+    for (const auto& gname : names_in_order(top.id, false)) {
+        H g{H5Gopen2(top.id, gname.c_str(), H5P_DEFAULT), H5Gclose};
+        if (g.id < 0) continue;
+        Result r;
+        for (const auto& a : names_in_order(g.id, true)) {
+            H attr{H5Aopen(g.id, a.c_str(), H5P_DEFAULT), H5Aclose};
+            H type{H5Aget_type(attr.id), H5Tclose};
+            if (H5Tget_class(type.id) == H5T_FLOAT) {
+                double v = 0;
+                H5Aread(attr.id, H5T_NATIVE_DOUBLE, &v);
+                r.scalars.emplace_back(a, v);
+            } else {
+                std::string v = read_string_attr(attr.id);
+                if (a == "kind")
+                    r.kind = v;
+                else if (a == "variable")
+                    r.variable = v;
+                else
+                    r.info.emplace_back(a, v);
+            }
+        }
+        for (const auto& d : names_in_order(g.id, false)) {
+            H ds{H5Dopen2(g.id, d.c_str(), H5P_DEFAULT), H5Dclose};
+            if (ds.id < 0) continue;
+            H type{H5Dget_type(ds.id), H5Tclose};
+            if (H5Tget_class(type.id) == H5T_STRING) {
+                auto v = read_strings(ds.id);
+                if (d == "warnings")
+                    r.warnings = std::move(v);
+                else
+                    r.labels.emplace_back(d, std::move(v));
+                continue;
+            }
+            H space{H5Dget_space(ds.id), H5Sclose};
+            std::vector<double> v(static_cast<std::size_t>(
+                std::max<hssize_t>(H5Sget_simple_extent_npoints(space.id), 0)));
+            if (!v.empty()) H5Dread(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+            r.add_column(d, std::move(v));
+        }
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+
+std::string report_text(const std::vector<Result>& results, const Provenance& p,
+                        const std::vector<std::string>& files) {
+    std::string s = fmt::format("cg {} — {}\n", CG_VERSION, p.command);
+    for (const auto& in : p.inputs)
+        s += fmt::format("input: {} ({:.1f} MB, fingerprint {})\n", in.path,
+                         static_cast<double>(in.size) / 1e6, in.fingerprint);
+    auto fmt_value = [](double v) { return std::isfinite(v) ? fmt::format("{:.5g}", v) : "none"; };
+    std::size_t nwarn = 0;
+    for (const auto& r : results) {
+        s += fmt::format("\n{} of {}\n", r.kind, r.variable);
+        // Values with errors: scalars X that have an X_error.
+        for (const auto& [name, v] : r.scalars) {
+            if (name.size() > 6 && name.substr(name.size() - 6) == "_error") continue;
+            double e = std::nan("");
+            bool paired = false;
+            for (const auto& [n2, v2] : r.scalars)
+                if (n2 == name + "_error") e = v2, paired = true;
+            if (paired)
+                s += fmt::format("  {} = {} ± {}\n", name, fmt_value(v), fmt_value(e));
+        }
+        for (const char* key : {"samples", "effective_samples", "tau_int_frames", "blocks",
+                                "series_for_errors", "zero_drift_chi2", "zero_drift_dof"})
+            for (const auto& [name, v] : r.scalars)
+                if (name == key) s += fmt::format("  {} = {}\n", name, fmt_value(v));
+        // Window of each plateau, next to its value.
+        for (const auto& [name, v] : r.scalars)
+            if (name.size() > 13 && name.substr(name.size() - 13) == "_window_start" &&
+                std::isfinite(v)) {
+                const std::string base = name.substr(0, name.size() - 13);
+                for (const auto& [n2, v2] : r.scalars)
+                    if (n2 == base + "_window_end")
+                        s += fmt::format("  {} plateau window: tau in [{:.4g}, {:.4g}]\n", base, v,
+                                         v2);
+            }
+        for (const auto& [k, v] : r.info)
+            s += fmt::format("  {}: {}\n", k, v);
+        // Per-row flags, counted.
+        for (const auto& [name, rows] : r.labels) {
+            std::map<std::string, std::size_t> count;
+            for (const auto& f : rows)
+                ++count[f];
+            std::string parts;
+            for (const auto& [f, n] : count)
+                parts += fmt::format("{}{} {}", parts.empty() ? "" : ", ", n, f);
+            s += fmt::format("  {} per bin: {}\n", name, parts);
+        }
+        for (const auto& w : r.warnings)
+            s += fmt::format("  WARNING: {}\n", w), ++nwarn;
+    }
+    s += fmt::format("\n{} result{}, {} warning{}\n", results.size(), results.size() == 1 ? "" : "s",
+                     nwarn, nwarn == 1 ? "" : "s");
+    if (!files.empty()) {
+        s += "files:\n";
+        for (const auto& f : files)
+            s += "  " + f + "\n";
+    }
+    return s;
 }
 
 } // namespace cg::results

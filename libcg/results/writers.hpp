@@ -36,4 +36,12 @@ void write_csv(const Result& r, const std::string& path);
 void write_hdf5(const std::vector<Result>& results, const Provenance& provenance,
                 const std::string& path);
 
+/// A short text report: what was computed from what, each value with its error, every flag,
+/// check and warning, and the files written.
+std::string report_text(const std::vector<Result>& results, const Provenance& provenance,
+                        const std::vector<std::string>& files = {});
+
+/// The results of a file write_hdf5 wrote, columns in their order.
+std::vector<Result> read_hdf5(const std::string& path);
+
 } // namespace cg::results

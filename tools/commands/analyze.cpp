@@ -321,7 +321,7 @@ Command analyze_command() {
                     for (auto& r : gk.run(series, !var.columns.empty()))
                         out.push_back(std::move(r));
                 }
-                report(out, prov, common, prefix);
+                report(out, prov, common, prefix, &series, true);
                 return 0;
             };
         }};

@@ -66,7 +66,8 @@ Command convert_command() {
                         fmt::print("{}: {} frames written\n", o->output, n);
                     return 0;
                 };
-            }};
+            },
+            false};
 }
 
 } // namespace cg::cli

@@ -59,7 +59,7 @@ Command omega_command() {
                         co.grid = o->grid;
                         out.push_back(estimators::canonical(s, co, &out.front()));
                     }
-                    report(out, prov, common, o->output);
+                    report(out, prov, common, o->output, &s);
                     return 0;
                 };
             }};
@@ -79,7 +79,7 @@ Command drift_command() {
                     estimators::ConditionalOptions co;
                     co.bins = o->bins.bins;
                     co.axes = o->bins.axes(s.dim);
-                    report({estimators::drift(s, co)}, prov, common, o->output);
+                    report({estimators::drift(s, co)}, prov, common, o->output, &s);
                     return 0;
                 };
             }};
@@ -118,7 +118,7 @@ Command average_command() {
                     cao.at = out.front().columns.front().second;
                     out.push_back(estimators::canonical(s, cao));
                 }
-                report(out, prov, common, o->output);
+                report(out, prov, common, o->output, &s);
                 return 0;
             };
         }};
@@ -143,7 +143,7 @@ Command km_command() {
                 ko.lags = o->lags;
                 ko.bins = o->bins.bins;
                 ko.axes = o->bins.axes(s.dim);
-                report({estimators::kramers_moyal(s, ko)}, prov, common, o->output);
+                report({estimators::kramers_moyal(s, ko)}, prov, common, o->output, &s);
                 return 0;
             };
         }};

@@ -81,7 +81,10 @@ Command gk_command() {
                 gk.prepare(var);
                 auto s = var.series(o->file, o->in, app, common, prov);
                 gk.axes = o->bins.axes(s.dim);
-                report(gk.run(std::move(s), !var.columns.empty()), prov, common, o->output);
+                mapping::Series units;
+                units.x_unit = s.x_unit, units.time_unit = s.time_unit;
+                report(gk.run(std::move(s), !var.columns.empty()), prov, common, o->output,
+                       &units);
                 return 0;
             };
         }};

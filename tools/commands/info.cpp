@@ -1,5 +1,6 @@
 // cg info FILE...: what a trajectory holds.
 #include "command.hpp"
+#include "progress.hpp"
 
 #include "io/registry.hpp"
 #include "io/summary.hpp"
@@ -276,7 +277,12 @@ Command info_command() {
                     if (o->timestep > 0) ro.timestep = o->timestep;
                     ro.warn = [&common](const std::string& m) { warn(common, m); };
                     auto reader = io::open(file, o->format, ro);
-                    auto s = io::summarize(*reader, o->check);
+                    ProgressLine progress(common, "reading " + file);
+                    auto s = io::summarize(
+                        *reader, o->check,
+                        [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
+                            progress(n, done, total);
+                        });
                     if (common.json)
                         all.push_back(to_json(s));
                     else
@@ -285,7 +291,8 @@ Command info_command() {
                 if (common.json) std::cout << (all.size() == 1 ? all[0] : all).dump(2) << "\n";
                 return 0;
             };
-        }};
+        },
+        false};
 }
 
 } // namespace cg::cli

@@ -1,0 +1,382 @@
+#include "results/plot.hpp"
+
+#include "core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+
+namespace cg::results {
+
+namespace {
+
+bool finite(double v) { return std::isfinite(v); }
+
+std::string quote(const std::string& s) {
+    std::string out = "\"";
+    for (char c : s) {
+        if (c == '\n') {
+            out += "\\n";
+            continue;
+        }
+        if (c == '"' || c == '\\') out += '\\';
+        out += c;
+    }
+    return out + "\"";
+}
+
+double scalar_or_nan(const Result& r, const std::string& name) {
+    for (const auto& [k, v] : r.scalars)
+        if (k == name) return v;
+    return std::nan("");
+}
+
+bool has_error(const Result& r, const std::string& name) { return r.has_column(name + "_error"); }
+
+// An inline data block of the given columns (NaN where a value is missing).
+std::string datablock(const std::string& name, const std::vector<const std::vector<double>*>& cols) {
+    std::string s = "$" + name + " << EOD\n";
+    const std::size_t n = cols.empty() ? 0 : cols.front()->size();
+    for (std::size_t k = 0; k < n; ++k) {
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+            double v = (*cols[c])[k];
+            if (c) s += ' ';
+            if (finite(v))
+                s += fmt::format("{:.10g}", v);
+            else
+                s += "NaN";
+        }
+        s += "\n";
+    }
+    return s + "EOD\n";
+}
+
+// Units of a result, from the info the command added ("x_unit", "time_unit").
+struct Units {
+    std::string x, time;
+    std::string bracket(const std::string& u) const { return u.empty() ? "" : " [" + u + "]"; }
+    std::string rate() const { // of X per time
+        if (x.empty() && time.empty()) return "";
+        return fmt::format("{}/{}", x.empty() ? "X" : x, time.empty() ? "time" : time);
+    }
+    std::string diffusion() const {
+        if (x.empty() && time.empty()) return "";
+        return fmt::format("{}²/{}", x.empty() ? "X" : x, time.empty() ? "time" : time);
+    }
+};
+
+Units units_of(const Result& r) { return {r.note("x_unit"), r.note("time_unit")}; }
+
+const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
+                         "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+
+// The plateau diagnosis of one diagonal element: running integral and band, window, values;
+// the correlation on linear and log axes.
+std::string green_kubo_body(const Result& r, const std::string& name, const Units& u,
+                            std::string& data) {
+    const std::string cname = name == "D" ? "C" : "C_" + name.substr(2);
+    const std::string block = "gk_" + std::to_string(data.size());
+    data += datablock(block, {&r.column("tau"), &r.column(cname), &r.column(name),
+                              &r.column(name + "_error")});
+    const double v = scalar_or_nan(r, name + "_plateau"), e = scalar_or_nan(r, name + "_plateau_error");
+    const double a = scalar_or_nan(r, name + "_window_start"),
+                 b = scalar_or_nan(r, name + "_window_end");
+    const double sv = scalar_or_nan(r, name + "_spectral"),
+                 se = scalar_or_nan(r, name + "_spectral_error");
+    std::string flag = r.note(name + "_flag");
+    std::string quantity = r.note("quantity");
+    std::string title =
+        finite(v) ? fmt::format("{}: {:.5g} ± {:.2g}   flag: {}", name, v, e, flag)
+                  : fmt::format("{}: no plateau   flag: {}", name, flag.empty() ? "-" : flag);
+    std::string s;
+    s += fmt::format("set multiplot title {} noenhanced\n",
+                     quote(title + (quantity.empty() ? "" : "\n" + quantity)));
+    s += "set origin 0,0.42\nset size 1,0.52\n";
+    s += fmt::format("set xlabel {}\nset ylabel {}\n", quote("τ" + u.bracket(u.time)),
+                     quote("running integral" + u.bracket(u.diffusion())));
+    s += "set key bottom right box opaque\n";
+    if (finite(a) && finite(b))
+        s += fmt::format("set object 1 rect from {},graph 0 to {},graph 1 behind "
+                         "fc rgb '#dbe9f6' fs solid 1.0 noborder\n",
+                         a, b);
+    s += fmt::format("plot ${0} using 1:($3-$4):($3+$4) with filledcurves fc rgb '#9ecae1' "
+                     "fs transparent solid 0.6 title '± σ(τ)', \\\n"
+                     "     ${0} using 1:3 with lines lw 2 lc rgb '#08519c' title 'running "
+                     "integral'",
+                     block);
+    if (finite(v))
+        s += fmt::format(", \\\n     {:.10g} with lines lw 2 lc rgb '#d62728' title {}", v,
+                         quote(fmt::format("statistical plateau {:.4g} ± {:.2g} (window shaded)",
+                                           v, e)));
+    if (finite(sv))
+        s += fmt::format(", \\\n     {:.10g} with lines lw 2 dt 2 lc rgb '#2ca02c' title {}", sv,
+                         quote(fmt::format("spectral {:.4g} ± {:.2g}", sv, se)));
+    s += "\nunset object 1\n";
+    s += "set origin 0,0\nset size 0.5,0.42\nset key top right\n";
+    s += fmt::format("set ylabel {}\n", quote("C(τ)"));
+    s += fmt::format("plot ${} using 1:2 with lines lw 2 lc rgb '#08519c' title 'correlation "
+                     "C(τ)', 0 with lines lc rgb '#888888' notitle\n",
+                     block);
+    s += "set origin 0.5,0\nset size 0.5,0.42\nset logscale y\n";
+    s += fmt::format("set ylabel {}\n", quote("|C(τ)|"));
+    s += fmt::format("plot ${} using 1:(abs($2) > 0 ? abs($2) : NaN) with lines lw 2 lc rgb "
+                     "'#08519c' title '|C(τ)| (log scale)'\n",
+                     block);
+    s += "unset logscale y\nunset multiplot\n";
+    return s;
+}
+
+// Values with error bands against a 1-D coordinate, one panel per group of columns.
+std::string curves_1d(const Result& r, const std::vector<std::string>& values,
+                      const std::string& ylabel, const std::string& title, const Units& u,
+                      std::string& data, const std::string& block) {
+    std::vector<const std::vector<double>*> cols{&r.columns.front().second};
+    for (const auto& v : values) {
+        cols.push_back(&r.column(v));
+        cols.push_back(has_error(r, v) ? &r.column(v + "_error") : &r.column(v));
+    }
+    data += datablock(block, cols);
+    std::string s = fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\n",
+                                quote(title), quote(r.columns.front().first + u.bracket(u.x)),
+                                quote(ylabel));
+    s += "set key top right box opaque\nplot ";
+    for (std::size_t k = 0; k < values.size(); ++k) {
+        const int c = static_cast<int>(2 + 2 * k);
+        const char* col = colours[k % 8];
+        if (k) s += ", \\\n     ";
+        if (has_error(r, values[k]))
+            s += fmt::format("${0} using 1:(${1}-${2}):(${1}+${2}) with filledcurves fc rgb '{3}' "
+                             "fs transparent solid 0.25 notitle, \\\n     ",
+                             block, c, c + 1, col);
+        s += fmt::format("${} using 1:{} with linespoints pt 7 ps 0.6 lw 2 lc rgb '{}' title {}",
+                         block, c, col,
+                         quote(values[k] + (has_error(r, values[k]) ? " ± error" : "")));
+    }
+    return s + "\n";
+}
+
+// A 2-D map of one column over two coordinates (bins on a regular grid).
+std::string map_2d(const Result& r, const std::string& value, const Units& u, std::string& data,
+                   const std::string& block) {
+    data += datablock(block, {&r.columns[0].second, &r.columns[1].second, &r.column(value)});
+    std::string s = fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\n",
+                                quote(value), quote(r.columns[0].first + u.bracket(u.x)),
+                                quote(r.columns[1].first + u.bracket(u.x)));
+    s += "set view map\nset palette rgbformulae 33,13,10\nunset key\n";
+    return s + fmt::format("plot ${} using 1:2:3 with image title {}\n", block, quote(value));
+}
+
+struct Plot {
+    std::string name, data, body;
+    int width = 1000, height = 700;
+};
+
+std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index,
+                           const std::string& prefix) {
+    const Result& r = results[index];
+    const Units u = units_of(r);
+    const std::size_t ncoord = coordinate_columns(r);
+    std::vector<Plot> out;
+    auto name = [&](const std::string& what) {
+        return fmt::format("{}.{}_{}", prefix, index, what);
+    };
+    if (r.kind == "green-kubo") {
+        for (const auto& [col, v] : r.columns) {
+            const bool diag = col == "D" || (col.size() == 4 && col.rfind("D_", 0) == 0 &&
+                                             col[2] == col[3]);
+            if (!diag || !r.has_column(col + "_error")) continue;
+            Plot p{name(col == "D" ? "green-kubo" : "green-kubo-" + col), "", "", 1000, 800};
+            p.body = green_kubo_body(r, col, u, p.data);
+            out.push_back(std::move(p));
+        }
+        return out;
+    }
+    if (r.kind == "green-kubo-conditional-running") {
+        Plot p{name(r.kind), "", ""};
+        std::vector<std::string> curves;
+        for (const auto& [col, v] : r.columns)
+            if (col.find("@bin") != std::string::npos && col.find("_error") == std::string::npos)
+                curves.push_back(col);
+        if (curves.empty()) return out;
+        std::vector<const std::vector<double>*> cols{&r.column("tau")};
+        for (const auto& c : curves)
+            cols.push_back(&r.column(c));
+        p.data = datablock("run", cols);
+        p.body = fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\n"
+                             "set key outside right\nplot ",
+                             quote("running integrals D(x; τ), one per bin of x"),
+                             quote("τ" + u.bracket(u.time)),
+                             quote("D(x; τ)" + u.bracket(u.diffusion())));
+        for (std::size_t k = 0; k < curves.size(); ++k)
+            p.body += fmt::format("{}$run using 1:{} with lines lw 1.5 title {}",
+                                  k ? ", \\\n     " : "", k + 2, quote(curves[k]));
+        p.body += "\n";
+        out.push_back(std::move(p));
+        return out;
+    }
+    if (ncoord == 0 || r.rows() == 0) return out;
+    if (ncoord == 2 && (r.kind == "histogram" || r.kind == "drift" ||
+                        r.kind == "conditional-average")) {
+        Plot p{name(r.kind + "-map"), "", "", 1000, 450};
+        std::vector<std::string> values;
+        for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
+            const auto& n = r.columns[c].first;
+            if (n.size() > 6 && n.substr(n.size() - 6) == "_error") continue;
+            if (n == "count") continue;
+            values.push_back(n);
+        }
+        if (values.size() > 2) values.resize(2);
+        p.body = fmt::format("set multiplot layout 1,{}\n", values.size());
+        for (std::size_t k = 0; k < values.size(); ++k)
+            p.body += map_2d(r, values[k], u, p.data, "map" + std::to_string(k));
+        p.body += "unset multiplot\n";
+        out.push_back(std::move(p));
+        return out;
+    }
+    if (ncoord != 1) return out;
+    if (r.kind == "histogram") {
+        // Omega(x), with the canonical route of the same results drawn over it, and F(x).
+        Plot p{name("omega"), "", "", 1000, 800};
+        const Result* can = nullptr;
+        for (const auto& o : results)
+            if (o.kind == "canonical" && o.variable == r.variable && o.rows() > 0) can = &o;
+        p.body = "set multiplot layout 2,1\n";
+        p.body += curves_1d(r, {"density"}, "Ω(x)" + (u.x.empty() ? "" : " [1/" + u.x + "]"),
+                            "Ω(x): histogram" + std::string(can ? " and canonical route" : ""),
+                            u, p.data, "hist");
+        if (can && finite(scalar_or_nan(*can, "offset_to_histogram"))) {
+            const double off = scalar_or_nan(*can, "offset_to_histogram");
+            p.data += datablock("can", {&can->columns.front().second,
+                                        &can->column("ln_omega_prefactor"),
+                                        &can->column("ln_omega_prefactor_error")});
+            p.body.pop_back(); // continue the plot command
+            p.body += fmt::format(", \\\n     $can using 1:(exp($2-{0:.10g}-$3)):(exp($2-{0:.10g}+$3)) "
+                                  "with filledcurves fc rgb '#d62728' fs transparent solid 0.2 "
+                                  "notitle, \\\n     $can using 1:(exp($2-{0:.10g})) with lines lw 2 "
+                                  "lc rgb '#d62728' title 'canonical route ± error'\n",
+                                  off);
+        }
+        if (r.has_column("free_energy")) {
+            p.body += curves_1d(r, {"free_energy"}, "F(x) = -kT ln Ω(x)", "free energy", u,
+                                p.data, "free");
+        } else {
+            // -ln Omega in units of kT, from the density.
+            p.body += fmt::format("set title 'F(x) / kT = -ln Ω(x) (+ const)'\nset ylabel 'F / kT'\n"
+                                  "plot $hist using 1:(-log($2)):(-log($2+$3)):($2>$3 ? -log($2-$3) "
+                                  ": NaN) with yerrorbars pt 7 ps 0.6 lc rgb '#1f77b4' title "
+                                  "'histogram'");
+            if (can && finite(scalar_or_nan(*can, "offset_to_histogram")))
+                p.body += fmt::format(", \\\n     $can using 1:(-$2+{:.10g}) with lines lw 2 lc rgb "
+                                      "'#d62728' title 'canonical route'",
+                                      scalar_or_nan(*can, "offset_to_histogram"));
+            p.body += "\n";
+        }
+        p.body += "unset multiplot\n";
+        out.push_back(std::move(p));
+        return out;
+    }
+    if (r.kind == "canonical") {
+        // Drawn with its histogram when there is one.
+        for (const auto& o : results)
+            if (o.kind == "histogram" && o.variable == r.variable) return out;
+        Plot p{name("canonical"), "", ""};
+        p.body = curves_1d(r, {"ln_omega", "ln_omega_prefactor"}, "ln Ω(x) (+ const)",
+                           "canonical route", u, p.data, "can");
+        out.push_back(std::move(p));
+        return out;
+    }
+    // Everything else: each value column with an _error partner, the lagged KM columns left out.
+    std::vector<std::string> values;
+    for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
+        const auto& n = r.columns[c].first;
+        if (n.find("_lag") != std::string::npos) continue;
+        if (r.has_column(n + "_error")) values.push_back(n);
+    }
+    if (values.empty()) return out;
+    std::string ylabel = r.kind == "drift" ? "drift v(x)" + u.bracket(u.rate())
+                         : r.kind == "green-kubo-conditional"
+                             ? "D(x)" + u.bracket(u.diffusion())
+                         : r.kind == "kramers-moyal" ? "D1(x), D2(x)"
+                                                     : "<A>(x)";
+    std::string title = r.kind == "drift"                    ? "drift (the mean of Ẋ in each bin)"
+                        : r.kind == "green-kubo-conditional" ? "D(x): Green-Kubo plateau per bin"
+                        : r.kind == "kramers-moyal"
+                            ? "Kramers-Moyal coefficients (lag-0 extrapolated)"
+                            : r.kind;
+    if (r.kind == "drift" && !r.note("zero_drift_check").empty())
+        title += "\nzero-drift check: " + r.note("zero_drift_check");
+    Plot p{name(r.kind), "", ""};
+    p.body = curves_1d(r, values, ylabel, title, u, p.data, "val");
+    out.push_back(std::move(p));
+    return out;
+}
+
+void run_gnuplot(const std::string& gnuplot, const std::string& script) {
+    const std::string log = script + ".log";
+    const std::string cmd = fmt::format("{} {} > {} 2>&1", gnuplot, quote(script), quote(log));
+    const int status = std::system(cmd.c_str());
+    if (status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        std::ifstream in(log);
+        std::string text((std::istreambuf_iterator<char>(in)), {});
+        if (WIFEXITED(status) && WEXITSTATUS(status) == 127)
+            throw Error(fmt::format("plots need gnuplot (Debian: apt install gnuplot-nox; "
+                                    "scripts/setup.sh installs it); the script is {}",
+                                    script));
+        throw Error(fmt::format("gnuplot failed on {}: {}", script,
+                                text.substr(0, std::min<std::size_t>(text.size(), 600))));
+    }
+    std::remove(log.c_str());
+}
+
+} // namespace
+
+std::size_t coordinate_columns(const Result& r) {
+    if (r.kind == "green-kubo" || r.kind == "green-kubo-conditional-running") return 1;
+    std::size_t k = 0;
+    for (; k < r.columns.size(); ++k) {
+        const auto& n = r.columns[k].first;
+        if (n == "count" || n == "origins" || n.rfind("lambda", 0) == 0) break;
+        if (k + 1 < r.columns.size() && r.columns[k + 1].first == n + "_error") break;
+    }
+    return k;
+}
+
+std::vector<std::string> plot(const std::vector<Result>& results, const std::string& prefix,
+                              const PlotOptions& options) {
+    std::vector<std::string> files;
+    for (std::size_t i = 0; i < results.size(); ++i)
+        for (auto& p : plots_of(results, i, prefix)) {
+            const std::string script = p.name + ".gp";
+            std::ofstream gp(script);
+            if (!gp) throw FileError(script, "cannot write");
+            gp << "# cg plot: " << results[i].kind << " of " << results[i].variable
+               << "\n# run again with: gnuplot " << script << "\n";
+            gp << "set encoding utf8\nset termoption noenhanced\nset grid lc rgb '#dddddd'\n";
+            gp << p.data;
+            for (const auto& f : options.formats) {
+                const std::string out = p.name + "." + f;
+                if (f == "png")
+                    gp << fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n", p.width,
+                                      p.height);
+                else if (f == "svg")
+                    gp << fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n", p.width,
+                                      p.height);
+                else
+                    throw InputError("plot format " + f + ": use png or svg");
+                gp << "set output " << quote(out) << "\n" << p.body << "unset output\n";
+                files.push_back(out);
+            }
+            gp.close();
+            if (!gp) throw FileError(script, "write failed");
+            run_gnuplot(options.gnuplot, script);
+            files.push_back(script);
+        }
+    return files;
+}
+
+} // namespace cg::results
