@@ -47,6 +47,11 @@ add_test(NAME cli
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/cli)
 
+# The main job (the data-small scene) with its plots and report; every plot type checked.
+add_test(NAME plots
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/plots)
+
 # Green-Kubo on a real LAMMPS LJ run (about a minute of lmp).
 add_test(NAME lj_transport
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lj_transport_test.py $<TARGET_FILE:cg>

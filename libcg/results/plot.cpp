@@ -187,10 +187,15 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     };
     if (r.kind == "green-kubo") {
         for (const auto& [col, v] : r.columns) {
-            const bool diag = col == "D" || (col.size() == 4 && col.rfind("D_", 0) == 0 &&
-                                             col[2] == col[3]);
+            // The diagonal elements are the ones with a spectral estimate.
+            bool diag = false;
+            for (const auto& [k, x] : r.scalars)
+                diag |= k == col + "_spectral";
             if (!diag || !r.has_column(col + "_error")) continue;
-            Plot p{name(col == "D" ? "green-kubo" : "green-kubo-" + col), "", "", 1000, 800};
+            std::string tag = col == "D" ? "" : "-" + col.substr(2);
+            for (auto& ch : tag)
+                if (ch == '[' || ch == ']' || ch == '/' || ch == ' ') ch = '_';
+            Plot p{name("green-kubo" + tag), "", "", 1000, 800};
             p.body = green_kubo_body(r, col, u, p.data);
             out.push_back(std::move(p));
         }
@@ -223,14 +228,13 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     if (ncoord == 2 && (r.kind == "histogram" || r.kind == "drift" ||
                         r.kind == "conditional-average")) {
         Plot p{name(r.kind + "-map"), "", "", 1000, 450};
+        // The first value and its error, side by side.
         std::vector<std::string> values;
-        for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
+        for (std::size_t c = ncoord; c < r.columns.size() && values.empty(); ++c) {
             const auto& n = r.columns[c].first;
-            if (n.size() > 6 && n.substr(n.size() - 6) == "_error") continue;
-            if (n == "count") continue;
-            values.push_back(n);
+            if (r.has_column(n + "_error")) values = {n, n + "_error"};
         }
-        if (values.size() > 2) values.resize(2);
+        if (values.empty()) return out;
         p.body = fmt::format("set multiplot layout 1,{}\n", values.size());
         for (std::size_t k = 0; k < values.size(); ++k)
             p.body += map_2d(r, values[k], u, p.data, "map" + std::to_string(k));
