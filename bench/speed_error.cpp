@@ -26,8 +26,8 @@ void diffusion() {
     const std::size_t R = 64, every = 10;
     std::printf("\nD = %.5f of %zu Langevin particles, frames every %.2f / gamma\n", D, R,
                 step * every);
-    std::printf("%10s  %-14s %10s %22s %12s %10s\n", "frames", "route", "wall (s)",
-                "estimate", "|error|/D", "flag");
+    std::printf("%10s  %-14s %10s %22s %12s %10s\n", "frames", "route", "wall (s)", "estimate",
+                "|error|/D", "flag");
     std::mt19937_64 rng(7);
     std::normal_distribution<double> g(0, 1);
     for (std::size_t T : {1000ul, 10000ul, 100000ul}) {
@@ -62,7 +62,8 @@ void diffusion() {
             o.route = route;
             auto t0 = std::chrono::steady_clock::now();
             auto r = cg::estimators::green_kubo(s, o);
-            double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            double sec =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             report(route == cg::estimators::GreenKuboOptions::Route::einstein ? "Einstein"
                                                                               : "Green-Kubo",
                    sec, r.scalar("D_plateau"), r.scalar("D_plateau_error"), r.note("D_flag"));

@@ -25,6 +25,7 @@ add_library(cg_lib STATIC
   results/result.cpp
   results/writers.cpp
   results/plot.cpp
+  sim/sdpd.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,7 +1,7 @@
 // Green-Kubo on exact cases: the OU velocity (D = sigma^2 / gamma), a flux with a known
 // spectrum, a bounded variable (the plateau problem), and the calibration of the error bars.
-#include "estimators/green_kubo.hpp"
 #include "estimators/correlation.hpp"
+#include "estimators/green_kubo.hpp"
 
 #include "core/error.hpp"
 

@@ -160,8 +160,8 @@ std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
 }
 
 void report(std::vector<results::Result> results, const results::Provenance& provenance,
-            const Common& common, const std::string& output_prefix,
-            const mapping::Series* series, bool summary) {
+            const Common& common, const std::string& output_prefix, const mapping::Series* series,
+            bool summary) {
     if (series)
         for (auto& r : results) {
             if (!series->x_unit.empty()) r.info.emplace_back("x_unit", series->x_unit);

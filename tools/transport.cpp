@@ -55,7 +55,8 @@ std::vector<double> parse_vector(const std::string& text, const std::string& wha
             v.push_back(std::stod(tok, &used));
             if (tok.find_first_not_of(" \t", used) != std::string::npos) throw std::exception();
         } catch (const std::exception&) {
-            throw InputError(fmt::format("{} {}: not a comma-separated list of numbers", what, text));
+            throw InputError(
+                fmt::format("{} {}: not a comma-separated list of numbers", what, text));
         }
     }
     return v;
@@ -95,8 +96,8 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
     go.blocks = blocks;
     go.prefactor = prefactor;
     go.invariants = invariants;
-    go.use_x_as_flux = table && (flux_columns || preset == "viscosity" ||
-                                 preset == "thermal-conductivity");
+    go.use_x_as_flux =
+        table && (flux_columns || preset == "viscosity" || preset == "thermal-conductivity");
     const bool einstein = route == "einstein";
     if (einstein) go.route = estimators::GreenKuboOptions::Route::einstein;
     std::string what = "diffusion tensor";
@@ -137,8 +138,9 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
         for (const char* m : {"D_plateau", "D_spectral"})
             r.scalars.emplace_back(std::string(m) + "_infinite_box", r.scalar(m) + shift);
         r.scalars.emplace_back("yeh_hummer_correction", shift);
-        r.info.emplace_back("finite_size",
-                            "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
+        r.info.emplace_back(
+            "finite_size",
+            "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
     }
     if (conditional) {
         estimators::ConditionalGreenKuboOptions co;

@@ -10,13 +10,13 @@
 namespace cg::cli {
 
 struct GreenKuboRequest {
-    std::string preset = "none"; ///< none, self-diffusion, viscosity, thermal-conductivity
+    std::string preset = "none";      ///< none, self-diffusion, viscosity, thermal-conductivity
     std::string route = "green-kubo"; ///< or einstein
     std::string heat_flux = "JV";     ///< thermal conductivity: the columns hold J*V or J
     double volume = 0, kT = 0, prefactor = 1;
     double yeh_hummer_eta = 0, box_length = 0; ///< self-diffusion: the finite-size term
     std::size_t max_lag = 0;
-    std::size_t blocks = 0; ///< time blocks for the errors (0: automatic)
+    std::size_t blocks = 0;    ///< time blocks for the errors (0: automatic)
     bool flux_columns = false; ///< table input: the columns are the flux
     bool conditional = false;  ///< also D(x; tau) on bins
     std::vector<std::size_t> bins{20};

@@ -118,7 +118,8 @@ struct Inverse {
     std::complex<double>* in;
     double* out;
     fftw_plan plan;
-    explicit Inverse(std::size_t m_) : m(m_), in(alloc_complex(m_ / 2 + 1)), out(fftw_alloc_real(m_)) {
+    explicit Inverse(std::size_t m_)
+        : m(m_), in(alloc_complex(m_ / 2 + 1)), out(fftw_alloc_real(m_)) {
         plan = cached_plan(false, m);
     }
     ~Inverse() {

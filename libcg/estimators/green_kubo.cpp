@@ -321,8 +321,8 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
     r.scalars.emplace_back("tensor_window_start", tau[pl.a]);
     r.scalars.emplace_back("tensor_window_end", tau[pl.b]);
     // Per part: the tensor averaged over the window.
-    std::vector<Eigen::MatrixXd> Dp(P, Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d),
-                                                             static_cast<Eigen::Index>(d)));
+    std::vector<Eigen::MatrixXd> Dp(
+        P, Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d)));
     for (std::size_t p = 0; p < P; ++p) {
         for (std::size_t t = pl.a; t <= pl.b; ++t)
             for (std::size_t i = 0; i < d; ++i)
@@ -331,8 +331,8 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
                         o.prefactor * I[p][t * dd + i * d + j];
         Dp[p] /= static_cast<double>(pl.b - pl.a + 1);
     }
-    Eigen::MatrixXd mean = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d),
-                                                 static_cast<Eigen::Index>(d));
+    Eigen::MatrixXd mean =
+        Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
     for (const auto& m : Dp)
         mean += m / static_cast<double>(P);
     auto comp = [&](std::size_t i) { return s.components[i]; };
@@ -403,7 +403,8 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
         const double rel = std::sqrt(norm) / (mean.norm() * gv.norm());
         r.scalars.emplace_back(fmt::format("invariant_{}_chi2", k + 1), chi2);
         r.scalars.emplace_back(fmt::format("invariant_{}_relative", k + 1), rel);
-        const bool ok = chi2 <= static_cast<double>(d) + 4 * std::sqrt(2.0 * static_cast<double>(d));
+        const bool ok =
+            chi2 <= static_cast<double>(d) + 4 * std::sqrt(2.0 * static_cast<double>(d));
         r.info.emplace_back(fmt::format("invariant_{}", k + 1),
                             ok ? "degenerate within errors (M g = 0)"
                                : "NOT degenerate: M g differs from 0 beyond errors");
@@ -671,8 +672,8 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                     for (const auto& v : loo)
                         if (std::isfinite(v[t * dd + q]))
                             ss += (v[t * dd + q] - m) * (v[t * dd + q] - m);
-                    err[t] = std::sqrt(static_cast<double>(used - 1) /
-                                       static_cast<double>(used) * ss);
+                    err[t] =
+                        std::sqrt(static_cast<double>(used - 1) / static_cast<double>(used) * ss);
                 }
                 pl = diagnose(mean, err, tau, name, nullptr);
             } else {
@@ -699,8 +700,8 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             missing, B * dd));
     r.scalars.emplace_back("dt", dt);
     r.scalars.emplace_back("series_for_errors", static_cast<double>(P));
-    r.info.emplace_back("route", o.route == GreenKuboOptions::Route::einstein ? "einstein"
-                                                                              : "green-kubo");
+    r.info.emplace_back("route",
+                        o.route == GreenKuboOptions::Route::einstein ? "einstein" : "green-kubo");
     r.info.emplace_back("errors", fmt::format("jackknife over {} {}", P,
                                               pr.by_replica ? "replicas" : "time blocks"));
     r.info.emplace_back("flux", pr.flux);

@@ -46,7 +46,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
 
 struct ConditionalGreenKuboOptions {
     std::vector<std::size_t> bins{20};
-    std::vector<Axis> axes; ///< empty: the data's range
+    std::vector<Axis> axes;        ///< empty: the data's range
     std::size_t min_origins = 100; ///< fewer origins in a bin: flagged under-sampled, no value
 };
 

@@ -346,11 +346,13 @@ void select_rows(Table& t, const FrameSelection& sel, std::optional<double> time
                                   "--timestep)");
     const std::size_t n = t.rows(), end = std::min(sel.end.value_or(n), n);
     std::vector<std::size_t> keep;
-    for (std::size_t r = sel.begin.value_or(0); r < end; r += std::max<std::size_t>(sel.stride, 1)) {
+    for (std::size_t r = sel.begin.value_or(0); r < end;
+         r += std::max<std::size_t>(sel.stride, 1)) {
         if (by_time) {
             double time = t.time_column ? t.columns[*t.time_column][r]
                                         : t.columns[*t.step_column][r] * *timestep;
-            if ((sel.time_begin && time < *sel.time_begin) || (sel.time_end && time > *sel.time_end))
+            if ((sel.time_begin && time < *sel.time_begin) ||
+                (sel.time_end && time > *sel.time_end))
                 continue;
         }
         keep.push_back(r);

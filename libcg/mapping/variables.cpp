@@ -86,7 +86,7 @@ class Unwrapper {
                         "unwrap by image flags, but the trajectory has none (use continuity)");
             }
             used_ = mode_;
-            how_ = mode_ == "images" ? How::images
+            how_ = mode_ == "images"       ? How::images
                    : mode_ == "continuity" ? How::continuity
                                            : How::as_stored;
         }
@@ -497,8 +497,9 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     // copies than the mapping itself): the file's size over the first frame's, with a margin
     // (frames differ in size by a few digits; one frame too many would double the memory).
     if (const auto p = reader.progress(); p.done > 0 && p.total > 0 && !selection.begin) {
-        std::size_t expected =
-            static_cast<std::size_t>(1.02 * static_cast<double>(p.total) / static_cast<double>(p.done)) + 2;
+        std::size_t expected = static_cast<std::size_t>(1.02 * static_cast<double>(p.total) /
+                                                        static_cast<double>(p.done)) +
+                               2;
         if (selection.end) expected = std::min(expected, *selection.end);
         expected = expected / std::max<std::size_t>(selection.stride, 1) + 1;
         const std::size_t per_frame = members.size() * out.dim;

@@ -15,7 +15,9 @@ namespace cg::results {
 
 namespace {
 
-bool finite(double v) { return std::isfinite(v); }
+bool finite(double v) {
+    return std::isfinite(v);
+}
 
 std::string quote(const std::string& s) {
     std::string out = "\"";
@@ -36,10 +38,13 @@ double scalar_or_nan(const Result& r, const std::string& name) {
     return std::nan("");
 }
 
-bool has_error(const Result& r, const std::string& name) { return r.has_column(name + "_error"); }
+bool has_error(const Result& r, const std::string& name) {
+    return r.has_column(name + "_error");
+}
 
 // An inline data block of the given columns (NaN where a value is missing).
-std::string datablock(const std::string& name, const std::vector<const std::vector<double>*>& cols) {
+std::string datablock(const std::string& name,
+                      const std::vector<const std::vector<double>*>& cols) {
     std::string s = "$" + name + " << EOD\n";
     const std::size_t n = cols.empty() ? 0 : cols.front()->size();
     for (std::size_t k = 0; k < n; ++k) {
@@ -70,7 +75,9 @@ struct Units {
     }
 };
 
-Units units_of(const Result& r) { return {r.note("x_unit"), r.note("time_unit")}; }
+Units units_of(const Result& r) {
+    return {r.note("x_unit"), r.note("time_unit")};
+}
 
 const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
                          "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
@@ -81,9 +88,10 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
                             std::string& data) {
     const std::string cname = name == "D" ? "C" : "C_" + name.substr(2);
     const std::string block = "gk_" + std::to_string(data.size());
-    data += datablock(block, {&r.column("tau"), &r.column(cname), &r.column(name),
-                              &r.column(name + "_error")});
-    const double v = scalar_or_nan(r, name + "_plateau"), e = scalar_or_nan(r, name + "_plateau_error");
+    data += datablock(
+        block, {&r.column("tau"), &r.column(cname), &r.column(name), &r.column(name + "_error")});
+    const double v = scalar_or_nan(r, name + "_plateau"),
+                 e = scalar_or_nan(r, name + "_plateau_error");
     const double a = scalar_or_nan(r, name + "_window_start"),
                  b = scalar_or_nan(r, name + "_window_end");
     const double sv = scalar_or_nan(r, name + "_spectral"),
@@ -110,9 +118,9 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
                      "integral'",
                      block);
     if (finite(v))
-        s += fmt::format(", \\\n     {:.10g} with lines lw 2 lc rgb '#d62728' title {}", v,
-                         quote(fmt::format("statistical plateau {:.4g} ± {:.2g} (window shaded)",
-                                           v, e)));
+        s += fmt::format(
+            ", \\\n     {:.10g} with lines lw 2 lc rgb '#d62728' title {}", v,
+            quote(fmt::format("statistical plateau {:.4g} ± {:.2g} (window shaded)", v, e)));
     if (finite(sv))
         s += fmt::format(", \\\n     {:.10g} with lines lw 2 dt 2 lc rgb '#2ca02c' title {}", sv,
                          quote(fmt::format("spectral {:.4g} ± {:.2g}", sv, se)));
@@ -141,9 +149,9 @@ std::string curves_1d(const Result& r, const std::vector<std::string>& values,
         cols.push_back(has_error(r, v) ? &r.column(v + "_error") : &r.column(v));
     }
     data += datablock(block, cols);
-    std::string s = fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\n",
-                                quote(title), quote(r.columns.front().first + u.bracket(u.x)),
-                                quote(ylabel));
+    std::string s =
+        fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\n", quote(title),
+                    quote(r.columns.front().first + u.bracket(u.x)), quote(ylabel));
     s += "set key top right box opaque\nplot ";
     for (std::size_t k = 0; k < values.size(); ++k) {
         const int c = static_cast<int>(2 + 2 * k);
@@ -225,8 +233,8 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
         return out;
     }
     if (ncoord == 0 || r.rows() == 0) return out;
-    if (ncoord == 2 && (r.kind == "histogram" || r.kind == "drift" ||
-                        r.kind == "conditional-average")) {
+    if (ncoord == 2 &&
+        (r.kind == "histogram" || r.kind == "drift" || r.kind == "conditional-average")) {
         Plot p{name(r.kind + "-map"), "", "", 1000, 450};
         // The first value and its error, side by side.
         std::vector<std::string> values;
@@ -251,33 +259,36 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
             if (o.kind == "canonical" && o.variable == r.variable && o.rows() > 0) can = &o;
         p.body = "set multiplot layout 2,1\n";
         p.body += curves_1d(r, {"density"}, "Ω(x)" + (u.x.empty() ? "" : " [1/" + u.x + "]"),
-                            "Ω(x): histogram" + std::string(can ? " and canonical route" : ""),
-                            u, p.data, "hist");
+                            "Ω(x): histogram" + std::string(can ? " and canonical route" : ""), u,
+                            p.data, "hist");
         if (can && finite(scalar_or_nan(*can, "offset_to_histogram"))) {
             const double off = scalar_or_nan(*can, "offset_to_histogram");
-            p.data += datablock("can", {&can->columns.front().second,
-                                        &can->column("ln_omega_prefactor"),
-                                        &can->column("ln_omega_prefactor_error")});
+            p.data +=
+                datablock("can", {&can->columns.front().second, &can->column("ln_omega_prefactor"),
+                                  &can->column("ln_omega_prefactor_error")});
             p.body.pop_back(); // continue the plot command
-            p.body += fmt::format(", \\\n     $can using 1:(exp($2-{0:.10g}-$3)):(exp($2-{0:.10g}+$3)) "
-                                  "with filledcurves fc rgb '#d62728' fs transparent solid 0.2 "
-                                  "notitle, \\\n     $can using 1:(exp($2-{0:.10g})) with lines lw 2 "
-                                  "lc rgb '#d62728' title 'canonical route ± error'\n",
-                                  off);
+            p.body +=
+                fmt::format(", \\\n     $can using 1:(exp($2-{0:.10g}-$3)):(exp($2-{0:.10g}+$3)) "
+                            "with filledcurves fc rgb '#d62728' fs transparent solid 0.2 "
+                            "notitle, \\\n     $can using 1:(exp($2-{0:.10g})) with lines lw 2 "
+                            "lc rgb '#d62728' title 'canonical route ± error'\n",
+                            off);
         }
         if (r.has_column("free_energy")) {
-            p.body += curves_1d(r, {"free_energy"}, "F(x) = -kT ln Ω(x)", "free energy", u,
-                                p.data, "free");
+            p.body += curves_1d(r, {"free_energy"}, "F(x) = -kT ln Ω(x)", "free energy", u, p.data,
+                                "free");
         } else {
             // -ln Omega in units of kT, from the density.
-            p.body += fmt::format("set title 'F(x) / kT = -ln Ω(x) (+ const)'\nset ylabel 'F / kT'\n"
-                                  "plot $hist using 1:(-log($2)):(-log($2+$3)):($2>$3 ? -log($2-$3) "
-                                  ": NaN) with yerrorbars pt 7 ps 0.6 lc rgb '#1f77b4' title "
-                                  "'histogram'");
+            p.body +=
+                fmt::format("set title 'F(x) / kT = -ln Ω(x) (+ const)'\nset ylabel 'F / kT'\n"
+                            "plot $hist using 1:(-log($2)):(-log($2+$3)):($2>$3 ? -log($2-$3) "
+                            ": NaN) with yerrorbars pt 7 ps 0.6 lc rgb '#1f77b4' title "
+                            "'histogram'");
             if (can && finite(scalar_or_nan(*can, "offset_to_histogram")))
-                p.body += fmt::format(", \\\n     $can using 1:(-$2+{:.10g}) with lines lw 2 lc rgb "
-                                      "'#d62728' title 'canonical route'",
-                                      scalar_or_nan(*can, "offset_to_histogram"));
+                p.body +=
+                    fmt::format(", \\\n     $can using 1:(-$2+{:.10g}) with lines lw 2 lc rgb "
+                                "'#d62728' title 'canonical route'",
+                                scalar_or_nan(*can, "offset_to_histogram"));
             p.body += "\n";
         }
         p.body += "unset multiplot\n";
@@ -302,11 +313,10 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
         if (r.has_column(n + "_error")) values.push_back(n);
     }
     if (values.empty()) return out;
-    std::string ylabel = r.kind == "drift" ? "drift v(x)" + u.bracket(u.rate())
-                         : r.kind == "green-kubo-conditional"
-                             ? "D(x)" + u.bracket(u.diffusion())
-                         : r.kind == "kramers-moyal" ? "D1(x), D2(x)"
-                                                     : "<A>(x)";
+    std::string ylabel = r.kind == "drift"                    ? "drift v(x)" + u.bracket(u.rate())
+                         : r.kind == "green-kubo-conditional" ? "D(x)" + u.bracket(u.diffusion())
+                         : r.kind == "kramers-moyal"          ? "D1(x), D2(x)"
+                                                              : "<A>(x)";
     std::string title = r.kind == "drift"                    ? "drift (the mean of Ẋ in each bin)"
                         : r.kind == "green-kubo-conditional" ? "D(x): Green-Kubo plateau per bin"
                         : r.kind == "kramers-moyal"
@@ -365,11 +375,11 @@ std::vector<std::string> plot(const std::vector<Result>& results, const std::str
             for (const auto& f : options.formats) {
                 const std::string out = p.name + "." + f;
                 if (f == "png")
-                    gp << fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n", p.width,
-                                      p.height);
+                    gp << fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n",
+                                      p.width, p.height);
                 else if (f == "svg")
-                    gp << fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n", p.width,
-                                      p.height);
+                    gp << fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n",
+                                      p.width, p.height);
                 else
                     throw InputError("plot format " + f + ": use png or svg");
                 gp << "set output " << quote(out) << "\n" << p.body << "unset output\n";

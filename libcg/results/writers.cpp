@@ -252,10 +252,9 @@ std::vector<std::string> names_in_order(hid_t g, bool attributes) {
         n = info.nlinks;
     }
     for (hsize_t k = 0; k < n; ++k) {
-        ssize_t len = attributes ? H5Aget_name_by_idx(g, ".", index, H5_ITER_INC, k, nullptr, 0,
-                                                      H5P_DEFAULT)
-                                 : H5Lget_name_by_idx(g, ".", index, H5_ITER_INC, k, nullptr, 0,
-                                                      H5P_DEFAULT);
+        ssize_t len =
+            attributes ? H5Aget_name_by_idx(g, ".", index, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT)
+                       : H5Lget_name_by_idx(g, ".", index, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
         if (len < 0) continue;
         std::string name(static_cast<std::size_t>(len) + 1, '\0');
         if (attributes)
@@ -277,7 +276,8 @@ std::vector<Result> read_hdf5(const std::string& path) {
     H file{H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose};
     if (file.id < 0) throw FileError(path, "cannot open as HDF5 (is it a cg results file?)");
     H top{H5Gopen2(file.id, "results", H5P_DEFAULT), H5Gclose};
-    if (top.id < 0) throw FormatError(Place{path, -1, -1, -1}, "no /results group: not a cg results file");
+    if (top.id < 0)
+        throw FormatError(Place{path, -1, -1, -1}, "no /results group: not a cg results file");
     std::vector<Result> out;
     for (const auto& gname : names_in_order(top.id, false)) {
         H g{H5Gopen2(top.id, gname.c_str(), H5P_DEFAULT), H5Gclose};
@@ -315,7 +315,8 @@ std::vector<Result> read_hdf5(const std::string& path) {
             H space{H5Dget_space(ds.id), H5Sclose};
             std::vector<double> v(static_cast<std::size_t>(
                 std::max<hssize_t>(H5Sget_simple_extent_npoints(space.id), 0)));
-            if (!v.empty()) H5Dread(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+            if (!v.empty())
+                H5Dread(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
             r.add_column(d, std::move(v));
         }
         out.push_back(std::move(r));
@@ -340,8 +341,7 @@ std::string report_text(const std::vector<Result>& results, const Provenance& p,
             bool paired = false;
             for (const auto& [n2, v2] : r.scalars)
                 if (n2 == name + "_error") e = v2, paired = true;
-            if (paired)
-                s += fmt::format("  {} = {} ± {}\n", name, fmt_value(v), fmt_value(e));
+            if (paired) s += fmt::format("  {} = {} ± {}\n", name, fmt_value(v), fmt_value(e));
         }
         for (const char* key : {"samples", "effective_samples", "tau_int_frames", "blocks",
                                 "series_for_errors", "zero_drift_chi2", "zero_drift_dof"})
@@ -372,8 +372,8 @@ std::string report_text(const std::vector<Result>& results, const Provenance& p,
         for (const auto& w : r.warnings)
             s += fmt::format("  WARNING: {}\n", w), ++nwarn;
     }
-    s += fmt::format("\n{} result{}, {} warning{}\n", results.size(), results.size() == 1 ? "" : "s",
-                     nwarn, nwarn == 1 ? "" : "s");
+    s += fmt::format("\n{} result{}, {} warning{}\n", results.size(),
+                     results.size() == 1 ? "" : "s", nwarn, nwarn == 1 ? "" : "s");
     if (!files.empty()) {
         s += "files:\n";
         for (const auto& f : files)

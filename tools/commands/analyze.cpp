@@ -49,8 +49,9 @@ class Scene {
             {"kramers_moyal", {"bins", "range", "lags"}},
             {"average", {"of", "bins", "range", "canonical"}},
             {"green_kubo",
-             {"preset", "route", "max_lag", "blocks", "prefactor", "flux", "volume", "kT", "heat_flux",
-              "yeh_hummer_eta", "box_length", "conditional", "bins", "range", "invariants"}},
+             {"preset", "route", "max_lag", "blocks", "prefactor", "flux", "volume", "kT",
+              "heat_flux", "yeh_hummer_eta", "box_length", "conditional", "bins", "range",
+              "invariants"}},
             {"output", {"prefix"}},
         };
         std::vector<std::string> sections;
@@ -261,9 +262,9 @@ Command analyze_command() {
                     gk.preset = s.get<std::string>(g, "preset").value_or("none");
                     gk.route = s.get<std::string>(g, "route").value_or("green-kubo");
                     for (const auto& [value, allowed] :
-                         {std::pair{gk.preset, std::vector<std::string>{"none", "self-diffusion",
-                                                                         "viscosity",
-                                                                         "thermal-conductivity"}},
+                         {std::pair{gk.preset,
+                                    std::vector<std::string>{"none", "self-diffusion", "viscosity",
+                                                             "thermal-conductivity"}},
                           std::pair{gk.route, std::vector<std::string>{"green-kubo", "einstein"}}})
                         if (std::find(allowed.begin(), allowed.end(), value) == allowed.end())
                             throw InputError(fmt::format("{}: [green_kubo] '{}' is not one of "

@@ -7,7 +7,6 @@
 
 #include <fmt/format.h>
 
-
 namespace cg::cli {
 
 Command gk_command() {
@@ -30,9 +29,10 @@ Command gk_command() {
             app.add_option("-o,--output", o->output, "Write PREFIX.green-kubo.csv and PREFIX.h5");
             o->in.add_to(app);
             o->var.add_to(app);
-            app.add_option("--max-lag", o->gk.max_lag,
-                           "Frames of the correlation and running integral (default: frames/10 when "
-                           "independent replicas give the errors, frames/50 with time blocks)");
+            app.add_option(
+                "--max-lag", o->gk.max_lag,
+                "Frames of the correlation and running integral (default: frames/10 when "
+                "independent replicas give the errors, frames/50 with time blocks)");
             app.add_option("--blocks", o->gk.blocks,
                            "Time blocks for the errors, when blocks give them (default: up to "
                            "50, each at least 5 times --max-lag)");
@@ -83,8 +83,7 @@ Command gk_command() {
                 gk.axes = o->bins.axes(s.dim);
                 mapping::Series units;
                 units.x_unit = s.x_unit, units.time_unit = s.time_unit;
-                report(gk.run(std::move(s), !var.columns.empty()), prov, common, o->output,
-                       &units);
+                report(gk.run(std::move(s), !var.columns.empty()), prov, common, o->output, &units);
                 return 0;
             };
         }};

@@ -44,8 +44,7 @@ Command plot_command() {
                         std::cout << nlohmann::json{{"results", o->file}, {"files", files}}.dump(1)
                                   << "\n";
                     } else {
-                        if (files.empty())
-                            fmt::print("{}: no result has a plot\n", o->file);
+                        if (files.empty()) fmt::print("{}: no result has a plot\n", o->file);
                         for (const auto& f : files)
                             fmt::print("wrote {}\n", f);
                     }

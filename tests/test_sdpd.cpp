@@ -1,0 +1,203 @@
+// The deterministic SDPD core on checks with exact answers: the kernel's normalisation, the cell
+// list against all pairs, momentum and total energy conserved to rounding in every step, second
+// order in dt for positions, the entropy production never negative, and a broken state named.
+#include "sim/sdpd.hpp"
+
+#include "core/error.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+using namespace cg;
+
+namespace {
+
+// A lattice of n^dim particles at spacing 1 with a small random velocity (zero total momentum)
+// plus an optional shear wave v_x = u sin(2 pi y / L); internal energies for T = 1.
+sim::Sdpd lattice(int dim, int n, double h, double dt, double eta, double kappa, double u = 0,
+                  unsigned seed = 1, double jitter = 0.05) {
+    sim::SdpdParameters p;
+    p.dim = dim;
+    p.box = {double(n), double(n), dim == 3 ? double(n) : 1.0};
+    p.h = h;
+    p.dt = dt;
+    p.eta = eta;
+    p.kappa = kappa;
+    const double np = 50;
+    auto eos = std::make_shared<sim::IdealGas>(np, dim);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    const int nz = dim == 3 ? n : 1;
+    for (int z = 0; z < nz; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                r.push_back(x + 0.5 + jitter * g(rng));
+                r.push_back(y + 0.5 + jitter * g(rng));
+                if (dim == 3) r.push_back(z + 0.5 + jitter * g(rng));
+                v.push_back(0.01 * g(rng) + u * std::sin(2 * std::numbers::pi * (y + 0.5) / n));
+                v.push_back(0.01 * g(rng));
+                if (dim == 3) v.push_back(0.01 * g(rng));
+                E.push_back(0.5 * dim * np * (1 + 0.1 * g(rng) * (kappa > 0))); // T ~ 1
+            }
+    const std::size_t N = E.size(), d = static_cast<std::size_t>(dim);
+    for (std::size_t a = 0; a < d; ++a) {
+        double m = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            m += v[i * d + a];
+        for (std::size_t i = 0; i < N; ++i)
+            v[i * d + a] -= m / static_cast<double>(N);
+    }
+    return sim::Sdpd(p, eos, r, v, E);
+}
+
+} // namespace
+
+TEST(Sdpd, LucyKernelIsNormalisedAndItsDerivativeMatches) {
+    for (int dim : {2, 3}) {
+        sim::LucyKernel k{1.7, dim};
+        double integral = 0;
+        const int n = 200000;
+        for (int s = 0; s < n; ++s) {
+            const double r = (s + 0.5) * k.h / n;
+            integral += (dim == 3 ? 4 * std::numbers::pi * r * r : 2 * std::numbers::pi * r) *
+                        k.w(r) * k.h / n;
+        }
+        EXPECT_NEAR(integral, 1.0, 1e-9) << dim;
+        for (double r : {0.1, 0.5, 1.2, 1.69}) {
+            const double fd = (k.w(r + 1e-6) - k.w(r - 1e-6)) / 2e-6;
+            EXPECT_NEAR(k.dw(r), fd, 1e-6 * std::abs(fd) + 1e-9);
+        }
+        EXPECT_EQ(k.w(1.7), 0.0);
+        EXPECT_EQ(k.dw(2.0), 0.0);
+    }
+}
+
+TEST(Sdpd, CellListFindsEveryPair) {
+    // Densities from the cell list (box 8 > 3 h) against all pairs with the minimum image.
+    auto s = lattice(3, 8, 2.4, 1e-3, 1, 1);
+    const auto& r = s.positions();
+    sim::LucyKernel k{2.4, 3};
+    for (std::size_t i = 0; i < s.size(); i += 37) {
+        double d = k.w(0);
+        for (std::size_t j = 0; j < s.size(); ++j) {
+            if (j == i) continue;
+            double s2 = 0;
+            for (std::size_t a = 0; a < 3; ++a) {
+                double x = r[i * 3 + a] - r[j * 3 + a];
+                x -= 8 * std::round(x / 8);
+                s2 += x * x;
+            }
+            d += k.w(std::sqrt(s2));
+        }
+        EXPECT_NEAR(s.densities()[i], d, 1e-12 * d) << i;
+    }
+}
+
+TEST(Sdpd, MomentumAndEnergyAreConservedInEveryStep) {
+    for (int dim : {2, 3}) {
+        auto s = lattice(dim, dim == 3 ? 7 : 14, 2.5, 2e-3, 1.0, 5.0, 0.3);
+        const auto t0 = s.thermo();
+        double scale = 0;
+        for (double v : s.velocities())
+            scale += std::abs(v);
+        for (int k = 0; k < 50; ++k) {
+            s.step();
+            const auto t = s.thermo();
+            for (int a = 0; a < dim; ++a)
+                EXPECT_NEAR(t.momentum[static_cast<std::size_t>(a)], 0.0, 1e-12 * scale) << dim;
+            EXPECT_NEAR(t.total(), t0.total(), 1e-12 * t0.total()) << dim << " step " << k;
+        }
+        // Not a frozen state: energy has moved between kinetic and internal.
+        EXPECT_GT(std::abs(s.thermo().kinetic - t0.kinetic), 1e-3 * t0.kinetic);
+    }
+}
+
+TEST(Sdpd, PositionsAreSecondOrderInTheTimeStep) {
+    auto run = [](double dt) {
+        auto s = lattice(2, 12, 2.5, dt, 1.0, 1.0, 0.3, 3);
+        s.run(static_cast<std::size_t>(std::lround(0.2 / dt)));
+        return s.positions();
+    };
+    const auto ref = run(0.2 / 320);
+    auto error = [&](const std::vector<double>& x) {
+        double e = 0;
+        for (std::size_t k = 0; k < x.size(); ++k) {
+            double d = x[k] - ref[k];
+            d -= 12 * std::round(d / 12);
+            e = std::max(e, std::abs(d));
+        }
+        return e;
+    };
+    const double e1 = error(run(0.2 / 20)), e2 = error(run(0.2 / 40));
+    RecordProperty("error_ratio", std::to_string(e1 / e2));
+    EXPECT_GT(e1 / e2, 3.2) << e1 << " " << e2;
+    EXPECT_LT(e1 / e2, 5.0) << e1 << " " << e2;
+}
+
+TEST(Sdpd, EntropyProductionIsNeverNegativeAndEntropyGrows) {
+    auto s = lattice(2, 14, 2.5, 2e-3, 1.0, 5.0, 0.3, 5);
+    double S = s.thermo().entropy;
+    const double S0 = S;
+    for (int k = 0; k < 200; ++k) {
+        EXPECT_GE(s.entropy_production(), 0.0);
+        s.step();
+        const double S1 = s.thermo().entropy;
+        // Non-decreasing up to the integrator's error on the reversible (isentropic) part.
+        EXPECT_GT(S1 - S, -1e-6 * std::abs(S)) << k;
+        S = S1;
+    }
+    EXPECT_GT(S, S0);
+}
+
+TEST(Sdpd, ABrokenStateNamesTheStepAndParticle) {
+    EXPECT_THROW(lattice(2, 2, 2.5, 1e-3, 1, 1), InputError); // a box shorter than h
+    auto s = lattice(2, 12, 2.5, 5.0, 1.0, 1.0, 0.3);         // far beyond the stability limit
+    try {
+        s.run(100);
+        FAIL() << "no error";
+    } catch (const NumericalError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("step"), std::string::npos) << what;
+        EXPECT_NE(what.find("particle"), std::string::npos) << what;
+    }
+}
+
+TEST(Sdpd, ShearWaveDecaysWithTheInputViscosity) {
+    // A transverse wave v_x = u sin(k y) on a 2-D lattice (rho = 1, h = 3 spacings): its
+    // amplitude decays as exp(-nu k^2 t) with nu = eta / rho. Measured from t = 0.5 to 2 in a gas
+    // of low pressure (n_p = 0.01): at the pressures of a liquid a sheared perfect lattice
+    // rearranges and its pressure noise swamps the wave (a relaxed start is needed; issue 6).
+    const int n = 24;
+    const double eta = 1.0, u = 0.05, np = 0.01;
+    sim::SdpdParameters p;
+    p.dim = 2;
+    p.box = {double(n), double(n), 1};
+    p.h = 3;
+    p.dt = 4e-3;
+    p.eta = eta;
+    const double k = 2 * std::numbers::pi / n;
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5, y + 0.5});
+            v.insert(v.end(), {u * std::sin(k * (y + 0.5)), 0.0});
+            E.push_back(np); // T = 1
+        }
+    sim::Sdpd s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    auto amplitude = [&] {
+        double a = 0;
+        for (std::size_t i = 0; i < s.size(); ++i)
+            a += s.velocities()[i * 2] * std::sin(k * s.positions()[i * 2 + 1]);
+        return 2 * a / static_cast<double>(s.size());
+    };
+    s.run(125);
+    const double a1 = amplitude();
+    s.run(375);
+    const double nu = std::log(a1 / amplitude()) / (k * k * 1.5);
+    RecordProperty("nu_2d", std::to_string(nu));
+    EXPECT_NEAR(nu, eta, 0.05 * eta);
+}
