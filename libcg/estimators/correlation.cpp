@@ -82,9 +82,18 @@ namespace {
 // fftw_alloc), so they keep FFTW's SIMD codelets. Executing one plan from several threads at once
 // is safe; making plans is not, hence the lock.
 fftw_plan cached_plan(bool forward, std::size_t m) {
-    static std::map<std::pair<bool, std::size_t>, fftw_plan> cache;
+    // Destroyed at exit (with FFTW's own tables), so that leak checkers see nothing left.
+    struct Cache {
+        std::map<std::pair<bool, std::size_t>, fftw_plan> plans;
+        ~Cache() {
+            for (auto& [key, plan] : plans)
+                fftw_destroy_plan(plan);
+            fftw_cleanup();
+        }
+    };
+    static Cache cache;
     std::lock_guard<std::mutex> lock(planner_mutex);
-    auto [it, fresh] = cache.try_emplace({forward, m}, nullptr);
+    auto [it, fresh] = cache.plans.try_emplace({forward, m}, nullptr);
     if (fresh) {
         double* real = fftw_alloc_real(m);
         fftw_complex* cplx = fftw_alloc_complex(m / 2 + 1);

@@ -125,13 +125,9 @@ void Sdpd::build_pairs() {
     for (int z = d == 3 ? -1 : 0; z <= (d == 3 ? 1 : 0); ++z)
         for (int y = -1; y <= 1; ++y)
             for (int x = -1; x <= 1; ++x) {
-                std::array<int, 3> o{x, y, z};
-                if (std::lexicographical_compare(o.rbegin(), o.rend(),
-                                                 std::array<int, 3>{}.rbegin(),
-                                                 std::array<int, 3>{}.rend()) ||
-                    o == std::array<int, 3>{0, 0, 0})
-                    continue;
-                half.push_back(o);
+                // Offsets after zero in (z, y, x) order: one of each pair of opposites.
+                const bool after = z > 0 || (z == 0 && (y > 0 || (y == 0 && x > 0)));
+                if (after) half.push_back({x, y, z});
             }
     for (int cz = 0; cz < nc[2]; ++cz)
         for (int cy = 0; cy < nc[1]; ++cy)
