@@ -53,6 +53,11 @@ add_test(NAME plots
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/plot_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/plots)
 
+# The SDPD simulator end to end on the bundled Taylor-Green scene.
+add_test(NAME simulate
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/simulate_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/simulate)
+
 # Green-Kubo on a real LAMMPS LJ run (about a minute of lmp).
 add_test(NAME lj_transport
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lj_transport_test.py $<TARGET_FILE:cg>

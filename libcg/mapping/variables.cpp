@@ -496,12 +496,18 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     // Room for every frame at once (growing vectors of this size cost more in page faults and
     // copies than the mapping itself): the file's size over the first frame's, with a margin
     // (frames differ in size by a few digits; one frame too many would double the memory).
-    if (const auto p = reader.progress(); p.done > 0 && p.total > 0 && !selection.begin) {
-        std::size_t expected = static_cast<std::size_t>(1.02 * static_cast<double>(p.total) /
-                                                        static_cast<double>(p.done)) +
-                               2;
+    if (const auto p = reader.progress(); p.done > 0 && p.total > 0) {
+        // The first selected frame is frame `first` of the file: the bytes read so far cover
+        // first + 1 frames.
+        const std::size_t first = frames.index();
+        std::size_t expected =
+            static_cast<std::size_t>(1.02 * static_cast<double>(p.total) *
+                                     static_cast<double>(first + 1) / static_cast<double>(p.done)) +
+            2;
         if (selection.end) expected = std::min(expected, *selection.end);
-        expected = expected / std::max<std::size_t>(selection.stride, 1) + 1;
+        expected = (expected > first ? expected - first : 1) /
+                       std::max<std::size_t>(selection.stride, 1) +
+                   1;
         const std::size_t per_frame = members.size() * out.dim;
         if (positions) out.x.reserve(expected * per_frame), advise_huge_pages(out.x);
         if (velocities) out.xdot.reserve(expected * per_frame), advise_huge_pages(out.xdot);
