@@ -201,3 +201,62 @@ TEST(Sdpd, ShearWaveDecaysWithTheInputViscosity) {
     RecordProperty("nu_2d", std::to_string(nu));
     EXPECT_NEAR(nu, eta, 0.05 * eta);
 }
+
+TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
+    // 36 particles of an ideal gas with n_p = 10 (k_B/C = 0.1: large fluctuations) in 2-D, with
+    // thermal noise: total energy and momentum stay fixed in every step, and (SPEC §7) with
+    // 1/T = <1/T_i>: m <v_a^2> = (1 - 1/N) T, <T_i> = T (1 + k_B/C), var T_i = (T^2/C)(1 + k_B/C).
+    const int n = 6;
+    const double np = 10, C = np;
+    sim::SdpdParameters p;
+    p.dim = 2;
+    p.box = {double(n), double(n), 1};
+    p.h = 2.5;
+    p.dt = 2e-3;
+    p.fluctuations = true;
+    p.seed = 3;
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
+            v.insert(v.end(), {g(rng), g(rng)});
+            E.push_back(np);
+        }
+    const std::size_t N = E.size();
+    for (std::size_t a = 0; a < 2; ++a) {
+        double m = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            m += v[2 * i + a];
+        for (std::size_t i = 0; i < N; ++i)
+            v[2 * i + a] -= m / static_cast<double>(N);
+    }
+    sim::Sdpd s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    const double Nd = static_cast<double>(N);
+    const double E0 = s.thermo().total();
+    s.run(10000);
+    double v2 = 0, inv_t = 0, t1 = 0, t2 = 0, count = 0;
+    for (int k = 0; k < 60000; ++k) {
+        s.step();
+        if (k % 10) continue;
+        for (std::size_t i = 0; i < N; ++i) {
+            v2 +=
+                0.5 * (std::pow(s.velocities()[2 * i], 2) + std::pow(s.velocities()[2 * i + 1], 2));
+            const double T = s.energies()[i] / np; // 2 E / (d n_p)
+            inv_t += 1 / T, t1 += T, t2 += T * T;
+        }
+        count += static_cast<double>(N);
+    }
+    const auto th = s.thermo();
+    EXPECT_NEAR(th.total(), E0, 1e-12 * E0);
+    EXPECT_NEAR(th.momentum[0], 0.0, 1e-11);
+    const double T = count / inv_t, mean = t1 / count, var = t2 / count - mean * mean;
+    RecordProperty("equipartition", std::to_string(v2 / count / ((1 - 1.0 / Nd) * T)));
+    RecordProperty("mean_T_ratio", std::to_string(mean / (T * (1 + 1 / C))));
+    RecordProperty("var_T_ratio", std::to_string(var / (T * T / C * (1 + 1 / C))));
+    EXPECT_NEAR(v2 / count, (1 - 1.0 / Nd) * T, 0.02 * T);
+    EXPECT_NEAR(mean, T * (1 + 1 / C), 0.02 * T);
+    // The variance converges slowly (the energies decorrelate over many steps): 15 %.
+    EXPECT_NEAR(var, T * T / C * (1 + 1 / C), 0.15 * T * T / C);
+}

@@ -2,6 +2,7 @@
 
 #include "core/error.hpp"
 
+#include <Random123/philox.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -180,7 +181,7 @@ void Sdpd::kick(double tau) {
         omega[k] = -dw[k] / (q.r * d_[q.i] * d_[q.j]);
     }
     const std::vector<double> v0 = v_, E0 = E_;
-    std::vector<double> vmid = v0, F(n_ * ud), dE(n_);
+    std::vector<double> vmid = v0, F(n_ * ud), dE(n_), ito(np, 1.0);
     std::vector<std::array<double, 3>> f(np), frev(np);
     for (int pass = 0; pass < 2; ++pass) {
         if (pass) // the state at the mid energies
@@ -189,6 +190,9 @@ void Sdpd::kick(double tau) {
                 T_[i] = eos_->temperature(Em, V);
                 P_[i] = eos_->pressure(Em, V);
             }
+        if (p_.fluctuations)
+            for (std::size_t k = 0; k < np; ++k)
+                ito[k] = ito_factor(pairs_[k].i, pairs_[k].j);
         std::fill(F.begin(), F.end(), 0.0);
         for (std::size_t k = 0; k < np; ++k) {
             const auto& q = pairs_[k];
@@ -201,7 +205,7 @@ void Sdpd::kick(double tau) {
             }
             for (std::size_t x = 0; x < ud; ++x) {
                 frev[k][x] = -dw[k] * (pi + pj) * q.e[x];
-                f[k][x] = frev[k][x] - visc * omega[k] * (vij[x] + q.e[x] * ev);
+                f[k][x] = frev[k][x] - ito[k] * visc * omega[k] * (vij[x] + q.e[x] * ev);
                 F[q.i * ud + x] += f[k][x];
                 F[q.j * ud + x] -= f[k][x];
             }
@@ -221,12 +225,80 @@ void Sdpd::kick(double tau) {
                 wfric += (f[k][x] - frev[k][x]) * vb;
             }
             const double share = pi + pj > 0 ? pi / (pi + pj) : 0.5;
-            const double heat = 2 * p_.kappa * omega[k] * (T_[q.i] - T_[q.j]);
+            const double c = 2 * p_.kappa * omega[k];
+            double heat = c * (T_[q.i] - T_[q.j]);
+            if (p_.fluctuations) { // the Ito drift of the heat noise: + c (T_j/C_i - T_i/C_j)
+                const double Ci = eos_->heat_capacity(E_[q.i], 1 / d_[q.i]),
+                             Cj = eos_->heat_capacity(E_[q.j], 1 / d_[q.j]);
+                heat -= c * (T_[q.j] / Ci - T_[q.i] / Cj);
+            }
             dE[q.i] -= share * wrev + 0.5 * wfric + heat;
             dE[q.j] -= (1 - share) * wrev + 0.5 * wfric - heat;
         }
         for (std::size_t i = 0; i < n_; ++i)
             E_[i] = E0[i] + tau * dE[i];
+    }
+}
+
+double Sdpd::ito_factor(std::size_t i, std::size_t j) const {
+    if (!p_.fluctuations) return 1;
+    const double Ti = T_[i], Tj = T_[j];
+    const double Ci = eos_->heat_capacity(E_[i], 1 / d_[i]),
+                 Cj = eos_->heat_capacity(E_[j], 1 / d_[j]);
+    return 1 + (Tj * Tj / Ci + Ti * Ti / Cj) / ((Ti + Tj) * (Ti + Tj));
+}
+
+void Sdpd::fluctuate(double tau) {
+    const auto ud = static_cast<std::size_t>(p_.dim);
+    const double visc = 2.0 * (p_.dim + 2) / (p_.dim + 3) * p_.eta;
+    const double s = std::sqrt(12 * tau); // uniform increments of variance tau
+    r123::Philox4x64 philox;
+    std::vector<double> dp(n_ * ud, 0.0);
+    std::vector<std::array<double, 3>> pair_dp(pairs_.size());
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        const auto& q = pairs_[k];
+        const std::uint64_t lo = std::min(q.i, q.j), hi = std::max(q.i, q.j);
+        // Ten increments: G (up to 3 x 3) and dV; the sign of dV follows the pair's order, so
+        // that dV_ij = -dV_ji.
+        double u[12];
+        for (std::uint64_t blk = 0; blk < 3; ++blk) {
+            const auto r =
+                philox({{static_cast<std::uint64_t>(step_), lo, hi, blk}}, {{p_.seed, 0x5DBDu}});
+            for (int c = 0; c < 4; ++c)
+                u[4 * blk + static_cast<std::uint64_t>(c)] =
+                    (static_cast<double>(r[static_cast<std::size_t>(c)] >> 11) * 0x1.0p-53 - 0.5) *
+                    s;
+        }
+        const double omega = -kernel_.dw(q.r) / (q.r * d_[q.i] * d_[q.j]);
+        const double a = visc * omega, c = 2 * p_.kappa * omega;
+        const double Ti = T_[q.i], Tj = T_[q.j];
+        const double A = std::sqrt(8 * a * Ti * Tj / (Ti + Tj)), C = std::sqrt(2 * c * Ti * Tj);
+        for (std::size_t x = 0; x < ud; ++x) {
+            double w = 0; // (dW e)_x, dW = (G + G^T) / 2
+            for (std::size_t y = 0; y < ud; ++y)
+                w += 0.5 * (u[x * ud + y] + u[y * ud + x]) * q.e[y];
+            pair_dp[k][x] = A * w;
+            dp[q.i * ud + x] += A * w;
+            dp[q.j * ud + x] -= A * w;
+        }
+        const double dV = (q.i < q.j ? 1.0 : -1.0) * u[9];
+        E_[q.i] += C * dV;
+        E_[q.j] -= C * dV;
+    }
+    std::vector<double> vbar(n_ * ud);
+    for (std::size_t k = 0; k < n_ * ud; ++k) {
+        const double v0 = v_[k];
+        v_[k] += dp[k] / p_.mass;
+        vbar[k] = 0.5 * (v0 + v_[k]);
+    }
+    // The kinetic energy each pair's kick changed, dp.(vbar_i - vbar_j), half from each.
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        const auto& q = pairs_[k];
+        double w = 0;
+        for (std::size_t x = 0; x < ud; ++x)
+            w += pair_dp[k][x] * (vbar[q.i * ud + x] - vbar[q.j * ud + x]);
+        E_[q.i] -= 0.5 * w;
+        E_[q.j] -= 0.5 * w;
     }
 }
 
@@ -264,6 +336,10 @@ void Sdpd::step() {
     update_state();
     kick(0.5 * p_.dt);
     update_state();
+    if (p_.fluctuations) {
+        fluctuate(p_.dt);
+        update_state();
+    }
     ++step_;
     check_state();
 }

@@ -11,12 +11,19 @@
 // with the mid-kick velocities (v + v')/2: total energy is conserved to rounding in every step,
 // not only to the order of the scheme. Positions are second order in dt.
 //
-// Not here yet (issue 6): thermal fluctuations and their Ito terms, DPD, the tabulated equation
-// of state, checkpoints, cg simulate.
+// Thermal fluctuations (when asked): per pair a random symmetric matrix dW = (G + G^T)/2 and a
+// scalar dV, the same for i and j (Philox keyed on step and pair), momentum A_ij dW.e_ij with
+// A^2 = 8 a_ij T_i T_j / (T_i + T_j), heat C_ij dV with C^2 = 2 c_ij T_i T_j, the Ito drifts of
+// SPEC §7 (friction a_ij (1 + d_ij), conduction c_ij (T_j/C_i - T_i/C_j)); the fluctuation kick
+// follows the deterministic step (weak order 1, uniform increments of unit variance) and, like
+// the deterministic kicks, puts into internal energy exactly the kinetic energy it changes.
+//
+// Not here yet (issue 6): DPD, the isothermal variant, other equations of state, checkpoints.
 #pragma once
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -64,6 +71,10 @@ struct SdpdParameters {
     double kappa = 1; ///< thermal conductivity
     double dt = 1e-3;
     std::array<double, 3> body_force{0, 0, 0}; ///< per unit mass (acceleration)
+    /// Thermal fluctuations (eqs. 110-113 with SPEC §7's corrections), k_B = 1; off: the
+    /// deterministic model, which draws no random numbers.
+    bool fluctuations = false;
+    std::uint64_t seed = 1; ///< of the counter-based pair noise (Philox, keyed on step and pair)
 };
 
 struct Thermo {
@@ -106,10 +117,13 @@ class Sdpd {
         double r;                // distance
         std::array<double, 3> e; // unit vector from j to i
     };
-    void build_pairs();     // cell list, each pair once
-    void update_state();    // densities, then T and P of every particle
-    void kick(double tau);  // pair forces, velocities, energies
-    void drift(double tau); // positions, wrapped into the box
+    void build_pairs();         // cell list, each pair once
+    void update_state();        // densities, then T and P of every particle
+    void kick(double tau);      // pair forces, velocities, energies
+    void drift(double tau);     // positions, wrapped into the box
+    void fluctuate(double tau); // the random pair increments
+    /// 1 + d_ij of the Ito drift (1 without fluctuations).
+    double ito_factor(std::size_t i, std::size_t j) const;
     void check_state() const;
 
     SdpdParameters p_;
