@@ -15,8 +15,9 @@ Command simulate_command();
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> all = {
-        info_command(),    convert_command(), omega_command(),   drift_command(), km_command(),
-        average_command(), gk_command(),      analyze_command(), plot_command(), simulate_command(),
+        info_command(), convert_command(),  omega_command(), drift_command(),
+        km_command(),   average_command(),  gk_command(),    analyze_command(),
+        plot_command(), simulate_command(),
     };
     return all;
 }

@@ -505,9 +505,9 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                                      static_cast<double>(first + 1) / static_cast<double>(p.done)) +
             2;
         if (selection.end) expected = std::min(expected, *selection.end);
-        expected = (expected > first ? expected - first : 1) /
-                       std::max<std::size_t>(selection.stride, 1) +
-                   1;
+        expected =
+            (expected > first ? expected - first : 1) / std::max<std::size_t>(selection.stride, 1) +
+            1;
         const std::size_t per_frame = members.size() * out.dim;
         if (positions) out.x.reserve(expected * per_frame), advise_huge_pages(out.x);
         if (velocities) out.xdot.reserve(expected * per_frame), advise_huge_pages(out.xdot);
