@@ -1,7 +1,8 @@
 """Green-Kubo on a real LAMMPS run at the state of SPEC's reference values (LJ, rho* = 0.8442,
 T* = 0.722, cut 2.5, N = 1372, 300 tau: about a minute of lmp): the self-diffusion coefficient
-must match D* = 0.0325 (N = 1372) and the shear viscosity (from all six stress components, the
-traceless symmetric route) eta* = 3.24-3.28 within 2 sigma, with both plateau methods agreeing.
+must match D* = 0.0325 (N = 1372), the shear viscosity (from all six stress components, the
+traceless symmetric route) eta* = 3.24-3.28 and the thermal conductivity (from LAMMPS's heat/flux,
+which writes J V) lambda* = 6.94 within 2 sigma, with the flags ok.
 The same state run ten times longer is bench/lj_validation.sh.
 
 usage: lj_transport_test.py CG_BINARY INPUTS_DIR SCRATCH_DIR
@@ -48,4 +49,13 @@ if r:
     check(e is not None and e > 0, "the viscosity has an error bar")
     check(eta is not None and (3.24 - 2 * e <= eta <= 3.28 + 2 * e), f"eta* = {eta} +- {e}, reference 3.24-3.28")
     check(r["info"]["D_flag"] == "ok", f"viscosity flag {r['info']['D_flag']}")
+r = gk(os.path.join(scratch, "heat.ave"), "--column", "c_flux[1]", "--column", "c_flux[2]", "--column", "c_flux[3]",
+       "--preset", "thermal-conductivity", "--heat-flux", "JV", "--volume", str(1372 / 0.8442), "--kT", "0.722",
+       "--timestep", "0.005", "--max-lag", "400")
+if r:
+    lam, e = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
+    print(f"lambda* = {lam:.3f} +- {e:.3f} (reference 6.94), spectral {r['scalars']['D_spectral']:.3f}, "
+          f"flag {r['info']['D_flag']}")
+    check(e is not None and e > 0 and abs(lam - 6.94) < 2 * e, f"lambda* = {lam} +- {e}, reference 6.94")
+    check(r["info"]["D_flag"] == "ok", f"thermal conductivity flag {r['info']['D_flag']}")
 finish()
