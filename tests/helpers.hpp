@@ -3,6 +3,8 @@
 
 #include "io/reader.hpp"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -14,10 +16,14 @@ inline std::string data(const std::string& name) {
     return std::string(CG_DATA_DIR) + "/" + name;
 }
 
-/// A scratch file path under the build tree (the folder is created).
+/// A scratch file path under the build tree, in a folder of the running test's own (ctest runs
+/// tests as parallel processes: two tests writing one file raced).
 inline std::string scratch(const std::string& name) {
-    std::filesystem::create_directories(CG_TEST_TMP);
-    return std::string(CG_TEST_TMP) + "/" + name;
+    std::string dir = CG_TEST_TMP;
+    if (const auto* t = ::testing::UnitTest::GetInstance()->current_test_info())
+        dir += std::string("/") + t->test_suite_name() + "." + t->name();
+    std::filesystem::create_directories(dir);
+    return dir + "/" + name;
 }
 
 inline std::string slurp(const std::string& path) {
