@@ -14,7 +14,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <random>
 
@@ -67,10 +66,6 @@ void diffusion() {
             report(route == cg::estimators::GreenKuboOptions::Route::einstein ? "Einstein"
                                                                               : "Green-Kubo",
                    sec, r.scalar("D_plateau"), r.scalar("D_plateau_error"), r.note("D_flag"));
-            if (std::getenv("CG_DEBUG"))
-                for (std::size_t t = 0; t < r.rows(); ++t)
-                    std::printf("   %g %g %g\n", r.column("tau")[t], r.column("D")[t],
-                                r.column("D_error")[t]);
         }
         cg::estimators::KramersMoyalOptions ko;
         ko.lags = {5, 10, 20, 40};
