@@ -9,8 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=${1:-/tmp/cg-bench}
 mkdir -p "$dir"
-cg=build/release/tools/cg
-[[ -x $cg ]] || { echo "build first: scripts/setup.sh" >&2; exit 1; }
+source bench/common.sh
 dump=$dir/lj2000.dump trr=$dir/lj2000.trr xtc=$dir/lj2000.xtc
 if [[ ! -s $dump ]]; then
   lmp -var every 1 -var steps 1999 -var out "$dump" -in bench/in.bench-lj -log none -screen none
@@ -18,10 +17,6 @@ fi
 [[ -s $trr ]] || /usr/bin/python3 bench/make_io_data.py "$dump" "$trr"
 [[ -s $xtc ]] || GMX_MAXBACKUP=-1 gmx -quiet trjconv -f "$trr" -o "$xtc" <<<"0" >/dev/null 2>&1
 
-median() { sort -g | sed -n 2p; }
-seconds() { # command... -> wall seconds
-  local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); awk "BEGIN{print $t1 - $t0}"; }
-time3() { for _ in 1 2 3; do seconds "$@"; done | median; }
 
 printf '%-6s %8s %10s %12s  %-12s %10s %8s\n' file MB "cg (s)" "cg 1 thread" peer "peer (s)" ratio
 for f in "$dump:MDAnalysis:/usr/bin/python3 bench/mdanalysis_read.py $dump" \

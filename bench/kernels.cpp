@@ -73,6 +73,9 @@ int main(int argc, char** argv) {
     // Autocovariance of 10^6 samples (all lags up to 1000, mean removed, normalised per lag)
     // against FFTW alone: r2c, |F|^2, c2r at the padded length 2^21, the plans made beforehand.
     std::vector<double> cov;
+    // The first call at a length also makes (and keeps) its FFTW plans.
+    double first =
+        median_seconds([&] { cov = cg::estimators::autocovariance(x.data(), m, 1000); }, 1);
     double tr = median_seconds([&] { cov = cg::estimators::autocovariance(x.data(), m, 1000); });
     const std::size_t padded = std::size_t{1} << 21;
     double* buf = fftw_alloc_real(padded);
@@ -91,8 +94,9 @@ int main(int argc, char** argv) {
     fftw_destroy_plan(bwd);
     fftw_free(buf);
     fftw_free(spec);
-    std::printf("cg correlation: %zu samples, lags 0..1000: %.4f s; bare FFTW forward+inverse at "
-                "%zu: %.4f s; ratio %.2f (C(1)/C(0) = %.4f)\n",
-                m, tr, padded, tf, tr / tf, cov[1] / cov[0]);
+    std::printf(
+        "cg correlation: %zu samples, lags 0..1000: %.4f s (first call, with planning: "
+        "%.4f s); bare FFTW forward+inverse at %zu: %.4f s; ratio %.2f (C(1)/C(0) = %.4f)\n",
+        m, tr, first, padded, tf, tr / tf, cov[1] / cov[0]);
     return 0;
 }

@@ -6,8 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=${1:-/tmp/cg-lj}
 mkdir -p "$dir"
-cg=build/release/tools/cg
-[[ -x $cg ]] || { echo "build first: scripts/setup.sh" >&2; exit 1; }
+source bench/common.sh
 if [[ ! -s $dir/pressure.ave ]] || ! grep -q "Total wall time" "$dir/log.lammps" 2>/dev/null; then
   lmp -var steps 600000 -var dir "$dir" -in tests/inputs/lj_transport.lmp -log "$dir/log.lammps" -screen none
 fi

@@ -9,16 +9,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=${1:-/tmp/cg-bench}
 mkdir -p "$dir"
-cg=build/release/tools/cg
-[[ -x $cg ]] || { echo "build first: scripts/setup.sh" >&2; exit 1; }
+source bench/common.sh
 dump=$dir/lj-vacf.dump
 if [[ ! -s $dump ]]; then
   lmp -var every 10 -var steps 24990 -var out "$dump" -in bench/in.vacf-lj -log none -screen none
 fi
 cat "$dump" >/dev/null
-median() { sort -g | sed -n 2p; }
-seconds() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); awk "BEGIN{print $t1 - $t0}"; }
-time3() { for _ in 1 2 3; do seconds "$@"; done | median; }
 args=(gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 --blocks 10 -q)
 "$cg" "${args[@]}" --json | /usr/bin/python3 -c '
 import json, sys
