@@ -25,7 +25,8 @@ add_library(cg_lib STATIC
   results/result.cpp
   results/writers.cpp
   results/plot.cpp
-  sim/sdpd.cpp
+  sim/eos.cpp
+  sim/simulator.cpp
   io/summary.cpp
 )
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

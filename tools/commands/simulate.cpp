@@ -1,15 +1,17 @@
-// cg simulate SCENE.toml: runs the SDPD simulator (libcg/sim) on the system a scene describes
-// and writes an H5MD trajectory (positions, velocities, internal energies, temperatures) that
-// cg's readers take, and a thermo table (energies, momentum, entropy, temperature).
+// cg simulate SCENE.toml: runs the particle simulator (libcg/sim: SDPD, isothermal SDPD, DPD)
+// on the system a scene describes and writes an H5MD trajectory (positions, velocities, and
+// for SDPD densities, internal energies, temperatures) that cg's readers take, a thermo table
+// (energies, momentum, entropy, temperatures), and checkpoints to restart from bit for bit.
 #include "command.hpp"
 #include "options.hpp"
 #include "scene.hpp"
 
 #include "io/h5md.hpp"
-#include "sim/sdpd.hpp"
+#include "sim/simulator.hpp"
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -23,17 +25,21 @@ namespace {
 const std::map<std::string, std::set<std::string>>& simulate_sections() {
     static const std::map<std::string, std::set<std::string>> known = {
         {"system",
-         {"dim", "lattice", "spacing", "mass", "temperature", "velocity", "amplitude", "seed"}},
-        {"model", {"kind", "h", "eta", "kappa", "equation_of_state", "molecules", "fluctuations"}},
-        {"run", {"dt", "steps", "output_every", "thermo_every", "body_force"}},
+         {"dim", "lattice", "spacing", "mass", "temperature", "velocity", "amplitude", "seed",
+          "jitter"}},
+        {"model",
+         {"kind", "h", "eta", "kappa", "gamma", "repulsion", "equation_of_state", "molecules", "a",
+          "b", "table", "fluctuations", "skin"}},
+        {"run",
+         {"dt", "steps", "output_every", "thermo_every", "body_force", "threads",
+          "checkpoint_every"}},
         {"output", {"prefix"}},
     };
     return known;
 }
 
 // Frame of the current state for the H5MD writer (2-D states get z = 0).
-Frame frame_of(const sim::Sdpd& s, std::size_t step, double time,
-               const std::shared_ptr<sim::EquationOfState>& eos) {
+Frame frame_of(const sim::Simulator& s, std::size_t step, double time) {
     const auto& p = s.parameters();
     const auto d = static_cast<std::size_t>(p.dim);
     Frame f;
@@ -46,17 +52,22 @@ Frame frame_of(const sim::Sdpd& s, std::size_t step, double time,
     f.box = b;
     f.positions.assign(3 * s.size(), 0.0);
     f.velocities.assign(3 * s.size(), 0.0);
+    const auto r = s.positions(), v = s.velocities();
     for (std::size_t i = 0; i < s.size(); ++i)
         for (std::size_t a = 0; a < d; ++a) {
-            f.positions[3 * i + a] = s.positions()[i * d + a];
-            f.velocities[3 * i + a] = s.velocities()[i * d + a];
+            f.positions[3 * i + a] = r[i * d + a];
+            f.velocities[3 * i + a] = v[i * d + a];
         }
     f.wrapped = true;
-    std::vector<double> T(s.size());
-    for (std::size_t i = 0; i < s.size(); ++i)
-        T[i] = eos->temperature(s.energies()[i], 1 / s.densities()[i]);
-    f.extra_names = {"internal_energy", "temperature"};
-    f.extras = {s.energies(), T};
+    if (p.model != sim::Model::Dpd) {
+        f.extra_names.push_back("density");
+        f.extras.push_back(s.densities());
+    }
+    if (p.model == sim::Model::Sdpd) {
+        f.extra_names.insert(f.extra_names.end(), {"internal_energy", "temperature"});
+        f.extras.push_back(s.energies());
+        f.extras.push_back(s.temperatures());
+    }
     return f;
 }
 
@@ -64,150 +75,216 @@ Frame frame_of(const sim::Sdpd& s, std::size_t step, double time,
 
 Command simulate_command() {
     struct Options {
-        std::string scene, output;
+        std::string scene, output, restart;
+        int threads = 0;
     };
     return {
-        "simulate", "Run the SDPD simulator on a scene: H5MD trajectory and thermo table",
+        "simulate",
+        "Run the particle simulator (SDPD, isothermal SDPD, DPD) on a scene: H5MD trajectory, "
+        "thermo table, checkpoints",
         [](CLI::App& app, const Common& common) {
             auto o = std::make_shared<Options>();
             app.add_option("scene", o->scene, "Scene file (TOML)")
                 ->required()
                 ->check(CLI::ExistingFile);
             app.add_option("-o,--output", o->output, "Output prefix (overrides [output] prefix)");
+            app.add_option("--restart", o->restart,
+                           "Continue from this checkpoint (written by [run] checkpoint_every) "
+                           "to [run] steps, bit for bit as the run that wrote it")
+                ->check(CLI::ExistingFile);
+            app.add_option("--threads", o->threads, "OpenMP threads (overrides [run] threads)");
             return [o, &common]() -> int {
                 Scene s(o->scene, simulate_sections(), "system");
-                sim::SdpdParameters p;
+                const std::string& scene = o->scene;
+                sim::Parameters p;
+                p.model = sim::parse_model(s.get<std::string>("model", "kind").value_or("sdpd"));
                 p.dim = static_cast<int>(s.get<std::size_t>("system", "dim").value_or(3));
-                if (p.dim != 2 && p.dim != 3)
-                    throw InputError(o->scene + ": [system] dim is 2 or 3");
+                if (p.dim != 2 && p.dim != 3) throw InputError(scene + ": [system] dim is 2 or 3");
                 const auto ud = static_cast<std::size_t>(p.dim);
                 auto lattice = s.list<std::size_t>("system", "lattice");
                 if (lattice.size() == 1) lattice.assign(ud, lattice.front());
                 if (lattice.size() != ud)
                     throw InputError(fmt::format("{}: [system] lattice needs {} numbers "
                                                  "(particles per edge)",
-                                                 o->scene, ud));
+                                                 scene, ud));
                 const double a = s.get<double>("system", "spacing").value_or(1.0);
                 p.mass = s.get<double>("system", "mass").value_or(std::pow(a, p.dim));
                 const double T0 = s.get<double>("system", "temperature").value_or(1.0);
+                p.temperature = T0;
                 const std::string velocity =
                     s.get<std::string>("system", "velocity").value_or("maxwell");
                 if (velocity != "maxwell" && velocity != "rest" && velocity != "taylor-green")
-                    throw InputError(o->scene + ": [system] velocity is maxwell, rest or "
-                                                "taylor-green");
+                    throw InputError(scene + ": [system] velocity is maxwell, rest or "
+                                             "taylor-green");
                 const double amplitude = s.get<double>("system", "amplitude").value_or(0.05);
+                const double jitter = s.get<double>("system", "jitter").value_or(0.0);
                 const auto seed = s.get<std::size_t>("system", "seed").value_or(1);
-                const std::string kind = s.get<std::string>("model", "kind").value_or("sdpd");
-                if (kind != "sdpd")
-                    throw InputError(o->scene + ": [model] kind: only sdpd for now");
                 p.h = s.get<double>("model", "h").value_or(3 * a);
                 p.eta = s.get<double>("model", "eta").value_or(1.0);
                 p.kappa = s.get<double>("model", "kappa").value_or(1.0);
+                p.gamma = s.get<double>("model", "gamma").value_or(4.5);
+                p.repulsion = s.get<double>("model", "repulsion").value_or(0.0);
                 p.fluctuations = s.get<bool>("model", "fluctuations").value_or(false);
+                if (auto sk = s.get<double>("model", "skin")) p.skin = *sk;
                 p.seed = seed;
+                p.threads =
+                    o->threads > 0
+                        ? o->threads
+                        : static_cast<int>(s.get<std::size_t>("run", "threads").value_or(0));
+                // The equation of state (both SDPD models; DPD has none).
+                std::shared_ptr<sim::EquationOfState> eos;
                 const std::string eos_name =
                     s.get<std::string>("model", "equation_of_state").value_or("ideal-gas");
-                if (eos_name != "ideal-gas")
-                    throw InputError(o->scene +
-                                     ": [model] equation_of_state: only ideal-gas for now");
                 const double np = s.get<double>("model", "molecules").value_or(100.0);
+                if (eos_name == "ideal-gas")
+                    eos = std::make_shared<sim::IdealGas>(np, p.dim);
+                else if (eos_name == "van-der-waals")
+                    eos = std::make_shared<sim::VanDerWaals>(
+                        np, p.dim, s.get<double>("model", "a").value_or(0.0),
+                        s.get<double>("model", "b").value_or(0.0));
+                else if (eos_name == "table") {
+                    auto t = s.get<std::string>("model", "table");
+                    if (!t)
+                        throw InputError(scene + ": [model] equation_of_state = \"table\" "
+                                                 "needs table = \"FILE\" (columns e rho s)");
+                    eos = std::make_shared<sim::TabulatedEntropy>(s.file(*t), p.mass);
+                } else
+                    throw InputError(scene + ": [model] equation_of_state is ideal-gas, "
+                                             "van-der-waals or table");
                 p.dt = s.get<double>("run", "dt").value_or(1e-3);
                 const auto steps = s.get<std::size_t>("run", "steps").value_or(1000);
                 const auto every = std::max<std::size_t>(
                     s.get<std::size_t>("run", "output_every").value_or(10), 1);
                 const auto thermo_every = std::max<std::size_t>(
                     s.get<std::size_t>("run", "thermo_every").value_or(every), 1);
+                const auto ckpt_every = s.get<std::size_t>("run", "checkpoint_every").value_or(0);
                 if (auto g = s.list<double>("run", "body_force"); !g.empty()) {
                     if (g.size() != ud)
                         throw InputError(
-                            fmt::format("{}: [run] body_force needs {} numbers", o->scene, ud));
+                            fmt::format("{}: [run] body_force needs {} numbers", scene, ud));
                     for (std::size_t k = 0; k < ud; ++k)
                         p.body_force[k] = g[k];
                 }
                 std::string prefix = o->output.empty()
                                          ? s.get<std::string>("output", "prefix").value_or("sim")
                                          : o->output;
-                // The initial state: a lattice, velocities, energies for T0.
                 for (std::size_t k = 0; k < ud; ++k)
                     p.box[k] = static_cast<double>(lattice[k]) * a;
-                auto eos = std::make_shared<sim::IdealGas>(np, p.dim);
-                std::mt19937_64 rng(seed);
-                std::normal_distribution<double> g(0, 1);
-                std::vector<double> r, v, E;
-                const std::size_t nz = ud == 3 ? lattice[2] : 1;
-                const double k = 2 * std::numbers::pi / p.box[0];
-                for (std::size_t z = 0; z < nz; ++z)
-                    for (std::size_t y = 0; y < lattice[1]; ++y)
-                        for (std::size_t x = 0; x < lattice[0]; ++x) {
-                            const double c[3] = {(static_cast<double>(x) + 0.5) * a,
-                                                 (static_cast<double>(y) + 0.5) * a,
-                                                 (static_cast<double>(z) + 0.5) * a};
-                            for (std::size_t q = 0; q < ud; ++q)
-                                r.push_back(c[q]);
-                            for (std::size_t q = 0; q < ud; ++q) {
-                                double u = 0;
-                                if (velocity == "maxwell")
-                                    u = std::sqrt(T0 / p.mass) * g(rng);
-                                else if (velocity == "taylor-green")
-                                    u = q == 0 ? amplitude * std::sin(k * c[0]) * std::cos(k * c[1])
-                                        : q == 1
-                                            ? -amplitude * std::cos(k * c[0]) * std::sin(k * c[1])
-                                            : 0.0;
-                                v.push_back(u);
+                // The initial state: a lattice (jittered by `jitter` spacings), velocities,
+                // energies for T0 at the lattice's volume per particle.
+                auto make = [&]() {
+                    std::mt19937_64 rng(seed);
+                    std::normal_distribution<double> g(0, 1);
+                    std::vector<double> r, v, E;
+                    const std::size_t nz = ud == 3 ? lattice[2] : 1;
+                    const double k = 2 * std::numbers::pi / p.box[0];
+                    for (std::size_t z = 0; z < nz; ++z)
+                        for (std::size_t y = 0; y < lattice[1]; ++y)
+                            for (std::size_t x = 0; x < lattice[0]; ++x) {
+                                const double c[3] = {(static_cast<double>(x) + 0.5) * a,
+                                                     (static_cast<double>(y) + 0.5) * a,
+                                                     (static_cast<double>(z) + 0.5) * a};
+                                for (std::size_t q = 0; q < ud; ++q)
+                                    r.push_back(c[q] + jitter * a * g(rng));
+                                for (std::size_t q = 0; q < ud; ++q) {
+                                    double u = 0;
+                                    if (velocity == "maxwell")
+                                        u = std::sqrt(T0 / p.mass) * g(rng);
+                                    else if (velocity == "taylor-green")
+                                        u = q == 0 ? amplitude * std::sin(k * c[0]) *
+                                                         std::cos(k * c[1])
+                                            : q == 1 ? -amplitude * std::cos(k * c[0]) *
+                                                           std::sin(k * c[1])
+                                                     : 0.0;
+                                    v.push_back(u);
+                                }
+                                if (p.model == sim::Model::Sdpd)
+                                    E.push_back(eos->energy(T0, std::pow(a, p.dim)));
                             }
-                            E.push_back(0.5 * p.dim * np * T0); // T_i = T0
-                        }
-                const std::size_t N = E.size();
-                for (std::size_t q = 0; q < ud && velocity == "maxwell"; ++q) {
-                    double m = 0;
-                    for (std::size_t i = 0; i < N; ++i)
-                        m += v[i * ud + q];
-                    for (std::size_t i = 0; i < N; ++i)
-                        v[i * ud + q] -= m / static_cast<double>(N);
-                }
-                sim::Sdpd sim(p, eos, r, v, E);
+                    const std::size_t N = r.size() / ud;
+                    for (std::size_t q = 0; q < ud && velocity == "maxwell"; ++q) {
+                        double m = 0;
+                        for (std::size_t i = 0; i < N; ++i)
+                            m += v[i * ud + q];
+                        for (std::size_t i = 0; i < N; ++i)
+                            v[i * ud + q] -= m / static_cast<double>(N);
+                    }
+                    return sim::Simulator(p, eos, r, v, E);
+                };
+                sim::Simulator sim = o->restart.empty()
+                                         ? make()
+                                         : sim::Simulator::read_checkpoint(o->restart, p, eos);
+                const std::size_t first = sim.steps_done();
+                if (first > steps)
+                    throw InputError(fmt::format("{}: the checkpoint is at step {}, beyond [run] "
+                                                 "steps = {}",
+                                                 o->restart, first, steps));
+                const std::size_t N = sim.size();
                 const auto dir = fs::path(prefix).parent_path();
                 if (!dir.empty()) fs::create_directories(dir);
                 io::H5mdWriteOptions wo;
                 wo.dimension = p.dim;
                 io::H5mdWriter traj(prefix + ".h5md", wo);
-                const std::string thermo_path = prefix + ".thermo.csv";
+                const std::string thermo_path = prefix + ".thermo.csv",
+                                  ckpt_path = prefix + ".ckpt";
                 std::FILE* th = std::fopen(thermo_path.c_str(), "w");
                 if (!th) throw FileError(thermo_path, "cannot write");
                 std::fprintf(th, "step,time,kinetic,internal,total,entropy,entropy_production,"
-                                 "px,py,pz,temperature\n");
+                                 "px,py,pz,temperature,kinetic_temperature\n");
                 auto record = [&](std::size_t step) {
                     const double t = static_cast<double>(step) * p.dt;
-                    if (step % every == 0) traj.write(frame_of(sim, step, t, eos));
+                    if (step % every == 0) traj.write(frame_of(sim, step, t));
                     if (step % thermo_every == 0) {
                         const auto m = sim.thermo();
                         std::fprintf(th,
                                      "%zu,%.10g,%.15g,%.15g,%.15g,%.15g,%.10g,%.6g,%.6g,"
-                                     "%.6g,%.10g\n",
+                                     "%.6g,%.10g,%.10g\n",
                                      step, t, m.kinetic, m.internal, m.total(), m.entropy,
                                      sim.entropy_production(), m.momentum[0], m.momentum[1],
-                                     m.momentum[2], m.mean_temperature);
+                                     m.momentum[2], m.mean_temperature, m.kinetic_temperature);
                     }
+                    if (ckpt_every && step % ckpt_every == 0 && step > first)
+                        sim.write_checkpoint(ckpt_path);
                 };
-                record(0);
-                for (std::size_t step = 1; step <= steps; ++step) {
+                record(first);
+                const auto t0 = std::chrono::steady_clock::now();
+                for (std::size_t step = first + 1; step <= steps; ++step) {
                     sim.step();
                     record(step);
                 }
+                const double wall =
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 traj.close();
                 if (std::fclose(th) != 0) throw FileError(thermo_path, "write failed");
                 const auto m = sim.thermo();
+                const double rate =
+                    wall > 0 ? static_cast<double>(N * (steps - first)) / wall : 0.0;
+                std::vector<std::string> files = {prefix + ".h5md", thermo_path};
+                if (ckpt_every && steps >= ckpt_every + first) files.push_back(ckpt_path);
                 if (common.json)
-                    std::cout << nlohmann::json{{"particles", N},
+                    std::cout << nlohmann::json{{"model", sim::model_name(p.model)},
+                                                {"particles", N},
+                                                {"first_step", first},
                                                 {"steps", steps},
                                                 {"total_energy", m.total()},
-                                                {"files", {prefix + ".h5md", thermo_path}}}
+                                                {"threads", sim.threads()},
+                                                {"wall_seconds", wall},
+                                                {"particle_steps_per_second", rate},
+                                                {"files", files}}
                                      .dump(1)
                               << "\n";
-                else
-                    fmt::print("{} particles, {} steps of {:g}: total energy {:.10g}, mean "
-                               "temperature {:.6g}\nwrote {}.h5md\nwrote {}\n",
-                               N, steps, p.dt, m.total(), m.mean_temperature, prefix, thermo_path);
+                else {
+                    fmt::print("{} ({}-D), {} particles, steps {} to {} of {:g} on {} thread(s): "
+                               "{:.3g} particle-steps/s\n",
+                               sim::model_name(p.model), p.dim, N, first, steps, p.dt,
+                               sim.threads(), rate);
+                    if (p.model == sim::Model::Sdpd)
+                        fmt::print("total energy {:.10g}, temperature 1/<1/T_i> {:.6g}\n",
+                                   m.total(), m.mean_temperature);
+                    fmt::print("kinetic temperature {:.6g}\n", m.kinetic_temperature);
+                    for (const auto& f : files)
+                        fmt::print("wrote {}\n", f);
+                }
                 return 0;
             };
         },

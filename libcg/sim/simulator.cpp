@@ -1,0 +1,1076 @@
+#include "sim/simulator.hpp"
+
+#include "core/error.hpp"
+
+#include <Random123/philox.h>
+#include <fmt/format.h>
+#include <omp.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <numbers>
+
+namespace cg::sim {
+
+namespace {
+
+double lucy_norm(double h, int dim) {
+    return dim == 3 ? 105.0 / (16.0 * std::numbers::pi * h * h * h)
+                    : 5.0 / (std::numbers::pi * h * h);
+}
+
+} // namespace
+
+double LucyKernel::w(double r) const {
+    if (r >= h) return 0;
+    const double q = r / h;
+    return lucy_norm(h, dim) * (1 + 3 * q) * std::pow(1 - q, 3);
+}
+
+double LucyKernel::dw(double r) const {
+    if (r >= h) return 0;
+    const double q = r / h;
+    return -12.0 * lucy_norm(h, dim) * q * (1 - q) * (1 - q) / h;
+}
+
+std::string model_name(Model m) {
+    switch (m) {
+    case Model::Sdpd:
+        return "sdpd";
+    case Model::IsothermalSdpd:
+        return "sdpd-isothermal";
+    case Model::Dpd:
+        return "dpd";
+    }
+    return "?";
+}
+
+Model parse_model(const std::string& name) {
+    for (Model m : {Model::Sdpd, Model::IsothermalSdpd, Model::Dpd})
+        if (model_name(m) == name) return m;
+    throw InputError("model '" + name + "': sdpd, sdpd-isothermal or dpd");
+}
+
+// Per-particle arrays in sorted (cell) order; id[k] is the particle's index in the caller's order.
+struct Simulator::Impl {
+    Parameters p;
+    std::shared_ptr<const EquationOfState> eos;
+    std::size_t n = 0;
+    int D = 3;
+    bool energy = true; // SDPD with the energy equation
+    double skin = 0, rlist = 0;
+    int nthreads = 1;
+
+    std::vector<std::uint32_t> id;
+    std::vector<double> r, rref, v, u, F; // D per particle
+    std::vector<double> E, Edot, d;       // one per particle
+    // What the force pass reads of particle j: P/d^2, T, 1/C, 1/d
+    // (and for the noise amplitudes sqrt(1/d) and sqrt(T)).
+    struct Aux {
+        double pd2 = 0, T = 0, invC = 0, invd = 0, sd = 0, sT = 0;
+    };
+    std::vector<Aux> aux;
+
+    std::vector<std::uint32_t> start, nbr; // half Verlet list, CSR
+    std::vector<std::size_t> tbegin;       // thread t takes particles [tbegin[t], tbegin[t+1])
+    // nthreads buffers of the pair passes: densities and noise (momentum, energy) in pre, the
+    // forces (F, dE/dt) in acc.
+    std::vector<double> pre, acc;
+    std::size_t pre_width() const {
+        return 1 + (p.fluctuations ? static_cast<std::size_t>(D) + (energy ? 1 : 0) : 0);
+    }
+    std::size_t step = 0, rebuilds = 0, npairs = 0;
+
+    void setup();
+    void rebuild(bool sort);
+    void density_pass(bool draw);
+    void state_pass(double predict);
+    void force_pass();
+    void kick(double tau, bool with_noise);
+    void drift();
+    void check_finite() const;
+    [[noreturn]] void broken(std::size_t k, const std::string& why) const;
+
+    template <int Dim> void build_list_cells(const std::array<int, 3>& nc);
+    template <int Dim, Model M, bool Noise> void density_loop();
+    template <int Dim, typename Near, typename Body>
+    std::size_t for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
+                              const std::array<double, Dim>& halfL, Body&& body) const;
+    template <int Dim, typename Pair>
+    std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair);
+    template <int Dim, Model M, bool Ito> void force_loop();
+    template <int Dim> double entropy_production_loop() const;
+
+    // Sums the threads' buffers (n * width values each, width per particle) into the first.
+    void reduce(std::vector<double>& buf, std::size_t width);
+};
+
+namespace {
+
+constexpr double box_image(double x, double L, double half) {
+    return x > half ? x - L : (x < -half ? x + L : x);
+}
+
+// Eight zero-mean uniform numbers of unit variance from one Philox4x32-10 call (counter: step,
+// lo id, hi id; key: the seed), the same for (i, j) and (j, i). Each is one 16-bit half of the
+// output: 65536 levels are plenty for the increments of a weak-order-1 scheme (their variance is
+// 1 - 2e-10), and one call per pair covers the seven numbers a 3-D pair needs.
+inline void pair_noise(std::uint64_t step, std::uint32_t lo, std::uint32_t hi, std::uint64_t seed,
+                       double* out) {
+    r123::Philox4x32 philox;
+    const r123::Philox4x32::ctr_type c = {
+        {static_cast<std::uint32_t>(step), lo, hi, static_cast<std::uint32_t>(step >> 32)}};
+    const r123::Philox4x32::key_type k = {
+        {static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)}};
+    const auto x = philox(c, k);
+    constexpr double sqrt12 = 3.4641016151377545870548926830117;
+    for (std::size_t m = 0; m < 4; ++m) {
+        out[2 * m] = ((static_cast<double>(x[m] & 0xFFFFu) + 0.5) * 0x1.0p-16 - 0.5) * sqrt12;
+        out[2 * m + 1] = ((static_cast<double>(x[m] >> 16) + 0.5) * 0x1.0p-16 - 0.5) * sqrt12;
+    }
+}
+
+} // namespace
+
+Simulator::Simulator(Parameters p, std::shared_ptr<const EquationOfState> eos,
+                     std::vector<double> r, std::vector<double> v, std::vector<double> E)
+    : impl_(std::make_unique<Impl>()) {
+    auto& m = *impl_;
+    m.p = p;
+    m.eos = std::move(eos);
+    if (p.dim != 2 && p.dim != 3) throw InputError("the simulator runs in 2 or 3 dimensions");
+    m.D = p.dim;
+    m.energy = p.model == Model::Sdpd;
+    const auto ud = static_cast<std::size_t>(p.dim);
+    m.n = r.size() / ud;
+    if (r.size() != m.n * ud || v.size() != m.n * ud)
+        throw InputError(fmt::format("simulator: {} position and {} velocity values ({} per "
+                                     "particle)",
+                                     r.size(), v.size(), ud));
+    if (m.energy && E.size() != m.n)
+        throw InputError(fmt::format("SDPD: {} internal energies for {} particles", E.size(), m.n));
+    if (!m.energy && !E.empty())
+        throw InputError(model_name(p.model) + " carries no internal energies");
+    if (p.model != Model::Dpd && !m.eos)
+        throw InputError(model_name(p.model) + " needs an equation of state");
+    if (m.n < 2) throw InputError("simulator: at least two particles");
+    if (m.n > UINT32_MAX) throw InputError("simulator: at most 2^32 - 1 particles");
+    if (!(p.dt > 0) || !(p.mass > 0) || !(p.h > 0))
+        throw InputError("simulator: dt, mass and h must be positive");
+    for (std::size_t a = 0; a < ud; ++a)
+        if (!(p.box[a] >= 2 * p.h))
+            throw InputError(fmt::format("simulator: box edge {:g} is shorter than twice the "
+                                         "kernel support {:g} (the minimum image)",
+                                         p.box[a], p.h));
+    m.r = std::move(r);
+    m.v = std::move(v);
+    m.E = std::move(E);
+    m.id.resize(m.n);
+    for (std::size_t i = 0; i < m.n; ++i)
+        m.id[i] = static_cast<std::uint32_t>(i);
+    for (std::size_t k = 0; k < m.r.size(); ++k) {
+        const double L = p.box[k % ud];
+        m.r[k] -= L * std::floor(m.r[k] / L);
+        if (m.r[k] >= L) m.r[k] = 0; // -tiny wraps to L
+    }
+    m.u = m.v;
+    m.F.assign(m.n * ud, 0.0);
+    m.Edot.assign(m.energy ? m.n : 0, 0.0);
+    m.setup();
+    m.rebuild(true);
+    m.density_pass(false);
+    m.state_pass(0);
+    m.force_pass();
+}
+
+Simulator::Simulator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Simulator::~Simulator() = default;
+Simulator::Simulator(Simulator&&) noexcept = default;
+Simulator& Simulator::operator=(Simulator&&) noexcept = default;
+
+void Simulator::Impl::setup() {
+    skin = p.skin < 0 ? 0.15 * p.h : p.skin;
+    for (int a = 0; a < D; ++a) // the list radius must stay within the minimum image
+        skin = std::min(skin, 0.5 * p.box[static_cast<std::size_t>(a)] - p.h);
+    rlist = p.h + skin;
+    nthreads = p.threads > 0 ? p.threads : omp_get_max_threads();
+    nthreads = std::max(1, std::min<int>(nthreads, static_cast<int>(n / 64) + 1));
+    if (p.model != Model::Dpd) d.assign(n, 0.0);
+    aux.assign(n, Aux{});
+}
+
+[[noreturn]] void Simulator::Impl::broken(std::size_t k, const std::string& why) const {
+    throw NumericalError(fmt::format("simulation step {}: particle {} {}", step, id[k], why));
+}
+
+// Sort by cell (stable, so an already sorted state keeps its order), remember the positions,
+// and list the pairs within h + skin, each once.
+void Simulator::Impl::rebuild(bool sort) {
+    const auto ud = static_cast<std::size_t>(D);
+    std::array<int, 3> nc{1, 1, 1};
+    bool cells = true;
+    for (std::size_t a = 0; a < ud; ++a) {
+        nc[a] = static_cast<int>(std::floor(p.box[a] / rlist));
+        cells &= nc[a] >= 3;
+    }
+    if (cells && sort) {
+        std::vector<std::uint32_t> cell(n);
+        const std::size_t ncell = static_cast<std::size_t>(nc[0]) *
+                                  static_cast<std::size_t>(nc[1]) * static_cast<std::size_t>(nc[2]);
+        std::vector<std::size_t> count(ncell + 1, 0);
+        for (std::size_t i = 0; i < n; ++i) {
+            std::size_t c = 0;
+            for (std::size_t a = ud; a-- > 0;) {
+                const int x =
+                    std::clamp(static_cast<int>(r[i * ud + a] / p.box[a] * nc[a]), 0, nc[a] - 1);
+                c = c * static_cast<std::size_t>(nc[a]) + static_cast<std::size_t>(x);
+            }
+            cell[i] = static_cast<std::uint32_t>(c);
+            ++count[c + 1];
+        }
+        for (std::size_t c = 0; c < ncell; ++c)
+            count[c + 1] += count[c];
+        std::vector<std::size_t> order(n);
+        for (std::size_t i = 0; i < n; ++i)
+            order[count[cell[i]]++] = i;
+        auto permute = [&](auto& a, std::size_t w) {
+            if (a.empty()) return;
+            std::remove_reference_t<decltype(a)> b(a.size());
+            for (std::size_t k = 0; k < n; ++k)
+                std::copy_n(a.begin() + static_cast<std::ptrdiff_t>(order[k] * w), w,
+                            b.begin() + static_cast<std::ptrdiff_t>(k * w));
+            a.swap(b);
+        };
+        permute(id, 1);
+        permute(r, ud);
+        permute(v, ud);
+        permute(u, ud);
+        permute(F, ud);
+        permute(E, 1);
+        permute(Edot, 1);
+    }
+    rref = r;
+    start.assign(n + 1, 0);
+    nbr.clear();
+    if (cells) {
+        if (D == 3)
+            build_list_cells<3>(nc);
+        else
+            build_list_cells<2>(nc);
+    } else { // a box of fewer than three cells a side: every pair
+        const double r2max = rlist * rlist;
+        for (std::size_t i = 0; i < n; ++i) {
+            start[i] = static_cast<std::uint32_t>(nbr.size());
+            for (std::size_t j = i + 1; j < n; ++j) {
+                double s = 0;
+                for (std::size_t a = 0; a < ud; ++a) {
+                    const double x =
+                        box_image(r[i * ud + a] - r[j * ud + a], p.box[a], 0.5 * p.box[a]);
+                    s += x * x;
+                }
+                if (s < r2max) nbr.push_back(static_cast<std::uint32_t>(j));
+            }
+        }
+        start[n] = static_cast<std::uint32_t>(nbr.size());
+    }
+    if (nbr.size() > UINT32_MAX) throw InputError("simulator: more than 2^32 neighbour pairs");
+    // Threads take contiguous particle ranges of about equal pair counts.
+    tbegin.assign(static_cast<std::size_t>(nthreads) + 1, n);
+    tbegin[0] = 0;
+    std::size_t t = 1;
+    for (std::size_t i = 0; i < n && t < static_cast<std::size_t>(nthreads); ++i)
+        if (static_cast<double>(start[i]) >=
+            static_cast<double>(nbr.size()) * static_cast<double>(t) / nthreads)
+            tbegin[t++] = i;
+    ++rebuilds;
+}
+
+template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 3>& nc) {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    const std::size_t ncell = static_cast<std::size_t>(nc[0]) * static_cast<std::size_t>(nc[1]) *
+                              static_cast<std::size_t>(nc[2]);
+    // Particles are sorted by cell: cell c holds [first[c], first[c + 1]).
+    std::vector<std::size_t> first(ncell + 1, 0);
+    auto cell_of = [&](std::size_t i, std::array<int, 3>& c) {
+        for (std::size_t a = 0; a < 3; ++a)
+            c[a] = a < ud ? std::clamp(static_cast<int>(r[i * ud + a] / p.box[a] * nc[a]), 0,
+                                       nc[a] - 1)
+                          : 0;
+    };
+    auto index = [&](int x, int y, int z) {
+        return (static_cast<std::size_t>(z) * static_cast<std::size_t>(nc[1]) +
+                static_cast<std::size_t>(y)) *
+                   static_cast<std::size_t>(nc[0]) +
+               static_cast<std::size_t>(x);
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+        std::array<int, 3> c;
+        cell_of(i, c);
+        ++first[index(c[0], c[1], c[2]) + 1];
+    }
+    for (std::size_t k = 0; k < ncell; ++k)
+        first[k + 1] += first[k];
+    // The forward half of the neighbouring cells (the other half sees this one).
+    std::vector<std::array<int, 3>> half;
+    for (int z = Dim == 3 ? -1 : 0; z <= (Dim == 3 ? 1 : 0); ++z)
+        for (int y = -1; y <= 1; ++y)
+            for (int x = -1; x <= 1; ++x)
+                if (z > 0 || (z == 0 && (y > 0 || (y == 0 && x > 0)))) half.push_back({x, y, z});
+    const double r2max = rlist * rlist;
+    std::array<double, ud> L, halfL;
+    for (std::size_t a = 0; a < ud; ++a)
+        L[a] = p.box[a], halfL[a] = 0.5 * p.box[a];
+    // In parallel over equal particle ranges, each thread listing its rows in its own vector
+    // (candidates written always, kept by advancing the end: no branch), joined in order.
+    const auto T = static_cast<std::size_t>(nthreads);
+    std::vector<std::vector<std::uint32_t>> part(T);
+#pragma omp parallel num_threads(nthreads)
+    {
+        const auto t = static_cast<std::size_t>(omp_get_thread_num());
+        const std::size_t i0 = n * t / T, i1 = n * (t + 1) / T;
+        auto& out = part[t];
+        out.resize((i1 - i0) * 48 + 1024);
+        std::size_t len = 0;
+        std::array<int, 3> ci;
+        for (std::size_t i = i0; i < i1; ++i) {
+            start[i] = static_cast<std::uint32_t>(len); // within the part; offset below
+            cell_of(i, ci);
+            const std::size_t own = index(ci[0], ci[1], ci[2]);
+            std::size_t cand = first[own + 1] - i;
+            std::array<std::size_t, 13> cells;
+            for (std::size_t k = 0; k < half.size(); ++k) {
+                const auto& o = half[k];
+                cells[k] = index((ci[0] + o[0] + nc[0]) % nc[0], (ci[1] + o[1] + nc[1]) % nc[1],
+                                 (ci[2] + o[2] + nc[2]) % nc[2]);
+                cand += first[cells[k] + 1] - first[cells[k]];
+            }
+            if (out.size() < len + cand) out.resize(2 * (len + cand));
+            std::uint32_t* o = out.data();
+            const double* ri = &r[i * ud];
+            auto consider = [&](std::size_t j) {
+                double s = 0;
+                for (std::size_t a = 0; a < ud; ++a) {
+                    const double x = box_image(ri[a] - r[j * ud + a], L[a], halfL[a]);
+                    s += x * x;
+                }
+                o[len] = static_cast<std::uint32_t>(j);
+                len += s < r2max ? 1 : 0;
+            };
+            for (std::size_t j = i + 1; j < first[own + 1]; ++j)
+                consider(j);
+            for (std::size_t k = 0; k < half.size(); ++k)
+                for (std::size_t j = first[cells[k]]; j < first[cells[k] + 1]; ++j)
+                    consider(j);
+        }
+        out.resize(len);
+    }
+    std::size_t total = 0;
+    for (const auto& q : part)
+        total += q.size();
+    if (total > UINT32_MAX) throw InputError("simulator: more than 2^32 neighbour pairs");
+    nbr.resize(total);
+    std::size_t at = 0;
+    for (std::size_t t = 0; t < T; ++t) {
+        for (std::size_t i = n * t / T; i < n * (t + 1) / T; ++i)
+            start[i] += static_cast<std::uint32_t>(at);
+        std::copy(part[t].begin(), part[t].end(), nbr.begin() + static_cast<std::ptrdiff_t>(at));
+        at += part[t].size();
+    }
+    start[n] = static_cast<std::uint32_t>(total);
+}
+
+void Simulator::Impl::reduce(std::vector<double>& buf, std::size_t width) {
+    const std::size_t len = n * width;
+    const auto T = static_cast<std::size_t>(nthreads);
+    if (T == 1) return;
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+    for (std::size_t k = 0; k < len; ++k) {
+        double s = buf[k];
+        for (std::size_t t = 1; t < T; ++t)
+            s += buf[t * len + k];
+        buf[k] = s;
+    }
+}
+
+// The thermodynamic state each particle shows the force pass: at the energies predicted for the
+// end of the step, E + predict dE/dt (predict = 0 at the start).
+void Simulator::Impl::state_pass(double predict) {
+    if (p.model == Model::Dpd) return;
+    // In parallel; the first particle out of the equation of state is reported after the loop.
+    std::size_t bad = n;
+#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(min : bad)
+    for (std::size_t i = 0; i < n; ++i) {
+        const double V = 1 / d[i];
+        Aux& a = aux[i];
+        a.invd = V;
+        a.sd = std::sqrt(V);
+        if (energy) {
+            const auto s = eos->state(E[i] + predict * Edot[i], V);
+            if (!(s.T > 0) || !std::isfinite(s.P) || !(s.C > 0)) bad = std::min(bad, i);
+            a.pd2 = s.P * V * V;
+            a.T = s.T;
+            a.sT = std::sqrt(std::max(s.T, 0.0));
+            a.invC = 1 / s.C;
+        } else {
+            const double P = eos->isothermal_pressure(p.temperature, V);
+            if (!std::isfinite(P)) bad = std::min(bad, i);
+            a.pd2 = P * V * V;
+            a.T = p.temperature;
+        }
+    }
+    if (bad == n) return;
+    const double V = 1 / d[bad];
+    if (!energy)
+        broken(bad, fmt::format("has pressure {:g} at V = {:g} (reduce dt)",
+                                eos->isothermal_pressure(p.temperature, V), V));
+    const double Ei = E[bad] + predict * Edot[bad];
+    const auto why = eos->invalid(Ei, V);
+    broken(bad, fmt::format("leaves the equation of state at E = {:g}, V = {:g}: {} (time step "
+                            "beyond the stability limit? reduce dt)",
+                            Ei, V, why.empty() ? "heat capacity <= 0" : why));
+}
+
+// Runs body(j, dx, s) for the listed neighbours j of i within h (dx = r_i - r_j, s = |dx|^2),
+// gathered first without a branch: a third of the list lies beyond h, at random, and a branch
+// there is mispredicted often.
+template <int Dim, typename Near, typename Body>
+std::size_t
+Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
+                               const std::array<double, Dim>& halfL, Body&& body) const {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    const double h2 = p.h * p.h;
+    const double* ri = &r[i * ud];
+    std::size_t nin = 0;
+    for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+        const std::uint32_t j = nbr[k];
+        const double* rj = &r[j * ud];
+        Near& o = near[nin];
+        double s = 0;
+        for (std::size_t a = 0; a < ud; ++a) {
+            o.dx[a] = box_image(ri[a] - rj[a], L[a], halfL[a]);
+            s += o.dx[a] * o.dx[a];
+        }
+        o.s = s;
+        o.j = j;
+        nin += s < h2 ? 1 : 0;
+    }
+    for (std::size_t k = 0; k < nin; ++k)
+        body(static_cast<std::size_t>(near[k].j), near[k].dx, near[k].s);
+    return nin;
+}
+
+// One pass over the pairs, in parallel over the threads' particle ranges: each thread sums
+// `width` values per particle into its own buffer of `buf`, the buffers added in thread order.
+// pair(i, j, dx, s, acc_i, acc_j) adds the pair's share to i's local sum and j's buffer row.
+template <int Dim, typename Pair>
+std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair) {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    std::array<double, ud> L, halfL;
+    for (std::size_t a = 0; a < ud; ++a)
+        L[a] = p.box[a], halfL[a] = 0.5 * p.box[a];
+    std::size_t max_row = 0;
+    for (std::size_t i = 0; i < n; ++i)
+        max_row = std::max<std::size_t>(max_row, start[i + 1] - start[i]);
+    buf.resize(static_cast<std::size_t>(nthreads) * n * width);
+    std::size_t within = 0;
+#pragma omp parallel num_threads(nthreads) reduction(+ : within)
+    {
+        const auto t = static_cast<std::size_t>(omp_get_thread_num());
+        struct Near {
+            double dx[ud];
+            double s;
+            std::uint32_t j;
+        };
+        std::vector<Near> near(max_row + 1);
+        double* b = buf.data() + t * n * width;
+        std::fill(b, b + n * width, 0.0);
+        std::array<double, 2 * ud + 2> local;
+        for (std::size_t i = tbegin[t]; i < tbegin[t + 1]; ++i) {
+            std::fill(local.begin(), local.end(), 0.0);
+            within += for_each_near<Dim>(i, near.data(), L, halfL,
+                                         [&](std::size_t j, const double* dx, double s) {
+                                             pair(i, j, dx, s, local.data(), b + j * width);
+                                         });
+            double* bi = b + i * width;
+            for (std::size_t c = 0; c < width; ++c)
+                bi[c] += local[c];
+        }
+    }
+    reduce(buf, width);
+    return within;
+}
+
+// The deterministic pair forces at positions r and the predicted velocities u (with the noise
+// of this step): per particle F and, with energies, dE/dt of the shares of f_ij.(u_i - u_j) and
+// conduction (with the Ito drifts when the model fluctuates).
+template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    constexpr bool En = M == Model::Sdpd;
+    const double invh = 1 / p.h, c = lucy_norm(p.h, Dim);
+    const double k12 = 12 * c / (p.h * p.h); // -W'(r)/r = k12 (1 - q)^2
+    const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
+    const double gamma = p.gamma, rep = p.repulsion;
+    const std::size_t S = ud + (En ? 1 : 0);
+    npairs = pair_pass<Dim>(
+        acc, S,
+        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj) {
+            const double* ui = &u[i * ud];
+            const double* uj = &u[j * ud];
+            double vij[ud], ev = 0; // ev = dx.v_ij
+            for (std::size_t a = 0; a < ud; ++a) {
+                vij[a] = ui[a] - uj[a];
+                ev += dx[a] * vij[a];
+            }
+            const double rr = std::sqrt(s), q = rr * invh, m = 1 - q, invs = 1 / s;
+            double f[ud];
+            if constexpr (M == Model::Dpd) {
+                const double W = c * (1 + 3 * q) * m * m * m;
+                const double fx = rep * W / rr - gamma * W * ev * invs;
+                for (std::size_t a = 0; a < ud; ++a)
+                    f[a] = fx * dx[a];
+            } else {
+                const Aux& ai = aux[i];
+                const Aux& aj = aux[j];
+                const double g = k12 * m * m;               // -W'(r)/r
+                const double omega = g * ai.invd * aj.invd; // w_ij
+                double ito = 1;
+                if constexpr (Ito && En) {
+                    const double invsT = 1 / (ai.T + aj.T);
+                    ito += (aj.T * aj.T * ai.invC + ai.T * ai.T * aj.invC) * invsT * invsT;
+                }
+                // f = -W'(P_i/d_i^2 + P_j/d_j^2) e - a (1 + d)(v_ij + e e.v_ij)
+                const double fr = visc * omega * ito, fx = g * (ai.pd2 + aj.pd2) - fr * ev * invs;
+                double v2 = 0;
+                for (std::size_t a = 0; a < ud; ++a) {
+                    f[a] = fx * dx[a] - fr * vij[a];
+                    v2 += vij[a] * vij[a];
+                }
+                if constexpr (En) {
+                    // The reversible work in the shares of eq. 107 (P_i/d_i^2 : P_j/d_j^2), the
+                    // friction work f_fric.v_ij = -fr (v^2 + (e.v)^2) half and half, conduction.
+                    const double half_fric = -0.5 * fr * (v2 + ev * ev * invs);
+                    const double cc = cond * omega;
+                    double heat = cc * (ai.T - aj.T);
+                    if constexpr (Ito) heat -= cc * (aj.T * ai.invC - ai.T * aj.invC);
+                    li[ud] -= g * ai.pd2 * ev + half_fric + heat;
+                    bj[ud] -= g * aj.pd2 * ev + half_fric - heat;
+                }
+            }
+            for (std::size_t a = 0; a < ud; ++a) {
+                li[a] += f[a];
+                bj[a] -= f[a];
+            }
+        });
+}
+
+// The densities at the new positions and, with Noise, the noise of this step, in one pass. The
+// noise comes before the forces so that the friction sees it (without that the kinetic
+// temperature is biased by 2 gamma dt, with it by O(dt^2)); its amplitudes take the particles'
+// state of the previous force pass (d_i and T_i at the start of the step: Ito). Per particle in
+// `pre`: the density sum, the momentum increment and, with energies, the heat noise plus the
+// pair's share of the kinetic energy its kick changes, -dp.(u_i - u_j)/2 each.
+template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    constexpr bool En = M == Model::Sdpd, Dens = M != Model::Dpd;
+    const double invh = 1 / p.h, c = lucy_norm(p.h, Dim);
+    const double k12 = 12 * c / (p.h * p.h);
+    const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
+    const double T0 = p.temperature, gamma = p.gamma;
+    const double sdt = std::sqrt(p.dt);
+    const double sqrt_vk = std::sqrt(visc * k12), sqrt_2ck = std::sqrt(2 * cond * k12),
+                 sqrt4T = std::sqrt(4 * T0);
+    const std::uint64_t stepno = step, seed = p.seed;
+    pair_pass<Dim>(
+        pre, pre_width(),
+        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj) {
+            const double rr = std::sqrt(s), q = rr * invh, m = 1 - q;
+            if constexpr (Dens) {
+                const double W = c * (1 + 3 * q) * m * m * m;
+                li[0] += W;
+                bj[0] += W;
+            }
+            if constexpr (Noise) {
+                const std::uint32_t idi = id[i], idj = id[j];
+                double z[8];
+                pair_noise(stepno, std::min(idi, idj), std::max(idi, idj), seed, z);
+                double dp[ud];
+                if constexpr (M == Model::Dpd) {
+                    const double W = c * (1 + 3 * q) * m * m * m;
+                    const double amp = std::sqrt(2 * gamma * T0 * W) * sdt * z[0] / rr;
+                    for (std::size_t a = 0; a < ud; ++a)
+                        dp[a] = amp * dx[a];
+                } else {
+                    const Aux& ai = aux[i];
+                    const Aux& aj = aux[j];
+                    // A (dW e) with dW symmetric: diagonal of variance dt, off-diagonal dt/2.
+                    // sqrt(a_ij) = sqrt(visc k12) (1 - q) sqrt(V_i V_j): no square root per pair
+                    // but that of 1/(T_i + T_j).
+                    const double sa = sqrt_vk * m * ai.sd * aj.sd;
+                    const double A =
+                        En ? sa * ai.sT * aj.sT * std::sqrt(8 / (ai.T + aj.T)) : sa * sqrt4T;
+                    const double scale = A * sdt / rr;
+                    constexpr double off = 0.70710678118654752440;
+                    double w[ud];
+                    if constexpr (Dim == 3) {
+                        const double xy = off * z[3], xz = off * z[4], yz = off * z[5];
+                        w[0] = z[0] * dx[0] + xy * dx[1] + xz * dx[2];
+                        w[1] = xy * dx[0] + z[1] * dx[1] + yz * dx[2];
+                        w[2] = xz * dx[0] + yz * dx[1] + z[2] * dx[2];
+                    } else {
+                        const double xy = off * z[2];
+                        w[0] = z[0] * dx[0] + xy * dx[1];
+                        w[1] = xy * dx[0] + z[1] * dx[1];
+                    }
+                    for (std::size_t a = 0; a < ud; ++a)
+                        dp[a] = scale * w[a];
+                    if constexpr (En) {
+                        const double* ui = &u[i * ud];
+                        const double* uj = &u[j * ud];
+                        double wn = 0;
+                        for (std::size_t a = 0; a < ud; ++a)
+                            wn -= 0.5 * dp[a] * (ui[a] - uj[a]);
+                        const double zV = Dim == 3 ? z[6] : z[3];
+                        const double heat = sqrt_2ck * m * ai.sd * aj.sd * ai.sT * aj.sT * sdt *
+                                            (idi < idj ? zV : -zV);
+                        li[1 + ud] += wn + heat;
+                        bj[1 + ud] += wn - heat;
+                    }
+                }
+                for (std::size_t a = 0; a < ud; ++a) {
+                    li[1 + a] += dp[a];
+                    bj[1 + a] -= dp[a];
+                }
+            }
+        });
+    if constexpr (Dens) {
+        const std::size_t S = pre_width();
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+        for (std::size_t i = 0; i < n; ++i)
+            d[i] = c + pre[i * S]; // W(0) = c
+    }
+}
+
+void Simulator::Impl::density_pass(bool draw) {
+    const bool noise = draw && p.fluctuations;
+    if (!noise && p.model == Model::Dpd) return;
+    auto go = [&]<int Dim>() {
+        switch (p.model) {
+        case Model::Sdpd:
+            noise ? density_loop<Dim, Model::Sdpd, true>()
+                  : density_loop<Dim, Model::Sdpd, false>();
+            break;
+        case Model::IsothermalSdpd:
+            noise ? density_loop<Dim, Model::IsothermalSdpd, true>()
+                  : density_loop<Dim, Model::IsothermalSdpd, false>();
+            break;
+        case Model::Dpd:
+            density_loop<Dim, Model::Dpd, true>();
+            break;
+        }
+    };
+    if (D == 3)
+        go.template operator()<3>();
+    else
+        go.template operator()<2>();
+}
+
+void Simulator::Impl::force_pass() {
+    const auto ud = static_cast<std::size_t>(D);
+    const bool fl = p.fluctuations;
+    auto go = [&]<int Dim>() {
+        switch (p.model) {
+        case Model::Sdpd:
+            fl ? force_loop<Dim, Model::Sdpd, true>() : force_loop<Dim, Model::Sdpd, false>();
+            break;
+        case Model::IsothermalSdpd:
+            force_loop<Dim, Model::IsothermalSdpd, false>();
+            break;
+        case Model::Dpd:
+            force_loop<Dim, Model::Dpd, false>();
+            break;
+        }
+    };
+    if (D == 3)
+        go.template operator()<3>();
+    else
+        go.template operator()<2>();
+    const std::size_t S = ud + (energy ? 1 : 0);
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+        for (std::size_t a = 0; a < ud; ++a)
+            F[i * ud + a] = acc[i * S + a];
+        if (energy) Edot[i] = acc[i * S + ud];
+    }
+}
+
+// A half kick of tau with the stored forces (reference velocities u); with_noise adds the noise
+// of the step (whose pair shares used u - dP_noise/m). Internal energies take exactly the
+// kinetic energy the pair forces change (see the header).
+void Simulator::Impl::kick(double tau, bool with_noise) {
+    const auto ud = static_cast<std::size_t>(D);
+    const double invm = 1 / p.mass, half_invm = 0.5 * invm;
+    with_noise = with_noise && p.fluctuations;
+    const std::size_t S = pre_width();
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+        double* vi = &v[i * ud];
+        const double* ui = &u[i * ud];
+        const double* ni = with_noise ? &pre[i * S + 1] : nullptr;
+        double dP[3], dE = 0;
+        for (std::size_t a = 0; a < ud; ++a) {
+            vi[a] += tau * p.body_force[a]; // external work: not taken from internal energy
+            dP[a] = tau * F[i * ud + a] + (ni ? ni[a] : 0.0);
+        }
+        if (energy) {
+            dE = tau * Edot[i];
+            for (std::size_t a = 0; a < ud; ++a)
+                dE -= tau * F[i * ud + a] * (vi[a] - ui[a]) + half_invm * dP[a] * dP[a];
+            if (ni) {
+                dE += ni[ud];
+                for (std::size_t a = 0; a < ud; ++a)
+                    dE -= ni[a] * (vi[a] - ui[a] + ni[a] * invm);
+            }
+            E[i] += dE;
+        }
+        for (std::size_t a = 0; a < ud; ++a)
+            vi[a] += dP[a] * invm;
+    }
+}
+
+void Simulator::Impl::drift() {
+    const auto ud = static_cast<std::size_t>(D);
+    const double dt = p.dt;
+    double worst = 0;
+#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(max : worst)
+    for (std::size_t i = 0; i < n; ++i) {
+        double s = 0;
+        for (std::size_t a = 0; a < ud; ++a) {
+            const std::size_t k = i * ud + a;
+            const double L = p.box[a];
+            double x = r[k] + dt * v[k];
+            if (x >= L) x -= L;
+            if (x < 0) x += L;
+            if (!(x >= 0 && x < L)) x -= L * std::floor(x / L); // moved more than a box
+            if (x >= L) x = 0;
+            r[k] = x;
+            const double dx = box_image(x - rref[k], L, 0.5 * L);
+            s += dx * dx;
+        }
+        worst = std::max(worst, s);
+    }
+    if (!(worst < 0.25 * skin * skin)) {
+        check_finite();
+        rebuild(true);
+    }
+}
+
+void Simulator::Impl::check_finite() const {
+    const auto ud = static_cast<std::size_t>(D);
+    // A NaN or infinity anywhere makes the sum non-finite; only then look for the particle.
+    double sum = 0;
+#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(+ : sum)
+    for (std::size_t i = 0; i < n; ++i) {
+        double x = energy ? E[i] * 0 : 0;
+        for (std::size_t a = 0; a < ud; ++a)
+            x += r[i * ud + a] * 0 + v[i * ud + a] * 0;
+        sum += x;
+    }
+    if (std::isfinite(sum)) return;
+    for (std::size_t i = 0; i < n; ++i) {
+        bool ok = !energy || std::isfinite(E[i]);
+        for (std::size_t a = 0; a < ud; ++a)
+            ok = ok && std::isfinite(r[i * ud + a]) && std::isfinite(v[i * ud + a]);
+        if (!ok)
+            broken(i, "has a NaN or infinite state (time step beyond the stability limit? "
+                      "reduce dt)");
+    }
+}
+
+void Simulator::step() {
+    auto& m = *impl_;
+    const double half = 0.5 * m.p.dt;
+    const auto ud = static_cast<std::size_t>(m.D);
+    m.kick(half, false);
+    m.drift();
+    // The velocities predicted for the end of the step, then the densities and the noise.
+    const double invm = 1 / m.p.mass;
+#pragma omp parallel for num_threads(m.nthreads) schedule(static)
+    for (std::size_t k = 0; k < m.n * ud; ++k)
+        m.u[k] = m.v[k] + half * (m.F[k] * invm + m.p.body_force[k % ud]);
+    m.density_pass(true);
+    m.state_pass(half); // at the energies predicted for the end of the step
+    if (m.p.fluctuations) {
+        const std::size_t S = m.pre_width();
+#pragma omp parallel for num_threads(m.nthreads) schedule(static)
+        for (std::size_t i = 0; i < m.n; ++i)
+            for (std::size_t a = 0; a < ud; ++a)
+                m.u[i * ud + a] += m.pre[i * S + 1 + a] * invm;
+    }
+    m.force_pass();
+    m.kick(half, true);
+    ++m.step;
+    m.check_finite();
+}
+
+Thermo Simulator::thermo() const {
+    const auto& m = *impl_;
+    Thermo t;
+    const auto ud = static_cast<std::size_t>(m.D);
+    double inv_t = 0;
+    for (std::size_t i = 0; i < m.n; ++i) {
+        for (std::size_t a = 0; a < ud; ++a) {
+            const double v = m.v[i * ud + a];
+            t.kinetic += 0.5 * m.p.mass * v * v;
+            t.momentum[a] += m.p.mass * v;
+        }
+        if (m.energy) {
+            t.internal += m.E[i];
+            const double V = 1 / m.d[i];
+            t.entropy += m.eos->entropy(m.E[i], V);
+            inv_t += 1 / m.eos->state(m.E[i], V).T;
+        }
+    }
+    const double N = static_cast<double>(m.n);
+    t.mean_temperature = m.energy ? N / inv_t : m.p.temperature;
+    t.kinetic_temperature = 2 * t.kinetic / (m.D * (N - 1));
+    return t;
+}
+
+template <int Dim> double Simulator::Impl::entropy_production_loop() const {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    const LucyKernel K{p.h, Dim};
+    const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta;
+    std::vector<double> T(n);
+    for (std::size_t i = 0; i < n; ++i)
+        T[i] = eos->state(E[i], 1 / d[i]).T;
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+            const std::size_t j = nbr[k];
+            double dx[ud], r2 = 0, v2 = 0, ev = 0;
+            for (std::size_t a = 0; a < ud; ++a) {
+                dx[a] = box_image(r[i * ud + a] - r[j * ud + a], p.box[a], 0.5 * p.box[a]);
+                r2 += dx[a] * dx[a];
+            }
+            if (r2 >= p.h * p.h) continue;
+            const double rr = std::sqrt(r2);
+            for (std::size_t a = 0; a < ud; ++a) {
+                const double vij = v[i * ud + a] - v[j * ud + a];
+                v2 += vij * vij;
+                ev += dx[a] / rr * vij;
+            }
+            const double omega = -K.dw(rr) / (rr * d[i] * d[j]);
+            s += 0.5 * visc * omega * (v2 + ev * ev) * (1 / T[i] + 1 / T[j]) +
+                 2 * p.kappa * omega * (T[i] - T[j]) * (T[i] - T[j]) / (T[i] * T[j]);
+        }
+    return s;
+}
+
+double Simulator::entropy_production() const {
+    const auto& m = *impl_;
+    if (!m.energy) return 0;
+    return m.D == 3 ? m.entropy_production_loop<3>() : m.entropy_production_loop<2>();
+}
+
+std::size_t Simulator::size() const {
+    return impl_->n;
+}
+std::size_t Simulator::steps_done() const {
+    return impl_->step;
+}
+const Parameters& Simulator::parameters() const {
+    return impl_->p;
+}
+std::size_t Simulator::pairs() const {
+    return impl_->npairs;
+}
+std::size_t Simulator::rebuilds() const {
+    return impl_->rebuilds;
+}
+int Simulator::threads() const {
+    return impl_->nthreads;
+}
+
+namespace {
+// Per-particle values in the caller's order.
+std::vector<double> unsort(const std::vector<double>& a, const std::vector<std::uint32_t>& id,
+                           std::size_t w) {
+    std::vector<double> out(a.size());
+    for (std::size_t k = 0; k < id.size() && !a.empty(); ++k)
+        std::copy_n(a.begin() + static_cast<std::ptrdiff_t>(k * w), w,
+                    out.begin() + static_cast<std::ptrdiff_t>(id[k] * w));
+    return out;
+}
+} // namespace
+
+std::vector<double> Simulator::positions() const {
+    return unsort(impl_->r, impl_->id, static_cast<std::size_t>(impl_->D));
+}
+std::vector<double> Simulator::velocities() const {
+    return unsort(impl_->v, impl_->id, static_cast<std::size_t>(impl_->D));
+}
+std::vector<double> Simulator::energies() const {
+    return unsort(impl_->E, impl_->id, 1);
+}
+std::vector<double> Simulator::densities() const {
+    return unsort(impl_->d, impl_->id, 1);
+}
+std::vector<double> Simulator::temperatures() const {
+    const auto& m = *impl_;
+    if (!m.energy) return {};
+    std::vector<double> T(m.n);
+    for (std::size_t i = 0; i < m.n; ++i)
+        T[i] = m.eos->state(m.E[i], 1 / m.d[i]).T;
+    return unsort(T, m.id, 1);
+}
+
+std::size_t Simulator::memory_bytes() const {
+    const auto& m = *impl_;
+    auto b = [](const auto& a) { return a.capacity() * sizeof(a[0]); };
+    return sizeof(Impl) + b(m.id) + b(m.r) + b(m.rref) + b(m.v) + b(m.u) + b(m.F) + b(m.E) +
+           b(m.Edot) + b(m.d) + b(m.aux) + b(m.start) + b(m.nbr) + b(m.tbegin) + b(m.acc) +
+           b(m.pre);
+}
+
+// Checkpoint: "CGSIMCK1", the parameters that fix the dynamics, the step, the rebuild count and
+// the per-particle arrays in the internal order (with the positions of the last neighbour-list
+// rebuild, so that the restarted run lists the same pairs in the same order), then a CRC-32.
+namespace {
+
+constexpr char kMagic[8] = {'C', 'G', 'S', 'I', 'M', 'C', 'K', '1'};
+
+std::vector<double> fingerprint(const Parameters& p) {
+    return {static_cast<double>(p.model),
+            static_cast<double>(p.dim),
+            p.box[0],
+            p.box[1],
+            p.box[2],
+            p.h,
+            p.mass,
+            p.eta,
+            p.kappa,
+            p.temperature,
+            p.gamma,
+            p.repulsion,
+            p.dt,
+            p.body_force[0],
+            p.body_force[1],
+            p.body_force[2],
+            p.fluctuations ? 1.0 : 0.0,
+            static_cast<double>(p.seed),
+            p.skin};
+}
+
+const char* const kFingerprintNames[] = {
+    "model",        "dim",          "box x",        "box y", "box z",     "h",  "mass",
+    "eta",          "kappa",        "temperature",  "gamma", "repulsion", "dt", "body force x",
+    "body force y", "body force z", "fluctuations", "seed",  "skin"};
+
+} // namespace
+
+void Simulator::write_checkpoint(const std::string& path) const {
+    const auto& m = *impl_;
+    std::string out(kMagic, 8);
+    auto put = [&](const void* data, std::size_t bytes) {
+        out.append(static_cast<const char*>(data), bytes);
+    };
+    auto put_u64 = [&](std::uint64_t x) { put(&x, 8); };
+    const auto fp = fingerprint(m.p);
+    put_u64(fp.size());
+    put(fp.data(), fp.size() * 8);
+    put_u64(m.n);
+    put_u64(m.step);
+    put_u64(m.rebuilds);
+    put_u64(static_cast<std::uint64_t>(m.nthreads));
+    put(m.id.data(), m.n * 4);
+    for (const auto* a : {&m.r, &m.rref, &m.v, &m.u, &m.F, &m.E, &m.Edot}) {
+        put_u64(a->size());
+        put(a->data(), a->size() * 8);
+    }
+    put(m.aux.data(), m.n * sizeof(Impl::Aux)); // the state the next step's noise takes
+    const auto crc = static_cast<std::uint32_t>(
+        crc32(0, reinterpret_cast<const Bytef*>(out.data()), static_cast<uInt>(out.size())));
+    put(&crc, 4);
+    const std::string tmp = path + ".part";
+    {
+        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+        if (!f) throw FileError(tmp, "cannot write the checkpoint");
+        f.write(out.data(), static_cast<std::streamsize>(out.size()));
+        if (!f) throw FileError(tmp, "write failed");
+    }
+    if (std::rename(tmp.c_str(), path.c_str()) != 0)
+        throw FileError(path, "cannot move the checkpoint into place");
+}
+
+Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
+                                     std::shared_ptr<const EquationOfState> eos) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw FileError(path, "cannot open the checkpoint");
+    const std::string in((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    auto fail = [&](std::size_t at, const std::string& why) {
+        throw FormatError(Place{path, -1, -1, static_cast<std::int64_t>(at)}, why);
+    };
+    if (in.size() < 12 || std::memcmp(in.data(), kMagic, 8) != 0)
+        fail(0, "not a cg simulate checkpoint");
+    std::uint32_t crc;
+    std::memcpy(&crc, in.data() + in.size() - 4, 4);
+    if (crc != static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(in.data()),
+                                                static_cast<uInt>(in.size() - 4))))
+        fail(in.size() - 4, "checksum mismatch (a damaged or cut-off checkpoint)");
+    std::size_t at = 8;
+    auto get = [&](void* data, std::size_t bytes) {
+        if (at + bytes > in.size() - 4) fail(at, "ends early");
+        std::memcpy(data, in.data() + at, bytes);
+        at += bytes;
+    };
+    auto get_u64 = [&] {
+        std::uint64_t x;
+        get(&x, 8);
+        return x;
+    };
+    const auto want = fingerprint(p);
+    const std::size_t nfp = get_u64();
+    if (nfp != want.size()) fail(8, "written by another version of cg");
+    std::vector<double> fp(nfp);
+    get(fp.data(), nfp * 8);
+    for (std::size_t k = 0; k < nfp; ++k)
+        if (fp[k] != want[k])
+            throw InputError(fmt::format("{}: the checkpoint was written with {} = {:g}, the "
+                                         "scene says {:g}",
+                                         path, kFingerprintNames[k], fp[k], want[k]));
+    auto m = std::make_unique<Impl>();
+    m->p = p;
+    m->eos = std::move(eos);
+    m->D = p.dim;
+    m->energy = p.model == Model::Sdpd;
+    m->n = get_u64();
+    m->step = get_u64();
+    const auto rebuilds = get_u64();
+    get_u64(); // the thread count of the writer (the bits match at the same count)
+    m->id.resize(m->n);
+    get(m->id.data(), m->n * 4);
+    for (auto* a : {&m->r, &m->rref, &m->v, &m->u, &m->F, &m->E, &m->Edot}) {
+        const auto len = get_u64();
+        if (len > in.size()) fail(at - 8, "a damaged array length");
+        a->resize(len);
+        get(a->data(), len * 8);
+    }
+    if (p.model != Model::Dpd && !m->eos)
+        throw InputError(model_name(p.model) + " needs an equation of state");
+    m->setup();
+    get(m->aux.data(), m->n * sizeof(Impl::Aux));
+    if (at != in.size() - 4) fail(at, "has bytes after the state");
+    // The same pair list in the same order: the stable sort leaves the stored (sorted) order.
+    const auto r_now = m->r;
+    m->r = m->rref;
+    m->rebuild(true);
+    m->r = r_now;
+    m->rebuilds = rebuilds;
+    m->density_pass(false);
+    return Simulator(std::move(m));
+}
+
+} // namespace cg::sim

@@ -1,0 +1,574 @@
+// The deterministic SDPD core on checks with exact answers: the kernel's normalisation, the cell
+// list against all pairs, momentum and total energy conserved to rounding in every step, second
+// order in dt for positions, the entropy production never negative, and a broken state named.
+#include "sim/simulator.hpp"
+
+#include "core/error.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+
+using namespace cg;
+
+namespace {
+
+// A lattice of n^dim particles at spacing 1 with a small random velocity (zero total momentum)
+// plus an optional shear wave v_x = u sin(2 pi y / L); internal energies for T = 1.
+sim::Simulator lattice(int dim, int n, double h, double dt, double eta, double kappa, double u = 0,
+                       unsigned seed = 1, double jitter = 0.05, bool noise = false,
+                       int threads = 1) {
+    sim::Parameters p;
+    p.dim = dim;
+    p.box = {double(n), double(n), dim == 3 ? double(n) : 1.0};
+    p.h = h;
+    p.dt = dt;
+    p.eta = eta;
+    p.kappa = kappa;
+    p.fluctuations = noise;
+    p.threads = threads;
+    const double np = 50;
+    auto eos = std::make_shared<sim::IdealGas>(np, dim);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    const int nz = dim == 3 ? n : 1;
+    for (int z = 0; z < nz; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                r.push_back(x + 0.5 + jitter * g(rng));
+                r.push_back(y + 0.5 + jitter * g(rng));
+                if (dim == 3) r.push_back(z + 0.5 + jitter * g(rng));
+                v.push_back(0.01 * g(rng) + u * std::sin(2 * std::numbers::pi * (y + 0.5) / n));
+                v.push_back(0.01 * g(rng));
+                if (dim == 3) v.push_back(0.01 * g(rng));
+                E.push_back(0.5 * dim * np * (1 + 0.1 * g(rng) * (kappa > 0))); // T ~ 1
+            }
+    const std::size_t N = E.size(), d = static_cast<std::size_t>(dim);
+    for (std::size_t a = 0; a < d; ++a) {
+        double m = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            m += v[i * d + a];
+        for (std::size_t i = 0; i < N; ++i)
+            v[i * d + a] -= m / static_cast<double>(N);
+    }
+    return sim::Simulator(p, eos, r, v, E);
+}
+
+} // namespace
+
+TEST(Sdpd, LucyKernelIsNormalisedAndItsDerivativeMatches) {
+    for (int dim : {2, 3}) {
+        sim::LucyKernel k{1.7, dim};
+        double integral = 0;
+        const int n = 200000;
+        for (int s = 0; s < n; ++s) {
+            const double r = (s + 0.5) * k.h / n;
+            integral += (dim == 3 ? 4 * std::numbers::pi * r * r : 2 * std::numbers::pi * r) *
+                        k.w(r) * k.h / n;
+        }
+        EXPECT_NEAR(integral, 1.0, 1e-9) << dim;
+        for (double r : {0.1, 0.5, 1.2, 1.69}) {
+            const double fd = (k.w(r + 1e-6) - k.w(r - 1e-6)) / 2e-6;
+            EXPECT_NEAR(k.dw(r), fd, 1e-6 * std::abs(fd) + 1e-9);
+        }
+        EXPECT_EQ(k.w(1.7), 0.0);
+        EXPECT_EQ(k.dw(2.0), 0.0);
+    }
+}
+
+TEST(Sdpd, CellListFindsEveryPair) {
+    // Densities from the cell list (box 8 > 3 h) against all pairs with the minimum image.
+    auto s = lattice(3, 8, 2.4, 1e-3, 1, 1);
+    const auto r = s.positions();
+    const auto dens = s.densities();
+    sim::LucyKernel k{2.4, 3};
+    for (std::size_t i = 0; i < s.size(); i += 37) {
+        double d = k.w(0);
+        for (std::size_t j = 0; j < s.size(); ++j) {
+            if (j == i) continue;
+            double s2 = 0;
+            for (std::size_t a = 0; a < 3; ++a) {
+                double x = r[i * 3 + a] - r[j * 3 + a];
+                x -= 8 * std::round(x / 8);
+                s2 += x * x;
+            }
+            d += k.w(std::sqrt(s2));
+        }
+        EXPECT_NEAR(dens[i], d, 1e-12 * d) << i;
+    }
+}
+
+TEST(Sdpd, MomentumAndEnergyAreConservedInEveryStep) {
+    for (int dim : {2, 3}) {
+        auto s = lattice(dim, dim == 3 ? 7 : 14, 2.5, 2e-3, 1.0, 5.0, 0.3);
+        const auto t0 = s.thermo();
+        double scale = 0;
+        for (double v : s.velocities())
+            scale += std::abs(v);
+        for (int k = 0; k < 50; ++k) {
+            s.step();
+            const auto t = s.thermo();
+            for (int a = 0; a < dim; ++a)
+                EXPECT_NEAR(t.momentum[static_cast<std::size_t>(a)], 0.0, 1e-12 * scale) << dim;
+            EXPECT_NEAR(t.total(), t0.total(), 1e-12 * t0.total()) << dim << " step " << k;
+        }
+        // Not a frozen state: energy has moved between kinetic and internal.
+        EXPECT_GT(std::abs(s.thermo().kinetic - t0.kinetic), 1e-3 * t0.kinetic);
+    }
+}
+
+TEST(Sdpd, PositionsAreSecondOrderInTheTimeStep) {
+    auto run = [](double dt) {
+        auto s = lattice(2, 12, 2.5, dt, 1.0, 1.0, 0.3, 3);
+        s.run(static_cast<std::size_t>(std::lround(0.2 / dt)));
+        return s.positions();
+    };
+    const auto ref = run(0.2 / 320);
+    auto error = [&](const std::vector<double>& x) {
+        double e = 0;
+        for (std::size_t k = 0; k < x.size(); ++k) {
+            double d = x[k] - ref[k];
+            d -= 12 * std::round(d / 12);
+            e = std::max(e, std::abs(d));
+        }
+        return e;
+    };
+    const double e1 = error(run(0.2 / 20)), e2 = error(run(0.2 / 40));
+    RecordProperty("error_ratio", std::to_string(e1 / e2));
+    EXPECT_GT(e1 / e2, 3.2) << e1 << " " << e2;
+    EXPECT_LT(e1 / e2, 5.0) << e1 << " " << e2;
+}
+
+TEST(Sdpd, EntropyProductionIsNeverNegativeAndEntropyGrows) {
+    auto s = lattice(2, 14, 2.5, 2e-3, 1.0, 5.0, 0.3, 5);
+    double S = s.thermo().entropy;
+    const double S0 = S;
+    for (int k = 0; k < 200; ++k) {
+        EXPECT_GE(s.entropy_production(), 0.0);
+        s.step();
+        const double S1 = s.thermo().entropy;
+        // Non-decreasing up to the integrator's error on the reversible (isentropic) part.
+        EXPECT_GT(S1 - S, -1e-6 * std::abs(S)) << k;
+        S = S1;
+    }
+    EXPECT_GT(S, S0);
+}
+
+TEST(Sdpd, ABrokenStateNamesTheStepAndParticle) {
+    EXPECT_THROW(lattice(2, 2, 2.5, 1e-3, 1, 1), InputError); // a box shorter than h
+    auto s = lattice(2, 12, 2.5, 5.0, 1.0, 1.0, 0.3);         // far beyond the stability limit
+    try {
+        s.run(100);
+        FAIL() << "no error";
+    } catch (const NumericalError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("step"), std::string::npos) << what;
+        EXPECT_NE(what.find("particle"), std::string::npos) << what;
+    }
+}
+
+TEST(Sdpd, ShearWaveDecaysWithTheInputViscosity) {
+    // A transverse wave v_x = u sin(k y) on a 2-D lattice (rho = 1, h = 3 spacings): its
+    // amplitude decays as exp(-nu k^2 t) with nu = eta / rho. Measured from t = 0.5 to 2 in a gas
+    // of low pressure (n_p = 0.01): at the pressures of a liquid a sheared perfect lattice
+    // rearranges and its pressure noise swamps the wave (a relaxed start is needed; issue 6).
+    const int n = 24;
+    const double eta = 1.0, u = 0.05, np = 0.01;
+    sim::Parameters p;
+    p.dim = 2;
+    p.box = {double(n), double(n), 1};
+    p.h = 3;
+    p.dt = 4e-3;
+    p.eta = eta;
+    const double k = 2 * std::numbers::pi / n;
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5, y + 0.5});
+            v.insert(v.end(), {u * std::sin(k * (y + 0.5)), 0.0});
+            E.push_back(np); // T = 1
+        }
+    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    auto amplitude = [&] {
+        double a = 0;
+        const auto pos = s.positions(), vel = s.velocities();
+        for (std::size_t i = 0; i < s.size(); ++i)
+            a += vel[i * 2] * std::sin(k * pos[i * 2 + 1]);
+        return 2 * a / static_cast<double>(s.size());
+    };
+    s.run(125);
+    const double a1 = amplitude();
+    s.run(375);
+    const double nu = std::log(a1 / amplitude()) / (k * k * 1.5);
+    RecordProperty("nu_2d", std::to_string(nu));
+    EXPECT_NEAR(nu, eta, 0.05 * eta);
+}
+
+TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
+    // 36 particles of an ideal gas with n_p = 10 (k_B/C = 0.1: large fluctuations) in 2-D, with
+    // thermal noise: total energy and momentum stay fixed in every step, and (SPEC §7) with
+    // 1/T = <1/T_i>: m <v_a^2> = (1 - 1/N) T, <T_i> = T (1 + k_B/C), var T_i = (T^2/C)(1 + k_B/C).
+    const int n = 6;
+    const double np = 10, C = np;
+    sim::Parameters p;
+    p.dim = 2;
+    p.box = {double(n), double(n), 1};
+    p.h = 2.5;
+    p.dt = 2e-3;
+    p.fluctuations = true;
+    p.seed = 3;
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
+            v.insert(v.end(), {g(rng), g(rng)});
+            E.push_back(np);
+        }
+    const std::size_t N = E.size();
+    for (std::size_t a = 0; a < 2; ++a) {
+        double m = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            m += v[2 * i + a];
+        for (std::size_t i = 0; i < N; ++i)
+            v[2 * i + a] -= m / static_cast<double>(N);
+    }
+    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    const double Nd = static_cast<double>(N);
+    const double E0 = s.thermo().total();
+    s.run(10000);
+    double v2 = 0, inv_t = 0, t1 = 0, t2 = 0, count = 0;
+    for (int k = 0; k < 60000; ++k) {
+        s.step();
+        if (k % 10) continue;
+        const auto vel = s.velocities(), en = s.energies();
+        for (std::size_t i = 0; i < N; ++i) {
+            v2 += 0.5 * (std::pow(vel[2 * i], 2) + std::pow(vel[2 * i + 1], 2));
+            const double T = en[i] / np; // 2 E / (d n_p)
+            inv_t += 1 / T, t1 += T, t2 += T * T;
+        }
+        count += static_cast<double>(N);
+    }
+    const auto th = s.thermo();
+    EXPECT_NEAR(th.total(), E0, 1e-12 * E0);
+    EXPECT_NEAR(th.momentum[0], 0.0, 1e-11);
+    const double T = count / inv_t, mean = t1 / count, var = t2 / count - mean * mean;
+    RecordProperty("equipartition", std::to_string(v2 / count / ((1 - 1.0 / Nd) * T)));
+    RecordProperty("mean_T_ratio", std::to_string(mean / (T * (1 + 1 / C))));
+    RecordProperty("var_T_ratio", std::to_string(var / (T * T / C * (1 + 1 / C))));
+    EXPECT_NEAR(v2 / count, (1 - 1.0 / Nd) * T, 0.02 * T);
+    EXPECT_NEAR(mean, T * (1 + 1 / C), 0.02 * T);
+    // The variance converges slowly (the energies decorrelate over many steps): 15 %.
+    EXPECT_NEAR(var, T * T / C * (1 + 1 / C), 0.15 * T * T / C);
+}
+
+namespace {
+
+// Bitwise equality of two runs' states (positions, velocities, energies).
+bool same_bits(const sim::Simulator& a, const sim::Simulator& b) {
+    return a.positions() == b.positions() && a.velocities() == b.velocities() &&
+           a.energies() == b.energies();
+}
+
+double max_difference(const std::vector<double>& a, const std::vector<double>& b) {
+    double m = 0;
+    for (std::size_t k = 0; k < a.size(); ++k)
+        m = std::max(m, std::abs(a[k] - b[k]));
+    return m;
+}
+
+} // namespace
+
+TEST(Sdpd, NoiseKeepsMomentumAndEnergyExactAtAnyThreadCount) {
+    for (int threads : {1, 2}) {
+        auto s = lattice(3, 9, 2.5, 2e-3, 1.0, 5.0, 0.3, 2, 0.05, true, threads);
+        const auto t0 = s.thermo();
+        for (int k = 0; k < 30; ++k) {
+            s.step();
+            const auto t = s.thermo();
+            for (std::size_t a = 0; a < 3; ++a)
+                EXPECT_NEAR(t.momentum[a], 0.0, 1e-11) << threads;
+            EXPECT_NEAR(t.total(), t0.total(), 1e-12 * t0.total()) << threads << " step " << k;
+        }
+    }
+}
+
+TEST(Sdpd, ThreadsReproduceBitForBitAndAgreeToRounding) {
+    // Two runs at 2 threads give the same bits; 1 and 2 threads differ only by the order of the
+    // sums: to rounding after a few steps (chaos separates them later).
+    auto one = lattice(3, 10, 2.5, 2e-3, 1.0, 5.0, 0.3, 4, 0.05, true, 1);
+    auto two = lattice(3, 10, 2.5, 2e-3, 1.0, 5.0, 0.3, 4, 0.05, true, 2);
+    auto again = lattice(3, 10, 2.5, 2e-3, 1.0, 5.0, 0.3, 4, 0.05, true, 2);
+    ASSERT_EQ(two.threads(), 2);
+    for (int k = 0; k < 10; ++k) {
+        one.step();
+        two.step();
+        again.step();
+    }
+    EXPECT_TRUE(same_bits(two, again));
+    EXPECT_LT(max_difference(one.positions(), two.positions()), 1e-12);
+    EXPECT_LT(max_difference(one.velocities(), two.velocities()), 1e-11);
+    const auto e1 = one.energies(), e2 = two.energies();
+    EXPECT_LT(max_difference(e1, e2), 1e-11 * e1[0]);
+}
+
+TEST(Sdpd, RestartsFromACheckpointBitForBit) {
+    const auto dir = std::filesystem::path(CG_TEST_TMP) / "checkpoint";
+    std::filesystem::create_directories(dir);
+    const auto path = (dir / "state.ckpt").string();
+    for (int threads : {1, 2}) {
+        auto s = lattice(3, 9, 2.5, 2e-3, 1.0, 5.0, 0.3, 6, 0.05, true, threads);
+        s.run(37); // neighbour-list rebuilds happen on the way
+        s.write_checkpoint(path);
+        s.run(40);
+        auto r = sim::Simulator::read_checkpoint(path, s.parameters(),
+                                                 std::make_shared<sim::IdealGas>(50, 3));
+        EXPECT_EQ(r.steps_done(), 37u);
+        r.run(40);
+        EXPECT_TRUE(same_bits(s, r)) << threads;
+        EXPECT_EQ(s.thermo().total(), r.thermo().total());
+    }
+    // Another scene, a damaged file, not a checkpoint: errors that say which.
+    auto s = lattice(2, 12, 2.5, 2e-3, 1.0, 1.0);
+    s.write_checkpoint(path);
+    auto p = s.parameters();
+    p.dt *= 2;
+    try {
+        sim::Simulator::read_checkpoint(path, p, std::make_shared<sim::IdealGas>(50, 2));
+        FAIL() << "no error";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("dt"), std::string::npos) << e.what();
+    }
+    {
+        std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(200);
+        f.put('x');
+    }
+    EXPECT_THROW(sim::Simulator::read_checkpoint(path, s.parameters(),
+                                                 std::make_shared<sim::IdealGas>(50, 2)),
+                 FormatError);
+    std::ofstream(path) << "hello";
+    EXPECT_THROW(sim::Simulator::read_checkpoint(path, s.parameters(),
+                                                 std::make_shared<sim::IdealGas>(50, 2)),
+                 FormatError);
+}
+
+TEST(Sdpd, NeighbourListKeepsFindingEveryPairAsParticlesMove) {
+    // Densities against all pairs after many steps (rebuilds and re-sorting on the way), in the
+    // caller's particle order.
+    auto s = lattice(3, 8, 2.4, 5e-3, 1.0, 1.0, 0.5, 9, 0.05, true);
+    s.run(200);
+    EXPECT_GT(s.rebuilds(), 3u);
+    const auto r = s.positions();
+    const auto dens = s.densities();
+    sim::LucyKernel k{2.4, 3};
+    for (std::size_t i = 0; i < s.size(); i += 13) {
+        double d = k.w(0);
+        for (std::size_t j = 0; j < s.size(); ++j) {
+            if (j == i) continue;
+            double s2 = 0;
+            for (std::size_t a = 0; a < 3; ++a) {
+                double x = r[i * 3 + a] - r[j * 3 + a];
+                x -= 8 * std::round(x / 8);
+                s2 += x * x;
+            }
+            d += k.w(std::sqrt(s2));
+        }
+        EXPECT_NEAR(dens[i], d, 1e-12 * d) << i;
+    }
+}
+
+namespace {
+
+// An isothermal model (SDPD on an ideal gas of n_p molecules, or DPD) on a jittered lattice at
+// rest, with noise at temperature T.
+sim::Simulator isothermal(sim::Model model, int dim, int n, double dt, int threads = 1) {
+    sim::Parameters p;
+    p.model = model;
+    p.dim = dim;
+    p.box = {double(n), double(n), dim == 3 ? double(n) : 1.0};
+    p.h = 2.5;
+    p.dt = dt;
+    p.eta = 1;
+    p.gamma = 4.5;
+    p.repulsion = 10;
+    p.temperature = 1.3;
+    p.fluctuations = true;
+    p.threads = threads;
+    p.seed = 11;
+    std::mt19937_64 rng(2);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v;
+    const int nz = dim == 3 ? n : 1;
+    for (int z = 0; z < nz; ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const double c[3] = {x + 0.5, y + 0.5, z + 0.5};
+                for (int a = 0; a < dim; ++a) {
+                    r.push_back(c[a] + 0.05 * g(rng));
+                    v.push_back(0.0);
+                }
+            }
+    return sim::Simulator(p, std::make_shared<sim::IdealGas>(20, dim), r, {v}, {});
+}
+
+} // namespace
+
+TEST(IsothermalModels, NoiseAndFrictionHoldTheInputTemperature) {
+    // Isothermal SDPD and DPD from rest: momentum stays zero to rounding, and the kinetic
+    // temperature 2K / (d (N - 1)) settles at the input T (SPEC §7: m <v^2> = (1 - 1/N) d T).
+    for (auto model : {sim::Model::IsothermalSdpd, sim::Model::Dpd})
+        for (int dim : {2, 3}) {
+            auto s = isothermal(model, dim, dim == 3 ? 6 : 12, 5e-3);
+            s.run(2000); // from rest: the friction heats it up over some 10 time units
+            double T = 0;
+            int count = 0;
+            for (int k = 0; k < 6000; ++k) {
+                s.step();
+                if (k % 10) continue;
+                T += s.thermo().kinetic_temperature;
+                ++count;
+            }
+            const auto th = s.thermo();
+            for (std::size_t a = 0; a < 3; ++a)
+                EXPECT_NEAR(th.momentum[a], 0.0, 1e-10);
+            const double ratio = T / count / 1.3;
+            RecordProperty(sim::model_name(model) + "_" + std::to_string(dim) + "d_T_ratio",
+                           std::to_string(ratio));
+            std::printf("%s %dd: kinetic T / T = %.4f\n", sim::model_name(model).c_str(), dim,
+                        ratio);
+            EXPECT_NEAR(ratio, 1.0, 0.02) << sim::model_name(model) << " " << dim;
+            EXPECT_TRUE(s.energies().empty());
+        }
+}
+
+TEST(IsothermalModels, ShearWaveDecaysWithTheInputViscosity) {
+    // Isothermal SDPD without noise: the 2-D transverse wave of the test above, at T = 1 with
+    // the pressure of an ideal gas of n_p = 0.01 per particle.
+    const int n = 24;
+    const double u = 0.05;
+    sim::Parameters p;
+    p.model = sim::Model::IsothermalSdpd;
+    p.dim = 2;
+    p.box = {double(n), double(n), 1};
+    p.h = 3;
+    p.dt = 4e-3;
+    p.eta = 1;
+    const double k = 2 * std::numbers::pi / n;
+    std::vector<double> r, v;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5, y + 0.5});
+            v.insert(v.end(), {u * std::sin(k * (y + 0.5)), 0.0});
+        }
+    sim::Simulator s(p, std::make_shared<sim::IdealGas>(0.01, 2), r, v, {});
+    auto amplitude = [&] {
+        double a = 0;
+        const auto pos = s.positions(), vel = s.velocities();
+        for (std::size_t i = 0; i < s.size(); ++i)
+            a += vel[i * 2] * std::sin(k * pos[i * 2 + 1]);
+        return 2 * a / static_cast<double>(s.size());
+    };
+    s.run(125);
+    const double a1 = amplitude();
+    s.run(375);
+    const double nu = std::log(a1 / amplitude()) / (k * k * 1.5);
+    EXPECT_NEAR(nu, 1.0, 0.05);
+}
+
+TEST(EquationsOfState, VanDerWaalsIsThermodynamicallyConsistent) {
+    // T and P from the entropy by finite differences: 1/T = dS/dE, P/T = dS/dV; and energy()
+    // inverts the temperature.
+    const sim::VanDerWaals eos(30, 3, 0.4, 0.1);
+    for (double E : {20.0, 45.0, 80.0})
+        for (double V : {0.5, 1.0, 2.0}) {
+            const auto st = eos.state(E, V);
+            const double h = 1e-5;
+            const double dSdE = (eos.entropy(E + h, V) - eos.entropy(E - h, V)) / (2 * h),
+                         dSdV = (eos.entropy(E, V + h) - eos.entropy(E, V - h)) / (2 * h);
+            EXPECT_NEAR(1 / st.T, dSdE, 1e-7 * dSdE);
+            EXPECT_NEAR(st.P / st.T, dSdV, 1e-7 * std::abs(dSdV) + 1e-9);
+            EXPECT_NEAR(eos.energy(st.T, V), E, 1e-10 * E);
+            EXPECT_NEAR(eos.isothermal_pressure(st.T, V), st.P, 1e-10 * std::abs(st.P) + 1e-12);
+        }
+    EXPECT_FALSE(eos.invalid(10, 0.05).empty()); // inside the excluded volume
+}
+
+TEST(EquationsOfState, TabulatedEntropyReproducesTheIdealGas) {
+    // s(e, rho) of an ideal gas of n_p molecules per particle (mass m) tabulated on a grid:
+    // T, P, C and S at points between the nodes within the interpolation error.
+    const double m = 2.0, np = 40;
+    const auto dir = std::filesystem::path(CG_TEST_TMP) / "eos";
+    std::filesystem::create_directories(dir);
+    const auto path = (dir / "ideal.table").string();
+    {
+        std::ofstream f(path);
+        f.precision(17);
+        f << "# e rho s: ideal gas, n_p = 40 per particle of mass 2, 3-D\n";
+        for (int a = 0; a <= 60; ++a)
+            for (int b = 0; b <= 40; ++b) {
+                const double e = 10 + a, rho = 0.5 + 0.05 * b;
+                const double V = m / rho, E = m * e;
+                f << e << " " << rho << " " << np * (std::log(V) + 1.5 * std::log(E)) / m << "\n";
+            }
+    }
+    const sim::TabulatedEntropy tab(path, m);
+    const sim::IdealGas ideal(np, 3);
+    for (double E : {31.3, 70.7, 121.1})
+        for (double V : {1.13, 1.91, 2.7}) { // rho from 1.8 to 0.74, inside the grid
+            const auto a = tab.state(E, V), b = ideal.state(E, V);
+            EXPECT_NEAR(a.T, b.T, 1e-4 * b.T) << E << " " << V;
+            EXPECT_NEAR(a.P, b.P, 1e-3 * b.P) << E << " " << V;
+            EXPECT_NEAR(a.C, b.C, 1e-2 * b.C) << E << " " << V;
+            EXPECT_NEAR(tab.entropy(E, V), ideal.entropy(E, V),
+                        1e-6 * std::abs(ideal.entropy(E, V)));
+            EXPECT_NEAR(tab.energy(b.T, V), E, 1e-4 * E);
+        }
+    EXPECT_FALSE(tab.invalid(5.0, 1.0).empty()); // e = 2.5 below the table
+    EXPECT_TRUE(std::isnan(tab.state(5.0, 1.0).T));
+    // A table with a hole, and a malformed line: errors naming the file (and the line).
+    std::ofstream(path) << "1 1 1\n2 1 1\n1 2 1\n";
+    EXPECT_THROW(sim::TabulatedEntropy(path, m), FormatError);
+    std::ofstream(path) << "1 1 1\n2 1\n";
+    try {
+        sim::TabulatedEntropy(path, m);
+        FAIL() << "no error";
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+    }
+}
+
+TEST(Sdpd, VanDerWaalsFluidConservesEnergyAndStaysConsistent) {
+    // The non-ideal equation of state in the full stochastic model: energy and momentum exact.
+    sim::Parameters p;
+    p.dim = 2;
+    p.box = {10, 10, 1};
+    p.h = 2.5;
+    p.dt = 2e-3;
+    p.fluctuations = true;
+    auto eos = std::make_shared<sim::VanDerWaals>(20, 2, 0.3, 0.05);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    for (int y = 0; y < 10; ++y)
+        for (int x = 0; x < 10; ++x) {
+            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
+            v.insert(v.end(), {0.3 * g(rng), 0.3 * g(rng)});
+            E.push_back(eos->energy(1.0, 1.0));
+        }
+    sim::Simulator s(p, eos, r, v, E);
+    const double E0 = s.thermo().total();
+    const auto p0 = s.thermo().momentum;
+    s.run(500);
+    EXPECT_NEAR(s.thermo().total(), E0, 1e-12 * std::abs(E0));
+    EXPECT_NEAR(s.thermo().momentum[0], p0[0], 1e-11);
+    for (double T : s.temperatures())
+        EXPECT_GT(T, 0.0);
+}
