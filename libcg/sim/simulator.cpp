@@ -96,10 +96,10 @@ struct Simulator::Impl {
 
     template <int Dim> void build_list_cells(const std::array<int, 3>& nc);
     template <int Dim, Model M, bool Noise> void density_loop();
-    template <int Dim, typename Near, typename Body>
+    template <int Dim, bool Compact, typename Near, typename Body>
     std::size_t for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
                               const std::array<double, Dim>& halfL, Body&& body) const;
-    template <int Dim, typename Pair>
+    template <int Dim, bool Compact, typename Pair>
     std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair);
     template <int Dim, Model M, bool Ito> void force_loop();
     template <int Dim> double entropy_production_loop() const;
@@ -436,13 +436,26 @@ void Simulator::Impl::state_pass(double predict) {
 // Runs body(j, dx, s) for the listed neighbours j of i within h (dx = r_i - r_j, s = |dx|^2),
 // gathered first without a branch: a third of the list lies beyond h, at random, and a branch
 // there is mispredicted often.
-template <int Dim, typename Near, typename Body>
+template <int Dim, bool Compact, typename Near, typename Body>
 std::size_t
 Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
                                const std::array<double, Dim>& halfL, Body&& body) const {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     const double h2 = p.h * p.h;
     const double* ri = &r[i * ud];
+    if constexpr (!Compact) { // every listed pair: the body gives zero beyond h by itself
+        for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+            const std::uint32_t j = nbr[k];
+            const double* rj = &r[j * ud];
+            double dx[ud], s = 0;
+            for (std::size_t a = 0; a < ud; ++a) {
+                dx[a] = box_image(ri[a] - rj[a], L[a], halfL[a]);
+                s += dx[a] * dx[a];
+            }
+            body(static_cast<std::size_t>(j), dx, s);
+        }
+        return 0;
+    }
     std::size_t nin = 0;
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
         const std::uint32_t j = nbr[k];
@@ -465,7 +478,7 @@ Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<doubl
 // One pass over the pairs, in parallel over the threads' particle ranges: each thread sums
 // `width` values per particle into its own buffer of `buf`, the buffers added in thread order.
 // pair(i, j, dx, s, acc_i, acc_j) adds the pair's share to i's local sum and j's buffer row.
-template <int Dim, typename Pair>
+template <int Dim, bool Compact, typename Pair>
 std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair) {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     std::array<double, ud> L, halfL;
@@ -490,10 +503,10 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
         std::array<double, 2 * ud + 2> local;
         for (std::size_t i = tbegin[t]; i < tbegin[t + 1]; ++i) {
             std::fill(local.begin(), local.end(), 0.0);
-            within += for_each_near<Dim>(i, near.data(), L, halfL,
-                                         [&](std::size_t j, const double* dx, double s) {
-                                             pair(i, j, dx, s, local.data(), b + j * width);
-                                         });
+            within += for_each_near<Dim, Compact>(
+                i, near.data(), L, halfL, [&](std::size_t j, const double* dx, double s) {
+                    pair(i, j, dx, s, local.data(), b + j * width);
+                });
             double* bi = b + i * width;
             for (std::size_t c = 0; c < width; ++c)
                 bi[c] += local[c];
@@ -514,7 +527,7 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
     const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
     const double gamma = p.gamma, rep = p.repulsion;
     const std::size_t S = ud + (En ? 1 : 0);
-    npairs = pair_pass<Dim>(
+    npairs = pair_pass<Dim, true>(
         acc, S,
         [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj) {
             const double* ui = &u[i * ud];
@@ -583,10 +596,11 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
     const double sqrt_vk = std::sqrt(visc * k12), sqrt_2ck = std::sqrt(2 * cond * k12),
                  sqrt4T = std::sqrt(4 * T0);
     const std::uint64_t stepno = step, seed = p.seed;
-    pair_pass<Dim>(
+    // Without noise every listed pair, W = 0 beyond h (no branch); with noise those within h.
+    pair_pass<Dim, Noise>(
         pre, pre_width(),
         [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj) {
-            const double rr = std::sqrt(s), q = rr * invh, m = 1 - q;
+            const double rr = std::sqrt(s), q = rr * invh, m = Noise ? 1 - q : std::max(0.0, 1 - q);
             if constexpr (Dens) {
                 const double W = c * (1 + 3 * q) * m * m * m;
                 li[0] += W;
