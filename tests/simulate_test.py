@@ -1,7 +1,9 @@
-"""cg simulate end to end on the bundled scene (2-D Taylor-Green vortices in SDPD): the H5MD
+"""cg simulate end to end on the bundled scenes. Taylor-Green vortices (2-D SDPD): the H5MD
 trajectory reads back with cg and h5py, the thermo table shows total energy and momentum
 conserved to rounding and entropy growing, and the vortex amplitude decays as exp(-2 nu k^2 t)
-with nu = eta / rho within 5 %.
+with nu = eta / rho within 5 %. Reversed Poiseuille flow: the profile follows the transient
+series. DPD: the kinetic temperature holds the input T, and a run cut at step 500 and restarted
+from its checkpoint ends with the same bits as the run straight through.
 
 usage: simulate_test.py CG_BINARY DATA_DIR SCRATCH_DIR
 """
@@ -48,4 +50,52 @@ if p.returncode == 0:
     nu = math.log(amp[4] / amp[-1]) / (2 * k * k * (t[-1] - t[4]))
     print(f"Taylor-Green: nu = {nu:.4f} (input 1)")
     check(abs(nu - 1) < 0.05, f"nu = {nu}, input 1")
+
+# Reversed Poiseuille flow against the transient series (12 bins of y, the last frame).
+prefix = os.path.join(scratch, "pois")
+p = subprocess.run([cg, "simulate", os.path.join(data, "poiseuille.toml"), "-o", prefix, "--json"],
+                   capture_output=True, text=True)
+check(p.returncode == 0, f"cg simulate poiseuille: {p.stderr.strip()}")
+if p.returncode == 0:
+    with h5py.File(prefix + ".h5md", "r") as f:
+        g = f["particles/trajectory"]
+        v, r, t = g["velocity/value"][-1], g["position/value"][-1], g["velocity/time"][-1]
+    L, grav, nu = 48.0, 0.002, 1.0
+    def series(y):
+        m = np.arange(1, 400, 2)[:, None]
+        k = 2 * np.pi * m / L
+        return np.sum(4 * grav / (np.pi * m * nu * k**2) * (1 - np.exp(-nu * k**2 * t)) * np.sin(k * y), axis=0)
+    b = np.minimum((r[:, 1] / L * 12).astype(int), 11)
+    got = np.array([v[b == i, 0].mean() for i in range(12)])
+    ref = np.array([series((i + (np.arange(20) + 0.5) / 20) * L / 12).mean() for i in range(12)])
+    rel = np.sqrt(np.mean((got - ref) ** 2)) / np.abs(ref).max()
+    print(f"Poiseuille at t = {t:g}: RMS deviation {rel:.4f} of the peak {np.abs(ref).max():.4f}")
+    check(rel < 0.03, f"Poiseuille profile off the series by {rel:.3f} of the peak")
+
+# DPD: temperature, and the restart from a checkpoint bit for bit.
+runs = {}
+for name, extra in (("straight", []), ("cut", ["--steps", "500"])):
+    prefix = os.path.join(scratch, "dpd-" + name)
+    p = subprocess.run([cg, "simulate", os.path.join(data, "dpd.toml"), "-o", prefix, *extra],
+                       capture_output=True, text=True)
+    check(p.returncode == 0, f"cg simulate dpd {name}: {p.stderr.strip()}")
+    runs[name] = prefix
+prefix = os.path.join(scratch, "dpd-restarted")
+p = subprocess.run([cg, "simulate", os.path.join(data, "dpd.toml"), "-o", prefix,
+                    "--restart", runs["cut"] + ".ckpt", "--json"], capture_output=True, text=True)
+check(p.returncode == 0, f"cg simulate --restart: {p.stderr.strip()}")
+if p.returncode == 0:
+    check(json.loads(p.stdout)["first_step"] == 500, "the restart starts at the checkpoint's step")
+    with h5py.File(runs["straight"] + ".h5md", "r") as a, h5py.File(prefix + ".h5md", "r") as b:
+        ga, gb = a["particles/trajectory"], b["particles/trajectory"]
+        same = all(np.array_equal(ga[q + "/value"][-1], gb[q + "/value"][-1]) for q in ("position", "velocity"))
+        check(same and ga["position/step"][-1] == gb["position/step"][-1] == 1000,
+              "restarted run ends with the same bits as the run straight through")
+    rows = list(csv.DictReader(open(runs["straight"] + ".thermo.csv")))
+    T = np.mean([float(r["kinetic_temperature"]) for r in rows if int(r["step"]) >= 100])
+    print(f"DPD: kinetic temperature {T:.4f} (input 1)")
+    check(abs(T - 1) < 0.03, f"DPD kinetic temperature {T}")
+    bad = subprocess.run([cg, "simulate", os.path.join(data, "taylor-green.toml"), "-o", prefix,
+                          "--restart", runs["cut"] + ".ckpt"], capture_output=True, text=True)
+    check(bad.returncode != 0 and "checkpoint" in bad.stderr, f"a checkpoint of another scene is refused: {bad.stderr.strip()}")
 finish()

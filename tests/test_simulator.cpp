@@ -173,41 +173,64 @@ TEST(Sdpd, ABrokenStateNamesTheStepAndParticle) {
     }
 }
 
-TEST(Sdpd, ShearWaveDecaysWithTheInputViscosity) {
-    // A transverse wave v_x = u sin(k y) on a 2-D lattice (rho = 1, h = 3 spacings): its
-    // amplitude decays as exp(-nu k^2 t) with nu = eta / rho. Measured from t = 0.5 to 2 in a gas
-    // of low pressure (n_p = 0.01): at the pressures of a liquid a sheared perfect lattice
-    // rearranges and its pressure noise swamps the wave (a relaxed start is needed; issue 6).
-    const int n = 24;
-    const double eta = 1.0, u = 0.05, np = 0.01;
+namespace {
+
+// nu from a transverse wave v_x = u sin(k y) on a lattice at rho = 1 (eta = 1: nu = 1 exactly),
+// k = 2 pi / n: its amplitude decays as exp(-nu k^2 t), measured from t = 0.5 to 2. In a gas of
+// low pressure (n_p = 0.01, T = 1): at the pressures of a liquid a sheared perfect lattice
+// rearranges and its pressure noise swamps the wave (a relaxed start would be needed).
+double shear_wave_nu(sim::Model model, int dim, int n, double h) {
+    const double u = 0.05, np = 0.01;
     sim::Parameters p;
-    p.dim = 2;
-    p.box = {double(n), double(n), 1};
-    p.h = 3;
+    p.model = model;
+    p.dim = dim;
+    p.box = {double(n), double(n), dim == 3 ? double(n) : 1.0};
+    p.h = h;
     p.dt = 4e-3;
-    p.eta = eta;
+    p.eta = 1;
     const double k = 2 * std::numbers::pi / n;
+    const auto ud = static_cast<std::size_t>(dim);
     std::vector<double> r, v, E;
-    for (int y = 0; y < n; ++y)
-        for (int x = 0; x < n; ++x) {
-            r.insert(r.end(), {x + 0.5, y + 0.5});
-            v.insert(v.end(), {u * std::sin(k * (y + 0.5)), 0.0});
-            E.push_back(np); // T = 1
-        }
-    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    for (int z = 0; z < (dim == 3 ? n : 1); ++z)
+        for (int y = 0; y < n; ++y)
+            for (int x = 0; x < n; ++x) {
+                const double c[3] = {x + 0.5, y + 0.5, z + 0.5};
+                for (std::size_t a = 0; a < ud; ++a) {
+                    r.push_back(c[a]);
+                    v.push_back(a == 0 ? u * std::sin(k * c[1]) : 0.0);
+                }
+                if (model == sim::Model::Sdpd) E.push_back(0.5 * dim * np); // T = 1
+            }
+    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, dim), r, v, E);
     auto amplitude = [&] {
         double a = 0;
         const auto pos = s.positions(), vel = s.velocities();
         for (std::size_t i = 0; i < s.size(); ++i)
-            a += vel[i * 2] * std::sin(k * pos[i * 2 + 1]);
+            a += vel[i * ud] * std::sin(k * pos[i * ud + 1]);
         return 2 * a / static_cast<double>(s.size());
     };
     s.run(125);
     const double a1 = amplitude();
     s.run(375);
-    const double nu = std::log(a1 / amplitude()) / (k * k * 1.5);
-    RecordProperty("nu_2d", std::to_string(nu));
-    EXPECT_NEAR(nu, eta, 0.05 * eta);
+    return std::log(a1 / amplitude()) / (k * k * 1.5);
+}
+
+} // namespace
+
+TEST(Sdpd, ShearWaveDecaysWithTheInputViscosity) {
+    // nu = eta / rho within 5 % in 2-D and 3-D (h = 3 spacings; at 2.5 in 3-D the lattice
+    // sums of the friction come 5 % short: 0.945 at k h = 0.79, 0.950 at 0.56), and for the
+    // isothermal model.
+    const double nu2 = shear_wave_nu(sim::Model::Sdpd, 2, 24, 3.0);
+    const double nu3 = shear_wave_nu(sim::Model::Sdpd, 3, 20, 3.0);
+    const double nu_iso = shear_wave_nu(sim::Model::IsothermalSdpd, 2, 24, 3.0);
+    std::printf("shear wave: nu = %.4f (2-D), %.4f (3-D), %.4f (isothermal 2-D); input 1\n", nu2,
+                nu3, nu_iso);
+    RecordProperty("nu_2d", std::to_string(nu2));
+    RecordProperty("nu_3d", std::to_string(nu3));
+    EXPECT_NEAR(nu2, 1.0, 0.05);
+    EXPECT_NEAR(nu3, 1.0, 0.05);
+    EXPECT_NEAR(nu_iso, 1.0, 0.05);
 }
 
 TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
@@ -449,40 +472,6 @@ TEST(IsothermalModels, NoiseAndFrictionHoldTheInputTemperature) {
         }
 }
 
-TEST(IsothermalModels, ShearWaveDecaysWithTheInputViscosity) {
-    // Isothermal SDPD without noise: the 2-D transverse wave of the test above, at T = 1 with
-    // the pressure of an ideal gas of n_p = 0.01 per particle.
-    const int n = 24;
-    const double u = 0.05;
-    sim::Parameters p;
-    p.model = sim::Model::IsothermalSdpd;
-    p.dim = 2;
-    p.box = {double(n), double(n), 1};
-    p.h = 3;
-    p.dt = 4e-3;
-    p.eta = 1;
-    const double k = 2 * std::numbers::pi / n;
-    std::vector<double> r, v;
-    for (int y = 0; y < n; ++y)
-        for (int x = 0; x < n; ++x) {
-            r.insert(r.end(), {x + 0.5, y + 0.5});
-            v.insert(v.end(), {u * std::sin(k * (y + 0.5)), 0.0});
-        }
-    sim::Simulator s(p, std::make_shared<sim::IdealGas>(0.01, 2), r, v, {});
-    auto amplitude = [&] {
-        double a = 0;
-        const auto pos = s.positions(), vel = s.velocities();
-        for (std::size_t i = 0; i < s.size(); ++i)
-            a += vel[i * 2] * std::sin(k * pos[i * 2 + 1]);
-        return 2 * a / static_cast<double>(s.size());
-    };
-    s.run(125);
-    const double a1 = amplitude();
-    s.run(375);
-    const double nu = std::log(a1 / amplitude()) / (k * k * 1.5);
-    EXPECT_NEAR(nu, 1.0, 0.05);
-}
-
 TEST(EquationsOfState, VanDerWaalsIsThermodynamicallyConsistent) {
     // T and P from the entropy by finite differences: 1/T = dS/dE, P/T = dS/dV; and energy()
     // inverts the temperature.
@@ -571,4 +560,68 @@ TEST(Sdpd, VanDerWaalsFluidConservesEnergyAndStaysConsistent) {
     EXPECT_NEAR(s.thermo().momentum[0], p0[0], 1e-11);
     for (double T : s.temperatures())
         EXPECT_GT(T, 0.0);
+}
+
+TEST(Sdpd, ReversedPoiseuilleFlowFollowsTheTransientSeries) {
+    // A body force g along x, reversed in the upper half (two opposite channel flows, no walls),
+    // from rest in a 2-D box of edge L: with the square wave g(y) = (4g/pi) sum_{m odd}
+    // sin(k_m y)/m, k_m = 2 pi m / L, the flow is u(y, t) = sum_{m odd} 4g/(pi m nu k_m^2)
+    // (1 - exp(-nu k_m^2 t)) sin(k_m y). Profiles in 12 bins of y at t = 4, 10, 20 against the
+    // series: RMS deviation within 3 % of the analytic peak.
+    const int n = 48;
+    const double g = 0.002, np = 0.01, nu = 1.0, L = n;
+    sim::Parameters p;
+    p.dim = 2;
+    p.box = {L, L, 1};
+    p.h = 3;
+    p.dt = 0.01;
+    p.eta = nu;
+    p.kappa = 0; // heat capacity 0.01 per particle: conduction would need dt < 4e-3
+    p.body_force = {g, 0, 0};
+    p.reversed_body_force = true;
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5, y + 0.5});
+            v.insert(v.end(), {0.0, 0.0});
+            E.push_back(np);
+        }
+    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    auto series = [&](double y, double t) {
+        double u = 0;
+        for (int m = 1; m < 400; m += 2) {
+            const double k = 2 * std::numbers::pi * m / L;
+            u += 4 * g / (std::numbers::pi * m * nu * k * k) * (1 - std::exp(-nu * k * k * t)) *
+                 std::sin(k * y);
+        }
+        return u;
+    };
+    double t = 0;
+    for (double t_next : {4.0, 10.0, 20.0}) {
+        s.run(static_cast<std::size_t>(std::lround((t_next - t) / p.dt)));
+        t = t_next;
+        const int bins = 12;
+        std::vector<double> sum(bins, 0.0), count(bins, 0.0);
+        const auto pos = s.positions(), vel = s.velocities();
+        for (std::size_t i = 0; i < s.size(); ++i) {
+            const auto b = static_cast<std::size_t>(pos[2 * i + 1] / L * bins);
+            sum[b] += vel[2 * i];
+            count[b] += 1;
+        }
+        double dev = 0, peak = 0;
+        for (int b = 0; b < bins; ++b) {
+            // The series averaged over the bin.
+            double ref = 0;
+            for (int q = 0; q < 20; ++q)
+                ref += series((b + (q + 0.5) / 20) * L / bins, t) / 20;
+            const double got =
+                sum[static_cast<std::size_t>(b)] / count[static_cast<std::size_t>(b)];
+            dev += (got - ref) * (got - ref) / bins;
+            peak = std::max(peak, std::abs(ref));
+        }
+        const double rel = std::sqrt(dev) / peak;
+        std::printf("Poiseuille t = %4.1f: peak %.5f, RMS deviation %.4f of the peak\n", t, peak,
+                    rel);
+        EXPECT_LT(rel, 0.03) << "t = " << t;
+    }
 }

@@ -92,6 +92,12 @@ struct Simulator::Impl {
     void kick(double tau, bool with_noise);
     void drift();
     void check_finite() const;
+    double body_force(std::size_t i, std::size_t a) const {
+        const double g = p.body_force[a];
+        return p.reversed_body_force && r[i * static_cast<std::size_t>(D) + 1] >= 0.5 * p.box[1]
+                   ? -g
+                   : g;
+    }
     [[noreturn]] void broken(std::size_t k, const std::string& why) const;
 
     template <int Dim> void build_list_cells(const std::array<int, 3>& nc);
@@ -735,7 +741,7 @@ void Simulator::Impl::kick(double tau, bool with_noise) {
         const double* ni = with_noise ? &pre[i * S + 1] : nullptr;
         double dP[3], dE = 0;
         for (std::size_t a = 0; a < ud; ++a) {
-            vi[a] += tau * p.body_force[a]; // external work: not taken from internal energy
+            vi[a] += tau * body_force(i, a); // external work: not taken from internal energy
             dP[a] = tau * F[i * ud + a] + (ni ? ni[a] : 0.0);
         }
         if (energy) {
@@ -813,7 +819,7 @@ void Simulator::step() {
     const double invm = 1 / m.p.mass;
 #pragma omp parallel for num_threads(m.nthreads) schedule(static)
     for (std::size_t k = 0; k < m.n * ud; ++k)
-        m.u[k] = m.v[k] + half * (m.F[k] * invm + m.p.body_force[k % ud]);
+        m.u[k] = m.v[k] + half * (m.F[k] * invm + m.body_force(k / ud, k % ud));
     m.density_pass(true);
     m.state_pass(half); // at the energies predicted for the end of the step
     if (m.p.fluctuations) {
@@ -973,15 +979,32 @@ std::vector<double> fingerprint(const Parameters& p) {
             p.body_force[0],
             p.body_force[1],
             p.body_force[2],
+            p.reversed_body_force ? 1.0 : 0.0,
             p.fluctuations ? 1.0 : 0.0,
             static_cast<double>(p.seed),
             p.skin};
 }
 
-const char* const kFingerprintNames[] = {
-    "model",        "dim",          "box x",        "box y", "box z",     "h",  "mass",
-    "eta",          "kappa",        "temperature",  "gamma", "repulsion", "dt", "body force x",
-    "body force y", "body force z", "fluctuations", "seed",  "skin"};
+const char* const kFingerprintNames[] = {"model",
+                                         "dim",
+                                         "box x",
+                                         "box y",
+                                         "box z",
+                                         "h",
+                                         "mass",
+                                         "eta",
+                                         "kappa",
+                                         "temperature",
+                                         "gamma",
+                                         "repulsion",
+                                         "dt",
+                                         "body force x",
+                                         "body force y",
+                                         "body force z",
+                                         "reversed body force",
+                                         "fluctuations",
+                                         "seed",
+                                         "skin"};
 
 } // namespace
 
@@ -1050,7 +1073,11 @@ Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
     if (nfp != want.size()) fail(8, "written by another version of cg");
     std::vector<double> fp(nfp);
     get(fp.data(), nfp * 8);
-    for (std::size_t k = 0; k < nfp; ++k)
+    if (fp[0] != want[0])
+        throw InputError(fmt::format("{}: the checkpoint is of a {} run, the scene asks for {}",
+                                     path, model_name(static_cast<Model>(static_cast<int>(fp[0]))),
+                                     model_name(p.model)));
+    for (std::size_t k = 1; k < nfp; ++k)
         if (fp[k] != want[k])
             throw InputError(fmt::format("{}: the checkpoint was written with {} = {:g}, the "
                                          "scene says {:g}",

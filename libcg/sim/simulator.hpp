@@ -67,6 +67,9 @@ struct Parameters {
     double repulsion = 0;   ///< DPD conservative strength a
     double dt = 1e-3;
     std::array<double, 3> body_force{0, 0, 0}; ///< per unit mass (acceleration)
+    /// The body force changes sign in the upper half of the box along y (y >= L_y/2): the
+    /// periodic ("reversed") Poiseuille flow, two opposite channel flows without walls.
+    bool reversed_body_force = false;
     /// Thermal fluctuations, k_B = 1; off: the deterministic model, which draws no noise.
     bool fluctuations = false;
     std::uint64_t seed = 1;

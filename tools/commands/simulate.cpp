@@ -31,8 +31,8 @@ const std::map<std::string, std::set<std::string>>& simulate_sections() {
          {"kind", "h", "eta", "kappa", "gamma", "repulsion", "equation_of_state", "molecules", "a",
           "b", "table", "fluctuations", "skin"}},
         {"run",
-         {"dt", "steps", "output_every", "thermo_every", "body_force", "threads",
-          "checkpoint_every"}},
+         {"dt", "steps", "output_every", "thermo_every", "body_force", "body_force_reversed",
+          "threads", "checkpoint_every"}},
         {"output", {"prefix"}},
     };
     return known;
@@ -77,6 +77,7 @@ Command simulate_command() {
     struct Options {
         std::string scene, output, restart;
         int threads = 0;
+        std::size_t steps = 0;
     };
     return {
         "simulate",
@@ -93,6 +94,7 @@ Command simulate_command() {
                            "to [run] steps, bit for bit as the run that wrote it")
                 ->check(CLI::ExistingFile);
             app.add_option("--threads", o->threads, "OpenMP threads (overrides [run] threads)");
+            app.add_option("--steps", o->steps, "Run to this step (overrides [run] steps)");
             return [o, &common]() -> int {
                 Scene s(o->scene, simulate_sections(), "system");
                 const std::string& scene = o->scene;
@@ -152,7 +154,8 @@ Command simulate_command() {
                     throw InputError(scene + ": [model] equation_of_state is ideal-gas, "
                                              "van-der-waals or table");
                 p.dt = s.get<double>("run", "dt").value_or(1e-3);
-                const auto steps = s.get<std::size_t>("run", "steps").value_or(1000);
+                const auto steps =
+                    o->steps > 0 ? o->steps : s.get<std::size_t>("run", "steps").value_or(1000);
                 const auto every = std::max<std::size_t>(
                     s.get<std::size_t>("run", "output_every").value_or(10), 1);
                 const auto thermo_every = std::max<std::size_t>(
@@ -165,6 +168,7 @@ Command simulate_command() {
                     for (std::size_t k = 0; k < ud; ++k)
                         p.body_force[k] = g[k];
                 }
+                p.reversed_body_force = s.get<bool>("run", "body_force_reversed").value_or(false);
                 std::string prefix = o->output.empty()
                                          ? s.get<std::string>("output", "prefix").value_or("sim")
                                          : o->output;
