@@ -76,6 +76,34 @@ TEST(Tables, DamagedTablesNameTheLine) {
     EXPECT_NE(warnings[0].find("cut off"), std::string::npos);
 }
 
+TEST(Tables, CsvWithAHeaderRow) {
+    // cg simulate's thermo table: names from the header, step and time columns found, a bad
+    // value named by line, a cut-off last row dropped with a warning.
+    const std::string path = test::scratch("thermo.csv");
+    test::write_file(path,
+                     "# a comment\nstep,time,Pxy,Gxy\n0,0,1.5,0\n1,0.5,-2,0.25\n2,1,3e-1,1\n");
+    auto t = io::read_table(path);
+    EXPECT_EQ(t.format, "csv");
+    ASSERT_EQ(t.rows(), 3u);
+    EXPECT_EQ(t.column("Gxy")[1], 0.25);
+    EXPECT_EQ(t.column("pxy")[2], 0.3);
+    ASSERT_TRUE(t.time_column && t.step_column);
+    EXPECT_EQ(t.columns[*t.time_column][2], 1.0);
+    EXPECT_TRUE(io::is_table(path));
+    test::write_file(path, "step,time\n0,0\n1,x\n");
+    try {
+        io::read_table(path);
+        FAIL();
+    } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("line 3"), std::string::npos) << e.what();
+    }
+    test::write_file(path, "step,time\n0,0\n1,0.5\n2,");
+    std::vector<std::string> warnings;
+    t = io::read_table(path, "", [&](const std::string& w) { warnings.push_back(w); });
+    EXPECT_EQ(t.rows(), 2u);
+    EXPECT_EQ(warnings.size(), 1u);
+}
+
 TEST(Topology, LammpsDataFile) {
     auto t = io::read_topology(data("lj.data"));
     EXPECT_EQ(t.format, "lammps-data");

@@ -175,6 +175,42 @@ class TableParser {
         return std::move(t_);
     }
 
+    // Comma-separated values under one header row of names ('#' lines skipped); a column
+    // named time or step is the table's time or step.
+    Table csv() {
+        t_.format = "csv";
+        std::string_view line;
+        std::string buf;
+        bool header = false;
+        while (src_.next_line(line)) {
+            auto s = trim(line);
+            if (s.empty() || s[0] == '#') continue;
+            if (!header) {
+                std::vector<std::string> names;
+                for (std::size_t a = 0;;) {
+                    const auto b = s.find(',', a);
+                    names.emplace_back(trim(s.substr(a, b == std::string_view::npos ? b : b - a)));
+                    if (b == std::string_view::npos) break;
+                    a = b + 1;
+                }
+                start_columns(names.size());
+                t_.names = names;
+                for (std::size_t c = 0; c < names.size(); ++c) {
+                    if (lower(names[c]) == "time") t_.time_column = c;
+                    if (lower(names[c]) == "step") t_.step_column = c;
+                }
+                header = true;
+                continue;
+            }
+            buf.assign(s);
+            std::replace(buf.begin(), buf.end(), ',', ' ');
+            if (!row(buf)) break;
+        }
+        if (!header) fail("no header row of column names");
+        dedupe_names();
+        return std::move(t_);
+    }
+
   private:
     [[noreturn]] void fail(const std::string& why) const { throw FormatError(src_.place(), why); }
 
@@ -325,18 +361,22 @@ Table read_table(const std::string& path, const std::string& format, const Warni
             f = "lammps-ave-time";
         else if (looks_like_xvg(head) || path.ends_with(".xvg"))
             f = "xvg";
+        else if (path.ends_with(".csv"))
+            f = "csv";
         else
-            throw InputError(path + ": not a table cg knows (GROMACS .xvg or LAMMPS fix ave/time)");
+            throw InputError(path + ": not a table cg knows (GROMACS .xvg, LAMMPS fix ave/time, "
+                                    ".csv with a header row)");
     }
     TableParser parser(path, warn);
     if (f == "xvg") return parser.xvg();
     if (f == "lammps-ave-time") return parser.ave_time();
-    throw InputError(fmt::format("unknown table format '{}' (xvg or lammps-ave-time)", f));
+    if (f == "csv") return parser.csv();
+    throw InputError(fmt::format("unknown table format '{}' (xvg, lammps-ave-time or csv)", f));
 }
 
 bool is_table(const std::string& path) {
     std::string head = first_lines(path);
-    return looks_like_ave_time(head) || looks_like_xvg(head);
+    return looks_like_ave_time(head) || looks_like_xvg(head) || path.ends_with(".csv");
 }
 
 void select_rows(Table& t, const FrameSelection& sel, std::optional<double> timestep) {

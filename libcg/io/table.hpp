@@ -1,5 +1,6 @@
-// Time-series tables: GROMACS .xvg (with @ legends) and LAMMPS fix ave/time files (scalar and
-// vector mode), columns addressable by name. These carry collective variables and fluxes.
+// Time-series tables: GROMACS .xvg (with @ legends), LAMMPS fix ave/time files (scalar and
+// vector mode) and .csv files with a header row (cg simulate's thermo table), columns
+// addressable by name. These carry collective variables and fluxes.
 #pragma once
 
 #include "core/error.hpp"
@@ -14,7 +15,7 @@ namespace cg::io {
 
 struct Table {
     std::string path;
-    std::string format;                       ///< "xvg" or "lammps-ave-time"
+    std::string format;                       ///< "xvg", "lammps-ave-time" or "csv"
     std::string title;                        ///< xvg title or the ave/time fix line
     std::vector<std::string> names;           ///< one per column
     std::vector<std::string> units;           ///< per column where the file says (xvg axis labels)

@@ -79,6 +79,9 @@ struct Simulator::Impl {
     // nthreads buffers of the pair passes: densities and noise (momentum, energy) in pre, the
     // forces (F, dE/dt) in acc.
     std::vector<double> pre, acc;
+    // With the stress: the pair virials sum dx (x) f of the last force pass and of the last
+    // noise (momentum increments), and the Helfand moments G = int P dt (times the volume).
+    std::array<double, 6> virial_force{}, virial_noise{}, helfand{};
     std::size_t pre_width() const {
         return 1 + (p.fluctuations ? static_cast<std::size_t>(D) + (energy ? 1 : 0) : 0);
     }
@@ -92,6 +95,7 @@ struct Simulator::Impl {
     void kick(double tau, bool with_noise);
     void drift();
     void check_finite() const;
+    std::array<double, 6> kinetic_tensor() const; ///< sum_i m v v
     double body_force(std::size_t i, std::size_t a) const {
         const double g = p.body_force[a];
         return p.reversed_body_force && r[i * static_cast<std::size_t>(D) + 1] >= 0.5 * p.box[1]
@@ -106,7 +110,8 @@ struct Simulator::Impl {
     std::size_t for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
                               const std::array<double, Dim>& halfL, Body&& body) const;
     template <int Dim, bool Compact, typename Pair>
-    std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair);
+    std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
+                          std::array<double, 6>* virial = nullptr);
     template <int Dim, Model M, bool Ito> void force_loop();
     template <int Dim> double entropy_production_loop() const;
 
@@ -118,6 +123,18 @@ namespace {
 
 constexpr double box_image(double x, double L, double half) {
     return x > half ? x - L : (x < -half ? x + L : x);
+}
+
+// The symmetric part of dx (x) f into w (xx, yy, zz, xy, xz, yz; 2-D: xx, yy, xy).
+template <int Dim> inline void add_virial(double* w, const double* dx, const double* f) {
+    w[0] += dx[0] * f[0];
+    w[1] += dx[1] * f[1];
+    w[3] += 0.5 * (dx[0] * f[1] + dx[1] * f[0]);
+    if constexpr (Dim == 3) {
+        w[2] += dx[2] * f[2];
+        w[4] += 0.5 * (dx[0] * f[2] + dx[2] * f[0]);
+        w[5] += 0.5 * (dx[1] * f[2] + dx[2] * f[1]);
+    }
 }
 
 // Eight zero-mean uniform numbers of unit variance from one Philox4x32-10 call (counter: step,
@@ -483,9 +500,11 @@ Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<doubl
 
 // One pass over the pairs, in parallel over the threads' particle ranges: each thread sums
 // `width` values per particle into its own buffer of `buf`, the buffers added in thread order.
-// pair(i, j, dx, s, acc_i, acc_j) adds the pair's share to i's local sum and j's buffer row.
+// pair(i, j, dx, s, acc_i, acc_j, vir) adds the pair's share to i's local sum and j's buffer
+// row, and with the stress on its virial to the thread's vir (summed into `virial`).
 template <int Dim, bool Compact, typename Pair>
-std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair) {
+std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
+                                       std::array<double, 6>* virial) {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     std::array<double, ud> L, halfL;
     for (std::size_t a = 0; a < ud; ++a)
@@ -495,9 +514,11 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
         max_row = std::max<std::size_t>(max_row, start[i + 1] - start[i]);
     buf.resize(static_cast<std::size_t>(nthreads) * n * width);
     std::size_t within = 0;
+    std::vector<std::array<double, 6>> vir(static_cast<std::size_t>(nthreads));
 #pragma omp parallel num_threads(nthreads) reduction(+ : within)
     {
         const auto t = static_cast<std::size_t>(omp_get_thread_num());
+        std::array<double, 6> w{};
         struct Near {
             double dx[ud];
             double s;
@@ -511,14 +532,21 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
             std::fill(local.begin(), local.end(), 0.0);
             within += for_each_near<Dim, Compact>(
                 i, near.data(), L, halfL, [&](std::size_t j, const double* dx, double s) {
-                    pair(i, j, dx, s, local.data(), b + j * width);
+                    pair(i, j, dx, s, local.data(), b + j * width, w.data());
                 });
             double* bi = b + i * width;
             for (std::size_t c = 0; c < width; ++c)
                 bi[c] += local[c];
         }
+        vir[t] = w;
     }
     reduce(buf, width);
+    if (virial) {
+        *virial = {};
+        for (const auto& w : vir) // in thread order: reproducible
+            for (std::size_t c = 0; c < 6; ++c)
+                (*virial)[c] += w[c];
+    }
     return within;
 }
 
@@ -532,10 +560,12 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
     const double k12 = 12 * c / (p.h * p.h); // -W'(r)/r = k12 (1 - q)^2
     const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
     const double gamma = p.gamma, rep = p.repulsion;
+    const bool stress = p.stress;
     const std::size_t S = ud + (En ? 1 : 0);
     npairs = pair_pass<Dim, true>(
         acc, S,
-        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj) {
+        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj,
+            double* vir) {
             const double* ui = &u[i * ud];
             const double* uj = &u[j * ud];
             double vij[ud], ev = 0; // ev = dx.v_ij
@@ -582,7 +612,9 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
                 li[a] += f[a];
                 bj[a] -= f[a];
             }
-        });
+            if (stress) add_virial<Dim>(vir, dx, f);
+        },
+        &virial_force);
 }
 
 // The densities at the new positions and, with Noise, the noise of this step, in one pass. The
@@ -602,10 +634,12 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
     const double sqrt_vk = std::sqrt(visc * k12), sqrt_2ck = std::sqrt(2 * cond * k12),
                  sqrt4T = std::sqrt(4 * T0);
     const std::uint64_t stepno = step, seed = p.seed;
+    const bool stress = p.stress;
     // Without noise every listed pair, W = 0 beyond h (no branch); with noise those within h.
     pair_pass<Dim, Noise>(
         pre, pre_width(),
-        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj) {
+        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj,
+            double* vir) {
             const double rr = std::sqrt(s), q = rr * invh, m = Noise ? 1 - q : std::max(0.0, 1 - q);
             if constexpr (Dens) {
                 const double W = c * (1 + 3 * q) * m * m * m;
@@ -663,8 +697,10 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
                     li[1 + a] += dp[a];
                     bj[1 + a] -= dp[a];
                 }
+                if (stress) add_virial<Dim>(vir, dx, dp);
             }
-        });
+        },
+        &virial_noise);
     if constexpr (Dens) {
         const std::size_t S = pre_width();
 #pragma omp parallel for num_threads(nthreads) schedule(static)
@@ -831,8 +867,41 @@ void Simulator::step() {
     }
     m.force_pass();
     m.kick(half, true);
+    if (m.p.stress) {
+        const auto K = m.kinetic_tensor();
+        for (std::size_t c = 0; c < 6; ++c)
+            m.helfand[c] +=
+                m.p.dt * (K[c] + m.virial_force[c]) + (m.p.fluctuations ? m.virial_noise[c] : 0.0);
+    }
     ++m.step;
     m.check_finite();
+}
+
+std::array<double, 6> Simulator::Impl::kinetic_tensor() const {
+    std::array<double, 6> K{};
+    const auto ud = static_cast<std::size_t>(D);
+    constexpr std::size_t ia[6] = {0, 1, 2, 0, 0, 1}, ib[6] = {0, 1, 2, 1, 2, 2};
+    for (std::size_t i = 0; i < n; ++i) {
+        const double* vi = &v[i * ud];
+        for (std::size_t c = 0; c < 6; ++c)
+            if (ia[c] < ud && ib[c] < ud) K[c] += p.mass * vi[ia[c]] * vi[ib[c]];
+    }
+    return K;
+}
+
+std::array<double, 6> Simulator::pressure_tensor() const {
+    const auto& m = *impl_;
+    if (!m.p.stress) throw InputError("the pressure tensor needs Parameters::stress");
+    auto P = m.kinetic_tensor();
+    double V = m.p.box[0] * m.p.box[1] * (m.D == 3 ? m.p.box[2] : 1.0);
+    for (std::size_t c = 0; c < 6; ++c)
+        P[c] = (P[c] + m.virial_force[c]) / V;
+    return P;
+}
+
+std::array<double, 6> Simulator::helfand_moments() const {
+    if (!impl_->p.stress) throw InputError("the Helfand moments need Parameters::stress");
+    return impl_->helfand;
 }
 
 Thermo Simulator::thermo() const {
@@ -962,49 +1031,30 @@ namespace {
 
 constexpr char kMagic[8] = {'C', 'G', 'S', 'I', 'M', 'C', 'K', '1'};
 
-std::vector<double> fingerprint(const Parameters& p) {
-    return {static_cast<double>(p.model),
-            static_cast<double>(p.dim),
-            p.box[0],
-            p.box[1],
-            p.box[2],
-            p.h,
-            p.mass,
-            p.eta,
-            p.kappa,
-            p.temperature,
-            p.gamma,
-            p.repulsion,
-            p.dt,
-            p.body_force[0],
-            p.body_force[1],
-            p.body_force[2],
-            p.reversed_body_force ? 1.0 : 0.0,
-            p.fluctuations ? 1.0 : 0.0,
-            static_cast<double>(p.seed),
-            p.skin};
+// The parameters that fix the dynamics, named for the error when a scene differs.
+std::vector<std::pair<const char*, double>> fingerprint(const Parameters& p) {
+    return {{"model", static_cast<double>(p.model)},
+            {"dim", p.dim},
+            {"box x", p.box[0]},
+            {"box y", p.box[1]},
+            {"box z", p.box[2]},
+            {"h", p.h},
+            {"mass", p.mass},
+            {"eta", p.eta},
+            {"kappa", p.kappa},
+            {"temperature", p.temperature},
+            {"gamma", p.gamma},
+            {"repulsion", p.repulsion},
+            {"dt", p.dt},
+            {"body force x", p.body_force[0]},
+            {"body force y", p.body_force[1]},
+            {"body force z", p.body_force[2]},
+            {"reversed body force", p.reversed_body_force ? 1.0 : 0.0},
+            {"fluctuations", p.fluctuations ? 1.0 : 0.0},
+            {"seed", static_cast<double>(p.seed)},
+            {"stress", p.stress ? 1.0 : 0.0},
+            {"skin", p.skin}};
 }
-
-const char* const kFingerprintNames[] = {"model",
-                                         "dim",
-                                         "box x",
-                                         "box y",
-                                         "box z",
-                                         "h",
-                                         "mass",
-                                         "eta",
-                                         "kappa",
-                                         "temperature",
-                                         "gamma",
-                                         "repulsion",
-                                         "dt",
-                                         "body force x",
-                                         "body force y",
-                                         "body force z",
-                                         "reversed body force",
-                                         "fluctuations",
-                                         "seed",
-                                         "skin"};
 
 } // namespace
 
@@ -1017,7 +1067,8 @@ void Simulator::write_checkpoint(const std::string& path) const {
     auto put_u64 = [&](std::uint64_t x) { put(&x, 8); };
     const auto fp = fingerprint(m.p);
     put_u64(fp.size());
-    put(fp.data(), fp.size() * 8);
+    for (const auto& [name, value] : fp)
+        put(&value, 8);
     put_u64(m.n);
     put_u64(m.step);
     put_u64(m.rebuilds);
@@ -1028,6 +1079,8 @@ void Simulator::write_checkpoint(const std::string& path) const {
         put(a->data(), a->size() * 8);
     }
     put(m.aux.data(), m.n * sizeof(Impl::Aux)); // the state the next step's noise takes
+    put(m.helfand.data(), 6 * 8);
+    put(m.virial_force.data(), 6 * 8);
     const auto crc = static_cast<std::uint32_t>(
         crc32(0, reinterpret_cast<const Bytef*>(out.data()), static_cast<uInt>(out.size())));
     put(&crc, 4);
@@ -1073,15 +1126,15 @@ Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
     if (nfp != want.size()) fail(8, "written by another version of cg");
     std::vector<double> fp(nfp);
     get(fp.data(), nfp * 8);
-    if (fp[0] != want[0])
+    if (fp[0] != want[0].second)
         throw InputError(fmt::format("{}: the checkpoint is of a {} run, the scene asks for {}",
                                      path, model_name(static_cast<Model>(static_cast<int>(fp[0]))),
                                      model_name(p.model)));
     for (std::size_t k = 1; k < nfp; ++k)
-        if (fp[k] != want[k])
+        if (fp[k] != want[k].second)
             throw InputError(fmt::format("{}: the checkpoint was written with {} = {:g}, the "
                                          "scene says {:g}",
-                                         path, kFingerprintNames[k], fp[k], want[k]));
+                                         path, want[k].first, fp[k], want[k].second));
     auto m = std::make_unique<Impl>();
     m->p = p;
     m->eos = std::move(eos);
@@ -1103,6 +1156,8 @@ Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
         throw InputError(model_name(p.model) + " needs an equation of state");
     m->setup();
     get(m->aux.data(), m->n * sizeof(Impl::Aux));
+    get(m->helfand.data(), 6 * 8);
+    get(m->virial_force.data(), 6 * 8);
     if (at != in.size() - 4) fail(at, "has bytes after the state");
     // The same pair list in the same order: the stable sort leaves the stored (sorted) order.
     const auto r_now = m->r;

@@ -73,6 +73,9 @@ struct Parameters {
     /// Thermal fluctuations, k_B = 1; off: the deterministic model, which draws no noise.
     bool fluctuations = false;
     std::uint64_t seed = 1;
+    /// Compute the pressure tensor and its time integral (for Green-Kubo on the simulator's
+    /// own stress); off: no virial is summed.
+    bool stress = false;
     double skin = -1; ///< of the neighbour list; < 0: 0.15 h
     int threads = 0;  ///< OpenMP threads; 0: OpenMP's default
 };
@@ -118,6 +121,13 @@ class Simulator {
     std::vector<double> energies() const;     ///< empty for the isothermal models
     std::vector<double> densities() const;    ///< empty for DPD
     std::vector<double> temperatures() const; ///< empty for the isothermal models
+    /// With Parameters::stress: the pressure tensor at the end of the last step, P V =
+    /// sum_i m v v + sum_pairs dx (x) f (symmetric part; xx, yy, zz, xy, xz, yz, the z ones 0 in
+    /// 2-D), and the Helfand moments V int_0^t P dt' with the noise's momentum flux in them
+    /// exactly (its virial is a Wiener increment, not a rate): the Einstein route of cg gk on
+    /// them gives the viscosity, eta = (1/(2 V kT)) d<dG_xy^2>/dt.
+    std::array<double, 6> pressure_tensor() const;
+    std::array<double, 6> helfand_moments() const;
     /// Pairs within h at the last force evaluation, neighbour-list rebuilds so far, and the heap
     /// the simulator holds.
     std::size_t pairs() const;

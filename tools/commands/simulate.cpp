@@ -33,7 +33,7 @@ const std::map<std::string, std::set<std::string>>& simulate_sections() {
         {"run",
          {"dt", "steps", "output_every", "thermo_every", "body_force", "body_force_reversed",
           "threads", "checkpoint_every"}},
-        {"output", {"prefix"}},
+        {"output", {"prefix", "stress"}},
     };
     return known;
 }
@@ -169,6 +169,7 @@ Command simulate_command() {
                         p.body_force[k] = g[k];
                 }
                 p.reversed_body_force = s.get<bool>("run", "body_force_reversed").value_or(false);
+                p.stress = s.get<bool>("output", "stress").value_or(false);
                 std::string prefix = o->output.empty()
                                          ? s.get<std::string>("output", "prefix").value_or("sim")
                                          : o->output;
@@ -233,8 +234,11 @@ Command simulate_command() {
                                   ckpt_path = prefix + ".ckpt";
                 std::FILE* th = std::fopen(thermo_path.c_str(), "w");
                 if (!th) throw FileError(thermo_path, "cannot write");
-                std::fprintf(th, "step,time,kinetic,internal,total,entropy,entropy_production,"
-                                 "px,py,pz,temperature,kinetic_temperature\n");
+                std::fprintf(th,
+                             "step,time,kinetic,internal,total,entropy,entropy_production,"
+                             "px,py,pz,temperature,kinetic_temperature%s\n",
+                             p.stress ? ",Pxx,Pyy,Pzz,Pxy,Pxz,Pyz,Gxx,Gyy,Gzz,Gxy,Gxz,Gyz" : "");
+                const double volume = p.box[0] * p.box[1] * (p.dim == 3 ? p.box[2] : 1.0);
                 auto record = [&](std::size_t step) {
                     const double t = static_cast<double>(step) * p.dt;
                     if (step % every == 0) traj.write(frame_of(sim, step, t));
@@ -242,10 +246,19 @@ Command simulate_command() {
                         const auto m = sim.thermo();
                         std::fprintf(th,
                                      "%zu,%.10g,%.15g,%.15g,%.15g,%.15g,%.10g,%.6g,%.6g,"
-                                     "%.6g,%.10g,%.10g\n",
+                                     "%.6g,%.10g,%.10g",
                                      step, t, m.kinetic, m.internal, m.total(), m.entropy,
                                      sim.entropy_production(), m.momentum[0], m.momentum[1],
                                      m.momentum[2], m.mean_temperature, m.kinetic_temperature);
+                        if (p.stress) {
+                            // P (without the noise's white part) and G = int P dt, whose
+                            // increments carry the noise's momentum flux exactly.
+                            for (double x : sim.pressure_tensor())
+                                std::fprintf(th, ",%.12g", x);
+                            for (double x : sim.helfand_moments())
+                                std::fprintf(th, ",%.15g", x / volume);
+                        }
+                        std::fputc('\n', th);
                     }
                     if (ckpt_every && step % ckpt_every == 0 && step > first)
                         sim.write_checkpoint(ckpt_path);
