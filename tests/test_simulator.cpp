@@ -625,3 +625,29 @@ TEST(Sdpd, ReversedPoiseuilleFlowFollowsTheTransientSeries) {
         EXPECT_LT(rel, 0.03) << "t = " << t;
     }
 }
+
+TEST(Sdpd, StabilityEstimateNamesWhatLimitsTheStep) {
+    // A heat capacity of 0.01 per particle: conduction limits dt to about 4e-3 (a run at 0.01
+    // breaks within 30 steps, see the Poiseuille test); friction alone allows far more.
+    auto make = [](double kappa) {
+        sim::Parameters p;
+        p.dim = 2;
+        p.box = {24, 24, 1};
+        p.h = 3;
+        p.kappa = kappa;
+        std::vector<double> r, v, E;
+        for (int y = 0; y < 24; ++y)
+            for (int x = 0; x < 24; ++x) {
+                r.insert(r.end(), {x + 0.5, y + 0.5});
+                v.insert(v.end(), {0.0, 0.0});
+                E.push_back(0.01);
+            }
+        return sim::Simulator(p, std::make_shared<sim::IdealGas>(0.01, 2), r, v, E);
+    };
+    const auto [hot, why] = make(1.0).stability_limit();
+    EXPECT_EQ(why, "heat conduction");
+    EXPECT_GT(hot, 2e-3);
+    EXPECT_LT(hot, 1e-2);
+    const auto [cold, why0] = make(0.0).stability_limit();
+    EXPECT_GT(cold, 0.05) << why0;
+}

@@ -209,6 +209,58 @@ Simulator::Simulator(Parameters p, std::shared_ptr<const EquationOfState> eos,
     m.force_pass();
 }
 
+// Explicit stability of the initial state: friction relaxes v_ij at up to 4 sum_j a_ij / m
+// (2 along e_ij, twice for the pair), conduction T_i at 2 sum_j c_ij / C_i, and sound crosses
+// h/4 at c = sqrt(dP/drho) (from the pressures of a 1 % compression); DPD: friction 4 gamma
+// sum_j W_ij / m. The step should stay below 1/rate and h/(4c).
+std::pair<double, std::string> Simulator::stability_limit() const {
+    const auto& m = *impl_;
+    const auto ud = static_cast<std::size_t>(m.D);
+    const LucyKernel K{m.p.h, m.D};
+    const double visc = 2.0 * (m.D + 2) / (m.D + 3) * m.p.eta;
+    double fric = 0, cond = 0, sound = 0;
+    for (std::size_t i = 0; i < m.n; ++i) {
+        double sw = 0, so = 0;
+        for (std::uint32_t k = m.start[i]; k < m.start[i + 1]; ++k) {
+            const std::size_t j = m.nbr[k];
+            double s2 = 0;
+            for (std::size_t a = 0; a < ud; ++a) {
+                const double x =
+                    box_image(m.r[i * ud + a] - m.r[j * ud + a], m.p.box[a], 0.5 * m.p.box[a]);
+                s2 += x * x;
+            }
+            const double rr = std::sqrt(s2);
+            if (rr >= m.p.h || rr == 0) continue;
+            sw += K.w(rr);
+            so += m.p.model == Model::Dpd ? 0.0 : -K.dw(rr) / (rr * m.d[i] * m.d[j]);
+        }
+        if (m.p.model == Model::Dpd) {
+            fric = std::max(fric, 4 * m.p.gamma * sw / m.p.mass);
+            continue;
+        }
+        fric = std::max(fric, 4 * visc * so / m.p.mass);
+        const double V = 1 / m.d[i];
+        if (m.energy) {
+            const auto st = m.eos->state(m.E[i], V);
+            cond = std::max(cond, 2 * 2 * m.p.kappa * so / st.C);
+            const double P1 = m.eos->state(m.E[i], V / 1.01).P;
+            sound = std::max(sound, std::sqrt(std::max(0.0, (P1 - st.P) / (0.01 * m.p.mass / V))));
+        } else {
+            const double P0 = m.eos->isothermal_pressure(m.p.temperature, V),
+                         P1 = m.eos->isothermal_pressure(m.p.temperature, V / 1.01);
+            sound = std::max(sound, std::sqrt(std::max(0.0, (P1 - P0) / (0.01 * m.p.mass / V))));
+        }
+    }
+    std::pair<double, std::string> limit{HUGE_VAL, ""};
+    auto consider = [&](double dt, const char* why) {
+        if (dt < limit.first) limit = {dt, why};
+    };
+    if (fric > 0) consider(1 / fric, "friction");
+    if (cond > 0) consider(1 / cond, "heat conduction");
+    if (sound > 0) consider(0.25 * m.p.h / sound, "sound (h/4c)");
+    return limit;
+}
+
 Simulator::Simulator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Simulator::~Simulator() = default;
 Simulator::Simulator(Simulator&&) noexcept = default;

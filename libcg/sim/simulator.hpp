@@ -37,6 +37,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cg::sim {
@@ -128,6 +129,9 @@ class Simulator {
     /// them gives the viscosity, eta = (1/(2 V kT)) d<dG_xy^2>/dt.
     std::array<double, 6> pressure_tensor() const;
     std::array<double, 6> helfand_moments() const;
+    /// The largest stable time step the current state suggests, and what sets it ("friction",
+    /// "heat conduction", "sound (h/4c)"): an estimate for a warning, not a guarantee.
+    std::pair<double, std::string> stability_limit() const;
     /// Pairs within h at the last force evaluation, neighbour-list rebuilds so far, and the heap
     /// the simulator holds.
     std::size_t pairs() const;

@@ -225,6 +225,10 @@ Command simulate_command() {
                                                  "steps = {}",
                                                  o->restart, first, steps));
                 const std::size_t N = sim.size();
+                if (const auto [dt_max, why] = sim.stability_limit(); p.dt > dt_max)
+                    warn(common, fmt::format("{}: dt = {:g} is above the stability estimate {:.3g} "
+                                             "set by {}; the run may break",
+                                             scene, p.dt, dt_max, why));
                 const auto dir = fs::path(prefix).parent_path();
                 if (!dir.empty()) fs::create_directories(dir);
                 io::H5mdWriteOptions wo;
