@@ -63,3 +63,9 @@ add_test(NAME lj_transport
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lj_transport_test.py $<TARGET_FILE:cg>
                  ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/lj_transport)
 set_tests_properties(lj_transport PROPERTIES TIMEOUT 900)
+
+# Green-Kubo on the SDPD simulator's own stress (Helfand moments, Einstein route): the input eta.
+add_test(NAME sdpd_viscosity
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sdpd_viscosity_test.py $<TARGET_FILE:cg>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/sdpd_viscosity)
+set_tests_properties(sdpd_viscosity PROPERTIES TIMEOUT 900)

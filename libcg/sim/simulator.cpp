@@ -81,7 +81,7 @@ struct Simulator::Impl {
     std::vector<double> pre, acc;
     // With the stress: the pair virials sum dx (x) f of the last force pass and of the last
     // noise (momentum increments), and the Helfand moments G = int P dt (times the volume).
-    std::array<double, 6> virial_force{}, virial_noise{}, helfand{};
+    std::array<double, 9> virial_force{}, virial_noise{}, helfand{};
     std::size_t pre_width() const {
         return 1 + (p.fluctuations ? static_cast<std::size_t>(D) + (energy ? 1 : 0) : 0);
     }
@@ -95,7 +95,7 @@ struct Simulator::Impl {
     void kick(double tau, bool with_noise);
     void drift();
     void check_finite() const;
-    std::array<double, 6> kinetic_tensor() const; ///< sum_i m v v
+    std::array<double, 9> kinetic_tensor() const; ///< sum_i m v v
     double body_force(std::size_t i, std::size_t a) const {
         const double g = p.body_force[a];
         return p.reversed_body_force && r[i * static_cast<std::size_t>(D) + 1] >= 0.5 * p.box[1]
@@ -111,7 +111,7 @@ struct Simulator::Impl {
                               const std::array<double, Dim>& halfL, Body&& body) const;
     template <int Dim, bool Compact, typename Pair>
     std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
-                          std::array<double, 6>* virial = nullptr);
+                          std::array<double, 9>* virial = nullptr);
     template <int Dim, Model M, bool Ito> void force_loop();
     template <int Dim> double entropy_production_loop() const;
 
@@ -125,16 +125,13 @@ constexpr double box_image(double x, double L, double half) {
     return x > half ? x - L : (x < -half ? x + L : x);
 }
 
-// The symmetric part of dx (x) f into w (xx, yy, zz, xy, xz, yz; 2-D: xx, yy, xy).
+// dx (x) f into w, row-major: w[3a + b] += dx_a f_b (the flux along a of momentum b; not
+// symmetrised: SDPD's friction is not central, and the transverse momentum of a shear wave
+// v_x(y) flows by the yx component).
 template <int Dim> inline void add_virial(double* w, const double* dx, const double* f) {
-    w[0] += dx[0] * f[0];
-    w[1] += dx[1] * f[1];
-    w[3] += 0.5 * (dx[0] * f[1] + dx[1] * f[0]);
-    if constexpr (Dim == 3) {
-        w[2] += dx[2] * f[2];
-        w[4] += 0.5 * (dx[0] * f[2] + dx[2] * f[0]);
-        w[5] += 0.5 * (dx[1] * f[2] + dx[2] * f[1]);
-    }
+    for (int a = 0; a < Dim; ++a)
+        for (int b = 0; b < Dim; ++b)
+            w[3 * a + b] += dx[a] * f[b];
 }
 
 // Eight zero-mean uniform numbers of unit variance from one Philox4x32-10 call (counter: step,
@@ -556,7 +553,7 @@ Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<doubl
 // row, and with the stress on its virial to the thread's vir (summed into `virial`).
 template <int Dim, bool Compact, typename Pair>
 std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
-                                       std::array<double, 6>* virial) {
+                                       std::array<double, 9>* virial) {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     std::array<double, ud> L, halfL;
     for (std::size_t a = 0; a < ud; ++a)
@@ -566,11 +563,11 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
         max_row = std::max<std::size_t>(max_row, start[i + 1] - start[i]);
     buf.resize(static_cast<std::size_t>(nthreads) * n * width);
     std::size_t within = 0;
-    std::vector<std::array<double, 6>> vir(static_cast<std::size_t>(nthreads));
+    std::vector<std::array<double, 9>> vir(static_cast<std::size_t>(nthreads));
 #pragma omp parallel num_threads(nthreads) reduction(+ : within)
     {
         const auto t = static_cast<std::size_t>(omp_get_thread_num());
-        std::array<double, 6> w{};
+        std::array<double, 9> w{};
         struct Near {
             double dx[ud];
             double s;
@@ -596,7 +593,7 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
     if (virial) {
         *virial = {};
         for (const auto& w : vir) // in thread order: reproducible
-            for (std::size_t c = 0; c < 6; ++c)
+            for (std::size_t c = 0; c < 9; ++c)
                 (*virial)[c] += w[c];
     }
     return within;
@@ -921,7 +918,7 @@ void Simulator::step() {
     m.kick(half, true);
     if (m.p.stress) {
         const auto K = m.kinetic_tensor();
-        for (std::size_t c = 0; c < 6; ++c)
+        for (std::size_t c = 0; c < 9; ++c)
             m.helfand[c] +=
                 m.p.dt * (K[c] + m.virial_force[c]) + (m.p.fluctuations ? m.virial_noise[c] : 0.0);
     }
@@ -929,29 +926,29 @@ void Simulator::step() {
     m.check_finite();
 }
 
-std::array<double, 6> Simulator::Impl::kinetic_tensor() const {
-    std::array<double, 6> K{};
+std::array<double, 9> Simulator::Impl::kinetic_tensor() const {
+    std::array<double, 9> K{};
     const auto ud = static_cast<std::size_t>(D);
-    constexpr std::size_t ia[6] = {0, 1, 2, 0, 0, 1}, ib[6] = {0, 1, 2, 1, 2, 2};
     for (std::size_t i = 0; i < n; ++i) {
         const double* vi = &v[i * ud];
-        for (std::size_t c = 0; c < 6; ++c)
-            if (ia[c] < ud && ib[c] < ud) K[c] += p.mass * vi[ia[c]] * vi[ib[c]];
+        for (std::size_t a = 0; a < ud; ++a)
+            for (std::size_t b = 0; b < ud; ++b)
+                K[3 * a + b] += p.mass * vi[a] * vi[b];
     }
     return K;
 }
 
-std::array<double, 6> Simulator::pressure_tensor() const {
+std::array<double, 9> Simulator::pressure_tensor() const {
     const auto& m = *impl_;
     if (!m.p.stress) throw InputError("the pressure tensor needs Parameters::stress");
     auto P = m.kinetic_tensor();
     double V = m.p.box[0] * m.p.box[1] * (m.D == 3 ? m.p.box[2] : 1.0);
-    for (std::size_t c = 0; c < 6; ++c)
+    for (std::size_t c = 0; c < 9; ++c)
         P[c] = (P[c] + m.virial_force[c]) / V;
     return P;
 }
 
-std::array<double, 6> Simulator::helfand_moments() const {
+std::array<double, 9> Simulator::helfand_moments() const {
     if (!impl_->p.stress) throw InputError("the Helfand moments need Parameters::stress");
     return impl_->helfand;
 }
@@ -1131,8 +1128,8 @@ void Simulator::write_checkpoint(const std::string& path) const {
         put(a->data(), a->size() * 8);
     }
     put(m.aux.data(), m.n * sizeof(Impl::Aux)); // the state the next step's noise takes
-    put(m.helfand.data(), 6 * 8);
-    put(m.virial_force.data(), 6 * 8);
+    put(m.helfand.data(), 9 * 8);
+    put(m.virial_force.data(), 9 * 8);
     const auto crc = static_cast<std::uint32_t>(
         crc32(0, reinterpret_cast<const Bytef*>(out.data()), static_cast<uInt>(out.size())));
     put(&crc, 4);
@@ -1208,8 +1205,8 @@ Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
         throw InputError(model_name(p.model) + " needs an equation of state");
     m->setup();
     get(m->aux.data(), m->n * sizeof(Impl::Aux));
-    get(m->helfand.data(), 6 * 8);
-    get(m->virial_force.data(), 6 * 8);
+    get(m->helfand.data(), 9 * 8);
+    get(m->virial_force.data(), 9 * 8);
     if (at != in.size() - 4) fail(at, "has bytes after the state");
     // The same pair list in the same order: the stable sort leaves the stored (sorted) order.
     const auto r_now = m->r;

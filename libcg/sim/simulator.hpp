@@ -122,13 +122,13 @@ class Simulator {
     std::vector<double> energies() const;     ///< empty for the isothermal models
     std::vector<double> densities() const;    ///< empty for DPD
     std::vector<double> temperatures() const; ///< empty for the isothermal models
-    /// With Parameters::stress: the pressure tensor at the end of the last step, P V =
-    /// sum_i m v v + sum_pairs dx (x) f (symmetric part; xx, yy, zz, xy, xz, yz, the z ones 0 in
-    /// 2-D), and the Helfand moments V int_0^t P dt' with the noise's momentum flux in them
-    /// exactly (its virial is a Wiener increment, not a rate): the Einstein route of cg gk on
-    /// them gives the viscosity, eta = (1/(2 V kT)) d<dG_xy^2>/dt.
-    std::array<double, 6> pressure_tensor() const;
-    std::array<double, 6> helfand_moments() const;
+    /// With Parameters::stress: the momentum flux at the end of the last step, row-major
+    /// P[3a + b] V = sum_i m v_a v_b + sum_pairs dx_a f_b (the flux along a of momentum b, not
+    /// symmetric: SDPD's friction is not central), and the Helfand moments V int_0^t P dt' with
+    /// the noise's momentum flux in them exactly (its virial is a Wiener increment, not a rate):
+    /// the Einstein route of cg gk on them gives the viscosity, eta = (1/(2 V kT)) d<dG_yx^2>/dt.
+    std::array<double, 9> pressure_tensor() const;
+    std::array<double, 9> helfand_moments() const;
     /// The largest stable time step the current state suggests, and what sets it ("friction",
     /// "heat conduction", "sound (h/4c)"): an estimate for a warning, not a guarantee.
     std::pair<double, std::string> stability_limit() const;

@@ -238,10 +238,13 @@ Command simulate_command() {
                                   ckpt_path = prefix + ".ckpt";
                 std::FILE* th = std::fopen(thermo_path.c_str(), "w");
                 if (!th) throw FileError(thermo_path, "cannot write");
-                std::fprintf(th,
-                             "step,time,kinetic,internal,total,entropy,entropy_production,"
-                             "px,py,pz,temperature,kinetic_temperature%s\n",
-                             p.stress ? ",Pxx,Pyy,Pzz,Pxy,Pxz,Pyz,Gxx,Gyy,Gzz,Gxy,Gxz,Gyz" : "");
+                std::fprintf(
+                    th,
+                    "step,time,kinetic,internal,total,entropy,entropy_production,"
+                    "px,py,pz,temperature,kinetic_temperature%s\n",
+                    p.stress
+                        ? ",Pxx,Pxy,Pxz,Pyx,Pyy,Pyz,Pzx,Pzy,Pzz,Gxx,Gxy,Gxz,Gyx,Gyy,Gyz,Gzx,Gzy,Gzz"
+                        : "");
                 const double volume = p.box[0] * p.box[1] * (p.dim == 3 ? p.box[2] : 1.0);
                 auto record = [&](std::size_t step) {
                     const double t = static_cast<double>(step) * p.dt;
