@@ -75,7 +75,11 @@ struct Simulator::Impl {
     std::vector<Aux> aux;
 
     std::vector<std::uint32_t> start, nbr; // half Verlet list, CSR
-    std::vector<std::size_t> tbegin;       // thread t takes particles [tbegin[t], tbegin[t+1])
+    // The pairs within h at the current positions, per thread, recorded by the density pass.
+    std::vector<std::vector<std::uint32_t>> within_pairs;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> within_range;
+    bool within_valid = false;
+    std::vector<std::size_t> tbegin; // thread t takes particles [tbegin[t], tbegin[t+1])
     // nthreads buffers of the pair passes: densities and noise (momentum, energy) in pre, the
     // forces (F, dE/dt) in acc.
     std::vector<double> pre, acc;
@@ -106,10 +110,15 @@ struct Simulator::Impl {
 
     template <int Dim> void build_list_cells(const std::array<int, 3>& nc);
     template <int Dim, Model M, bool Noise> void density_loop();
-    template <int Dim, bool Compact, typename Near, typename Body>
-    std::size_t for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
+    // Where a pass takes its pairs: every pair of the Verlet list (the body is 0 beyond h),
+    // those of the list within h (gathered first, without a branch), or those within h that
+    // the last list pass recorded.
+    enum class Source { ListAll, ListCompact, Within };
+    template <int Dim, Source Src, typename Near, typename Body>
+    std::size_t for_each_near(std::size_t i, Near* near, std::uint32_t*& rec,
+                              const std::array<double, Dim>& L,
                               const std::array<double, Dim>& halfL, Body&& body) const;
-    template <int Dim, bool Compact, typename Pair>
+    template <int Dim, Source Src, typename Pair>
     std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
                           std::array<double, 9>* virial = nullptr);
     template <int Dim, Model M, bool Ito> void force_loop();
@@ -508,14 +517,29 @@ void Simulator::Impl::state_pass(double predict) {
 // Runs body(j, dx, s) for the listed neighbours j of i within h (dx = r_i - r_j, s = |dx|^2),
 // gathered first without a branch: a third of the list lies beyond h, at random, and a branch
 // there is mispredicted often.
-template <int Dim, bool Compact, typename Near, typename Body>
-std::size_t
-Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<double, Dim>& L,
-                               const std::array<double, Dim>& halfL, Body&& body) const {
+template <int Dim, Simulator::Impl::Source Src, typename Near, typename Body>
+std::size_t Simulator::Impl::for_each_near(std::size_t i, Near* near, std::uint32_t*& rec,
+                                           const std::array<double, Dim>& L,
+                                           const std::array<double, Dim>& halfL,
+                                           Body&& body) const {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     const double h2 = p.h * p.h;
     const double* ri = &r[i * ud];
-    if constexpr (!Compact) { // every listed pair: the body gives zero beyond h by itself
+    if constexpr (Src == Source::Within) { // the pairs the density pass found within h
+        for (std::uint32_t k = within_range[i].first; k < within_range[i].second; ++k) {
+            const std::uint32_t j = rec[k];
+            const double* rj = &r[j * ud];
+            double dx[ud], s = 0;
+            for (std::size_t a = 0; a < ud; ++a) {
+                dx[a] = box_image(ri[a] - rj[a], L[a], halfL[a]);
+                s += dx[a] * dx[a];
+            }
+            body(static_cast<std::size_t>(j), dx, s);
+        }
+        return within_range[i].second - within_range[i].first;
+    }
+    if constexpr (Src == Source::ListAll) { // every listed pair: the body gives 0 beyond h
+        std::uint32_t* out = rec;
         for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
             const std::uint32_t j = nbr[k];
             const double* rj = &r[j * ud];
@@ -525,8 +549,12 @@ Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<doubl
                 s += dx[a] * dx[a];
             }
             body(static_cast<std::size_t>(j), dx, s);
+            *out = j; // recorded when within h, without a branch
+            out += s < h2 ? 1 : 0;
         }
-        return 0;
+        const auto nin = static_cast<std::size_t>(out - rec);
+        rec = out;
+        return nin;
     }
     std::size_t nin = 0;
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
@@ -542,8 +570,10 @@ Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<doubl
         o.j = j;
         nin += s < h2 ? 1 : 0;
     }
-    for (std::size_t k = 0; k < nin; ++k)
+    for (std::size_t k = 0; k < nin; ++k) {
         body(static_cast<std::size_t>(near[k].j), near[k].dx, near[k].s);
+        if (rec) *rec++ = near[k].j;
+    }
     return nin;
 }
 
@@ -551,7 +581,7 @@ Simulator::Impl::for_each_near(std::size_t i, Near* near, const std::array<doubl
 // `width` values per particle into its own buffer of `buf`, the buffers added in thread order.
 // pair(i, j, dx, s, acc_i, acc_j, vir) adds the pair's share to i's local sum and j's buffer
 // row, and with the stress on its virial to the thread's vir (summed into `virial`).
-template <int Dim, bool Compact, typename Pair>
+template <int Dim, Simulator::Impl::Source Src, typename Pair>
 std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
                                        std::array<double, 9>* virial) {
     constexpr auto ud = static_cast<std::size_t>(Dim);
@@ -562,9 +592,15 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
     for (std::size_t i = 0; i < n; ++i)
         max_row = std::max<std::size_t>(max_row, start[i + 1] - start[i]);
     buf.resize(static_cast<std::size_t>(nthreads) * n * width);
-    std::size_t within = 0;
+    // A pass over the Verlet list records the pairs within h for the passes after it.
+    constexpr bool record = Src != Source::Within;
+    if (record) {
+        within_pairs.resize(static_cast<std::size_t>(nthreads));
+        within_range.resize(n);
+    }
+    std::size_t found = 0;
     std::vector<std::array<double, 9>> vir(static_cast<std::size_t>(nthreads));
-#pragma omp parallel num_threads(nthreads) reduction(+ : within)
+#pragma omp parallel num_threads(nthreads) reduction(+ : found)
     {
         const auto t = static_cast<std::size_t>(omp_get_thread_num());
         std::array<double, 9> w{};
@@ -573,16 +609,21 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
             double s;
             std::uint32_t j;
         };
-        std::vector<Near> near(max_row + 1);
+        std::vector<Near> near(Src == Source::ListCompact ? max_row + 1 : 0);
+        auto& mine = within_pairs[t];
+        if (record) mine.resize(start[tbegin[t + 1]] - start[tbegin[t]] + 1);
+        std::uint32_t* rec = mine.data(); // Within: read from it
         double* b = buf.data() + t * n * width;
         std::fill(b, b + n * width, 0.0);
         std::array<double, 2 * ud + 2> local;
         for (std::size_t i = tbegin[t]; i < tbegin[t + 1]; ++i) {
             std::fill(local.begin(), local.end(), 0.0);
-            within += for_each_near<Dim, Compact>(
-                i, near.data(), L, halfL, [&](std::size_t j, const double* dx, double s) {
+            const auto first = static_cast<std::uint32_t>(rec - mine.data());
+            found += for_each_near<Dim, Src>(
+                i, near.data(), rec, L, halfL, [&](std::size_t j, const double* dx, double s) {
                     pair(i, j, dx, s, local.data(), b + j * width, w.data());
                 });
+            if (record) within_range[i] = {first, static_cast<std::uint32_t>(rec - mine.data())};
             double* bi = b + i * width;
             for (std::size_t c = 0; c < width; ++c)
                 bi[c] += local[c];
@@ -596,7 +637,8 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
             for (std::size_t c = 0; c < 9; ++c)
                 (*virial)[c] += w[c];
     }
-    return within;
+    if (record) within_valid = true;
+    return found;
 }
 
 // The deterministic pair forces at positions r and the predicted velocities u (with the noise
@@ -611,59 +653,58 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
     const double gamma = p.gamma, rep = p.repulsion;
     const bool stress = p.stress;
     const std::size_t S = ud + (En ? 1 : 0);
-    npairs = pair_pass<Dim, true>(
-        acc, S,
-        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj,
-            double* vir) {
-            const double* ui = &u[i * ud];
-            const double* uj = &u[j * ud];
-            double vij[ud], ev = 0; // ev = dx.v_ij
+    auto pair = [&](std::size_t i, std::size_t j, const double* dx, double s, double* li,
+                    double* bj, double* vir) {
+        const double* ui = &u[i * ud];
+        const double* uj = &u[j * ud];
+        double vij[ud], ev = 0; // ev = dx.v_ij
+        for (std::size_t a = 0; a < ud; ++a) {
+            vij[a] = ui[a] - uj[a];
+            ev += dx[a] * vij[a];
+        }
+        const double rr = std::sqrt(s), q = rr * invh, m = 1 - q, invs = 1 / s;
+        double f[ud];
+        if constexpr (M == Model::Dpd) {
+            const double W = c * (1 + 3 * q) * m * m * m;
+            const double fx = rep * W / rr - gamma * W * ev * invs;
+            for (std::size_t a = 0; a < ud; ++a)
+                f[a] = fx * dx[a];
+        } else {
+            const Aux& ai = aux[i];
+            const Aux& aj = aux[j];
+            const double g = k12 * m * m;               // -W'(r)/r
+            const double omega = g * ai.invd * aj.invd; // w_ij
+            double ito = 1;
+            if constexpr (Ito && En) {
+                const double invsT = 1 / (ai.T + aj.T);
+                ito += (aj.T * aj.T * ai.invC + ai.T * ai.T * aj.invC) * invsT * invsT;
+            }
+            // f = -W'(P_i/d_i^2 + P_j/d_j^2) e - a (1 + d)(v_ij + e e.v_ij)
+            const double fr = visc * omega * ito, fx = g * (ai.pd2 + aj.pd2) - fr * ev * invs;
+            double v2 = 0;
             for (std::size_t a = 0; a < ud; ++a) {
-                vij[a] = ui[a] - uj[a];
-                ev += dx[a] * vij[a];
+                f[a] = fx * dx[a] - fr * vij[a];
+                v2 += vij[a] * vij[a];
             }
-            const double rr = std::sqrt(s), q = rr * invh, m = 1 - q, invs = 1 / s;
-            double f[ud];
-            if constexpr (M == Model::Dpd) {
-                const double W = c * (1 + 3 * q) * m * m * m;
-                const double fx = rep * W / rr - gamma * W * ev * invs;
-                for (std::size_t a = 0; a < ud; ++a)
-                    f[a] = fx * dx[a];
-            } else {
-                const Aux& ai = aux[i];
-                const Aux& aj = aux[j];
-                const double g = k12 * m * m;               // -W'(r)/r
-                const double omega = g * ai.invd * aj.invd; // w_ij
-                double ito = 1;
-                if constexpr (Ito && En) {
-                    const double invsT = 1 / (ai.T + aj.T);
-                    ito += (aj.T * aj.T * ai.invC + ai.T * ai.T * aj.invC) * invsT * invsT;
-                }
-                // f = -W'(P_i/d_i^2 + P_j/d_j^2) e - a (1 + d)(v_ij + e e.v_ij)
-                const double fr = visc * omega * ito, fx = g * (ai.pd2 + aj.pd2) - fr * ev * invs;
-                double v2 = 0;
-                for (std::size_t a = 0; a < ud; ++a) {
-                    f[a] = fx * dx[a] - fr * vij[a];
-                    v2 += vij[a] * vij[a];
-                }
-                if constexpr (En) {
-                    // The reversible work in the shares of eq. 107 (P_i/d_i^2 : P_j/d_j^2), the
-                    // friction work f_fric.v_ij = -fr (v^2 + (e.v)^2) half and half, conduction.
-                    const double half_fric = -0.5 * fr * (v2 + ev * ev * invs);
-                    const double cc = cond * omega;
-                    double heat = cc * (ai.T - aj.T);
-                    if constexpr (Ito) heat -= cc * (aj.T * ai.invC - ai.T * aj.invC);
-                    li[ud] -= g * ai.pd2 * ev + half_fric + heat;
-                    bj[ud] -= g * aj.pd2 * ev + half_fric - heat;
-                }
+            if constexpr (En) {
+                // The reversible work in the shares of eq. 107 (P_i/d_i^2 : P_j/d_j^2), the
+                // friction work f_fric.v_ij = -fr (v^2 + (e.v)^2) half and half, conduction.
+                const double half_fric = -0.5 * fr * (v2 + ev * ev * invs);
+                const double cc = cond * omega;
+                double heat = cc * (ai.T - aj.T);
+                if constexpr (Ito) heat -= cc * (aj.T * ai.invC - ai.T * aj.invC);
+                li[ud] -= g * ai.pd2 * ev + half_fric + heat;
+                bj[ud] -= g * aj.pd2 * ev + half_fric - heat;
             }
-            for (std::size_t a = 0; a < ud; ++a) {
-                li[a] += f[a];
-                bj[a] -= f[a];
-            }
-            if (stress) add_virial<Dim>(vir, dx, f);
-        },
-        &virial_force);
+        }
+        for (std::size_t a = 0; a < ud; ++a) {
+            li[a] += f[a];
+            bj[a] -= f[a];
+        }
+        if (stress) add_virial<Dim>(vir, dx, f);
+    };
+    npairs = within_valid ? pair_pass<Dim, Source::Within>(acc, S, pair, &virial_force)
+                          : pair_pass<Dim, Source::ListCompact>(acc, S, pair, &virial_force);
 }
 
 // The densities at the new positions and, with Noise, the noise of this step, in one pass. The
@@ -685,7 +726,7 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
     const std::uint64_t stepno = step, seed = p.seed;
     const bool stress = p.stress;
     // Without noise every listed pair, W = 0 beyond h (no branch); with noise those within h.
-    pair_pass<Dim, Noise>(
+    pair_pass<Dim, Noise ? Source::ListCompact : Source::ListAll>(
         pre, pre_width(),
         [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj,
             double* vir) {
@@ -866,6 +907,7 @@ void Simulator::Impl::drift() {
         }
         worst = std::max(worst, s);
     }
+    within_valid = false; // the particles moved
     if (!(worst < 0.25 * skin * skin)) {
         check_finite();
         rebuild(true);
@@ -1068,9 +1110,12 @@ std::vector<double> Simulator::temperatures() const {
 std::size_t Simulator::memory_bytes() const {
     const auto& m = *impl_;
     auto b = [](const auto& a) { return a.capacity() * sizeof(a[0]); };
-    return sizeof(Impl) + b(m.id) + b(m.r) + b(m.rref) + b(m.v) + b(m.u) + b(m.F) + b(m.E) +
-           b(m.Edot) + b(m.d) + b(m.aux) + b(m.start) + b(m.nbr) + b(m.tbegin) + b(m.acc) +
-           b(m.pre);
+    std::size_t bytes = sizeof(Impl) + b(m.id) + b(m.r) + b(m.rref) + b(m.v) + b(m.u) + b(m.F) +
+                        b(m.E) + b(m.Edot) + b(m.d) + b(m.aux) + b(m.start) + b(m.nbr) +
+                        b(m.tbegin) + b(m.acc) + b(m.pre) + b(m.within_range);
+    for (const auto& w : m.within_pairs)
+        bytes += b(w);
+    return bytes;
 }
 
 // Checkpoint: "CGSIMCK1", the parameters that fix the dynamics, the step, the rebuild count and
