@@ -4,6 +4,7 @@
 // its standard error from 20 blocks, and the wall time, over the same simulated time.
 // 100 particles in 2-D (10 x 10 at density 1, h = 2.5), n_p = 10 (k_B/C = 0.1), 400 time units
 // after 20 to settle. Usage: cg_bench_simulator_accuracy [time (400)]
+#include "core/error.hpp"
 #include "sim/simulator.hpp"
 
 #include <chrono>
@@ -117,5 +118,10 @@ int main(int argc, char** argv) {
     using cg::sim::Model;
     for (Model m : {Model::Sdpd, Model::IsothermalSdpd, Model::Dpd})
         for (double dt : {0.02, 0.01, 0.005, 0.0025})
-            run(m, dt, span);
+            try {
+                run(m, dt, span);
+            } catch (const cg::NumericalError& e) { // a noise kick drove an energy negative
+                std::printf("%-16s %7.4f broke: %s\n", cg::sim::model_name(m).c_str(), dt,
+                            e.what());
+            }
 }
