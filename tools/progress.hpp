@@ -1,5 +1,6 @@
-// One progress line on stderr while a long read runs: frames, MB/s, percent and ETA when the
-// file's size is known. Only on a terminal, and not with --quiet; cleared when done.
+// One progress line on stderr while a long read runs (frames, MB/s, percent and ETA when the
+// file's size is known) or a simulation (steps, percent, ETA). Only on a terminal, and not with
+// --quiet; cleared when done.
 #pragma once
 
 #include "command.hpp"
@@ -26,12 +27,9 @@ class ProgressLine {
     ProgressLine& operator=(const ProgressLine&) = delete;
 
     void operator()(std::size_t frames, std::uint64_t done, std::uint64_t total) {
-        if (!on_) return;
-        const auto now = std::chrono::steady_clock::now();
-        const double since = std::chrono::duration<double>(now - last_).count();
-        const double elapsed = std::chrono::duration<double>(now - start_).count();
-        if (since < 0.25 || elapsed < 0.5) return; // nothing for short runs
-        last_ = now;
+        if (!on_ || !due()) return; // nothing for short runs
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
         std::string line = fmt::format("cg: {}: {} frames", what_, frames);
         if (done > 0) {
             const double rate = static_cast<double>(done) / 1e6 / elapsed;
@@ -45,13 +43,37 @@ class ProgressLine {
         } else {
             line += fmt::format(", {:.0f} frames/s", static_cast<double>(frames) / elapsed);
         }
+        show(line);
+    }
+
+    /// Steps of a simulation: "step 1200 of 5000, 24 %, ETA 31 s".
+    void steps(std::size_t done, std::size_t first, std::size_t total) {
+        if (!on_ || !due()) return;
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+        const double rate = static_cast<double>(done - first) / elapsed;
+        show(fmt::format("cg: {}: step {} of {}, {:.0f} %, ETA {:.0f} s", what_, done, total,
+                         100.0 * static_cast<double>(done) / static_cast<double>(total),
+                         rate > 0 ? static_cast<double>(total - done) / rate : 0.0));
+    }
+
+  private:
+    // At most four lines a second, and none in the first half second.
+    bool due() {
+        const auto now = std::chrono::steady_clock::now();
+        if (std::chrono::duration<double>(now - last_).count() < 0.25 ||
+            std::chrono::duration<double>(now - start_).count() < 0.5)
+            return false;
+        last_ = now;
+        return true;
+    }
+    void show(const std::string& line) {
         width_ = std::max(width_, line.size());
         fmt::print(stderr, "\r{:<{}}", line, width_);
         std::fflush(stderr);
         shown_ = true;
     }
 
-  private:
     std::string what_;
     bool on_, shown_ = false;
     std::size_t width_ = 0;

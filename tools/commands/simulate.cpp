@@ -4,6 +4,7 @@
 // (energies, momentum, entropy, temperatures), and checkpoints to restart from bit for bit.
 #include "command.hpp"
 #include "options.hpp"
+#include "progress.hpp"
 #include "scene.hpp"
 
 #include "io/h5md.hpp"
@@ -272,9 +273,13 @@ Command simulate_command() {
                 };
                 record(first);
                 const auto t0 = std::chrono::steady_clock::now();
-                for (std::size_t step = first + 1; step <= steps; ++step) {
-                    sim.step();
-                    record(step);
+                {
+                    ProgressLine progress(common, "simulate");
+                    for (std::size_t step = first + 1; step <= steps; ++step) {
+                        sim.step();
+                        record(step);
+                        progress.steps(step, first, steps);
+                    }
                 }
                 const double wall =
                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
