@@ -444,6 +444,20 @@ sim::Simulator isothermal(sim::Model model, int dim, int n, double dt, int threa
 
 } // namespace
 
+TEST(IsothermalModels, DpdRestartsFromACheckpointBitForBit) {
+    // DPD carries no energies: the checkpoint's empty arrays round-trip too.
+    const auto dir = std::filesystem::path(CG_TEST_TMP) / "checkpoint-dpd";
+    std::filesystem::create_directories(dir);
+    const auto path = (dir / "state.ckpt").string();
+    auto s = isothermal(sim::Model::Dpd, 3, 6, 5e-3);
+    s.run(23);
+    s.write_checkpoint(path);
+    s.run(30);
+    auto r = sim::Simulator::read_checkpoint(path, s.parameters(), nullptr);
+    r.run(30);
+    EXPECT_TRUE(same_bits(s, r));
+}
+
 TEST(IsothermalModels, NoiseAndFrictionHoldTheInputTemperature) {
     // Isothermal SDPD and DPD from rest: momentum stays zero to rounding, and the kinetic
     // temperature 2K / (d (N - 1)) settles at the input T (SPEC §7: m <v^2> = (1 - 1/N) d T).

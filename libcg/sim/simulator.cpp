@@ -1156,7 +1156,7 @@ void Simulator::write_checkpoint(const std::string& path) const {
     const auto& m = *impl_;
     std::string out(kMagic, 8);
     auto put = [&](const void* data, std::size_t bytes) {
-        out.append(static_cast<const char*>(data), bytes);
+        if (bytes > 0) out.append(static_cast<const char*>(data), bytes);
     };
     auto put_u64 = [&](std::uint64_t x) { put(&x, 8); };
     const auto fp = fingerprint(m.p);
@@ -1207,6 +1207,7 @@ Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
     std::size_t at = 8;
     auto get = [&](void* data, std::size_t bytes) {
         if (at + bytes > in.size() - 4) fail(at, "ends early");
+        if (bytes == 0) return; // an empty array (DPD has no energies): data may be null
         std::memcpy(data, in.data() + at, bytes);
         at += bytes;
     };
