@@ -20,12 +20,16 @@
 // half) and particle i pays in addition dP_i.(v_i - u_i) + |dP_i|^2/(2m), so the total energy
 // K + sum E_i is conserved to rounding in every step and realisation (the |dP_i|^2/(2m) of the
 // noise is the kinetic Ito term of SPEC §7). The noise (weak order 1, uniform increments of unit
-// variance from Philox4x32 keyed on step and the particle ids, the same for i and j whatever the
-// thread or particle order) enters in the second half kick.
+// variance from Philox4x32-10 keyed on step and the particle ids, the same for i and j whatever
+// the thread or particle order; amplitudes at the state of the step's start) is drawn before the
+// forces and added to the predicted velocity, so that the friction answers it within the step
+// (the kinetic temperature is then off by O((gamma dt)^2), not 2 gamma dt), and enters in the
+// second half kick.
 //
 // Neighbours: a Verlet list (each pair once) within h + skin, from a cell list, rebuilt when a
 // particle has moved skin/2; at each rebuild the particles are sorted by cell (the public
-// accessors return them in their original order). OpenMP over contiguous ranges of sorted
+// accessors return them in their original order). Each step the pass that sums the densities and
+// draws the noise records the pairs within h, and the force pass takes only those. OpenMP over contiguous ranges of sorted
 // particles (that is, over cells), each thread summing into its own buffer, the buffers added in
 // a fixed order: bit-for-bit reproducible at a given thread count.
 #pragma once
