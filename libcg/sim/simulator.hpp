@@ -29,9 +29,9 @@
 // Neighbours: a Verlet list (each pair once) within h + skin, from a cell list, rebuilt when a
 // particle has moved skin/2; at each rebuild the particles are sorted by cell (the public
 // accessors return them in their original order). Each step the pass that sums the densities and
-// draws the noise records the pairs within h, and the force pass takes only those. OpenMP over contiguous ranges of sorted
-// particles (that is, over cells), each thread summing into its own buffer, the buffers added in
-// a fixed order: bit-for-bit reproducible at a given thread count.
+// draws the noise records the pairs within h, and the force pass takes only those. OpenMP over
+// contiguous ranges of sorted particles (that is, over cells), each thread summing into its own
+// buffer, the buffers added in a fixed order: bit-for-bit reproducible at a given thread count.
 #pragma once
 
 #include "sim/eos.hpp"
