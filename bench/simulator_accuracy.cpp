@@ -63,13 +63,7 @@ void run(cg::sim::Model model, double dt, double span) {
             if (model == Model::Sdpd) E.push_back(eos->energy(1.0, 1.0));
         }
     const std::size_t N = v.size() / 2;
-    for (std::size_t a = 0; a < 2; ++a) {
-        double m = 0;
-        for (std::size_t i = 0; i < N; ++i)
-            m += v[2 * i + a];
-        for (std::size_t i = 0; i < N; ++i)
-            v[2 * i + a] -= m / static_cast<double>(N);
-    }
+    remove_mean_velocity(v, 2);
     Simulator s(p, eos, r, v, E);
     s.run(static_cast<std::size_t>(20 / dt));
     const double E0 = s.thermo().total();

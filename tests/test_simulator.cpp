@@ -49,15 +49,30 @@ sim::Simulator lattice(int dim, int n, double h, double dt, double eta, double k
                 if (dim == 3) v.push_back(0.01 * g(rng));
                 E.push_back(0.5 * dim * np * (1 + 0.1 * g(rng) * (kappa > 0))); // T ~ 1
             }
-    const std::size_t N = E.size(), d = static_cast<std::size_t>(dim);
-    for (std::size_t a = 0; a < d; ++a) {
-        double m = 0;
-        for (std::size_t i = 0; i < N; ++i)
-            m += v[i * d + a];
-        for (std::size_t i = 0; i < N; ++i)
-            v[i * d + a] -= m / static_cast<double>(N);
-    }
+    sim::remove_mean_velocity(v, dim);
     return sim::Simulator(p, eos, r, v, E);
+}
+
+// Every stride-th particle's density from the simulator against the sum over all pairs with the
+// minimum image (3-D, box 8, h = 2.4).
+void expect_densities_of_all_pairs(const sim::Simulator& s, std::size_t stride) {
+    const auto r = s.positions();
+    const auto dens = s.densities();
+    sim::LucyKernel k{2.4, 3};
+    for (std::size_t i = 0; i < s.size(); i += stride) {
+        double d = k.w(0);
+        for (std::size_t j = 0; j < s.size(); ++j) {
+            if (j == i) continue;
+            double s2 = 0;
+            for (std::size_t a = 0; a < 3; ++a) {
+                double x = r[i * 3 + a] - r[j * 3 + a];
+                x -= 8 * std::round(x / 8);
+                s2 += x * x;
+            }
+            d += k.w(std::sqrt(s2));
+        }
+        EXPECT_NEAR(dens[i], d, 1e-12 * d) << i;
+    }
 }
 
 } // namespace
@@ -85,23 +100,7 @@ TEST(Sdpd, LucyKernelIsNormalisedAndItsDerivativeMatches) {
 TEST(Sdpd, CellListFindsEveryPair) {
     // Densities from the cell list (box 8 > 3 h) against all pairs with the minimum image.
     auto s = lattice(3, 8, 2.4, 1e-3, 1, 1);
-    const auto r = s.positions();
-    const auto dens = s.densities();
-    sim::LucyKernel k{2.4, 3};
-    for (std::size_t i = 0; i < s.size(); i += 37) {
-        double d = k.w(0);
-        for (std::size_t j = 0; j < s.size(); ++j) {
-            if (j == i) continue;
-            double s2 = 0;
-            for (std::size_t a = 0; a < 3; ++a) {
-                double x = r[i * 3 + a] - r[j * 3 + a];
-                x -= 8 * std::round(x / 8);
-                s2 += x * x;
-            }
-            d += k.w(std::sqrt(s2));
-        }
-        EXPECT_NEAR(dens[i], d, 1e-12 * d) << i;
-    }
+    expect_densities_of_all_pairs(s, 37);
 }
 
 TEST(Sdpd, MomentumAndEnergyAreConservedInEveryStep) {
@@ -256,13 +255,7 @@ TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
             E.push_back(np);
         }
     const std::size_t N = E.size();
-    for (std::size_t a = 0; a < 2; ++a) {
-        double m = 0;
-        for (std::size_t i = 0; i < N; ++i)
-            m += v[2 * i + a];
-        for (std::size_t i = 0; i < N; ++i)
-            v[2 * i + a] -= m / static_cast<double>(N);
-    }
+    sim::remove_mean_velocity(v, 2);
     sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
     const double Nd = static_cast<double>(N);
     const double E0 = s.thermo().total();
@@ -389,23 +382,7 @@ TEST(Sdpd, NeighbourListKeepsFindingEveryPairAsParticlesMove) {
     auto s = lattice(3, 8, 2.4, 5e-3, 1.0, 1.0, 0.5, 9, 0.05, true);
     s.run(200);
     EXPECT_GT(s.rebuilds(), 3u);
-    const auto r = s.positions();
-    const auto dens = s.densities();
-    sim::LucyKernel k{2.4, 3};
-    for (std::size_t i = 0; i < s.size(); i += 13) {
-        double d = k.w(0);
-        for (std::size_t j = 0; j < s.size(); ++j) {
-            if (j == i) continue;
-            double s2 = 0;
-            for (std::size_t a = 0; a < 3; ++a) {
-                double x = r[i * 3 + a] - r[j * 3 + a];
-                x -= 8 * std::round(x / 8);
-                s2 += x * x;
-            }
-            d += k.w(std::sqrt(s2));
-        }
-        EXPECT_NEAR(dens[i], d, 1e-12 * d) << i;
-    }
+    expect_densities_of_all_pairs(s, 13);
 }
 
 namespace {

@@ -126,7 +126,7 @@ TabulatedEntropy::~TabulatedEntropy() = default;
 
 std::string TabulatedEntropy::invalid(double E, double V) const {
     const double e = E / mass_, rho = mass_ / V;
-    if (!(e >= e_.front() && e <= e_.back()) || !(rho >= rho_.front() && rho <= rho_.back()))
+    if (!inside(e, rho))
         return fmt::format("e = {:g}, rho = {:g} outside the table {} (e in [{:g}, {:g}], rho in "
                            "[{:g}, {:g}])",
                            e, rho, path_, e_.front(), e_.back(), rho_.front(), rho_.back());
@@ -137,8 +137,7 @@ std::string TabulatedEntropy::invalid(double E, double V) const {
 ThermoState TabulatedEntropy::state(double E, double V) const {
     const double e = E / mass_, rho = mass_ / V;
     constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-    if (!(e >= e_.front() && e <= e_.back()) || !(rho >= rho_.front() && rho <= rho_.back()))
-        return {nan, nan, nan};
+    if (!inside(e, rho)) return {nan, nan, nan};
     const auto* s = spline_->s;
     const double se = gsl_spline2d_eval_deriv_x(s, e, rho, nullptr, nullptr),
                  sr = gsl_spline2d_eval_deriv_y(s, e, rho, nullptr, nullptr),
@@ -149,8 +148,7 @@ ThermoState TabulatedEntropy::state(double E, double V) const {
 
 double TabulatedEntropy::entropy(double E, double V) const {
     const double e = E / mass_, rho = mass_ / V;
-    if (!(e >= e_.front() && e <= e_.back()) || !(rho >= rho_.front() && rho <= rho_.back()))
-        return std::numeric_limits<double>::quiet_NaN();
+    if (!inside(e, rho)) return std::numeric_limits<double>::quiet_NaN();
     return mass_ * gsl_spline2d_eval(spline_->s, e, rho, nullptr, nullptr);
 }
 

@@ -79,6 +79,9 @@ class TabulatedEntropy final : public EquationOfState {
     const std::string& path() const { return path_; }
 
   private:
+    bool inside(double e, double rho) const {
+        return e >= e_.front() && e <= e_.back() && rho >= rho_.front() && rho <= rho_.back();
+    }
     struct Spline;
     std::string path_;
     double mass_;

@@ -36,6 +36,18 @@ double LucyKernel::dw(double r) const {
     return -12.0 * lucy_norm(h, dim) * q * (1 - q) * (1 - q) / h;
 }
 
+void remove_mean_velocity(std::vector<double>& v, int dim) {
+    const auto ud = static_cast<std::size_t>(dim);
+    const std::size_t N = v.size() / ud;
+    for (std::size_t a = 0; a < ud; ++a) {
+        double m = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            m += v[i * ud + a];
+        for (std::size_t i = 0; i < N; ++i)
+            v[i * ud + a] -= m / static_cast<double>(N);
+    }
+}
+
 std::string model_name(Model m) {
     switch (m) {
     case Model::Sdpd:
@@ -75,6 +87,7 @@ struct Simulator::Impl {
     std::vector<Aux> aux;
 
     std::vector<std::uint32_t> start, nbr; // half Verlet list, CSR
+    std::size_t max_row = 0;               // the longest row of the list
     // The pairs within h at the current positions, per thread, recorded by the density pass.
     std::vector<std::vector<std::uint32_t>> within_pairs;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> within_range;
@@ -99,6 +112,13 @@ struct Simulator::Impl {
     void kick(double tau, bool with_noise);
     void drift();
     void check_finite() const;
+    // Calls f.template operator()<D>() for this run's dimension.
+    template <typename F> void with_dim(F&& f) {
+        if (D == 3)
+            f.template operator()<3>();
+        else
+            f.template operator()<2>();
+    }
     std::array<double, 9> kinetic_tensor() const; ///< sum_i m v v
     double body_force(std::size_t i, std::size_t a) const {
         const double g = p.body_force[a];
@@ -358,6 +378,9 @@ void Simulator::Impl::rebuild(bool sort) {
         start[n] = static_cast<std::uint32_t>(nbr.size());
     }
     if (nbr.size() > UINT32_MAX) throw InputError("simulator: more than 2^32 neighbour pairs");
+    max_row = 0;
+    for (std::size_t i = 0; i < n; ++i)
+        max_row = std::max<std::size_t>(max_row, start[i + 1] - start[i]);
     // Threads take contiguous particle ranges of about equal pair counts.
     tbegin.assign(static_cast<std::size_t>(nthreads) + 1, n);
     tbegin[0] = 0;
@@ -588,9 +611,6 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
     std::array<double, ud> L, halfL;
     for (std::size_t a = 0; a < ud; ++a)
         L[a] = p.box[a], halfL[a] = 0.5 * p.box[a];
-    std::size_t max_row = 0;
-    for (std::size_t i = 0; i < n; ++i)
-        max_row = std::max<std::size_t>(max_row, start[i + 1] - start[i]);
     buf.resize(static_cast<std::size_t>(nthreads) * n * width);
     // A pass over the Verlet list records the pairs within h for the passes after it.
     constexpr bool record = Src != Source::Within;
@@ -817,10 +837,7 @@ void Simulator::Impl::density_pass(bool draw) {
             break;
         }
     };
-    if (D == 3)
-        go.template operator()<3>();
-    else
-        go.template operator()<2>();
+    with_dim(go);
 }
 
 void Simulator::Impl::force_pass() {
@@ -839,10 +856,7 @@ void Simulator::Impl::force_pass() {
             break;
         }
     };
-    if (D == 3)
-        go.template operator()<3>();
-    else
-        go.template operator()<2>();
+    with_dim(go);
     const std::size_t S = ud + (energy ? 1 : 0);
 #pragma omp parallel for num_threads(nthreads) schedule(static)
     for (std::size_t i = 0; i < n; ++i) {

@@ -93,6 +93,9 @@ struct Thermo {
     double total() const { return kinetic + internal; }
 };
 
+/// Subtracts the mean velocity (dim values per particle), so that the total momentum is zero.
+void remove_mean_velocity(std::vector<double>& v, int dim);
+
 class Simulator {
   public:
     /// r and v: dim values per particle; E: internal energies (SDPD with energies only, else

@@ -207,14 +207,7 @@ Command simulate_command() {
                                 if (p.model == sim::Model::Sdpd)
                                     E.push_back(eos->energy(T0, std::pow(a, p.dim)));
                             }
-                    const std::size_t N = r.size() / ud;
-                    for (std::size_t q = 0; q < ud && velocity == "maxwell"; ++q) {
-                        double m = 0;
-                        for (std::size_t i = 0; i < N; ++i)
-                            m += v[i * ud + q];
-                        for (std::size_t i = 0; i < N; ++i)
-                            v[i * ud + q] -= m / static_cast<double>(N);
-                    }
+                    if (velocity == "maxwell") sim::remove_mean_velocity(v, p.dim);
                     return sim::Simulator(p, eos, r, v, E);
                 };
                 sim::Simulator sim = o->restart.empty()
