@@ -66,6 +66,35 @@ Model parse_model(const std::string& name) {
     throw InputError("model '" + name + "': sdpd, sdpd-isothermal or dpd");
 }
 
+namespace {
+
+// A row's partners in columns (column c holds cap values at data[c * cap]): gathered from the
+// particle arrays so that the pair arithmetic runs in SIMD lanes over contiguous values, and the
+// pair results written back the same way before they are scattered to the partners.
+struct Columns {
+    std::size_t cap = 0; // the longest row, rounded up to 8
+    std::vector<double> data;
+    std::vector<std::uint32_t> js;
+    void reserve(std::size_t ncols, std::size_t rows) {
+        cap = (rows + 8) / 8 * 8;
+        data.assign(ncols * cap, 0.0);
+        js.assign(cap, 0);
+    }
+    double* operator[](std::size_t c) { return data.data() + c * cap; }
+};
+
+// A thread's share of a pair pass.
+struct PassThread {
+    double* b = nullptr;                  // its buffer: width values per particle
+    double* local = nullptr;              // the sums of the particle at hand
+    double* w = nullptr;                  // the pair virial (9 values)
+    std::uint32_t* rec = nullptr;         // List: where the next pair within h is recorded
+    const std::uint32_t* pairs = nullptr; // Within: the thread's recorded pairs
+    Columns cols;
+};
+
+} // namespace
+
 // Per-particle arrays in sorted (cell) order; id[k] is the particle's index in the caller's order.
 struct Simulator::Impl {
     Parameters p;
@@ -85,6 +114,7 @@ struct Simulator::Impl {
         double pd2 = 0, T = 0, invC = 0, invd = 0, sd = 0, sT = 0;
     };
     std::vector<Aux> aux;
+    std::vector<double> packed; // the force pass's copy of what it gathers (see force_loop)
 
     std::vector<std::uint32_t> start, nbr; // half Verlet list, CSR
     std::size_t max_row = 0;               // the longest row of the list
@@ -130,16 +160,12 @@ struct Simulator::Impl {
 
     template <int Dim> void build_list_cells(const std::array<int, 3>& nc);
     template <int Dim, Model M, bool Noise> void density_loop();
-    // Where a pass takes its pairs: every pair of the Verlet list (the body is 0 beyond h),
-    // those of the list within h (gathered first, without a branch), or those within h that
-    // the last list pass recorded.
-    enum class Source { ListAll, ListCompact, Within };
-    template <int Dim, Source Src, typename Near, typename Body>
-    std::size_t for_each_near(std::size_t i, Near* near, std::uint32_t*& rec,
-                              const std::array<double, Dim>& L,
-                              const std::array<double, Dim>& halfL, Body&& body) const;
-    template <int Dim, Source Src, typename Pair>
-    std::size_t pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
+    // Where a pass takes its pairs: from the Verlet list (recording those within h) or from the
+    // pairs the last list pass recorded.
+    enum class Source { List, Within };
+    template <int Dim> std::size_t near_columns(std::size_t i, Columns& C) const;
+    template <Source Src, typename Row>
+    std::size_t pair_pass(std::vector<double>& buf, std::size_t width, std::size_t ncols, Row&& row,
                           std::array<double, 9>* virial = nullptr);
     template <int Dim, Model M, bool Ito> void force_loop();
     template <int Dim> double entropy_production_loop() const;
@@ -150,8 +176,8 @@ struct Simulator::Impl {
 
 namespace {
 
-constexpr double box_image(double x, double L, double half) {
-    return x > half ? x - L : (x < -half ? x + L : x);
+inline double box_image(double x, double L, double invL) {
+    return x - L * std::nearbyint(x * invL); // exact: the product is 0 or +-L
 }
 
 // dx (x) f into w, row-major: w[3a + b] += dx_a f_b (the flux along a of momentum b; not
@@ -252,7 +278,7 @@ std::pair<double, std::string> Simulator::stability_limit() const {
             double s2 = 0;
             for (std::size_t a = 0; a < ud; ++a) {
                 const double x =
-                    box_image(m.r[i * ud + a] - m.r[j * ud + a], m.p.box[a], 0.5 * m.p.box[a]);
+                    box_image(m.r[i * ud + a] - m.r[j * ud + a], m.p.box[a], 1 / m.p.box[a]);
                 s2 += x * x;
             }
             const double rr = std::sqrt(s2);
@@ -369,7 +395,7 @@ void Simulator::Impl::rebuild(bool sort) {
                 double s = 0;
                 for (std::size_t a = 0; a < ud; ++a) {
                     const double x =
-                        box_image(r[i * ud + a] - r[j * ud + a], p.box[a], 0.5 * p.box[a]);
+                        box_image(r[i * ud + a] - r[j * ud + a], p.box[a], 1 / p.box[a]);
                     s += x * x;
                 }
                 if (s < r2max) nbr.push_back(static_cast<std::uint32_t>(j));
@@ -424,9 +450,9 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
             for (int x = -1; x <= 1; ++x)
                 if (z > 0 || (z == 0 && (y > 0 || (y == 0 && x > 0)))) half.push_back({x, y, z});
     const double r2max = rlist * rlist;
-    std::array<double, ud> L, halfL;
+    std::array<double, ud> L, invL;
     for (std::size_t a = 0; a < ud; ++a)
-        L[a] = p.box[a], halfL[a] = 0.5 * p.box[a];
+        L[a] = p.box[a], invL[a] = 1 / p.box[a];
     // In parallel over equal particle ranges, each thread listing its rows in its own vector
     // (candidates written always, kept by advancing the end: no branch), joined in order.
     const auto T = static_cast<std::size_t>(nthreads);
@@ -457,7 +483,7 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
             auto consider = [&](std::size_t j) {
                 double s = 0;
                 for (std::size_t a = 0; a < ud; ++a) {
-                    const double x = box_image(ri[a] - r[j * ud + a], L[a], halfL[a]);
+                    const double x = box_image(ri[a] - r[j * ud + a], L[a], invL[a]);
                     s += x * x;
                 }
                 o[len] = static_cast<std::uint32_t>(j);
@@ -537,83 +563,45 @@ void Simulator::Impl::state_pass(double predict) {
                             Ei, V, why.empty() ? "heat capacity <= 0" : why));
 }
 
-// Runs body(j, dx, s) for the listed neighbours j of i within h (dx = r_i - r_j, s = |dx|^2),
-// gathered first without a branch: a third of the list lies beyond h, at random, and a branch
-// there is mispredicted often.
-template <int Dim, Simulator::Impl::Source Src, typename Near, typename Body>
-std::size_t Simulator::Impl::for_each_near(std::size_t i, Near* near, std::uint32_t*& rec,
-                                           const std::array<double, Dim>& L,
-                                           const std::array<double, Dim>& halfL,
-                                           Body&& body) const {
+// The listed neighbours of i within h, compacted into columns without a branch (a third of the
+// list lies beyond h, at random, and a branch there is mispredicted often): dx = r_i - r_j in
+// columns 0 .. Dim - 1, s = |dx|^2 in column Dim, j in js. Returns how many.
+template <int Dim> std::size_t Simulator::Impl::near_columns(std::size_t i, Columns& C) const {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     const double h2 = p.h * p.h;
     const double* ri = &r[i * ud];
-    if constexpr (Src == Source::Within) { // the pairs the density pass found within h
-        for (std::uint32_t k = within_range[i].first; k < within_range[i].second; ++k) {
-            const std::uint32_t j = rec[k];
-            const double* rj = &r[j * ud];
-            double dx[ud], s = 0;
-            for (std::size_t a = 0; a < ud; ++a) {
-                dx[a] = box_image(ri[a] - rj[a], L[a], halfL[a]);
-                s += dx[a] * dx[a];
-            }
-            body(static_cast<std::size_t>(j), dx, s);
-        }
-        return within_range[i].second - within_range[i].first;
-    }
-    if constexpr (Src == Source::ListAll) { // every listed pair: the body gives 0 beyond h
-        std::uint32_t* out = rec;
-        for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
-            const std::uint32_t j = nbr[k];
-            const double* rj = &r[j * ud];
-            double dx[ud], s = 0;
-            for (std::size_t a = 0; a < ud; ++a) {
-                dx[a] = box_image(ri[a] - rj[a], L[a], halfL[a]);
-                s += dx[a] * dx[a];
-            }
-            body(static_cast<std::size_t>(j), dx, s);
-            *out = j; // recorded when within h, without a branch
-            out += s < h2 ? 1 : 0;
-        }
-        const auto nin = static_cast<std::size_t>(out - rec);
-        rec = out;
-        return nin;
-    }
+    double* sc = C[ud];
+    double invL[ud];
+    for (std::size_t a = 0; a < ud; ++a)
+        invL[a] = 1 / p.box[a];
     std::size_t nin = 0;
     for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
         const std::uint32_t j = nbr[k];
         const double* rj = &r[j * ud];
-        Near& o = near[nin];
         double s = 0;
         for (std::size_t a = 0; a < ud; ++a) {
-            o.dx[a] = box_image(ri[a] - rj[a], L[a], halfL[a]);
-            s += o.dx[a] * o.dx[a];
+            const double x = box_image(ri[a] - rj[a], p.box[a], invL[a]);
+            C[a][nin] = x;
+            s += x * x;
         }
-        o.s = s;
-        o.j = j;
+        sc[nin] = s;
+        C.js[nin] = j;
         nin += s < h2 ? 1 : 0;
-    }
-    for (std::size_t k = 0; k < nin; ++k) {
-        body(static_cast<std::size_t>(near[k].j), near[k].dx, near[k].s);
-        if (rec) *rec++ = near[k].j;
     }
     return nin;
 }
 
 // One pass over the pairs, in parallel over the threads' particle ranges: each thread sums
 // `width` values per particle into its own buffer of `buf`, the buffers added in thread order.
-// pair(i, j, dx, s, acc_i, acc_j, vir) adds the pair's share to i's local sum and j's buffer
-// row, and with the stress on its virial to the thread's vir (summed into `virial`).
-template <int Dim, Simulator::Impl::Source Src, typename Pair>
-std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width, Pair&& pair,
+// row(i, t) takes the pairs of particle i: it adds i's sums to t.local, the partners' to t.b and
+// the virial to t.w, and returns how many pairs lie within h. Over the list (Src = List) it
+// also records those pairs at t.rec for the passes after it; Within reads them at t.pairs.
+template <Simulator::Impl::Source Src, typename Row>
+std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t width,
+                                       std::size_t ncols, Row&& row,
                                        std::array<double, 9>* virial) {
-    constexpr auto ud = static_cast<std::size_t>(Dim);
-    std::array<double, ud> L, halfL;
-    for (std::size_t a = 0; a < ud; ++a)
-        L[a] = p.box[a], halfL[a] = 0.5 * p.box[a];
     buf.resize(static_cast<std::size_t>(nthreads) * n * width);
-    // A pass over the Verlet list records the pairs within h for the passes after it.
-    constexpr bool record = Src != Source::Within;
+    constexpr bool record = Src == Source::List;
     if (record) {
         within_pairs.resize(static_cast<std::size_t>(nthreads));
         within_range.resize(n);
@@ -624,27 +612,23 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
     {
         const auto t = static_cast<std::size_t>(omp_get_thread_num());
         std::array<double, 9> w{};
-        struct Near {
-            double dx[ud];
-            double s;
-            std::uint32_t j;
-        };
-        std::vector<Near> near(Src == Source::ListCompact ? max_row + 1 : 0);
+        std::array<double, 8> local;
+        PassThread th;
+        th.cols.reserve(ncols, max_row);
         auto& mine = within_pairs[t];
         if (record) mine.resize(start[tbegin[t + 1]] - start[tbegin[t]] + 1);
-        std::uint32_t* rec = mine.data(); // Within: read from it
-        double* b = buf.data() + t * n * width;
-        std::fill(b, b + n * width, 0.0);
-        std::array<double, 2 * ud + 2> local;
+        th.rec = mine.data();
+        th.pairs = mine.data();
+        th.b = buf.data() + t * n * width;
+        th.local = local.data();
+        th.w = w.data();
+        std::fill(th.b, th.b + n * width, 0.0);
         for (std::size_t i = tbegin[t]; i < tbegin[t + 1]; ++i) {
             std::fill(local.begin(), local.end(), 0.0);
-            const auto first = static_cast<std::uint32_t>(rec - mine.data());
-            found += for_each_near<Dim, Src>(
-                i, near.data(), rec, L, halfL, [&](std::size_t j, const double* dx, double s) {
-                    pair(i, j, dx, s, local.data(), b + j * width, w.data());
-                });
-            if (record) within_range[i] = {first, static_cast<std::uint32_t>(rec - mine.data())};
-            double* bi = b + i * width;
+            const auto first = static_cast<std::uint32_t>(th.rec - mine.data());
+            found += row(i, th);
+            if (record) within_range[i] = {first, static_cast<std::uint32_t>(th.rec - mine.data())};
+            double* bi = th.b + i * width;
             for (std::size_t c = 0; c < width; ++c)
                 bi[c] += local[c];
         }
@@ -661,70 +645,273 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
     return found;
 }
 
-// The deterministic pair forces at positions r and the predicted velocities u (with the noise
-// of this step): per particle F and, with energies, dE/dt of the shares of f_ij.(u_i - u_j) and
-// conduction (with the Ito drifts when the model fluctuates).
-template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
-    constexpr auto ud = static_cast<std::size_t>(Dim);
+namespace {
+
+// The SIMD kernels of the pair passes: one row's pairs, over the columns gathered from the
+// partners (k = 0 .. n - 1), written as `omp simd` loops that GCC vectorises. Each is built twice,
+// for the baseline ISA and for AVX2 + FMA, the latter chosen at run time when the CPU has it.
+
+// The force rows' columns: the partner's position (overwritten with dx = r_i - r_j), predicted
+// velocity (overwritten with v_ij) and state, then |dx|^2, dx.v_ij, |dx|, 1/|dx|^2; out: the
+// pair force f on i and the partner's share of dE/dt.
+enum : std::size_t {
+    cX = 0,
+    cU = 3,
+    cPD2 = 6,
+    cINVD = 7,
+    cT = 8,
+    cINVC = 9,
+    cS = 10,
+    cEV = 11,
+    cRR = 12,
+    cIS = 13,
+    cF = 14,
+    cEJ = 17,
+    force_columns = 18
+};
+
+struct RowBlock {
+    double* cols = nullptr;
+    std::size_t cap = 0, n = 0;
+    double ri[3]{}, ui[3]{}, pd2 = 0, invd = 0, T = 0, invC = 0; // particle i
+    double L[3]{}, invL[3]{};
+    double invh = 0, c = 0, k12 = 0, visc = 0, cond = 0, gamma = 0, rep = 0;
+    double fi[3]{}, ei = 0; // out: i's sums
+};
+
+// The kernels run as short loops one after another (the geometry, then the square roots and
+// divisions, then the rest): in one long loop body the chain through sqrt and div is longer than
+// the out-of-order window can hide, and the loop ran at a third of its throughput.
+
+// dx = r_i - r_j (minimum image) over the position columns X, s = |dx|^2 into S.
+template <int Dim>
+[[gnu::always_inline]] inline void geometry(const RowBlock& B, double* X0, double* X1, double* X2,
+                                            double* S) {
+    const double ri0 = B.ri[0], ri1 = B.ri[1], ri2 = B.ri[2];
+    const double L0 = B.L[0], L1 = B.L[1], L2 = B.L[2];
+    const double iL0 = B.invL[0], iL1 = B.invL[1], iL2 = B.invL[2];
+#pragma omp simd
+    for (std::size_t k = 0; k < B.n; ++k) {
+        const double dx0 = box_image(ri0 - X0[k], L0, iL0), dx1 = box_image(ri1 - X1[k], L1, iL1);
+        const double dx2 = Dim == 3 ? box_image(ri2 - X2[k], L2, iL2) : 0.0;
+        X0[k] = dx0, X1[k] = dx1;
+        if constexpr (Dim == 3) X2[k] = dx2;
+        S[k] = dx0 * dx0 + dx1 * dx1 + dx2 * dx2;
+    }
+}
+
+// f = -W'(P_i/d_i^2 + P_j/d_j^2) e - a (1 + d)(v_ij + e e.v_ij) for SDPD (eq. 107 and 115, the
+// Ito factor 1 + d with fluctuations), the DPD pair force of eq. 122 without its noise; with
+// energies, the shares of dE/dt: the reversible work in the ratio P_i/d_i^2 : P_j/d_j^2, the
+// friction work f_fric.v_ij = -fr (v^2 + (e.v)^2) half and half, and conduction.
+template <int Dim, Model M, bool Ito> [[gnu::always_inline]] inline void force_block(RowBlock& B) {
     constexpr bool En = M == Model::Sdpd;
-    const double invh = 1 / p.h, c = lucy_norm(p.h, Dim);
-    const double k12 = 12 * c / (p.h * p.h); // -W'(r)/r = k12 (1 - q)^2
-    const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
-    const double gamma = p.gamma, rep = p.repulsion;
-    const bool stress = p.stress;
-    const std::size_t S = ud + (En ? 1 : 0);
-    auto pair = [&](std::size_t i, std::size_t j, const double* dx, double s, double* li,
-                    double* bj, double* vir) {
-        const double* ui = &u[i * ud];
-        const double* uj = &u[j * ud];
-        double vij[ud], ev = 0; // ev = dx.v_ij
-        for (std::size_t a = 0; a < ud; ++a) {
-            vij[a] = ui[a] - uj[a];
-            ev += dx[a] * vij[a];
-        }
-        const double rr = std::sqrt(s), q = rr * invh, m = 1 - q, invs = 1 / s;
-        double f[ud];
+    const std::size_t cap = B.cap, n = B.n;
+    double* col = B.cols;
+    double *X0 = col + cX * cap, *X1 = X0 + cap, *X2 = X1 + cap;
+    double *U0 = col + cU * cap, *U1 = U0 + cap, *U2 = U1 + cap;
+    const double *PD2 = col + cPD2 * cap, *INVD = col + cINVD * cap, *TJ = col + cT * cap,
+                 *IC = col + cINVC * cap;
+    double *S = col + cS * cap, *EV = col + cEV * cap, *RR = col + cRR * cap, *IS = col + cIS * cap;
+    double *F0 = col + cF * cap, *F1 = F0 + cap, *F2 = F1 + cap, *EJ = col + cEJ * cap;
+    geometry<Dim>(B, X0, X1, X2, S);
+    const double ui0 = B.ui[0], ui1 = B.ui[1], ui2 = B.ui[2];
+#pragma omp simd
+    for (std::size_t k = 0; k < n; ++k) {
+        const double v0 = ui0 - U0[k], v1 = ui1 - U1[k], v2 = Dim == 3 ? ui2 - U2[k] : 0.0;
+        U0[k] = v0, U1[k] = v1;
+        if constexpr (Dim == 3) U2[k] = v2;
+        EV[k] = X0[k] * v0 + X1[k] * v1 + (Dim == 3 ? X2[k] * v2 : 0.0); // dx.v_ij
+        RR[k] = std::sqrt(S[k]);
+        IS[k] = 1 / S[k];
+    }
+    const double invh = B.invh, c = B.c, k12 = B.k12, visc = B.visc, cond = B.cond;
+    const double gamma = B.gamma, rep = B.rep, pd2i = B.pd2, invdi = B.invd, Ti = B.T,
+                 invCi = B.invC;
+    double s0 = 0, s1 = 0, s2 = 0, se = 0;
+#pragma omp simd reduction(+ : s0, s1, s2, se)
+    for (std::size_t k = 0; k < n; ++k) {
+        const double dx0 = X0[k], dx1 = X1[k], dx2 = Dim == 3 ? X2[k] : 0.0;
+        const double v0 = U0[k], v1 = U1[k], v2 = Dim == 3 ? U2[k] : 0.0;
+        const double ev = EV[k], rr = RR[k], invs = IS[k];
+        const double q = rr * invh, m = 1 - q;
+        double f0, f1, f2;
         if constexpr (M == Model::Dpd) {
             const double W = c * (1 + 3 * q) * m * m * m;
-            const double fx = rep * W / rr - gamma * W * ev * invs;
-            for (std::size_t a = 0; a < ud; ++a)
-                f[a] = fx * dx[a];
+            const double fx = (rep * W * rr - gamma * W * ev) * invs;
+            f0 = fx * dx0, f1 = fx * dx1, f2 = fx * dx2;
         } else {
-            const Aux& ai = aux[i];
-            const Aux& aj = aux[j];
-            const double g = k12 * m * m;               // -W'(r)/r
-            const double omega = g * ai.invd * aj.invd; // w_ij
+            const double g = k12 * m * m;             // -W'(r)/r
+            const double omega = g * invdi * INVD[k]; // w_ij
             double ito = 1;
             if constexpr (Ito && En) {
-                const double invsT = 1 / (ai.T + aj.T);
-                ito += (aj.T * aj.T * ai.invC + ai.T * ai.T * aj.invC) * invsT * invsT;
+                const double Tj = TJ[k], invsT = 1 / (Ti + Tj);
+                ito += (Tj * Tj * invCi + Ti * Ti * IC[k]) * invsT * invsT;
             }
-            // f = -W'(P_i/d_i^2 + P_j/d_j^2) e - a (1 + d)(v_ij + e e.v_ij)
-            const double fr = visc * omega * ito, fx = g * (ai.pd2 + aj.pd2) - fr * ev * invs;
-            double v2 = 0;
-            for (std::size_t a = 0; a < ud; ++a) {
-                f[a] = fx * dx[a] - fr * vij[a];
-                v2 += vij[a] * vij[a];
-            }
+            const double fr = visc * omega * ito, fx = g * (pd2i + PD2[k]) - fr * ev * invs;
+            f0 = fx * dx0 - fr * v0, f1 = fx * dx1 - fr * v1, f2 = fx * dx2 - fr * v2;
             if constexpr (En) {
-                // The reversible work in the shares of eq. 107 (P_i/d_i^2 : P_j/d_j^2), the
-                // friction work f_fric.v_ij = -fr (v^2 + (e.v)^2) half and half, conduction.
-                const double half_fric = -0.5 * fr * (v2 + ev * ev * invs);
-                const double cc = cond * omega;
-                double heat = cc * (ai.T - aj.T);
-                if constexpr (Ito) heat -= cc * (aj.T * ai.invC - ai.T * aj.invC);
-                li[ud] -= g * ai.pd2 * ev + half_fric + heat;
-                bj[ud] -= g * aj.pd2 * ev + half_fric - heat;
+                const double half_fric = -0.5 * fr * (v0 * v0 + v1 * v1 + v2 * v2 + ev * ev * invs);
+                const double cc = cond * omega, Tj = TJ[k];
+                double heat = cc * (Ti - Tj);
+                if constexpr (Ito) heat -= cc * (Tj * invCi - Ti * IC[k]);
+                se -= g * pd2i * ev + half_fric + heat;
+                EJ[k] = -(g * PD2[k] * ev + half_fric - heat);
             }
         }
-        for (std::size_t a = 0; a < ud; ++a) {
-            li[a] += f[a];
-            bj[a] -= f[a];
+        s0 += f0, s1 += f1;
+        F0[k] = f0, F1[k] = f1;
+        if constexpr (Dim == 3) s2 += f2, F2[k] = f2;
+    }
+    B.fi[0] = s0, B.fi[1] = s1, B.fi[2] = s2, B.ei = se;
+}
+
+// The density rows' columns: the partner's position; out: |dx|^2 in column 3, W_ij in column 4.
+// Every listed pair: W = 0 beyond h.
+template <int Dim> [[gnu::always_inline]] inline void density_block(RowBlock& B) {
+    const std::size_t cap = B.cap;
+    double *X0 = B.cols, *X1 = X0 + cap, *X2 = X1 + cap, *S = X2 + cap, *Wc = S + cap;
+    geometry<Dim>(B, X0, X1, X2, S);
+    const double invh = B.invh, c = B.c;
+    double sw = 0;
+#pragma omp simd reduction(+ : sw)
+    for (std::size_t k = 0; k < B.n; ++k) {
+        const double q = std::sqrt(S[k]) * invh, m = q < 1 ? 1 - q : 0.0;
+        const double W = c * (1 + 3 * q) * m * m * m;
+        sw += W;
+        Wc[k] = W;
+    }
+    B.ei = sw;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define CG_HAVE_AVX2_KERNELS 1
+#define CG_AVX2(f) f##_avx2
+#else
+#define CG_AVX2(f) f##_base
+#endif
+template <int Dim, Model M, bool Ito> void force_block_base(RowBlock& B) {
+    force_block<Dim, M, Ito>(B);
+}
+template <int Dim> void density_block_base(RowBlock& B) {
+    density_block<Dim>(B);
+}
+#ifdef CG_HAVE_AVX2_KERNELS
+template <int Dim, Model M, bool Ito>
+__attribute__((target("avx2,fma"))) void force_block_avx2(RowBlock& B) {
+    force_block<Dim, M, Ito>(B);
+}
+template <int Dim> __attribute__((target("avx2,fma"))) void density_block_avx2(RowBlock& B) {
+    density_block<Dim>(B);
+}
+#endif
+
+using Kernel = void (*)(RowBlock&);
+// The AVX2 build of a kernel where the CPU has it, else the baseline one.
+Kernel pick(Kernel avx2, Kernel base) {
+#ifdef CG_HAVE_AVX2_KERNELS
+    static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    return yes ? avx2 : base;
+#else
+    (void)avx2;
+    return base;
+#endif
+}
+
+} // namespace
+
+// The deterministic pair forces at positions r and the predicted velocities u (with the noise
+// of this step): per particle F and, with energies, dE/dt (see force_block). Each row gathers
+// its partners into columns, runs the SIMD kernel and scatters the partners' shares.
+template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
+    constexpr auto ud = static_cast<std::size_t>(Dim);
+    constexpr bool En = M == Model::Sdpd, Sph = M != Model::Dpd;
+    RowBlock proto;
+    proto.invh = 1 / p.h;
+    proto.c = lucy_norm(p.h, Dim);
+    proto.k12 = 12 * proto.c / (p.h * p.h); // -W'(r)/r = k12 (1 - q)^2
+    proto.visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta;
+    proto.cond = 2 * p.kappa;
+    proto.gamma = p.gamma;
+    proto.rep = p.repulsion;
+    for (std::size_t a = 0; a < ud; ++a)
+        proto.L[a] = p.box[a], proto.invL[a] = 1 / p.box[a];
+    const bool stress = p.stress, within = within_valid;
+    const std::size_t S = ud + (En ? 1 : 0);
+    const Kernel kernel =
+        pick(&CG_AVX2(force_block) < Dim, M, Ito >, &force_block_base<Dim, M, Ito>);
+    // What a row gathers of its partners, packed per particle in the order of the columns
+    // (position, predicted velocity, P/d^2, 1/d, T, 1/C): one or two cache lines a partner
+    // instead of one in each of three arrays.
+    constexpr std::size_t NF = !Sph ? 6 : !En ? 8 : Ito ? 10 : 9, PW = NF <= 8 ? 8 : 12;
+    static_assert(cX == 0 && cU == 3 && cPD2 == 6 && cINVD == 7 && cT == 8 && cINVC == 9);
+    packed.resize(n * PW + 8);
+    double* pk = packed.data();
+    pk += (8 - reinterpret_cast<std::uintptr_t>(pk) / sizeof(double) % 8) % 8; // 64-byte aligned
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+        double* pi = pk + i * PW;
+        for (std::size_t a = 0; a < 3; ++a) {
+            pi[cX + a] = a < ud ? r[i * ud + a] : 0.0;
+            pi[cU + a] = a < ud ? u[i * ud + a] : 0.0;
         }
-        if (stress) add_virial<Dim>(vir, dx, f);
+        if constexpr (Sph) {
+            pi[cPD2] = aux[i].pd2;
+            pi[cINVD] = aux[i].invd;
+            if constexpr (En) pi[cT] = aux[i].T;
+            if constexpr (En && Ito) pi[cINVC] = aux[i].invC;
+        }
+    }
+    auto row = [&](std::size_t i, PassThread& t) {
+        Columns& C = t.cols;
+        const std::uint32_t* js;
+        std::size_t cnt;
+        if (within) {
+            js = t.pairs + within_range[i].first;
+            cnt = within_range[i].second - within_range[i].first;
+        } else { // no pass recorded the pairs at these positions yet
+            cnt = near_columns<Dim>(i, C);
+            js = C.js.data();
+            std::copy_n(js, cnt, t.rec);
+            t.rec += cnt;
+        }
+        double* col = C[0];
+        for (std::size_t k = 0; k < cnt; ++k) {
+            const double* pj = pk + js[k] * PW;
+            for (std::size_t f = 0; f < NF; ++f)
+                col[f * C.cap + k] = pj[f];
+        }
+        RowBlock B = proto;
+        B.cols = C[0];
+        B.cap = C.cap;
+        B.n = cnt;
+        for (std::size_t a = 0; a < ud; ++a)
+            B.ri[a] = r[i * ud + a], B.ui[a] = u[i * ud + a];
+        if constexpr (Sph) {
+            const Aux& ai = aux[i];
+            B.pd2 = ai.pd2, B.invd = ai.invd, B.T = ai.T, B.invC = ai.invC;
+        }
+        kernel(B);
+        for (std::size_t k = 0; k < cnt; ++k) {
+            double* bj = t.b + js[k] * S;
+            for (std::size_t a = 0; a < ud; ++a)
+                bj[a] -= C[cF + a][k];
+            if constexpr (En) bj[ud] += C[cEJ][k];
+        }
+        for (std::size_t a = 0; a < ud; ++a)
+            t.local[a] += B.fi[a];
+        if constexpr (En) t.local[ud] += B.ei;
+        if (stress)
+            for (std::size_t k = 0; k < cnt; ++k) {
+                double dx[ud], f[ud];
+                for (std::size_t a = 0; a < ud; ++a)
+                    dx[a] = C[cX + a][k], f[a] = C[cF + a][k];
+                add_virial<Dim>(t.w, dx, f);
+            }
+        return cnt;
     };
-    npairs = within_valid ? pair_pass<Dim, Source::Within>(acc, S, pair, &virial_force)
-                          : pair_pass<Dim, Source::ListCompact>(acc, S, pair, &virial_force);
+    npairs = within ? pair_pass<Source::Within>(acc, S, force_columns, row, &virial_force)
+                    : pair_pass<Source::List>(acc, S, force_columns, row, &virial_force);
 }
 
 // The densities at the new positions and, with Noise, the noise of this step, in one pass. The
@@ -737,26 +924,68 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     constexpr bool En = M == Model::Sdpd, Dens = M != Model::Dpd;
     const double invh = 1 / p.h, c = lucy_norm(p.h, Dim);
-    const double k12 = 12 * c / (p.h * p.h);
-    const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
-    const double T0 = p.temperature, gamma = p.gamma;
-    const double sdt = std::sqrt(p.dt);
-    const double sqrt_vk = std::sqrt(visc * k12), sqrt_2ck = std::sqrt(2 * cond * k12),
-                 sqrt4T = std::sqrt(4 * T0);
-    const std::uint64_t stepno = step, seed = p.seed;
-    const bool stress = p.stress;
-    // Without noise every listed pair, W = 0 beyond h (no branch); with noise those within h.
-    pair_pass<Dim, Noise ? Source::ListCompact : Source::ListAll>(
-        pre, pre_width(),
-        [&](std::size_t i, std::size_t j, const double* dx, double s, double* li, double* bj,
-            double* vir) {
-            const double rr = std::sqrt(s), q = rr * invh, m = Noise ? 1 - q : std::max(0.0, 1 - q);
-            if constexpr (Dens) {
-                const double W = c * (1 + 3 * q) * m * m * m;
-                li[0] += W;
-                bj[0] += W;
+    const std::size_t S = pre_width();
+    if constexpr (!Noise) { // the densities alone: every listed pair in SIMD lanes
+        RowBlock proto;
+        proto.invh = invh;
+        proto.c = c;
+        for (std::size_t a = 0; a < ud; ++a)
+            proto.L[a] = p.box[a], proto.invL[a] = 1 / p.box[a];
+        const double h2 = p.h * p.h;
+        const Kernel kernel = pick(&CG_AVX2(density_block) < Dim >, &density_block_base<Dim>);
+        auto row = [&](std::size_t i, PassThread& t) {
+            Columns& C = t.cols;
+            const std::uint32_t* js = &nbr[start[i]];
+            const std::size_t cnt = start[i + 1] - start[i];
+            for (std::size_t k = 0; k < cnt; ++k)
+                for (std::size_t a = 0; a < ud; ++a)
+                    C[a][k] = r[js[k] * ud + a];
+            RowBlock B = proto;
+            B.cols = C[0];
+            B.cap = C.cap;
+            B.n = cnt;
+            for (std::size_t a = 0; a < ud; ++a)
+                B.ri[a] = r[i * ud + a];
+            kernel(B);
+            const double *s = C[3], *W = C[4];
+            std::uint32_t* out = t.rec;
+            for (std::size_t k = 0; k < cnt; ++k) {
+                t.b[js[k] * S] += W[k];
+                *out = js[k]; // recorded when within h, without a branch
+                out += s[k] < h2 ? 1 : 0;
             }
-            if constexpr (Noise) {
+            const auto nin = static_cast<std::size_t>(out - t.rec);
+            t.rec = out;
+            t.local[0] += B.ei;
+            return nin;
+        };
+        pair_pass<Source::List>(pre, S, 5, row);
+    } else {
+        const double k12 = 12 * c / (p.h * p.h);
+        const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
+        const double T0 = p.temperature, gamma = p.gamma;
+        const double sdt = std::sqrt(p.dt);
+        const double sqrt_vk = std::sqrt(visc * k12), sqrt_2ck = std::sqrt(2 * cond * k12),
+                     sqrt4T = std::sqrt(4 * T0);
+        const std::uint64_t stepno = step, seed = p.seed;
+        const bool stress = p.stress;
+        auto row = [&](std::size_t i, PassThread& t) {
+            Columns& C = t.cols;
+            const std::size_t cnt = near_columns<Dim>(i, C);
+            double* li = t.local;
+            for (std::size_t k = 0; k < cnt; ++k) {
+                const std::uint32_t j = C.js[k];
+                *t.rec++ = j;
+                double* bj = t.b + j * S;
+                double dx[ud];
+                for (std::size_t a = 0; a < ud; ++a)
+                    dx[a] = C[a][k];
+                const double rr = std::sqrt(C[ud][k]), q = rr * invh, m = 1 - q;
+                if constexpr (Dens) {
+                    const double W = c * (1 + 3 * q) * m * m * m;
+                    li[0] += W;
+                    bj[0] += W;
+                }
                 const std::uint32_t idi = id[i], idj = id[j];
                 double z[8];
                 pair_noise(stepno, std::min(idi, idj), std::max(idi, idj), seed, z);
@@ -807,12 +1036,13 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
                     li[1 + a] += dp[a];
                     bj[1 + a] -= dp[a];
                 }
-                if (stress) add_virial<Dim>(vir, dx, dp);
+                if (stress) add_virial<Dim>(t.w, dx, dp);
             }
-        },
-        &virial_noise);
+            return cnt;
+        };
+        pair_pass<Source::List>(pre, S, ud + 1, row, &virial_noise);
+    }
     if constexpr (Dens) {
-        const std::size_t S = pre_width();
 #pragma omp parallel for num_threads(nthreads) schedule(static)
         for (std::size_t i = 0; i < n; ++i)
             d[i] = c + pre[i * S]; // W(0) = c
@@ -916,7 +1146,7 @@ void Simulator::Impl::drift() {
             if (!(x >= 0 && x < L)) x -= L * std::floor(x / L); // moved more than a box
             if (x >= L) x = 0;
             r[k] = x;
-            const double dx = box_image(x - rref[k], L, 0.5 * L);
+            const double dx = box_image(x - rref[k], L, 1 / L);
             s += dx * dx;
         }
         worst = std::max(worst, s);
@@ -1046,7 +1276,7 @@ template <int Dim> double Simulator::Impl::entropy_production_loop() const {
             const std::size_t j = nbr[k];
             double dx[ud], r2 = 0, v2 = 0, ev = 0;
             for (std::size_t a = 0; a < ud; ++a) {
-                dx[a] = box_image(r[i * ud + a] - r[j * ud + a], p.box[a], 0.5 * p.box[a]);
+                dx[a] = box_image(r[i * ud + a] - r[j * ud + a], p.box[a], 1 / p.box[a]);
                 r2 += dx[a] * dx[a];
             }
             if (r2 >= p.h * p.h) continue;
