@@ -26,6 +26,7 @@ add_library(cg_lib STATIC
   results/writers.cpp
   results/plot.cpp
   sim/eos.cpp
+  sim/philox.cpp
   sim/simulator.cpp
   io/summary.cpp
 )

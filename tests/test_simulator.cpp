@@ -4,7 +4,9 @@
 #include "sim/simulator.hpp"
 
 #include "core/error.hpp"
+#include "sim/philox.hpp"
 
+#include <Random123/philox.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -301,6 +303,33 @@ double max_difference(const std::vector<double>& a, const std::vector<double>& b
 }
 
 } // namespace
+
+// The SIMD Philox of the pair noise gives Random123's Philox4x32-10 words, for any row length
+// (whole groups of four and a ragged end) and counters and keys that use all 64 bits.
+TEST(Sdpd, PairNoiseWordsAreRandom123Philox) {
+    std::mt19937_64 g(11);
+    const std::size_t stride = 72;
+    std::vector<std::uint32_t> ids(stride), out(4 * stride);
+    for (std::size_t n : {1u, 3u, 4u, 5u, 17u, 64u}) {
+        for (auto& x : ids)
+            x = static_cast<std::uint32_t>(g());
+        const auto idi = static_cast<std::uint32_t>(g());
+        ids[0] = idi; // a pair with equal ids: min = max
+        const std::uint64_t step = g(), seed = g();
+        const auto c0 = static_cast<std::uint32_t>(step),
+                   c3 = static_cast<std::uint32_t>(step >> 32),
+                   k0 = static_cast<std::uint32_t>(seed),
+                   k1 = static_cast<std::uint32_t>(seed >> 32);
+        cg::sim::philox_pairs(idi, ids.data(), n, c0, c3, k0, k1, out.data(), stride);
+        for (std::size_t k = 0; k < n; ++k) {
+            r123::Philox4x32 philox;
+            const auto x =
+                philox({{c0, std::min(idi, ids[k]), std::max(idi, ids[k]), c3}}, {{k0, k1}});
+            for (std::size_t m = 0; m < 4; ++m)
+                ASSERT_EQ(out[m * stride + k], x[m]) << "n " << n << " pair " << k << " word " << m;
+        }
+    }
+}
 
 TEST(Sdpd, NoiseKeepsMomentumAndEnergyExactAtAnyThreadCount) {
     for (int threads : {1, 2}) {

@@ -1,8 +1,9 @@
 #include "sim/simulator.hpp"
 
+#include "sim/philox.hpp"
+
 #include "core/error.hpp"
 
-#include <Random123/philox.h>
 #include <fmt/format.h>
 #include <omp.h>
 #include <zlib.h>
@@ -74,11 +75,14 @@ namespace {
 struct Columns {
     std::size_t cap = 0; // the longest row, rounded up to 8
     std::vector<double> data;
-    std::vector<std::uint32_t> js;
+    std::vector<std::uint32_t> js, ids; // the partners' indices and ids
+    std::vector<std::uint32_t> bits;    // random words: 4 columns
     void reserve(std::size_t ncols, std::size_t rows) {
         cap = (rows + 8) / 8 * 8;
         data.assign(ncols * cap, 0.0);
         js.assign(cap, 0);
+        ids.assign(cap, 0);
+        bits.assign(4 * cap, 0);
     }
     double* operator[](std::size_t c) { return data.data() + c * cap; }
 };
@@ -187,25 +191,6 @@ template <int Dim> inline void add_virial(double* w, const double* dx, const dou
     for (int a = 0; a < Dim; ++a)
         for (int b = 0; b < Dim; ++b)
             w[3 * a + b] += dx[a] * f[b];
-}
-
-// Eight zero-mean uniform numbers of unit variance from one Philox4x32-10 call (counter: step,
-// lo id, hi id; key: the seed), the same for (i, j) and (j, i). Each is one 16-bit half of the
-// output: 65536 levels are plenty for the increments of a weak-order-1 scheme (their variance is
-// 1 - 2e-10), and one call per pair covers the seven numbers a 3-D pair needs.
-inline void pair_noise(std::uint64_t step, std::uint32_t lo, std::uint32_t hi, std::uint64_t seed,
-                       double* out) {
-    r123::Philox4x32 philox;
-    const r123::Philox4x32::ctr_type c = {
-        {static_cast<std::uint32_t>(step), lo, hi, static_cast<std::uint32_t>(step >> 32)}};
-    const r123::Philox4x32::key_type k = {
-        {static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)}};
-    const auto x = philox(c, k);
-    constexpr double sqrt12 = 3.4641016151377545870548926830117;
-    for (std::size_t m = 0; m < 4; ++m) {
-        out[2 * m] = ((static_cast<double>(x[m] & 0xFFFFu) + 0.5) * 0x1.0p-16 - 0.5) * sqrt12;
-        out[2 * m + 1] = ((static_cast<double>(x[m] >> 16) + 0.5) * 0x1.0p-16 - 0.5) * sqrt12;
-    }
 }
 
 } // namespace
@@ -565,12 +550,12 @@ void Simulator::Impl::state_pass(double predict) {
 
 // The listed neighbours of i within h, compacted into columns without a branch (a third of the
 // list lies beyond h, at random, and a branch there is mispredicted often): dx = r_i - r_j in
-// columns 0 .. Dim - 1, s = |dx|^2 in column Dim, j in js. Returns how many.
+// columns 0 .. Dim - 1, s = |dx|^2 in column 3, j in js. Returns how many.
 template <int Dim> std::size_t Simulator::Impl::near_columns(std::size_t i, Columns& C) const {
     constexpr auto ud = static_cast<std::size_t>(Dim);
     const double h2 = p.h * p.h;
     const double* ri = &r[i * ud];
-    double* sc = C[ud];
+    double* sc = C[3];
     double invL[ud];
     for (std::size_t a = 0; a < ud; ++a)
         invL[a] = 1 / p.box[a];
@@ -784,31 +769,165 @@ template <int Dim> [[gnu::always_inline]] inline void density_block(RowBlock& B)
     B.ei = sw;
 }
 
+// The noise rows' columns: dx and |dx|^2 (near_columns), the partner's sqrt(1/d), sqrt(T), T
+// and predicted velocity; then the eight uniform numbers, |dx|, 1/|dx| and one amplitude
+// factor; out: W_ij, the momentum increment of i and the partner's energy increment.
+enum : std::size_t {
+    nX = 0,
+    nS = 3,
+    nSD = 4,
+    nST = 5,
+    nT = 6,
+    nU = 7,
+    nZ = 10,
+    nRR = 18,
+    nIRR = 19,
+    nAMP = 20,
+    nW = 21,
+    nDP = 22,
+    nEJ = 25,
+    noise_columns = 26
+};
+
+struct NoiseBlock {
+    double* cols = nullptr;
+    std::size_t cap = 0, n = 0;
+    const std::uint32_t* ids = nullptr; // the partners' ids
+    std::uint32_t* bits = nullptr;      // the Philox words, 4 columns of cap
+    std::uint32_t idi = 0, ctr0 = 0, ctr3 = 0, key0 = 0, key1 = 0;
+    double ui[3]{}, sd = 0, sT = 0, T = 0; // particle i
+    double invh = 0, c = 0, gamma = 0, T0 = 0, sdt = 0, sqrt_vk = 0, sqrt_2ck = 0, sqrt4T = 0;
+    double wi = 0, dpi[3]{}, ei = 0; // out: i's sums
+};
+
+// The densities and the noise of the pairs (see density_loop). Eight zero-mean uniform numbers
+// of unit variance come from one Philox4x32-10 call per pair (counter: step, lo id, hi id; key:
+// the seed), the same for (i, j) and (j, i): each is one 16-bit half of the output. 65536
+// levels are plenty for the increments of a weak-order-1 scheme (their variance is 1 - 2e-10),
+// and one call covers the seven numbers a 3-D pair needs.
+template <int Dim, Model M> [[gnu::always_inline]] inline void noise_block(NoiseBlock& B) {
+    constexpr bool En = M == Model::Sdpd, Dens = M != Model::Dpd;
+    const std::size_t cap = B.cap, n = B.n;
+    double* col = B.cols;
+    const double *X0 = col + nX * cap, *X1 = X0 + cap, *X2 = X1 + cap, *S = col + nS * cap;
+    const double *SD = col + nSD * cap, *ST = col + nST * cap, *TJ = col + nT * cap;
+    const double *U0 = col + nU * cap, *U1 = U0 + cap, *U2 = U1 + cap;
+    double* Z = col + nZ * cap;
+    double *RR = col + nRR * cap, *IRR = col + nIRR * cap, *AMP = col + nAMP * cap;
+    double *Wc = col + nW * cap, *D0 = col + nDP * cap, *D1 = D0 + cap, *D2 = D1 + cap,
+           *EJ = col + nEJ * cap;
+    constexpr double sqrt12 = 3.4641016151377545870548926830117;
+    constexpr std::size_t zV = Dim == 3 ? 6 : 3; // the heat noise's number
+    philox_pairs(B.idi, B.ids, n, B.ctr0, B.ctr3, B.key0, B.key1, B.bits, cap);
+    const std::uint32_t *X0w = B.bits, *X1w = X0w + cap, *X2w = X1w + cap, *X3w = X2w + cap;
+    const std::uint32_t idi = B.idi;
+#pragma omp simd
+    for (std::size_t k = 0; k < n; ++k) {
+        // One 16-bit half h to a uniform number of unit variance.
+        auto unit = [](std::uint32_t h) {
+            return ((static_cast<double>(static_cast<std::int32_t>(h)) + 0.5) * 0x1.0p-16 - 0.5) *
+                   sqrt12;
+        };
+        Z[0 * cap + k] = unit(X0w[k] & 0xFFFFu), Z[1 * cap + k] = unit(X0w[k] >> 16);
+        Z[2 * cap + k] = unit(X1w[k] & 0xFFFFu), Z[3 * cap + k] = unit(X1w[k] >> 16);
+        Z[4 * cap + k] = unit(X2w[k] & 0xFFFFu), Z[5 * cap + k] = unit(X2w[k] >> 16);
+        Z[6 * cap + k] = unit(X3w[k] & 0xFFFFu), Z[7 * cap + k] = unit(X3w[k] >> 16);
+        if constexpr (En) // the heat noise is antisymmetric: dS_ij = -dS_ji
+            Z[zV * cap + k] = idi < B.ids[k] ? Z[zV * cap + k] : -Z[zV * cap + k];
+    }
+    const double invh = B.invh, c = B.c, Ti = B.T, gT = 2 * B.gamma * B.T0;
+#pragma omp simd
+    for (std::size_t k = 0; k < n; ++k) {
+        const double rr = std::sqrt(S[k]);
+        RR[k] = rr;
+        IRR[k] = 1 / rr;
+        if constexpr (M == Model::Dpd) {
+            const double q = rr * invh, m = 1 - q;
+            AMP[k] = std::sqrt(gT * c * (1 + 3 * q) * m * m * m);
+        }
+        if constexpr (En) AMP[k] = std::sqrt(8 / (Ti + TJ[k]));
+    }
+    const double ui0 = B.ui[0], ui1 = B.ui[1], ui2 = B.ui[2], sdi = B.sd, sTi = B.sT;
+    const double sdt = B.sdt, sqrt_vk = B.sqrt_vk, sqrt_2ck = B.sqrt_2ck, sqrt4T = B.sqrt4T;
+    constexpr double off = 0.70710678118654752440;
+    double sw = 0, s0 = 0, s1 = 0, s2 = 0, se = 0;
+#pragma omp simd reduction(+ : sw, s0, s1, s2, se)
+    for (std::size_t k = 0; k < n; ++k) {
+        const double dx0 = X0[k], dx1 = X1[k], dx2 = Dim == 3 ? X2[k] : 0.0;
+        const double q = RR[k] * invh, m = 1 - q, irr = IRR[k];
+        const double z0 = Z[k], z1 = Z[cap + k], z2 = Z[2 * cap + k];
+        double d0, d1, d2 = 0;
+        if constexpr (Dens) {
+            const double W = c * (1 + 3 * q) * m * m * m;
+            sw += W;
+            Wc[k] = W;
+        }
+        if constexpr (M == Model::Dpd) {
+            const double amp = AMP[k] * sdt * z0 * irr; // sqrt(2 gamma kT W) dW / |dx|
+            d0 = amp * dx0, d1 = amp * dx1, d2 = amp * dx2;
+        } else {
+            // A (dW e) with dW symmetric: diagonal of variance dt, off-diagonal dt/2.
+            // sqrt(a_ij) = sqrt(visc k12) (1 - q) sqrt(V_i V_j).
+            const double sa = sqrt_vk * m * sdi * SD[k];
+            const double A = En ? sa * sTi * ST[k] * AMP[k] : sa * sqrt4T;
+            const double scale = A * sdt * irr;
+            if constexpr (Dim == 3) {
+                const double xy = off * Z[3 * cap + k], xz = off * Z[4 * cap + k],
+                             yz = off * Z[5 * cap + k];
+                d0 = scale * (z0 * dx0 + xy * dx1 + xz * dx2);
+                d1 = scale * (xy * dx0 + z1 * dx1 + yz * dx2);
+                d2 = scale * (xz * dx0 + yz * dx1 + z2 * dx2);
+            } else {
+                const double xy = off * z2;
+                d0 = scale * (z0 * dx0 + xy * dx1);
+                d1 = scale * (xy * dx0 + z1 * dx1);
+            }
+            if constexpr (En) {
+                // The pair's share of the kinetic energy its kick changes, -dp.(u_i - u_j)/2
+                // each, and the heat noise.
+                const double wn = -0.5 * (d0 * (ui0 - U0[k]) + d1 * (ui1 - U1[k]) +
+                                          (Dim == 3 ? d2 * (ui2 - U2[k]) : 0.0));
+                const double heat =
+                    sqrt_2ck * m * sdi * SD[k] * sTi * ST[k] * sdt * Z[zV * cap + k];
+                se += wn + heat;
+                EJ[k] = wn - heat;
+            }
+        }
+        s0 += d0, s1 += d1;
+        D0[k] = d0, D1[k] = d1;
+        if constexpr (Dim == 3) s2 += d2, D2[k] = d2;
+    }
+    B.wi = sw, B.dpi[0] = s0, B.dpi[1] = s1, B.dpi[2] = s2, B.ei = se;
+}
+
+// Each kernel twice: for the baseline ISA and for AVX2 + FMA (on other machines, twice the same).
 #if defined(__x86_64__) && defined(__GNUC__)
 #define CG_HAVE_AVX2_KERNELS 1
-#define CG_AVX2(f) f##_avx2
+#define CG_AVX2_TARGET __attribute__((target("avx2,fma")))
 #else
-#define CG_AVX2(f) f##_base
+#define CG_AVX2_TARGET
 #endif
 template <int Dim, Model M, bool Ito> void force_block_base(RowBlock& B) {
+    force_block<Dim, M, Ito>(B);
+}
+template <int Dim, Model M, bool Ito> CG_AVX2_TARGET void force_block_avx2(RowBlock& B) {
     force_block<Dim, M, Ito>(B);
 }
 template <int Dim> void density_block_base(RowBlock& B) {
     density_block<Dim>(B);
 }
-#ifdef CG_HAVE_AVX2_KERNELS
-template <int Dim, Model M, bool Ito>
-__attribute__((target("avx2,fma"))) void force_block_avx2(RowBlock& B) {
-    force_block<Dim, M, Ito>(B);
-}
-template <int Dim> __attribute__((target("avx2,fma"))) void density_block_avx2(RowBlock& B) {
+template <int Dim> CG_AVX2_TARGET void density_block_avx2(RowBlock& B) {
     density_block<Dim>(B);
 }
-#endif
+template <int Dim, Model M> void noise_block_base(NoiseBlock& B) {
+    noise_block<Dim, M>(B);
+}
+template <int Dim, Model M> CG_AVX2_TARGET void noise_block_avx2(NoiseBlock& B) {
+    noise_block<Dim, M>(B);
+}
 
-using Kernel = void (*)(RowBlock&);
 // The AVX2 build of a kernel where the CPU has it, else the baseline one.
-Kernel pick(Kernel avx2, Kernel base) {
+template <typename Kernel> Kernel pick(Kernel avx2, Kernel base) {
 #ifdef CG_HAVE_AVX2_KERNELS
     static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
     return yes ? avx2 : base;
@@ -838,8 +957,7 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
         proto.L[a] = p.box[a], proto.invL[a] = 1 / p.box[a];
     const bool stress = p.stress, within = within_valid;
     const std::size_t S = ud + (En ? 1 : 0);
-    const Kernel kernel =
-        pick(&CG_AVX2(force_block) < Dim, M, Ito >, &force_block_base<Dim, M, Ito>);
+    const auto kernel = pick(&force_block_avx2<Dim, M, Ito>, &force_block_base<Dim, M, Ito>);
     // What a row gathers of its partners, packed per particle in the order of the columns
     // (position, predicted velocity, P/d^2, 1/d, T, 1/C): one or two cache lines a partner
     // instead of one in each of three arrays.
@@ -932,7 +1050,7 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
         for (std::size_t a = 0; a < ud; ++a)
             proto.L[a] = p.box[a], proto.invL[a] = 1 / p.box[a];
         const double h2 = p.h * p.h;
-        const Kernel kernel = pick(&CG_AVX2(density_block) < Dim >, &density_block_base<Dim>);
+        const auto kernel = pick(&density_block_avx2<Dim>, &density_block_base<Dim>);
         auto row = [&](std::size_t i, PassThread& t) {
             Columns& C = t.cols;
             const std::uint32_t* js = &nbr[start[i]];
@@ -961,86 +1079,74 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
         };
         pair_pass<Source::List>(pre, S, 5, row);
     } else {
+        NoiseBlock proto;
+        proto.invh = invh;
+        proto.c = c;
         const double k12 = 12 * c / (p.h * p.h);
         const double visc = 2.0 * (Dim + 2) / (Dim + 3) * p.eta, cond = 2 * p.kappa;
-        const double T0 = p.temperature, gamma = p.gamma;
-        const double sdt = std::sqrt(p.dt);
-        const double sqrt_vk = std::sqrt(visc * k12), sqrt_2ck = std::sqrt(2 * cond * k12),
-                     sqrt4T = std::sqrt(4 * T0);
-        const std::uint64_t stepno = step, seed = p.seed;
+        proto.gamma = p.gamma;
+        proto.T0 = p.temperature;
+        proto.sdt = std::sqrt(p.dt);
+        proto.sqrt_vk = std::sqrt(visc * k12);
+        proto.sqrt_2ck = std::sqrt(2 * cond * k12);
+        proto.sqrt4T = std::sqrt(4 * p.temperature);
+        proto.ctr0 = static_cast<std::uint32_t>(step);
+        proto.ctr3 = static_cast<std::uint32_t>(step >> 32);
+        proto.key0 = static_cast<std::uint32_t>(p.seed);
+        proto.key1 = static_cast<std::uint32_t>(p.seed >> 32);
         const bool stress = p.stress;
+        const auto kernel = pick(&noise_block_avx2<Dim, M>, &noise_block_base<Dim, M>);
         auto row = [&](std::size_t i, PassThread& t) {
             Columns& C = t.cols;
             const std::size_t cnt = near_columns<Dim>(i, C);
-            double* li = t.local;
+            const std::uint32_t* js = C.js.data();
+            std::copy_n(js, cnt, t.rec);
+            t.rec += cnt;
             for (std::size_t k = 0; k < cnt; ++k) {
-                const std::uint32_t j = C.js[k];
-                *t.rec++ = j;
-                double* bj = t.b + j * S;
-                double dx[ud];
-                for (std::size_t a = 0; a < ud; ++a)
-                    dx[a] = C[a][k];
-                const double rr = std::sqrt(C[ud][k]), q = rr * invh, m = 1 - q;
-                if constexpr (Dens) {
-                    const double W = c * (1 + 3 * q) * m * m * m;
-                    li[0] += W;
-                    bj[0] += W;
+                const std::size_t j = js[k];
+                C.ids[k] = id[j];
+                if constexpr (M != Model::Dpd) {
+                    C[nSD][k] = aux[j].sd;
+                    C[nST][k] = aux[j].sT;
                 }
-                const std::uint32_t idi = id[i], idj = id[j];
-                double z[8];
-                pair_noise(stepno, std::min(idi, idj), std::max(idi, idj), seed, z);
-                double dp[ud];
-                if constexpr (M == Model::Dpd) {
-                    const double W = c * (1 + 3 * q) * m * m * m;
-                    const double amp = std::sqrt(2 * gamma * T0 * W) * sdt * z[0] / rr;
+                if constexpr (En) {
+                    C[nT][k] = aux[j].T;
                     for (std::size_t a = 0; a < ud; ++a)
-                        dp[a] = amp * dx[a];
-                } else {
-                    const Aux& ai = aux[i];
-                    const Aux& aj = aux[j];
-                    // A (dW e) with dW symmetric: diagonal of variance dt, off-diagonal dt/2.
-                    // sqrt(a_ij) = sqrt(visc k12) (1 - q) sqrt(V_i V_j): no square root per pair
-                    // but that of 1/(T_i + T_j).
-                    const double sa = sqrt_vk * m * ai.sd * aj.sd;
-                    const double A =
-                        En ? sa * ai.sT * aj.sT * std::sqrt(8 / (ai.T + aj.T)) : sa * sqrt4T;
-                    const double scale = A * sdt / rr;
-                    constexpr double off = 0.70710678118654752440;
-                    double w[ud];
-                    if constexpr (Dim == 3) {
-                        const double xy = off * z[3], xz = off * z[4], yz = off * z[5];
-                        w[0] = z[0] * dx[0] + xy * dx[1] + xz * dx[2];
-                        w[1] = xy * dx[0] + z[1] * dx[1] + yz * dx[2];
-                        w[2] = xz * dx[0] + yz * dx[1] + z[2] * dx[2];
-                    } else {
-                        const double xy = off * z[2];
-                        w[0] = z[0] * dx[0] + xy * dx[1];
-                        w[1] = xy * dx[0] + z[1] * dx[1];
-                    }
-                    for (std::size_t a = 0; a < ud; ++a)
-                        dp[a] = scale * w[a];
-                    if constexpr (En) {
-                        const double* ui = &u[i * ud];
-                        const double* uj = &u[j * ud];
-                        double wn = 0;
-                        for (std::size_t a = 0; a < ud; ++a)
-                            wn -= 0.5 * dp[a] * (ui[a] - uj[a]);
-                        const double zV = Dim == 3 ? z[6] : z[3];
-                        const double heat = sqrt_2ck * m * ai.sd * aj.sd * ai.sT * aj.sT * sdt *
-                                            (idi < idj ? zV : -zV);
-                        li[1 + ud] += wn + heat;
-                        bj[1 + ud] += wn - heat;
-                    }
+                        C[nU + a][k] = u[j * ud + a];
                 }
-                for (std::size_t a = 0; a < ud; ++a) {
-                    li[1 + a] += dp[a];
-                    bj[1 + a] -= dp[a];
-                }
-                if (stress) add_virial<Dim>(t.w, dx, dp);
             }
+            NoiseBlock B = proto;
+            B.cols = C[0];
+            B.cap = C.cap;
+            B.n = cnt;
+            B.ids = C.ids.data();
+            B.bits = C.bits.data();
+            B.idi = id[i];
+            for (std::size_t a = 0; a < ud; ++a)
+                B.ui[a] = u[i * ud + a];
+            if constexpr (M != Model::Dpd) B.sd = aux[i].sd, B.sT = aux[i].sT, B.T = aux[i].T;
+            kernel(B);
+            for (std::size_t k = 0; k < cnt; ++k) {
+                double* bj = t.b + js[k] * S;
+                if constexpr (Dens) bj[0] += C[nW][k];
+                for (std::size_t a = 0; a < ud; ++a)
+                    bj[1 + a] -= C[nDP + a][k];
+                if constexpr (En) bj[1 + ud] += C[nEJ][k];
+            }
+            if constexpr (Dens) t.local[0] += B.wi;
+            for (std::size_t a = 0; a < ud; ++a)
+                t.local[1 + a] += B.dpi[a];
+            if constexpr (En) t.local[1 + ud] += B.ei;
+            if (stress)
+                for (std::size_t k = 0; k < cnt; ++k) {
+                    double dx[ud], dp[ud];
+                    for (std::size_t a = 0; a < ud; ++a)
+                        dx[a] = C[nX + a][k], dp[a] = C[nDP + a][k];
+                    add_virial<Dim>(t.w, dx, dp);
+                }
             return cnt;
         };
-        pair_pass<Source::List>(pre, S, ud + 1, row, &virial_noise);
+        pair_pass<Source::List>(pre, S, noise_columns, row, &virial_noise);
     }
     if constexpr (Dens) {
 #pragma omp parallel for num_threads(nthreads) schedule(static)
