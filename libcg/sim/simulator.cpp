@@ -184,6 +184,53 @@ inline double box_image(double x, double L, double invL) {
     return x - L * std::nearbyint(x * invL); // exact: the product is 0 or +-L
 }
 
+// Each SIMD kernel is built twice: for the baseline ISA and for AVX2 + FMA, the latter chosen at
+// run time where the CPU has it (on other machines, twice the same).
+#if defined(__x86_64__) && defined(__GNUC__)
+#define CG_HAVE_AVX2_KERNELS 1
+#define CG_AVX2_TARGET __attribute__((target("avx2,fma")))
+#else
+#define CG_AVX2_TARGET
+#endif
+
+template <typename Kernel> Kernel pick(Kernel avx2, Kernel base) {
+#ifdef CG_HAVE_AVX2_KERNELS
+    static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    return yes ? avx2 : base;
+#else
+    (void)avx2;
+    return base;
+#endif
+}
+
+// The squared distances s[k] from r_i to particles j0 + k, k < n (positions by coordinate in x).
+struct CellBlock {
+    const double* x[3]{};
+    double L[3]{}, invL[3]{}, ri[3]{};
+    std::size_t j0 = 0, n = 0;
+    double* s = nullptr;
+};
+
+template <int Dim> [[gnu::always_inline]] inline void cell_block(const CellBlock& B) {
+    const double *X0 = B.x[0] + B.j0, *X1 = B.x[1] + B.j0, *X2 = B.x[Dim - 1] + B.j0;
+    const double ri0 = B.ri[0], ri1 = B.ri[1], ri2 = B.ri[2];
+    const double L0 = B.L[0], L1 = B.L[1], L2 = B.L[2];
+    const double iL0 = B.invL[0], iL1 = B.invL[1], iL2 = B.invL[2];
+    double* s = B.s;
+#pragma omp simd
+    for (std::size_t k = 0; k < B.n; ++k) {
+        const double dx0 = box_image(ri0 - X0[k], L0, iL0), dx1 = box_image(ri1 - X1[k], L1, iL1);
+        const double dx2 = Dim == 3 ? box_image(ri2 - X2[k], L2, iL2) : 0.0;
+        s[k] = dx0 * dx0 + dx1 * dx1 + dx2 * dx2;
+    }
+}
+template <int Dim> void cell_block_base(const CellBlock& B) {
+    cell_block<Dim>(B);
+}
+template <int Dim> CG_AVX2_TARGET void cell_block_avx2(const CellBlock& B) {
+    cell_block<Dim>(B);
+}
+
 // dx (x) f into w, row-major: w[3a + b] += dx_a f_b (the flux along a of momentum b; not
 // symmetrised: SDPD's friction is not central, and the transverse momentum of a shear wave
 // v_x(y) flows by the yx component).
@@ -440,6 +487,21 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
         L[a] = p.box[a], invL[a] = 1 / p.box[a];
     // In parallel over equal particle ranges, each thread listing its rows in its own vector
     // (candidates written always, kept by advancing the end: no branch), joined in order.
+    // The positions by coordinate, for the SIMD distances.
+    std::vector<double> soa(n * ud);
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t a = 0; a < ud; ++a)
+            soa[a * n + i] = r[i * ud + a];
+    std::size_t fullest = 0; // the most particles in one cell
+    for (std::size_t k = 0; k < ncell; ++k)
+        fullest = std::max(fullest, first[k + 1] - first[k]);
+    CellBlock proto;
+    for (std::size_t a = 0; a < ud; ++a) {
+        proto.x[a] = soa.data() + a * n;
+        proto.L[a] = L[a];
+        proto.invL[a] = invL[a];
+    }
+    const auto kernel = pick(&cell_block_avx2<Dim>, &cell_block_base<Dim>);
     const auto T = static_cast<std::size_t>(nthreads);
     std::vector<std::vector<std::uint32_t>> part(T);
 #pragma omp parallel num_threads(nthreads)
@@ -448,6 +510,7 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
         const std::size_t i0 = n * t / T, i1 = n * (t + 1) / T;
         auto& out = part[t];
         out.resize((i1 - i0) * 48 + 1024);
+        std::vector<double> sv(fullest + 8);
         std::size_t len = 0;
         std::array<int, 3> ci;
         for (std::size_t i = i0; i < i1; ++i) {
@@ -464,21 +527,24 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
             }
             if (out.size() < len + cand) out.resize(2 * (len + cand));
             std::uint32_t* o = out.data();
-            const double* ri = &r[i * ud];
-            auto consider = [&](std::size_t j) {
-                double s = 0;
-                for (std::size_t a = 0; a < ud; ++a) {
-                    const double x = box_image(ri[a] - r[j * ud + a], L[a], invL[a]);
-                    s += x * x;
+            CellBlock B = proto;
+            B.s = sv.data();
+            for (std::size_t a = 0; a < ud; ++a)
+                B.ri[a] = r[i * ud + a];
+            // The squared distances to a cell's particles (contiguous: sorted by cell) in SIMD
+            // lanes, then the candidates within the list radius kept.
+            auto consider = [&](std::size_t j0, std::size_t j1) {
+                B.j0 = j0;
+                B.n = j1 - j0;
+                kernel(B);
+                for (std::size_t k = 0; k < B.n; ++k) {
+                    o[len] = static_cast<std::uint32_t>(j0 + k);
+                    len += sv[k] < r2max ? 1 : 0;
                 }
-                o[len] = static_cast<std::uint32_t>(j);
-                len += s < r2max ? 1 : 0;
             };
-            for (std::size_t j = i + 1; j < first[own + 1]; ++j)
-                consider(j);
+            consider(i + 1, first[own + 1]);
             for (std::size_t k = 0; k < half.size(); ++k)
-                for (std::size_t j = first[cells[k]]; j < first[cells[k] + 1]; ++j)
-                    consider(j);
+                consider(first[cells[k]], first[cells[k] + 1]);
         }
         out.resize(len);
     }
@@ -900,13 +966,6 @@ template <int Dim, Model M> [[gnu::always_inline]] inline void noise_block(Noise
     B.wi = sw, B.dpi[0] = s0, B.dpi[1] = s1, B.dpi[2] = s2, B.ei = se;
 }
 
-// Each kernel twice: for the baseline ISA and for AVX2 + FMA (on other machines, twice the same).
-#if defined(__x86_64__) && defined(__GNUC__)
-#define CG_HAVE_AVX2_KERNELS 1
-#define CG_AVX2_TARGET __attribute__((target("avx2,fma")))
-#else
-#define CG_AVX2_TARGET
-#endif
 template <int Dim, Model M, bool Ito> void force_block_base(RowBlock& B) {
     force_block<Dim, M, Ito>(B);
 }
@@ -924,17 +983,6 @@ template <int Dim, Model M> void noise_block_base(NoiseBlock& B) {
 }
 template <int Dim, Model M> CG_AVX2_TARGET void noise_block_avx2(NoiseBlock& B) {
     noise_block<Dim, M>(B);
-}
-
-// The AVX2 build of a kernel where the CPU has it, else the baseline one.
-template <typename Kernel> Kernel pick(Kernel avx2, Kernel base) {
-#ifdef CG_HAVE_AVX2_KERNELS
-    static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    return yes ? avx2 : base;
-#else
-    (void)avx2;
-    return base;
-#endif
 }
 
 } // namespace
