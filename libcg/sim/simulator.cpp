@@ -8,6 +8,10 @@
 #include <omp.h>
 #include <zlib.h>
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -118,7 +122,7 @@ struct Simulator::Impl {
         double pd2 = 0, T = 0, invC = 0, invd = 0, sd = 0, sT = 0;
     };
     std::vector<Aux> aux;
-    std::vector<double> packed; // the force pass's copy of what it gathers (see force_loop)
+    std::vector<double> packed; // a pass's copy of what its rows gather (see force_loop)
 
     std::vector<std::uint32_t> start, nbr; // half Verlet list, CSR
     std::size_t max_row = 0;               // the longest row of the list
@@ -133,6 +137,10 @@ struct Simulator::Impl {
     // With the stress: the pair virials sum dx (x) f of the last force pass and of the last
     // noise (momentum increments), and the Helfand moments G = int P dt (times the volume).
     std::array<double, 9> virial_force{}, virial_noise{}, helfand{};
+    // Values per particle in acc: F and dE/dt, in rows of four in 3-D (for the SIMD scatter).
+    std::size_t force_width() const {
+        return D == 3 ? 4 : static_cast<std::size_t>(D) + (energy ? 1 : 0);
+    }
     std::size_t pre_width() const {
         return 1 + (p.fluctuations ? static_cast<std::size_t>(D) + (energy ? 1 : 0) : 0);
     }
@@ -202,6 +210,86 @@ template <typename Kernel> Kernel pick(Kernel avx2, Kernel base) {
     return base;
 #endif
 }
+
+// Fields 0 .. 4 groups - 1 of the packed records (pw doubles each, 32-byte aligned) of the
+// partners js[0 .. n) into columns: field f of partner k at cols[f * cap + k].
+void gather_base(const double* pk, std::size_t pw, std::size_t groups, const std::uint32_t* js,
+                 std::size_t n, double* cols, std::size_t cap) {
+    for (std::size_t k = 0; k < n; ++k) {
+        const double* pj = pk + js[k] * pw;
+        for (std::size_t f = 0; f < 4 * groups; ++f)
+            cols[f * cap + k] = pj[f];
+    }
+}
+#ifdef CG_HAVE_AVX2_KERNELS
+// Four partners at a time: four aligned loads per group of four fields, transposed in registers
+// (4 x 4 doubles: four unpacks and four lane permutes), four stores.
+CG_AVX2_TARGET void gather_avx2(const double* pk, std::size_t pw, std::size_t groups,
+                                const std::uint32_t* js, std::size_t n, double* cols,
+                                std::size_t cap) {
+    std::size_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        const double *p0 = pk + js[k] * pw, *p1 = pk + js[k + 1] * pw, *p2 = pk + js[k + 2] * pw,
+                     *p3 = pk + js[k + 3] * pw;
+        for (std::size_t g = 0; g < groups; ++g) {
+            const __m256d a = _mm256_load_pd(p0 + 4 * g), b = _mm256_load_pd(p1 + 4 * g),
+                          c = _mm256_load_pd(p2 + 4 * g), d = _mm256_load_pd(p3 + 4 * g);
+            const __m256d ab0 = _mm256_unpacklo_pd(a, b), ab1 = _mm256_unpackhi_pd(a, b);
+            const __m256d cd0 = _mm256_unpacklo_pd(c, d), cd1 = _mm256_unpackhi_pd(c, d);
+            double* out = cols + 4 * g * cap + k;
+            _mm256_storeu_pd(out, _mm256_permute2f128_pd(ab0, cd0, 0x20));
+            _mm256_storeu_pd(out + cap, _mm256_permute2f128_pd(ab1, cd1, 0x20));
+            _mm256_storeu_pd(out + 2 * cap, _mm256_permute2f128_pd(ab0, cd0, 0x31));
+            _mm256_storeu_pd(out + 3 * cap, _mm256_permute2f128_pd(ab1, cd1, 0x31));
+        }
+    }
+    if (k < n) gather_base(pk, pw, groups, js + k, n - k, cols + k, cap);
+}
+#else
+void gather_avx2(const double* pk, std::size_t pw, std::size_t groups, const std::uint32_t* js,
+                 std::size_t n, double* cols, std::size_t cap) {
+    gather_base(pk, pw, groups, js, n, cols, cap);
+}
+#endif
+
+// Subtracts the four columns cols[c * cap + k], c < 4, from the rows b + 4 js[k] (the partners
+// of one row are distinct).
+void scatter4_base(double* b, const std::uint32_t* js, std::size_t n, const double* cols,
+                   std::size_t cap) {
+    for (std::size_t k = 0; k < n; ++k) {
+        double* bj = b + 4 * js[k];
+        for (std::size_t c = 0; c < 4; ++c)
+            bj[c] -= cols[c * cap + k];
+    }
+}
+#ifdef CG_HAVE_AVX2_KERNELS
+// Four partners at a time: the columns transposed into rows in registers, each row one load,
+// subtraction and store.
+CG_AVX2_TARGET void scatter4_avx2(double* b, const std::uint32_t* js, std::size_t n,
+                                  const double* cols, std::size_t cap) {
+    std::size_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        const __m256d a = _mm256_loadu_pd(cols + k), c1 = _mm256_loadu_pd(cols + cap + k),
+                      c2 = _mm256_loadu_pd(cols + 2 * cap + k),
+                      c3 = _mm256_loadu_pd(cols + 3 * cap + k);
+        const __m256d t0 = _mm256_unpacklo_pd(a, c1), t1 = _mm256_unpackhi_pd(a, c1);
+        const __m256d t2 = _mm256_unpacklo_pd(c2, c3), t3 = _mm256_unpackhi_pd(c2, c3);
+        const __m256d row[4] = {
+            _mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+            _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
+        for (std::size_t m = 0; m < 4; ++m) {
+            double* bj = b + 4 * js[k + m];
+            _mm256_storeu_pd(bj, _mm256_sub_pd(_mm256_loadu_pd(bj), row[m]));
+        }
+    }
+    if (k < n) scatter4_base(b, js + k, n - k, cols + k, cap);
+}
+#else
+void scatter4_avx2(double* b, const std::uint32_t* js, std::size_t n, const double* cols,
+                   std::size_t cap) {
+    scatter4_base(b, js, n, cols, cap);
+}
+#endif
 
 // The squared distances s[k] from r_i to particles j0 + k, k < n (positions by coordinate in x).
 struct CellBlock {
@@ -807,7 +895,7 @@ template <int Dim, Model M, bool Ito> [[gnu::always_inline]] inline void force_b
                 double heat = cc * (Ti - Tj);
                 if constexpr (Ito) heat -= cc * (Tj * invCi - Ti * IC[k]);
                 se -= g * pd2i * ev + half_fric + heat;
-                EJ[k] = -(g * PD2[k] * ev + half_fric - heat);
+                EJ[k] = g * PD2[k] * ev + half_fric - heat; // minus the partner's share
             }
         }
         s0 += f0, s1 += f1;
@@ -1004,8 +1092,11 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
     for (std::size_t a = 0; a < ud; ++a)
         proto.L[a] = p.box[a], proto.invL[a] = 1 / p.box[a];
     const bool stress = p.stress, within = within_valid;
-    const std::size_t S = ud + (En ? 1 : 0);
+    const std::size_t S = force_width();
+    static_assert(cEJ == cF + 3);
     const auto kernel = pick(&force_block_avx2<Dim, M, Ito>, &force_block_base<Dim, M, Ito>);
+    const auto gather = pick(&gather_avx2, &gather_base);
+    const auto scatter = pick(&scatter4_avx2, &scatter4_base);
     // What a row gathers of its partners, packed per particle in the order of the columns
     // (position, predicted velocity, P/d^2, 1/d, T, 1/C): one or two cache lines a partner
     // instead of one in each of three arrays.
@@ -1041,12 +1132,7 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
             std::copy_n(js, cnt, t.rec);
             t.rec += cnt;
         }
-        double* col = C[0];
-        for (std::size_t k = 0; k < cnt; ++k) {
-            const double* pj = pk + js[k] * PW;
-            for (std::size_t f = 0; f < NF; ++f)
-                col[f * C.cap + k] = pj[f];
-        }
+        gather(pk, PW, (NF + 3) / 4, js, cnt, C[0], C.cap);
         RowBlock B = proto;
         B.cols = C[0];
         B.cap = C.cap;
@@ -1058,11 +1144,15 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
             B.pd2 = ai.pd2, B.invd = ai.invd, B.T = ai.T, B.invC = ai.invC;
         }
         kernel(B);
-        for (std::size_t k = 0; k < cnt; ++k) {
-            double* bj = t.b + js[k] * S;
-            for (std::size_t a = 0; a < ud; ++a)
-                bj[a] -= C[cF + a][k];
-            if constexpr (En) bj[ud] += C[cEJ][k];
+        if (S == 4) { // the four columns F, -dE_j/dt (0 when isothermal) from the rows
+            scatter(t.b, js, cnt, C[cF], C.cap);
+        } else {
+            for (std::size_t k = 0; k < cnt; ++k) {
+                double* bj = t.b + js[k] * S;
+                for (std::size_t a = 0; a < ud; ++a)
+                    bj[a] -= C[cF + a][k];
+                if constexpr (En) bj[ud] -= C[cEJ][k];
+            }
         }
         for (std::size_t a = 0; a < ud; ++a)
             t.local[a] += B.fi[a];
@@ -1099,13 +1189,20 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
             proto.L[a] = p.box[a], proto.invL[a] = 1 / p.box[a];
         const double h2 = p.h * p.h;
         const auto kernel = pick(&density_block_avx2<Dim>, &density_block_base<Dim>);
+        const auto gather = pick(&gather_avx2, &gather_base);
+        // The positions packed four doubles a particle (x, y, z, 0), 32-byte aligned.
+        packed.resize(4 * n + 4);
+        double* pr = packed.data();
+        pr += (4 - reinterpret_cast<std::uintptr_t>(pr) / sizeof(double) % 4) % 4;
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+        for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t a = 0; a < 4; ++a)
+                pr[4 * i + a] = a < ud ? r[i * ud + a] : 0.0;
         auto row = [&](std::size_t i, PassThread& t) {
             Columns& C = t.cols;
             const std::uint32_t* js = &nbr[start[i]];
             const std::size_t cnt = start[i + 1] - start[i];
-            for (std::size_t k = 0; k < cnt; ++k)
-                for (std::size_t a = 0; a < ud; ++a)
-                    C[a][k] = r[js[k] * ud + a];
+            gather(pr, 4, 1, js, cnt, C[0], C.cap); // x, y, z; column 3 is overwritten
             RowBlock B = proto;
             B.cols = C[0];
             B.cap = C.cap;
@@ -1241,7 +1338,7 @@ void Simulator::Impl::force_pass() {
         }
     };
     with_dim(go);
-    const std::size_t S = ud + (energy ? 1 : 0);
+    const std::size_t S = force_width();
 #pragma omp parallel for num_threads(nthreads) schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
         for (std::size_t a = 0; a < ud; ++a)
