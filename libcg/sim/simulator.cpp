@@ -1607,7 +1607,7 @@ std::size_t Simulator::memory_bytes() const {
     auto b = [](const auto& a) { return a.capacity() * sizeof(a[0]); };
     std::size_t bytes = sizeof(Impl) + b(m.id) + b(m.r) + b(m.rref) + b(m.v) + b(m.u) + b(m.F) +
                         b(m.E) + b(m.Edot) + b(m.d) + b(m.aux) + b(m.start) + b(m.nbr) +
-                        b(m.tbegin) + b(m.acc) + b(m.pre) + b(m.within_range);
+                        b(m.tbegin) + b(m.acc) + b(m.pre) + b(m.within_range) + b(m.packed);
     for (const auto& w : m.within_pairs)
         bytes += b(w);
     return bytes;
