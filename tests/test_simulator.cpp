@@ -331,6 +331,72 @@ TEST(Sdpd, PairNoiseWordsAreRandom123Philox) {
     }
 }
 
+TEST(Sdpd, EinsteinDistributionIsStationary) {
+    // SPEC §7, eq. 95: an isolated SDPD system samples P ~ delta(E - E0) delta(P) exp(S/k_B).
+    // For the ideal gas S_i = k_B n_p (ln V_i + (d/2) ln E_i), so the positions decouple and the
+    // energies share E0 as a Dirichlet: each E_i/E0 ~ Beta(a, b) with a = d n_p / 2 + 1, and the
+    // kinetic energy K/E0 ~ Beta(d (N - 1) / 2, N a) (the momentum constraint removes d degrees
+    // of freedom). A small system (N = 16, 2-D) with large fluctuations (n_p = 4, k_B/C = 1/4),
+    // where the Ito terms matter: the first two moments of both against the exact values.
+    const int n = 4, dim = 2;
+    const double np = 4;
+    sim::Parameters p;
+    p.dim = dim;
+    p.box = {double(n), double(n), 1};
+    p.h = 1.9;
+    p.dt = 2e-3;
+    p.eta = 1;
+    p.kappa = 2;
+    p.fluctuations = true;
+    p.seed = 7;
+    std::mt19937_64 rng(2);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
+            v.insert(v.end(), {g(rng), g(rng)});
+            E.push_back(np); // T = 2E / (d n_p) = 1
+        }
+    sim::remove_mean_velocity(v, dim);
+    const double N = n * n;
+    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, dim), r, v, E);
+    const double E0 = s.thermo().total();
+    s.run(20000);
+    double e1 = 0, e2 = 0, k1 = 0, k2 = 0, ce = 0, ck = 0;
+    for (int step = 0; step < 300000; ++step) {
+        s.step();
+        if (step % 20) continue;
+        for (double e : s.energies()) {
+            const double u = e / E0;
+            e1 += u, e2 += u * u, ce += 1;
+        }
+        const double u = s.thermo().kinetic / E0;
+        k1 += u, k2 += u * u, ck += 1;
+    }
+    EXPECT_NEAR(s.thermo().total(), E0, 1e-12 * E0);
+    auto beta = [](double a, double b) { // mean and variance of Beta(a, b)
+        return std::pair{a / (a + b), a * b / ((a + b) * (a + b) * (a + b + 1))};
+    };
+    const double a = dim * np / 2 + 1;
+    const auto [me, ve] = beta(a, (N - 1) * a + dim * (N - 1) / 2);
+    const auto [mk, vk] = beta(dim * (N - 1) / 2, N * a);
+    const double mean_e = e1 / ce, var_e = e2 / ce - mean_e * mean_e;
+    const double mean_k = k1 / ck, var_k = k2 / ck - mean_k * mean_k;
+    std::printf("E_i/E0: mean %.5f (exact %.5f), var %.4g (exact %.4g)\n", mean_e, me, var_e, ve);
+    std::printf("K/E0:   mean %.5f (exact %.5f), var %.4g (exact %.4g)\n", mean_k, mk, var_k, vk);
+    RecordProperty("energy_mean_ratio", std::to_string(mean_e / me));
+    RecordProperty("energy_var_ratio", std::to_string(var_e / ve));
+    RecordProperty("kinetic_mean_ratio", std::to_string(mean_k / mk));
+    RecordProperty("kinetic_var_ratio", std::to_string(var_k / vk));
+    // 300 000 steps: the variances to some 2 % (energies) and 5 % (the kinetic energy, one
+    // number per sample); measured 1.2 % and 5 % high at 400 000 steps, the means within 0.4 %.
+    EXPECT_NEAR(mean_e / me, 1, 0.01);
+    EXPECT_NEAR(var_e / ve, 1, 0.06);
+    EXPECT_NEAR(mean_k / mk, 1, 0.02);
+    EXPECT_NEAR(var_k / vk, 1, 0.15);
+}
+
 TEST(Sdpd, NoiseKeepsMomentumAndEnergyExactAtAnyThreadCount) {
     for (int threads : {1, 2}) {
         auto s = lattice(3, 9, 2.5, 2e-3, 1.0, 5.0, 0.3, 2, 0.05, true, threads);
