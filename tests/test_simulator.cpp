@@ -336,10 +336,10 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     // For the ideal gas S_i = k_B n_p (ln V_i + (d/2) ln E_i), so the positions decouple and the
     // energies share E0 as a Dirichlet: each E_i/E0 ~ Beta(a, b) with a = d n_p / 2 + 1, and the
     // kinetic energy K/E0 ~ Beta(d (N - 1) / 2, N a) (the momentum constraint removes d degrees
-    // of freedom). A small system (N = 16, 2-D) with large fluctuations (n_p = 4, k_B/C = 1/4),
+    // of freedom). A small system (N = 16, 2-D) with large fluctuations (n_p = 6, k_B/C = 1/6),
     // where the Ito terms matter: the first two moments of both against the exact values.
     const int n = 4, dim = 2;
-    const double np = 4;
+    const double np = 6;
     sim::Parameters p;
     p.dim = dim;
     p.box = {double(n), double(n), 1};
@@ -364,7 +364,7 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     const double E0 = s.thermo().total();
     s.run(20000);
     double e1 = 0, e2 = 0, k1 = 0, k2 = 0, ce = 0, ck = 0;
-    for (int step = 0; step < 300000; ++step) {
+    for (int step = 0; step < 1200000; ++step) {
         s.step();
         if (step % 20) continue;
         for (double e : s.energies()) {
@@ -389,12 +389,13 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     RecordProperty("energy_var_ratio", std::to_string(var_e / ve));
     RecordProperty("kinetic_mean_ratio", std::to_string(mean_k / mk));
     RecordProperty("kinetic_var_ratio", std::to_string(var_k / vk));
-    // 300 000 steps: the variances to some 2 % (energies) and 5 % (the kinetic energy, one
-    // number per sample); measured 1.2 % and 5 % high at 400 000 steps, the means within 0.4 %.
-    EXPECT_NEAR(mean_e / me, 1, 0.01);
-    EXPECT_NEAR(var_e / ve, 1, 0.06);
-    EXPECT_NEAR(mean_k / mk, 1, 0.02);
-    EXPECT_NEAR(var_k / vk, 1, 0.15);
+    // Measured over these 1.2 million steps: the means within 0.04 % and 0.2 %, the variances
+    // within 0.8 % and 0.1 %. (With n_p = 4 a noise kick drove an energy below zero after some
+    // 850 000 steps: the explicit step's limit when k_B/C is large.)
+    EXPECT_NEAR(mean_e / me, 1, 0.005);
+    EXPECT_NEAR(var_e / ve, 1, 0.03);
+    EXPECT_NEAR(mean_k / mk, 1, 0.01);
+    EXPECT_NEAR(var_k / vk, 1, 0.05);
 }
 
 TEST(Sdpd, NoiseKeepsMomentumAndEnergyExactAtAnyThreadCount) {

@@ -154,6 +154,26 @@ struct Simulator::Impl {
     void kick(double tau, bool with_noise);
     void drift();
     void check_finite() const;
+    // Runs f(t) on each thread t of the run, or directly when there is one: an OpenMP region
+    // costs about a microsecond and a futex call even on one thread, and a step has a dozen.
+    template <typename F> void on_threads(F&& f) const {
+        if (nthreads == 1) return f(std::size_t{0});
+#pragma omp parallel num_threads(nthreads)
+        f(static_cast<std::size_t>(omp_get_thread_num()));
+    }
+    // Thread t's contiguous share [first, second) of count items.
+    std::pair<std::size_t, std::size_t> share(std::size_t t, std::size_t count) const {
+        const auto T = static_cast<std::size_t>(nthreads);
+        return {count * t / T, count * (t + 1) / T};
+    }
+    // f(i) for i < count, in equal contiguous shares over the threads.
+    template <typename F> void each(std::size_t count, F&& f) const {
+        on_threads([&](std::size_t t) {
+            const auto [i0, i1] = share(t, count);
+            for (std::size_t i = i0; i < i1; ++i)
+                f(i);
+        });
+    }
     // Calls f.template operator()<D>() for this run's dimension.
     template <typename F> void with_dim(F&& f) {
         if (D == 3)
@@ -592,10 +612,8 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
     const auto kernel = pick(&cell_block_avx2<Dim>, &cell_block_base<Dim>);
     const auto T = static_cast<std::size_t>(nthreads);
     std::vector<std::vector<std::uint32_t>> part(T);
-#pragma omp parallel num_threads(nthreads)
-    {
-        const auto t = static_cast<std::size_t>(omp_get_thread_num());
-        const std::size_t i0 = n * t / T, i1 = n * (t + 1) / T;
+    on_threads([&](std::size_t t) {
+        const auto [i0, i1] = share(t, n);
         auto& out = part[t];
         out.resize((i1 - i0) * 48 + 1024);
         std::vector<double> sv(fullest + 8);
@@ -635,7 +653,7 @@ template <int Dim> void Simulator::Impl::build_list_cells(const std::array<int, 
                 consider(first[cells[k]], first[cells[k] + 1]);
         }
         out.resize(len);
-    }
+    });
     std::size_t total = 0;
     for (const auto& q : part)
         total += q.size();
@@ -655,13 +673,12 @@ void Simulator::Impl::reduce(std::vector<double>& buf, std::size_t width) {
     const std::size_t len = n * width;
     const auto T = static_cast<std::size_t>(nthreads);
     if (T == 1) return;
-#pragma omp parallel for num_threads(nthreads) schedule(static)
-    for (std::size_t k = 0; k < len; ++k) {
+    each(len, [&](std::size_t k) {
         double s = buf[k];
         for (std::size_t t = 1; t < T; ++t)
             s += buf[t * len + k];
         buf[k] = s;
-    }
+    });
 }
 
 // The thermodynamic state each particle shows the force pass: at the energies predicted for the
@@ -669,27 +686,32 @@ void Simulator::Impl::reduce(std::vector<double>& buf, std::size_t width) {
 void Simulator::Impl::state_pass(double predict) {
     if (p.model == Model::Dpd) return;
     // In parallel; the first particle out of the equation of state is reported after the loop.
-    std::size_t bad = n;
-#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(min : bad)
-    for (std::size_t i = 0; i < n; ++i) {
-        const double V = 1 / d[i];
-        Aux& a = aux[i];
-        a.invd = V;
-        a.sd = std::sqrt(V);
-        if (energy) {
-            const auto s = eos->state(E[i] + predict * Edot[i], V);
-            if (!(s.T > 0) || !std::isfinite(s.P) || !(s.C > 0)) bad = std::min(bad, i);
-            a.pd2 = s.P * V * V;
-            a.T = s.T;
-            a.sT = std::sqrt(std::max(s.T, 0.0));
-            a.invC = 1 / s.C;
-        } else {
-            const double P = eos->isothermal_pressure(p.temperature, V);
-            if (!std::isfinite(P)) bad = std::min(bad, i);
-            a.pd2 = P * V * V;
-            a.T = p.temperature;
+    std::vector<std::size_t> first_bad(static_cast<std::size_t>(nthreads), n);
+    on_threads([&](std::size_t t) {
+        const auto [i0, i1] = share(t, n);
+        std::size_t bad = n;
+        for (std::size_t i = i0; i < i1; ++i) {
+            const double V = 1 / d[i];
+            Aux& a = aux[i];
+            a.invd = V;
+            a.sd = std::sqrt(V);
+            if (energy) {
+                const auto s = eos->state(E[i] + predict * Edot[i], V);
+                if (!(s.T > 0) || !std::isfinite(s.P) || !(s.C > 0)) bad = std::min(bad, i);
+                a.pd2 = s.P * V * V;
+                a.T = s.T;
+                a.sT = std::sqrt(std::max(s.T, 0.0));
+                a.invC = 1 / s.C;
+            } else {
+                const double P = eos->isothermal_pressure(p.temperature, V);
+                if (!std::isfinite(P)) bad = std::min(bad, i);
+                a.pd2 = P * V * V;
+                a.T = p.temperature;
+            }
         }
-    }
+        first_bad[t] = bad;
+    });
+    const std::size_t bad = *std::min_element(first_bad.begin(), first_bad.end());
     if (bad == n) return;
     const double V = 1 / d[bad];
     if (!energy)
@@ -745,11 +767,9 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
         within_pairs.resize(static_cast<std::size_t>(nthreads));
         within_range.resize(n);
     }
-    std::size_t found = 0;
+    std::vector<std::size_t> found(static_cast<std::size_t>(nthreads), 0);
     std::vector<std::array<double, 9>> vir(static_cast<std::size_t>(nthreads));
-#pragma omp parallel num_threads(nthreads) reduction(+ : found)
-    {
-        const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    on_threads([&](std::size_t t) {
         std::array<double, 9> w{};
         std::array<double, 8> local;
         PassThread th;
@@ -761,18 +781,20 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
         th.b = buf.data() + t * n * width;
         th.local = local.data();
         th.w = w.data();
+        std::size_t mine_found = 0; // summed here: found[t] shares a cache line
         std::fill(th.b, th.b + n * width, 0.0);
         for (std::size_t i = tbegin[t]; i < tbegin[t + 1]; ++i) {
             std::fill(local.begin(), local.end(), 0.0);
             const auto first = static_cast<std::uint32_t>(th.rec - mine.data());
-            found += row(i, th);
+            mine_found += row(i, th);
             if (record) within_range[i] = {first, static_cast<std::uint32_t>(th.rec - mine.data())};
             double* bi = th.b + i * width;
             for (std::size_t c = 0; c < width; ++c)
                 bi[c] += local[c];
         }
         vir[t] = w;
-    }
+        found[t] = mine_found;
+    });
     reduce(buf, width);
     if (virial) {
         *virial = {};
@@ -781,7 +803,10 @@ std::size_t Simulator::Impl::pair_pass(std::vector<double>& buf, std::size_t wid
                 (*virial)[c] += w[c];
     }
     if (record) within_valid = true;
-    return found;
+    std::size_t pairs = 0;
+    for (std::size_t f : found)
+        pairs += f;
+    return pairs;
 }
 
 namespace {
@@ -1105,8 +1130,7 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
     packed.resize(n * PW + 8);
     double* pk = packed.data();
     pk += (8 - reinterpret_cast<std::uintptr_t>(pk) / sizeof(double) % 8) % 8; // 64-byte aligned
-#pragma omp parallel for num_threads(nthreads) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
+    each(n, [&](std::size_t i) {
         double* pi = pk + i * PW;
         for (std::size_t a = 0; a < 3; ++a) {
             pi[cX + a] = a < ud ? r[i * ud + a] : 0.0;
@@ -1118,7 +1142,7 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
             if constexpr (En) pi[cT] = aux[i].T;
             if constexpr (En && Ito) pi[cINVC] = aux[i].invC;
         }
-    }
+    });
     auto row = [&](std::size_t i, PassThread& t) {
         Columns& C = t.cols;
         const std::uint32_t* js;
@@ -1194,10 +1218,10 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
         packed.resize(4 * n + 4);
         double* pr = packed.data();
         pr += (4 - reinterpret_cast<std::uintptr_t>(pr) / sizeof(double) % 4) % 4;
-#pragma omp parallel for num_threads(nthreads) schedule(static)
-        for (std::size_t i = 0; i < n; ++i)
+        each(n, [&](std::size_t i) {
             for (std::size_t a = 0; a < 4; ++a)
                 pr[4 * i + a] = a < ud ? r[i * ud + a] : 0.0;
+        });
         auto row = [&](std::size_t i, PassThread& t) {
             Columns& C = t.cols;
             const std::uint32_t* js = &nbr[start[i]];
@@ -1294,9 +1318,7 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
         pair_pass<Source::List>(pre, S, noise_columns, row, &virial_noise);
     }
     if constexpr (Dens) {
-#pragma omp parallel for num_threads(nthreads) schedule(static)
-        for (std::size_t i = 0; i < n; ++i)
-            d[i] = c + pre[i * S]; // W(0) = c
+        each(n, [&](std::size_t i) { d[i] = c + pre[i * S]; }); // W(0) = c
     }
 }
 
@@ -1339,12 +1361,11 @@ void Simulator::Impl::force_pass() {
     };
     with_dim(go);
     const std::size_t S = force_width();
-#pragma omp parallel for num_threads(nthreads) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
+    each(n, [&](std::size_t i) {
         for (std::size_t a = 0; a < ud; ++a)
             F[i * ud + a] = acc[i * S + a];
         if (energy) Edot[i] = acc[i * S + ud];
-    }
+    });
 }
 
 // A half kick of tau with the stored forces (reference velocities u); with_noise adds the noise
@@ -1355,8 +1376,7 @@ void Simulator::Impl::kick(double tau, bool with_noise) {
     const double invm = 1 / p.mass, half_invm = 0.5 * invm;
     with_noise = with_noise && p.fluctuations;
     const std::size_t S = pre_width();
-#pragma omp parallel for num_threads(nthreads) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
+    each(n, [&](std::size_t i) {
         double* vi = &v[i * ud];
         const double* ui = &u[i * ud];
         const double* ni = with_noise ? &pre[i * S + 1] : nullptr;
@@ -1378,30 +1398,35 @@ void Simulator::Impl::kick(double tau, bool with_noise) {
         }
         for (std::size_t a = 0; a < ud; ++a)
             vi[a] += dP[a] * invm;
-    }
+    });
 }
 
 void Simulator::Impl::drift() {
     const auto ud = static_cast<std::size_t>(D);
     const double dt = p.dt;
-    double worst = 0;
-#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(max : worst)
-    for (std::size_t i = 0; i < n; ++i) {
-        double s = 0;
-        for (std::size_t a = 0; a < ud; ++a) {
-            const std::size_t k = i * ud + a;
-            const double L = p.box[a];
-            double x = r[k] + dt * v[k];
-            if (x >= L) x -= L;
-            if (x < 0) x += L;
-            if (!(x >= 0 && x < L)) x -= L * std::floor(x / L); // moved more than a box
-            if (x >= L) x = 0;
-            r[k] = x;
-            const double dx = box_image(x - rref[k], L, 1 / L);
-            s += dx * dx;
+    std::vector<double> worst_t(static_cast<std::size_t>(nthreads), 0.0);
+    on_threads([&](std::size_t t) {
+        const auto [i0, i1] = share(t, n);
+        double worst = 0;
+        for (std::size_t i = i0; i < i1; ++i) {
+            double s = 0;
+            for (std::size_t a = 0; a < ud; ++a) {
+                const std::size_t k = i * ud + a;
+                const double L = p.box[a];
+                double x = r[k] + dt * v[k];
+                if (x >= L) x -= L;
+                if (x < 0) x += L;
+                if (!(x >= 0 && x < L)) x -= L * std::floor(x / L); // moved more than a box
+                if (x >= L) x = 0;
+                r[k] = x;
+                const double dx = box_image(x - rref[k], L, 1 / L);
+                s += dx * dx;
+            }
+            worst = std::max(worst, s);
         }
-        worst = std::max(worst, s);
-    }
+        worst_t[t] = worst;
+    });
+    const double worst = *std::max_element(worst_t.begin(), worst_t.end());
     within_valid = false; // the particles moved
     if (!(worst < 0.25 * skin * skin)) {
         check_finite();
@@ -1412,14 +1437,21 @@ void Simulator::Impl::drift() {
 void Simulator::Impl::check_finite() const {
     const auto ud = static_cast<std::size_t>(D);
     // A NaN or infinity anywhere makes the sum non-finite; only then look for the particle.
+    std::vector<double> sum_t(static_cast<std::size_t>(nthreads), 0.0);
+    on_threads([&](std::size_t t) {
+        const auto [i0, i1] = share(t, n);
+        double sum = 0;
+        for (std::size_t i = i0; i < i1; ++i) {
+            double x = energy ? E[i] * 0 : 0;
+            for (std::size_t a = 0; a < ud; ++a)
+                x += r[i * ud + a] * 0 + v[i * ud + a] * 0;
+            sum += x;
+        }
+        sum_t[t] = sum;
+    });
     double sum = 0;
-#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(+ : sum)
-    for (std::size_t i = 0; i < n; ++i) {
-        double x = energy ? E[i] * 0 : 0;
-        for (std::size_t a = 0; a < ud; ++a)
-            x += r[i * ud + a] * 0 + v[i * ud + a] * 0;
+    for (double x : sum_t)
         sum += x;
-    }
     if (std::isfinite(sum)) return;
     for (std::size_t i = 0; i < n; ++i) {
         bool ok = !energy || std::isfinite(E[i]);
@@ -1439,17 +1471,17 @@ void Simulator::step() {
     m.drift();
     // The velocities predicted for the end of the step, then the densities and the noise.
     const double invm = 1 / m.p.mass;
-#pragma omp parallel for num_threads(m.nthreads) schedule(static)
-    for (std::size_t k = 0; k < m.n * ud; ++k)
+    m.each(m.n * ud, [&](std::size_t k) {
         m.u[k] = m.v[k] + half * (m.F[k] * invm + m.body_force(k / ud, k % ud));
+    });
     m.density_pass(true);
     m.state_pass(half); // at the energies predicted for the end of the step
     if (m.p.fluctuations) {
         const std::size_t S = m.pre_width();
-#pragma omp parallel for num_threads(m.nthreads) schedule(static)
-        for (std::size_t i = 0; i < m.n; ++i)
+        m.each(m.n, [&](std::size_t i) {
             for (std::size_t a = 0; a < ud; ++a)
                 m.u[i * ud + a] += m.pre[i * S + 1 + a] * invm;
+        });
     }
     m.force_pass();
     m.kick(half, true);
