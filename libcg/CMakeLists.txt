@@ -3,6 +3,7 @@ add_library(cg_lib STATIC
   core/error.cpp
   core/frame.cpp
   core/strings.cpp
+  core/simd.cpp
   io/text_source.cpp
   io/lammps_dump.cpp
   io/registry.cpp

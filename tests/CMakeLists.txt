@@ -69,3 +69,9 @@ add_test(NAME sdpd_viscosity
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sdpd_viscosity_test.py $<TARGET_FILE:cg>
                  ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/sdpd_viscosity)
 set_tests_properties(sdpd_viscosity PROPERTIES TIMEOUT 900)
+
+# The baseline (non-AVX2) builds of the SIMD kernels, whatever this machine has: the simulator's
+# and the canonical route's tests again with CG_SIMD=baseline.
+add_test(NAME baseline_kernels
+         COMMAND cg_tests --gtest_filter=Sdpd.*:IsothermalModels.*:Canonical.*)
+set_tests_properties(baseline_kernels PROPERTIES ENVIRONMENT CG_SIMD=baseline)

@@ -263,7 +263,7 @@ TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
     const double E0 = s.thermo().total();
     s.run(10000);
     double v2 = 0, inv_t = 0, t1 = 0, t2 = 0, count = 0;
-    for (int k = 0; k < 60000; ++k) {
+    for (int k = 0; k < 240000; ++k) {
         s.step();
         if (k % 10) continue;
         const auto vel = s.velocities(), en = s.energies();
@@ -283,8 +283,10 @@ TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
     RecordProperty("var_T_ratio", std::to_string(var / (T * T / C * (1 + 1 / C))));
     EXPECT_NEAR(v2 / count, (1 - 1.0 / Nd) * T, 0.02 * T);
     EXPECT_NEAR(mean, T * (1 + 1 / C), 0.02 * T);
-    // The variance converges slowly (the energies decorrelate over many steps): 15 %.
-    EXPECT_NEAR(var, T * T / C * (1 + 1 / C), 0.15 * T * T / C);
+    // 240 000 steps (60 000 left the equipartition 2 % out in one realisation): measured 0.03 %
+    // and 0.4 % for it, 0.03 % and 0.07 % for <T_i>, 0.5 % and 1 % for the variance (AVX2 and
+    // baseline kernels: two realisations through rounding).
+    EXPECT_NEAR(var, T * T / C * (1 + 1 / C), 0.05 * T * T / C);
 }
 
 namespace {
@@ -393,7 +395,7 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     // within 0.8 % and 0.1 %. (With n_p = 4 a noise kick drove an energy below zero after some
     // 850 000 steps: the explicit step's limit when k_B/C is large.)
     EXPECT_NEAR(mean_e / me, 1, 0.005);
-    EXPECT_NEAR(var_e / ve, 1, 0.03);
+    EXPECT_NEAR(var_e / ve, 1, 0.02); // the temperature fluctuations: T_i = E_i / n_p
     EXPECT_NEAR(mean_k / mk, 1, 0.01);
     EXPECT_NEAR(var_k / vk, 1, 0.05);
 }

@@ -1,6 +1,7 @@
 #include "estimators/canonical.hpp"
 
 #include "core/error.hpp"
+#include "core/simd.hpp"
 #include "estimators/histogram.hpp"
 
 #include <Eigen/Dense>
@@ -93,11 +94,7 @@ void sums_default(const double* x, std::size_t n, double lambda, double shift, d
 void canonical_sums(const double* x, std::size_t n, const std::vector<double>& lambdas,
                     const std::vector<double>& shift, double* s0, double* s1, double* s2,
                     double* w2) {
-#if defined(__x86_64__) && defined(__GNUC__)
-    static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-#else
-    static const bool avx2 = false;
-#endif
+    const bool avx2 = use_avx2();
     // Chunks of samples small enough for L1, every lambda over each chunk.
     constexpr std::size_t chunk = 2048;
     for (std::size_t start = 0; start < n; start += chunk) {

@@ -6,6 +6,7 @@
 // selects.
 #pragma once
 
+#include "core/simd.hpp"
 #include "sim/philox.hpp"
 #include "sim/simulator.hpp"
 
@@ -34,8 +35,7 @@ inline double box_image(double x, double L, double invL) {
 
 template <typename Kernel> inline Kernel pick(Kernel avx2, Kernel base) {
 #ifdef CG_HAVE_AVX2_KERNELS
-    static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    return yes ? avx2 : base;
+    return use_avx2() ? avx2 : base;
 #else
     (void)avx2;
     return base;

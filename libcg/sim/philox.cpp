@@ -1,5 +1,7 @@
 #include "sim/philox.hpp"
 
+#include "core/simd.hpp"
+
 #include <cstring>
 
 #if defined(__x86_64__) && defined(__GNUC__)
@@ -94,8 +96,7 @@ void philox_pairs(std::uint32_t idi, const std::uint32_t* ids, std::size_t n, st
                   std::uint32_t ctr3, std::uint32_t key0, std::uint32_t key1, std::uint32_t* out,
                   std::size_t stride) {
 #ifdef CG_PHILOX_X86
-    static const bool avx2 = __builtin_cpu_supports("avx2");
-    if (avx2) return philox_avx2(idi, ids, n, ctr0, ctr3, key0, key1, out, stride);
+    if (use_avx2()) return philox_avx2(idi, ids, n, ctr0, ctr3, key0, key1, out, stride);
 #endif
     philox_base(idi, ids, n, ctr0, ctr3, key0, key1, out, stride);
 }
