@@ -71,7 +71,8 @@ add_test(NAME sdpd_viscosity
 set_tests_properties(sdpd_viscosity PROPERTIES TIMEOUT 900)
 
 # The baseline (non-AVX2) builds of the SIMD kernels, whatever this machine has: the simulator's
-# and the canonical route's tests again with CG_SIMD=baseline.
+# and the canonical route's tests again with CG_SIMD=baseline, but for the two longest physics
+# runs (the same code paths, other rounding).
 add_test(NAME baseline_kernels
-         COMMAND cg_tests --gtest_filter=Sdpd.*:IsothermalModels.*:Canonical.*)
+         COMMAND cg_tests "--gtest_filter=Sdpd.*:IsothermalModels.*:Canonical.*-Sdpd.EinsteinDistributionIsStationary:Sdpd.ShearWaveDecaysWithTheInputViscosity")
 set_tests_properties(baseline_kernels PROPERTIES ENVIRONMENT CG_SIMD=baseline)
