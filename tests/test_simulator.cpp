@@ -55,6 +55,33 @@ sim::Simulator lattice(int dim, int n, double h, double dt, double eta, double k
     return sim::Simulator(p, eos, r, v, E);
 }
 
+// An n x n ideal gas of n_p molecules a particle in 2-D at density 1 and T = 1 (E = n_p), with
+// thermal noise (dt = 0.002, eta = 1): positions jittered by 0.05, unit-variance velocities with
+// zero total momentum, drawn from lattice_seed; the noise from seed.
+sim::Simulator fluctuating_gas_2d(int n, double np, double h, double kappa, unsigned seed,
+                                  unsigned lattice_seed) {
+    sim::Parameters p;
+    p.dim = 2;
+    p.box = {double(n), double(n), 1};
+    p.h = h;
+    p.dt = 2e-3;
+    p.eta = 1;
+    p.kappa = kappa;
+    p.fluctuations = true;
+    p.seed = seed;
+    std::mt19937_64 rng(lattice_seed);
+    std::normal_distribution<double> g(0, 1);
+    std::vector<double> r, v, E;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
+            v.insert(v.end(), {g(rng), g(rng)});
+            E.push_back(np);
+        }
+    sim::remove_mean_velocity(v, 2);
+    return sim::Simulator(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+}
+
 // Every stride-th particle's density from the simulator against the sum over all pairs with the
 // minimum image (3-D, box 8, h = 2.4).
 void expect_densities_of_all_pairs(const sim::Simulator& s, std::size_t stride) {
@@ -240,25 +267,8 @@ TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
     // 1/T = <1/T_i>: m <v_a^2> = (1 - 1/N) T, <T_i> = T (1 + k_B/C), var T_i = (T^2/C)(1 + k_B/C).
     const int n = 6;
     const double np = 10, C = np;
-    sim::Parameters p;
-    p.dim = 2;
-    p.box = {double(n), double(n), 1};
-    p.h = 2.5;
-    p.dt = 2e-3;
-    p.fluctuations = true;
-    p.seed = 3;
-    std::mt19937_64 rng(1);
-    std::normal_distribution<double> g(0, 1);
-    std::vector<double> r, v, E;
-    for (int y = 0; y < n; ++y)
-        for (int x = 0; x < n; ++x) {
-            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
-            v.insert(v.end(), {g(rng), g(rng)});
-            E.push_back(np);
-        }
-    const std::size_t N = E.size();
-    sim::remove_mean_velocity(v, 2);
-    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, 2), r, v, E);
+    auto s = fluctuating_gas_2d(n, np, 2.5, 1, 3, 1);
+    const std::size_t N = s.size();
     const double Nd = static_cast<double>(N);
     const double E0 = s.thermo().total();
     s.run(10000);
@@ -342,27 +352,8 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     // where the Ito terms matter: the first two moments of both against the exact values.
     const int n = 4, dim = 2;
     const double np = 6;
-    sim::Parameters p;
-    p.dim = dim;
-    p.box = {double(n), double(n), 1};
-    p.h = 1.9;
-    p.dt = 2e-3;
-    p.eta = 1;
-    p.kappa = 2;
-    p.fluctuations = true;
-    p.seed = 7;
-    std::mt19937_64 rng(2);
-    std::normal_distribution<double> g(0, 1);
-    std::vector<double> r, v, E;
-    for (int y = 0; y < n; ++y)
-        for (int x = 0; x < n; ++x) {
-            r.insert(r.end(), {x + 0.5 + 0.05 * g(rng), y + 0.5 + 0.05 * g(rng)});
-            v.insert(v.end(), {g(rng), g(rng)});
-            E.push_back(np); // T = 2E / (d n_p) = 1
-        }
-    sim::remove_mean_velocity(v, dim);
+    auto s = fluctuating_gas_2d(n, np, 1.9, 2, 7, 2);
     const double N = n * n;
-    sim::Simulator s(p, std::make_shared<sim::IdealGas>(np, dim), r, v, E);
     const double E0 = s.thermo().total();
     s.run(20000);
     double e1 = 0, e2 = 0, k1 = 0, k2 = 0, ce = 0, ck = 0;

@@ -89,6 +89,18 @@ struct Columns {
     double* operator[](std::size_t c) { return data.data() + c * cap; }
 };
 
+// A row's pair virial into w: dx in columns x .. x + Dim - 1, the pair force (or momentum
+// increment) in columns f .. f + Dim - 1.
+template <int Dim>
+void add_row_virial(double* w, Columns& C, std::size_t x, std::size_t f, std::size_t cnt) {
+    for (std::size_t k = 0; k < cnt; ++k) {
+        double dx[Dim], fk[Dim];
+        for (std::size_t a = 0; a < Dim; ++a)
+            dx[a] = C[x + a][k], fk[a] = C[f + a][k];
+        add_virial<Dim>(w, dx, fk);
+    }
+}
+
 // A thread's share of a pair pass.
 struct PassThread {
     double* b = nullptr;                  // its buffer: width values per particle
@@ -744,13 +756,7 @@ template <int Dim, Model M, bool Ito> void Simulator::Impl::force_loop() {
         for (std::size_t a = 0; a < ud; ++a)
             t.local[a] += B.fi[a];
         if constexpr (En) t.local[ud] += B.ei;
-        if (stress)
-            for (std::size_t k = 0; k < cnt; ++k) {
-                double dx[ud], f[ud];
-                for (std::size_t a = 0; a < ud; ++a)
-                    dx[a] = C[cX + a][k], f[a] = C[cF + a][k];
-                add_virial<Dim>(t.w, dx, f);
-            }
+        if (stress) add_row_virial<Dim>(t.w, C, cX, cF, cnt);
         return cnt;
     };
     npairs = within ? pair_pass<Source::Within>(acc, S, force_columns, row, &virial_force)
@@ -869,13 +875,7 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
             for (std::size_t a = 0; a < ud; ++a)
                 t.local[1 + a] += B.dpi[a];
             if constexpr (En) t.local[1 + ud] += B.ei;
-            if (stress)
-                for (std::size_t k = 0; k < cnt; ++k) {
-                    double dx[ud], dp[ud];
-                    for (std::size_t a = 0; a < ud; ++a)
-                        dx[a] = C[nX + a][k], dp[a] = C[nDP + a][k];
-                    add_virial<Dim>(t.w, dx, dp);
-                }
+            if (stress) add_row_virial<Dim>(t.w, C, nX, nDP, cnt);
             return cnt;
         };
         pair_pass<Source::List>(pre, S, noise_columns, row, &virial_noise);
