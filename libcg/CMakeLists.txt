@@ -4,6 +4,7 @@ add_library(cg_lib STATIC
   core/frame.cpp
   core/strings.cpp
   core/simd.cpp
+  core/staged_file.cpp
   io/text_source.cpp
   io/lammps_dump.cpp
   io/registry.cpp
@@ -15,6 +16,7 @@ add_library(cg_lib STATIC
   io/h5md.cpp
   io/table.cpp
   io/topology.cpp
+  mapping/series.cpp
   mapping/variables.cpp
   estimators/binning.cpp
   estimators/correlation.cpp

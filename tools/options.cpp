@@ -14,6 +14,9 @@ void InputOptions::add_to(CLI::App& app) {
     app.add_option("--timestep", timestep,
                    "MD time step, for formats that store only steps (time = step x dt)")
         ->check(CLI::PositiveNumber);
+    app.add_option("--particles", particles,
+                   "H5MD: the particles group to read (default: the first, with a warning when "
+                   "there are several)");
     app.add_option("--begin", begin, "First frame (0-based index)");
     app.add_option("--end", end, "Stop before this frame index");
     app.add_option("--stride", selection.stride, "Visit every n-th frame")
@@ -35,6 +38,7 @@ std::unique_ptr<io::Reader> InputOptions::open(const std::string& path,
                                                const Common& common) const {
     io::ReadOptions ro;
     if (timestep > 0) ro.timestep = timestep;
+    ro.particle_group = particles;
     ro.warn = [&common](const std::string& m) { warn(common, m); };
     return io::open(path, format, ro);
 }
@@ -74,9 +78,15 @@ void VariableOptions::add_to(CLI::App& app) {
                  "com: one centre of mass per molecule of the selection");
     app.add_option("--index", spec.index_file, "GROMACS .ndx file for 'group NAME'")
         ->check(CLI::ExistingFile);
+    app.add_option("--trajectory-group", spec.trajectory_group,
+                   "Index group the trajectory was written from, when it holds part of the "
+                   "topology's atoms and has no atom ids (e.g. an xtc of one group)");
     app.add_option("--topology", topology,
                    "Masses, types and molecules: LAMMPS data file, .tpr or .gro")
         ->check(CLI::ExistingFile);
+    app.add_option("--atom-style", atom_style,
+                   "Atom style of a LAMMPS data file whose Atoms section does not say (full, "
+                   "molecular, bond, angle, atomic, charge, ...)");
     app.add_option("--mass", masses, "Mass of an atom type, TYPE=MASS (repeat)");
     app.add_option("--unwrap", spec.unwrap, "auto, images, continuity or none")
         ->check(CLI::IsMember({"auto", "images", "continuity", "none"}));
@@ -113,7 +123,9 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     }
     std::optional<io::Topology> top;
     if (!topology.empty()) {
-        top = io::read_topology(topology);
+        io::TopologyOptions to;
+        to.atom_style = atom_style;
+        top = io::read_topology(topology, "", to);
         provenance.add_input(topology);
     }
     auto reader = in.open(file, common);

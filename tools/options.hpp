@@ -11,6 +11,7 @@ namespace cg::cli {
 
 struct InputOptions {
     std::string format;
+    std::string particles; ///< H5MD particle group
     double timestep = 0;
     io::FrameSelection selection;
     std::size_t begin = 0, end = 0;
@@ -39,6 +40,7 @@ struct VariableOptions {
     bool finite_difference = false;
     mapping::VariableSpec spec;
     std::string topology;
+    std::string atom_style;            ///< of a LAMMPS data file, when its Atoms line does not say
     std::vector<std::string> masses;   ///< "TYPE=MASS"
     std::vector<std::string> averaged; ///< quantities A carried along for <A>^x
 

@@ -1,6 +1,7 @@
 #include "transport.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <numbers>
@@ -44,6 +45,46 @@ mapping::Series stress_copies(mapping::Series s) {
     return s;
 }
 
+// The components along which nothing moves (the z of a 2-D run): every replica's X, or Ẋ, the same
+// in every frame. Self-diffusion is the mean over the components that move; a frozen one would
+// pull it down by a factor (d - 1) / d without a word.
+mapping::Series drop_frozen_components(mapping::Series s, std::vector<std::string>& dropped) {
+    const std::size_t d = s.dim, R = s.replicas, T = s.frames;
+    if (d < 2 || T < 2) return s;
+    const std::vector<double>& v = s.xdot.empty() ? s.x : s.xdot;
+    std::vector<std::size_t> keep;
+    for (std::size_t c = 0; c < d; ++c) {
+        bool frozen = true;
+        for (std::size_t k = 0; k < T * R && frozen; ++k)
+            frozen = v[k * d + c] == v[(k % R) * d + c];
+        if (frozen)
+            dropped.push_back(s.components[c]);
+        else
+            keep.push_back(c);
+    }
+    if (dropped.empty() || keep.empty()) {
+        dropped.clear();
+        return s;
+    }
+    auto select = [&](std::vector<double>& a) {
+        if (a.empty()) return;
+        std::vector<double> out;
+        out.reserve(T * R * keep.size());
+        for (std::size_t k = 0; k < T * R; ++k)
+            for (auto c : keep)
+                out.push_back(a[k * d + c]);
+        a = std::move(out);
+    };
+    select(s.x);
+    select(s.xdot);
+    std::vector<std::string> names;
+    for (auto c : keep)
+        names.push_back(s.components[c]);
+    s.components = names;
+    s.dim = keep.size();
+    return s;
+}
+
 } // namespace
 
 std::vector<double> parse_vector(const std::string& text, const std::string& what) {
@@ -71,7 +112,7 @@ void GreenKuboRequest::prepare(VariableOptions& var) const {
             throw InputError("self-diffusion takes velocities (or positions) from a trajectory, "
                              "not table columns");
         var.spec.kind = "position";
-        var.spec.components = "xyz";
+        if (var.spec.components.empty()) var.spec.components = "xyz";
         // The velocity route needs no positions: they are neither unwrapped nor kept.
         var.spec.positions = route == "einstein";
     }
@@ -88,6 +129,7 @@ void GreenKuboRequest::prepare(VariableOptions& var) const {
     }
     if (conditional && preset != "none")
         throw InputError("D(x) goes with a CG variable, not a transport preset");
+    if (var.spec.components.empty()) var.spec.components = "x";
 }
 
 std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table) const {
@@ -100,14 +142,25 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
         table && (flux_columns || preset == "viscosity" || preset == "thermal-conductivity");
     const bool einstein = route == "einstein";
     if (einstein) go.route = estimators::GreenKuboOptions::Route::einstein;
-    std::string what = "diffusion tensor";
+    std::string what = "diffusion tensor", note;
     if (preset == "self-diffusion") {
         // D = (1/3) sum_a int <v_a v_a>: the pooled mean. The atoms of one fluid move together
         // (hydrodynamics): their spread would miss that, time blocks do not.
+        std::vector<std::string> frozen;
+        s = drop_frozen_components(std::move(s), frozen);
+        const std::string comps = fmt::format("{}", fmt::join(s.components, ""));
+        const std::size_t d = s.dim;
         s = pool_components(std::move(s));
         go.independent_replicas = false;
-        what = einstein ? "self-diffusion coefficient D = (1/6) dMSD/dtau (Einstein)"
-                        : "self-diffusion coefficient D = (1/3) int <v(0).v(t)> dt";
+        what = einstein ? fmt::format("self-diffusion coefficient D = (1/{}) dMSD/dtau (Einstein; "
+                                      "components {})",
+                                      2 * d, comps)
+                        : fmt::format("self-diffusion coefficient D = (1/{}) int <v(0).v(t)> dt "
+                                      "(components {})",
+                                      d, comps);
+        if (!frozen.empty())
+            note = fmt::format("{} constant in every frame (a {}-D run?): D from {} alone",
+                               fmt::join(frozen, ", "), d, comps);
     } else if (preset == "viscosity") {
         const bool six = s.dim == 6;
         s = stress_copies(std::move(s));
@@ -131,6 +184,7 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
     std::vector<results::Result> out{estimators::green_kubo(s, go)};
     auto& r = out.front();
     r.info.emplace_back("quantity", what);
+    if (!note.empty()) r.warnings.push_back(note);
     if (yeh_hummer_eta > 0) {
         // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
         const double xi = 2.837298;

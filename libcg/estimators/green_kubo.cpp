@@ -193,7 +193,7 @@ struct Prepared {
 Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
     Prepared pr;
     pr.d = s.dim, pr.R = s.replicas, pr.T = s.frames;
-    pr.dt = s.dt.value_or(1.0);
+    pr.dt = mapping::time_step(s);
     if (o.route == GreenKuboOptions::Route::einstein) {
         // Helfand/Einstein: the rate of X over each sampling interval; the integral of its
         // correlation is half the slope of the MSD, exactly, whatever the interval.

@@ -35,7 +35,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
     if (lags.back() >= s.frames)
         throw InputError(fmt::format("lag {} frames, the series has {}", lags.back(), s.frames));
-    const double dt = s.dt.value_or(1.0);
+    const double dt = mapping::time_step(s);
     const std::size_t D = s.dim, L = lags.size();
     const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
     Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);

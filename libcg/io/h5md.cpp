@@ -8,10 +8,12 @@
 #include <hdf5.h>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 
 namespace cg::io {
 
@@ -37,6 +39,12 @@ class Hid {
     }
     hid_t get() const { return id_; }
     bool valid() const { return id_ >= 0; }
+    /// Closes now and returns the library's verdict (negative: the close failed).
+    herr_t close() {
+        herr_t e = id_ >= 0 && close_ ? close_(id_) : 0;
+        id_ = -1;
+        return e;
+    }
 
   private:
     hid_t id_ = -1;
@@ -96,6 +104,8 @@ std::optional<std::string> string_attribute(hid_t obj, const char* name) {
     if (H5Tis_variable_str(type.get()) > 0) {
         Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
         H5Tset_size(mem.get(), H5T_VARIABLE);
+        // HDF5 converts no string between character sets: read UTF-8 (h5py, MDAnalysis) as such.
+        H5Tset_cset(mem.get(), H5Tget_cset(type.get()));
         char* s = nullptr;
         if (H5Aread(attr.get(), mem.get(), &s) < 0 || !s) return std::nullopt;
         std::string out(s);
@@ -120,6 +130,7 @@ std::vector<std::string> string_array_attribute(hid_t obj, const char* name) {
         std::vector<char*> s(n, nullptr);
         Hid mem(H5Tcopy(H5T_C_S1), H5Tclose);
         H5Tset_size(mem.get(), H5T_VARIABLE);
+        H5Tset_cset(mem.get(), H5Tget_cset(type.get()));
         if (H5Aread(attr.get(), mem.get(), s.data()) >= 0)
             for (auto* p : s) {
                 out.emplace_back(p ? p : "");
@@ -146,14 +157,22 @@ class H5mdReader final : public Reader {
         if (!is_group(file_.get(), "particles"))
             fail("no /particles group: not an H5MD trajectory");
         Hid particles(H5Gopen2(file_.get(), "particles", H5P_DEFAULT), H5Gclose);
-        auto groups = members(particles.get());
-        std::string chosen;
-        for (const auto& g : groups)
-            if (is_group(particles.get(), g + "/position")) {
-                chosen = g;
-                break;
-            }
-        if (chosen.empty()) fail("no particles/<group>/position element");
+        std::vector<std::string> groups;
+        for (const auto& g : members(particles.get()))
+            if (is_group(particles.get(), g + "/position")) groups.push_back(g);
+        if (groups.empty()) fail("no particles/<group>/position element");
+        std::string chosen = groups.front();
+        if (!options_.particle_group.empty()) {
+            if (std::find(groups.begin(), groups.end(), options_.particle_group) == groups.end())
+                throw InputError(fmt::format("{}: no particle group '{}' with positions (the file "
+                                             "has {})",
+                                             path, options_.particle_group,
+                                             fmt::join(groups, ", ")));
+            chosen = options_.particle_group;
+        } else if (groups.size() > 1) {
+            warn(fmt::format("{}: particle groups {}: reading '{}' (choose with --particles NAME)",
+                             path, fmt::join(groups, ", "), chosen));
+        }
         group_name_ = "particles/" + chosen;
         group_ = Hid(H5Gopen2(file_.get(), group_name_.c_str(), H5P_DEFAULT), H5Gclose);
         open_elements();
@@ -169,11 +188,15 @@ class H5mdReader final : public Reader {
         f.step = steps_[k];
         if (!times_.empty()) f.time = times_[k];
         read_vectors(position_ds_, k, f.positions, "position");
-        if (velocity_ds_.valid()) read_vectors(velocity_ds_, k, f.velocities, "velocity");
-        if (force_ds_.valid()) read_vectors(force_ds_, k, f.forces, "force");
-        if (image_ds_.valid()) {
+        auto row = [&](const char* element) { return row_of(element, k); };
+        if (velocity_ds_.valid() && row("velocity") >= 0)
+            read_vectors(velocity_ds_, static_cast<hsize_t>(row("velocity")), f.velocities,
+                         "velocity");
+        if (force_ds_.valid() && row("force") >= 0)
+            read_vectors(force_ds_, static_cast<hsize_t>(row("force")), f.forces, "force");
+        if (image_ds_.valid() && row("image") >= 0) {
             std::vector<double> im;
-            read_vectors(image_ds_, k, im, "image", false);
+            read_vectors(image_ds_, static_cast<hsize_t>(row("image")), im, "image", false);
             f.images.resize(im.size());
             for (std::size_t i = 0; i < im.size(); ++i)
                 f.images[i] = static_cast<std::int32_t>(std::lround(im[i]));
@@ -249,7 +272,9 @@ class H5mdReader final : public Reader {
             auto e = dims_of(ds.get());
             if (e.size() != 3 || e[1] != natoms_ || e[2] != dim_)
                 fail(fmt::format("{}/{} has a shape unlike position's", group_name_, p));
-            if (e[0] < nframes_) {
+            auto& rows = rows_[name];
+            rows = rows_by_step(name, e[0]);
+            if (rows.empty() && e[0] < nframes_) {
                 warn(fmt::format("{}: {} has {} frames, position {}: reading the first {}", path_,
                                  name, e[0], nframes_, e[0]));
                 nframes_ = e[0];
@@ -297,32 +322,69 @@ class H5mdReader final : public Reader {
         }
     }
 
-    // step and time of an element: datasets [T], or a scalar interval with an offset attribute.
+    // The row of each frame in an element saved at steps of its own (H5MD lets velocities be
+    // written every other position frame): -1 where the element has no value at the frame's
+    // step. Empty when the element's rows are the frames' (the same steps, or no step dataset).
+    std::vector<std::int64_t> rows_by_step(const std::string& element, hsize_t rows) {
+        if (!exists(group_.get(), element + "/step")) return {};
+        std::vector<std::int64_t> own;
+        read_series(element, "step", own, H5T_NATIVE_INT64, rows);
+        if (own.size() >= nframes_ && std::equal(steps_.begin(), steps_.end(), own.begin()))
+            return {};
+        std::vector<std::int64_t> at(nframes_, -1);
+        std::size_t j = 0, found = 0;
+        for (std::size_t k = 0; k < nframes_; ++k) {
+            while (j < own.size() && own[j] < steps_[k])
+                ++j;
+            if (j < own.size() && own[j] == steps_[k])
+                at[k] = static_cast<std::int64_t>(j), ++found;
+        }
+        if (found < nframes_)
+            warn(fmt::format("{}: {} is saved at {} of the {} position steps (its own step "
+                             "dataset): frames at other steps have no {}",
+                             path_, element, found, nframes_, element));
+        return at;
+    }
+
+    // The row of frame k in an element, or -1.
+    std::int64_t row_of(const char* element, hsize_t k) const {
+        auto it = rows_.find(element);
+        if (it == rows_.end() || it->second.empty()) return static_cast<std::int64_t>(k);
+        return it->second[k];
+    }
+
+    // step or time of an element: a dataset [rows], or a scalar interval with an offset
+    // attribute (rows values).
+    template <class T>
+    Hid read_series(const std::string& element, const std::string& name, std::vector<T>& out,
+                    hid_t memtype, std::size_t rows) const {
+        Hid ds = dataset(element + "/" + name);
+        auto e = dims_of(ds.get());
+        out.resize(rows);
+        if (e.empty()) { // fixed interval
+            T interval{}, offset{};
+            H5Dread(ds.get(), memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, &interval);
+            if (H5Aexists(ds.get(), "offset") > 0) {
+                Hid a(H5Aopen(ds.get(), "offset", H5P_DEFAULT), H5Aclose);
+                H5Aread(a.get(), memtype, &offset);
+            }
+            for (std::size_t k = 0; k < rows; ++k)
+                out[k] = offset + static_cast<T>(k) * interval;
+            return ds;
+        }
+        if (e.size() != 1 || e[0] < rows)
+            fail(fmt::format("{}/{}/{} must have one value per frame", group_name_, element, name));
+        std::vector<T> all(e[0]);
+        if (H5Dread(ds.get(), memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, all.data()) < 0)
+            fail(fmt::format("cannot read {}/{}/{}", group_name_, element, name));
+        std::copy_n(all.begin(), rows, out.begin());
+        return ds;
+    }
+
+    // step and time of the position element: they define the frames.
     void read_step_time(const std::string& element) {
         auto series = [&](const std::string& name, auto& out, hid_t memtype) {
-            using T = typename std::decay_t<decltype(out)>::value_type;
-            Hid ds = dataset(element + "/" + name);
-            auto e = dims_of(ds.get());
-            out.resize(nframes_);
-            if (e.empty()) { // fixed interval
-                T interval{}, offset{};
-                H5Dread(ds.get(), memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, &interval);
-                if (H5Aexists(ds.get(), "offset") > 0) {
-                    Hid a(H5Aopen(ds.get(), "offset", H5P_DEFAULT), H5Aclose);
-                    H5Aread(a.get(), memtype, &offset);
-                }
-                for (std::size_t k = 0; k < nframes_; ++k)
-                    out[k] = offset + static_cast<T>(k) * interval;
-                return ds;
-            }
-            if (e.size() != 1 || e[0] < nframes_)
-                fail(fmt::format("{}/{}/{} must have one value per frame", group_name_, element,
-                                 name));
-            std::vector<T> all(e[0]);
-            if (H5Dread(ds.get(), memtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, all.data()) < 0)
-                fail(fmt::format("cannot read {}/{}/{}", group_name_, element, name));
-            std::copy_n(all.begin(), nframes_, out.begin());
-            return ds;
+            return read_series(element, name, out, memtype, nframes_);
         };
         series("step", steps_, H5T_NATIVE_INT64);
         if (exists(group_.get(), element + "/time")) {
@@ -396,6 +458,7 @@ class H5mdReader final : public Reader {
     std::string group_name_;
     std::size_t nframes_ = 0, natoms_ = 0, dim_ = 3;
     std::vector<std::int64_t> steps_;
+    std::map<std::string, std::vector<std::int64_t>> rows_; ///< rows_by_step of each element
     std::vector<double> times_, buffer_;
     BoxKind box_kind_ = BoxKind::none;
     bool box_matrix_ = false;
@@ -492,7 +555,7 @@ struct Series {
                             nullptr);
         Hid mem(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose);
         if (H5Dwrite(ds.get(), memtype, mem.get(), space.get(), H5P_DEFAULT, data) < 0)
-            throw Error("cannot write an HDF5 dataset");
+            throw Error("cannot write an HDF5 dataset (is the disk full?)");
     }
 };
 
@@ -678,13 +741,16 @@ void H5mdWriter::write(const Frame& f) {
 
 void H5mdWriter::close() {
     if (!impl_ || !impl_->file.valid()) return;
-    H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL);
+    // Every buffered byte reaches the disk here: a full disk shows as a failed flush or close.
+    const herr_t flushed = H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL);
     impl_->extras.clear();
     impl_->position = {}, impl_->velocity = {}, impl_->force = {}, impl_->image = {},
     impl_->box = {};
     impl_->step = {}, impl_->time = {};
     impl_->group.reset();
-    impl_->file.reset();
+    const herr_t closed = impl_->file.close();
+    if (flushed < 0 || closed < 0)
+        throw FileError(impl_->path, "cannot write the HDF5 file (is the disk full?)");
 }
 
 bool sniff_h5md(std::string_view head) {

@@ -102,9 +102,14 @@ Layout make_layout(const std::vector<std::string_view>& names) {
         L.columns.push_back(c);
         L.names.emplace_back(name);
     }
-    // A vector quantity needs all three components; a partial one is kept as extra columns.
+    // A 2-D dump (x y and no z: LAMMPS 'dimension 2' runs dumped without z) has z = 0, and its
+    // vectors are complete with x and y.
+    const bool two_d =
+        L.pos[0] != PosKind::none && L.pos[1] != PosKind::none && L.pos[2] == PosKind::none;
+    if (two_d) L.pos[2] = PosKind::wrapped; // z = 0 as stored, never scaled
+    // A vector quantity needs all its components; a partial one is kept as extra columns.
     auto demote = [&](Col kind, const std::array<bool, 3>& have, bool& flag, const char* prefix) {
-        flag = have[0] && have[1] && have[2];
+        flag = have[0] && have[1] && (have[2] || two_d);
         if (flag || !(have[0] || have[1] || have[2])) return;
         for (auto& c : L.columns)
             if (c.kind == kind) {
@@ -418,7 +423,7 @@ class LammpsDumpReader final : public Reader {
         if (layout.pos[0] == PosKind::none || layout.pos[1] == PosKind::none ||
             layout.pos[2] == PosKind::none)
             fail("the dump has no complete set of coordinates (x y z, xu yu zu, xs ys zs or xsu "
-                 "ysu zsu)");
+                 "ysu zsu; x y alone in 2-D)");
         auto [it, inserted] = layouts_.emplace(std::string(columns), std::move(layout));
         last_columns_ = it->first;
         return *(last_layout_ = &it->second);

@@ -14,10 +14,11 @@ namespace cg::io {
 
 /// Options a user can give any reader.
 struct ReadOptions {
-    /// MD time step: for formats without a time (LAMMPS dumps without ITEM: TIME), time = step *
-    /// dt.
+    /// MD time step: time = step * dt for formats without a time (LAMMPS dumps without ITEM:
+    /// TIME); the mapping also puts step * dt in place of stored times (float32 in xtc and trr).
     std::optional<double> timestep;
-    WarningHandler warn; ///< receives warnings (truncated file, ...); may be empty
+    std::string particle_group; ///< H5MD: the particles group to read (empty: the first)
+    WarningHandler warn;        ///< receives warnings (truncated file, ...); may be empty
 };
 
 /// What a format stores, known once the first frame is read.
@@ -71,6 +72,7 @@ class Reader {
     virtual Progress progress() const { return {}; }
 
     const FileInfo& info() const { return info_; }
+    const ReadOptions& options() const { return options_; }
 
   protected:
     explicit Reader(std::string path, ReadOptions options)

@@ -255,7 +255,7 @@ class DataParser {
         if (ncols == 5 || ncols == 8) return &atom_styles[0];
         if (ncols == 7 || ncols == 10) return &atom_styles[5];
         fail(fmt::format("cannot tell the atom style of {} columns: write 'Atoms # style' or give "
-                         "the atom style",
+                         "--atom-style STYLE",
                          ncols));
     }
 
@@ -413,11 +413,12 @@ bool looks_like_data(const std::string& path) {
     std::string_view line;
     if (!src.next_line(line)) return false;
     for (int i = 0; i < 30 && src.next_line(line); ++i) {
-        auto s = trim(line);
-        if (s.ends_with(" atoms")) {
-            long long n;
-            return parse_number(trim(s.substr(0, s.size() - 6)), n);
-        }
+        // "N atoms", with any blanks (the official examples use tabs: "81\tatoms\t\t").
+        const char* p = line.data();
+        const char* e = p + line.size();
+        auto count = next_token(p, e), word = next_token(p, e);
+        long long n;
+        if (word == "atoms" && next_token(p, e).empty()) return parse_number(count, n);
     }
     return false;
 }

@@ -22,6 +22,8 @@ struct Series {
     std::string xdot_route;
     std::vector<double> time; ///< per frame, empty when the input has no time
     std::optional<double> dt; ///< time between frames, when uniform and known
+    /// Why there is no dt although there are times (uneven, or unresolved), else empty.
+    std::string time_problem;
     /// True for variables even under time reversal (positions, distances): their drift must vanish.
     bool even = true;
     std::string unwrapping;        ///< "image flags", "continuity", "none" (what was used)
@@ -40,5 +42,20 @@ struct Series {
         return xdot[(frame * replicas + replica) * dim + c];
     }
 };
+
+/// Whether frame times are evenly spaced. A spacing is accepted when every time lies on the line
+/// t0 + k dt within the rounding the times were stored with: float32 (xtc, trr, most H5MD
+/// writers), p significant decimal digits (text tables), or double.
+struct TimeSpacing {
+    std::optional<double> dt; ///< the spacing, when even
+    std::string problem;      ///< why not (names the first frame off the line), else empty
+    double resolution = 0;    ///< absolute rounding of the largest time (0: exact)
+};
+TimeSpacing time_spacing(const std::vector<double>& time);
+
+/// The series' time step, for the estimators of time correlations: dt when the times are even,
+/// 1 (frames) when the input has no times. Throws InputError (naming the first uneven frame) when
+/// the times are uneven.
+double time_step(const Series& s);
 
 } // namespace cg::mapping

@@ -3,6 +3,7 @@
 #include "io/text_parse.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +16,39 @@
 namespace cg::mapping {
 
 namespace {
+
+// dt from the frame times when they are evenly spaced to their stored precision; otherwise the
+// reason, which time_step() turns into an error for the estimators that need a dt.
+// The frame's time: step x --timestep when the user gave one and the frame has a step (it then
+// replaces a stored time, with one warning if the two disagree), else the stored time, else NaN.
+double frame_time(const Frame& f, const io::Reader& reader, std::size_t index, bool& warned) {
+    const auto& dt = reader.options().timestep;
+    if (dt && f.step >= 0) {
+        const double t = static_cast<double>(f.step) * *dt;
+        if (f.time && !warned &&
+            std::abs(*f.time - t) > 1e-6 * std::max(std::abs(t), *dt) + 1e-7 * std::abs(t)) {
+            warned = true;
+            if (reader.options().warn)
+                reader.options().warn(fmt::format(
+                    "{}: --timestep {:g}: times are step x {:g}, in place of the stored times "
+                    "(frame {} step {}: stored t = {:.7g}, step x dt = {:.7g})",
+                    reader.path(), *dt, *dt, index, f.step, *f.time, t));
+        }
+        return t;
+    }
+    return f.time ? *f.time : std::numeric_limits<double>::quiet_NaN();
+}
+
+void set_spacing(Series& s, const WarningHandler& warn) {
+    if (s.time.size() != s.frames ||
+        std::any_of(s.time.begin(), s.time.end(), [](double t) { return std::isnan(t); }))
+        s.time.clear();
+    auto sp = time_spacing(s.time);
+    s.dt = sp.dt;
+    s.time_problem = sp.problem;
+    if (!sp.problem.empty() && warn)
+        warn(sp.problem + ": time-correlation estimators (gk, km) refuse this series");
+}
 
 using Vec3 = std::array<double, 3>;
 
@@ -266,6 +300,7 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
     if (energy && !velocities) throw InputError("cell energy needs velocities (the kinetic part)");
     std::vector<double> x(ncell * out.dim), xd(ncell * out.dim);
     std::size_t frames_read = 0;
+    bool overridden = false;
     do {
         if (f.has_velocities() != velocities)
             throw InputError("velocities appear or disappear between frames");
@@ -336,10 +371,155 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
         }
         out.x.insert(out.x.end(), x.begin(), x.end());
         if (exact_rate) out.xdot.insert(out.xdot.end(), xd.begin(), xd.end());
-        if (f.time) out.time.push_back(*f.time);
+        out.time.push_back(frame_time(f, reader, frames.index(), overridden));
         ++frames_read;
     } while (frames.next(f));
     out.frames = frames_read;
+    return out;
+}
+
+// What makes consecutive frames one time series. A frame that repeats the step of the one before
+// (a run continued into the same dump writes its first step again) is left out, with a warning.
+// Atoms without ids are taken in file order: LAMMPS keeps it only with dump_modify sort id, so a
+// dump without ids whose atom types change order between frames is refused, and any dump without
+// ids is warned of.
+class FrameSequence {
+  public:
+    /// `order_matters`: false where the variable is the same whatever the atoms' order (the
+    /// centre of mass of all atoms).
+    FrameSequence(const Frame& first, const io::Reader& reader, const WarningHandler& warn,
+                  bool order_matters)
+        : reader_(reader), warn_(warn), step_(first.step),
+          check_order_(order_matters && first.ids.empty() && reader.format() == "lammps-dump"),
+          types_(check_order_ ? first.types : std::vector<std::int32_t>{}) {
+        if (check_order_ && warn_)
+            warn_(fmt::format("{}: the dump has no atom ids: cg takes the atoms in file order in "
+                              "every frame, which LAMMPS keeps only with 'dump_modify sort id' "
+                              "(add the id column to be sure)",
+                              reader.path()));
+    }
+    /// False when frame `index` repeats the previous step and is to be left out.
+    bool keep(const Frame& f, std::size_t index) {
+        if (f.step >= 0 && f.step == step_) {
+            if (warn_ && repeats_++ == 0)
+                warn_(fmt::format("{}: frame {} repeats step {} of the frame before (a run "
+                                  "continued into the same file?): the repeat is left out",
+                                  reader_.path(), index, f.step));
+            return false;
+        }
+        step_ = f.step;
+        if (check_order_ && !types_.empty() && f.types != types_)
+            throw InputError(fmt::format(
+                "{}: frame {}: the atom types are in another order than in the first frame: the "
+                "dump has no atom ids and its atoms change order (LAMMPS on several ranks, or "
+                "without 'dump_modify sort id'); per-atom time series cannot follow them: write "
+                "the id column",
+                reader_.path(), index));
+        return true;
+    }
+
+  private:
+    const io::Reader& reader_;
+    const WarningHandler& warn_;
+    std::int64_t step_;
+    bool check_order_;
+    std::vector<std::int32_t> types_;
+    std::size_t repeats_ = 0;
+};
+
+// A trajectory of some of the topology's atoms (a dump of one group, an xtc of one index group
+// written with the whole system's .tpr): the topology's rows for the trajectory's atoms, found by
+// atom id when the trajectory has ids, else by the index group the trajectory was written from.
+// The subset's `ids` keep the topology's 1-based atom numbers (for index groups).
+io::Topology topology_of_subset(const io::Topology& top, const Frame& f, const std::string& path,
+                                const std::vector<io::IndexGroup>& groups,
+                                const std::string& group_name, const WarningHandler& warn) {
+    std::vector<std::size_t> rows;
+    std::string how;
+    if (!f.ids.empty() && !top.ids.empty()) {
+        for (auto id : f.ids) {
+            auto it = std::lower_bound(top.ids.begin(), top.ids.end(), id);
+            if (it == top.ids.end() || *it != id)
+                throw InputError(
+                    fmt::format("{}: atom id {} is not in the topology {}", path, id, top.path));
+            rows.push_back(static_cast<std::size_t>(it - top.ids.begin()));
+        }
+        how = "by atom id";
+    } else {
+        const io::IndexGroup* g = nullptr;
+        if (!group_name.empty()) {
+            g = &io::find_group(groups, group_name, "index file");
+        } else {
+            std::vector<const io::IndexGroup*> fit;
+            for (const auto& c : groups)
+                if (c.atoms.size() == f.natoms) fit.push_back(&c);
+            if (fit.size() == 1) g = fit.front();
+            if (fit.size() > 1) {
+                std::vector<std::string> names;
+                for (auto* c : fit)
+                    names.push_back(c->name);
+                throw InputError(fmt::format(
+                    "{} has {} atoms and the topology {} has {}: several index groups have {} "
+                    "atoms ({}); name the one the trajectory holds with --trajectory-group",
+                    path, f.natoms, top.path, top.natoms, f.natoms, fmt::join(names, ", ")));
+            }
+        }
+        if (!g)
+            throw InputError(fmt::format(
+                "{} has {} atoms and the topology {} has {}, and the trajectory has no atom ids: "
+                "give the index file (--index) of the group it was written from{}",
+                path, f.natoms, top.path, top.natoms,
+                groups.empty() ? "" : " (no group there has that many atoms)"));
+        if (g->atoms.size() != f.natoms)
+            throw InputError(fmt::format("index group '{}' has {} atoms, the trajectory {} {}",
+                                         g->name, g->atoms.size(), path, f.natoms));
+        for (auto a : g->atoms) {
+            if (a < 1 || static_cast<std::size_t>(a) > top.natoms)
+                throw InputError(
+                    fmt::format("index group '{}' names atom {}, the topology {} has {}", g->name,
+                                a, top.path, top.natoms));
+            rows.push_back(static_cast<std::size_t>(a - 1));
+        }
+        how = fmt::format("as index group '{}'", g->name);
+    }
+    io::Topology sub;
+    sub.path = top.path, sub.format = top.format, sub.box = top.box;
+    sub.type_masses = top.type_masses;
+    sub.natoms = rows.size();
+    auto pick = [&](const auto& from, auto& to) {
+        if (from.size() != top.natoms) return;
+        for (auto r : rows)
+            to.push_back(from[r]);
+    };
+    pick(top.types, sub.types);
+    pick(top.molecules, sub.molecules);
+    pick(top.masses, sub.masses);
+    pick(top.charges, sub.charges);
+    pick(top.names, sub.names);
+    pick(top.residues, sub.residues);
+    for (auto r : rows)
+        sub.ids.push_back(top.ids.size() == top.natoms ? top.ids[r]
+                                                       : static_cast<std::int64_t>(r + 1));
+    if (warn)
+        warn(fmt::format("{} holds {} of the {} atoms of the topology {}: matched {}", path,
+                         f.natoms, top.natoms, top.path, how));
+    return sub;
+}
+
+// Index groups (1-based atom numbers of the whole system) renumbered to the subset's atoms;
+// atoms outside the subset are dropped.
+std::vector<io::IndexGroup> groups_in_subset(const std::vector<io::IndexGroup>& groups,
+                                             const std::vector<std::int64_t>& ids) {
+    std::map<std::int64_t, std::int64_t> at;
+    for (std::size_t k = 0; k < ids.size(); ++k)
+        at[ids[k]] = static_cast<std::int64_t>(k + 1);
+    std::vector<io::IndexGroup> out;
+    for (const auto& g : groups) {
+        io::IndexGroup h{g.name, {}};
+        for (auto a : g.atoms)
+            if (auto it = at.find(a); it != at.end()) h.atoms.push_back(it->second);
+        out.push_back(std::move(h));
+    }
     return out;
 }
 
@@ -354,9 +534,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     io::SelectedFrames frames(reader, selection);
     Frame f;
     if (!frames.next(f)) throw InputError(reader.path() + ": no frame selected");
-    if (topology && topology->natoms != f.natoms)
-        throw InputError(fmt::format("the topology {} has {} atoms, the trajectory {}",
-                                     topology->path, topology->natoms, f.natoms));
+    std::optional<io::Topology> subset;
+    if (topology && topology->natoms != f.natoms) {
+        subset =
+            topology_of_subset(*topology, f, reader.path(), groups, spec.trajectory_group, warn);
+        topology = &*subset;
+        if (!spec.index_file.empty()) groups = groups_in_subset(groups, subset->ids);
+    }
 
     const bool is_position = spec.kind == "position", is_com = spec.kind == "com",
                is_distance = spec.kind == "distance";
@@ -418,8 +602,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     if (is_cells) {
         Series cells = map_cells(frames, f, reader, spec, mass);
         if (cells.time.size() != cells.frames) cells.time.clear();
-        if (cells.time.size() >= 2) cells.dt = cells.time[1] - cells.time[0];
-        (void)warn;
+        set_spacing(cells, warn);
         return cells;
     }
     std::vector<std::size_t> tracked;
@@ -451,6 +634,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                                       spec.per_molecule ? " (each molecule)" : "")
                         : fmt::format("position {} of '{}'", spec.components, spec.select);
     const bool velocities = f.has_velocities();
+    const std::size_t first_frame = frames.index();
     out.xdot_route = velocities ? "exact (velocities)" : "";
     if (!spec.averaged.empty() && !is_position)
         throw InputError(
@@ -513,13 +697,20 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         if (velocities) out.xdot.reserve(expected * per_frame), advise_huge_pages(out.xdot);
     }
     std::size_t nframes = 0;
+    bool overridden = false;
+    FrameSequence sequence(f, reader, warn,
+                           !(is_com && !spec.per_molecule && io::trim(spec.select) == "all"));
     do {
+        if (nframes > 0 && !sequence.keep(f, frames.index())) continue;
         if (f.natoms != mass.size()) throw InputError("the atom count changed");
         if (velocities != f.has_velocities())
-            throw InputError(fmt::format("{}: frame {} lacks velocities that earlier frames have",
-                                         reader.path(), frames.index()));
+            throw InputError(fmt::format(
+                "{}: frame {} {} velocities and frame {} {}: velocities saved at other steps "
+                "than positions? select the frames that have them (--begin, --stride)",
+                reader.path(), frames.index(), f.has_velocities() ? "has" : "has no", first_frame,
+                velocities ? "has" : "has none"));
         unwrap.update(f);
-        if (f.time) out.time.push_back(*f.time);
+        out.time.push_back(frame_time(f, reader, frames.index(), overridden));
         for (std::size_t g = 0; g < members.size(); ++g) {
             Vec3 r{}, v{};
             centre(members[g], f, r, v);
@@ -553,18 +744,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     } while (frames.next(f));
     out.frames = nframes;
     out.unwrapping = positions ? describe_unwrap(unwrap.used()) : "not needed (no positions kept)";
-    if (out.time.size() != nframes) out.time.clear();
-    if (out.time.size() >= 2) {
-        double dt = out.time[1] - out.time[0];
-        bool uniform = true;
-        for (std::size_t k = 2; k < out.time.size(); ++k)
-            if (std::abs(out.time[k] - out.time[k - 1] - dt) > 1e-6 * std::abs(dt)) uniform = false;
-        if (uniform && dt > 0)
-            out.dt = dt;
-        else if (warn)
-            warn("frame times are not evenly spaced: time-correlation estimators will refuse this "
-                 "series");
-    }
+    set_spacing(out, warn);
     if (!velocities)
         out.notes.push_back(
             "no velocities in the trajectory: no exact Ẋ (use the position-only routes)");
@@ -609,10 +789,13 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
     else if (table.step_column && timestep)
         for (double s : table.columns[*table.step_column])
             out.time.push_back(s * *timestep);
-    if (out.time.size() >= 2) out.dt = out.time[1] - out.time[0];
+    set_spacing(out, {});
     out.even = false; // a column's parity is unknown: no vanishing-drift check
     out.unwrapping = "none";
     if (finite_difference) {
+        if (!out.time_problem.empty())
+            throw InputError(
+                fmt::format("{}: {}: no finite-difference Ẋ", table.path, out.time_problem));
         if (!out.dt || *out.dt <= 0)
             throw InputError(fmt::format("{}: a finite-difference Ẋ needs the time between rows (a "
                                          "time column, or a step column and a time step)",

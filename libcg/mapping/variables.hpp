@@ -25,6 +25,9 @@ struct VariableSpec {
     std::string components = "x"; ///< any of x, y, z in order ("xyz"); ignored for distance
     bool per_molecule = false;    ///< com: one replica per molecule of the selection
     std::string index_file;       ///< GROMACS .ndx for "group NAME"
+    /// The index group a trajectory of part of the topology's atoms was written from (needed
+    /// only without atom ids, when several groups have the trajectory's atom count).
+    std::string trajectory_group;
     /// "auto" (image flags if present, else continuity between frames), "images", "continuity",
     /// "none" (positions as stored, wrapped).
     std::string unwrap = "auto";

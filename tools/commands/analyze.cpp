@@ -28,10 +28,11 @@ namespace {
 
 const std::map<std::string, std::set<std::string>>& analyze_sections() {
     static const std::map<std::string, std::set<std::string>> known = {
-        {"input", {"file", "format", "timestep", "begin", "end", "stride"}},
+        {"input", {"file", "format", "particles", "timestep", "begin", "end", "stride"}},
         {"variable",
          {"column", "finite_difference", "kind", "select", "select_b", "components", "per_molecule",
-          "index", "topology", "masses", "unwrap", "cells", "field", "energy_column"}},
+          "index", "trajectory_group", "topology", "atom_style", "masses", "unwrap", "cells",
+          "field", "energy_column"}},
         {"histogram", {"bins", "range", "kT", "min_count"}},
         {"canonical", {"grid", "min_effective"}},
         {"drift", {"bins", "range"}},
@@ -92,6 +93,7 @@ Command analyze_command() {
                 InputOptions in;
                 in.format = s.get<std::string>("input", "format").value_or("");
                 in.timestep = s.get<double>("input", "timestep").value_or(0);
+                in.particles = s.get<std::string>("input", "particles").value_or("");
                 CLI::App dummy; // frame selection from the scene rather than the command line
                 in.add_to(dummy);
                 std::vector<std::string> args;
@@ -108,11 +110,15 @@ Command analyze_command() {
                 var.spec.kind = s.get<std::string>("variable", "kind").value_or("position");
                 var.spec.select = s.get<std::string>("variable", "select").value_or("all");
                 var.spec.select_b = s.get<std::string>("variable", "select_b").value_or("");
-                var.spec.components = s.get<std::string>("variable", "components").value_or("x");
+                // Empty: the default, x, or a preset's (self-diffusion: xyz).
+                var.spec.components = s.get<std::string>("variable", "components").value_or("");
                 var.spec.per_molecule = s.get<bool>("variable", "per_molecule").value_or(false);
                 if (auto v = s.get<std::string>("variable", "index"))
                     var.spec.index_file = s.file(*v);
                 if (auto v = s.get<std::string>("variable", "topology")) var.topology = s.file(*v);
+                var.atom_style = s.get<std::string>("variable", "atom_style").value_or("");
+                var.spec.trajectory_group =
+                    s.get<std::string>("variable", "trajectory_group").value_or("");
                 var.masses = s.list<std::string>("variable", "masses");
                 var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
                 var.averaged = s.list<std::string>("average", "of");
@@ -181,6 +187,7 @@ Command analyze_command() {
                     gk.invariants = s.matrix(g, "invariants");
                     gk.prepare(var);
                 }
+                if (var.spec.components.empty()) var.spec.components = "x";
 
                 auto series = var.series(file, in, dummy, common, prov);
                 std::vector<results::Result> out;

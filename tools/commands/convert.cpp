@@ -2,6 +2,7 @@
 #include "command.hpp"
 #include "options.hpp"
 
+#include "core/staged_file.hpp"
 #include "io/h5md.hpp"
 
 #include <fmt/format.h>
@@ -30,15 +31,10 @@ Command convert_command() {
                 o->in.add_to(app);
                 return [o, &common, &app]() -> int {
                     auto reader = o->in.open(o->input, common);
-                    io::H5mdWriteOptions wo;
-                    const auto& u = reader->info();
-                    wo.length_unit = u.length_unit;
-                    wo.time_unit = u.time_unit;
-                    wo.velocity_unit = u.velocity_unit;
-                    wo.force_unit = u.force_unit;
-                    wo.dimension = o->dimension;
-                    io::H5mdWriter writer(o->output, wo);
+                    StagedFiles staged;
+                    const std::string tmp = staged.stage(o->output, {o->input});
                     io::SelectedFrames frames(*reader, o->in.frames(app));
+                    std::unique_ptr<io::H5mdWriter> writer;
                     Frame f;
                     std::size_t n = 0;
                     while (frames.next(f)) {
@@ -52,10 +48,27 @@ Command convert_command() {
                             throw InputError(
                                 fmt::format("{}: frame {} has no time; give --timestep", o->input,
                                             frames.index()));
-                        writer.write(f);
+                        if (!writer) {
+                            // The units are known once the first frame is read (a LAMMPS
+                            // dump's ITEM: UNITS).
+                            io::H5mdWriteOptions wo;
+                            const auto& u = reader->info();
+                            wo.length_unit = u.length_unit;
+                            wo.time_unit = u.time_unit;
+                            wo.velocity_unit = u.velocity_unit;
+                            wo.force_unit = u.force_unit;
+                            wo.dimension = o->dimension;
+                            writer = std::make_unique<io::H5mdWriter>(tmp, wo);
+                        }
+                        writer->write(f);
                         ++n;
                     }
-                    writer.close();
+                    if (n == 0)
+                        throw InputError(fmt::format(
+                            "{}: no frame selected (the file has {} frames): nothing written",
+                            o->input, reader->frame_count()));
+                    writer->close();
+                    staged.commit();
                     if (common.json)
                         std::cout << nlohmann::json{{"input", o->input},
                                                     {"output", o->output},

@@ -78,6 +78,7 @@ Command gk_command() {
                     gk.invariants.push_back(parse_vector(g, "--invariant"));
                 gk.bins = o->bins.bins;
                 VariableOptions var = o->var;
+                if (!app.count("--components")) var.spec.components.clear(); // the preset's
                 gk.prepare(var);
                 auto s = var.series(o->file, o->in, app, common, prov);
                 gk.axes = o->bins.axes(s.dim);

@@ -222,7 +222,7 @@ bool is_index(const std::string& path) {
 Command info_command() {
     struct Options {
         std::vector<std::string> files;
-        std::string format;
+        std::string format, atom_style, particles;
         double timestep = 0;
         bool check = false;
     };
@@ -237,6 +237,10 @@ Command info_command() {
             app.add_option("--format", o->format, "Format name, when the file name does not tell");
             app.add_option("--timestep", o->timestep,
                            "MD time step, for formats that store only steps");
+            app.add_option("--atom-style", o->atom_style,
+                           "LAMMPS data files: the atom style, when the Atoms section does not "
+                           "say ('Atoms # full')");
+            app.add_option("--particles", o->particles, "H5MD: the particles group to read");
             app.add_flag("--check", o->check,
                          "Decode every frame (slower; validates the whole file)");
             return [o, &common]() -> int {
@@ -255,7 +259,9 @@ Command info_command() {
                     }
                     if (o->format == "lammps-data" || o->format == "tpr" ||
                         (o->format.empty() && io::is_topology(file))) {
-                        auto t = io::read_topology(file, o->format);
+                        io::TopologyOptions to;
+                        to.atom_style = o->atom_style;
+                        auto t = io::read_topology(file, o->format, to);
                         if (common.json)
                             all.push_back(topology_json(t));
                         else
@@ -276,6 +282,7 @@ Command info_command() {
                     io::ReadOptions ro;
                     if (o->timestep > 0) ro.timestep = o->timestep;
                     ro.warn = [&common](const std::string& m) { warn(common, m); };
+                    ro.particle_group = o->particles;
                     auto reader = io::open(file, o->format, ro);
                     ProgressLine progress(common, "reading " + file);
                     auto s = io::summarize(

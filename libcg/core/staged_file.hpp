@@ -1,0 +1,32 @@
+// Outputs that appear whole or not at all: a file is written under a temporary name beside its
+// final one and renamed over it only when complete, so a kill, a full disk or an error leaves the
+// previous file (or none) and never half of a new one.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace cg {
+
+class StagedFiles {
+  public:
+    StagedFiles() = default;
+    StagedFiles(const StagedFiles&) = delete;
+    StagedFiles& operator=(const StagedFiles&) = delete;
+    /// Removes the temporary files of a set that was not committed.
+    ~StagedFiles();
+
+    /// The temporary path to write `path` to (".NAME.cg-PID" in the same folder). Throws
+    /// FileError when `path` is one of `inputs` (the same file, by any name) or a folder.
+    std::string stage(const std::string& path, const std::vector<std::string>& inputs = {});
+    /// Renames every staged file over its final path. Throws FileError.
+    void commit();
+
+  private:
+    std::vector<std::pair<std::string, std::string>> files_; ///< (temporary, final)
+};
+
+/// Throws FileError when `output` names the same file as one of `inputs`.
+void refuse_input_as_output(const std::string& output, const std::vector<std::string>& inputs);
+
+} // namespace cg

@@ -1,0 +1,110 @@
+#include "mapping/series.hpp"
+
+#include "core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+namespace cg::mapping {
+
+namespace {
+
+// Relative rounding of the stored times: 2^-24 when every time is a float32 (xtc, trr, most
+// H5MD writers), 0.5 x 10^(1-p) when every time is printed with p significant digits (text
+// tables), else the rounding of a double.
+double stored_precision(const std::vector<double>& t) {
+    if (std::all_of(t.begin(), t.end(),
+                    [](double v) { return static_cast<double>(static_cast<float>(v)) == v; }))
+        return 0x1p-24;
+    char buf[64];
+    for (int p = 1; p <= 15; ++p) {
+        bool all = true;
+        for (double v : t) {
+            auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, p);
+            double back = 0;
+            std::from_chars(buf, r.ptr, back);
+            if (back != v) {
+                all = false;
+                break;
+            }
+        }
+        if (all) return 0.5 * std::pow(10.0, 1 - p);
+    }
+    return std::numeric_limits<double>::epsilon();
+}
+
+} // namespace
+
+TimeSpacing time_spacing(const std::vector<double>& t) {
+    TimeSpacing out;
+    const std::size_t n = t.size();
+    if (n < 2) return out;
+    // The spacing is the slope through the ends: each stored time is off by at most its rounding,
+    // so the slope is good to 2 roundings / (n - 1) and every time must lie on the line within
+    // twice its rounding (four, for the slope's own error and slack).
+    const double dt = (t[n - 1] - t[0]) / static_cast<double>(n - 1);
+    double tmax = 0;
+    for (double v : t)
+        tmax = std::max(tmax, std::abs(v));
+    const double strict = 1e-6 * std::abs(dt);
+    auto worst = [&](double tol) -> std::size_t {
+        for (std::size_t k = 1; k < n; ++k) {
+            const double gap = t[k] - t[k - 1];
+            if (!(gap > 0) || std::abs(t[k] - (t[0] + static_cast<double>(k) * dt)) > tol ||
+                std::abs(gap - dt) > tol + strict)
+                return k;
+        }
+        return 0;
+    };
+    std::size_t bad = dt > 0 ? worst(strict) : 1;
+    if (bad != 0 && dt > 0) {
+        const double u = stored_precision(t);
+        const double tol = std::max(strict, 4 * u * tmax);
+        out.resolution = u * tmax;
+        if (tol > 0.25 * dt) {
+            out.problem = fmt::format(
+                "the frame times cannot resolve the spacing: they are stored to {:.2g} relative "
+                "precision, about {:.3g} at t = {:.6g}, against frames {:.6g} apart",
+                u, u * tmax, tmax, dt);
+            return out;
+        }
+        bad = worst(tol);
+    }
+    if (bad == 0) {
+        out.dt = dt;
+        return out;
+    }
+    std::vector<double> gaps(n - 1);
+    for (std::size_t k = 1; k < n; ++k)
+        gaps[k - 1] = t[k] - t[k - 1];
+    std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2),
+                     gaps.end());
+    const double typical = gaps[gaps.size() / 2];
+    // The first frame off the typical spacing (the line through the ends can be off everywhere).
+    for (std::size_t k = 1; k < n; ++k)
+        if (std::abs(t[k] - t[k - 1] - typical) >
+            std::max(strict, 4 * stored_precision(t) * tmax)) {
+            bad = k;
+            break;
+        }
+    out.problem = fmt::format("the frame times are not evenly spaced: frame {} (t = {:.9g}) comes "
+                              "{:.9g} after frame {}, where most frames are {:.9g} apart",
+                              bad, t[bad], t[bad] - t[bad - 1], bad - 1, typical);
+    return out;
+}
+
+double time_step(const Series& s) {
+    if (s.dt) return *s.dt;
+    if (!s.time_problem.empty())
+        throw InputError(fmt::format("{}: {}; time correlations need evenly spaced frames (select "
+                                     "an evenly spaced part with "
+                                     "--begin/--end, or give --timestep DT to use step x DT)",
+                                     s.name, s.time_problem));
+    return 1.0;
+}
+
+} // namespace cg::mapping
