@@ -12,7 +12,7 @@ build_pkgs=(cmake g++ make pkg-config zlib1g-dev libhdf5-dev libfftw3-dev libgsl
 # cg draws its plots with gnuplot (the cairo PNG and SVG terminals).
 run_pkgs=(gnuplot-nox)
 # The tests make data with LAMMPS, check files with gmx and cross-check readers with MDAnalysis.
-test_pkgs=(lammps gromacs python3-mdanalysis python3-h5py python3-numpy)
+test_pkgs=(lammps lammps-examples gromacs python3-mdanalysis python3-h5py python3-numpy)
 
 missing=()
 for p in "${build_pkgs[@]}" "${run_pkgs[@]}" "${test_pkgs[@]}"; do

@@ -76,3 +76,9 @@ set_tests_properties(sdpd_viscosity PROPERTIES TIMEOUT 900)
 add_test(NAME baseline_kernels
          COMMAND cg_tests "--gtest_filter=Sdpd.*:IsothermalModels.*:Canonical.*-Sdpd.EinsteinDistributionIsStationary:Sdpd.ShearWaveDecaysWithTheInputViscosity")
 set_tests_properties(baseline_kernels PROPERTIES ENVIRONMENT CG_SIMD=baseline)
+
+# Files other programs wrote, in the shapes users have (gmx trjconv, LAMMPS, MDAnalysis, h5py).
+add_test(NAME real_files
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/real_files_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_files)

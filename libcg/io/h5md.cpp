@@ -40,7 +40,7 @@ class Hid {
     hid_t get() const { return id_; }
     bool valid() const { return id_ >= 0; }
     /// Closes now and returns the library's verdict (negative: the close failed).
-    herr_t close() {
+    herr_t close_now() {
         herr_t e = id_ >= 0 && close_ ? close_(id_) : 0;
         id_ = -1;
         return e;
@@ -748,7 +748,7 @@ void H5mdWriter::close() {
     impl_->box = {};
     impl_->step = {}, impl_->time = {};
     impl_->group.reset();
-    const herr_t closed = impl_->file.close();
+    const herr_t closed = impl_->file.close_now();
     if (flushed < 0 || closed < 0)
         throw FileError(impl_->path, "cannot write the HDF5 file (is the disk full?)");
 }

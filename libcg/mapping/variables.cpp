@@ -633,7 +633,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                : is_com ? fmt::format("centre of mass {} of '{}'{}", spec.components, spec.select,
                                       spec.per_molecule ? " (each molecule)" : "")
                         : fmt::format("position {} of '{}'", spec.components, spec.select);
-    const bool velocities = f.has_velocities();
+    bool velocities = f.has_velocities();
     const std::size_t first_frame = frames.index();
     out.xdot_route = velocities ? "exact (velocities)" : "";
     if (!spec.averaged.empty() && !is_position)
@@ -703,12 +703,18 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     do {
         if (nframes > 0 && !sequence.keep(f, frames.index())) continue;
         if (f.natoms != mass.size()) throw InputError("the atom count changed");
-        if (velocities != f.has_velocities())
-            throw InputError(fmt::format(
-                "{}: frame {} {} velocities and frame {} {}: velocities saved at other steps "
-                "than positions? select the frames that have them (--begin, --stride)",
-                reader.path(), frames.index(), f.has_velocities() ? "has" : "has no", first_frame,
-                velocities ? "has" : "has none"));
+        if (velocities && !f.has_velocities()) {
+            // Velocities saved at other steps than positions (H5MD allows it): X is still a
+            // series, Ẋ is not.
+            velocities = false;
+            out.xdot.clear();
+            out.xdot_route.clear();
+            if (warn)
+                warn(fmt::format("{}: frame {} has no velocities and frame {} has: no exact Ẋ "
+                                 "(velocities saved at other steps than positions? select the "
+                                 "frames that have them with --begin and --stride)",
+                                 reader.path(), frames.index(), first_frame));
+        }
         unwrap.update(f);
         out.time.push_back(frame_time(f, reader, frames.index(), overridden));
         for (std::size_t g = 0; g < members.size(); ++g) {

@@ -11,13 +11,17 @@
 #include "sim/simulator.hpp"
 
 #include <fmt/format.h>
+#include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <numbers>
 #include <random>
+#include <thread>
 
 namespace cg::cli {
 
@@ -70,6 +74,36 @@ Frame frame_of(const sim::Simulator& s, std::size_t step, double time) {
         f.extras.push_back(s.temperatures());
     }
     return f;
+}
+
+} // namespace
+
+namespace {
+
+// The default thread count: the cores not busy with other work, measured over 50 ms from
+// /proc/stat. Threads that wait for a core another process holds stall every step (two threads
+// ran 2x slower than one beside a busy process here, spinning or sleeping alike).
+int idle_cores() {
+    const int cores = std::max(1, omp_get_num_procs());
+    auto sample = [](double& idle, double& total) {
+        std::ifstream in("/proc/stat");
+        std::string cpu;
+        in >> cpu;
+        double v[8] = {};
+        for (double& x : v)
+            in >> x;
+        idle = v[3] + v[4];
+        total = 0;
+        for (double x : v)
+            total += x;
+        return static_cast<bool>(in) && cpu == "cpu";
+    };
+    double i0 = 0, t0 = 0, i1 = 0, t1 = 0;
+    if (!sample(i0, t0)) return cores;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!sample(i1, t1) || t1 <= t0) return cores;
+    const double free = (i1 - i0) / (t1 - t0) * static_cast<double>(cores);
+    return std::clamp(static_cast<int>(std::lround(free + 0.25)), 1, cores);
 }
 
 } // namespace
@@ -134,6 +168,7 @@ Command simulate_command() {
                     o->threads > 0
                         ? o->threads
                         : static_cast<int>(s.get<std::size_t>("run", "threads").value_or(0));
+                if (p.threads == 0) p.threads = idle_cores();
                 // The equation of state (both SDPD models; DPD has none).
                 std::shared_ptr<sim::EquationOfState> eos;
                 const std::string eos_name =

@@ -1,0 +1,162 @@
+"""cg on files other programs wrote, in the shapes users have (issue 12): GROMACS's float32 times
+(gmx trjconv), a 2-D LAMMPS run, a dump of one group with the whole system's data file, an xtc of
+one index group with the whole system's .tpr, a dump without atom ids whose atoms reorder, a
+restarted run appended to its dump, H5MD from MDAnalysis and h5py (units, velocities saved at
+their own steps, two particle groups), LAMMPS's official data files (tabs, no style comment).
+
+usage: real_files_test.py CG_BINARY DATA_DIR INPUTS_DIR SCRATCH_DIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import warnings
+
+warnings.simplefilter("ignore")
+import h5py  # noqa: E402
+import numpy as np  # noqa: E402
+
+cg, data, inputs, scratch = sys.argv[1:5]
+shutil.rmtree(scratch, ignore_errors=True)
+os.makedirs(scratch)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
+env = dict(os.environ, GMX_MAXBACKUP="-1")
+
+
+def run(*args, expect=0):
+    p = subprocess.run([cg, *args], capture_output=True, text=True, cwd=scratch)
+    check(p.returncode == expect, f"cg {' '.join(args)} exited {p.returncode}, expected {expect}: {p.stderr.strip()[:400]}")
+    return p
+
+
+def result(*args, k=0):
+    p = run(*args, "--json", "-q")
+    return json.loads(p.stdout)["results"][k] if p.returncode == 0 else None
+
+
+def s(name):
+    return os.path.join(scratch, name)
+
+
+def d(name):
+    return os.path.join(data, name)
+
+
+# --- float32 times: gmx trjconv rewrites the bundled run with frames 0.1 ps apart -------------
+for ext in ("xtc", "trr"):
+    subprocess.run(["gmx", "-quiet", "trjconv", "-f", d("lj.trr"), "-o", s(f"ps.{ext}"), "-t0", "0",
+                    "-timestep", "0.1"], input="0\n", capture_output=True, text=True, env=env, check=True)
+    r = result("km", s(f"ps.{ext}"), "--lags", "1,2")
+    check(r and abs(r["scalars"]["dt"] - 0.1) < 1e-7, f"{ext} of float32 times 0.1 apart: km dt {r and r['scalars']['dt']}")
+    p = run("gk", s(f"ps.{ext}"), "--preset", "self-diffusion", "--route", "einstein", "--json")
+    check("not evenly spaced" not in p.stderr, f"{ext}: float32 times called uneven: {p.stderr[:300]}")
+# The same run's D from the integer-time original and the 0.1-ps copy: D scales with 1/dt (x 10).
+r1 = result("gk", d("lj.xtc"), "--preset", "self-diffusion", "--route", "einstein", "--max-lag", "5")
+r2 = result("gk", s("ps.xtc"), "--preset", "self-diffusion", "--route", "einstein", "--max-lag", "5")
+c1, c2 = r1["columns"]["D"][-1], r2["columns"]["D"][-1]
+check(abs(c2 / c1 - 10) < 1e-4, f"running D at lag 5: {c1} per frame of 1, {c2} per 0.1 ps: ratio {c2 / c1}")
+# --timestep puts step x dt in place of the stored times (trjconv keeps the steps: every 40).
+r = result("km", s("ps.xtc"), "--lags", "1", "--timestep", "0.002")
+check(r and abs(r["scalars"]["dt"] - 0.08) < 1e-12, f"--timestep 0.002 with steps every 40: dt {r and r['scalars']['dt']}")
+
+# --- LAMMPS: a 2-D run, its dump of one group, a dump without ids, a restart appended ---------
+subprocess.run(["lmp", "-in", os.path.join(inputs, "real_files.lmp"), "-log", "none", "-screen", "none"],
+               cwd=scratch, check=True)
+r = result("gk", s("real2d.dump"), "--preset", "self-diffusion", "--route", "einstein")
+check(r and "components xy" in r["info"]["quantity"], f"2-D self-diffusion uses x and y: {r and r['info']}")
+check(r and any("z constant" in w for w in r["warnings"]), "2-D: the frozen z is reported")
+# D from x and y alone equals the mean of the per-component D's (not 2/3 of it).
+rx = result("gk", s("real2d.dump"), "--preset", "self-diffusion", "--route", "einstein", "--components", "x", "--max-lag", "20")
+ry = result("gk", s("real2d.dump"), "--preset", "self-diffusion", "--route", "einstein", "--components", "y", "--max-lag", "20")
+rxy = result("gk", s("real2d.dump"), "--preset", "self-diffusion", "--route", "einstein", "--max-lag", "20")
+mean = (rx["columns"]["D"][-1] + ry["columns"]["D"][-1]) / 2
+check(abs(rxy["columns"]["D"][-1] / mean - 1) < 1e-9, f"2-D D(tau) {rxy['columns']['D'][-1]} against the mean of x and y {mean}")
+info = json.loads(run("info", "--json", s("real2d-group.dump")).stdout)
+check(info["has_velocities"], "a 2-D dump's vx vy are velocities")
+check(json.loads(run("info", "--json", s("real2d.dump")).stdout)["has_forces"], "a 2-D dump's fx fy (with fz) are forces")
+# The dump of one group with the data file of the whole system: matched by atom id.
+p = run("omega", s("real2d-group.dump"), "--var", "com", "--topology", s("real2d.data"))
+check("matched by atom id" in p.stderr, f"group dump with the full data file: {p.stderr[:300]}")
+p = run("km", s("real2d-noid.dump"), "--lags", "1", expect=1)
+check("change order" in p.stderr and "write the id column" in p.stderr, f"dump without ids that reorders: {p.stderr[:300]}")
+p = run("omega", s("real2d-noid.dump"), "--var", "com", "--mass", "1=1", "--mass", "2=1")  # the centre of mass of all: any order
+check(p.returncode == 0, "the centre of mass of all atoms needs no ids")
+p = run("km", s("real2d-continued.dump"), "--lags", "1", expect=1)
+check("repeats step 2000" in p.stderr, f"restart appended: the repeated step is named: {p.stderr[:300]}")
+check("not evenly spaced" in p.stderr and "frame 20" in p.stderr, f"restart appended: TIME restarting is refused, naming the frame: {p.stderr[:400]}")
+r = result("km", s("real2d-continued.dump"), "--lags", "1", "--timestep", "0.005")
+check(r and abs(r["scalars"]["dt"] - 0.5) < 1e-12 and r["scalars"].get("samples", 31 * 144) in (31 * 144, 30 * 144),
+      f"restart appended, --timestep: 31 distinct steps, dt 0.5: {r and r['scalars']}")
+
+# --- an xtc of one index group, with the whole system's .tpr ---------------------------------
+with open(s("full.ndx"), "w") as f:
+    f.write("[ System ]\n" + " ".join(map(str, range(1, 257))) + "\n[ middle ]\n" + " ".join(map(str, range(11, 95))) + "\n")
+subprocess.run(["gmx", "-quiet", "trjconv", "-s", d("lj.tpr"), "-f", d("lj.trr"), "-n", s("full.ndx"), "-o", s("sub.xtc")],
+               input="1\n", capture_output=True, text=True, env=env, check=True)
+p = run("omega", s("sub.xtc"), "--var", "com", "--topology", d("lj.tpr"), expect=1)
+check("--index" in p.stderr, f"subset xtc without an index file: {p.stderr[:300]}")
+p = run("omega", s("sub.xtc"), "--var", "com", "--topology", d("lj.tpr"), "--index", s("full.ndx"))
+check("index group 'middle'" in p.stderr, f"subset xtc matched to its index group: {p.stderr[:300]}")
+
+# --- H5MD: MDAnalysis's units (UTF-8 strings), h5py with per-element steps and two groups -----
+subprocess.run(["/usr/bin/python3", "-c", f"""
+import warnings; warnings.filterwarnings('ignore')
+import MDAnalysis as mda
+u = mda.Universe({d('lj.gro')!r}, {d('lj.trr')!r})
+with mda.Writer({s('mda.h5md')!r}, n_atoms=u.atoms.n_atoms, velocities=True) as w:
+    for ts in u.trajectory: w.write(u.atoms)
+"""], check=True)
+units = json.loads(run("info", "--json", s("mda.h5md")).stdout)["units"]
+check(units and units["length"] == "nm" and units["time"] == "ps" and units["velocity"] == "nm ps-1", f"MDAnalysis H5MD units: {units}")
+T, N = 10, 4
+pos = np.arange(T * N * 3, dtype=float).reshape(T, N, 3)
+with h5py.File(s("steps.h5md"), "w") as f:
+    f.create_group("h5md").attrs["version"] = [1, 1]
+    for name, every in (("fluid", 1), ("wall", 1)):
+        g = f.create_group(f"particles/{name}")
+        g["position/value"] = pos + (0 if name == "fluid" else 1000)
+        g["position/value"].attrs["unit"] = "nm"
+        g["position/step"] = np.arange(T) * 10
+        g["position/time"] = np.arange(T) * 0.02
+        g["velocity/value"] = pos[::2] * 0 + np.arange(0, T, 2)[:, None, None] * 10  # v = its step
+        g["velocity/step"] = np.arange(0, T, 2) * 10
+        g["velocity/time"] = np.arange(0, T, 2) * 0.02
+p = run("info", s("steps.h5md"))
+check("particle groups fluid, wall" in p.stderr, f"two particle groups are named: {p.stderr[:300]}")
+p = run("info", "--json", "--particles", "wall", s("steps.h5md"))
+p = run("convert", s("steps.h5md"), s("wall.h5md"), "--particles", "wall", "--stride", "2")
+with h5py.File(s("wall.h5md")) as f:
+    v = f["particles/trajectory/velocity/value"][:, 0, 0]
+    x = f["particles/trajectory/position/value"][:, 0, 0]
+    st = f["particles/trajectory/position/step"][:]
+check(list(v) == list(st), f"velocities paired by step, not by row: v {list(v)} at steps {list(st)}")
+check(x[0] >= 1000, "--particles wall reads the second group")
+p = run("km", s("steps.h5md"), "--lags", "1", "--var", "position")  # positions only: fine
+p = run("drift", s("steps.h5md"), expect=1)
+check("no velocities" in p.stderr and "--stride" in p.stderr, f"velocities at other steps: the error says so: {p.stderr[:300]}")
+
+# --- LAMMPS's official data files ------------------------------------------------------------
+ex = "/usr/share/lammps/examples"
+if os.path.isdir(ex):
+    t = json.loads(run("info", "--json", f"{ex}/rigid/data.rigid").stdout)
+    check(t.get("atoms") == 81, f"data.rigid (tabs) read: {t.get('atoms')}")
+    p = run("info", f"{ex}/micelle/data.micelle", expect=1)
+    check("--atom-style" in p.stderr, f"data.micelle hint names an option: {p.stderr[:200]}")
+    t = json.loads(run("info", "--json", "--atom-style", "bond", f"{ex}/micelle/data.micelle").stdout)
+    check(t.get("atoms") == 1200, "data.micelle with --atom-style bond")
+else:
+    check(False, "lammps-examples is not installed (scripts/setup.sh installs it)")
+
+# --- convert: never over its input, nothing written for no frames, LAMMPS units kept ---------
+shutil.copy(d("lj.xtc"), s("a.xtc"))
+size = os.path.getsize(s("a.xtc"))
+p = run("convert", s("a.xtc"), s("a.xtc"), expect=1)
+check(os.path.getsize(s("a.xtc")) == size, "convert a.xtc a.xtc leaves the input as it was")
+p = run("convert", d("lj.dump"), s("none.h5md"), "--timestep", "0.005", "--begin", "100", expect=1)
+check(not os.path.exists(s("none.h5md")) and "no frame selected" in p.stderr, "convert of no frames writes nothing")
+check(not [n for n in os.listdir(scratch) if n.startswith(".")], f"no staged files left: {os.listdir(scratch)}")
+
+finish()
