@@ -82,3 +82,9 @@ add_test(NAME real_files
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/real_files_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_files)
+
+# Every documented command that runs on the bundled data, as written in README.md and the guide.
+add_test(NAME doc_commands
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/doc_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tmp/doc_commands)
+set_tests_properties(doc_commands PROPERTIES TIMEOUT 900)

@@ -171,6 +171,23 @@ std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
     return out;
 }
 
+nlohmann::json given_options(const CLI::App& app) {
+    nlohmann::json out = nlohmann::json::object();
+    for (const CLI::Option* opt : app.get_options()) {
+        if (opt->count() == 0 || opt->get_name() == "--help") continue;
+        const auto& values = opt->results();
+        std::string name = opt->get_name();
+        if (name.empty()) name = opt->get_name(true);
+        if (values.empty() || opt->get_type_size() == 0)
+            out[name] = true;
+        else if (values.size() == 1)
+            out[name] = values.front();
+        else
+            out[name] = values;
+    }
+    return out;
+}
+
 void report(std::vector<results::Result> results, const results::Provenance& provenance,
             const Common& common, const std::string& output_prefix, const mapping::Series* series,
             bool summary) {

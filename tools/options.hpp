@@ -59,6 +59,10 @@ struct BinOptions {
     std::vector<estimators::Axis> axes(std::size_t dim) const;
 };
 
+/// The options the user gave on the command line, as {name: value or [values]} for the
+/// provenance of the results (so that --volume, --kT, --max-lag of a result are kept).
+nlohmann::json given_options(const CLI::App& app);
+
 /// Writes results as the user asked: text (or JSON) on stdout; with -o, CSV and HDF5 files, a
 /// text report (PREFIX.report.txt) and with --plot the plots. `series` gives the units for
 /// labels. With `summary`, stdout gets the report instead of every table (cg analyze).

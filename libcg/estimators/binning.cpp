@@ -92,8 +92,10 @@ std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
             axes[d] = {lo - 0.5, lo + 0.5, 1};
             continue;
         }
-        double half = 0.5 * (hi - lo) / static_cast<double>(nb - 1);
-        axes[d] = {lo - half, hi + half, nb};
+        // The data's range, as numpy.histogram and gmx density take it: the edges at the extremes
+        // (the largest sample inside the last bin), so that a uniform density reads uniform in
+        // the edge bins too.
+        axes[d] = {lo, hi + 1e-9 * (hi - lo), nb};
     }
     return axes;
 }

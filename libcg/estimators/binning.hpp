@@ -44,7 +44,7 @@ class Binning {
     std::vector<std::uint64_t> sparse_cells_;
 };
 
-/// Axes covering the data of each component (min..max, widened by half a bin at each end) when
+/// Axes covering the data of each component (edges at min and max, max inside the last bin) when
 /// lo/hi are not given.
 std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
                             const std::vector<std::size_t>& bins);

@@ -578,7 +578,12 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     }
     // Masses: frame, topology, or per type.
     std::vector<double> mass(f.natoms, 1.0);
-    bool need_mass = !is_position;
+    // A centre of mass of one atom is that atom: no mass needed.
+    bool need_mass = false;
+    if (!is_position)
+        for (const auto* gs : {&members, &members_b})
+            for (const auto& g : *gs)
+                need_mass |= g.size() > 1;
     if (need_mass) {
         if (!f.masses.empty())
             mass = f.masses;

@@ -48,6 +48,7 @@ Command omega_command() {
                 return [o, &common, &app]() -> int {
                     results::Provenance prov;
                     prov.command = "omega";
+                    prov.options = given_options(app);
                     auto s = o->var.series(o->file, o->in, app, common, prov);
                     estimators::HistogramOptions ho;
                     ho.bins = o->bins.bins;
@@ -75,6 +76,7 @@ Command drift_command() {
                 return [o, &common, &app]() -> int {
                     results::Provenance prov;
                     prov.command = "drift";
+                    prov.options = given_options(app);
                     auto s = o->var.series(o->file, o->in, app, common, prov);
                     estimators::ConditionalOptions co;
                     co.bins = o->bins.bins;
@@ -105,6 +107,7 @@ Command average_command() {
             return [o, &common, &app]() -> int {
                 results::Provenance prov;
                 prov.command = "average";
+                prov.options = given_options(app);
                 VariableOptions var = o->var;
                 var.averaged = o->of;
                 auto s = var.series(o->file, o->in, app, common, prov);
@@ -138,6 +141,7 @@ Command km_command() {
             return [o, &common, &app]() -> int {
                 results::Provenance prov;
                 prov.command = "km";
+                prov.options = given_options(app);
                 auto s = o->var.series(o->file, o->in, app, common, prov);
                 estimators::KramersMoyalOptions ko;
                 ko.lags = o->lags;

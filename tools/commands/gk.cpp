@@ -73,6 +73,7 @@ Command gk_command() {
             return [o, &common, &app]() -> int {
                 results::Provenance prov;
                 prov.command = "gk";
+                prov.options = given_options(app);
                 GreenKuboRequest gk = o->gk;
                 for (const auto& g : o->invariants)
                     gk.invariants.push_back(parse_vector(g, "--invariant"));

@@ -89,6 +89,15 @@ nlohmann::json to_json(const io::TrajectorySummary& s) {
             {"checked", s.checked}};
 }
 
+// A time as it was stored: float32 times (xtc, trr) in float32's shortest form (0.1, not
+// 0.10000000149011612), others to 10 digits (differences of printed doubles: 0.1, not
+// 0.09999999999999964).
+std::string time_text(double t) {
+    if (static_cast<double>(static_cast<float>(t)) == t)
+        return fmt::format("{}", static_cast<float>(t));
+    return fmt::format("{:.10g}", t);
+}
+
 void print_text(const io::TrajectorySummary& s) {
     fmt::print("{}\n", s.path);
     fmt::print("  format     {}\n", s.format);
@@ -98,8 +107,9 @@ void print_text(const io::TrajectorySummary& s) {
         fmt::print("  steps      {} .. {}{}\n", s.step_first, s.step_last,
                    s.step_interval ? fmt::format(" (every {})", *s.step_interval) : "");
     if (s.time_first)
-        fmt::print("  time       {} .. {}{}\n", *s.time_first, s.time_last.value_or(*s.time_first),
-                   s.time_interval ? fmt::format(" (every {})", *s.time_interval) : "");
+        fmt::print("  time       {} .. {}{}\n", time_text(*s.time_first),
+                   time_text(s.time_last.value_or(*s.time_first)),
+                   s.time_interval ? fmt::format(" (every {})", time_text(*s.time_interval)) : "");
     else
         fmt::print("  time       not stored (give --timestep to use step x dt)\n");
     if (s.box_first) {

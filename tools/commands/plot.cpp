@@ -8,6 +8,8 @@
 
 #include <fmt/format.h>
 
+#include <filesystem>
+
 #include <iostream>
 
 namespace cg::cli {
@@ -37,6 +39,8 @@ Command plot_command() {
                         if (prefix.size() > 3 && prefix.substr(prefix.size() - 3) == ".h5")
                             prefix.resize(prefix.size() - 3);
                     }
+                    if (const auto dir = std::filesystem::path(prefix).parent_path(); !dir.empty())
+                        std::filesystem::create_directories(dir);
                     results::PlotOptions po;
                     po.formats = o->formats;
                     auto files = results::plot(results, prefix, po);
