@@ -159,4 +159,40 @@ p = run("convert", d("lj.dump"), s("none.h5md"), "--timestep", "0.005", "--begin
 check(not os.path.exists(s("none.h5md")) and "no frame selected" in p.stderr, "convert of no frames writes nothing")
 check(not [n for n in os.listdir(scratch) if n.startswith(".")], f"no staged files left: {os.listdir(scratch)}")
 
+# --- defaults and documented behaviour (issue 12, items 8-12) ---------------------------------
+# Omega of positions bins them in the box (as gmx density does), edges at the data's extremes:
+# a uniform liquid reads uniform in every bin, the edge bins too.
+r = result("omega", d("lj-unwrapped.dump.gz"), "--bins", "5")
+xs, dens, err = r["columns"]["x"], r["columns"]["density"], r["columns"]["density_error"]
+L = 6.71838
+check(0 < xs[0] < L / 5 and L - L / 5 < xs[-1] < L, f"positions binned in the box: centres {xs}")
+mean = sum(dens) / len(dens)
+check(all(abs(v - mean) < 4 * e for v, e in zip(dens, err)), f"uniform density in every bin: {dens} +- {err}")
+check("wrapped into the box" in r["info"].get("unwrapping", ""), f"omega says how it unwrapped: {r['info']}")
+r = result("omega", d("lj-unwrapped.dump.gz"), "--bins", "5", "--unwrap", "auto")
+check(xs[0] - 0.5 > r["columns"]["x"][0], "--unwrap auto keeps the unwrapped positions")
+r = result("omega", d("lj.dump"), "--bins", "1")
+check(r and r["columns"]["count"][0] == 51 * 256, f"--bins 1 holds every sample: {r and r['columns']['count']}")
+# Cell fields: masses for all atoms with --mass '*=M'; an invariant needs a tensor, not replicas.
+p = run("gk", d("lj.h5md"), "--var", "cells", "--cells", "3,3,3", expect=1)
+check("a cell field needs atom masses" in p.stderr and "*=M" in p.stderr, f"cells without masses: {p.stderr[:300]}")
+p = run("gk", d("lj.h5md"), "--var", "cells", "--cells", "3,3,3", "--mass", "*=1", "--max-lag", "5")
+p = run("gk", d("lj.dump"), "--var", "cells", "--cells", "3,3,3", "--mass", "*=1", "--invariant", ",".join(["1"] * 27), expect=1)
+check("cells of a field are replicas" in p.stderr, f"an invariant on cell replicas is refused, not ignored: {p.stderr[:300]}")
+# The options of a result are kept with it.
+p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--flux", "--max-lag", "50", "-o", s("prov/pxy"))
+with h5py.File(s("prov/pxy.h5")) as f:
+    opts = json.loads(f["provenance"].attrs["options"])
+check(opts.get("--max-lag") == "50", f"gk records --max-lag in its provenance: {opts}")
+p = run("plot", s("prov/pxy.h5"), "-o", s("new/dir/pxy"))
+check(os.path.exists(s("new/dir")), "cg plot -o into a folder that does not exist yet")
+# 2-D H5MD: written as the specification allows, with a warning that MDAnalysis reads only 3-D.
+p = run("convert", d("lj.trr"), s("d2.h5md"), "--dimension", "2")
+check("MDAnalysis" in p.stderr, f"convert --dimension 2 warns: {p.stderr[:200]}")
+with h5py.File(s("d2.h5md")) as f:
+    dim = f["particles/trajectory/box"].attrs["dimension"]
+check(np.ndim(dim) == 0 and int(dim) == 2, f"box dimension is an integer scalar (H5MD 1.1): {dim!r}")
+p = run("info", s("ps.xtc"))
+check("(every 0.1)" in p.stdout, f"float32 times printed as stored: {p.stdout}")
+
 finish()

@@ -3,6 +3,7 @@
 #include "progress.hpp"
 #include "results/plot.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -87,9 +88,12 @@ void VariableOptions::add_to(CLI::App& app) {
     app.add_option("--atom-style", atom_style,
                    "Atom style of a LAMMPS data file whose Atoms section does not say (full, "
                    "molecular, bond, angle, atomic, charge, ...)");
-    app.add_option("--mass", masses, "Mass of an atom type, TYPE=MASS (repeat)");
-    app.add_option("--unwrap", spec.unwrap, "auto, images, continuity or none")
-        ->check(CLI::IsMember({"auto", "images", "continuity", "none"}));
+    app.add_option("--mass", masses,
+                   "Mass of an atom type, TYPE=MASS (repeat), or *=MASS for every atom");
+    app.add_option("--unwrap", spec.unwrap,
+                   "auto, images, continuity, none, or wrap (each centre folded into the box; "
+                   "the default of omega, drift and average)")
+        ->check(CLI::IsMember({"auto", "images", "continuity", "none", "wrap"}));
 }
 
 mapping::Series VariableOptions::series(const std::string& file, const InputOptions& in,
@@ -112,14 +116,24 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     }
     auto spec2 = spec;
     spec2.averaged = averaged;
+    if (wrap_by_default && !app.count("--unwrap") &&
+        (spec2.kind == "position" || spec2.kind == "com"))
+        spec2.unwrap = "wrap";
     for (const auto& m : masses) {
         auto eq = m.find('=');
         std::int32_t type = 0;
         double mass = 0;
-        if (eq == std::string::npos || !io::parse_number(std::string_view(m).substr(0, eq), type) ||
-            !io::parse_number(std::string_view(m).substr(eq + 1), mass) || !(mass > 0))
-            throw InputError(fmt::format("--mass {}: write TYPE=MASS, e.g. 1=39.948", m));
-        spec2.type_masses[type] = mass;
+        const bool all = eq == 1 && m[0] == '*';
+        if (eq == std::string::npos ||
+            (!all && !io::parse_number(std::string_view(m).substr(0, eq), type)) ||
+            !io::parse_number(std::string_view(m).substr(eq + 1), mass) || !(mass > 0) ||
+            !std::isfinite(mass))
+            throw InputError(
+                fmt::format("--mass {}: write TYPE=MASS (e.g. 1=39.948), or *=MASS for all", m));
+        if (all)
+            spec2.all_mass = mass;
+        else
+            spec2.type_masses[type] = mass;
     }
     std::optional<io::Topology> top;
     if (!topology.empty()) {
@@ -193,6 +207,11 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
             bool summary) {
     if (series)
         for (auto& r : results) {
+            const bool has_unwrapping =
+                std::any_of(r.info.begin(), r.info.end(),
+                            [](const auto& i) { return i.first == "unwrapping"; });
+            if (!series->unwrapping.empty() && series->unwrapping != "none" && !has_unwrapping)
+                r.info.emplace_back("unwrapping", series->unwrapping);
             if (!series->x_unit.empty()) r.info.emplace_back("x_unit", series->x_unit);
             if (!series->time_unit.empty()) r.info.emplace_back("time_unit", series->time_unit);
         }

@@ -43,6 +43,9 @@ struct VariableOptions {
     std::string atom_style;            ///< of a LAMMPS data file, when its Atoms line does not say
     std::vector<std::string> masses;   ///< "TYPE=MASS"
     std::vector<std::string> averaged; ///< quantities A carried along for <A>^x
+    /// Positions and centres of mass folded into the box unless --unwrap says otherwise (omega,
+    /// drift, average: distributions in space, as gmx density bins them).
+    bool wrap_by_default = false;
 
     void add_to(CLI::App& app);
     /// Maps `file` (a table or a trajectory) to the series of the variable.

@@ -419,6 +419,14 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
 } // namespace
 
 results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) {
+    if (!o.invariants.empty() && s.dim < 2)
+        throw InputError(fmt::format(
+            "{}: an invariant's degeneracy D g = 0 needs a tensor, and X has one component per "
+            "replica ({} replicas{}): give a variable of several components",
+            s.name, s.replicas,
+            s.name.find("cell") != std::string::npos
+                ? "; the cells of a field are replicas, not components"
+                : ""));
     const Prepared pr = prepare(s, o);
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d;
     const double dt = pr.dt;

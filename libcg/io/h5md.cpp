@@ -505,7 +505,8 @@ void write_string_array_attribute(hid_t obj, const char* name,
 template <class T>
 void write_scalar_attribute(hid_t obj, const char* name, hid_t type, const std::vector<T>& v) {
     hsize_t n = v.size();
-    Hid space(H5Screate_simple(1, &n, nullptr), H5Sclose);
+    // One value is an HDF5 scalar (H5MD's box dimension is "of integer scalar type").
+    Hid space(n == 1 ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr), H5Sclose);
     Hid attr(H5Acreate2(obj, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
     H5Awrite(attr.get(), type, v.data());
 }

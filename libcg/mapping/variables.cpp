@@ -65,6 +65,20 @@ Vec3 minimum_image(Vec3 d, const Box& box) {
     return {s[0] * m[0] + s[1] * m[3] + s[2] * m[6], s[1] * m[4] + s[2] * m[7], s[2] * m[8]};
 }
 
+// r folded into the cell [origin, origin + a + b + c) along its periodic directions.
+Vec3 into_box(Vec3 r, const Box& box) {
+    Vec3 d{r[0] - box.origin[0], r[1] - box.origin[1], r[2] - box.origin[2]};
+    const auto& m = box.matrix;
+    double sc = m[8] != 0 ? d[2] / m[8] : 0;
+    double sb = m[4] != 0 ? (d[1] - sc * m[7]) / m[4] : 0;
+    double sa = m[0] != 0 ? (d[0] - sb * m[3] - sc * m[6]) / m[0] : 0;
+    double s[3] = {sa, sb, sc};
+    for (int k = 0; k < 3; ++k)
+        if (box.periodic[static_cast<std::size_t>(k)]) s[k] -= std::floor(s[k]);
+    return {box.origin[0] + s[0] * m[0] + s[1] * m[3] + s[2] * m[6],
+            box.origin[1] + s[1] * m[4] + s[2] * m[7], box.origin[2] + s[2] * m[8]};
+}
+
 std::vector<int> parse_components(const std::string& c) {
     std::vector<int> out;
     for (char ch : c) {
@@ -589,10 +603,15 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             mass = f.masses;
         else if (topology && !topology->masses.empty())
             mass = topology->masses;
+        else if (spec.all_mass)
+            mass.assign(f.natoms, *spec.all_mass);
         else if (!spec.type_masses.empty()) {
             const auto& types = !f.types.empty() ? f.types : (topology ? topology->types : f.types);
             if (types.size() != f.natoms)
-                throw InputError("masses by type, but the trajectory has no types");
+                throw InputError(fmt::format("{}: masses by type (--mass TYPE=M), but the "
+                                             "trajectory has no types: give --mass '*=M' for "
+                                             "every atom, or a topology",
+                                             reader.path()));
             for (std::size_t i = 0; i < f.natoms; ++i) {
                 auto it = spec.type_masses.find(types[i]);
                 if (it == spec.type_masses.end())
@@ -600,8 +619,10 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                 mass[i] = it->second;
             }
         } else {
-            throw InputError(
-                "a centre of mass needs masses: a topology (data file, .tpr) or masses by type");
+            throw InputError(fmt::format(
+                "{}: {} needs atom masses and {} has none: give a topology (--topology: data "
+                "file, .tpr), masses by type (--mass TYPE=M) or one mass for all (--mass '*=M')",
+                reader.path(), is_cells ? "a cell field" : "a centre of mass", reader.path()));
         }
     }
     if (is_cells) {
@@ -621,12 +642,15 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     for (std::size_t k = 0; k < tracked.size(); ++k)
         slot[tracked[k]] = k;
     const bool positions = spec.positions || is_distance || !spec.averaged.empty();
-    Unwrapper unwrap(spec.unwrap == "none" ? "none" : spec.unwrap,
+    // "wrap": each centre (of a whole, unwrapped group) folded into the box, as gmx density and
+    // MDAnalysis's densities bin positions.
+    const bool fold = spec.unwrap == "wrap" && !is_distance;
+    Unwrapper unwrap(spec.unwrap == "wrap" ? "auto" : spec.unwrap,
                      positions ? tracked : std::vector<std::size_t>{});
     if (spec.unwrap != "auto" && spec.unwrap != "images" && spec.unwrap != "continuity" &&
-        spec.unwrap != "none")
+        spec.unwrap != "none" && spec.unwrap != "wrap")
         throw InputError(
-            fmt::format("unwrap '{}': use auto, images, continuity or none", spec.unwrap));
+            fmt::format("unwrap '{}': use auto, images, continuity, none or wrap", spec.unwrap));
 
     out.dim = is_distance ? 1 : comps.size();
     out.replicas = members.size();
@@ -725,6 +749,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         for (std::size_t g = 0; g < members.size(); ++g) {
             Vec3 r{}, v{};
             centre(members[g], f, r, v);
+            if (fold && f.box) r = into_box(r, *f.box);
             if (is_distance) {
                 Vec3 rb{}, vb{};
                 centre(members_b[0], f, rb, vb);
@@ -754,7 +779,10 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         }
     } while (frames.next(f));
     out.frames = nframes;
-    out.unwrapping = positions ? describe_unwrap(unwrap.used()) : "not needed (no positions kept)";
+    out.unwrapping = !positions ? "not needed (no positions kept)"
+                     : fold ? "wrapped into the box (each centre folded after its group is made "
+                              "whole)"
+                            : describe_unwrap(unwrap.used());
     set_spacing(out, warn);
     if (!velocities)
         out.notes.push_back(

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,7 @@ struct VariableSpec {
     /// "none" (positions as stored, wrapped).
     std::string unwrap = "auto";
     std::map<std::int32_t, double> type_masses; ///< masses by type when the files have none
+    std::optional<double> all_mass;             ///< one mass for every atom (--mass '*=M')
     /// Per-atom columns (LAMMPS c_*, v_*, ...) to carry along as A for <A>^x: position only.
     std::vector<std::string> averaged;
     /// False when only Ẋ is wanted (a Green-Kubo integral of velocities): X is then neither

@@ -120,7 +120,11 @@ Command analyze_command() {
                 var.spec.trajectory_group =
                     s.get<std::string>("variable", "trajectory_group").value_or("");
                 var.masses = s.list<std::string>("variable", "masses");
-                var.spec.unwrap = s.get<std::string>("variable", "unwrap").value_or("auto");
+                // Distributions in space bin positions in the box; displacements (km, gk) need
+                // them unwrapped.
+                var.spec.unwrap =
+                    s.get<std::string>("variable", "unwrap")
+                        .value_or(s.has("kramers_moyal") || s.has("green_kubo") ? "auto" : "wrap");
                 var.averaged = s.list<std::string>("average", "of");
                 if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
                     if (c.size() != 3)

@@ -69,6 +69,10 @@ Command convert_command() {
                             o->input, reader->frame_count()));
                     writer->close();
                     staged.commit();
+                    if (o->dimension == 2)
+                        warn(common, o->output + ": a 2-D H5MD file, as the H5MD specification "
+                                                 "allows; MDAnalysis 2.x reads only 3-D boxes "
+                                                 "(write 3 components for it)");
                     if (common.json)
                         std::cout << nlohmann::json{{"input", o->input},
                                                     {"output", o->output},

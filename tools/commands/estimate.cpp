@@ -49,7 +49,9 @@ Command omega_command() {
                     results::Provenance prov;
                     prov.command = "omega";
                     prov.options = given_options(app);
-                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    VariableOptions var = o->var;
+                    var.wrap_by_default = true;
+                    auto s = var.series(o->file, o->in, app, common, prov);
                     estimators::HistogramOptions ho;
                     ho.bins = o->bins.bins;
                     ho.axes = o->bins.axes(s.dim);
@@ -77,7 +79,9 @@ Command drift_command() {
                     results::Provenance prov;
                     prov.command = "drift";
                     prov.options = given_options(app);
-                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    VariableOptions var = o->var;
+                    var.wrap_by_default = true;
+                    auto s = var.series(o->file, o->in, app, common, prov);
                     estimators::ConditionalOptions co;
                     co.bins = o->bins.bins;
                     co.axes = o->bins.axes(s.dim);
@@ -110,6 +114,7 @@ Command average_command() {
                 prov.options = given_options(app);
                 VariableOptions var = o->var;
                 var.averaged = o->of;
+                var.wrap_by_default = true;
                 auto s = var.series(o->file, o->in, app, common, prov);
                 estimators::ConditionalOptions co;
                 co.bins = o->bins.bins;
