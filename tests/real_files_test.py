@@ -195,4 +195,36 @@ check(np.ndim(dim) == 0 and int(dim) == 2, f"box dimension is an integer scalar 
 p = run("info", s("ps.xtc"))
 check("(every 0.1)" in p.stdout, f"float32 times printed as stored: {p.stdout}")
 
+# --- item 12: names, tables and messages -----------------------------------------------------
+subprocess.run(["gmx", "-quiet", "rdf", "-f", d("lj.trr"), "-s", d("lj.tpr"), "-o", s("rdf.xvg"), "-ref", "all",
+                "-sel", "all"], capture_output=True, text=True, env=env, check=True)
+subprocess.run(["gmx", "-quiet", "gyrate", "-f", d("lj.trr"), "-s", d("lj.tpr"), "-o", s("gyrate.xvg")],
+               input="0\n", capture_output=True, text=True, env=env, check=True)
+cols = {c["name"]: c["unit"] for c in json.loads(run("info", "--json", s("gyrate.xvg")).stdout)["columns"]}
+check("RgX" in cols and cols["RgX"] == "nm", f"xmgrace codes out of gmx gyrate's names: {cols}")
+cols = {c["name"]: c["unit"] for c in json.loads(run("info", "--json", s("rdf.xvg")).stdout)["columns"]}
+check(not any(u == "r" for u in cols.values()), f"g(r) is not a unit: {cols}")
+subprocess.run(["lmp", "-in", os.path.join(inputs, "ave_files.lmp"), "-log", "none", "-screen", "none"],
+               cwd=scratch, check=True)
+t = json.loads(run("info", "--json", s("pxy.correlate")).stdout)
+check(t.get("rows") == 4 and any(c["name"] == "c_p[4]*c_p[4]@2" for c in t["columns"]), f"ave/correlate read: {t.get('rows')}")
+t = json.loads(run("info", "--json", s("layers.chunk")).stdout)
+check(t.get("rows") == 3 and any(c["name"] == "density/number@5" for c in t["columns"]), f"ave/chunk read: {t.get('rows')}")
+p = run("info", d("lj.dump"), "--format", "nonsense", expect=1)
+check("lammps-dump, xtc, trr, h5md, gro" in p.stderr, f"--format nonsense lists the formats: {p.stderr}")
+p = run("info", "--check", s("real2d-tilt.dump"))
+check("becomes triclinic" in p.stdout, f"a box that turns triclinic is described so: {p.stdout}")
+p = run("info", "--check", s("real2d-continued.dump"))
+check("repeats step 2000" in p.stderr and "goes back in time" in p.stderr, f"--check reports a restart appended: {p.stderr[:300]}")
+r = result("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--column", "c_press[5]", "--column", "c_press[6]",
+           "--preset", "viscosity", "--volume", "303.2", "--kT", "0.722", "--timestep", "0.005", "--max-lag", "100")
+check(r and "eta" in r["scalars"] and "eta_unit" in r["info"], f"viscosity reported as eta with its unit: {r and list(r['scalars'])}")
+p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--flux", "--max-lag", "200")
+check("rows more" in p.stdout and p.stdout.count("\n") < 80, "a long running integral is shortened on the terminal")
+p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--flux", "--max-lag", "200", "--all-rows")
+check(p.stdout.count("\n") > 200, "--all-rows prints every row")
+r = result("omega", d("lj-pressure.ave"), "--column", "c_press[4]", "--range", "-0.75:0.75", "--bins", "3")
+first = list(r["columns"].values())[0] if r else []
+check(first and first[1] == 0.0, f"a bin centre at zero is zero: {first}")
+
 finish()

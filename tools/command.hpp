@@ -11,9 +11,10 @@ namespace cg::cli {
 
 /// Options every subcommand shares.
 struct Common {
-    bool json = false;  ///< print one JSON document on stdout
-    bool quiet = false; ///< no progress, no warnings on stderr
-    bool plot = false;  ///< also draw the results (PNG and SVG, with -o)
+    bool json = false;        ///< print one JSON document on stdout
+    bool quiet = false;       ///< no progress, no warnings on stderr
+    bool plot = false;        ///< also draw the results (PNG and SVG, with -o)
+    bool full_tables = false; ///< print every row of long tables as text
 };
 
 struct Command {

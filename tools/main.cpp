@@ -24,9 +24,13 @@ int main(int argc, char** argv) {
         CLI::App* sub = app.add_subcommand(c.name, c.summary);
         sub->add_flag("--json", common.json, "Print one JSON document on standard output");
         sub->add_flag("-q,--quiet", common.quiet, "No progress line and no warnings");
-        if (c.writes_results)
+        if (c.writes_results) {
+            sub->add_flag("--all-rows", common.full_tables,
+                          "Print every row of long tables on the terminal (else the first and "
+                          "last rows)");
             sub->add_flag("--plot", common.plot,
                           "Also draw the results as PNG and SVG next to the -o files (gnuplot)");
+        }
         auto runner = c.setup(*sub, common);
         sub->callback([&run, runner] { run = runner; });
     }

@@ -263,20 +263,33 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
             names.push_back(c.first);
         for (const auto& l : r.labels)
             names.push_back(l.first);
-        // At most the first 8 numeric columns on a terminal; the files have them all.
+        // At most the first 8 numeric columns, each as wide as its name, and of a long table
+        // (a running integral) its first and last rows: the files and --json have them all.
         std::size_t shown = std::min<std::size_t>(r.columns.size(), 8);
+        std::vector<std::size_t> width(shown);
         std::string head;
-        for (std::size_t c = 0; c < shown; ++c)
-            head += fmt::format("{:>14} ", r.columns[c].first.substr(0, 14));
+        for (std::size_t c = 0; c < shown; ++c) {
+            width[c] = std::max<std::size_t>(14, r.columns[c].first.size());
+            head += fmt::format("{:>{}} ", r.columns[c].first, width[c]);
+        }
         for (const auto& l : r.labels)
             head += l.first;
         fmt::print("{}\n", head);
-        for (std::size_t k = 0; k < r.rows(); ++k) {
+        const std::size_t rows = r.rows(), first = 12, last = 6;
+        const bool cut = rows > first + last + 2 && !common.full_tables;
+        for (std::size_t k = 0; k < rows; ++k) {
+            if (cut && k == first) {
+                fmt::print(
+                    "{:>{}} ({} rows more: -o PREFIX writes every row, --json prints them)\n",
+                    "...", width.empty() ? 14 : width[0], rows - first - last);
+                k = rows - last - 1;
+                continue;
+            }
             std::string line;
             for (std::size_t c = 0; c < shown; ++c) {
                 double v = r.columns[c].second[k];
-                line +=
-                    std::isfinite(v) ? fmt::format("{:>14.6g} ", v) : fmt::format("{:>14} ", "-");
+                line += std::isfinite(v) ? fmt::format("{:>{}.6g} ", v, width[c])
+                                         : fmt::format("{:>{}} ", "-", width[c]);
             }
             for (const auto& l : r.labels)
                 line += l.second[k];

@@ -185,6 +185,21 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
     auto& r = out.front();
     r.info.emplace_back("quantity", what);
     if (!note.empty()) r.warnings.push_back(note);
+    // The coefficient under its own name (the D_* scalars are the generic running integral's).
+    if (preset == "viscosity" || preset == "thermal-conductivity") {
+        const bool eta = preset == "viscosity";
+        const std::string c = eta ? "eta" : "kappa";
+        r.scalars.emplace_back(c, r.scalar("D_plateau"));
+        r.scalars.emplace_back(c + "_error", r.scalar("D_plateau_error"));
+        r.info.emplace_back(c + "_flag", r.note("D_flag"));
+        r.info.emplace_back(
+            c + "_unit",
+            eta ? "pressure x time, in the units of the columns, --volume and --kT (LAMMPS lj: "
+                  "epsilon tau sigma^-3; real and metal mix units: convert as LAMMPS's "
+                  "examples/VISCOSITY does)"
+                : "energy / (time length temperature) with k_B = 1 in the units of --kT, from the "
+                  "columns' units (LAMMPS lj: k_B tau^-1 sigma^-1)");
+    }
     if (yeh_hummer_eta > 0) {
         // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
         const double xi = 2.837298;

@@ -2,6 +2,7 @@
 // sparse (only occupied bins, by hashing the cell) beyond.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <unordered_map>
@@ -13,7 +14,13 @@ struct Axis {
     double lo = 0, hi = 1;
     std::size_t bins = 50;
     double width() const { return (hi - lo) / static_cast<double>(bins); }
-    double centre(std::size_t k) const { return lo + (static_cast<double>(k) + 0.5) * width(); }
+    /// Interpolated between the edges, so that a centre at zero is zero (-0.5:0.5 in 2 bins
+    /// gives 0 and not 2.8e-17).
+    double centre(std::size_t k) const {
+        const double f = (static_cast<double>(k) + 0.5) / static_cast<double>(bins);
+        const double c = (1 - f) * lo + f * hi;
+        return std::abs(c) < 1e-12 * (hi - lo) ? 0.0 : c;
+    }
 };
 
 class Binning {

@@ -116,9 +116,16 @@ std::unique_ptr<Reader> open(const std::string& path, const std::string& format,
     const Format* f = nullptr;
     if (!format.empty()) {
         f = reg.find(format);
-        if (!f)
-            throw InputError(fmt::format("unknown format '{}' (did you mean '{}'?)", format,
-                                         reg.nearest(format)));
+        if (!f) {
+            std::vector<std::string> names;
+            for (const auto& g : reg.all())
+                names.push_back(g.name);
+            throw InputError(
+                fmt::format("unknown format '{}' (did you mean '{}'? trajectories: {}; "
+                            "tables: xvg, lammps-ave-time; topologies: lammps-data, "
+                            "tpr, ndx)",
+                            format, reg.nearest(format), fmt::join(names, ", ")));
+        }
     } else {
         f = reg.guess(path);
         if (!f) {

@@ -1,5 +1,7 @@
 #include "io/summary.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 
 namespace cg::io {
@@ -42,10 +44,29 @@ TrajectorySummary summarize(Reader& reader, bool check, const ProgressHandler& p
             // About 64 MiB of decoded frames at a time.
             const std::size_t per_batch =
                 std::clamp<std::size_t>((std::size_t{64} << 20) / (100 * s.atoms + 1), 2, 64);
+            std::int64_t prev_step = f.step;
+            std::optional<double> prev_time = f.time;
+            std::size_t index = 2, repeats = 0, backwards = 0;
             while (std::size_t n = reader.next_batch(batch, per_batch)) {
-                for (std::size_t k = 0; k < n; ++k)
-                    if (batch[k].box && s.box_first && batch[k].box->matrix != s.box_first->matrix)
+                for (std::size_t k = 0; k < n; ++k, ++index) {
+                    const Frame& g = batch[k];
+                    if (g.box && s.box_first && g.box->matrix != s.box_first->matrix) {
                         s.box_changes = true;
+                        if (s.box_first->is_orthogonal() && !g.box->is_orthogonal())
+                            s.box_turns_triclinic = true;
+                    }
+                    if (g.step >= 0 && g.step == prev_step && repeats++ == 0)
+                        s.problems.push_back(fmt::format(
+                            "frame {} repeats step {} (a run continued into the same file?)", index,
+                            g.step));
+                    if (g.time && prev_time && *g.time < *prev_time && backwards++ == 0)
+                        s.problems.push_back(
+                            fmt::format("frame {} (step {}) goes back in time: t = {:.9g} after "
+                                        "{:.9g}",
+                                        index, g.step, *g.time, *prev_time));
+                    prev_step = g.step;
+                    prev_time = g.time;
+                }
                 note_last(batch[n - 1]);
                 if (progress) {
                     const auto p = reader.progress();

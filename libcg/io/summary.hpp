@@ -18,6 +18,10 @@ struct TrajectorySummary {
     std::optional<double> time_first, time_last, time_interval;
     std::optional<Box> box_first;
     bool box_changes = false; ///< only known with check
+    bool box_turns_triclinic = false; ///< an orthogonal first box, a triclinic one later (check)
+    /// What makes the frames no single even series, found with check: a repeated step (a run
+    /// continued into the same file), a time that goes back.
+    std::vector<std::string> problems;
     bool has_positions = false, has_velocities = false, has_forces = false, has_images = false;
     bool has_ids = false, has_types = false, has_masses = false, has_molecules = false,
          has_names = false;

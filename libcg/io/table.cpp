@@ -31,8 +31,12 @@ std::string first_lines(const std::string& path) {
     return head;
 }
 
+// fix ave/time, and the files of fix ave/correlate and fix ave/chunk, which have the blocks of
+// ave/time's vector mode.
 bool looks_like_ave_time(std::string_view head) {
-    return starts_with(head, "# Time-averaged data for fix");
+    return starts_with(head, "# Time-averaged data for fix") ||
+           starts_with(head, "# Time-correlated data for fix") ||
+           starts_with(head, "# Chunk-averaged data for fix");
 }
 
 bool looks_like_xvg(std::string_view head) {
@@ -50,11 +54,35 @@ bool looks_like_xvg(std::string_view head) {
     return false;
 }
 
-// "label (unit)" -> ("label", "unit")
+// xmgrace's text codes out of a label: \s and \S (sub- and superscript), \N (normal), \f{...}
+// (font), \x (symbol font): GROMACS writes "R\sg\N X" for "Rg X".
+std::string plain_label(std::string_view s) {
+    std::string out;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+        if (s[i] == '\\' && i + 1 < s.size()) {
+            const char c = s[i + 1];
+            if (c == 's' || c == 'S' || c == 'N' || c == 'x' || c == 'X') {
+                ++i;
+                continue;
+            }
+            if (c == 'f') {
+                auto close = s.find('}', i);
+                i = close == std::string_view::npos ? i + 1 : close;
+                continue;
+            }
+        }
+        out += s[i];
+    }
+    return out;
+}
+
+// "label (unit)" -> ("label", "unit"); the unit's parenthesis follows a blank, so that "g(r)" is
+// a name.
 std::pair<std::string, std::string> split_unit(std::string_view label) {
     label = trim(label);
     auto open = label.rfind('(');
-    if (open != std::string_view::npos && label.back() == ')')
+    if (open != std::string_view::npos && open > 0 && is_blank(label[open - 1]) &&
+        label.back() == ')')
         return {std::string(trim(label.substr(0, open))),
                 std::string(label.substr(open + 1, label.size() - open - 2))};
     return {std::string(label), ""};
@@ -89,9 +117,9 @@ class TableParser {
                 if (starts_with(words, "title"))
                     t_.title = quoted(body);
                 else if (starts_with(words, "xaxis") && words.find("label") != std::string::npos)
-                    xlabel = quoted(body);
+                    xlabel = plain_label(quoted(body));
                 else if (starts_with(words, "yaxis") && words.find("label") != std::string::npos)
-                    ylabel = quoted(body);
+                    ylabel = plain_label(quoted(body));
                 else if (body.size() > 1 && (body[0] == 's' || body[0] == 'S') &&
                          std::isdigit(static_cast<unsigned char>(body[1]))) {
                     const char* p = body.data() + 1;
@@ -102,8 +130,8 @@ class TableParser {
                     auto rest = lower(std::string_view(
                         p, static_cast<std::size_t>(body.data() + body.size() - p)));
                     if (trim(rest).substr(0, 6) == "legend")
-                        legends[k] = quoted(std::string_view(
-                            p, static_cast<std::size_t>(body.data() + body.size() - p)));
+                        legends[k] = plain_label(quoted(std::string_view(
+                            p, static_cast<std::size_t>(body.data() + body.size() - p))));
                 }
                 continue;
             }
@@ -153,8 +181,12 @@ class TableParser {
             }
             // Scalar mode: "# TimeStep name..." then one row per step. Vector mode:
             // "# TimeStep Number-of-rows" / "# Row name..." then blocks "step n" + n rows.
+            // ave/correlate: "# Timestep Number-of-time-windows"; ave/chunk: "# Timestep
+            // Number-of-chunks Total-count".
             bool vector_mode =
-                nheader == 2 && header[0].size() == 2 && header[0][1] == "Number-of-rows";
+                nheader == 2 && header[0].size() >= 2 &&
+                (header[0][1] == "Number-of-rows" || header[0][1] == "Number-of-time-windows" ||
+                 header[0][1] == "Number-of-chunks");
             if (!vector_mode) {
                 if (nheader < 1) fail("no '# TimeStep ...' column header");
                 start_columns(header[0].size());
@@ -278,9 +310,10 @@ class TableParser {
         for (;;) {
             auto head = tokens(s);
             long long step = 0, n = 0;
-            if (head.size() != 2 || !parse_number(head[0], step) || !parse_number(head[1], n) ||
-                n < 0)
-                fail("expected a block header 'TimeStep Number-of-rows'");
+            if (head.size() < 2 || head.size() > 3 || !parse_number(head[0], step) ||
+                !parse_number(head[1], n) || n < 0)
+                fail("expected a block header 'TimeStep Number-of-rows' (ave/chunk: and the "
+                     "total count)");
             if (!started) {
                 nrows = static_cast<std::size_t>(n);
                 std::vector<std::string> names{"TimeStep"};

@@ -77,6 +77,9 @@ nlohmann::json to_json(const io::TrajectorySummary& s) {
             {"time_interval", opt(s.time_interval)},
             {"box", s.box_first ? box_json(*s.box_first) : nlohmann::json(nullptr)},
             {"box_changes", s.checked ? nlohmann::json(s.box_changes) : nlohmann::json(nullptr)},
+            {"box_turns_triclinic",
+             s.checked ? nlohmann::json(s.box_turns_triclinic) : nlohmann::json(nullptr)},
+            {"problems", s.problems},
             {"has_positions", s.has_positions},
             {"has_velocities", s.has_velocities},
             {"has_forces", s.has_forces},
@@ -125,7 +128,9 @@ void print_text(const io::TrajectorySummary& s) {
         }
         if (b.origin != std::array<double, 3>{0, 0, 0})
             fmt::print(", origin ({:g}, {:g}, {:g})", b.origin[0], b.origin[1], b.origin[2]);
-        fmt::print("{}\n", s.box_changes ? ", changes over the run" : "");
+        fmt::print("{}\n", s.box_turns_triclinic ? ", changes over the run (becomes triclinic)"
+                           : s.box_changes       ? ", changes over the run"
+                                                 : "");
     } else {
         fmt::print("  box        none\n");
     }
@@ -300,6 +305,8 @@ Command info_command() {
                         [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
                             progress(n, done, total);
                         });
+                    for (const auto& p : s.problems)
+                        warn(common, file + ": " + p);
                     if (common.json)
                         all.push_back(to_json(s));
                     else
