@@ -85,6 +85,7 @@ Command gk_command() {
                 gk.axes = o->bins.axes(s.dim);
                 mapping::Series units;
                 units.x_unit = s.x_unit, units.time_unit = s.time_unit;
+                units.unwrapping = s.unwrapping;
                 report(gk.run(std::move(s), !var.columns.empty()), prov, common, o->output, &units);
                 return 0;
             };
