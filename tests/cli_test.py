@@ -168,4 +168,26 @@ for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "lin
     p = run("analyze", bad, expect=1)
     check(expect in p.stderr, f"scene error should contain {expect!r}: {p.stderr.strip()}")
 
+# Option errors (issue 13): one line 'cg: error: ...' and exit 1, the parser's as well; lags and
+# blocks the series cannot hold are refused instead of read past the data.
+ave = d("lj-pressure.ave")
+for args, expect in [(["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "1500"], "lags reach at most half"),
+                     (["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "600"], "give a shorter --max-lag"),
+                     (["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "-1"], "not a whole number of at least 0"),
+                     (["gk", ave, "--column", "c_press[4]", "--flux", "--blocks", "5000"], "--blocks 5000"),
+                     (["gk", ave, "--column", "c_press[4]", "--flux", "--blocks", "1"], "at least 2 time blocks"),
+                     (["omega", d("lj.dump"), "--bins", "0"], "'0' is not a whole number of at least 1"),
+                     (["omega", "missing.dump"], "missing.dump"),
+                     (["omega", d("lj.dump"), "--timestep", "nan"], "not a finite number above 0"),
+                     (["km", d("lj.dump"), "--lags", "0,1"], "at least 1")]:
+    p = run(*args, expect=1)
+    check(p.stderr.startswith("cg: error: ") and expect in p.stderr and p.stderr.count("\n") == 1,
+          f"cg {' '.join(args)}: one error line containing {expect!r}: {p.stderr.strip()[:300]}")
+r = json.loads(run("km", "--lags", "1,2", d("lj.dump"), "--json").stdout)["results"][0]
+check(r["columns"].get("D1_x_lag2") is not None, "--lags 1,2 FILE: the file is the input, not a lag")
+p = run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400")
+check("only 2 time blocks" in p.stdout or "errors are rough" in p.stdout, f"few blocks are reported: {p.stdout[:200]}")
+rows = json.loads(run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400", "--json").stdout)["results"][0]["columns"]["D"]
+check(all(v is not None and abs(v) < 10 for v in rows), "the running integral's last rows are finite numbers, not garbage")
+
 finish()

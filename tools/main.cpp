@@ -36,8 +36,16 @@ int main(int argc, char** argv) {
     }
     try {
         app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
+    } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        // One line and exit 1 like every other input error (CLI11's own codes are 100+).
+        fmt::print(stderr, "cg: error: {} (cg {} --help lists the options)\n", e.what(),
+                   app.get_subcommands().empty() ? std::string("")
+                                                 : app.get_subcommands().front()->get_name());
+        return 1;
     }
     try {
         return run ? run() : 0;

@@ -1,27 +1,61 @@
 #include "options.hpp"
 
+#include "io/text_parse.hpp"
 #include "progress.hpp"
 #include "results/plot.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 namespace cg::cli {
+
+namespace {
+CLI::Validator count_validator(long long least, const char* what) {
+    return CLI::Validator(
+        [least, what](std::string& text) -> std::string {
+            long long v = 0;
+            if (!io::parse_number(io::trim(text), v) || v < least)
+                return fmt::format("'{}' is not {}", text, what);
+            return {};
+        },
+        what);
+}
+} // namespace
+
+const CLI::Validator& at_least_one() {
+    static const CLI::Validator v = count_validator(1, "a whole number of at least 1");
+    return v;
+}
+const CLI::Validator& non_negative_count() {
+    static const CLI::Validator v = count_validator(0, "a whole number of at least 0");
+    return v;
+}
+const CLI::Validator& positive_finite() {
+    static const CLI::Validator v(
+        [](std::string& text) -> std::string {
+            double x = 0;
+            if (!io::parse_number(io::trim(text), x) || !(x > 0) || !std::isfinite(x))
+                return fmt::format("'{}' is not a finite number above 0", text);
+            return {};
+        },
+        "a finite number above 0");
+    return v;
+}
 
 void InputOptions::add_to(CLI::App& app) {
     app.add_option("--format", format,
                    "Input format, when the file's name and content do not tell");
     app.add_option("--timestep", timestep,
                    "MD time step, for formats that store only steps (time = step x dt)")
-        ->check(CLI::PositiveNumber);
+        ->check(positive_finite());
     app.add_option("--particles", particles,
                    "H5MD: the particles group to read (default: the first, with a warning when "
                    "there are several)");
     app.add_option("--begin", begin, "First frame (0-based index)");
     app.add_option("--end", end, "Stop before this frame index");
-    app.add_option("--stride", selection.stride, "Visit every n-th frame")
-        ->check(CLI::PositiveNumber);
+    app.add_option("--stride", selection.stride, "Visit every n-th frame")->check(at_least_one());
     app.add_option("--time-begin", time_begin, "First time to visit (needs frame times)");
     app.add_option("--time-end", time_end, "Last time to visit (needs frame times)");
 }
@@ -161,8 +195,7 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
 
 void BinOptions::add_to(CLI::App& app, std::size_t default_bins) {
     bins = {default_bins};
-    app.add_option("--bins", bins, "Bins per component (one value for all)")
-        ->check(CLI::PositiveNumber);
+    app.add_option("--bins", bins, "Bins per component (one value for all)")->check(at_least_one());
     app.add_option("--range", ranges,
                    "LO:HI of the bins, per component (default: the data's range)");
 }

@@ -9,6 +9,12 @@
 
 namespace cg::cli {
 
+/// Validators with cg's wording: a whole number >= 1 (bins, strides), a whole number >= 0 (0:
+/// automatic), a finite number > 0.
+const CLI::Validator& at_least_one();
+const CLI::Validator& non_negative_count();
+const CLI::Validator& positive_finite();
+
 struct InputOptions {
     std::string format;
     std::string particles; ///< H5MD particle group

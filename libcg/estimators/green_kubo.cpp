@@ -181,6 +181,7 @@ struct Prepared {
     std::vector<Part> parts; // time windows; with by_replica, each replica is a part
     bool by_replica = false;
     std::string flux;
+    std::vector<std::string> notes; // warnings for the result
     std::size_t count() const { return by_replica ? R : parts.size(); }
     // The series of part p, replica r (of those in the part): pointer, length.
     const double* series(std::size_t p, std::size_t r) const {
@@ -220,12 +221,30 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
     // the lags reach a tenth of the run with replicas, and a fiftieth with time blocks (ten
     // blocks of five times the longest lag).
     pr.by_replica = o.independent_replicas && R >= 8;
-    std::size_t L = o.max_lag ? o.max_lag : std::max<std::size_t>(T / (pr.by_replica ? 10 : 50), 2);
-    pr.L = std::min(L, T / 2);
+    if (o.max_lag >= T / 2)
+        throw InputError(fmt::format("--max-lag {}: the series has {} frames; the lags reach at "
+                                     "most half of it ({})",
+                                     o.max_lag, T, T / 2 - 1));
+    pr.L = o.max_lag ? o.max_lag : std::max<std::size_t>(T / (pr.by_replica ? 10 : 50), 2);
+    if (o.blocks == 1)
+        throw InputError("--blocks 1: the errors are the spread of at least 2 time blocks");
     if (!pr.by_replica) {
+        // Each block at least twice the longest lag: a lag longer than its block has no pairs.
+        const std::size_t most = T / (2 * pr.L);
+        if (o.blocks > most || most < 2)
+            throw InputError(fmt::format(
+                "{}{} frames with --max-lag {} leave room for at most {} time blocks of twice the "
+                "longest lag{}",
+                o.blocks ? fmt::format("--blocks {}: ", o.blocks) : std::string(), T, pr.L, most,
+                most < 2 ? ": give a shorter --max-lag (the errors need 2 blocks at least)" : ""));
         std::size_t B = o.blocks ? o.blocks : std::min<std::size_t>(50, T / (5 * pr.L));
-        if (B < 2) B = std::min<std::size_t>(2, T / pr.L);
-        B = std::max<std::size_t>(B, 1);
+        if (B < 2) {
+            B = most;
+            pr.notes.push_back(fmt::format(
+                "only {} time blocks of {} frames fit the lags (the default asks blocks of 5 "
+                "times --max-lag {}): the errors are rough",
+                B, T / B, pr.L));
+        }
         for (std::size_t b = 0; b < B; ++b)
             pr.parts.push_back({b * (T / B), T / B});
     }
@@ -569,6 +588,8 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                                     pr.R, pr.R == 1 ? "" : "s"));
     r.info.emplace_back("flux", pr.flux);
     if (!s.dt) r.warnings.push_back("the series has no time step: times are in frames");
+    for (const auto& n : pr.notes)
+        r.warnings.push_back(n);
     if (P < 2) r.warnings.push_back("fewer than 2 independent series: no error bars");
     return r;
 }

@@ -1,6 +1,11 @@
 // cg omega / cg drift / cg km: the equilibrium estimators on one variable, from the command line.
 #include "command.hpp"
 #include "options.hpp"
+#include "transport.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
 
 #include "estimators/canonical.hpp"
 #include "estimators/conditional.hpp"
@@ -40,7 +45,7 @@ Command omega_command() {
                 auto o = std::make_shared<Options>();
                 add_common(app, *o, 50);
                 app.add_option("--kT", o->kT, "Thermal energy: also report F(x) = -kT ln Omega(x)")
-                    ->check(CLI::PositiveNumber);
+                    ->check(positive_finite());
                 app.add_flag("--canonical", o->canonical,
                              "Also the canonical route Z(lambda) (1-D variables)");
                 app.add_option("--lambda-grid", o->grid,
@@ -134,22 +139,29 @@ Command average_command() {
 
 Command km_command() {
     struct Options : EstimateOptions {
-        std::vector<std::size_t> lags{1, 2, 3, 4};
+        std::string lags = "1,2,3,4";
     };
     return {
         "km", "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
         [](CLI::App& app, const Common& common) {
             auto o = std::make_shared<Options>();
             add_common(app, *o, 20);
-            app.add_option("--lags", o->lags, "Lags in frames (at least two for the correction)")
-                ->delimiter(',');
+            // One word "1,2,4": a list option would take the file name after it as a lag.
+            app.add_option("--lags", o->lags,
+                           "Lags in frames, comma-separated (at least two for the correction)");
             return [o, &common, &app]() -> int {
                 results::Provenance prov;
                 prov.command = "km";
                 prov.options = given_options(app);
                 auto s = o->var.series(o->file, o->in, app, common, prov);
                 estimators::KramersMoyalOptions ko;
-                ko.lags = o->lags;
+                ko.lags.clear();
+                for (double l : parse_vector(o->lags, "--lags")) {
+                    if (!(l >= 1) || l != std::floor(l) || l > 1e12)
+                        throw InputError(fmt::format(
+                            "--lags {}: lags are whole numbers of frames, at least 1", o->lags));
+                    ko.lags.push_back(static_cast<std::size_t>(l));
+                }
                 ko.bins = o->bins.bins;
                 ko.axes = o->bins.axes(s.dim);
                 report({estimators::kramers_moyal(s, ko)}, prov, common, o->output, &s);

@@ -30,12 +30,14 @@ Command gk_command() {
             o->in.add_to(app);
             o->var.add_to(app);
             app.add_option(
-                "--max-lag", o->gk.max_lag,
-                "Frames of the correlation and running integral (default: frames/10 when "
-                "independent replicas give the errors, frames/50 with time blocks)");
+                   "--max-lag", o->gk.max_lag,
+                   "Frames of the correlation and running integral (default: frames/10 when "
+                   "independent replicas give the errors, frames/50 with time blocks)")
+                ->check(non_negative_count());
             app.add_option("--blocks", o->gk.blocks,
                            "Time blocks for the errors, when blocks give them (default: up to "
-                           "50, each at least 5 times --max-lag)");
+                           "50, each at least 5 times --max-lag)")
+                ->check(non_negative_count());
             app.add_option("--prefactor", o->gk.prefactor, "Multiply the integrals by this");
             app.add_flag(
                 "--flux", o->gk.flux_columns,
