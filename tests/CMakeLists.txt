@@ -88,3 +88,8 @@ add_test(NAME doc_commands
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/doc_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tmp/doc_commands)
 set_tests_properties(doc_commands PROPERTIES TIMEOUT 900)
+
+# Bad input and output safety: errors name the file and place, nothing half-written, no crash.
+add_test(NAME bad_input
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/bad_input)

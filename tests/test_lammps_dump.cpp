@@ -272,7 +272,8 @@ TEST(LammpsDumpErrors, FileOfAnotherKind) {
 TEST(LammpsDumpErrors, EmptyAndMissingFiles) {
     std::string path = scratch("empty.dump");
     write_file(path, "");
-    EXPECT_TRUE(read_all(path, nullptr, "lammps-dump").empty());
+    // An empty file is refused (it is no trajectory of 0 frames: a run that wrote nothing).
+    EXPECT_THROW(io::open(path, "lammps-dump"), FileError);
     EXPECT_THROW(io::open(scratch("does-not-exist.dump")), FileError);
 }
 

@@ -1,5 +1,6 @@
 #include "options.hpp"
 
+#include "core/staged_file.hpp"
 #include "io/text_parse.hpp"
 #include "progress.hpp"
 #include "results/plot.hpp"
@@ -133,6 +134,7 @@ void VariableOptions::add_to(CLI::App& app) {
 mapping::Series VariableOptions::series(const std::string& file, const InputOptions& in,
                                         const CLI::App& app, const Common& common,
                                         results::Provenance& provenance) const {
+    io::require_regular_file(file); // before any sniffing opens it
     provenance.add_input(file);
     if (!columns.empty() || io::is_table(file)) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
@@ -252,23 +254,44 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
     if (common.plot && output_prefix.empty())
         throw InputError("--plot needs -o PREFIX (the plots go next to the result files)");
     if (!output_prefix.empty()) {
-        const auto dir = std::filesystem::path(output_prefix).parent_path();
+        const std::filesystem::path pp(output_prefix);
+        if (output_prefix.back() == '/' || pp.filename() == "." || pp.filename() == ".." ||
+            std::filesystem::is_directory(pp))
+            throw InputError(fmt::format("-o {}: a folder; give a prefix for the file names, such "
+                                         "as {}/run",
+                                         output_prefix,
+                                         output_prefix.back() == '/'
+                                             ? output_prefix.substr(0, output_prefix.size() - 1)
+                                             : output_prefix));
+        const auto dir = pp.parent_path();
         if (!dir.empty()) std::filesystem::create_directories(dir);
+        // The tables, the HDF5 file and the report are written under temporary names and
+        // renamed together at the end: a run that fails or is killed leaves the previous
+        // results whole, never a mix of new and old.
+        std::vector<std::string> inputs;
+        for (const auto& in : provenance.inputs)
+            inputs.push_back(in.path);
+        StagedFiles staged;
         for (std::size_t i = 0; i < results.size(); ++i) {
             std::string path = fmt::format("{}.{}.csv", output_prefix, results[i].kind);
-            results::write_csv(results[i], path);
+            results::write_csv(results[i], staged.stage(path, inputs));
             files.push_back(path);
         }
-        results::write_hdf5(results, provenance, output_prefix + ".h5");
+        results::write_hdf5(results, provenance, staged.stage(output_prefix + ".h5", inputs));
         files.push_back(output_prefix + ".h5");
         if (common.plot)
             for (auto& f : results::plot(results, output_prefix))
                 files.push_back(std::move(f));
         const std::string path = output_prefix + ".report.txt";
         files.push_back(path);
-        std::ofstream out(path);
-        out << results::report_text(results, provenance, files);
-        if (!out) throw FileError(path, "cannot write the report");
+        {
+            const std::string tmp = staged.stage(path, inputs);
+            std::ofstream out(tmp);
+            out << results::report_text(results, provenance, files);
+            out.close();
+            if (!out) throw FileError(path, "cannot write the report (is the disk full?)");
+        }
+        staged.commit();
     }
     if (summary && !common.json) {
         fmt::print("{}", results::report_text(results, provenance, files));

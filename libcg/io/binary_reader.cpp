@@ -16,6 +16,11 @@ bool BinaryFrameReader::advance(Frame* frame) {
         return false;
     }
     auto size = frame_size(start);
+    if (start == 0 && (!size || *size > src_.size())) // nothing of the file can be read
+        throw FormatError(Place{path_, 0, -1, 0},
+                          fmt::format("no complete {} frame: the file ({} bytes) is of another "
+                                      "kind, or it is cut off within its first frame",
+                                      format(), src_.size()));
     if (!size || *size > src_.size() - start) {
         if (!truncated_ && frame)
             warn(fmt::format(

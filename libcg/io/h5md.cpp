@@ -51,6 +51,12 @@ class Hid {
     herr_t (*close_)(hid_t) = nullptr;
 };
 
+// HDF5 closes what is still open at exit (H5_term_library); a file whose close failed (a full
+// disk) stays in its tables and that exit handler then crashes (HDF5 1.10, seen here). cg closes
+// every file itself and reports a failed close, so the handler is not registered: this runs
+// before any other HDF5 call, at load.
+[[maybe_unused]] const bool hdf5_no_atexit = (H5dont_atexit(), true);
+
 void quiet_hdf5() {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
 }
@@ -450,6 +456,10 @@ class H5mdReader final : public Reader {
                 b.matrix[3 * a + c] = box_matrix_ ? v[dim_ * a + c] : (a == c ? v[a] : 0.0);
         b.periodic = periodic_;
         if (dim_ == 2) b.periodic[2] = false;
+        for (std::size_t a = 0; a < dim_; ++a)
+            if (!(b.matrix[4 * a] > 0) || !std::isfinite(b.matrix[4 * a]))
+                fail(fmt::format("box edge {} is {}: box lengths must be positive and finite",
+                                 "xyz"[a], b.matrix[4 * a]));
         return b;
     }
 

@@ -401,6 +401,10 @@ class LammpsDumpReader final : public Reader {
         double zlo = v[2][0], zhi = v[2][1];
         box.matrix = {xhi - xlo, 0, 0, xy, yhi - ylo, 0, xz, yz, zhi - zlo};
         box.origin = {xlo, ylo, zlo};
+        for (int a = 0; a < 3; ++a)
+            if (!(box.matrix[static_cast<std::size_t>(4 * a)] > 0))
+                fail(fmt::format("the box has no positive length along {} ({} .. {})", "xyz"[a],
+                                 v[a][0], v[a][1]));
         return true;
     }
 
@@ -535,6 +539,16 @@ class LammpsDumpReader final : public Reader {
         if (!finish_positions(L, f))
             throw BlockError{0, 0, "mixed scaled and unscaled coordinates in a triclinic box"};
         if (sort) sort_by_id(f);
+        // LAMMPS ids are positive and unique; a repeated one would put two atoms in one slot of
+        // every time series.
+        if (!f.ids.empty()) {
+            if (f.ids.front() < 1)
+                throw BlockError{0, 0,
+                                 fmt::format("atom id {}: LAMMPS ids are positive", f.ids.front())};
+            for (std::size_t i = 1; i < f.ids.size(); ++i)
+                if (f.ids[i] == f.ids[i - 1])
+                    throw BlockError{0, 0, fmt::format("atom id {} appears twice", f.ids[i])};
+        }
     }
 
     // Returns false (direct placement only) when an id is not in 1..n or repeats.

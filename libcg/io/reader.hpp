@@ -87,6 +87,10 @@ class Reader {
     std::size_t position_ = 0;
 };
 
+/// Throws FileError when `path` is not a regular file (a folder, a FIFO: cg reads files more than
+/// once) or is empty.
+void require_regular_file(const std::string& path);
+
 /// Opens `path`, choosing the format from `format` when given, else from the file's name and
 /// first bytes. Throws FileError (cannot open) or InputError (unknown format, with the nearest
 /// known name as a suggestion).

@@ -9,6 +9,8 @@
 #include "io/xtc.hpp"
 
 #include <fmt/format.h>
+
+#include <filesystem>
 #include <zlib.h>
 
 #include <algorithm>
@@ -110,8 +112,22 @@ const FormatRegistry& formats() {
     return registry;
 }
 
+void require_regular_file(const std::string& path) {
+    std::error_code ec;
+    const auto st = std::filesystem::status(path, ec);
+    if (ec || !std::filesystem::exists(st)) throw FileError(path, "cannot open: no such file");
+    if (!std::filesystem::is_regular_file(st))
+        throw FileError(path, std::filesystem::is_directory(st)
+                                  ? "is a folder, not a file"
+                                  : "is not a regular file (a pipe or device): cg reads its "
+                                    "inputs more than once; save it to a file first");
+    if (std::filesystem::file_size(path, ec) == 0 && !ec)
+        throw FileError(path, "the file is empty");
+}
+
 std::unique_ptr<Reader> open(const std::string& path, const std::string& format,
                              ReadOptions options) {
+    require_regular_file(path);
     const auto& reg = formats();
     const Format* f = nullptr;
     if (!format.empty()) {

@@ -1,6 +1,7 @@
 #include "io/table.hpp"
 
 #include "core/strings.hpp"
+#include "io/reader.hpp"
 #include "io/text_parse.hpp"
 #include "io/text_source.hpp"
 
@@ -387,6 +388,7 @@ std::size_t Table::index(std::string_view name) const {
 }
 
 Table read_table(const std::string& path, const std::string& format, const WarningHandler& warn) {
+    require_regular_file(path);
     std::string f = format;
     if (f.empty()) {
         std::string head = first_lines(path);

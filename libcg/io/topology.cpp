@@ -427,6 +427,7 @@ bool looks_like_data(const std::string& path) {
 
 Topology read_topology(const std::string& path, const std::string& format,
                        const TopologyOptions& options) {
+    require_regular_file(path);
     std::string f = format;
     if (f.empty()) {
         if (path.ends_with(".tpr"))
@@ -450,6 +451,7 @@ bool is_topology(const std::string& path) {
 }
 
 std::vector<IndexGroup> read_index(const std::string& path) {
+    require_regular_file(path);
     TextSource src(path);
     std::vector<IndexGroup> groups;
     std::string_view line;

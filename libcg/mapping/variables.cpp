@@ -405,7 +405,7 @@ class FrameSequence {
                   bool order_matters)
         : reader_(reader), warn_(warn), step_(first.step),
           check_order_(order_matters && first.ids.empty() && reader.format() == "lammps-dump"),
-          types_(check_order_ ? first.types : std::vector<std::int32_t>{}) {
+          types_(check_order_ ? first.types : std::vector<std::int32_t>{}), ids_(first.ids) {
         if (check_order_ && warn_)
             warn_(fmt::format("{}: the dump has no atom ids: cg takes the atoms in file order in "
                               "every frame, which LAMMPS keeps only with 'dump_modify sort id' "
@@ -422,6 +422,19 @@ class FrameSequence {
             return false;
         }
         step_ = f.step;
+        if (f.ids != ids_) {
+            // Atoms are matched across frames by id: a new or missing id breaks every series.
+            std::size_t k = 0;
+            while (k < f.ids.size() && k < ids_.size() && f.ids[k] == ids_[k])
+                ++k;
+            throw InputError(fmt::format(
+                "{}: frame {}: the atom ids differ from the first frame's ({}): a time series "
+                "needs the same atoms in every frame",
+                reader_.path(), index,
+                k < f.ids.size() && k < ids_.size()
+                    ? fmt::format("atom {} in id order has id {}, not {}", k + 1, f.ids[k], ids_[k])
+                    : fmt::format("{} atoms with ids, not {}", f.ids.size(), ids_.size())));
+        }
         if (check_order_ && !types_.empty() && f.types != types_)
             throw InputError(fmt::format(
                 "{}: frame {}: the atom types are in another order than in the first frame: the "
@@ -438,6 +451,7 @@ class FrameSequence {
     std::int64_t step_;
     bool check_order_;
     std::vector<std::int32_t> types_;
+    std::vector<std::int64_t> ids_;
     std::size_t repeats_ = 0;
 };
 

@@ -192,6 +192,12 @@ void write_hdf5(const std::vector<Result>& results, const Provenance& p, const s
             attr_string(g.id, name, v);
         strings_dataset(g.id, "warnings", r.warnings);
     }
+    // Every buffered byte reaches the disk here: a full disk shows as a failed flush or close.
+    const herr_t flushed = H5Fflush(file.id, H5F_SCOPE_GLOBAL);
+    const herr_t closed = H5Fclose(file.id);
+    file.id = -1;
+    if (flushed < 0 || closed < 0)
+        throw FileError(path, "cannot write the HDF5 file (is the disk full?)");
 }
 
 namespace {

@@ -261,6 +261,7 @@ Command info_command() {
             return [o, &common]() -> int {
                 nlohmann::json all = nlohmann::json::array();
                 for (const auto& file : o->files) {
+                    io::require_regular_file(file); // before any sniffing opens it
                     if (o->format == "ndx" || (o->format.empty() && is_index(file))) {
                         auto groups = io::read_index(file);
                         if (common.json)

@@ -1,0 +1,107 @@
+"""Bad input and unsafe outputs (issue 13): every error is one 'cg: error:' line naming the file
+and place, exit 1, no crash; outputs appear whole or not at all, also on a full disk.
+
+usage: bad_input_test.py CG_BINARY DATA_DIR SCRATCH_DIR
+"""
+import os
+import shutil
+import subprocess
+import sys
+
+cg, data, scratch = sys.argv[1:4]
+shutil.rmtree(scratch, ignore_errors=True)
+os.makedirs(scratch)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
+
+def run(*args, expect=1, timeout=60):
+    try:
+        p = subprocess.run([cg, *args], capture_output=True, text=True, cwd=scratch, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        check(False, f"cg {' '.join(args)} hung")
+        return None
+    check(p.returncode == expect, f"cg {' '.join(args)} exited {p.returncode}, expected {expect}: {p.stderr.strip()[:300]}")
+    return p
+
+
+def error(args, *words):
+    p = run(*args)
+    if p:
+        line = p.stderr.strip().splitlines()[-1] if p.stderr.strip() else ""
+        check(line.startswith("cg: error: ") and all(w in line for w in words),
+              f"cg {' '.join(args)}: expected an error naming {words}: {p.stderr.strip()[:300]}")
+
+
+def s(name):
+    return os.path.join(scratch, name)
+
+
+d = lambda name: os.path.join(data, name)  # noqa: E731
+dump = open(d("lj.dump")).read().splitlines(keepends=True)
+
+# Empty files of every kind, a file of another kind, a FIFO (never hangs), a folder.
+for ext in ("xtc", "trr", "dump", "gro", "ndx", "h5md", "xvg", "data"):
+    open(s(f"empty.{ext}"), "w").close()
+    error(["info", s(f"empty.{ext}")], f"empty.{ext}", "empty")
+with open(s("hello.xtc"), "w") as f:
+    f.write("hello\n")
+error(["info", s("hello.xtc")], "hello.xtc", "no complete xtc frame")
+os.mkfifo(s("fifo.dump"))
+for cmd in (["info"], ["omega"], ["gk", "--preset", "self-diffusion"]):
+    error([cmd[0], s("fifo.dump"), *cmd[1:]], "fifo.dump", "not a regular file")
+
+# Atom ids: changed in one frame, repeated, not positive; box lengths not positive.
+def edited(name, frame, old_id, new_id):
+    out, f = [], -1
+    done = False
+    for line in dump:
+        if line.startswith("ITEM: TIMESTEP"):
+            f += 1
+        parts = line.split()
+        if f == frame and not done and len(parts) > 5 and parts[0] == str(old_id):
+            line = " ".join([str(new_id)] + parts[1:]) + "\n"
+            done = True
+        out.append(line)
+    open(s(name), "w").writelines(out)
+
+
+edited("idchanged.dump", 2, 17, 9999)
+error(["km", s("idchanged.dump"), "--lags", "1"], "idchanged.dump", "frame 2", "ids differ")
+edited("iddup.dump", 2, 17, 18)
+error(["info", "--check", s("iddup.dump")], "iddup.dump", "frame 2", "appears twice")
+edited("idzero.dump", 0, 17, 0)
+error(["info", s("idzero.dump")], "idzero.dump", "frame 0", "positive")
+lines = list(dump)
+lines[5] = "3.0 3.0\n"
+open(s("flatbox.dump"), "w").writelines(lines)
+error(["info", s("flatbox.dump")], "flatbox.dump", "frame 0", "no positive length along x")
+
+# Outputs: -o naming a folder; an output that is an input; nothing half-written.
+error(["omega", d("lj.dump"), "-o", s("results/")], "a folder")
+error(["omega", d("lj.dump"), "-o", "."], "a folder")
+check(not os.path.exists(s(".h5")), "no hidden .h5 written")
+shutil.copy(d("lj.xtc"), s("a.xtc"))
+error(["convert", s("a.xtc"), s("a.xtc")], "a.xtc", "input")
+
+# A full disk: a 64 kB tmpfs where the machine lets this user mount one.
+tiny = s("tiny")
+os.makedirs(tiny)
+mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", tiny], capture_output=True).returncode == 0
+if mounted:
+    try:
+        for args in (["convert", d("lj.dump"), os.path.join(tiny, "x.h5md"), "--timestep", "0.005"],
+                     ["omega", d("lj.dump"), "--bins", "3000", "-o", os.path.join(tiny, "o")],
+                     ["analyze", d("well.toml"), "-o", os.path.join(tiny, "w")]):
+            p = run(*args)  # exit 1, not a crash
+            check(p is not None and "cg: error: " in p.stderr, f"full disk: an error, not a crash: {p and p.stderr[:200]}")
+            left = os.listdir(tiny)
+            check(left == [], f"full disk: nothing half-written is left: {left}")
+            for n in left:
+                os.remove(os.path.join(tiny, n))
+    finally:
+        subprocess.run(["umount", tiny])
+else:
+    print("skipped: the full-disk checks (this user cannot mount a tmpfs)")
+
+finish()
