@@ -84,6 +84,38 @@ check(not os.path.exists(s(".h5")), "no hidden .h5 written")
 shutil.copy(d("lj.xtc"), s("a.xtc"))
 error(["convert", s("a.xtc"), s("a.xtc")], "a.xtc", "input")
 
+# Cut-off files: plain info warns as --check does; a file cut within its first frame is an error.
+for name, size in (("lj.dump", 300000), ("lj.xtc", 40000), ("lj.trr", 150000)):
+    with open(d(name), "rb") as f:
+        open(s("cut-" + name), "wb").write(f.read(size))
+    p = run("info", s("cut-" + name), expect=0)
+    check("is cut off" in p.stderr, f"info on a cut-off {name} warns: {p.stderr[:200]}")
+with open(d("lj.gro"), "rb") as f:
+    open(s("cut.gro"), "wb").write(f.read(9000))
+error(["info", s("cut.gro")], "cut.gro", "frame 0", "no complete frame")
+
+# Values that are no numbers: a range to infinity, a scene's time step.
+error(["omega", d("lj.dump"), "--range", "0:inf"], "--range 0:inf", "finite")
+for bad in ("-0.005", "0", "nan", "inf"):
+    with open(s("ts.toml"), "w") as f:
+        f.write(f"[input]\nfile = '{d('lj.dump')}'\ntimestep = {bad}\n[histogram]\n")
+    error(["analyze", s("ts.toml")], "ts.toml", "timestep")
+# Two xvg legends alike: the name is ambiguous, not silently the first.
+with open(s("twins.xvg"), "w") as f:
+    f.write('@    xaxis  label "Time (ps)"\n@ s0 legend "atom 1 X"\n@ s1 legend "atom 1 X"\n0 1 2\n1 2 3\n2 3 4\n')
+error(["omega", s("twins.xvg"), "--column", "atom 1 X"], "twins.xvg", "ambiguous")
+
+# Simulator inputs: checked before the run, and a dt beyond the stability estimate stops it.
+scene = open(d("dpd.toml")).read()
+for old, new, words in (("temperature = 1.0", "temperature = -1.0", ("temperature", "above 0")),
+                        ("gamma = 4.5", "gamma = -4.5", ("gamma", "at least 0")),
+                        ("lattice = [10, 10, 10]", "lattice = [100000, 100000, 100000]", ("lattice", "GB")),
+                        ("dt = 0.005", "dt = 0.5", ("stability estimate", "--force"))):
+    with open(s("sim.toml"), "w") as f:
+        f.write(scene.replace(old, new).replace('prefix = "out/dpd"', f'prefix = "{s("simout/dpd")}"'))
+    error(["simulate", s("sim.toml"), "--steps", "5"], "sim.toml", *words)
+p = run("simulate", s("sim.toml"), "--steps", "5", "--force", expect=0)
+
 # A full disk: a 64 kB tmpfs where the machine lets this user mount one.
 tiny = s("tiny")
 os.makedirs(tiny)

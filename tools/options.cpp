@@ -213,8 +213,10 @@ std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
         double lo = 0, hi = 0;
         if (colon == std::string::npos ||
             !io::parse_number(std::string_view(ranges[d]).substr(0, colon), lo) ||
-            !io::parse_number(std::string_view(ranges[d]).substr(colon + 1), hi) || !(hi > lo))
-            throw InputError(fmt::format("--range {}: write LO:HI with HI > LO", ranges[d]));
+            !io::parse_number(std::string_view(ranges[d]).substr(colon + 1), hi) || !(hi > lo) ||
+            !std::isfinite(lo) || !std::isfinite(hi))
+            throw InputError(
+                fmt::format("--range {}: write LO:HI with finite numbers, HI > LO", ranges[d]));
         out.push_back({lo, hi, bins.size() == dim ? bins[d] : bins.front()});
     }
     return out;

@@ -11,10 +11,9 @@ TrajectorySummary summarize(Reader& reader, bool check, const ProgressHandler& p
     s.path = reader.path();
     s.format = reader.format();
     Frame f0, f;
-    if (!reader.next(f0)) {
-        s.units = reader.info();
-        return s;
-    }
+    if (!reader.next(f0))
+        throw FormatError(Place{s.path, 0, -1, 0},
+                          "no complete frame: the file is cut off within its first frame");
     s.atoms = f0.natoms;
     s.step_first = s.step_last = f0.step;
     s.time_first = s.time_last = f0.time;
@@ -82,6 +81,12 @@ TrajectorySummary summarize(Reader& reader, bool check, const ProgressHandler& p
     if (!check && s.frames > 2) {
         reader.seek(s.frames - 1);
         if (reader.next(f)) note_last(f);
+    }
+    // One read past the last complete frame: a file cut off mid-frame is warned of here too, as
+    // with --check.
+    if (!check && s.frames >= 1 && reader.position() == s.frames) {
+        Frame tail;
+        reader.next(tail);
     }
     s.units = reader.info();
     return s;

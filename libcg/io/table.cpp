@@ -375,6 +375,18 @@ class TableParser {
 } // namespace
 
 std::size_t Table::index(std::string_view name) const {
+    // Repeated legends are renamed "NAME (2)", ...: NAME alone is then ambiguous.
+    const std::string second = fmt::format("{} (2)", name);
+    if (std::find(names.begin(), names.end(), second) != names.end()) {
+        std::vector<std::string> same;
+        for (std::size_t i = 0; i < names.size(); ++i)
+            if (names[i] == name || names[i].starts_with(std::string(name) + " ("))
+                same.push_back(fmt::format("{} = column {}", names[i], i + 1));
+        throw InputError(
+            fmt::format("{}: column '{}' is ambiguous: {} columns have that name ({}); "
+                        "give the name with its (2), or the column number",
+                        path, name, same.size(), fmt::join(same, ", ")));
+    }
     for (std::size_t i = 0; i < names.size(); ++i)
         if (names[i] == name) return i;
     for (std::size_t i = 0; i < names.size(); ++i)

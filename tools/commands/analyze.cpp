@@ -15,6 +15,8 @@
 #include "transport.hpp"
 
 #include <fmt/format.h>
+
+#include <cmath>
 #include <fmt/ranges.h>
 #include <toml++/toml.h>
 
@@ -54,9 +56,13 @@ std::vector<estimators::Axis> axes_of(const Scene& s, const char* section, std::
         throw InputError(fmt::format("{}: [{}] range needs {} numbers (lo, hi per component)",
                                      s.path(), section, 2 * dim));
     std::vector<estimators::Axis> out;
-    for (std::size_t d = 0; d < dim; ++d)
-        out.push_back(
-            {ranges[2 * d], ranges[2 * d + 1], bins.size() == dim ? bins[d] : bins.front()});
+    for (std::size_t d = 0; d < dim; ++d) {
+        const double lo = ranges[2 * d], hi = ranges[2 * d + 1];
+        if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo))
+            throw InputError(fmt::format("{}: [{}] range {} .. {}: finite numbers with hi > lo",
+                                         s.path(), section, lo, hi));
+        out.push_back({lo, hi, bins.size() == dim ? bins[d] : bins.front()});
+    }
     return out;
 }
 
@@ -93,6 +99,11 @@ Command analyze_command() {
                 InputOptions in;
                 in.format = s.get<std::string>("input", "format").value_or("");
                 in.timestep = s.get<double>("input", "timestep").value_or(0);
+                if (s.get<double>("input", "timestep") &&
+                    (!(in.timestep > 0) || !std::isfinite(in.timestep)))
+                    throw InputError(
+                        fmt::format("{}: [input] timestep = {}: a finite number above 0", o->scene,
+                                    in.timestep));
                 in.particles = s.get<std::string>("input", "particles").value_or("");
                 CLI::App dummy; // frame selection from the scene rather than the command line
                 in.add_to(dummy);

@@ -11,6 +11,7 @@
 #include "sim/simulator.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -22,6 +23,9 @@
 #include <numbers>
 #include <random>
 #include <thread>
+#include <tuple>
+
+#include <unistd.h>
 
 namespace cg::cli {
 
@@ -112,6 +116,7 @@ Command simulate_command() {
     struct Options {
         std::string scene, output, restart;
         int threads = 0;
+        bool force = false;
         std::size_t steps = 0;
     };
     return {
@@ -130,6 +135,8 @@ Command simulate_command() {
                 ->check(CLI::ExistingFile);
             app.add_option("--threads", o->threads, "OpenMP threads (overrides [run] threads)");
             app.add_option("--steps", o->steps, "Run to this step (overrides [run] steps)");
+            app.add_flag("--force", o->force,
+                         "Run even when dt is above the stability estimate (else an error)");
             return [o, &common]() -> int {
                 Scene s(o->scene, simulate_sections(), "system");
                 const std::string& scene = o->scene;
@@ -144,6 +151,21 @@ Command simulate_command() {
                     throw InputError(fmt::format("{}: [system] lattice needs {} numbers "
                                                  "(particles per edge)",
                                                  scene, ud));
+                {
+                    // About a kilobyte per particle (docs/performance.md): refuse what cannot
+                    // fit this machine's memory rather than grow until the kernel kills the run.
+                    double n = 1;
+                    for (auto l : lattice)
+                        n *= static_cast<double>(l);
+                    const double bytes = 1100.0 * n;
+                    const double avail = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
+                                         static_cast<double>(::sysconf(_SC_PAGE_SIZE));
+                    if (n < 1 || (avail > 0 && bytes > 0.8 * avail))
+                        throw InputError(fmt::format(
+                            "{}: [system] lattice = {} is {:.3g} particles, about {:.3g} GB; this "
+                            "machine has {:.3g} GB",
+                            scene, fmt::join(lattice, " x "), n, bytes / 1e9, avail / 1e9));
+                }
                 const double a = s.get<double>("system", "spacing").value_or(1.0);
                 p.mass = s.get<double>("system", "mass").value_or(std::pow(a, p.dim));
                 const double T0 = s.get<double>("system", "temperature").value_or(1.0);
@@ -190,6 +212,26 @@ Command simulate_command() {
                     throw InputError(scene + ": [model] equation_of_state is ideal-gas, "
                                              "van-der-waals or table");
                 p.dt = s.get<double>("run", "dt").value_or(1e-3);
+                // Physical inputs, checked before anything runs (they failed only at step 1, as
+                // "NaN ... reduce dt").
+                for (const auto& [section, key, value, zero_ok] :
+                     {std::tuple{"system", "spacing", a, false},
+                      std::tuple{"system", "mass", p.mass, false},
+                      std::tuple{"system", "temperature", T0,
+                                 p.model != sim::Model::Sdpd && !p.fluctuations},
+                      std::tuple{"model", "h", p.h, false}, std::tuple{"model", "eta", p.eta, true},
+                      std::tuple{"model", "kappa", p.kappa, true},
+                      std::tuple{"model", "gamma", p.gamma, true},
+                      std::tuple{"model", "molecules", np, false},
+                      std::tuple{"run", "dt", p.dt, false}})
+                    if (!std::isfinite(value) || value < 0 || (!zero_ok && value == 0))
+                        throw InputError(fmt::format("{}: [{}] {} = {}: a finite number {}", scene,
+                                                     section, key, value,
+                                                     zero_ok ? "of at least 0" : "above 0"));
+                if (p.h <= a)
+                    warn(common, fmt::format("{}: [model] h = {:g} is not above the spacing {:g}: "
+                                             "a particle has few or no neighbours within h",
+                                             scene, p.h, a));
                 const auto steps =
                     o->steps > 0 ? o->steps : s.get<std::size_t>("run", "steps").value_or(1000);
                 const auto every = std::max<std::size_t>(
@@ -254,10 +296,16 @@ Command simulate_command() {
                                                  "steps = {}",
                                                  o->restart, first, steps));
                 const std::size_t N = sim.size();
-                if (const auto [dt_max, why] = sim.stability_limit(); p.dt > dt_max)
-                    warn(common, fmt::format("{}: dt = {:g} is above the stability estimate {:.3g} "
-                                             "set by {}; the run may break",
-                                             scene, p.dt, dt_max, why));
+                // Beyond the stability estimate a run blows up or, worse, runs on at a wrong
+                // temperature (seen: a kinetic temperature of 2651 for 1): it stops unless forced.
+                if (const auto [dt_max, why] = sim.stability_limit(); p.dt > dt_max) {
+                    const std::string m = fmt::format(
+                        "{}: dt = {:g} is above the stability estimate {:.3g} set by {}", scene,
+                        p.dt, dt_max, why);
+                    if (!o->force)
+                        throw InputError(m + ": lower [run] dt, or give --force to run anyway");
+                    warn(common, m + "; the run may break (--force)");
+                }
                 const auto dir = fs::path(prefix).parent_path();
                 if (!dir.empty()) fs::create_directories(dir);
                 io::H5mdWriteOptions wo;
