@@ -3,6 +3,7 @@ and place, exit 1, no crash; outputs appear whole or not at all, also on a full 
 
 usage: bad_input_test.py CG_BINARY DATA_DIR SCRATCH_DIR
 """
+import json
 import os
 import shutil
 import subprocess
@@ -115,6 +116,32 @@ for old, new, words in (("temperature = 1.0", "temperature = -1.0", ("temperatur
         f.write(scene.replace(old, new).replace('prefix = "out/dpd"', f'prefix = "{s("simout/dpd")}"'))
     error(["simulate", s("sim.toml"), "--steps", "5"], "sim.toml", *words)
 p = run("simulate", s("sim.toml"), "--steps", "5", "--force", expect=0)
+
+# Dump headers a script or editor touched: tabs, doubled blanks, a UTF-8 byte-order mark; a blank
+# line among a frame's atoms named at that frame; bytes that are not text escaped in messages.
+text = "".join(dump)
+open(s("tabs.dump"), "w").write(text.replace("ITEM: NUMBER OF ATOMS", "ITEM:  NUMBER\tOF  ATOMS"))
+run("info", "--check", s("tabs.dump"), expect=0)
+open(s("bom.dump"), "wb").write(b"\xef\xbb\xbf" + text.encode())
+p = run("info", "--json", s("bom.dump"), expect=0)
+check('"lammps-dump"' in p.stdout, "a dump with a byte-order mark is read as a dump")
+out, f = [], -1
+for line in dump:
+    out.append(line)
+    if line.startswith("ITEM: TIMESTEP"):
+        f += 1
+    if f == 3 and line.split()[:1] == ["100"] and len(line.split()) > 5:
+        out.append("\n")
+open(s("blank.dump"), "w").writelines(out)
+error(["info", "--check", s("blank.dump")], "blank.dump", "frame 3", "blank or extra line")
+raw = text.encode()
+i = raw.index(b"\n", raw.index(b"ITEM: ATOMS")) + 1
+open(s("nul.dump"), "wb").write(raw[:i + 5] + b"\x00\x01\xfe" + raw[i + 8:])
+p = run("info", "--check", s("nul.dump"))
+check(p and "\\x00\\x01\\xfe" in p.stderr and "\x00" not in p.stderr, f"NUL and binary bytes escaped: {p and p.stderr!r}")
+# Kramers-Moyal: a bin whose samples sit in one error block has no error bar, not an error of 0.
+r = json.loads(run("km", d("lj.dump"), "--lags", "1,2", "--bins", "200", "--json", expect=0).stdout)["results"][0]["columns"]
+check(not [e for n, e in zip(r["count"], r["D2_xx_error"]) if 0 < n and e == 0], "no KM error of exactly 0")
 
 # A full disk: a 64 kB tmpfs where the machine lets this user mount one.
 tiny = s("tiny")

@@ -1,5 +1,7 @@
 #include "estimators/binning.hpp"
 
+#include <fmt/format.h>
+
 #include "core/error.hpp"
 
 #include <algorithm>
@@ -12,8 +14,10 @@ Binning::Binning(std::vector<Axis> axes) : axes_(std::move(axes)) {
     if (axes_.empty() || axes_.size() > 8) throw InputError("a histogram has 1 to 8 dimensions");
     double cells = 1;
     for (const auto& a : axes_) {
-        if (!(a.hi > a.lo) || a.bins == 0)
-            throw InputError("each histogram axis needs hi > lo and at least one bin");
+        if (!(a.hi > a.lo) || a.bins == 0 || !std::isfinite(a.lo) || !std::isfinite(a.hi))
+            throw InputError(fmt::format("bins from {} to {} in {} bins: the range (--range "
+                                         "LO:HI) needs finite HI > LO, and at least one bin",
+                                         a.lo, a.hi, a.bins));
         inv_width_.push_back(1.0 / a.width());
         cells *= static_cast<double>(a.bins);
     }

@@ -454,7 +454,7 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
                           const results::Result* histogram) {
     if (s.dim > 1) return canonical_nd(s, o, histogram);
     const std::size_t N = s.samples();
-    if (N < 2) throw InputError("the canonical route needs samples");
+    if (N < 2) throw InputError(s.name + ": the canonical route needs at least 2 samples");
     const double* x = s.x.data();
     double mean = 0, m2 = 0, lo = x[0], hi = x[0];
     for (std::size_t k = 0; k < N; ++k) {
@@ -468,7 +468,8 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
         m2 += (x[k] - mean) * (x[k] - mean);
     const double var = m2 / static_cast<double>(N);
     if (!(var > 0))
-        throw NumericalError("the variable is constant: Z(lambda) carries no information");
+        throw NumericalError(s.name + " is constant in every sample: the canonical route's "
+                                      "Z(lambda) carries no information");
     // The lambda grid must reach x* = lo (lambda > 0) and x* = hi (lambda < 0). Start from twice
     // what a Gaussian of this variance needs and widen each end until x* gets within 1 % of the
     // range of the extreme sample, or the effective sample size has collapsed there.

@@ -145,6 +145,11 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         // Jackknife over blocks for every quantity at once.
         std::vector<double> s1(nq * (L + 1), 0.0), s2(nq * (L + 1), 0.0);
         std::vector<std::size_t> used(nq * (L + 1), 0);
+        // Blocks with samples in this bin: with fewer than two, every leave-one-out estimate
+        // but one is the total, and the jackknife would report an error of 0.
+        std::size_t occupied = 0;
+        for (std::size_t b = 0; b < B; ++b)
+            occupied += acc[b][k * L * stride] > 0;
         if (plan.count >= 2)
             for (std::size_t b = 0; b < B; ++b) {
                 const double* ab = &acc[b][k * L * stride];
@@ -162,7 +167,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                 }
             }
         auto jk = [&](std::size_t slot) {
-            if (used[slot] < 2) return nan;
+            if (used[slot] < 2 || occupied < 2) return nan;
             double u = static_cast<double>(used[slot]);
             return std::sqrt(std::max(0.0, (u - 1) / u * (s2[slot] - s1[slot] * s1[slot] / u)));
         };

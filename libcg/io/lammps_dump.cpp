@@ -305,12 +305,20 @@ class LammpsDumpReader final : public Reader {
         h.start = src_.line_offset();
         index_[position_] = {h.start, src_.line_number()};
         if (!src_.last_line_complete()) return end_truncated(h);
+        if (h.start == 0 && starts_with(line, "\xEF\xBB\xBF")) line.remove_prefix(3); // BOM
         if (!starts_with(line, "ITEM:"))
-            fail(fmt::format("expected an 'ITEM:' line to start a frame, found '{}'", clip(line)));
+            fail(fmt::format(
+                "expected an 'ITEM:' line to start a frame, found '{}'{}", clip(line),
+                position_ > 0 ? fmt::format(" — the atom lines of frame {} (from line {}) hold a "
+                                            "blank or extra line, or fewer atoms than its header "
+                                            "says",
+                                            position_ - 1, index_[position_ - 1].line)
+                              : std::string()));
 
         bool have_step = false, have_natoms = false, have_box = false;
         for (;;) {
-            auto item = trim(line.substr(5));
+            const std::string item_text = item_name(line.substr(5));
+            std::string_view item = item_text;
             if (item == "UNITS") {
                 if (!value_line(line)) return end_truncated(h);
                 info_.set_lammps_units(std::string(trim(line)));
@@ -344,6 +352,7 @@ class LammpsDumpReader final : public Reader {
                 fail(fmt::format("unknown item '{}'", clip(item)));
             }
             if (!src_.next_line(line) || !src_.last_line_complete()) return end_truncated(h);
+            line = trim(line);
             if (!starts_with(line, "ITEM:"))
                 fail(fmt::format("expected an 'ITEM:' line, found '{}'", clip(line)));
         }
@@ -722,10 +731,37 @@ class LammpsDumpReader final : public Reader {
             apply(x, 1);
     }
 
+    // At most 60 characters of the file for a message, bytes that are not printable ASCII as
+    // \xNN (a NUL would cut the message short, binary bytes garble the terminal).
     static std::string clip(std::string_view s) {
-        return std::string(s.substr(0, 60)) + (s.size() > 60 ? "..." : "");
+        std::string out;
+        for (char c : s.substr(0, 60)) {
+            const auto u = static_cast<unsigned char>(c);
+            if (u >= 0x20 && u < 0x7f)
+                out += c;
+            else if (c == '\t')
+                out += "\\t";
+            else
+                out += fmt::format("\\x{:02x}", u);
+        }
+        return out + (s.size() > 60 ? "..." : "");
     }
 
+    // An ITEM: line's name with its blanks as single spaces ("NUMBER  OF\tATOMS" is "NUMBER OF
+    // ATOMS"), for files a script or an editor has touched.
+  public:
+    static std::string item_name(std::string_view line) {
+        std::string out;
+        const char* p = line.data();
+        const char* e = p + line.size();
+        for (auto t = next_token(p, e); !t.empty(); t = next_token(p, e)) {
+            if (!out.empty()) out += ' ';
+            out += t;
+        }
+        return out;
+    }
+
+  private:
     TextSource src_;
     std::vector<Mark> index_; // start of frame k, for the frames seen so far
     bool index_complete_ = false;
@@ -745,10 +781,12 @@ class LammpsDumpReader final : public Reader {
 } // namespace
 
 bool sniff_lammps_dump(std::string_view head) {
+    if (starts_with(head, "\xEF\xBB\xBF")) head.remove_prefix(3); // a UTF-8 byte-order mark
     while (!head.empty() && (head.front() == '\n' || is_blank(head.front())))
         head.remove_prefix(1);
-    return starts_with(head, "ITEM: TIMESTEP") || starts_with(head, "ITEM: UNITS") ||
-           starts_with(head, "ITEM: TIME");
+    if (!starts_with(head, "ITEM:")) return false;
+    const std::string item = LammpsDumpReader::item_name(head.substr(5, head.find('\n') - 5));
+    return item == "TIMESTEP" || item == "UNITS" || item == "TIME";
 }
 
 std::unique_ptr<Reader> open_lammps_dump(const std::string& path, ReadOptions options) {

@@ -240,7 +240,9 @@ Simulator::Simulator(Parameters p, std::shared_ptr<const EquationOfState> eos,
     if (m.n < 2) throw InputError("simulator: at least two particles");
     if (m.n > UINT32_MAX) throw InputError("simulator: at most 2^32 - 1 particles");
     if (!(p.dt > 0) || !(p.mass > 0) || !(p.h > 0))
-        throw InputError("simulator: dt, mass and h must be positive");
+        throw InputError(fmt::format("simulator: dt = {}, mass = {} and h = {} must be positive "
+                                     "([run] dt, [system] mass, [model] h)",
+                                     p.dt, p.mass, p.h));
     for (std::size_t a = 0; a < ud; ++a)
         if (!(p.box[a] >= 2 * p.h))
             throw InputError(fmt::format("simulator: box edge {:g} is shorter than twice the "
