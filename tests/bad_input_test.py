@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 
 cg, data, scratch = sys.argv[1:4]
 shutil.rmtree(scratch, ignore_errors=True)
@@ -142,6 +143,36 @@ check(p and "\\x00\\x01\\xfe" in p.stderr and "\x00" not in p.stderr, f"NUL and 
 # Kramers-Moyal: a bin whose samples sit in one error block has no error bar, not an error of 0.
 r = json.loads(run("km", d("lj.dump"), "--lags", "1,2", "--bins", "200", "--json", expect=0).stdout)["results"][0]["columns"]
 check(not [e for n, e in zip(r["count"], r["D2_xx_error"]) if 0 < n and e == 0], "no KM error of exactly 0")
+
+# Files cut where their format gave no sign of it: a gro box line, a .tpr, a data file's
+# Velocities.
+gro = open(d("lj.gro"), "rb").read()
+open(s("boxcut.gro"), "wb").write(gro[:-5])
+error(["info", s("boxcut.gro")], "boxcut.gro", "no complete frame")
+open(s("cut.tpr"), "wb").write(open(d("lj.tpr"), "rb").read()[:274])
+error(["info", s("cut.tpr")], "cut.tpr", "no atoms")
+data_lines = open(d("lj.data")).read().splitlines(keepends=True)
+v = next(i for i, l in enumerate(data_lines) if l.startswith("Velocities"))
+open(s("vcut.data"), "w").writelines(data_lines[:v + 100])
+error(["info", s("vcut.data")], "vcut.data", "Velocities section has", "256 atoms")
+
+# A simulation killed after a checkpoint keeps its trajectory and table up to it.
+with open(s("long.toml"), "w") as f:
+    f.write(open(d("dpd.toml")).read().replace("steps = 1000", "steps = 10000000")
+            .replace("checkpoint_every = 500", "checkpoint_every = 100")
+            .replace('prefix = "out/dpd"', f'prefix = "{s("killed/dpd")}"'))
+proc = subprocess.Popen([cg, "simulate", s("long.toml"), "-q", "--threads", "1"], cwd=scratch)
+deadline = time.time() + 60
+while time.time() < deadline and not os.path.exists(s("killed/dpd.ckpt")):
+    time.sleep(0.1)
+time.sleep(1.0)
+proc.kill()
+proc.wait()
+p = run("info", "--json", s("killed/dpd.h5md"), expect=0)
+frames = json.loads(p.stdout)["frames"] if p and p.returncode == 0 else 0
+check(frames >= 2, f"killed run: the trajectory up to the last checkpoint is readable ({frames} frames)")
+rows = open(s("killed/dpd.thermo.csv")).read().count("\n")
+check(rows >= 10, f"killed run: the thermo table up to the last checkpoint is there ({rows} lines)")
 
 # A full disk: a 64 kB tmpfs where the machine lets this user mount one.
 tiny = s("tiny")

@@ -160,11 +160,14 @@ class GroReader final : public Reader {
                 fail(fmt::format("bad box line '{}'", std::string(line.substr(0, 80))));
             ++nb;
         }
-        if (nb != 3 && nb != 9) {
-            if (!src_.last_line_complete()) return cut(start);
-            fail(fmt::format("box line has {} numbers, expected 3 or 9", nb));
-        }
-        if (f) {
+        // A box line without its newline may have lost digits ("6.71" of "6.71838"): the frame
+        // is cut off, as a dump's last line is.
+        if (!src_.last_line_complete()) return cut(start);
+        if (nb != 3 && nb != 9) fail(fmt::format("box line has {} numbers, expected 3 or 9", nb));
+        if (b[0] < 0 || b[1] < 0 || b[2] < 0)
+            fail(fmt::format("box lengths {} {} {}: negative", b[0], b[1], b[2]));
+        // GROMACS writes a zero box for a system without periodic boundaries: no box.
+        if (f && b[0] > 0 && b[1] > 0 && b[2] > 0) {
             Box box;
             box.matrix = {b[0], b[3], b[4], b[5], b[1], b[6], b[7], b[8], b[2]};
             f->box = box;

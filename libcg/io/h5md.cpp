@@ -750,6 +750,12 @@ void H5mdWriter::write(const Frame& f) {
     ++m.frames;
 }
 
+void H5mdWriter::flush() {
+    if (!impl_ || !impl_->file.valid()) return;
+    if (H5Fflush(impl_->file.get(), H5F_SCOPE_GLOBAL) < 0)
+        throw FileError(impl_->path, "cannot write the HDF5 file (is the disk full?)");
+}
+
 void H5mdWriter::close() {
     if (!impl_ || !impl_->file.valid()) return;
     // Every buffered byte reaches the disk here: a full disk shows as a failed flush or close.

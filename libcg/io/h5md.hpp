@@ -35,6 +35,9 @@ class H5mdWriter {
 
     /// Appends one frame. Throws InputError when its atoms or fields differ from the first frame's.
     void write(const Frame& frame);
+    /// Writes everything so far to disk: the file is complete and readable up to here, also if
+    /// the process is killed afterwards. Throws FileError.
+    void flush();
     /// Flushes and closes the file (the destructor does it too, without throwing).
     void close();
 

@@ -99,6 +99,14 @@ class DataParser {
             else if (section == "Atoms") {
                 read_atoms(natoms, style, next);
                 have_atoms = true;
+            } else if (section == "Velocities") {
+                // One line per atom: a file cut off inside it is no complete data file.
+                std::size_t lines = 0;
+                section_lines([&](std::string_view) { ++lines; }, next);
+                if (lines != natoms)
+                    fail(fmt::format("Velocities section has {} lines, the header says {} atoms "
+                                     "(the file is cut off?)",
+                                     lines, natoms));
             } else
                 skip_section(next);
             section = next;
@@ -390,6 +398,10 @@ Topology read_tpr(const std::string& path) {
     }
     if (t.masses.size() != t.natoms)
         throw FormatError(Place{path, -1, -1, -1}, "cg-tpr-dump gave an incomplete atom list");
+    // libgromacs reads a .tpr cut off after its header as a system of no atoms.
+    if (t.natoms == 0)
+        throw FormatError(Place{path, -1, -1, -1},
+                          "the .tpr holds no atoms: it is cut off, or not a run input file");
     return t;
 }
 

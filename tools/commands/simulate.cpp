@@ -344,8 +344,13 @@ Command simulate_command() {
                         }
                         std::fputc('\n', th);
                     }
-                    if (ckpt_every && step % ckpt_every == 0 && step > first)
+                    if (ckpt_every && step % ckpt_every == 0 && step > first) {
+                        // The trajectory and the table reach the disk with each checkpoint: a
+                        // run killed later keeps everything up to the state it restarts from.
+                        traj.flush();
+                        if (std::fflush(th) != 0) throw FileError(thermo_path, "write failed");
                         sim.write_checkpoint(ckpt_path);
+                    }
                 };
                 record(first);
                 const auto t0 = std::chrono::steady_clock::now();
