@@ -106,7 +106,7 @@ if p.returncode == 0:
     check(not any("too coarse" in w for w in r["warnings"]), "no coarse-sampling warning on the Einstein route")
 # D(x) on bins of z of all atoms, and a tensor with an invariant: each named in the output.
 p = run("gk", d("lj.dump"), "--var", "position", "--components", "xy", "--conditional", "--bins", "3",
-        "--max-lag", "5", "--invariant", "1,1", "--json")
+        "--max-lag", "5", "--invariant", "1,1", "--timestep", "0.005", "--json")
 if p.returncode == 0:
     kinds = [r["kind"] for r in json.loads(p.stdout)["results"]]
     check(kinds == ["green-kubo", "green-kubo-conditional", "green-kubo-conditional-running"], f"gk kinds {kinds}")
@@ -189,5 +189,25 @@ p = run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400")
 check("only 2 time blocks" in p.stdout or "errors are rough" in p.stdout, f"few blocks are reported: {p.stdout[:200]}")
 rows = json.loads(run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400", "--json").stdout)["results"][0]["columns"]["D"]
 check(all(v is not None and abs(v) < 10 for v in rows), "the running integral's last rows are finite numbers, not garbage")
+
+# What a first review found: no crash for self-diffusion without velocities; no Green-Kubo of
+# velocities (or viscosity) without a time step; a scene with KM and GK still bins positions in
+# the box; --version is no error.
+p = run("gk", d("lj.xtc"), "--preset", "self-diffusion", expect=1)
+check("no flux" in p.stderr, f"self-diffusion without velocities: an error, not a crash: {p.stderr[:200]}")
+p = run("gk", d("lj.dump"), "--preset", "self-diffusion", expect=1)
+check("no time" in p.stderr and "--timestep" in p.stderr, f"velocity GK without a time step: {p.stderr[:200]}")
+p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--preset", "viscosity", "--volume", "303", "--kT", "0.722", expect=1)
+check("needs the time between rows" in p.stderr, f"viscosity without a time step: {p.stderr[:200]}")
+sc = os.path.join(scratch, "both.toml")
+with open(sc, "w") as f:
+    f.write(f"[input]\nfile = '{d('lj.dump')}'\ntimestep = 0.005\n[histogram]\nbins = [5]\n[drift]\nbins = [5]\n"
+            "[kramers_moyal]\nlags = [1, 2]\n[green_kubo]\nmax_lag = 10\n")
+out = json.loads(run("analyze", sc, "--json").stdout)["results"]
+hx = out[0]["columns"]["x"]
+check(0 < hx[0] and hx[-1] < 6.72, f"a scene with KM and GK bins positions in the box: {hx}")
+check(out[1]["info"]["zero_drift_check"].startswith("passed"), f"its zero-drift check: {out[1]['info']['zero_drift_check']}")
+p = run("--version")
+check(p.stdout.strip() != "" and p.stderr == "", "cg --version prints the version")
 
 finish()

@@ -82,6 +82,8 @@ p = run("omega", s("real2d-group.dump"), "--var", "com", "--topology", s("real2d
 check("matched by atom id" in p.stderr, f"group dump with the full data file: {p.stderr[:300]}")
 p = run("km", s("real2d-noid.dump"), "--lags", "1", expect=1)
 check("change order" in p.stderr and "write the id column" in p.stderr, f"dump without ids that reorders: {p.stderr[:300]}")
+p = run("gk", s("real2d-bare.dump"), "--preset", "self-diffusion", "--route", "einstein", expect=1)
+check("change order" in p.stderr and "% of" in p.stderr, f"no ids and no types: a reorder shows as leaps across the box: {p.stderr[:300]}")
 p = run("omega", s("real2d-noid.dump"), "--var", "com", "--mass", "1=1", "--mass", "2=1")  # the centre of mass of all: any order
 check(p.returncode == 0, "the centre of mass of all atoms needs no ids")
 p = run("km", s("real2d-continued.dump"), "--lags", "1", expect=1)
@@ -177,8 +179,13 @@ check(r and r["columns"]["count"][0] == 51 * 256, f"--bins 1 holds every sample:
 p = run("gk", d("lj.h5md"), "--var", "cells", "--cells", "3,3,3", expect=1)
 check("a cell field needs atom masses" in p.stderr and "*=M" in p.stderr, f"cells without masses: {p.stderr[:300]}")
 p = run("gk", d("lj.h5md"), "--var", "cells", "--cells", "3,3,3", "--mass", "*=1", "--max-lag", "5")
-p = run("gk", d("lj.dump"), "--var", "cells", "--cells", "3,3,3", "--mass", "*=1", "--invariant", ",".join(["1"] * 27), expect=1)
-check("cells of a field are replicas" in p.stderr, f"an invariant on cell replicas is refused, not ignored: {p.stderr[:300]}")
+r = result("gk", d("lj.dump"), "--var", "cells", "--cells", "3,3,3", "--mass", "*=1", "--timestep", "0.005",
+           "--max-lag", "5", "--invariant", ",".join(["1"] * 27))
+check(r and "D_c1c2_plateau" in r["scalars"] and ("invariant_1" in r["info"] or "tensor" in r["info"]),
+      f"an invariant of cell fields makes the cells one tensor's components: {r and r['info']}")
+p = run("gk", d("lj.dump"), "--var", "cells", "--cells", "3,3,3", "--mass", "*=1", "--timestep", "0.005",
+        "--invariant", "1,1,1,1,1", expect=1)
+check("cells of a field are replicas" in p.stderr, f"an invariant of the wrong length is refused, not ignored: {p.stderr[:300]}")
 # The options of a result are kept with it.
 p = run("gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--flux", "--max-lag", "50", "-o", s("prov/pxy"))
 with h5py.File(s("prov/pxy.h5")) as f:

@@ -40,11 +40,14 @@ int main(int argc, char** argv) {
         return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {
         return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
     } catch (const CLI::ParseError& e) {
         // One line and exit 1 like every other input error (CLI11's own codes are 100+).
-        fmt::print(stderr, "cg: error: {} (cg {} --help lists the options)\n", e.what(),
-                   app.get_subcommands().empty() ? std::string("")
-                                                 : app.get_subcommands().front()->get_name());
+        fmt::print(stderr, "cg: error: {} ({} --help lists the options)\n", e.what(),
+                   app.get_subcommands().empty()
+                       ? std::string("cg")
+                       : "cg " + app.get_subcommands().front()->get_name());
         return 1;
     }
     try {

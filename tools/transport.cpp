@@ -52,6 +52,7 @@ mapping::Series drop_frozen_components(mapping::Series s, std::vector<std::strin
     const std::size_t d = s.dim, R = s.replicas, T = s.frames;
     if (d < 2 || T < 2) return s;
     const std::vector<double>& v = s.xdot.empty() ? s.x : s.xdot;
+    if (v.size() < T * R * d) return s; // no flux at all: the estimator says what is missing
     std::vector<std::size_t> keep;
     for (std::size_t c = 0; c < d; ++c) {
         bool frozen = true;
@@ -161,7 +162,14 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
         if (!frozen.empty())
             note = fmt::format("{} constant in every frame (a {}-D run?): D from {} alone",
                                fmt::join(frozen, ", "), d, comps);
-    } else if (preset == "viscosity") {
+    } else if (preset == "viscosity" || preset == "thermal-conductivity") {
+        if (!s.dt && s.time_problem.empty())
+            throw InputError(fmt::format(
+                "{}: {} needs the time between rows: a time column, or the step column with "
+                "--timestep DT",
+                s.name, preset));
+    }
+    if (preset == "viscosity") {
         const bool six = s.dim == 6;
         s = stress_copies(std::move(s));
         go.independent_replicas = false; // the components come from one system
@@ -180,6 +188,17 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
         what = fmt::format("thermal conductivity kappa = V/(k_B T^2) (1/3) int <J(0).J(t)> dt "
                            "(columns hold {}; k_B = 1 in the units of kT)",
                            heat_flux == "JV" ? "J*V" : "J");
+    }
+    // An invariant of cell fields (the total mass: g = 1 in every cell) couples the cells: they
+    // become the components of one tensor D_ij between cells instead of pooled replicas.
+    if (!invariants.empty() && s.dim == 1 && s.replicas > 1 &&
+        s.name.find("cell") != std::string::npos && invariants.front().size() == s.replicas) {
+        s.dim = s.replicas;
+        s.replicas = 1;
+        s.components.clear();
+        for (std::size_t c = 0; c < s.dim; ++c)
+            s.components.push_back(fmt::format("c{}", c + 1));
+        go.independent_replicas = false;
     }
     std::vector<results::Result> out{estimators::green_kubo(s, go)};
     auto& r = out.front();

@@ -212,6 +212,13 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
                                       "for positions only, or the column itself as the flux)");
         pr.J = J.data();
         pr.flux = o.use_x_as_flux ? "the variable itself" : s.xdot_route;
+        // Velocities are per unit of time: integrated over lags counted in frames they would
+        // give D / dt, in no unit at all.
+        if (!o.use_x_as_flux && !s.dt && s.time_problem.empty() &&
+            s.xdot_route.find("velocities") != std::string::npos)
+            throw InputError(s.name + ": the frames have no time, and the Green-Kubo integral of "
+                                      "velocities needs the time between frames: give --timestep "
+                                      "DT (dumps without ITEM: TIME), or use --route einstein");
     }
     const std::size_t T = pr.T, R = pr.R, d = pr.d;
     if (T < 20) throw InputError("a Green-Kubo integral needs a longer series");

@@ -39,7 +39,7 @@ double stored_precision(const std::vector<double>& t) {
 
 } // namespace
 
-TimeSpacing time_spacing(const std::vector<double>& t) {
+TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
     TimeSpacing out;
     const std::size_t n = t.size();
     if (n < 2) return out;
@@ -67,9 +67,9 @@ TimeSpacing time_spacing(const std::vector<double>& t) {
         out.resolution = u * tmax;
         if (tol > 0.25 * dt) {
             out.problem = fmt::format(
-                "the frame times cannot resolve the spacing: they are stored to {:.2g} relative "
-                "precision, about {:.3g} at t = {:.6g}, against frames {:.6g} apart",
-                u, u * tmax, tmax, dt);
+                "the {} times cannot resolve the spacing: they are stored to {:.2g} relative "
+                "precision, about {:.3g} at t = {:.6g}, against {}s {:.6g} apart",
+                row, u, u * tmax, tmax, row, dt);
             return out;
         }
         bad = worst(tol);
@@ -91,16 +91,17 @@ TimeSpacing time_spacing(const std::vector<double>& t) {
             bad = k;
             break;
         }
-    out.problem = fmt::format("the frame times are not evenly spaced: frame {} (t = {:.9g}) comes "
-                              "{:.9g} after frame {}, where most frames are {:.9g} apart",
-                              bad, t[bad], t[bad] - t[bad - 1], bad - 1, typical);
+    out.problem =
+        fmt::format("the {} times are not evenly spaced: {} {} (t = {:.9g}) comes "
+                    "{:.9g} after {} {}, where most {}s are {:.9g} apart",
+                    row, row, bad, t[bad], t[bad] - t[bad - 1], row, bad - 1, row, typical);
     return out;
 }
 
 double time_step(const Series& s) {
     if (s.dt) return *s.dt;
     if (!s.time_problem.empty())
-        throw InputError(fmt::format("{}: {}; time correlations need evenly spaced frames (select "
+        throw InputError(fmt::format("{}: {}; time correlations need evenly spaced samples (select "
                                      "an evenly spaced part with "
                                      "--begin/--end, or give --timestep DT to use step x DT)",
                                      s.name, s.time_problem));

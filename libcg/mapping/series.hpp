@@ -18,6 +18,8 @@ struct Series {
     std::size_t frames = 0;
     std::vector<double> x;    ///< frames x replicas x dim
     std::vector<double> xdot; ///< the same layout, or empty
+    /// X with each centre folded into the box, when asked for beside the unwrapped X (else empty).
+    std::vector<double> x_wrapped;
     /// How Ẋ was obtained: "exact (velocities)", "finite difference (central)", or empty.
     std::string xdot_route;
     std::vector<double> time; ///< per frame, empty when the input has no time
@@ -51,7 +53,8 @@ struct TimeSpacing {
     std::string problem;      ///< why not (names the first frame off the line), else empty
     double resolution = 0;    ///< absolute rounding of the largest time (0: exact)
 };
-TimeSpacing time_spacing(const std::vector<double>& time);
+/// `row` names a sample in messages ("frame", or "row" for tables; 0-based).
+TimeSpacing time_spacing(const std::vector<double>& time, const std::string& row = "frame");
 
 /// The series' time step, for the estimators of time correlations: dt when the times are even,
 /// 1 (frames) when the input has no times. Throws InputError (naming the first uneven frame) when

@@ -39,11 +39,11 @@ double frame_time(const Frame& f, const io::Reader& reader, std::size_t index, b
     return f.time ? *f.time : std::numeric_limits<double>::quiet_NaN();
 }
 
-void set_spacing(Series& s, const WarningHandler& warn) {
+void set_spacing(Series& s, const WarningHandler& warn, const std::string& row = "frame") {
     if (s.time.size() != s.frames ||
         std::any_of(s.time.begin(), s.time.end(), [](double t) { return std::isnan(t); }))
         s.time.clear();
-    auto sp = time_spacing(s.time);
+    auto sp = time_spacing(s.time, row);
     s.dt = sp.dt;
     s.time_problem = sp.problem;
     if (!sp.problem.empty() && warn)
@@ -435,6 +435,8 @@ class FrameSequence {
                     ? fmt::format("atom {} in id order has id {}, not {}", k + 1, f.ids[k], ids_[k])
                     : fmt::format("{} atoms with ids, not {}", f.ids.size(), ids_.size())));
         }
+        if (check_order_ && f.box && !previous_.empty()) check_jumps(f, index);
+        if (check_order_) previous_ = f.positions;
         if (check_order_ && !types_.empty() && f.types != types_)
             throw InputError(fmt::format(
                 "{}: frame {}: the atom types are in another order than in the first frame: the "
@@ -446,8 +448,42 @@ class FrameSequence {
     }
 
   private:
+    // Without ids a reordering shows as atoms that leap across the box between frames: their
+    // typical (median) displacement then reaches a sizeable part of the box, where motion
+    // between two dumps of one run stays far below it (a run dumped so rarely that it does not
+    // could not be unwrapped by continuity either).
+    void check_jumps(const Frame& f, std::size_t index) const {
+        const std::size_t n = f.natoms, step = std::max<std::size_t>(1, n / 2000);
+        std::vector<double> d2;
+        std::array<bool, 3> moves{};
+        for (std::size_t i = 0; i < n; i += step) {
+            Vec3 d{f.positions[3 * i] - previous_[3 * i],
+                   f.positions[3 * i + 1] - previous_[3 * i + 1],
+                   f.positions[3 * i + 2] - previous_[3 * i + 2]};
+            if (f.wrapped) d = minimum_image(d, *f.box);
+            for (std::size_t a = 0; a < 3; ++a)
+                moves[a] = moves[a] || d[a] != 0;
+            d2.push_back(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        }
+        std::nth_element(d2.begin(), d2.begin() + static_cast<std::ptrdiff_t>(d2.size() / 2),
+                         d2.end());
+        const auto& m = f.box->matrix;
+        double edge = std::numeric_limits<double>::infinity();
+        for (std::size_t a = 0; a < 3; ++a) // the edges along which atoms move (not a 2-D z)
+            if (moves[a] && m[4 * a] > 0) edge = std::min(edge, m[4 * a]);
+        const double typical = std::sqrt(d2[d2.size() / 2]);
+        if (std::isfinite(edge) && typical > 0.2 * edge)
+            throw InputError(fmt::format(
+                "{}: frame {}: the atoms moved {:.3g} (median) since the frame before, {:.0f} % of "
+                "the box: the dump has no atom ids and its atoms change order (LAMMPS without "
+                "'dump_modify sort id', or on several ranks); per-atom time series cannot follow "
+                "them: write the id column",
+                reader_.path(), index, typical, 100 * typical / edge));
+    }
+
     const io::Reader& reader_;
     const WarningHandler& warn_;
+    std::vector<double> previous_;
     std::int64_t step_;
     bool check_order_;
     std::vector<std::int32_t> types_;
@@ -659,6 +695,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     // "wrap": each centre (of a whole, unwrapped group) folded into the box, as gmx density and
     // MDAnalysis's densities bin positions.
     const bool fold = spec.unwrap == "wrap" && !is_distance;
+    const bool keep_wrapped = spec.also_wrapped && !fold && !is_distance;
     Unwrapper unwrap(spec.unwrap == "wrap" ? "auto" : spec.unwrap,
                      positions ? tracked : std::vector<std::size_t>{});
     if (spec.unwrap != "auto" && spec.unwrap != "images" && spec.unwrap != "continuity" &&
@@ -764,6 +801,11 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             Vec3 r{}, v{};
             centre(members[g], f, r, v);
             if (fold && f.box) r = into_box(r, *f.box);
+            if (keep_wrapped) {
+                const Vec3 w = f.box ? into_box(r, *f.box) : r;
+                for (int c : comps)
+                    out.x_wrapped.push_back(w[static_cast<std::size_t>(c)]);
+            }
             if (is_distance) {
                 Vec3 rb{}, vb{};
                 centre(members_b[0], f, rb, vb);
@@ -842,7 +884,7 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
     else if (table.step_column && timestep)
         for (double s : table.columns[*table.step_column])
             out.time.push_back(s * *timestep);
-    set_spacing(out, {});
+    set_spacing(out, {}, "data row");
     out.even = false; // a column's parity is unknown: no vanishing-drift check
     out.unwrapping = "none";
     if (finite_difference) {

@@ -32,6 +32,9 @@ struct VariableSpec {
     /// "auto" (image flags if present, else continuity between frames), "images", "continuity",
     /// "none" (positions as stored, wrapped).
     std::string unwrap = "auto";
+    /// Also keep X with each centre folded into the box (Series::x_wrapped), beside the unwrapped
+    /// X: a scene that bins positions (Omega, drift) and takes displacements (KM, GK).
+    bool also_wrapped = false;
     std::map<std::int32_t, double> type_masses; ///< masses by type when the files have none
     std::optional<double> all_mass;             ///< one mass for every atom (--mass '*=M')
     /// Per-atom columns (LAMMPS c_*, v_*, ...) to carry along as A for <A>^x: position only.

@@ -136,6 +136,12 @@ Command analyze_command() {
                 var.spec.unwrap =
                     s.get<std::string>("variable", "unwrap")
                         .value_or(s.has("kramers_moyal") || s.has("green_kubo") ? "auto" : "wrap");
+                // Both in one scene: the displacements take X unwrapped, Omega, drift and <A>^x
+                // bin it folded into the box (unless the scene names an unwrapping).
+                var.spec.also_wrapped = !s.get<std::string>("variable", "unwrap") &&
+                                        var.spec.unwrap == "auto" &&
+                                        (s.has("histogram") || s.has("canonical") ||
+                                         s.has("drift") || s.has("average"));
                 var.averaged = s.list<std::string>("average", "of");
                 if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
                     if (c.size() != 3)
@@ -205,29 +211,45 @@ Command analyze_command() {
                 if (var.spec.components.empty()) var.spec.components = "x";
 
                 auto series = var.series(file, in, dummy, common, prov);
+                // The series the equilibrium estimators bin: X folded into the box when the
+                // mapping kept it so.
+                mapping::Series binned_copy;
+                if (!series.x_wrapped.empty()) {
+                    binned_copy = series;
+                    binned_copy.x = std::move(binned_copy.x_wrapped);
+                    binned_copy.unwrapping =
+                        "wrapped into the box for the distributions; unwrapped (" +
+                        series.unwrapping + ") for the displacements";
+                    series.x_wrapped.clear();
+                }
+                const mapping::Series& binned = binned_copy.x.empty() ? series : binned_copy;
                 std::vector<results::Result> out;
                 if (s.has("histogram") || s.has("canonical")) {
                     ho.axes = axes_of(s, "histogram", series.dim, ho.bins);
-                    out.push_back(estimators::histogram(series, ho));
+                    out.push_back(estimators::histogram(binned, ho));
                 }
                 if (s.has("canonical")) {
                     auto hist = out.front();
-                    out.push_back(estimators::canonical(series, co, &hist));
+                    out.push_back(estimators::canonical(binned, co, &hist));
                 }
                 if (s.has("drift")) {
                     dro.axes = axes_of(s, "drift", series.dim, dro.bins);
-                    out.push_back(estimators::drift(series, dro));
+                    out.push_back(estimators::drift(binned, dro));
                 }
                 if (s.has("average")) {
                     avo.axes = axes_of(s, "average", series.dim, avo.bins);
                     out.push_back(estimators::conditional_average(
-                        series, series.a, series.a_names.size(), series.a_names, avo));
+                        binned, series.a, series.a_names.size(), series.a_names, avo));
                     if (average_canonical) {
                         estimators::CanonicalOptions cao;
                         cao.at = out.back().columns.front().second;
-                        out.push_back(estimators::canonical(series, cao));
+                        out.push_back(estimators::canonical(binned, cao));
                     }
                 }
+                if (&binned != &series)
+                    for (auto& r : out)
+                        r.info.emplace_back("unwrapping", "wrapped into the box (each centre "
+                                                          "folded after its group is made whole)");
                 if (s.has("kramers_moyal")) {
                     ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
                     out.push_back(estimators::kramers_moyal(series, ko));
