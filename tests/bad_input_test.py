@@ -174,6 +174,15 @@ check(frames >= 2, f"killed run: the trajectory up to the last checkpoint is rea
 rows = open(s("killed/dpd.thermo.csv")).read().count("\n")
 check(rows >= 10, f"killed run: the thermo table up to the last checkpoint is there ({rows} lines)")
 
+# cg convert: an output folder that does not exist yet is made; a name that is not .h5md is
+# warned of; a dump named like a table is read as a dump when --format says so.
+p = run("convert", d("lj.xtc"), s("new/dir/out.xtc"), expect=0)
+check(os.path.exists(s("new/dir/out.xtc")) and "writes H5MD" in p.stderr, f"convert into a new folder, .xtc name warned: {p.stderr[:200]}")
+shutil.copy(d("lj.dump"), s("dump.csv"))
+run("omega", s("dump.csv"), "--format", "lammps-dump", expect=0)
+# Errors of the estimators name the file.
+error(["km", d("lj.dump"), "--lags", "5000"], "lj.dump", "lag 5000")
+
 # A full disk: a 64 kB tmpfs where the machine lets this user mount one.
 tiny = s("tiny")
 os.makedirs(tiny)
@@ -184,7 +193,8 @@ if mounted:
                      ["omega", d("lj.dump"), "--bins", "3000", "-o", os.path.join(tiny, "o")],
                      ["analyze", d("well.toml"), "-o", os.path.join(tiny, "w")]):
             p = run(*args)  # exit 1, not a crash
-            check(p is not None and "cg: error: " in p.stderr, f"full disk: an error, not a crash: {p and p.stderr[:200]}")
+            check(p is not None and "cg: error: " in p.stderr and ".cg-" not in p.stderr,
+                  f"full disk: an error naming the output, not a crash: {p and p.stderr[:200]}")
             left = os.listdir(tiny)
             check(left == [], f"full disk: nothing half-written is left: {left}")
             for n in left:

@@ -136,7 +136,10 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
                                         results::Provenance& provenance) const {
     io::require_regular_file(file); // before any sniffing opens it
     provenance.add_input(file);
-    if (!columns.empty() || io::is_table(file)) {
+    // A trajectory format named with --format wins over a table's name (a dump called x.csv).
+    const bool trajectory_format = !in.format.empty() && in.format != "xvg" &&
+                                   in.format != "lammps-ave-time" && in.format != "csv";
+    if (!columns.empty() || (!trajectory_format && io::is_table(file))) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
         io::select_rows(table, in.frames(app),
@@ -274,26 +277,30 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
         for (const auto& in : provenance.inputs)
             inputs.push_back(in.path);
         StagedFiles staged;
-        for (std::size_t i = 0; i < results.size(); ++i) {
-            std::string path = fmt::format("{}.{}.csv", output_prefix, results[i].kind);
-            results::write_csv(results[i], staged.stage(path, inputs));
+        try {
+            for (std::size_t i = 0; i < results.size(); ++i) {
+                std::string path = fmt::format("{}.{}.csv", output_prefix, results[i].kind);
+                results::write_csv(results[i], staged.stage(path, inputs));
+                files.push_back(path);
+            }
+            results::write_hdf5(results, provenance, staged.stage(output_prefix + ".h5", inputs));
+            files.push_back(output_prefix + ".h5");
+            if (common.plot)
+                for (auto& f : results::plot(results, output_prefix))
+                    files.push_back(std::move(f));
+            const std::string path = output_prefix + ".report.txt";
             files.push_back(path);
+            {
+                const std::string tmp = staged.stage(path, inputs);
+                std::ofstream out(tmp);
+                out << results::report_text(results, provenance, files);
+                out.close();
+                if (!out) throw FileError(path, "cannot write the report (is the disk full?)");
+            }
+            staged.commit();
+        } catch (const FileError& e) {
+            throw Error(staged.final_names(e.what()));
         }
-        results::write_hdf5(results, provenance, staged.stage(output_prefix + ".h5", inputs));
-        files.push_back(output_prefix + ".h5");
-        if (common.plot)
-            for (auto& f : results::plot(results, output_prefix))
-                files.push_back(std::move(f));
-        const std::string path = output_prefix + ".report.txt";
-        files.push_back(path);
-        {
-            const std::string tmp = staged.stage(path, inputs);
-            std::ofstream out(tmp);
-            out << results::report_text(results, provenance, files);
-            out.close();
-            if (!out) throw FileError(path, "cannot write the report (is the disk full?)");
-        }
-        staged.commit();
     }
     if (summary && !common.json) {
         fmt::print("{}", results::report_text(results, provenance, files));

@@ -31,7 +31,10 @@ mapping::Series pool_components(mapping::Series s) {
 mapping::Series stress_copies(mapping::Series s) {
     if (s.dim == 3) return pool_components(std::move(s));
     if (s.dim != 6)
-        throw InputError("viscosity takes 3 columns (Pxy Pxz Pyz) or 6 (Pxx Pyy Pzz Pxy Pxz Pyz)");
+        throw InputError(s.name +
+                         ": viscosity takes 3 columns (Pxy Pxz Pyz) or 6 (Pxx Pyy Pzz "
+                         "Pxy Pxz Pyz), not " +
+                         std::to_string(s.dim));
     const double off = std::sqrt(1.2), diag = std::sqrt(0.6);
     for (std::size_t k = 0; k < s.frames * s.replicas; ++k) {
         double* p = &s.x[k * 6];

@@ -35,6 +35,13 @@ std::string StagedFiles::stage(const std::string& path, const std::vector<std::s
     return tmp.string();
 }
 
+std::string StagedFiles::final_names(std::string message) const {
+    for (const auto& [tmp, final] : files_)
+        for (auto at = message.find(tmp); at != std::string::npos; at = message.find(tmp, at))
+            message.replace(at, tmp.size(), final);
+    return message;
+}
+
 void StagedFiles::commit() {
     for (const auto& [tmp, final] : files_) {
         std::error_code ec;

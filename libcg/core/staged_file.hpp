@@ -21,6 +21,8 @@ class StagedFiles {
     std::string stage(const std::string& path, const std::vector<std::string>& inputs = {});
     /// Renames every staged file over its final path. Throws FileError.
     void commit();
+    /// `message` with each temporary path replaced by its final one (for errors users read).
+    std::string final_names(std::string message) const;
 
   private:
     std::vector<std::pair<std::string, std::string>> files_; ///< (temporary, final)

@@ -34,7 +34,9 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
     if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
     if (lags.back() >= s.frames)
-        throw InputError(fmt::format("lag {} frames, the series has {}", lags.back(), s.frames));
+        throw InputError(fmt::format("{}{}: lag {} frames, the series has {}",
+                                     s.source.empty() ? "" : s.source + ": ", s.name, lags.back(),
+                                     s.frames));
     const double dt = mapping::time_step(s);
     const std::size_t D = s.dim, L = lags.size();
     const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2

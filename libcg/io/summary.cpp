@@ -88,6 +88,10 @@ TrajectorySummary summarize(Reader& reader, bool check, const ProgressHandler& p
         Frame tail;
         reader.next(tail);
     }
+    // The spacing as the estimators take it: the slope through the first and last frame (float32
+    // times far from zero differ frame to frame by their rounding).
+    if (s.frames > 2 && s.time_first && s.time_last && s.time_interval)
+        s.time_interval = (*s.time_last - *s.time_first) / static_cast<double>(s.frames - 1);
     s.units = reader.info();
     return s;
 }

@@ -101,10 +101,12 @@ TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
 double time_step(const Series& s) {
     if (s.dt) return *s.dt;
     if (!s.time_problem.empty())
-        throw InputError(fmt::format("{}: {}; time correlations need evenly spaced samples (select "
-                                     "an evenly spaced part with "
-                                     "--begin/--end, or give --timestep DT to use step x DT)",
-                                     s.name, s.time_problem));
+        throw InputError(fmt::format(
+            "{}{}: {}; time correlations need evenly spaced samples (select "
+            "an evenly spaced part with "
+            "--begin/--end, or give --timestep DT to use step x DT)",
+            s.source.empty() || s.name.find(s.source) != std::string::npos ? "" : s.source + ": ",
+            s.name, s.time_problem));
     return 1.0;
 }
 

@@ -12,6 +12,7 @@ namespace cg::mapping {
 
 struct Series {
     std::string name;                    ///< e.g. "position x of type 1", "column c_press[4]"
+    std::string source;                  ///< the file it was mapped from (for messages)
     std::vector<std::string> components; ///< one name per dimension of X
     std::size_t dim = 1;                 ///< components of X per replica
     std::size_t replicas = 1;            ///< independent copies (atoms, molecules) pooled

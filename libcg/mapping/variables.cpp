@@ -677,6 +677,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     }
     if (is_cells) {
         Series cells = map_cells(frames, f, reader, spec, mass);
+        cells.source = reader.path();
         if (cells.time.size() != cells.frames) cells.time.clear();
         set_spacing(cells, warn);
         return cells;
@@ -835,6 +836,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         }
     } while (frames.next(f));
     out.frames = nframes;
+    out.source = reader.path();
     out.unwrapping = !positions ? "not needed (no positions kept)"
                      : fold ? "wrapped into the box (each centre folded after its group is made "
                               "whole)"
@@ -856,6 +858,7 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
         cols.push_back(&table.column(c));
         out.components.push_back(table.names[table.index(c)]);
     }
+    out.source = table.path;
     out.name = fmt::format("column{} {} of {}", columns.size() > 1 ? "s" : "",
                            fmt::join(out.components, ", "), table.path);
     out.dim = cols.size();

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <iostream>
 
 namespace cg::cli {
@@ -31,44 +32,54 @@ Command convert_command() {
                 o->in.add_to(app);
                 return [o, &common, &app]() -> int {
                     auto reader = o->in.open(o->input, common);
+                    const std::filesystem::path out(o->output);
+                    if (out.extension() != ".h5md" && out.extension() != ".h5")
+                        warn(common, o->output + ": cg convert writes H5MD (name it .h5md)");
+                    if (!out.parent_path().empty())
+                        std::filesystem::create_directories(out.parent_path());
                     StagedFiles staged;
-                    const std::string tmp = staged.stage(o->output, {o->input});
-                    io::SelectedFrames frames(*reader, o->in.frames(app));
-                    std::unique_ptr<io::H5mdWriter> writer;
-                    Frame f;
                     std::size_t n = 0;
-                    while (frames.next(f)) {
-                        // A file with neither times nor steps (a gro without "t=") is numbered by
-                        // frame when the user gives a time step.
-                        if (!f.time && f.step < 0 && o->in.timestep > 0) {
-                            f.step = static_cast<std::int64_t>(frames.index());
-                            f.time = static_cast<double>(f.step) * o->in.timestep;
+                    try {
+                        const std::string tmp = staged.stage(o->output, {o->input});
+                        io::SelectedFrames frames(*reader, o->in.frames(app));
+                        std::unique_ptr<io::H5mdWriter> writer;
+                        Frame f;
+
+                        while (frames.next(f)) {
+                            // A file with neither times nor steps (a gro without "t=") is numbered
+                            // by frame when the user gives a time step.
+                            if (!f.time && f.step < 0 && o->in.timestep > 0) {
+                                f.step = static_cast<std::int64_t>(frames.index());
+                                f.time = static_cast<double>(f.step) * o->in.timestep;
+                            }
+                            if (!f.time)
+                                throw InputError(
+                                    fmt::format("{}: frame {} has no time; give --timestep",
+                                                o->input, frames.index()));
+                            if (!writer) {
+                                // The units are known once the first frame is read (a LAMMPS
+                                // dump's ITEM: UNITS).
+                                io::H5mdWriteOptions wo;
+                                const auto& u = reader->info();
+                                wo.length_unit = u.length_unit;
+                                wo.time_unit = u.time_unit;
+                                wo.velocity_unit = u.velocity_unit;
+                                wo.force_unit = u.force_unit;
+                                wo.dimension = o->dimension;
+                                writer = std::make_unique<io::H5mdWriter>(tmp, wo);
+                            }
+                            writer->write(f);
+                            ++n;
                         }
-                        if (!f.time)
-                            throw InputError(
-                                fmt::format("{}: frame {} has no time; give --timestep", o->input,
-                                            frames.index()));
-                        if (!writer) {
-                            // The units are known once the first frame is read (a LAMMPS
-                            // dump's ITEM: UNITS).
-                            io::H5mdWriteOptions wo;
-                            const auto& u = reader->info();
-                            wo.length_unit = u.length_unit;
-                            wo.time_unit = u.time_unit;
-                            wo.velocity_unit = u.velocity_unit;
-                            wo.force_unit = u.force_unit;
-                            wo.dimension = o->dimension;
-                            writer = std::make_unique<io::H5mdWriter>(tmp, wo);
-                        }
-                        writer->write(f);
-                        ++n;
+                        if (n == 0)
+                            throw InputError(fmt::format(
+                                "{}: no frame selected (the file has {} frames): nothing written",
+                                o->input, reader->frame_count()));
+                        writer->close();
+                        staged.commit();
+                    } catch (const FileError& e) {
+                        throw Error(staged.final_names(e.what()));
                     }
-                    if (n == 0)
-                        throw InputError(fmt::format(
-                            "{}: no frame selected (the file has {} frames): nothing written",
-                            o->input, reader->frame_count()));
-                    writer->close();
-                    staged.commit();
                     if (o->dimension == 2)
                         warn(common, o->output + ": a 2-D H5MD file, as the H5MD specification "
                                                  "allows; MDAnalysis 2.x reads only 3-D boxes "
