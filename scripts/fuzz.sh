@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan + UBSan) and runs each, seeded with the bundled files.
-#   scripts/fuzz.sh [SECONDS_PER_TARGET]   time-bounded (default 30 s each)
+#   scripts/fuzz.sh [SECONDS_PER_TARGET]   time-bounded (default 30 s each), then the damaged-file
+#                                          harness with 200 cases per format
 #   scripts/fuzz.sh --smoke                a fixed number of runs with a fixed seed (CI)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,4 +35,11 @@ for kind in lammps-dump gro xtc trr table lammps-data ndx; do
   if ! build/fuzz/fuzz-"$kind" "${limit[@]}" -max_len=65536 -rss_limit_mb=4096 \
        -artifact_prefix="build/fuzz/crash-$kind-" "$work/$kind" 2>&1 | tail -3; then status=1; fi
 done
+# Long mode: the damaged-file harness of the suite (tests/damage_test.py) with many more cases
+# per format, on the cg binary (truncations at every frame boundary, byte and bit flips).
+if [[ ${1:-} != --smoke && -x build/release/tools/cg ]]; then
+  echo "== damaged files (200 cases per format)"
+  /usr/bin/python3 tests/damage_test.py build/release/tools/cg data-small build/fuzz/damage 200 | tail -3 \
+    || status=1
+fi
 exit $status

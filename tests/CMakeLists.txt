@@ -93,3 +93,10 @@ set_tests_properties(doc_commands PROPERTIES TIMEOUT 900)
 add_test(NAME bad_input
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/bad_input)
+
+# Damaged files of every bundled format (cuts at frame boundaries, byte and bit flips): exit 0
+# or one error line, never a crash or hang. scripts/fuzz.sh runs it with more cases.
+add_test(NAME damaged_files
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/damage_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/damaged_files)
+set_tests_properties(damaged_files PROPERTIES TIMEOUT 1200)
