@@ -29,8 +29,11 @@ std::string StagedFiles::stage(const std::string& path, const std::vector<std::s
     const fs::path p(path);
     if (p.filename().empty() || fs::is_directory(p))
         throw FileError(path, "is a folder: give a file name (a prefix such as out/run)");
-    const auto tmp = p.parent_path() / ("." + p.filename().string() + ".cg-" +
-                                        std::to_string(static_cast<long>(::getpid())));
+    // Built by appending: GCC 12 warns (-Wrestrict, falsely) on "." + std::string.
+    std::string name(1, '.');
+    name.append(p.filename().string()).append(".cg-");
+    name.append(std::to_string(static_cast<long>(::getpid())));
+    const auto tmp = p.parent_path() / name;
     files_.emplace_back(tmp.string(), path);
     return tmp.string();
 }

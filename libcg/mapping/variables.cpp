@@ -52,8 +52,9 @@ void set_spacing(Series& s, const WarningHandler& warn, const std::string& row =
 
 using Vec3 = std::array<double, 3>;
 
-// Minimum image of a displacement in the cell whose rows are a, b, c (lower triangular).
-Vec3 minimum_image(Vec3 d, const Box& box) {
+// d in the cell whose rows are a, b, c (lower triangular) with each periodic fractional
+// coordinate s reduced by `reduce` (round: the minimum image; floor: into [0, 1)).
+template <class Reduce> Vec3 reduced_in_cell(Vec3 d, const Box& box, Reduce reduce) {
     const auto& m = box.matrix;
     // Fractional coordinates by back substitution: d = s_a a + s_b b + s_c c.
     double sc = m[8] != 0 ? d[2] / m[8] : 0;
@@ -61,22 +62,21 @@ Vec3 minimum_image(Vec3 d, const Box& box) {
     double sa = m[0] != 0 ? (d[0] - sb * m[3] - sc * m[6]) / m[0] : 0;
     double s[3] = {sa, sb, sc};
     for (int k = 0; k < 3; ++k)
-        if (box.periodic[static_cast<std::size_t>(k)]) s[k] -= std::round(s[k]);
+        if (box.periodic[static_cast<std::size_t>(k)]) s[k] -= reduce(s[k]);
     return {s[0] * m[0] + s[1] * m[3] + s[2] * m[6], s[1] * m[4] + s[2] * m[7], s[2] * m[8]};
+}
+
+// Minimum image of a displacement.
+Vec3 minimum_image(Vec3 d, const Box& box) {
+    return reduced_in_cell(d, box, [](double x) { return std::round(x); });
 }
 
 // r folded into the cell [origin, origin + a + b + c) along its periodic directions.
 Vec3 into_box(Vec3 r, const Box& box) {
-    Vec3 d{r[0] - box.origin[0], r[1] - box.origin[1], r[2] - box.origin[2]};
-    const auto& m = box.matrix;
-    double sc = m[8] != 0 ? d[2] / m[8] : 0;
-    double sb = m[4] != 0 ? (d[1] - sc * m[7]) / m[4] : 0;
-    double sa = m[0] != 0 ? (d[0] - sb * m[3] - sc * m[6]) / m[0] : 0;
-    double s[3] = {sa, sb, sc};
-    for (int k = 0; k < 3; ++k)
-        if (box.periodic[static_cast<std::size_t>(k)]) s[k] -= std::floor(s[k]);
-    return {box.origin[0] + s[0] * m[0] + s[1] * m[3] + s[2] * m[6],
-            box.origin[1] + s[1] * m[4] + s[2] * m[7], box.origin[2] + s[2] * m[8]};
+    const Vec3 o = box.origin;
+    const Vec3 d = reduced_in_cell({r[0] - o[0], r[1] - o[1], r[2] - o[2]}, box,
+                                   [](double x) { return std::floor(x); });
+    return {o[0] + d[0], o[1] + d[1], o[2] + d[2]};
 }
 
 std::vector<int> parse_components(const std::string& c) {
