@@ -186,7 +186,11 @@ error(["km", d("lj.dump"), "--lags", "5000"], "lj.dump", "lag 5000")
 # A full disk: a 64 kB tmpfs where the machine lets this user mount one.
 tiny = s("tiny")
 os.makedirs(tiny)
-mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", tiny], capture_output=True).returncode == 0
+try:  # a minimal root may have no mount command at all
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", tiny],
+                             capture_output=True).returncode == 0
+except OSError:
+    mounted = False
 if mounted:
     try:
         for args in (["convert", d("lj.dump"), os.path.join(tiny, "x.h5md"), "--timestep", "0.005"],
@@ -200,7 +204,7 @@ if mounted:
             for n in left:
                 os.remove(os.path.join(tiny, n))
     finally:
-        subprocess.run(["umount", tiny])
+        subprocess.run(["umount", tiny], capture_output=True)
 else:
     print("skipped: the full-disk checks (this user cannot mount a tmpfs)")
 
