@@ -19,6 +19,7 @@ add_library(cg_lib STATIC
   mapping/series.cpp
   mapping/variables.cpp
   estimators/binning.cpp
+  estimators/scaling.cpp
   estimators/correlation.cpp
   estimators/histogram.cpp
   estimators/canonical.cpp

@@ -216,6 +216,74 @@ TEST(Canonical, LargeLambdaDoesNotOverflowAndCollapseIsReported) {
     EXPECT_THROW(estimators::canonical(iid(std::vector<double>(50, 2.0)), {}), NumericalError);
 }
 
+// Issue 13: results must not depend on where the data sit or on their units. x -> a x + b
+// maps the histogram's density to density / a, tau_int and the canonical ln Omega to themselves
+// and its prefactor version to itself minus ln a. Before centring and scaling, 1e300 x gave
+// density errors of exactly 0 and tau = 0.5, and an offset of 1e7 a canonical prefactor off by
+// several sigma (1e8: NaN with error 0).
+TEST(Numerics, ResultsAreInvariantUnderShiftAndScale) {
+    // A correlated 2-mode mixture: bins with thousands of samples and a canonical curve over
+    // most of the range.
+    auto base = gaussian_chains(40000, 2, 0.9, 0.0, 1.0, 21);
+    const double lo = -4, hi = 4;
+    auto run = [&](double a, double b) {
+        Series s = base;
+        for (auto& v : s.x)
+            v = a * v + b;
+        estimators::HistogramOptions ho;
+        ho.axes = {{std::min(a * lo, a * hi) + b, std::max(a * lo, a * hi) + b, 40}};
+        auto h = estimators::histogram(s, ho);
+        auto c = estimators::canonical(s, {}, &h);
+        return std::pair{h, c};
+    };
+    const auto [h0, c0] = run(1, 0);
+    ASSERT_GT(h0.scalar("tau_int_frames"), 2.0);
+    struct Case {
+        double a, b;
+    };
+    for (Case k : {Case{1, 1e7}, Case{1, 1e8}, Case{1e300, 0}, Case{1e-300, 0},
+                   Case{1e-300, 3e-299}, Case{-2.5, 1e8}}) {
+        SCOPED_TRACE(testing::Message() << "x -> " << k.a << " x + " << k.b);
+        // An offset of 1e8 keeps ~8 of the data's 16 digits: bin edges move by ~1e-8, so a count
+        // may change by one; every difference stays far inside the error bars.
+        const double tol = k.b != 0 ? 1e-2 : 1e-9;
+        auto [h, c] = run(k.a, k.b);
+        const double aa = std::abs(k.a);
+        EXPECT_NEAR(h.scalar("tau_int_frames"), h0.scalar("tau_int_frames"),
+                    1e-6 * h0.scalar("tau_int_frames"));
+        // A negative a mirrors the bins.
+        auto row = [&](std::size_t r) { return k.a > 0 ? r : h0.rows() - 1 - r; };
+        for (std::size_t r = 0; r < h0.rows(); ++r) {
+            const double d0 = h0.column("density")[r], e0 = h0.column("density_error")[r];
+            const double d = h.column("density")[row(r)] * aa,
+                         e = h.column("density_error")[row(r)] * aa;
+            if (d0 == 0) continue;
+            ASSERT_GT(e0, 0);
+            EXPECT_NEAR(d, d0, tol * e0 + 1e-9 * d0) << "bin " << r;
+            EXPECT_NEAR(e, e0, tol * e0 + 1e-9 * e0) << "bin " << r;
+        }
+        ASSERT_EQ(c.rows(), c0.rows());
+        std::size_t compared = 0;
+        for (std::size_t r = 0; r < c0.rows(); ++r) {
+            const std::size_t q = row(r);
+            ASSERT_EQ(c.label("flag")[q], c0.label("flag")[r]) << "point " << r;
+            if (c0.label("flag")[r] != "ok") continue;
+            ++compared;
+            const double e = c0.column("ln_omega_prefactor_error")[r];
+            ASSERT_GT(e, 0);
+            EXPECT_NEAR(c.column("ln_omega_prefactor")[q] + std::log(aa),
+                        c0.column("ln_omega_prefactor")[r], tol * e + 1e-9)
+                << "point " << r;
+            EXPECT_NEAR(c.column("ln_omega_prefactor_error")[q], e, tol * e + 1e-9);
+            EXPECT_NEAR(c.column("ln_omega")[q], c0.column("ln_omega")[r],
+                        tol * c0.column("ln_omega_error")[r] + 1e-9);
+            EXPECT_NEAR(c.column("lambda")[q] * k.a, c0.column("lambda")[r],
+                        1e-6 * std::abs(c0.column("lambda")[r]) + 1e-6);
+        }
+        EXPECT_GT(compared, 20u);
+    }
+}
+
 TEST(Drift, ZeroForAnEvenVariableAndNotForAShiftedOne) {
     // Position-like x and its velocity-like rate from an OU in phase space is overkill: use a
     // variable whose rate is independent noise (zero drift), then add a known drift.

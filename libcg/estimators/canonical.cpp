@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 #include "core/simd.hpp"
 #include "estimators/histogram.hpp"
+#include "estimators/scaling.hpp"
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -381,8 +382,7 @@ NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d,
     return p;
 }
 
-results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o,
-                             const results::Result* histogram) {
+results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o) {
     const std::size_t d = s.dim, n = s.samples();
     for (double v : s.x)
         if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
@@ -391,16 +391,9 @@ results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o
     for (std::size_t t = 0; t < s.frames; ++t)
         for (std::size_t r = 0; r < s.replicas; ++r)
             block_of[t * s.replicas + r] = plan.block(t, r);
-    // Targets: the histogram's bins, else its own 20-per-axis grid over the data.
+    // Targets: the given points (the histogram's bins), else a 20-per-axis grid over the data.
     std::vector<std::vector<double>> targets;
-    if (histogram && histogram->columns.size() >= d) {
-        for (std::size_t k = 0; k < histogram->rows(); ++k) {
-            std::vector<double> t(d);
-            for (std::size_t c = 0; c < d; ++c)
-                t[c] = histogram->columns[c].second[k];
-            targets.push_back(t);
-        }
-    } else if (!o.points.empty()) {
+    if (!o.points.empty()) {
         targets = o.points;
     } else {
         auto axes = auto_axes(s.x, d, {20});
@@ -448,11 +441,7 @@ results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o
     return r;
 }
 
-} // namespace
-
-results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
-                          const results::Result* histogram) {
-    if (s.dim > 1) return canonical_nd(s, o, histogram);
+results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o) {
     const std::size_t N = s.samples();
     if (N < 2) throw InputError(s.name + ": the canonical route needs at least 2 samples");
     const double* x = s.x.data();
@@ -544,8 +533,6 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
         }
 
     std::vector<double> xs = o.at;
-    if (xs.empty() && histogram && histogram->columns.size() >= 1)
-        xs = histogram->columns.front().second;
     if (xs.empty())
         for (int k = 0; k < 50; ++k)
             xs.push_back(lo + (hi - lo) * (k + 0.5) / 50);
@@ -615,37 +602,6 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
                         : p.flag == Point::collapsed ? "effective-sample-size-collapsed"
                                                      : "outside-reachable-range");
     }
-    // Compare with the histogram where both have values: shift ln Omega by the weighted mean of
-    // the difference (the routes agree up to a constant), flag departures beyond 3 sigma.
-    if (histogram && histogram->has_column("density") && histogram->rows() == cx.size()) {
-        const auto& d = histogram->column("density");
-        const auto& de = histogram->column("density_error");
-        double wsum = 0, dsum = 0;
-        std::vector<double> diff(cx.size(), nan), sig(cx.size(), nan);
-        for (std::size_t k = 0; k < cx.size(); ++k) {
-            if (!(d[k] > 0) || !std::isfinite(lnp[k]) || !std::isfinite(de[k]) ||
-                !std::isfinite(lnpe[k]))
-                continue;
-            diff[k] = lnp[k] - std::log(d[k]);
-            sig[k] = std::hypot(de[k] / d[k], lnpe[k]);
-            if (sig[k] > 0) wsum += 1 / (sig[k] * sig[k]), dsum += diff[k] / (sig[k] * sig[k]);
-        }
-        std::size_t differ = 0;
-        if (wsum > 0) {
-            double offset = dsum / wsum;
-            r.scalars.emplace_back("offset_to_histogram", offset);
-            for (std::size_t k = 0; k < cx.size(); ++k)
-                if (std::isfinite(diff[k]) && std::abs(diff[k] - offset) > 3 * sig[k]) {
-                    flags[k] = "differs-from-histogram";
-                    ++differ;
-                }
-        }
-        if (differ)
-            r.warnings.push_back(fmt::format(
-                "the canonical route departs from the histogram beyond 3 sigma at {} of {} points "
-                "(a bimodal Omega comes out as its concave hull)",
-                differ, cx.size()));
-    }
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("lambda_min", lmin);
@@ -653,6 +609,105 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
     r.info.emplace_back("normalisation",
                         "ln_omega is defined up to an additive constant; ln_omega_prefactor is "
                         "normalised as a density by the saddle point");
+    return r;
+}
+
+// Compare with the histogram where both have values: shift ln Omega by the weighted mean of the
+// difference (the routes agree up to a constant), flag departures beyond 3 sigma.
+// Not inlined: GCC 12 reports a false -Wfree-nonheap-object on its vectors when it is.
+[[gnu::noinline]] void compare_with_histogram(results::Result& r,
+                                              const results::Result& histogram) {
+    const auto& lnp = r.column("ln_omega_prefactor");
+    const auto& lnpe = r.column("ln_omega_prefactor_error");
+    if (!histogram.has_column("density") || histogram.rows() != lnp.size()) return;
+    std::vector<std::string>* flags_of = nullptr;
+    for (auto& [name, values] : r.labels)
+        if (name == "flag") flags_of = &values;
+    if (!flags_of) return;
+    auto& flags = *flags_of;
+    const auto& d = histogram.column("density");
+    const auto& de = histogram.column("density_error");
+    double wsum = 0, dsum = 0;
+    std::vector<double> diff(lnp.size(), nan), sig(lnp.size(), nan);
+    for (std::size_t k = 0; k < lnp.size(); ++k) {
+        if (!(d[k] > 0) || !std::isfinite(lnp[k]) || !std::isfinite(de[k]) ||
+            !std::isfinite(lnpe[k]))
+            continue;
+        diff[k] = lnp[k] - std::log(d[k]);
+        sig[k] = std::hypot(de[k] / d[k], lnpe[k]);
+        if (sig[k] > 0) wsum += 1 / (sig[k] * sig[k]), dsum += diff[k] / (sig[k] * sig[k]);
+    }
+    std::size_t differ = 0;
+    if (wsum > 0) {
+        double offset = dsum / wsum;
+        r.scalars.emplace_back("offset_to_histogram", offset);
+        for (std::size_t k = 0; k < lnp.size(); ++k)
+            if (std::isfinite(diff[k]) && std::abs(diff[k] - offset) > 3 * sig[k]) {
+                flags[k] = "differs-from-histogram";
+                ++differ;
+            }
+    }
+    if (differ)
+        r.warnings.push_back(fmt::format(
+            "the canonical route departs from the histogram beyond 3 sigma at {} of {} points "
+            "(a bimodal Omega comes out as its concave hull)",
+            differ, lnp.size()));
+}
+
+} // namespace
+
+results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
+                          const results::Result* histogram) {
+    const std::size_t d = s.dim;
+    // Work on (x - mean) / spread: Z(lambda)'s moments then neither cancel (an offset of 1e8)
+    // nor overflow (1e300 x), and the results are mapped back below.
+    const Scaling sc = scaling_of(s.x.data(), s.samples(), d, d);
+    mapping::Series u;
+    u.name = s.name;
+    u.components = s.components;
+    u.dim = d;
+    u.replicas = s.replicas;
+    u.frames = s.frames;
+    u.x = standardised(s.x, d, sc);
+    u.a = s.a;
+    u.a_names = s.a_names;
+    auto to_unit = [&](double v, std::size_t c) { return (v - sc.centre[c]) / sc.scale[c]; };
+    CanonicalOptions uo = o;
+    if (d == 1) {
+        if (uo.at.empty() && histogram && !histogram->columns.empty())
+            uo.at = histogram->columns.front().second;
+        for (auto& v : uo.at)
+            v = to_unit(v, 0);
+    } else {
+        if (histogram && histogram->columns.size() >= d) {
+            uo.points.clear();
+            for (std::size_t k = 0; k < histogram->rows(); ++k) {
+                std::vector<double> t(d);
+                for (std::size_t c = 0; c < d; ++c)
+                    t[c] = histogram->columns[c].second[k];
+                uo.points.push_back(t);
+            }
+        }
+        for (auto& p : uo.points)
+            for (std::size_t c = 0; c < d && c < p.size(); ++c)
+                p[c] = to_unit(p[c], c);
+    }
+    results::Result r = d > 1 ? canonical_nd(u, uo) : canonical_1d(u, uo);
+    // Back to the units of x: x = centre + scale u, lambda = lambda_u / scale, and a density in x
+    // is the density in u divided by the product of the scales.
+    double log_scales = 0;
+    for (std::size_t c = 0; c < d; ++c) {
+        for (auto& v : r.columns[c].second)
+            v = sc.centre[c] + sc.scale[c] * v;
+        for (auto& v : r.column(d > 1 ? "lambda_" + s.components[c] : "lambda"))
+            v /= sc.scale[c];
+        log_scales += std::log(sc.scale[c]);
+    }
+    for (auto& v : r.column("ln_omega_prefactor"))
+        v -= log_scales;
+    for (auto& [name, value] : r.scalars)
+        if (name == "lambda_min" || name == "lambda_max") value /= sc.scale[0];
+    if (d == 1 && histogram) compare_with_histogram(r, *histogram);
     return r;
 }
 

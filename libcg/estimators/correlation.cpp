@@ -1,5 +1,7 @@
 #include "estimators/correlation.hpp"
 
+#include "estimators/scaling.hpp"
+
 #include <fftw3.h>
 
 #include <algorithm>
@@ -327,10 +329,16 @@ IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames,
         return worst;
     }
     const std::size_t max_lag = frames / 2;
+    std::vector<double> one_replica(frames);
     for (std::size_t c = 0; c < dim; ++c) {
+        // In units of the component's spread about its mean: the same tau for x, x + 1e8 and
+        // 1e300 x (products of raw values would cancel, overflow or underflow).
+        const Scaling sc = scaling_of(x.data() + c, frames * replicas, 1, dim);
         std::vector<double> cov(max_lag + 1, 0.0);
         for (std::size_t r = 0; r < replicas; ++r) {
-            auto one = autocovariance(x.data() + r * dim + c, frames, max_lag, replicas * dim);
+            for (std::size_t t = 0; t < frames; ++t)
+                one_replica[t] = (x[(t * replicas + r) * dim + c] - sc.centre[0]) / sc.scale[0];
+            auto one = autocovariance(one_replica.data(), frames, max_lag, 1);
             for (std::size_t t = 0; t <= max_lag; ++t)
                 cov[t] += one[t];
         }

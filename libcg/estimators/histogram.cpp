@@ -129,18 +129,20 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
         count.push_back(static_cast<double>(total[k]));
         double err = std::numeric_limits<double>::quiet_NaN();
         if (plan.count >= 2) {
+            // The spread of the blocks' fractions in the bin, divided by the volume last: the
+            // same relative error for any scale of x (squares of densities of 1e-300 vanish).
             double m = 0, m2 = 0;
             for (std::size_t b = 0; b < B; ++b) {
                 double v =
                     (k < block_counts[b].size() ? static_cast<double>(block_counts[b][k]) : 0.0) /
-                    (samples_in_block[b] * vol);
+                    samples_in_block[b];
                 m += v;
                 m2 += v * v;
             }
             m /= static_cast<double>(B);
             double var = std::max(0.0, m2 / static_cast<double>(B) - m * m) *
                          static_cast<double>(B) / static_cast<double>(B - 1);
-            err = std::sqrt(var / static_cast<double>(B));
+            err = std::sqrt(var / static_cast<double>(B)) / vol;
         }
         error.push_back(err);
         flags.push_back(total[k] == 0 ? "empty" : total[k] < o.min_count ? "under-sampled" : "ok");

@@ -1,6 +1,7 @@
 #include "results/result.hpp"
 
 #include <stdexcept>
+#include <utility>
 
 namespace cg::results {
 
@@ -13,6 +14,10 @@ const std::vector<double>& Result::column(const std::string& name) const {
     for (const auto& [n, v] : columns)
         if (n == name) return v;
     throw std::out_of_range(kind + " result has no column " + name);
+}
+
+std::vector<double>& Result::column(const std::string& name) {
+    return const_cast<std::vector<double>&>(std::as_const(*this).column(name));
 }
 
 bool Result::has_column(const std::string& name) const {

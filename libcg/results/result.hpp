@@ -23,6 +23,7 @@ struct Result {
     std::vector<double>& add_column(const std::string& name, std::vector<double> values = {});
     /// The column of that name; throws std::out_of_range naming it.
     const std::vector<double>& column(const std::string& name) const;
+    std::vector<double>& column(const std::string& name);
     bool has_column(const std::string& name) const;
     double scalar(const std::string& name) const;
     const std::vector<std::string>& label(const std::string& name) const;
