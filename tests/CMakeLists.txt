@@ -89,10 +89,14 @@ add_test(NAME doc_commands
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tmp/doc_commands)
 set_tests_properties(doc_commands PROPERTIES TIMEOUT 900)
 
-# Bad input and output safety: errors name the file and place, nothing half-written, no crash.
+# Bad input and output safety: errors name the file and place, nothing half-written, no crash;
+# kill_at (LD_PRELOAD) kills cg at its N-th write or rename.
+add_library(cg_kill_at MODULE kill_at.c)
+target_link_libraries(cg_kill_at PRIVATE ${CMAKE_DL_LIBS})
 add_test(NAME bad_input
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/bad_input_test.py $<TARGET_FILE:cg>
-                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/bad_input)
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/bad_input
+                 $<TARGET_FILE:cg_kill_at>)
 
 # Damaged files of every bundled format (cuts at frame boundaries, byte and bit flips): exit 0
 # or one error line, never a crash or hang. scripts/fuzz.sh runs it with more cases.

@@ -11,6 +11,7 @@ import sys
 import time
 
 cg, data, scratch = sys.argv[1:4]
+kill_lib = sys.argv[4] if len(sys.argv) > 4 else None  # tests/kill_at.c, for the kill checks
 shutil.rmtree(scratch, ignore_errors=True)
 os.makedirs(scratch)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -173,6 +174,63 @@ frames = json.loads(p.stdout)["frames"] if p and p.returncode == 0 else 0
 check(frames >= 2, f"killed run: the trajectory up to the last checkpoint is readable ({frames} frames)")
 rows = open(s("killed/dpd.thermo.csv")).read().count("\n")
 check(rows >= 10, f"killed run: the thermo table up to the last checkpoint is there ({rows} lines)")
+
+# Killed at each write and at each rename of an -o run (kill_at.c, by LD_PRELOAD): the report
+# is the seal. Whenever PREFIX.report.txt exists, every file it lists is there and from its run
+# (here: 20 bins before, 30 bins in the killed run); a kill before the renames leaves the previous
+# run whole; the next run removes the temporary files the killed one left.
+def run_set(bins, kill=None):
+    env = dict(os.environ)
+    if kill:
+        env.update(LD_PRELOAD=kill_lib, CG_KILL_AT=kill, ASAN_OPTIONS="verify_asan_link_order=0")
+    return subprocess.run([cg, "omega", d("lj.dump"), "--bins", str(bins), "--plot", "-o",
+                           s("kill/o")], capture_output=True, text=True, cwd=scratch, env=env,
+                          timeout=120)
+
+
+def sealed_set():
+    """The bins of the run the report seals (None: no report), after checking its files."""
+    import re
+    try:
+        report = open(s("kill/o.report.txt")).read()
+    except FileNotFoundError:
+        return None
+    bins = int(re.search(r"flag per bin: (\d+) ok", report).group(1))
+    listed = [l.strip() for l in report.split("files:\n", 1)[1].splitlines() if l.startswith("  ")]
+    for f in listed:
+        if not os.path.exists(os.path.join(scratch, f)):
+            return f"{f} missing"
+    rows = open(s("kill/o.histogram.csv")).read().count("\n") - 1
+    import h5py
+    with h5py.File(s("kill/o.h5"), "r") as h:
+        h5rows = len(h["results/0_histogram/x"])
+    return bins if rows == bins == h5rows else f"mixed: report {bins}, csv {rows}, h5 {h5rows}"
+
+
+if kill_lib and shutil.which("gnuplot"):
+    kills = {"write": 0, "rename": 0}
+    for kind in kills:
+        for n in range(1, 200):
+            p = run_set(20)
+            check(p.returncode == 0 and sealed_set() == 20, f"the run before a kill: {p.stderr[:200]}")
+            p = run_set(30, f"{kind}:{n}")
+            if p.returncode == 0:
+                check(sealed_set() == 30, "a run that was not killed")
+                break
+            kills[kind] += 1
+            state = sealed_set()
+            check(p.returncode == -9, f"{kind} {n}: killed by SIGKILL, not {p.returncode}: {p.stderr[:200]}")
+            if kind == "write":  # every write comes before the renames
+                check(state == 20, f"killed at write {n}: the previous results whole ({state})")
+            else:
+                check(state in (None, 20, 30), f"killed at rename {n}: the report seals one whole run ({state})")
+    check(kills["write"] >= 5 and kills["rename"] >= 5, f"kill points exercised: {kills}")
+    run_set(20)
+    left = [f for f in os.listdir(s("kill")) if ".cg-" in f]
+    check(left == [], f"temporary files of killed runs removed by the next run: {left}")
+    print(f"kill points: {kills}")
+else:
+    print("skipped: the kill checks (no kill_at library or no gnuplot)")
 
 # cg convert: an output folder that does not exist yet is made; a name that is not .h5md is
 # warned of; a dump named like a table is read as a dump when --format says so.

@@ -285,9 +285,12 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
             }
             results::write_hdf5(results, provenance, staged.stage(output_prefix + ".h5", inputs));
             files.push_back(output_prefix + ".h5");
-            if (common.plot)
-                for (auto& f : results::plot(results, output_prefix))
+            if (common.plot) {
+                results::PlotOptions po;
+                po.stage = [&](const std::string& f) { return staged.stage(f, inputs); };
+                for (auto& f : results::plot(results, output_prefix, po))
                     files.push_back(std::move(f));
+            }
             const std::string path = output_prefix + ".report.txt";
             files.push_back(path);
             {

@@ -362,32 +362,56 @@ std::size_t coordinate_columns(const Result& r) {
 
 std::vector<std::string> plot(const std::vector<Result>& results, const std::string& prefix,
                               const PlotOptions& options) {
+    auto where = [&](const std::string& f) { return options.stage ? options.stage(f) : f; };
     std::vector<std::string> files;
     for (std::size_t i = 0; i < results.size(); ++i)
         for (auto& p : plots_of(results, i, prefix)) {
             const std::string script = p.name + ".gp";
-            std::ofstream gp(script);
-            if (!gp) throw FileError(script, "cannot write");
-            gp << "# cg plot: " << results[i].kind << " of " << results[i].variable
-               << "\n# run again with: gnuplot " << script << "\n";
-            gp << "set encoding utf8\nset termoption noenhanced\nset grid lc rgb '#dddddd'\n";
-            gp << p.data;
+            // The script kept names the final images; the one gnuplot runs names where they
+            // are written (the temporary names when staged), and is removed after.
+            std::string kept = fmt::format(
+                "# cg plot: {} of {}\n# run again with: gnuplot {}\nset encoding utf8\nset "
+                "termoption noenhanced\nset grid lc rgb '#dddddd'\n{}",
+                results[i].kind, results[i].variable, script, p.data);
+            std::string run = kept;
             for (const auto& f : options.formats) {
                 const std::string out = p.name + "." + f;
+                std::string terminal;
                 if (f == "png")
-                    gp << fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n",
-                                      p.width, p.height);
+                    terminal =
+                        fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n",
+                                    p.width, p.height);
                 else if (f == "svg")
-                    gp << fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n",
-                                      p.width, p.height);
+                    terminal =
+                        fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n",
+                                    p.width, p.height);
                 else
                     throw InputError("plot format " + f + ": use png or svg");
-                gp << "set output " << quote(out) << "\n" << p.body << "unset output\n";
+                kept += terminal + "set output " + quote(out) + "\n" + p.body + "unset output\n";
+                run +=
+                    terminal + "set output " + quote(where(out)) + "\n" + p.body + "unset output\n";
                 files.push_back(out);
             }
-            gp.close();
-            if (!gp) throw FileError(script, "write failed");
-            run_gnuplot(options.gnuplot, script);
+            const std::string kept_path = where(script);
+            const std::string run_path = options.stage ? kept_path + ".run" : kept_path;
+            auto write = [](const std::string& path, const std::string& text) {
+                std::ofstream gp(path);
+                gp << text;
+                gp.close();
+                if (!gp) throw FileError(path, "cannot write the plot script (is the disk full?)");
+            };
+            write(kept_path, kept);
+            if (run_path != kept_path) write(run_path, run);
+            try {
+                run_gnuplot(options.gnuplot, run_path);
+            } catch (...) {
+                if (run_path != kept_path) {
+                    std::remove(run_path.c_str());
+                    std::remove((run_path + ".log").c_str());
+                }
+                throw;
+            }
+            if (run_path != kept_path) std::remove(run_path.c_str());
             files.push_back(script);
         }
     return files;

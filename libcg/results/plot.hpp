@@ -8,6 +8,7 @@
 
 #include "results/result.hpp"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,9 @@ namespace cg::results {
 struct PlotOptions {
     std::vector<std::string> formats{"png", "svg"};
     std::string gnuplot = "gnuplot"; ///< the program
+    /// Where to write a file that is to appear at the given path (a temporary name, renamed
+    /// when the whole set is done); empty: write it there directly.
+    std::function<std::string(const std::string&)> stage;
 };
 
 /// Writes the plots of every result that has one; returns the files written (scripts included).
