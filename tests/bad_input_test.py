@@ -261,6 +261,14 @@ if mounted:
             check(left == [], f"full disk: nothing half-written is left: {left}")
             for n in left:
                 os.remove(os.path.join(tiny, n))
+        # The simulator keeps what it flushed at its checkpoints (by design: a long run's
+        # trajectory up to the disk filling is worth keeping), and stops with an error.
+        with open(s("tiny.toml"), "w") as f:
+            f.write(open(d("dpd.toml")).read().replace('prefix = "out/dpd"',
+                                                       f'prefix = "{os.path.join(tiny, "dpd")}"'))
+        p = run("simulate", s("tiny.toml"), "-q", "--threads", "1")
+        check(p is not None and "cg: error: " in p.stderr and "dpd." in p.stderr,
+              f"full disk: the simulator stops with an error naming its output: {p and p.stderr[:200]}")
     finally:
         subprocess.run(["umount", tiny], capture_output=True)
 else:
