@@ -74,7 +74,9 @@ if p.returncode == 0:
 
 # DPD: temperature, and the restart from a checkpoint bit for bit.
 runs = {}
-for name, extra in (("straight", []), ("cut", ["--steps", "500"])):
+# Bit for bit at the same thread count (the threads' partial sums are added in their order): the
+# two runs are pinned to 2 threads, and the restart takes the checkpoint's count by default.
+for name, extra in (("straight", ["--threads", "2"]), ("cut", ["--steps", "500", "--threads", "2"])):
     prefix = os.path.join(scratch, "dpd-" + name)
     p = subprocess.run([cg, "simulate", os.path.join(data, "dpd.toml"), "-o", prefix, *extra],
                        capture_output=True, text=True)
@@ -95,6 +97,10 @@ if p.returncode == 0:
     T = np.mean([float(r["kinetic_temperature"]) for r in rows if int(r["step"]) >= 100])
     print(f"DPD: kinetic temperature {T:.4f} (input 1)")
     check(abs(T - 1) < 0.03, f"DPD kinetic temperature {T}")
+    p = subprocess.run([cg, "simulate", os.path.join(data, "dpd.toml"), "-o", prefix + "-1",
+                        "--restart", runs["cut"] + ".ckpt", "--threads", "1"], capture_output=True, text=True)
+    check(p.returncode == 0 and "written on 2 thread(s)" in p.stderr and "not bit for bit" in p.stderr,
+          f"a restart on another thread count is warned of: {p.stderr.strip()[:300]}")
     bad = subprocess.run([cg, "simulate", os.path.join(data, "taylor-green.toml"), "-o", prefix,
                           "--restart", runs["cut"] + ".ckpt"], capture_output=True, text=True)
     check(bad.returncode != 0 and "checkpoint" in bad.stderr, f"a checkpoint of another scene is refused: {bad.stderr.strip()}")

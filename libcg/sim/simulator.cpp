@@ -1281,6 +1281,18 @@ void Simulator::write_checkpoint(const std::string& path) const {
         throw FileError(path, "cannot move the checkpoint into place");
 }
 
+int Simulator::checkpoint_threads(const std::string& path) {
+    // magic, the fingerprint's length and values, then n, step, rebuilds and the threads.
+    std::ifstream f(path, std::ios::binary);
+    char magic[8];
+    std::uint64_t nfp = 0, threads = 0;
+    if (!f.read(magic, 8) || std::memcmp(magic, kMagic, 8) != 0) return 0;
+    if (!f.read(reinterpret_cast<char*>(&nfp), 8) || nfp > 1000) return 0;
+    f.seekg(static_cast<std::streamoff>(8 * nfp + 24), std::ios::cur);
+    if (!f.read(reinterpret_cast<char*>(&threads), 8) || threads > 1u << 20) return 0;
+    return static_cast<int>(threads);
+}
+
 Simulator Simulator::read_checkpoint(const std::string& path, Parameters p,
                                      std::shared_ptr<const EquationOfState> eos) {
     std::ifstream f(path, std::ios::binary);

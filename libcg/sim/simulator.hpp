@@ -153,6 +153,9 @@ class Simulator {
     /// continuation equals it to rounding only).
     static Simulator read_checkpoint(const std::string& path, Parameters p,
                                      std::shared_ptr<const EquationOfState> eos);
+    /// The thread count of the run that wrote a checkpoint (0 when the file is not one: then
+    /// read_checkpoint says why).
+    static int checkpoint_threads(const std::string& path);
 
   private:
     struct Impl;

@@ -190,7 +190,13 @@ Command simulate_command() {
                     o->threads > 0
                         ? o->threads
                         : static_cast<int>(s.get<std::size_t>("run", "threads").value_or(0));
-                if (p.threads == 0) p.threads = idle_cores();
+                // A restart continues bit for bit at the thread count of the run that wrote
+                // the checkpoint (the threads' partial sums are added in their order), so that
+                // count is the default; another one is warned of.
+                const int writer_threads =
+                    o->restart.empty() ? 0 : sim::Simulator::checkpoint_threads(o->restart);
+                if (p.threads == 0) p.threads = writer_threads > 0 ? writer_threads : idle_cores();
+
                 // The equation of state (both SDPD models; DPD has none).
                 std::shared_ptr<sim::EquationOfState> eos;
                 const std::string eos_name =
@@ -290,6 +296,11 @@ Command simulate_command() {
                 sim::Simulator sim = o->restart.empty()
                                          ? make()
                                          : sim::Simulator::read_checkpoint(o->restart, p, eos);
+                if (writer_threads > 0 && sim.threads() != writer_threads)
+                    warn(common, fmt::format("the checkpoint was written on {} thread(s), this "
+                                             "run uses {}: it continues the same dynamics, but "
+                                             "not bit for bit (--threads {} for that)",
+                                             writer_threads, sim.threads(), writer_threads));
                 const std::size_t first = sim.steps_done();
                 if (first > steps)
                     throw InputError(fmt::format("{}: the checkpoint is at step {}, beyond [run] "
