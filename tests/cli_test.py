@@ -68,7 +68,7 @@ if p.returncode == 0:
     r = json.loads(p.stdout)["results"][0]
     eta, err = r["scalars"]["D_plateau"], r["scalars"]["D_plateau_error"]
     flag = r["info"]["D_flag"]
-    check(flag in ("ok", "methods-disagree", "too-short", "no-plateau"), f"gk flag {flag}")
+    check(flag in ("ok", "methods-disagree", "too-short", "no-plateau", "few-error-blocks"), f"gk flag {flag}")
     if flag == "no-plateau":
         # 10 tau of stress is too short to find one: no number, and a warning that says so.
         check(eta is None and any("no plateau" in w for w in r["warnings"]), "no plateau is reported as such")

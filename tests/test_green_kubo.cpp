@@ -1,7 +1,9 @@
 // Green-Kubo on exact cases: the OU velocity (D = sigma^2 / gamma), a flux with a known
-// spectrum, a bounded variable (the plateau problem), and the calibration of the error bars.
+// spectrum, a bounded variable (the plateau problem), and the calibration of the error bars;
+// Kramers-Moyal on underdamped positions (inertia).
 #include "estimators/correlation.hpp"
 #include "estimators/green_kubo.hpp"
+#include "estimators/kramers_moyal.hpp"
 
 #include "core/error.hpp"
 
@@ -277,4 +279,105 @@ TEST(GreenKubo, TensorPropertiesAndDegeneracy) {
     EXPECT_NE(r.note("positive_semidefinite"), "no");
     EXPECT_EQ(r.note("invariant_1"), "degenerate within errors (M g = 0)");
     EXPECT_NE(r.note("invariant_2"), "degenerate within errors (M g = 0)");
+}
+
+namespace {
+
+// R Langevin particles in a harmonic well U = k x^2 / 2 (m = kT = 1), friction gamma, by BAOAB
+// with a step of h, sampled every `every` steps: positions with exact velocities. D = 1/gamma;
+// the velocity correlation decays in 1/gamma, the position relaxes in gamma / k.
+mapping::Series harmonic_langevin(std::size_t T, std::size_t R, double gamma, double k,
+                                  double h, std::size_t every, unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> n(0, 1);
+    mapping::Series s;
+    s.name = "harmonic Langevin";
+    s.components = {"x"};
+    s.frames = T;
+    s.replicas = R;
+    s.dt = h * static_cast<double>(every);
+    s.x.resize(T * R);
+    s.xdot.resize(T * R);
+    s.xdot_route = "exact (velocities)";
+    const double c = std::exp(-gamma * h), q = std::sqrt(1 - c * c);
+    for (std::size_t r = 0; r < R; ++r) {
+        double x = n(rng) / std::sqrt(k), v = n(rng);
+        for (std::size_t t = 0; t < T; ++t) {
+            s.x[t * R + r] = x, s.xdot[t * R + r] = v;
+            for (std::size_t m = 0; m < every; ++m) {
+                v -= 0.5 * h * k * x;
+                x += 0.5 * h * v;
+                v = c * v + q * n(rng);
+                x += 0.5 * h * v;
+                v -= 0.5 * h * k * x;
+            }
+        }
+    }
+    return s;
+}
+
+} // namespace
+
+// Issue 14: the turnover is recognised by its shape. With 256 particles the error band of the
+// running integral is thin, and there is no window flat within it before the integral decays
+// (a bare no-plateau before); it is the plateau problem, and the value is the maximum, below D.
+TEST(GreenKubo, TurnoverWithoutAFlatWindowIsThePlateauProblem) {
+    // gamma = 20, k = 16: the momentum relaxes in 0.05, the position in 1.25.
+    auto s = harmonic_langevin(4000, 256, 20, 16, 0.001, 5, 3);
+    estimators::GreenKuboOptions o;
+    o.max_lag = 400; // 2 time units: far into the decay
+    auto r = estimators::green_kubo(s, o);
+    EXPECT_EQ(r.note("D_flag"), "plateau-problem");
+    const double D = 1 / 20.0, value = r.scalar("D_plateau");
+    // For this model I(t) = (e^{-l2 t} - e^{-l1 t}) / (l1 - l2): a maximum of 0.91 D.
+    EXPECT_GT(value, 0.8 * D);
+    EXPECT_LT(value, D);
+    bool said = false;
+    for (const auto& w : r.warnings)
+        said = said || w.find("plateau problem") != std::string::npos;
+    EXPECT_TRUE(said);
+}
+
+// Issue 14: Kramers-Moyal on underdamped positions is flagged, from the velocities when the file
+// has them and from the lag dependence of D2 when it has not; never a negative D2 flagged ok.
+TEST(KramersMoyal, InertialPositionsAreFlagged) {
+    // gamma = 2: the velocities decorrelate in 0.5 = 10 frames of 0.05.
+    auto s = harmonic_langevin(4000, 64, 2, 0.5, 0.005, 10, 4);
+    estimators::KramersMoyalOptions o;
+    o.lags = {1, 2, 3, 4};
+    o.bins = {8};
+    o.axes = {{-3, 3, 8}};
+    auto with_v = estimators::kramers_moyal(s, o);
+    // Below the free particle's 1/gamma = 10 frames: the well's velocity correlation turns
+    // negative sooner.
+    EXPECT_GT(with_v.scalar("velocity_correlation_frames"), 6);
+    EXPECT_LT(with_v.scalar("velocity_correlation_frames"), 11);
+    auto no_v = s;
+    no_v.xdot.clear();
+    no_v.xdot_route.clear();
+    auto without_v = estimators::kramers_moyal(no_v, o);
+    for (const auto* r : {&with_v, &without_v}) {
+        const auto& flags = r->label("flag");
+        const auto& D2 = r->column("D2_xx");
+        std::size_t flagged = 0;
+        for (std::size_t b = 0; b < flags.size(); ++b) {
+            EXPECT_NE(flags[b], "ok") << "bin " << b << " D2 " << D2[b];
+            if (D2[b] < 0) {
+                EXPECT_EQ(flags[b], "negative-D2");
+            }
+            flagged += flags[b] == "inertial" || flags[b] == "negative-D2";
+        }
+        EXPECT_GE(flagged, 4u);
+        EXPECT_FALSE(r->warnings.empty());
+    }
+    // In a shallow well (relaxation in gamma / k = 400) at lags of 40 and 60 velocity times
+    // (400 and 600 frames: 20 and 30 time units) the flag goes, and D2 comes within 5 % of
+    // D = 0.5 in the well's centre.
+    auto shallow = harmonic_langevin(4000, 64, 2, 0.005, 0.005, 10, 5);
+    o.lags = {400, 600};
+    o.axes = {{-40, 40, 8}};
+    auto safe = estimators::kramers_moyal(shallow, o);
+    const auto& flags = safe.label("flag");
+    EXPECT_EQ(flags[3], "ok");
+    EXPECT_NEAR(safe.column("D2_xx")[3], 0.5, 0.05 * 0.5 + 2 * safe.column("D2_xx_error")[3]);
 }

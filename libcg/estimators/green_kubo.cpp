@@ -275,22 +275,71 @@ std::vector<double> running_integral(const std::vector<double>& C, std::size_t d
     return I;
 }
 
-// The statistical plateau and its flag: ok, plateau-problem (the integral falls toward zero
-// beyond errors after the window), too-short (the error comparable to the value), no-plateau.
+// The shape of a running integral, found whether or not it has a flat window: the lag of its
+// largest magnitude (the peak), whether it is significant (beyond 3 sigma of zero), whether it
+// falls back from the peak beyond 3 sigma of the later point and is still falling over the
+// later half of the lags after that (the turnover of the plateau problem, eq. 58: the slow
+// variables' own relaxation eats the integral), and whether it is still rising at the end.
+struct Shape {
+    std::size_t peak = 0, fall = 0;
+    bool significant = false, turns = false, rising = false;
+};
+
+Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig) {
+    Shape sh;
+    const std::size_t L = I.size() - 1;
+    if (L < 2) return sh;
+    for (std::size_t t = 1; t <= L; ++t)
+        if (std::abs(I[t]) > std::abs(I[sh.peak])) sh.peak = t;
+    const double sign = I[sh.peak] < 0 ? -1.0 : 1.0;
+    sh.significant = sig[sh.peak] > 0 && std::abs(I[sh.peak]) > 3 * sig[sh.peak];
+    for (std::size_t t = sh.peak + 1; t <= L && sh.significant; ++t)
+        if (sig[t] > 0 && sign * (I[sh.peak] - I[t]) > 3 * sig[t]) {
+            sh.turns = true;
+            sh.fall = t;
+            break;
+        }
+    // A liquid's integral also falls from an early peak (the velocity's backscattering) and
+    // then levels off at D: only a fall that goes on over the later lags is the plateau problem.
+    if (sh.turns) {
+        const std::size_t m = (sh.fall + L) / 2;
+        sh.turns = m < L && sig[L] > 0 && sign * (I[m] - I[L]) > 3 * sig[L];
+    }
+    sh.rising = sig[L] > 0 && sign * (I[L] - I[L / 2]) > 3 * sig[L] && sh.peak == L;
+    return sh;
+}
+
+// The statistical plateau and its flag: ok, plateau-problem (the integral turns over beyond its
+// errors, with or without a flat window before the turn), too-short (the error comparable to
+// the value), no-plateau (noise, or still rising at the longest lag: the warning says which).
 Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err,
                  const std::vector<double>& tau, const std::string& name,
                  std::vector<std::string>* warnings) {
     Plateau pl = statistical_plateau(mean, err);
+    const Shape sh = shape_of(mean, err);
     auto warn = [&](std::string w) {
         if (warnings) warnings->push_back(std::move(w));
     };
-    if (pl.flag == "ok") {
-        bool turns = false;
+    if (sh.turns && pl.flag != "ok") {
+        // No flat window before the turn (a thin error band, a short plateau): the value is the
+        // peak of the running integral, which the slow decay has already lowered.
+        pl.value = mean[sh.peak];
+        pl.error = err[sh.peak];
+        pl.a = pl.b = sh.peak;
+        pl.tolerance = nan;
+        pl.flag = "plateau-problem";
+        warn(fmt::format("{}: the running integral rises to {:.4g} +- {:.2g} at tau = {:g} and "
+                         "falls beyond its errors after it, with no flat window before the turn "
+                         "(the plateau problem, eq. 58): the value is that maximum, biased low "
+                         "by the slow decay",
+                         name, pl.value, pl.error, tau[sh.peak]));
+    } else if (pl.flag == "ok") {
+        // Also a fall below the window's value, beyond 3 sigma, after the window.
+        bool below = false;
         for (std::size_t t = pl.b + 1; t < mean.size(); ++t)
-            if (std::abs(mean[t]) < std::abs(pl.value) - 3 * err[t] &&
-                std::abs(mean[t]) < std::abs(pl.value))
-                turns = true;
-        if (turns) {
+            below = below || (std::abs(mean[t]) < std::abs(pl.value) - 3 * err[t] &&
+                              std::abs(mean[t]) < std::abs(pl.value));
+        if (below) {
             pl.flag = "plateau-problem";
             warn(fmt::format("{}: the running integral turns over toward zero after its plateau "
                              "(the plateau problem, eq. 58): the value is the plateau before the "
@@ -301,12 +350,30 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
             warn(fmt::format("{}: the error is comparable to the value: the series is too short",
                              name));
         }
+    } else if (sh.rising) {
+        warn(fmt::format("{}: no plateau: the running integral is still rising at the longest "
+                         "lag (tau = {:g}): raise --max-lag, or the run is too short for it",
+                         name, tau.back()));
+    } else if (!sh.significant) {
+        warn(fmt::format("{}: no plateau: the running integral is not beyond 3 sigma of zero at "
+                         "any lag (noise; a longer run or more replicas): reported as no value",
+                         name));
     } else {
         warn(fmt::format("{}: no plateau found (no window where the running integral is flat "
-                         "within its errors): reported as no value",
+                         "within its errors, and no turnover beyond them): reported as no value",
                          name));
     }
     return pl;
+}
+
+// The warning for errors that rest on few independent pieces: a standard deviation from P
+// values is itself uncertain by about 1 / sqrt(2 (P - 1)).
+std::string few_pieces(std::size_t P) {
+    return fmt::format("the errors rest on only {} independent series (replicas or time blocks): "
+                       "they are themselves uncertain by about {:.0f} % (flag few-error-blocks; "
+                       "8 or more are needed for error bars to trust: a shorter --max-lag leaves "
+                       "more time blocks)",
+                       P, 100 / std::sqrt(2.0 * static_cast<double>(P - 1)));
 }
 
 std::string element_name(const mapping::Series& s, std::size_t i, std::size_t j) {
@@ -582,6 +649,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                     if (flag == "ok") flag = "methods-disagree";
                 }
             }
+            if (flag == "ok" && P < 8) flag = "few-error-blocks";
             r.info.emplace_back(name + "_flag", flag);
         }
     if (d > 1) tensor_properties(s, I, tau, o, r);
@@ -597,7 +665,10 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     if (!s.dt) r.warnings.push_back("the series has no time step: times are in frames");
     for (const auto& n : pr.notes)
         r.warnings.push_back(n);
-    if (P < 2) r.warnings.push_back("fewer than 2 independent series: no error bars");
+    if (P < 2)
+        r.warnings.push_back("fewer than 2 independent series: no error bars");
+    else if (P < 8)
+        r.warnings.push_back(few_pieces(P));
     return r;
 }
 
@@ -720,7 +791,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             r.columns[value_col[q] + 1].second.push_back(has ? pl.error : nan);
             r.columns[value_col[q] + 2].second.push_back(has ? tau[pl.a] : nan);
             r.columns[value_col[q] + 3].second.push_back(has ? tau[pl.b] : nan);
-            flags[q].push_back(pl.flag);
+            flags[q].push_back(pl.flag == "ok" && P < 8 ? "few-error-blocks" : pl.flag);
             if (!has) ++missing;
             if (q / d == q % d) {
                 run.add_column(fmt::format("{}@bin{}", name, b), mean);
@@ -743,6 +814,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     r.info.emplace_back("flux", pr.flux);
     r.info.emplace_back("conditioning", "on X(0) in the bin; the bin's drift removed from both "
                                         "factors");
+    if (P >= 2 && P < 8) r.warnings.push_back(few_pieces(P));
     return {r, run};
 }
 

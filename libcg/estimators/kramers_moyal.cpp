@@ -1,6 +1,7 @@
 #include "estimators/kramers_moyal.hpp"
 
 #include "core/error.hpp"
+#include "estimators/correlation.hpp"
 #include "estimators/histogram.hpp"
 
 #include <fmt/format.h>
@@ -25,6 +26,30 @@ double intercept(const std::vector<double>& t, const std::vector<double>& y) {
     double den = n * stt - st * st;
     return den != 0 ? (sy * stt - st * sty) / den : nan;
 }
+// The correlation time of exact velocities Ẋ, integral of rho(t) = C(t) / C(0) (trapezoid) up
+// to its first zero, in frames; NaN without velocities. Positions are diffusive, and their
+// increments' moments give D, only at lags well beyond it: for Langevin dynamics the naive D2
+// at lag tau is D [1 - (1 - e^{-x}) / x], x = tau / tau_v.
+double velocity_time(const mapping::Series& s) {
+    if (s.xdot.empty() || s.xdot_route.find("velocities") == std::string::npos || s.frames < 8)
+        return nan;
+    const std::size_t max_lag = std::min<std::size_t>(s.frames / 2, 2000);
+    std::vector<double> cov(max_lag + 1, 0.0), one(s.frames);
+    for (std::size_t r = 0; r < s.replicas; ++r)
+        for (std::size_t c = 0; c < s.dim; ++c) {
+            for (std::size_t t = 0; t < s.frames; ++t)
+                one[t] = s.rate_at(t, r, c);
+            auto a = autocovariance(one.data(), s.frames, max_lag, 1);
+            for (std::size_t t = 0; t <= max_lag; ++t)
+                cov[t] += a[t];
+        }
+    if (!(cov[0] > 0)) return nan;
+    double tau = 0.5;
+    for (std::size_t t = 1; t <= max_lag && cov[t] > 0; ++t)
+        tau += cov[t] / cov[0];
+    return tau;
+}
+
 } // namespace
 
 results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& o) {
@@ -135,6 +160,16 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         }
     auto& count = r.add_column("count");
     std::vector<std::string> flags;
+    // Inertia: a smallest lag within 40 velocity correlation times when the file has velocities
+    // (the naive D2 is low by about tau_v / lag, and the extrapolation to lag 0 adds the terms
+    // of each lag: two lags of 40 and 60 tau_v give an intercept about 4 % low); else D2
+    // growing with the lag beyond errors in most bins (positions of overdamped motion give a D2
+    // that falls with the lag, never one that rises).
+    const double tau_v = velocity_time(s);
+    const std::size_t safe_lag =
+        std::isfinite(tau_v) ? static_cast<std::size_t>(std::ceil(40 * tau_v)) : 0;
+    const bool inertial_by_velocity = std::isfinite(tau_v) && lags.front() < safe_lag;
+    std::size_t rising = 0, judged = 0, negative = 0;
     std::vector<double> naive, corr, jn, jc;
     std::vector<double> part(L * stride);
     for (std::size_t k = 0; k < nb; ++k) {
@@ -181,10 +216,52 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                 r.columns[col_naive_err[l * nq + q]].second.push_back(jk(nq * (l + 1) + q));
             }
         }
-        flags.push_back(tk[0] == 0                                 ? "empty"
-                        : tk[0] < static_cast<double>(o.min_count) ? "under-sampled"
-                                                                   : "ok");
+        std::string flag = tk[0] == 0                                 ? "empty"
+                           : tk[0] < static_cast<double>(o.min_count) ? "under-sampled"
+                                                                      : "ok";
+        if (flag == "ok") {
+            // D2 of each component at the smallest and the largest lag.
+            std::size_t p = 0;
+            for (std::size_t i = 0; i < D; ++i) {
+                const std::size_t q = D + p;
+                p += D - i; // the diagonal element (i, i) starts row i of the upper triangle
+                const double lo = naive[q], hi = naive[(L - 1) * nq + q];
+                const double elo = jk(nq + q), ehi = jk(nq * L + q);
+                if (L >= 2 && std::isfinite(elo) && std::isfinite(ehi)) {
+                    ++judged;
+                    if (hi - lo > 3 * std::hypot(elo, ehi)) ++rising;
+                }
+                if (corr[q] < 0 || (L < 2 && naive[q] < 0)) flag = "negative-D2";
+            }
+            if (flag == "negative-D2") ++negative;
+            if (flag == "ok" && inertial_by_velocity) flag = "inertial";
+        }
+        flags.push_back(flag);
     }
+    const bool inertial_by_lags = !inertial_by_velocity && judged >= 2 && 2 * rising > judged;
+    if (inertial_by_lags)
+        for (auto& f : flags)
+            if (f == "ok") f = "inertial";
+    if (inertial_by_velocity)
+        r.warnings.push_back(fmt::format(
+            "the velocities decorrelate in {:.3g} frames, and the smallest lag, {} frames, is "
+            "within 40 of those: the positions are not yet diffusive there (inertia) and D2 is "
+            "too small (for Langevin dynamics by the factor 1 - (1 - e^-x)/x, x = lag / {:.3g}); "
+            "use lags of at least {} frames if X relaxes much more slowly than that, else "
+            "take D from Green-Kubo (flag inertial)",
+            tau_v, lags.front(), tau_v, safe_lag));
+    if (inertial_by_lags)
+        r.warnings.push_back(fmt::format(
+            "D2 grows with the lag beyond its errors in {} of {} bins: the positions are not yet "
+            "diffusive at these lags (inertia, or correlated noise), and the extrapolation to lag "
+            "0 goes the wrong way; use longer lags (flag inertial)",
+            rising, judged));
+    if (negative)
+        r.warnings.push_back(fmt::format(
+            "D2 comes out negative in {} bins (flag negative-D2): the lags are too long for the "
+            "extrapolation to lag 0, or too few samples",
+            negative));
+    if (std::isfinite(tau_v)) r.scalars.emplace_back("velocity_correlation_frames", tau_v);
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("dt", dt);
