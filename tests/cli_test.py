@@ -76,6 +76,23 @@ if p.returncode == 0:
         # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
         check(abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
 run("gk", d("lj-pressure.ave"), "--preset", "viscosity", "--column", "c_press[4]", expect=1)  # no volume, kT
+# --window: the user's own window is the headline, reported as such; a bad one is refused.
+visc = ["gk", d("lj-pressure.ave"), "--column", "c_press[4]", "--column", "c_press[5]", "--column", "c_press[6]",
+        "--preset", "viscosity", "--volume", str(256 / 0.8442), "--kT", "0.722", "--timestep", "0.005",
+        "--max-lag", "200"]
+p = run(*visc, "--window", "0.2:0.6", "--json")
+if p.returncode == 0:
+    r = json.loads(p.stdout)["results"][0]
+    tau, I = r["columns"]["tau"], r["columns"]["D"]
+    inside = [v for t, v in zip(tau, I) if 0.2 - 1e-9 <= t <= 0.6 + 1e-9]
+    check(r["info"]["D_flag"] in ("user-window", "plateau-problem") and "given by the user" in r["info"]["window"],
+          f"--window reported: {r['info']}")
+    check(abs(r["scalars"]["eta"] - sum(inside) / len(inside)) < 1e-9 * abs(r["scalars"]["eta"]),
+          "--window: eta is the mean running integral over the window")
+for w, words in (("0.6:0.2", "START < END"), ("0:50", "raise --max-lag"), ("0.2", "START:END"),
+                 ("0.2:0.201", "fewer than two lags")):
+    p = run(*visc, "--window", w, expect=1)
+    check(p.stderr.startswith("cg: error: --window") and words in p.stderr, f"--window {w}: {p.stderr.strip()}")
 # Thermal conductivity: the columns as J*V (LAMMPS heat/flux) or as J differ by exactly 1/V^2.
 kappa = {}
 for hf in ("JV", "J"):

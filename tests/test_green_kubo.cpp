@@ -336,6 +336,11 @@ TEST(GreenKubo, TurnoverWithoutAFlatWindowIsThePlateauProblem) {
     for (const auto& w : r.warnings)
         said = said || w.find("plateau problem") != std::string::npos;
     EXPECT_TRUE(said);
+    // The headline is the two-rate model, exact in form here: D = C(0) / (l1 + l2) = 1/gamma.
+    EXPECT_EQ(r.note("D_headline").rfind("model", 0), 0u) << r.note("D_headline");
+    EXPECT_NEAR(r.scalar("D_value"), D, 3 * r.scalar("D_value_error"));
+    EXPECT_LT(r.scalar("D_value_error"), 0.05 * D);
+    EXPECT_NEAR(r.scalar("D_fast_rate") + r.scalar("D_slow_rate"), 20, 1.0);
 }
 
 // Issue 14: Kramers-Moyal on underdamped positions is flagged, from the velocities when the file

@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 
 #include <fmt/format.h>
+#include <gsl/gsl_errno.h>
 
 #include <cstdio>
 #include <exception>
@@ -15,6 +16,8 @@ void warn(const Common& common, const std::string& message) {
 
 int main(int argc, char** argv) {
     using namespace cg::cli;
+    // GSL's default handler aborts; cg checks the status of every GSL call it makes instead.
+    gsl_set_error_handler_off();
     CLI::App app{"cg: coarse-graining from molecular-dynamics trajectories", "cg"};
     app.require_subcommand(1);
     app.set_version_flag("--version", CG_VERSION);

@@ -1,5 +1,7 @@
 #include "transport.hpp"
 
+#include "io/text_parse.hpp"
+
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -141,6 +143,13 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
     go.max_lag = max_lag;
     go.blocks = blocks;
     go.prefactor = prefactor;
+    if (!window.empty()) {
+        const auto colon = window.find(':');
+        if (colon == std::string::npos ||
+            !io::parse_number(std::string_view(window).substr(0, colon), go.window_start) ||
+            !io::parse_number(std::string_view(window).substr(colon + 1), go.window_end))
+            throw InputError(fmt::format("--window {}: write START:END (units of tau)", window));
+    }
     go.invariants = invariants;
     go.use_x_as_flux =
         table && (flux_columns || preset == "viscosity" || preset == "thermal-conductivity");
@@ -211,8 +220,8 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
     if (preset == "viscosity" || preset == "thermal-conductivity") {
         const bool eta = preset == "viscosity";
         const std::string c = eta ? "eta" : "kappa";
-        r.scalars.emplace_back(c, r.scalar("D_plateau"));
-        r.scalars.emplace_back(c + "_error", r.scalar("D_plateau_error"));
+        r.scalars.emplace_back(c, r.scalar("D_value"));
+        r.scalars.emplace_back(c + "_error", r.scalar("D_value_error"));
         r.info.emplace_back(c + "_flag", r.note("D_flag"));
         r.info.emplace_back(
             c + "_unit",
@@ -226,7 +235,7 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
         // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
         const double xi = 2.837298;
         const double shift = kT * xi / (6 * std::numbers::pi * yeh_hummer_eta * box_length);
-        for (const char* m : {"D_plateau", "D_spectral"})
+        for (const char* m : {"D_value", "D_plateau", "D_spectral"})
             r.scalars.emplace_back(std::string(m) + "_infinite_box", r.scalar(m) + shift);
         r.scalars.emplace_back("yeh_hummer_correction", shift);
         r.info.emplace_back(

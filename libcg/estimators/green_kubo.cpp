@@ -5,6 +5,8 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_multimin.h>
 
 #include <algorithm>
 #include <cmath>
@@ -366,6 +368,185 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
     return pl;
 }
 
+// (c) In the plateau-problem regime: a model of the running integral with a fast and a slow
+// rate. If the flux, projected on the dynamics orthogonal to X (the part whose integral is D),
+// decorrelates exponentially at a rate g, and X relaxes linearly, the correlation of the full
+// flux has two rates l_f + l_s = g, and D = C(0) / g (the Laplace transform of the projected
+// correlation, divided by 1 + its coupling to X's relaxation, has its poles there: for Langevin
+// particles in a harmonic well g is the friction). A constant c absorbs slower processes (hops
+// between wells):
+//   I(t) = A (e^{-l_s t} - e^{-l_f t}) + c (1 - e^{-l_f t}),   D = C(0) / (l_f + l_s).
+// Fitted by weighted least squares (A, c linear for given rates; the rates on a log grid, then
+// refined by the simplex of GSL), over the first half, three quarters and all of the lags: the
+// spread of those values is the model's own uncertainty and goes into the error.
+struct RateFit {
+    double rate = nan; // l_f + l_s
+    double fast = nan, slow = nan, chi2 = nan;
+    double C0 = nan; // the model's own C(0) = A (l_f - l_s) + c l_f
+    bool ok = false;
+};
+
+// The model's running integral as the data's is made: the trapezoid rule over the sampled
+// correlation C(t) = A (l_f e^{-l_f t} - l_s e^{-l_s t}) + c l_f e^{-l_f t} (so a fast decay
+// that falls by e or more per frame biases the model as it biases the data).
+double rates_chi2(const std::vector<double>& I, const std::vector<double>& w,
+                  const std::vector<double>& tau, std::size_t end, double ls, double lf,
+                  std::vector<double>& f1, std::vector<double>& f2, double* C0 = nullptr) {
+    f1.assign(end + 1, 0.0), f2.assign(end + 1, 0.0);
+    double gA0 = lf - ls, gc0 = lf;
+    for (std::size_t t = 1; t <= end; ++t) {
+        const double ef = lf * std::exp(-lf * tau[t]);
+        const double gA = ef - ls * std::exp(-ls * tau[t]), gc = ef;
+        const double h = 0.5 * (tau[t] - tau[t - 1]);
+        f1[t] = f1[t - 1] + h * (gA0 + gA), f2[t] = f2[t - 1] + h * (gc0 + gc);
+        gA0 = gA, gc0 = gc;
+    }
+    // Normal equations for (A, c).
+    double s11 = 0, s12 = 0, s22 = 0, b1 = 0, b2 = 0;
+    for (std::size_t t = 1; t <= end; ++t) {
+        s11 += w[t] * f1[t] * f1[t], s12 += w[t] * f1[t] * f2[t], s22 += w[t] * f2[t] * f2[t];
+        b1 += w[t] * f1[t] * I[t], b2 += w[t] * f2[t] * I[t];
+    }
+    const double det = s11 * s22 - s12 * s12;
+    // A large finite value, never inf: GSL's simplex aborts on a non-finite one.
+    if (!(std::abs(det) > 1e-300 * (s11 * s22))) return 1e300;
+    const double A = (b1 * s22 - b2 * s12) / det, c = (s11 * b2 - s12 * b1) / det;
+    if (C0) *C0 = A * (lf - ls) + c * lf;
+    double chi2 = 0;
+    for (std::size_t t = 1; t <= end; ++t) {
+        const double m = A * f1[t] + c * f2[t];
+        chi2 += w[t] * (I[t] - m) * (I[t] - m);
+    }
+    return std::isfinite(chi2) ? chi2 : 1e300;
+}
+
+RateFit fit_rates(const std::vector<double>& I, const std::vector<double>& sig,
+                  const std::vector<double>& tau, std::size_t end) {
+    RateFit f;
+    if (end < 8) return f;
+    std::vector<double> w(end + 1, 0.0);
+    for (std::size_t t = 1; t <= end; ++t)
+        w[t] = sig[t] > 0 ? 1 / (sig[t] * sig[t]) : 0;
+    const double dt = tau[1], span = tau[end];
+    // The grid: the slow rate from 0.1 / span to 10 / dt, the fast one above it to 10 / dt.
+    double best = std::numeric_limits<double>::infinity(), bu = 0, bv = 0;
+    std::vector<double> f1, f2;
+    const int G = 32;
+    const double lo = std::log(0.1 / span), hi = std::log(10 / dt);
+    for (int i = 0; i < G; ++i)
+        for (int j = i + 1; j < G; ++j) {
+            const double u = lo + (hi - lo) * i / (G - 1), v = lo + (hi - lo) * j / (G - 1);
+            const double c2 = rates_chi2(I, w, tau, end, std::exp(u), std::exp(v), f1, f2);
+            if (c2 < best) best = c2, bu = u, bv = v;
+        }
+    if (!(best < 1e300)) return f;
+    struct Ctx {
+        const std::vector<double>*I, *w, *tau;
+        std::size_t end;
+        std::vector<double>*f1, *f2;
+    } ctx{&I, &w, &tau, end, &f1, &f2};
+    gsl_multimin_function F;
+    F.n = 2;
+    F.params = &ctx;
+    F.f = [](const gsl_vector* x, void* p) {
+        auto* c = static_cast<Ctx*>(p);
+        const double u = gsl_vector_get(x, 0), v = gsl_vector_get(x, 1);
+        if (!(v > u) || u < -50 || v > 50) return 1e300;
+        return rates_chi2(*c->I, *c->w, *c->tau, c->end, std::exp(u), std::exp(v), *c->f1, *c->f2);
+    };
+    gsl_vector* x = gsl_vector_alloc(2);
+    gsl_vector* step = gsl_vector_alloc(2);
+    gsl_vector_set(x, 0, bu), gsl_vector_set(x, 1, bv);
+    gsl_vector_set_all(step, 0.3);
+    gsl_multimin_fminimizer* m =
+        gsl_multimin_fminimizer_alloc(gsl_multimin_fminimizer_nmsimplex2, 2);
+    gsl_multimin_fminimizer_set(m, &F, x, step);
+    for (int it = 0; it < 300; ++it) {
+        if (gsl_multimin_fminimizer_iterate(m)) break;
+        if (gsl_multimin_test_size(gsl_multimin_fminimizer_size(m), 1e-7) == GSL_SUCCESS) break;
+    }
+    const double u = gsl_vector_get(m->x, 0), v = gsl_vector_get(m->x, 1);
+    f.chi2 = m->fval;
+    gsl_multimin_fminimizer_free(m);
+    gsl_vector_free(x);
+    gsl_vector_free(step);
+    f.slow = std::exp(u), f.fast = std::exp(v);
+    f.rate = f.fast + f.slow;
+    rates_chi2(I, w, tau, end, f.slow, f.fast, f1, f2, &f.C0);
+    f.ok = f.chi2 < 1e300;
+    return f;
+}
+
+struct ModelEstimate {
+    double value = nan, error = nan, fast = nan, slow = nan;
+    bool ok = false;
+    std::string why; // when not ok
+};
+
+// The model estimate from the mean running integral and its error band, with C(0) of the mean
+// and, for the jackknife, the leave-one-out integrals and C(0)s.
+ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<double>& sig,
+                             const std::vector<double>& tau, double C0,
+                             const std::vector<std::vector<double>>& loo_I,
+                             const std::vector<double>& loo_C0, double C1) {
+    ModelEstimate e;
+    const std::size_t L = I.size() - 1;
+    std::vector<double> values;
+    RateFit full;
+    for (std::size_t end : {L / 2, (3 * L) / 4, L}) {
+        RateFit f = fit_rates(I, sig, tau, end);
+        if (!f.ok) continue;
+        if (end == L) full = f;
+        values.push_back(C0 / f.rate);
+        // The model's own C(0) against the measured one: where the model does not describe
+        // the slow processes it bends its rates, and the two part.
+        values.push_back(f.C0 / f.rate);
+    }
+    // The decay rate over the first frame: for Langevin dynamics (white noise, friction g)
+    // -C'(0+) / C(0) = g whatever the potential, so C(0) / g is exact there when the frame
+    // resolves the decay; where the two-rate fit bends its rates to slow processes it does not
+    // describe, the two part, and the spread counts in the error.
+    if (C0 > 0 && C1 > 0 && C1 < C0) values.push_back(C0 * tau[1] / -std::log(C1 / C0));
+    if (!full.ok || values.size() < 6) {
+        e.why = "the two-rate model did not fit";
+        return e;
+    }
+    e.fast = full.fast, e.slow = full.slow;
+    if (!(full.fast > 2 * full.slow)) {
+        e.why = "the fitted rates are not separated (fast < 2 x slow)";
+        return e;
+    }
+    if (!(full.fast * tau[1] <= 2)) {
+        e.why = "the fast decay is not resolved by the sampling (it falls by more than e^2 per "
+                "frame)";
+        return e;
+    }
+    e.value = C0 / full.rate;
+    const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
+    // The whole range of the variants: the two-rate value may sit at either end of it.
+    const double model_spread = *hi - *lo;
+    double jk = nan;
+    if (loo_I.size() >= 2) {
+        std::vector<double> v;
+        for (std::size_t p = 0; p < loo_I.size(); ++p) {
+            RateFit f = fit_rates(loo_I[p], sig, tau, L);
+            if (f.ok) v.push_back(loo_C0[p] / f.rate);
+        }
+        if (v.size() >= 2) {
+            const double n = static_cast<double>(v.size());
+            const double m = std::accumulate(v.begin(), v.end(), 0.0) / n;
+            double ss = 0;
+            for (double x : v)
+                ss += (x - m) * (x - m);
+            jk = std::sqrt((n - 1) / n * ss);
+        }
+    }
+    e.error = std::hypot(jk, model_spread);
+    e.ok = std::isfinite(e.error);
+    if (!e.ok) e.why = "no error bar (fewer than 2 independent series)";
+    return e;
+}
+
 // The warning for errors that rest on few independent pieces: a standard deviation from P
 // values is itself uncertain by about 1 / sqrt(2 (P - 1)).
 std::string few_pieces(std::size_t P) {
@@ -527,6 +708,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     // Per part: C_ij(t), the running integral, and the periodogram of each diagonal component.
     std::vector<std::vector<double>> I(P);
     std::vector<double> Cmean((L + 1) * dd, 0.0);
+    std::vector<std::vector<double>> C0part(P);
     std::vector<std::vector<double>> pgram(d), pg_sq(d);
     std::size_t npg = 0;
     for (std::size_t p = 0; p < P; ++p) {
@@ -544,6 +726,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
         auto C = total.covariances();
         for (std::size_t q = 0; q < C.size(); ++q)
             Cmean[q] += C[q] / static_cast<double>(P);
+        C0part[p].assign(C.begin(), C.begin() + static_cast<std::ptrdiff_t>(dd));
         I[p] = running_integral(C, dd, dt);
         for (std::size_t c = 0; c < d; ++c) {
             auto pg = total.periodogram(c, dt);
@@ -579,6 +762,27 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     auto& tau = r.add_column("tau");
     for (std::size_t t = 0; t <= L; ++t)
         tau.push_back(static_cast<double>(t) * dt);
+    // The lags of a window the user gave: at least two, inside the running integral.
+    std::pair<std::size_t, std::size_t> window_lags{0, 0};
+    if (std::isfinite(o.window_start) || std::isfinite(o.window_end)) {
+        const double a = o.window_start, b = o.window_end;
+        if (!(std::isfinite(a) && std::isfinite(b) && a >= 0 && b > a))
+            throw InputError(fmt::format("--window {}:{}: give START:END in units of tau with "
+                                         "0 <= START < END",
+                                         a, b));
+        if (b > tau.back() * (1 + 1e-12))
+            throw InputError(fmt::format("--window {}:{}: the running integral reaches tau = {:g} "
+                                         "(raise --max-lag)",
+                                         a, b, tau.back()));
+        window_lags.first = static_cast<std::size_t>(std::ceil(a / dt - 1e-9));
+        window_lags.second = std::min(L, static_cast<std::size_t>(std::floor(b / dt + 1e-9)));
+        if (window_lags.second < window_lags.first + 1)
+            throw InputError(fmt::format("--window {}:{}: holds fewer than two lags (the lags "
+                                         "are {:g} apart)",
+                                         a, b, dt));
+        r.info.emplace_back("window", fmt::format("given by the user: tau in [{:g}, {:g}]",
+                                                  tau[window_lags.first], tau[window_lags.second]));
+    }
     for (std::size_t i = 0; i < d; ++i)
         for (std::size_t j = 0; j < d; ++j) {
             const std::size_t q = i * d + j;
@@ -624,6 +828,19 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                     "(sample the flux more often, or use the Einstein route from positions)",
                     name, corr[1] / corr[0]));
             Plateau pl = diagnose(mean, err, tau, name, &r.warnings);
+            const bool user_window = std::isfinite(o.window_start);
+            if (user_window) {
+                // The user's window: its mean and mean sigma, as for a found plateau. The
+                // diagnosis still names a plateau problem.
+                pl.a = window_lags.first, pl.b = window_lags.second;
+                double sum = 0, sum_sig = 0;
+                for (std::size_t t = pl.a; t <= pl.b; ++t)
+                    sum += mean[t], sum_sig += err[t];
+                const double count = static_cast<double>(pl.b - pl.a + 1);
+                pl.value = sum / count, pl.error = sum_sig / count;
+                pl.tolerance = nan;
+                if (pl.flag != "plateau-problem") pl.flag = "user-window";
+            }
             const bool none = pl.flag == "no-plateau";
             r.scalars.emplace_back(name + "_plateau", none ? nan : pl.value);
             r.scalars.emplace_back(name + "_plateau_error", none ? nan : pl.error);
@@ -649,6 +866,52 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                     if (flag == "ok") flag = "methods-disagree";
                 }
             }
+            // The headline: the plateau, or in the plateau-problem regime the two-rate model
+            // when it fits and its rates are resolved (the plateau is biased low there).
+            double value = none ? nan : pl.value, value_error = none ? nan : pl.error;
+            std::string headline = none          ? "none (no plateau)"
+                                   : user_window ? "the window given (--window)"
+                                                 : "plateau";
+            if (i == j && pl.flag == "plateau-problem" && !user_window) {
+                std::vector<std::vector<double>> loo_I;
+                std::vector<double> loo_C0;
+                // Delete-a-group jackknife over at most 32 groups of parts (each refit costs a
+                // grid of rates).
+                const std::size_t G = std::min<std::size_t>(P, 32);
+                for (std::size_t g = 0; g < G && P >= 2; ++g) {
+                    const std::size_t first = g * P / G, last = (g + 1) * P / G;
+                    std::vector<double> v(L + 1);
+                    for (std::size_t t = 0; t <= L; ++t) {
+                        double out = 0;
+                        for (std::size_t p = first; p < last; ++p)
+                            out += o.prefactor * I[p][t * dd + q];
+                        v[t] = (static_cast<double>(P) * mean[t] - out) /
+                               static_cast<double>(P - (last - first));
+                    }
+                    double out0 = 0;
+                    for (std::size_t p = first; p < last; ++p)
+                        out0 += o.prefactor * C0part[p][q];
+                    loo_I.push_back(std::move(v));
+                    loo_C0.push_back((static_cast<double>(P) * corr[0] - out0) /
+                                     static_cast<double>(P - (last - first)));
+                }
+                ModelEstimate me = model_estimate(mean, err, tau, corr[0], loo_I, loo_C0, corr[1]);
+                r.scalars.emplace_back(name + "_model", me.ok ? me.value : nan);
+                r.scalars.emplace_back(name + "_model_error", me.ok ? me.error : nan);
+                r.scalars.emplace_back(name + "_fast_rate", me.fast);
+                r.scalars.emplace_back(name + "_slow_rate", me.slow);
+                if (me.ok) {
+                    value = me.value, value_error = me.error;
+                    headline = "model (plateau problem: C(0) / (fast + slow rate) of the "
+                               "running integral's two-rate fit; the plateau is biased low)";
+                } else {
+                    headline =
+                        "plateau (biased low; the two-rate model was not used: " + me.why + ")";
+                }
+            }
+            r.scalars.emplace_back(name + "_value", value);
+            r.scalars.emplace_back(name + "_value_error", value_error);
+            r.info.emplace_back(name + "_headline", headline);
             if (flag == "ok" && P < 8) flag = "few-error-blocks";
             r.info.emplace_back(name + "_flag", flag);
         }
@@ -719,7 +982,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             org_all[q] += org[p][q];
     }
     // Running integrals of bin b from numerators and origins (leaving part `skip` out).
-    auto integral = [&](std::size_t b, std::size_t skip) {
+    auto correlation = [&](std::size_t b, std::size_t skip) {
         std::vector<double> C((L + 1) * dd, nan);
         for (std::size_t t = 0; t <= L; ++t) {
             double n = org_all[b * (L + 1) + t] - (skip < P ? org[skip][b * (L + 1) + t] : 0.0);
@@ -729,7 +992,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                 C[t * dd + q] = n > 0 ? o.prefactor * v / n : nan;
             }
         }
-        return running_integral(C, dd, dt);
+        return C;
     };
     results::Result r, run;
     r.kind = "green-kubo-conditional";
@@ -746,22 +1009,26 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     for (std::size_t q = 0; q < dd; ++q) {
         const std::string name = element_name(s, q / d, q % d);
         value_col[q] = r.columns.size();
-        for (const char* suffix : {"", "_error", "_window_start", "_window_end"})
+        for (const char* suffix : {"", "_error", "_window_start", "_window_end", "_model",
+                                   "_model_error", "_value", "_value_error"})
             r.add_column(name + suffix);
     }
-    std::size_t missing = 0;
+    std::size_t missing = 0, modelled = 0;
     for (std::size_t b = 0; b < B; ++b) {
         auto centre = bins.centre(b);
         for (std::size_t c = 0; c < d; ++c)
             r.columns[c].second.push_back(centre[c]);
         count.push_back(org_all[b * (L + 1)]);
         const bool sampled = org_all[b * (L + 1) + L] >= static_cast<double>(co.min_origins);
-        std::vector<double> Ib, Ijk;
-        std::vector<std::vector<double>> loo;
+        std::vector<double> Ib, Cb;
+        std::vector<std::vector<double>> loo, loo_C;
         if (sampled) {
-            Ib = integral(b, P);
-            for (std::size_t p = 0; p < P; ++p)
-                loo.push_back(integral(b, p));
+            Cb = correlation(b, P);
+            Ib = running_integral(Cb, dd, dt);
+            for (std::size_t p = 0; p < P; ++p) {
+                loo_C.push_back(correlation(b, p));
+                loo.push_back(running_integral(loo_C.back(), dd, dt));
+            }
         }
         for (std::size_t q = 0; q < dd; ++q) {
             const std::string name = element_name(s, q / d, q % d);
@@ -791,6 +1058,31 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             r.columns[value_col[q] + 1].second.push_back(has ? pl.error : nan);
             r.columns[value_col[q] + 2].second.push_back(has ? tau[pl.a] : nan);
             r.columns[value_col[q] + 3].second.push_back(has ? tau[pl.b] : nan);
+            // The headline per bin as for the global D: the two-rate model in the
+            // plateau-problem regime when it fits, else the plateau.
+            double model = nan, model_error = nan, value = has ? pl.value : nan,
+                   value_error = has ? pl.error : nan;
+            if (pl.flag == "plateau-problem" && q / d == q % d) {
+                std::vector<std::vector<double>> li;
+                std::vector<double> lc;
+                for (std::size_t p = 0; p < loo.size(); ++p) {
+                    std::vector<double> v(L + 1);
+                    for (std::size_t t = 0; t <= L; ++t)
+                        v[t] = loo[p][t * dd + q];
+                    li.push_back(std::move(v));
+                    lc.push_back(loo_C[p][q]);
+                }
+                ModelEstimate me = model_estimate(mean, err, tau, Cb[q], li, lc, Cb[dd + q]);
+                if (me.ok) {
+                    model = me.value, model_error = me.error;
+                    value = model, value_error = model_error;
+                    ++modelled;
+                }
+            }
+            r.columns[value_col[q] + 4].second.push_back(model);
+            r.columns[value_col[q] + 5].second.push_back(model_error);
+            r.columns[value_col[q] + 6].second.push_back(value);
+            r.columns[value_col[q] + 7].second.push_back(value_error);
             flags[q].push_back(pl.flag == "ok" && P < 8 ? "few-error-blocks" : pl.flag);
             if (!has) ++missing;
             if (q / d == q % d) {
@@ -815,6 +1107,11 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     r.info.emplace_back("conditioning", "on X(0) in the bin; the bin's drift removed from both "
                                         "factors");
     if (P >= 2 && P < 8) r.warnings.push_back(few_pieces(P));
+    r.info.emplace_back("headline",
+                        fmt::format("D_value per bin: the plateau, or in the plateau-problem "
+                                    "regime the two-rate model of the running integral where it "
+                                    "fits (here {} bin values)",
+                                    modelled));
     return {r, run};
 }
 

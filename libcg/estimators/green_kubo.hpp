@@ -24,6 +24,8 @@
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
+#include <limits>
+
 namespace cg::estimators {
 
 struct GreenKuboOptions {
@@ -40,6 +42,10 @@ struct GreenKuboOptions {
     Route route = Route::green_kubo;
     /// Gradients dI/dx of invariants (d values each): the tensor must annihilate them.
     std::vector<std::vector<double>> invariants;
+    /// A window [start, end] of tau (time units) chosen by the user: its mean running integral
+    /// is the headline (flag user-window); both NaN: the plateau is found.
+    double window_start = std::numeric_limits<double>::quiet_NaN();
+    double window_end = std::numeric_limits<double>::quiet_NaN();
 };
 
 results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options);

@@ -98,9 +98,17 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
                  se = scalar_or_nan(r, name + "_spectral_error");
     std::string flag = r.note(name + "_flag");
     std::string quantity = r.note("quantity");
+    // The headline (the plateau, or the two-rate model under the plateau problem) in the title.
+    const double hv = finite(scalar_or_nan(r, name + "_value")) ? scalar_or_nan(r, name + "_value")
+                                                                : v,
+                 he = finite(scalar_or_nan(r, name + "_value"))
+                          ? scalar_or_nan(r, name + "_value_error")
+                          : e;
+    const double mv = scalar_or_nan(r, name + "_model"),
+                 me = scalar_or_nan(r, name + "_model_error");
     std::string title =
-        finite(v) ? fmt::format("{}: {:.5g} ± {:.2g}   flag: {}", name, v, e, flag)
-                  : fmt::format("{}: no plateau   flag: {}", name, flag.empty() ? "-" : flag);
+        finite(hv) ? fmt::format("{}: {:.5g} ± {:.2g}   flag: {}", name, hv, he, flag)
+                   : fmt::format("{}: no plateau   flag: {}", name, flag.empty() ? "-" : flag);
     std::string s;
     s += fmt::format("set multiplot title {} noenhanced\n",
                      quote(title + (quantity.empty() ? "" : "\n" + quantity)));
@@ -121,6 +129,10 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
         s += fmt::format(
             ", \\\n     {:.10g} with lines lw 2 lc rgb '#d62728' title {}", v,
             quote(fmt::format("statistical plateau {:.4g} ± {:.2g} (window shaded)", v, e)));
+    if (finite(mv))
+        s += fmt::format(
+            ", \\\n     {:.10g} with lines lw 2 lc rgb '#9467bd' title {}", mv,
+            quote(fmt::format("two-rate model {:.4g} ± {:.2g} (the headline)", mv, me)));
     if (finite(sv))
         s += fmt::format(", \\\n     {:.10g} with lines lw 2 dt 2 lc rgb '#2ca02c' title {}", sv,
                          quote(fmt::format("spectral {:.4g} ± {:.2g}", sv, se)));
@@ -310,6 +322,8 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
         const auto& n = r.columns[c].first;
         if (n.find("_lag") != std::string::npos) continue;
+        // D(x): the plateau and the headline (the model, where used, is the headline).
+        if (n.size() > 6 && n.compare(n.size() - 6, 6, "_model") == 0) continue;
         if (r.has_column(n + "_error")) values.push_back(n);
     }
     if (values.empty()) return out;

@@ -42,7 +42,7 @@ const std::map<std::string, std::set<std::string>>& analyze_sections() {
         {"average", {"of", "bins", "range", "canonical"}},
         {"green_kubo",
          {"preset", "route", "max_lag", "blocks", "prefactor", "flux", "volume", "kT", "heat_flux",
-          "yeh_hummer_eta", "box_length", "conditional", "bins", "range", "invariants"}},
+          "yeh_hummer_eta", "box_length", "conditional", "bins", "range", "invariants", "window"}},
         {"output", {"prefix"}},
     };
     return known;
@@ -193,6 +193,11 @@ Command analyze_command() {
                                                          fmt::join(allowed, ", ")));
                     gk.max_lag = s.get<std::size_t>(g, "max_lag").value_or(0);
                     gk.blocks = s.get<std::size_t>(g, "blocks").value_or(0);
+                    if (auto w = s.list<double>(g, "window"); !w.empty()) {
+                        if (w.size() != 2)
+                            throw InputError(o->scene + ": [green_kubo] window = [START, END]");
+                        gk.window = fmt::format("{}:{}", w[0], w[1]);
+                    }
                     gk.prefactor = s.get<double>(g, "prefactor").value_or(1.0);
                     gk.flux_columns = s.get<bool>(g, "flux").value_or(false);
                     gk.volume = s.get<double>(g, "volume").value_or(0);

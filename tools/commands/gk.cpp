@@ -38,6 +38,9 @@ Command gk_command() {
                            "Time blocks for the errors, when blocks give them (default: up to "
                            "50, each at least 5 times --max-lag)")
                 ->check(non_negative_count());
+            app.add_option("--window", o->gk.window,
+                           "START:END: take the mean running integral over this window of tau "
+                           "(time units) instead of the plateau cg finds (flag user-window)");
             app.add_option("--prefactor", o->gk.prefactor, "Multiply the integrals by this");
             app.add_flag(
                 "--flux", o->gk.flux_columns,
