@@ -349,6 +349,43 @@ TEST(KramersMoyal, OrnsteinUhlenbeckFiniteLagMomentsAndCorrection) {
     EXPECT_GT(within(short_lags, "x", "D2_xx", "D2_xx_error", 3, [&](double) { return D; }), 0.8);
 }
 
+// Issue 14: at lags comparable to the relaxation (g tau from 0.4 to 1.6) the naive D1 and D2
+// curve in the lag; the line's intercept is then biased beyond its error. The curvature is
+// found, the bins are flagged lag-nonlinear, and the parabola's intercept (its error including
+// the difference from the line's) covers the exact -g x and D.
+TEST(KramersMoyal, CurvatureInTheLagIsFlaggedAndCorrected) {
+    const double g = 0.05, sigma = 1.0, D = g * sigma * sigma;
+    auto s = gaussian_chains(40000, 16, std::exp(-g), 0.0, sigma, 19);
+    estimators::KramersMoyalOptions o;
+    o.lags = {8, 16, 24, 32};
+    o.axes = {{-2.5, 2.5, 10}};
+    auto km = estimators::kramers_moyal(s, o);
+    std::size_t curved = 0;
+    for (const auto& f : km.label("flag"))
+        curved += f == "lag-nonlinear";
+    EXPECT_GE(curved, 6u);
+    // Within 2 sigma in the flagged bins (within() counts the ok ones only).
+    auto covered = [&](const std::string& v, auto exact) {
+        std::size_t n = 0, in = 0;
+        for (std::size_t b = 0; b < km.rows(); ++b) {
+            if (km.label("flag")[b] != "lag-nonlinear") continue;
+            ++n;
+            in += std::abs(km.column(v)[b] - exact(km.column("x")[b])) <=
+                  2 * km.column(v + "_error")[b];
+        }
+        return n ? static_cast<double>(in) / static_cast<double>(n) : 0.0;
+    };
+    EXPECT_GE(covered("D1_x", [&](double x) { return -g * x; }), 0.9);
+    EXPECT_GE(covered("D2_xx", [&](double) { return D; }), 0.9);
+    // Short lags: a line suffices, and almost no bin is flagged.
+    o.lags = {1, 2, 3, 4};
+    auto short_lags = estimators::kramers_moyal(s, o);
+    curved = 0;
+    for (const auto& f : short_lags.label("flag"))
+        curved += f == "lag-nonlinear";
+    EXPECT_LE(curved, 2u);
+}
+
 TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
     // dx = (-D(x) U'(x) + D'(x)) dt + sqrt(2 D(x)) dW with U = x^2 / 2, D = 0.2 (1 + x^2 / 2):
     // stationary p ~ exp(-U), KM drift -D U' + D', KM diffusion D(x). Euler-Maruyama with small

@@ -26,6 +26,37 @@ double intercept(const std::vector<double>& t, const std::vector<double>& y) {
     double den = n * stt - st * st;
     return den != 0 ? (sy * stt - st * sty) / den : nan;
 }
+
+// Least-squares parabola y = c0 + c1 t + c2 t^2 through (t_j, y_j), three points or more:
+// c0 (the value at t = 0) and c2 (the curvature), or NaN.
+void parabola(const std::vector<double>& t, const std::vector<double>& y, double& c0, double& c2) {
+    c0 = c2 = nan;
+    double scale = 0;
+    for (double v : t)
+        scale = std::max(scale, std::abs(v));
+    if (!(scale > 0)) return;
+    double S[5] = {0, 0, 0, 0, 0}, b[3] = {0, 0, 0};
+    std::size_t n = 0;
+    for (std::size_t j = 0; j < t.size(); ++j) {
+        if (!std::isfinite(y[j])) continue;
+        const double u = t[j] / scale;
+        double p = 1;
+        for (int k = 0; k < 5; ++k, p *= u)
+            S[k] += p;
+        b[0] += y[j], b[1] += u * y[j], b[2] += u * u * y[j];
+        ++n;
+    }
+    if (n < 3) return;
+    // Cramer's rule on [[S0 S1 S2] [S1 S2 S3] [S2 S3 S4]] (c0, c1, c2) = b.
+    auto det3 = [](double a, double b_, double c, double d, double e, double f, double g, double h,
+                   double i) {
+        return a * (e * i - f * h) - b_ * (d * i - f * g) + c * (d * h - e * g);
+    };
+    const double det = det3(S[0], S[1], S[2], S[1], S[2], S[3], S[2], S[3], S[4]);
+    if (!(std::abs(det) > 1e-14)) return;
+    c0 = det3(b[0], S[1], S[2], b[1], S[2], S[3], b[2], S[3], S[4]) / det;
+    c2 = det3(S[0], S[1], b[0], S[1], S[2], b[1], S[2], S[3], b[2]) / det / (scale * scale);
+}
 // The correlation time of exact velocities Ẋ, integral of rho(t) = C(t) / C(0) (trapezoid) up
 // to its first zero, in frames; NaN without velocities. Positions are diffusive, and their
 // increments' moments give D, only at lags well beyond it: for Langevin dynamics the naive D2
@@ -114,7 +145,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     auto estimate = [&](const double* sums, std::vector<double>& naive,
                         std::vector<double>& corrected) {
         naive.assign(L * nq, nan);
-        corrected.assign(nq, nan);
+        // The linear intercepts, then (three lags or more) the parabola's and its curvature.
+        corrected.assign(3 * nq, nan);
         for (std::size_t l = 0; l < L; ++l) {
             const double* a = sums + l * stride;
             if (a[0] <= 0) continue;
@@ -129,6 +161,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                 for (std::size_t l = 0; l < L; ++l)
                     y[l] = naive[l * nq + q];
                 corrected[q] = intercept(taus, y);
+                if (L >= 3) parabola(taus, y, corrected[nq + q], corrected[2 * nq + q]);
             }
     };
     std::vector<std::string> qnames;
@@ -169,7 +202,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     const std::size_t safe_lag =
         std::isfinite(tau_v) ? static_cast<std::size_t>(std::ceil(40 * tau_v)) : 0;
     const bool inertial_by_velocity = std::isfinite(tau_v) && lags.front() < safe_lag;
-    std::size_t rising = 0, judged = 0, negative = 0;
+    std::size_t rising = 0, judged = 0, negative = 0, curved = 0;
     std::vector<double> naive, corr, jn, jc;
     std::vector<double> part(L * stride);
     for (std::size_t k = 0; k < nb; ++k) {
@@ -180,8 +213,10 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         estimate(tk, naive, corr);
         count.push_back(tk[0]);
         // Jackknife over blocks for every quantity at once.
-        std::vector<double> s1(nq * (L + 1), 0.0), s2(nq * (L + 1), 0.0);
-        std::vector<std::size_t> used(nq * (L + 1), 0);
+        // Slots: the linear intercept, each lag's naive value, the parabola's intercept and its
+        // curvature, nq each.
+        std::vector<double> s1(nq * (L + 3), 0.0), s2(nq * (L + 3), 0.0);
+        std::vector<std::size_t> used(nq * (L + 3), 0);
         // Blocks with samples in this bin: with fewer than two, every leave-one-out estimate
         // but one is the total, and the jackknife would report an error of 0.
         std::size_t occupied = 0;
@@ -201,6 +236,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                     add(q, jc[q]);
                     for (std::size_t l = 0; l < L; ++l)
                         add(nq * (l + 1) + q, jn[l * nq + q]);
+                    add(nq * (L + 1) + q, jc[nq + q]);
+                    add(nq * (L + 2) + q, jc[2 * nq + q]);
                 }
             }
         auto jk = [&](std::size_t slot) {
@@ -208,9 +245,27 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             double u = static_cast<double>(used[slot]);
             return std::sqrt(std::max(0.0, (u - 1) / u * (s2[slot] - s1[slot] * s1[slot] / u)));
         };
+        // D(tau) curved beyond its errors over the lags: the line's intercept is biased, the
+        // parabola's is the value, and their difference counts in its error (the
+        // extrapolation's own model dependence: the next order is not known).
+        // A bin is curved when any of its coefficients is: then every coefficient of the bin
+        // takes the parabola (one whose own curvature is within its errors is still biased).
+        bool nonlinear = false;
+        for (std::size_t q = 0; q < nq && L >= 3; ++q) {
+            const double c2 = corr[2 * nq + q], e2 = jk(nq * (L + 2) + q);
+            nonlinear = nonlinear || (std::isfinite(c2) && e2 > 0 && std::abs(c2) > 3 * e2);
+        }
         for (std::size_t q = 0; q < nq; ++q) {
-            r.columns[col_corr[q]].second.push_back(corr[q]);
-            r.columns[col_corr_err[q]].second.push_back(jk(q));
+            if (nonlinear && std::isfinite(corr[nq + q])) {
+                const double lin = corr[q], quad = corr[nq + q];
+                corr[q] = quad;
+                r.columns[col_corr[q]].second.push_back(quad);
+                r.columns[col_corr_err[q]].second.push_back(
+                    std::hypot(jk(nq * (L + 1) + q), quad - lin));
+            } else {
+                r.columns[col_corr[q]].second.push_back(corr[q]);
+                r.columns[col_corr_err[q]].second.push_back(jk(q));
+            }
             for (std::size_t l = 0; l < L; ++l) {
                 r.columns[col_naive[l * nq + q]].second.push_back(naive[l * nq + q]);
                 r.columns[col_naive_err[l * nq + q]].second.push_back(jk(nq * (l + 1) + q));
@@ -235,13 +290,17 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             }
             if (flag == "negative-D2") ++negative;
             if (flag == "ok" && inertial_by_velocity) flag = "inertial";
+            if (flag == "ok" && nonlinear) flag = "lag-nonlinear", ++curved;
         }
         flags.push_back(flag);
     }
     const bool inertial_by_lags = !inertial_by_velocity && judged >= 2 && 2 * rising > judged;
-    if (inertial_by_lags)
+    if (inertial_by_lags) {
+        // Inertia is what curves D2 in the lag here: the bins say so rather than lag-nonlinear.
         for (auto& f : flags)
-            if (f == "ok") f = "inertial";
+            if (f == "ok" || f == "lag-nonlinear") f = "inertial";
+        curved = 0;
+    }
     if (inertial_by_velocity)
         r.warnings.push_back(fmt::format(
             "the velocities decorrelate in {:.3g} frames, and the smallest lag, {} frames, is "
@@ -261,6 +320,12 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             "D2 comes out negative in {} bins (flag negative-D2): the lags are too long for the "
             "extrapolation to lag 0, or too few samples",
             negative));
+    if (curved)
+        r.warnings.push_back(fmt::format(
+            "D1 or D2 is curved in the lag beyond its errors in {} bins (flag lag-nonlinear): "
+            "there the value is a parabola's intercept, and its error includes its difference "
+            "from the line's; shorter lags would need less extrapolation",
+            curved));
     if (std::isfinite(tau_v)) r.scalars.emplace_back("velocity_correlation_frames", tau_v);
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
