@@ -385,4 +385,16 @@ TEST(KramersMoyal, InertialPositionsAreFlagged) {
     const auto& flags = safe.label("flag");
     EXPECT_EQ(flags[3], "ok");
     EXPECT_NEAR(safe.column("D2_xx")[3], 0.5, 0.05 * 0.5 + 2 * safe.column("D2_xx_error")[3]);
+    // The cross-check with Green-Kubo on the same particles agrees; a D2 halved does not.
+    estimators::GreenKuboOptions go;
+    go.max_lag = 200;
+    auto gk = estimators::green_kubo(shallow, go);
+    estimators::cross_check(safe, gk);
+    EXPECT_EQ(safe.note("cross_check_flag"), "ok") << safe.note("cross_check");
+    auto halved = safe;
+    for (auto& v : halved.column("D2_xx"))
+        v *= 0.5;
+    halved.info.clear();
+    estimators::cross_check(halved, gk);
+    EXPECT_EQ(halved.note("cross_check_flag"), "methods-disagree") << halved.note("cross_check");
 }

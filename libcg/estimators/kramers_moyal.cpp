@@ -339,4 +339,54 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     return r;
 }
 
+void cross_check(results::Result& km, const results::Result& gk) {
+    if (km.rows() == 0) return;
+    // 1-D: the one extrapolated D2 column (not an error, not a lag's).
+    std::string col;
+    auto ends_with = [](const std::string& n, const std::string& end) {
+        return n.size() >= end.size() && n.compare(n.size() - end.size(), end.size(), end) == 0;
+    };
+    for (const auto& [name, values] : km.columns)
+        if (name.rfind("D2_", 0) == 0 && name.find("_lag") == std::string::npos &&
+            !ends_with(name, "_error"))
+            col = col.empty() ? name : "-";
+    double d = nan, de = nan;
+    for (const auto& [name, value] : gk.scalars)
+        if (name == "D_value")
+            d = value;
+        else if (name == "D_value_error")
+            de = value;
+    if (col.empty() || col == "-" || !std::isfinite(d) || !(de > 0)) return;
+    const auto& v = km.column(col);
+    const auto& e = km.column(col + "_error");
+    const auto& flags = km.label("flag");
+    double w = 0, wv = 0;
+    std::size_t used = 0;
+    for (std::size_t k = 0; k < v.size(); ++k)
+        if (flags[k] == "ok" && std::isfinite(v[k]) && e[k] > 0)
+            w += 1 / (e[k] * e[k]), wv += v[k] / (e[k] * e[k]), ++used;
+    if (used == 0) {
+        km.info.emplace_back("cross_check",
+                             fmt::format("no bin flagged ok to compare with Green-Kubo D = {:.4g} "
+                                         "+- {:.2g}",
+                                         d, de));
+        return;
+    }
+    const double m = wv / w, me = 1 / std::sqrt(w), z = std::abs(m - d) / std::hypot(me, de);
+    km.info.emplace_back("cross_check",
+                         fmt::format("{} over {} ok bins {:.4g} +- {:.2g}, Green-Kubo D {:.4g} +- "
+                                     "{:.2g}: {:.1f} sigma apart",
+                                     col, used, m, me, d, de, z));
+    if (z > 3) {
+        km.info.emplace_back("cross_check_flag", "methods-disagree");
+        km.warnings.push_back(fmt::format(
+            "Kramers-Moyal {} ({:.4g} +- {:.2g} over the ok bins) and Green-Kubo D ({:.4g} +- "
+            "{:.2g}) disagree by {:.1f} sigma: the lags may be too short (inertia) or too long "
+            "(the relaxation of X)",
+            col, m, me, d, de, z));
+    } else {
+        km.info.emplace_back("cross_check_flag", "ok");
+    }
+}
+
 } // namespace cg::estimators

@@ -21,4 +21,10 @@ struct KramersMoyalOptions {
 
 results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& options);
 
+/// Kramers-Moyal against Green-Kubo on the same 1-D variable: the error-weighted mean of D2 over
+/// the bins flagged ok against the Green-Kubo headline D_value (the diffusion of X does not
+/// depend on the method). Adds the info "cross_check" to `km`, and beyond 3 sigma combined a
+/// warning and the info "cross_check_flag" = methods-disagree.
+void cross_check(results::Result& km, const results::Result& gk);
+
 } // namespace cg::estimators

@@ -264,6 +264,14 @@ Command analyze_command() {
                     for (auto& r : gk.run(series, !var.columns.empty()))
                         out.push_back(std::move(r));
                 }
+                // Both routes to D on the same variable: they must agree.
+                results::Result *km = nullptr, *gkr = nullptr;
+                for (auto& r : out)
+                    if (r.kind == "kramers-moyal")
+                        km = &r;
+                    else if (r.kind == "green-kubo")
+                        gkr = &r;
+                if (km && gkr && series.dim == 1) estimators::cross_check(*km, *gkr);
                 report(out, prov, common, prefix, &series, true);
                 return 0;
             };
