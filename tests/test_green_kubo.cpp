@@ -398,3 +398,20 @@ TEST(KramersMoyal, InertialPositionsAreFlagged) {
     estimators::cross_check(halved, gk);
     EXPECT_EQ(halved.note("cross_check_flag"), "methods-disagree") << halved.note("cross_check");
 }
+
+// Issue 14: with time blocks for the errors, C(tau) and the running integral are still over all
+// time origins of the run: the same whatever --max-lag and --blocks (the blocks change only the
+// errors).
+TEST(GreenKubo, CorrelationOverAllOriginsWhateverTheBlocks) {
+    auto s = ou_flux(20000, 2, std::exp(-0.05), 1.0, 12);
+    estimators::GreenKuboOptions a, b;
+    a.independent_replicas = b.independent_replicas = false;
+    a.max_lag = 50, a.blocks = 20;
+    b.max_lag = 100, b.blocks = 5;
+    auto ra = estimators::green_kubo(s, a), rb = estimators::green_kubo(s, b);
+    for (std::size_t t = 0; t <= 50; ++t) {
+        EXPECT_NEAR(ra.column("C")[t], rb.column("C")[t], 1e-12 * std::abs(rb.column("C")[0]));
+        EXPECT_NEAR(ra.column("D")[t], rb.column("D")[t], 1e-12 * std::abs(rb.column("D")[50]));
+    }
+    EXPECT_NE(ra.column("D_error")[50], rb.column("D_error")[50]);
+}

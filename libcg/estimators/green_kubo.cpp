@@ -736,6 +736,25 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
         }
         npg = n;
     }
+    // With time blocks the mean correlation is over all time origins of the whole run: the
+    // blocks' own correlations miss the pairs across their edges, and the mean would change with
+    // --max-lag and --blocks. The blocks give the errors (the spread of their integrals).
+    std::vector<double> Iall;
+    if (!pr.by_replica && P >= 2) {
+        const std::size_t members = pr.R;
+        CorrelationSums total(pr.T, d, L);
+#pragma omp parallel if (members >= 16)
+        {
+            CorrelationSums mine(pr.T, d, L);
+#pragma omp for schedule(static)
+            for (std::size_t r = 0; r < members; ++r)
+                mine.add(pr.J + r * d, pr.R * d, pr.mean_flux.data());
+#pragma omp critical
+            total.merge(mine);
+        }
+        Cmean = total.covariances();
+        Iall = running_integral(Cmean, dd, dt);
+    }
     // The averaged periodogram's noise: var(P_k) = S_k^2 / M_eff, with M_eff measured from the
     // spread of the parts over the lower half of the frequencies (one part: M = 1, a single
     // periodogram).
@@ -797,7 +816,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                     P > 1 ? std::max(0.0, (m2 / static_cast<double>(P) - m * m) *
                                               static_cast<double>(P) / static_cast<double>(P - 1))
                           : nan;
-                mean[t] = o.prefactor * m;
+                mean[t] = o.prefactor * (Iall.empty() ? m : Iall[t * dd + q]);
                 err[t] = o.prefactor * std::sqrt(var / static_cast<double>(P));
                 corr[t] = o.prefactor * Cmean[t * dd + q];
             }
