@@ -415,3 +415,41 @@ TEST(GreenKubo, CorrelationOverAllOriginsWhateverTheBlocks) {
     }
     EXPECT_NE(ra.column("D_error")[50], rb.column("D_error")[50]);
 }
+
+// Issue 14 (review): in a double well (barrier 2 kT, gamma = 20, as data-small/well.toml) the
+// running integral peaks near D, falls, then levels off at the much lower level of the hops
+// between wells. That late level is not the plateau: with lags over many in-well relaxation
+// times the result is still plateau-problem, and the headline still covers D = 0.05.
+TEST(GreenKubo, HoppingLevelAfterTheFallIsNotThePlateau) {
+    const std::size_t T = 8000, R = 16, every = 5;
+    const double step = 0.005, gamma = 20, h = 2;
+    std::mt19937_64 rng(31);
+    std::normal_distribution<double> n(0, 1);
+    mapping::Series s;
+    s.name = "x";
+    s.components = {"x"};
+    s.frames = T, s.replicas = R, s.dt = step * every;
+    s.x.resize(T * R), s.xdot.resize(T * R);
+    s.xdot_route = "exact (velocities)";
+    const double c = std::exp(-gamma * step), q = std::sqrt(1 - c * c);
+    auto force = [&](double x) { return -4 * h * x * (x * x - 1); };
+    for (std::size_t r = 0; r < R; ++r) {
+        double x = r % 2 ? 1.0 : -1.0, v = n(rng);
+        for (std::size_t t = 0; t < T; ++t) {
+            s.x[t * R + r] = x, s.xdot[t * R + r] = v;
+            for (std::size_t m = 0; m < every; ++m) {
+                v += 0.5 * step * force(x), x += 0.5 * step * v;
+                v = c * v + q * n(rng);
+                x += 0.5 * step * v, v += 0.5 * step * force(x);
+            }
+        }
+    }
+    for (std::size_t max_lag : {100u, 800u}) {
+        estimators::GreenKuboOptions o;
+        o.max_lag = max_lag;
+        auto r = estimators::green_kubo(s, o);
+        EXPECT_EQ(r.note("D_flag"), "plateau-problem") << "max-lag " << max_lag;
+        EXPECT_NEAR(r.scalar("D_value"), 0.05, 2 * r.scalar("D_value_error"))
+            << "max-lag " << max_lag << ": " << r.note("D_headline");
+    }
+}

@@ -287,7 +287,7 @@ struct Shape {
     bool significant = false, turns = false, rising = false;
 };
 
-Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig) {
+Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig, bool confined) {
     Shape sh;
     const std::size_t L = I.size() - 1;
     if (L < 2) return sh;
@@ -303,7 +303,12 @@ Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig) {
         }
     // A liquid's integral also falls from an early peak (the velocity's backscattering) and
     // then levels off at D: only a fall that goes on over the later lags is the plateau problem.
-    if (sh.turns) {
+    // A confined X (a position in a well: its range explored within the lags) has no such
+    // excuse: any fall after the peak is its relaxation eating the integral, even when the
+    // integral levels off later at the slower hopping between wells.
+    // A liquid's fall is a fraction (LJ: a third); one that loses more than half the peak is
+    // the slow variables' doing even where it levels off (hops between wells).
+    if (sh.turns && !confined && !(std::abs(I[L]) < 0.5 * std::abs(I[sh.peak]))) {
         const std::size_t m = (sh.fall + L) / 2;
         sh.turns = m < L && sig[L] > 0 && sign * (I[m] - I[L]) > 3 * sig[L];
     }
@@ -316,13 +321,13 @@ Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig) {
 // the value), no-plateau (noise, or still rising at the longest lag: the warning says which).
 Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err,
                  const std::vector<double>& tau, const std::string& name,
-                 std::vector<std::string>* warnings) {
+                 std::vector<std::string>* warnings, bool confined = false) {
     Plateau pl = statistical_plateau(mean, err);
-    const Shape sh = shape_of(mean, err);
+    const Shape sh = shape_of(mean, err, confined);
     auto warn = [&](std::string w) {
         if (warnings) warnings->push_back(std::move(w));
     };
-    if (sh.turns && pl.flag != "ok") {
+    if (sh.turns && (pl.flag != "ok" || pl.a > sh.peak)) {
         // No flat window before the turn (a thin error band, a short plateau): the value is the
         // peak of the running integral, which the slow decay has already lowered.
         pl.value = mean[sh.peak];
@@ -332,8 +337,8 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
         pl.flag = "plateau-problem";
         warn(fmt::format("{}: the running integral rises to {:.4g} +- {:.2g} at tau = {:g} and "
                          "falls beyond its errors after it, with no flat window before the turn "
-                         "(the plateau problem, eq. 58): the value is that maximum, biased low "
-                         "by the slow decay",
+                         "(the plateau problem, eq. 58): that maximum is biased low by the slow "
+                         "decay (D_headline says which estimate is the value)",
                          name, pl.value, pl.error, tau[sh.peak]));
     } else if (pl.flag == "ok") {
         // Also a fall below the window's value, beyond 3 sigma, after the window.
@@ -344,8 +349,9 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
         if (below) {
             pl.flag = "plateau-problem";
             warn(fmt::format("{}: the running integral turns over toward zero after its plateau "
-                             "(the plateau problem, eq. 58): the value is the plateau before the "
-                             "turn, tau in [{:g}, {:g}]",
+                             "(the plateau problem, eq. 58): the plateau before the turn, tau in "
+                             "[{:g}, {:g}], is biased low (D_headline says which estimate is the "
+                             "value)",
                              name, tau[pl.a], tau[pl.b]));
         } else if (!(std::abs(pl.value) > 2 * pl.error)) {
             pl.flag = "too-short";
@@ -547,6 +553,32 @@ ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<dou
     return e;
 }
 
+// Per component of X: is X confined at these lags, i.e. has its mean squared displacement at
+// the longest lag reached its variance (half the plateau 2 Var a bounded variable's MSD reaches)?
+// Positions of a liquid's atoms, unwrapped, are not; a position in a well is. Fluxes given as
+// table columns have no X: not confined.
+std::vector<bool> confinement(const mapping::Series& s, const GreenKuboOptions& o, std::size_t L) {
+    std::vector<bool> out(s.dim, false);
+    if (o.use_x_as_flux || s.x.empty() || s.frames <= L) return out;
+    const std::size_t R = s.replicas, d = s.dim;
+    for (std::size_t c = 0; c < d; ++c) {
+        double mean = 0, var = 0, msd = 0;
+        const double n = static_cast<double>(s.frames * R);
+        for (std::size_t k = 0; k < s.frames * R; ++k)
+            mean += s.x[k * d + c] / n;
+        for (std::size_t k = 0; k < s.frames * R; ++k)
+            var += (s.x[k * d + c] - mean) * (s.x[k * d + c] - mean) / n;
+        const double m = static_cast<double>((s.frames - L) * R);
+        for (std::size_t t = 0; t + L < s.frames; ++t)
+            for (std::size_t r = 0; r < R; ++r) {
+                const double dx = s.at(t + L, r, c) - s.at(t, r, c);
+                msd += dx * dx / m;
+            }
+        out[c] = var > 0 && msd > var;
+    }
+    return out;
+}
+
 // The warning for errors that rest on few independent pieces: a standard deviation from P
 // values is itself uncertain by about 1 / sqrt(2 (P - 1)).
 std::string few_pieces(std::size_t P) {
@@ -704,6 +736,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
     const Prepared pr = prepare(s, o);
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d;
     const double dt = pr.dt;
+    const std::vector<bool> confined = confinement(s, o, L);
     const bool einstein = o.route == GreenKuboOptions::Route::einstein;
     // Per part: C_ij(t), the running integral, and the periodogram of each diagonal component.
     std::vector<std::vector<double>> I(P);
@@ -846,7 +879,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                     "the sampling is too coarse to resolve it and the integral is biased "
                     "(sample the flux more often, or use the Einstein route from positions)",
                     name, corr[1] / corr[0]));
-            Plateau pl = diagnose(mean, err, tau, name, &r.warnings);
+            Plateau pl = diagnose(mean, err, tau, name, &r.warnings, confined[i] || confined[j]);
             const bool user_window = std::isfinite(o.window_start);
             if (user_window) {
                 // The user's window: its mean and mean sigma, as for a found plateau. The
@@ -960,6 +993,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     const Prepared pr = prepare(s, o);
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d, R = pr.R;
     const double dt = pr.dt;
+    const std::vector<bool> confined = confinement(s, o, L);
     Binning bins(co.axes.empty() ? auto_axes(s.x, s.dim, co.bins) : co.axes);
     if (!bins.dense()) throw InputError("D(x) needs a grid of at most 2^22 bins");
     const std::size_t B = bins.size();
@@ -1068,7 +1102,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                     err[t] =
                         std::sqrt(static_cast<double>(used - 1) / static_cast<double>(used) * ss);
                 }
-                pl = diagnose(mean, err, tau, name, nullptr);
+                pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d]);
             } else {
                 pl.flag = "under-sampled";
             }
