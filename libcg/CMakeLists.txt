@@ -25,6 +25,7 @@ add_library(cg_lib STATIC
   estimators/canonical.cpp
   estimators/conditional.cpp
   estimators/kramers_moyal.cpp
+  estimators/propagator.cpp
   estimators/green_kubo.cpp
   results/result.cpp
   results/writers.cpp

@@ -4,6 +4,7 @@
 #include "estimators/conditional.hpp"
 #include "estimators/histogram.hpp"
 #include "estimators/kramers_moyal.hpp"
+#include "estimators/propagator.hpp"
 
 #include "core/error.hpp"
 
@@ -384,6 +385,14 @@ TEST(KramersMoyal, CurvatureInTheLagIsFlaggedAndCorrected) {
     for (const auto& f : short_lags.label("flag"))
         curved += f == "lag-nonlinear";
     EXPECT_LE(curved, 2u);
+    // Lags beyond the relaxation (g tau = 2 and 3): X relaxes within them, and every filled bin
+    // says so (lag-long), whatever the straight line through two lags would give.
+    o.lags = {40, 60};
+    auto long_lags = estimators::kramers_moyal(s, o);
+    std::size_t flagged = 0;
+    for (const auto& f : long_lags.label("flag"))
+        flagged += f == "lag-long";
+    EXPECT_EQ(flagged, long_lags.rows());
 }
 
 TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
@@ -427,6 +436,50 @@ TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
     };
     // Euler-Maruyama's O(h) bias on p is far below these errors at h = 0.005.
     EXPECT_GT(within(hist, "x", "density", "density_error", 3, exact), 0.8);
+}
+
+// Issue 14: the propagator route (Hummer 2005) on the same Ito SDE, at lags of 1 to 5 time units
+// (the well relaxes in about 5) where Kramers-Moyal's extrapolation fails: D(x) on the bin
+// boundaries within its errors, the same at every lag (the dynamics is Markovian), no plateau.
+// The grid covers the whole distribution: transitions that leave it are lost.
+TEST(Propagator, ItoSdeDiffusionAtLongLags) {
+    auto Dx = [](double x) { return 0.2 * (1 + 0.5 * x * x); };
+    auto dD = [](double x) { return 0.2 * x; };
+    auto drift = [&](double x) { return -Dx(x) * x + dD(x); };
+    const std::size_t R = 64, T = 6000, sub = 10;
+    const double h = 0.005;
+    std::mt19937_64 rng(13);
+    std::normal_distribution<double> n(0, 1);
+    Series s;
+    s.name = "ito";
+    s.components = {"x"};
+    s.frames = T;
+    s.replicas = R;
+    s.dt = h * sub;
+    s.x.resize(T * R);
+    for (std::size_t r = 0; r < R; ++r) {
+        double x = n(rng);
+        for (std::size_t t = 0; t < T; ++t) {
+            for (std::size_t k = 0; k < sub; ++k)
+                x += drift(x) * h + std::sqrt(2 * Dx(x) * h) * n(rng);
+            s.x[t * R + r] = x;
+        }
+    }
+    estimators::PropagatorOptions o;
+    o.lags = {20, 40, 100}; // 1, 2 and 5 time units; the well relaxes in about 1 / 0.2 = 5
+    o.axes = {{-3.2, 3.2, 16}};
+    auto p = estimators::propagator(s, o);
+    ASSERT_EQ(p.rows(), 15u); // the inner boundaries of 16 bins
+    std::size_t in2 = 0, ok = 0;
+    for (std::size_t i = 0; i < p.rows(); ++i) {
+        const double x = p.column("x")[i], v = p.column("D")[i], e = p.column("D_error")[i];
+        ASSERT_GT(e, 0) << "boundary " << x;
+        // The discretisation: bins of 0.4 against a D that varies on a scale of 1.4.
+        in2 += std::abs(v - Dx(x)) <= 2 * e + 0.03 * Dx(x);
+        ok += p.label("flag")[i] == "ok";
+    }
+    EXPECT_GE(in2, 14u);
+    EXPECT_GE(ok, 14u) << "Markovian: the same D at every lag";
 }
 
 TEST(Canonical, VectorisedSumsEqualPlainExp) {

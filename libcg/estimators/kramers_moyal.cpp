@@ -202,7 +202,28 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     const std::size_t safe_lag =
         std::isfinite(tau_v) ? static_cast<std::size_t>(std::ceil(40 * tau_v)) : 0;
     const bool inertial_by_velocity = std::isfinite(tau_v) && lags.front() < safe_lag;
-    std::size_t rising = 0, judged = 0, negative = 0, curved = 0;
+    std::size_t rising = 0, judged = 0, negative = 0, curved = 0, extrapolated = 0, beyond = 0;
+    // Lags beyond the relaxation of X: the displacement over the shortest lag already spreads
+    // as X itself does (its mean square past the variance of X), and D2 is then a property of
+    // the equilibrium spread, not of the diffusion.
+    bool too_long = false;
+    {
+        double mean = 0, var = 0, msd = 0;
+        const double nall = static_cast<double>(s.samples() * D);
+        for (double v : s.x)
+            mean += v / nall;
+        for (double v : s.x)
+            var += (v - mean) * (v - mean) / nall;
+        const std::size_t l0 = lags.front();
+        const double m = static_cast<double>((s.frames - l0) * s.replicas * D);
+        for (std::size_t t = 0; t + l0 < s.frames; ++t)
+            for (std::size_t rep = 0; rep < s.replicas; ++rep)
+                for (std::size_t c = 0; c < D; ++c) {
+                    const double dx = s.at(t + l0, rep, c) - s.at(t, rep, c);
+                    msd += dx * dx / m;
+                }
+        too_long = var > 0 && msd > var;
+    }
     std::vector<double> naive, corr, jn, jc;
     std::vector<double> part(L * stride);
     for (std::size_t k = 0; k < nb; ++k) {
@@ -274,6 +295,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         std::string flag = tk[0] == 0                                 ? "empty"
                            : tk[0] < static_cast<double>(o.min_count) ? "under-sampled"
                                                                       : "ok";
+        bool large = false, saturated = false;
         if (flag == "ok") {
             // D2 of each component at the smallest and the largest lag.
             std::size_t p = 0;
@@ -287,10 +309,24 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                     if (hi - lo > 3 * std::hypot(elo, ehi)) ++rising;
                 }
                 if (corr[q] < 0 || (L < 2 && naive[q] < 0)) flag = "negative-D2";
+                // The extrapolation moved D2 by more than a quarter of the shortest lag's
+                // value: it rests on lags comparable to the relaxation of X.
+                if (L >= 2 && std::abs(corr[q] - lo) > 0.25 * std::abs(lo)) large = true;
+                // The mean square displacement from the bin hardly grows between the shortest
+                // and the longest lag (less than a quarter of the linear growth of diffusion):
+                // X has already spread over its local well, and D2 measures that spread.
+                const double ratio = taus[L - 1] / taus[0];
+                if (L >= 2 && lo > 0 && (hi * ratio / lo - 1) < 0.25 * (ratio - 1))
+                    saturated = true;
             }
+            // No value where one is expected (one lag only, or sums that overflowed).
+            for (std::size_t q = 0; q < nq && flag == "ok"; ++q)
+                if (!std::isfinite(corr[q])) flag = "no-value";
             if (flag == "negative-D2") ++negative;
+            if (flag == "ok" && saturated) flag = "lag-long", ++beyond;
             if (flag == "ok" && inertial_by_velocity) flag = "inertial";
             if (flag == "ok" && nonlinear) flag = "lag-nonlinear", ++curved;
+            if (flag == "ok" && large) flag = "large-extrapolation", ++extrapolated;
         }
         flags.push_back(flag);
     }
@@ -298,8 +334,8 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     if (inertial_by_lags) {
         // Inertia is what curves D2 in the lag here: the bins say so rather than lag-nonlinear.
         for (auto& f : flags)
-            if (f == "ok" || f == "lag-nonlinear") f = "inertial";
-        curved = 0;
+            if (f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation") f = "inertial";
+        curved = extrapolated = 0;
     }
     if (inertial_by_velocity)
         r.warnings.push_back(fmt::format(
@@ -320,6 +356,62 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             "D2 comes out negative in {} bins (flag negative-D2): the lags are too long for the "
             "extrapolation to lag 0, or too few samples",
             negative));
+    // 1-D: the local relaxation rate k = -dD1/dx from the shortest lag's drift in neighbouring
+    // bins. Where k tau > 0.51 (1 - e^{-k tau} > 0.4) over the shortest lag, X relaxes within
+    // the lag and the moments describe the relaxed spread, not the diffusion (flag lag-long).
+    if (D == 1 && nb >= 3) {
+        const auto& xc = r.columns[0].second;
+        const auto& d1 = r.columns[col_naive[0]].second; // D1 at the shortest lag
+        for (std::size_t b = 0; b < nb; ++b) {
+            const std::size_t lo_b = b ? b - 1 : 0, hi_b = b + 1 < nb ? b + 1 : b;
+            if (!std::isfinite(d1[lo_b]) || !std::isfinite(d1[hi_b])) continue;
+            const double k = -(d1[hi_b] - d1[lo_b]) / (xc[hi_b] - xc[lo_b]);
+            if (std::abs(k) * taus[0] > 0.4 &&
+                (flags[b] == "ok" || flags[b] == "large-extrapolation" ||
+                 flags[b] == "lag-nonlinear")) {
+                if (flags[b] == "large-extrapolation") --extrapolated;
+                if (flags[b] == "lag-nonlinear") --curved;
+                flags[b] = "lag-long", ++beyond;
+            }
+        }
+    }
+    {
+        // Most bins relax within the lag: the rest sit between them (a barrier top between
+        // wells) and are carried along over the same lag; flagged with them.
+        std::size_t filled = 0;
+        for (const auto& f : flags)
+            filled += f != "empty" && f != "under-sampled";
+        if (beyond > 0 && 2 * beyond >= filled)
+            for (auto& f : flags)
+                if (f == "ok" || f == "large-extrapolation" || f == "lag-nonlinear") {
+                    if (f == "large-extrapolation") --extrapolated;
+                    if (f == "lag-nonlinear") --curved;
+                    f = "lag-long", ++beyond;
+                }
+    }
+    if (too_long) {
+        for (auto& f : flags)
+            if (f == "ok" || f == "large-extrapolation" || f == "lag-nonlinear") f = "lag-long";
+        r.warnings.push_back(fmt::format(
+            "over the shortest lag ({} frames) X already moves as far as it spreads at "
+            "equilibrium: the lags are beyond the relaxation of X and D1, D2 are not its drift and "
+            "diffusion (flag lag-long); use shorter lags",
+            lags.front()));
+        curved = extrapolated = 0;
+    }
+    if (beyond && !too_long)
+        r.warnings.push_back(fmt::format(
+            "in {} bins X relaxes within the shortest lag (its local relaxation rate from the "
+            "drift's slope times the lag above 0.5, or a mean square displacement that hardly "
+            "grows between the lags; flag lag-long): D1 and D2 there describe the relaxed "
+            "spread, not the drift and diffusion; use shorter lags",
+            beyond));
+    if (extrapolated)
+        r.warnings.push_back(fmt::format(
+            "the extrapolation to lag 0 changes D2 by more than 25 % of the shortest lag's value "
+            "in {} bins (flag large-extrapolation): the lags are comparable to the relaxation "
+            "of X, and the straight line is not to be trusted there; use shorter lags",
+            extrapolated));
     if (curved)
         r.warnings.push_back(fmt::format(
             "D1 or D2 is curved in the lag beyond its errors in {} bins (flag lag-nonlinear): "

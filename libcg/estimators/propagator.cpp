@@ -1,0 +1,290 @@
+#include "estimators/propagator.hpp"
+
+#include "core/error.hpp"
+#include "estimators/histogram.hpp"
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <gsl/gsl_blas.h>
+#include <gsl/gsl_multimin.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cg::estimators {
+
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// The log-likelihood of counts N (N[j * n + i]: from bin i to bin j in one lag) under the
+// propagator exp(R tau) of boundary diffusivities exp(u) with populations p.
+struct Model {
+    std::size_t n = 0;
+    double dx = 1, tau = 1;
+    Eigen::VectorXd sqrtp;
+
+    double log_likelihood(const double* u, const std::vector<double>& N) const {
+        // The symmetrised rate matrix S = p^{-1/2} R p^{1/2}: off-diagonal D / dx^2, diagonal
+        // minus the rates out of each bin.
+        Eigen::MatrixXd S =
+            Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+        for (std::size_t i = 0; i + 1 < n; ++i) {
+            const auto a = static_cast<Eigen::Index>(i), b = a + 1;
+            const double k = std::exp(u[i]) / (dx * dx);
+            S(a, b) = S(b, a) = k;
+            S(a, a) -= k * sqrtp[b] / sqrtp[a];
+            S(b, b) -= k * sqrtp[a] / sqrtp[b];
+        }
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S);
+        if (es.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
+        const Eigen::VectorXd e = (es.eigenvalues() * tau).array().min(0.0).exp().matrix();
+        const Eigen::MatrixXd& V = es.eigenvectors();
+        const Eigen::MatrixXd Q = V * e.asDiagonal() * V.transpose(); // symmetric propagator
+        double ll = 0;
+        for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t j = 0; j < n; ++j) {
+                const double c = N[j * n + i];
+                if (c <= 0) continue;
+                const auto a = static_cast<Eigen::Index>(i), b = static_cast<Eigen::Index>(j);
+                const double P = Q(b, a) * sqrtp[b] / sqrtp[a];
+                ll += c * std::log(std::max(P, 1e-300));
+            }
+        return ll;
+    }
+};
+
+// Maximises the likelihood over u = ln D (BFGS, central-difference gradient), from `u`.
+bool fit(const Model& m, const std::vector<double>& N, std::vector<double>& u) {
+    struct Ctx {
+        const Model* m;
+        const std::vector<double>* N;
+        double scale;
+    } ctx{&m, &N, 1.0};
+    double total = 0;
+    for (double c : N)
+        total += c;
+    ctx.scale = total > 0 ? 1 / total : 1; // per transition: an objective of order 1
+    gsl_multimin_function_fdf F;
+    F.n = u.size();
+    F.params = &ctx;
+    auto value = [](const gsl_vector* x, void* p) {
+        auto* c = static_cast<Ctx*>(p);
+        const double ll = c->m->log_likelihood(x->data, *c->N);
+        return std::isfinite(ll) ? -ll * c->scale : 1e300;
+    };
+    auto gradient = [](const gsl_vector* x, void* p, gsl_vector* g) {
+        auto* c = static_cast<Ctx*>(p);
+        std::vector<double> y(x->data, x->data + x->size);
+        for (std::size_t k = 0; k < x->size; ++k) {
+            const double h = 1e-5, keep = y[k];
+            y[k] = keep + h;
+            const double up = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
+            y[k] = keep - h;
+            const double down = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
+            y[k] = keep;
+            gsl_vector_set(g, k, std::isfinite(up - down) ? (up - down) / (2 * h) : 0.0);
+        }
+    };
+    F.f = value;
+    F.df = gradient;
+    F.fdf = [](const gsl_vector* x, void* p, double* f, gsl_vector* g) {
+        auto* c = static_cast<Ctx*>(p);
+        const double ll = c->m->log_likelihood(x->data, *c->N);
+        *f = std::isfinite(ll) ? -ll * c->scale : 1e300;
+        std::vector<double> y(x->data, x->data + x->size);
+        for (std::size_t k = 0; k < x->size; ++k) {
+            const double h = 1e-5, keep = y[k];
+            y[k] = keep + h;
+            const double up = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
+            y[k] = keep - h;
+            const double down = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
+            y[k] = keep;
+            gsl_vector_set(g, k, std::isfinite(up - down) ? (up - down) / (2 * h) : 0.0);
+        }
+    };
+    gsl_vector* x = gsl_vector_alloc(u.size());
+    for (std::size_t k = 0; k < u.size(); ++k)
+        gsl_vector_set(x, k, u[k]);
+    gsl_multimin_fdfminimizer* s =
+        gsl_multimin_fdfminimizer_alloc(gsl_multimin_fdfminimizer_vector_bfgs2, u.size());
+    gsl_multimin_fdfminimizer_set(s, &F, x, 0.1, 0.1);
+    bool converged = false;
+    for (int it = 0; it < 500; ++it) {
+        if (gsl_multimin_fdfminimizer_iterate(s)) break;
+        if (gsl_multimin_test_gradient(s->gradient, 1e-7) == GSL_SUCCESS) {
+            converged = true;
+            break;
+        }
+    }
+    // BFGS stops when no line search improves: a gradient that small is converged too.
+    if (!converged) converged = gsl_blas_dnrm2(s->gradient) < 1e-4;
+    for (std::size_t k = 0; k < u.size(); ++k)
+        u[k] = gsl_vector_get(s->x, k);
+    gsl_multimin_fdfminimizer_free(s);
+    gsl_vector_free(x);
+    return converged;
+}
+
+} // namespace
+
+results::Result propagator(const mapping::Series& s, const PropagatorOptions& o) {
+    if (s.dim != 1)
+        throw InputError(fmt::format("{}: the propagator estimate is for a 1-D variable ({} "
+                                     "components given)",
+                                     s.name, s.dim));
+    if (o.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
+    auto lags = o.lags;
+    std::sort(lags.begin(), lags.end());
+    lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
+    if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
+    if (lags.back() >= s.frames)
+        throw InputError(fmt::format("{}{}: lag {} frames, the series has {}",
+                                     s.source.empty() ? "" : s.source + ": ", s.name, lags.back(),
+                                     s.frames));
+    const double dt = mapping::time_step(s);
+    const Axis axis = o.axes.empty() ? auto_axes(s.x, 1, o.bins).front() : o.axes.front();
+    const std::size_t nb = axis.bins;
+    if (nb < 3) throw InputError("the propagator estimate needs at least 3 bins");
+    const double dx = axis.width();
+    auto bin_of = [&](double v) -> std::size_t {
+        const double u = (v - axis.lo) / dx;
+        if (!(u >= 0) || u > static_cast<double>(nb)) return nb;
+        return std::min(static_cast<std::size_t>(u), nb - 1);
+    };
+    // Populations; the grid is the longest run of bins with at least min_count samples each.
+    std::vector<double> pop(nb, 0.0);
+    for (double v : s.x)
+        if (auto b = bin_of(v); b < nb) pop[b] += 1;
+    std::size_t first = 0, last = 0, best_first = 0, best_len = 0;
+    for (std::size_t b = 0; b <= nb; ++b) {
+        if (b < nb && pop[b] >= static_cast<double>(o.min_count)) {
+            if (b == 0 || pop[b - 1] < static_cast<double>(o.min_count)) first = b;
+            last = b;
+            if (last - first + 1 > best_len) best_len = last - first + 1, best_first = first;
+        }
+    }
+    if (best_len < 3)
+        throw InputError(fmt::format("{}: fewer than 3 neighbouring bins with {} samples each: "
+                                     "no propagator",
+                                     s.name, o.min_count));
+    const std::size_t n = best_len, lo = best_first;
+    double in_grid = 0;
+    for (std::size_t b = lo; b < lo + n; ++b)
+        in_grid += pop[b];
+    Model m;
+    m.n = n;
+    m.dx = dx;
+    m.sqrtp.resize(static_cast<Eigen::Index>(n));
+    for (std::size_t b = 0; b < n; ++b)
+        m.sqrtp[static_cast<Eigen::Index>(b)] = std::sqrt(pop[lo + b] / in_grid);
+
+    BlockPlan plan = plan_blocks(s);
+    const std::size_t B = plan.blocks();
+    results::Result r;
+    r.kind = "propagator";
+    r.variable = s.name;
+    auto& xb = r.add_column(s.components.empty() ? "x" : s.components[0]);
+    for (std::size_t i = 0; i + 1 < n; ++i)
+        xb.push_back(axis.lo + static_cast<double>(lo + i + 1) * dx); // the boundary i+1/2
+    std::vector<std::vector<double>> value(lags.size()), error(lags.size());
+    std::size_t failed = 0;
+    for (std::size_t l = 0; l < lags.size(); ++l) {
+        // Transition counts at this lag, in all and per block (the block of the start).
+        std::vector<std::vector<double>> Nb(B, std::vector<double>(n * n, 0.0));
+        std::vector<double> N(n * n, 0.0);
+        double sq = 0, cnt = 0;
+        for (std::size_t t = 0; t + lags[l] < s.frames; ++t)
+            for (std::size_t rep = 0; rep < s.replicas; ++rep) {
+                const std::size_t a = bin_of(s.at(t, rep, 0)),
+                                  b = bin_of(s.at(t + lags[l], rep, 0));
+                if (a < lo || a >= lo + n || b < lo || b >= lo + n) continue;
+                const std::size_t k = (b - lo) * n + (a - lo);
+                N[k] += 1;
+                Nb[plan.block(t, rep)][k] += 1;
+                const double d = s.at(t + lags[l], rep, 0) - s.at(t, rep, 0);
+                sq += d * d, cnt += 1;
+            }
+        m.tau = static_cast<double>(lags[l]) * dt;
+        // Start from D = <dX^2> / (2 tau), the same on every boundary.
+        std::vector<double> u(n - 1, std::log(std::max(sq / cnt / (2 * m.tau), 1e-300)));
+        if (!fit(m, N, u)) ++failed;
+        for (double v : u)
+            value[l].push_back(std::exp(v));
+        error[l].assign(n - 1, nan);
+        if (plan.count >= 2) {
+            // Delete-a-group jackknife over at most 16 groups of blocks: each refit costs a
+            // likelihood maximisation.
+            const std::size_t G = std::min<std::size_t>(B, 16);
+            std::vector<double> s1(n - 1, 0.0), s2(n - 1, 0.0);
+            std::size_t used = 0;
+            for (std::size_t g = 0; g < G; ++g) {
+                std::vector<double> part(N);
+                for (std::size_t b = g * B / G; b < (g + 1) * B / G; ++b)
+                    for (std::size_t k = 0; k < part.size(); ++k)
+                        part[k] -= Nb[b][k];
+                std::vector<double> v = u;
+                if (!fit(m, part, v)) continue;
+                for (std::size_t i = 0; i + 1 < n; ++i)
+                    s1[i] += std::exp(v[i]), s2[i] += std::exp(2 * v[i]);
+                ++used;
+            }
+            if (used >= 2)
+                for (std::size_t i = 0; i + 1 < n; ++i) {
+                    const double k = static_cast<double>(used);
+                    error[l][i] =
+                        std::sqrt(std::max(0.0, (k - 1) / k * (s2[i] - s1[i] * s1[i] / k)));
+                }
+        }
+    }
+    // The headline is the longest lag; the flag says whether D still changes with the lag.
+    const std::size_t L = lags.size();
+    auto& D = r.add_column("D", value[L - 1]);
+    r.add_column("D_error", error[L - 1]);
+    std::vector<std::string> flags;
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+        std::string f = std::isfinite(error[L - 1][i]) ? "ok" : "no-error";
+        if (L >= 2 && std::abs(value[0][i] - D[i]) > 3 * std::hypot(error[0][i], error[L - 1][i]))
+            f = "lag-dependent";
+        flags.push_back(f);
+    }
+    for (std::size_t l = 0; l < L; ++l) {
+        r.add_column(fmt::format("D_lag{}", lags[l]), value[l]);
+        r.add_column(fmt::format("D_lag{}_error", lags[l]), error[l]);
+    }
+    r.labels.emplace_back("flag", std::move(flags));
+    describe_blocks(plan, r);
+    r.scalars.emplace_back("dt", dt);
+    r.scalars.emplace_back("bin_width", dx);
+    std::vector<std::string> F;
+    for (std::size_t b = 0; b < n; ++b)
+        F.push_back(fmt::format("{:.4g}", -2 * std::log(m.sqrtp[static_cast<Eigen::Index>(b)])));
+    r.info.emplace_back("F_kT_per_bin", fmt::format("{}", fmt::join(F, " ")));
+    r.info.emplace_back("grid", fmt::format("{} bins from {:g} to {:g} (bins with fewer than {} "
+                                            "samples end it); D on their {} inner boundaries",
+                                            n, axis.lo + static_cast<double>(lo) * dx,
+                                            axis.lo + static_cast<double>(lo + n) * dx, o.min_count,
+                                            n - 1));
+    r.info.emplace_back("method", "maximum likelihood of the transition counts under the "
+                                  "propagator of the discretised Smoluchowski equation (Hummer "
+                                  "2005); F from the populations; the headline D is the longest "
+                                  "lag's");
+    if (failed)
+        r.warnings.push_back(
+            fmt::format("the likelihood fit did not converge at {} of {} lags", failed, L));
+    std::size_t dependent = 0;
+    for (const auto& f : r.label("flag"))
+        dependent += f == "lag-dependent";
+    if (dependent)
+        r.warnings.push_back(fmt::format(
+            "D changes with the lag beyond its errors at {} of {} boundaries (flag "
+            "lag-dependent): X is not yet Markovian at the shorter lags (inertia or memory); "
+            "the headline is the longest lag's",
+            dependent, n - 1));
+    if (!s.dt) r.warnings.push_back("the series has no time step: D is per frame");
+    return r;
+}
+
+} // namespace cg::estimators

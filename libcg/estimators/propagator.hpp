@@ -1,0 +1,31 @@
+// D(x) and F(x) of a 1-D variable from its propagator (Hummer, New J. Phys. 7, 34 (2005)): the
+// Smoluchowski equation discretised on bins of x is a rate matrix R that hops between
+// neighbouring bins, R_{i+1,i} = D_{i+1/2} / dx^2 sqrt(p_{i+1} / p_i) and the reverse with the
+// ratio inverted (detailed balance with the populations p_i, F_i = -ln p_i in kT). The D_{i+1/2}
+// on the bin boundaries maximise the likelihood sum_ij N_ji(tau) ln [exp(R tau)]_ji of the
+// transition counts at each lag tau. There is no running integral and so no plateau to find; the
+// slow relaxation of X is the propagator's own. D is reported per lag: a D that still changes
+// with the lag means X is not yet Markovian there (inertia, memory), flag lag-dependent.
+// Errors: the jackknife over the error blocks, refitting without each.
+#pragma once
+
+#include "estimators/binning.hpp"
+#include "mapping/series.hpp"
+#include "results/result.hpp"
+
+#include <vector>
+
+namespace cg::estimators {
+
+struct PropagatorOptions {
+    std::vector<std::size_t> lags{10, 20, 40}; ///< in frames
+    std::vector<std::size_t> bins{16};
+    std::vector<Axis> axes;     ///< empty: the data's range
+    std::size_t min_count = 20; ///< samples below which a bin ends the grid
+};
+
+/// Result "propagator": per bin boundary x_{i+1/2}, D at each lag with its error, the headline
+/// D (the longest lag) and a flag; per bin F in the info. Needs a 1-D variable.
+results::Result propagator(const mapping::Series& s, const PropagatorOptions& options);
+
+} // namespace cg::estimators
