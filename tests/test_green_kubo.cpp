@@ -453,3 +453,25 @@ TEST(GreenKubo, HoppingLevelAfterTheFallIsNotThePlateau) {
             << "max-lag " << max_lag << ": " << r.note("D_headline");
     }
 }
+
+// Issue 14 (review): a flux of extreme scale gives the same D times the square of the scale, the
+// same flags (products of 1e80s overflowed, and the error of 1e-100s underflowed to 0).
+TEST(GreenKubo, ExtremeScalesOfTheFlux) {
+    auto s = ou_flux(20000, 16, std::exp(-0.05), 1.0, 8);
+    estimators::GreenKuboOptions o;
+    o.max_lag = 200;
+    auto base = estimators::green_kubo(s, o);
+    for (double scale : {1e80, 1e-100}) {
+        auto t = s;
+        for (auto& v : t.xdot)
+            v *= scale;
+        auto r = estimators::green_kubo(t, o);
+        EXPECT_EQ(r.note("D_flag"), base.note("D_flag")) << scale;
+        EXPECT_NEAR(r.scalar("D_value") / (scale * scale), base.scalar("D_value"),
+                    1e-9 * base.scalar("D_value"))
+            << scale;
+        EXPECT_NEAR(r.scalar("D_value_error") / (scale * scale), base.scalar("D_value_error"),
+                    1e-9 * base.scalar("D_value_error"))
+            << scale;
+    }
+}

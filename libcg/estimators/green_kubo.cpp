@@ -177,6 +177,7 @@ struct Prepared {
     std::size_t T = 0, R = 0, d = 0, L = 0;
     double dt = 1;
     std::vector<double> mean_flux;
+    double flux_scale = 1; // J is the flux divided by this
     struct Part {
         std::size_t first, length;
     };
@@ -256,6 +257,18 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
         }
         for (std::size_t b = 0; b < B; ++b)
             pr.parts.push_back({b * (T / B), T / B});
+    }
+    // A flux of extreme scale (beyond 1e+-50) is divided by its largest value first: products of
+    // it would overflow or underflow. The integrals are multiplied back by the square.
+    double big = 0;
+    for (std::size_t k = 0; k < T * R * d; ++k)
+        big = std::max(big, std::abs(pr.J[k]));
+    if (std::isfinite(big) && big > 0 && (big > 1e50 || big < 1e-50)) {
+        if (pr.own.empty()) pr.own.assign(pr.J, pr.J + T * R * d);
+        for (auto& v : pr.own)
+            v /= big;
+        pr.J = pr.own.data();
+        pr.flux_scale = big;
     }
     // dJ = J - <J> with <J> pooled over every replica and frame: a per-series mean would bias
     // each integral by about -2 tau D / T_series.
@@ -724,8 +737,8 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
 
 } // namespace
 
-results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) {
-    if (!o.invariants.empty() && s.dim < 2)
+results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options) {
+    if (!options.invariants.empty() && s.dim < 2)
         throw InputError(fmt::format(
             "{}: an invariant's degeneracy D g = 0 needs a tensor, and X has one component per "
             "replica ({} replicas{}): give a variable of several components",
@@ -733,7 +746,9 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
             s.name.find("cell") != std::string::npos
                 ? "; the cells of a field are replicas, not components"
                 : ""));
-    const Prepared pr = prepare(s, o);
+    const Prepared pr = prepare(s, options);
+    GreenKuboOptions o = options;
+    o.prefactor *= pr.flux_scale * pr.flux_scale;
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d;
     const double dt = pr.dt;
     const std::vector<bool> confined = confinement(s, o, L);
@@ -910,7 +925,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
                 r.scalars.emplace_back(name + "_spectral_cutoff",
                                        sp.ok ? static_cast<double>(sp.cutoff) * dw : nan);
                 if (sp.ok && !none &&
-                    std::abs(v - pl.value) > 3 * std::sqrt(e * e + pl.error * pl.error)) {
+                    std::abs(v - pl.value) > 3 * std::hypot(e, pl.error)) {
                     r.warnings.push_back(fmt::format(
                         "{}: the statistical plateau ({:.4g} +- {:.2g}) and the spectral "
                         "estimate ({:.4g} +- {:.2g}) disagree",
@@ -988,9 +1003,11 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& o) 
 }
 
 std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
-                                                    const GreenKuboOptions& o,
+                                                    const GreenKuboOptions& options,
                                                     const ConditionalGreenKuboOptions& co) {
-    const Prepared pr = prepare(s, o);
+    const Prepared pr = prepare(s, options);
+    GreenKuboOptions o = options;
+    o.prefactor *= pr.flux_scale * pr.flux_scale;
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d, R = pr.R;
     const double dt = pr.dt;
     const std::vector<bool> confined = confinement(s, o, L);
