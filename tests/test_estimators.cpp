@@ -73,6 +73,38 @@ double within(const results::Result& r, const std::string& xcol, const std::stri
     return n ? static_cast<double>(ok) / static_cast<double>(n) : 0.0;
 }
 
+// 64 walkers of the Ito SDE dx = (-D(x) U'(x) + D'(x)) dt + sqrt(2 D(x)) dW with U = x^2 / 2,
+// D = 0.2 (1 + x^2 / 2): stationary p ~ exp(-U), KM drift -D U' + D', KM diffusion D(x).
+// Euler-Maruyama steps of 0.005, sampled every 10 steps, 6000 frames.
+double ito_D(double x) {
+    return 0.2 * (1 + 0.5 * x * x);
+}
+double ito_drift(double x) {
+    return -ito_D(x) * x + 0.2 * x;
+}
+Series ito_walkers(unsigned seed) {
+    const std::size_t R = 64, T = 6000, sub = 10;
+    const double h = 0.005;
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> n(0, 1);
+    Series s;
+    s.name = "ito";
+    s.components = {"x"};
+    s.frames = T;
+    s.replicas = R;
+    s.dt = h * sub;
+    s.x.resize(T * R);
+    for (std::size_t r = 0; r < R; ++r) {
+        double x = n(rng);
+        for (std::size_t t = 0; t < T; ++t) {
+            for (std::size_t k = 0; k < sub; ++k)
+                x += ito_drift(x) * h + std::sqrt(2 * ito_D(x) * h) * n(rng);
+            s.x[t * R + r] = x;
+        }
+    }
+    return s;
+}
+
 } // namespace
 
 TEST(Histogram, GaussianDensityWithinItsErrors) {
@@ -399,28 +431,9 @@ TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
     // dx = (-D(x) U'(x) + D'(x)) dt + sqrt(2 D(x)) dW with U = x^2 / 2, D = 0.2 (1 + x^2 / 2):
     // stationary p ~ exp(-U), KM drift -D U' + D', KM diffusion D(x). Euler-Maruyama with small
     // steps, sampled every 10 steps.
-    auto Dx = [](double x) { return 0.2 * (1 + 0.5 * x * x); };
-    auto dD = [](double x) { return 0.2 * x; };
-    auto drift = [&](double x) { return -Dx(x) * x + dD(x); };
-    const std::size_t R = 64, T = 6000, sub = 10;
-    const double h = 0.005;
-    std::mt19937_64 rng(10);
-    std::normal_distribution<double> n(0, 1);
-    Series s;
-    s.name = "ito";
-    s.components = {"x"};
-    s.frames = T;
-    s.replicas = R;
-    s.dt = h * sub;
-    s.x.resize(T * R);
-    for (std::size_t r = 0; r < R; ++r) {
-        double x = n(rng);
-        for (std::size_t t = 0; t < T; ++t) {
-            for (std::size_t k = 0; k < sub; ++k)
-                x += drift(x) * h + std::sqrt(2 * Dx(x) * h) * n(rng);
-            s.x[t * R + r] = x;
-        }
-    }
+    auto Dx = ito_D;
+    auto drift = ito_drift;
+    Series s = ito_walkers(10);
     estimators::KramersMoyalOptions o;
     o.lags = {1, 2, 3, 4};
     o.axes = {{-2, 2, 8}};
@@ -443,28 +456,8 @@ TEST(KramersMoyal, ItoSdeWithPositionDependentDiffusion) {
 // boundaries within its errors, the same at every lag (the dynamics is Markovian), no plateau.
 // The grid covers the whole distribution: transitions that leave it are lost.
 TEST(Propagator, ItoSdeDiffusionAtLongLags) {
-    auto Dx = [](double x) { return 0.2 * (1 + 0.5 * x * x); };
-    auto dD = [](double x) { return 0.2 * x; };
-    auto drift = [&](double x) { return -Dx(x) * x + dD(x); };
-    const std::size_t R = 64, T = 6000, sub = 10;
-    const double h = 0.005;
-    std::mt19937_64 rng(13);
-    std::normal_distribution<double> n(0, 1);
-    Series s;
-    s.name = "ito";
-    s.components = {"x"};
-    s.frames = T;
-    s.replicas = R;
-    s.dt = h * sub;
-    s.x.resize(T * R);
-    for (std::size_t r = 0; r < R; ++r) {
-        double x = n(rng);
-        for (std::size_t t = 0; t < T; ++t) {
-            for (std::size_t k = 0; k < sub; ++k)
-                x += drift(x) * h + std::sqrt(2 * Dx(x) * h) * n(rng);
-            s.x[t * R + r] = x;
-        }
-    }
+    auto Dx = ito_D;
+    Series s = ito_walkers(13);
     estimators::PropagatorOptions o;
     o.lags = {20, 40, 100}; // 1, 2 and 5 time units; the well relaxes in about 1 / 0.2 = 5
     o.axes = {{-3.2, 3.2, 16}};

@@ -83,16 +83,21 @@ double velocity_time(const mapping::Series& s) {
 
 } // namespace
 
-results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& o) {
-    if (o.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
-    auto lags = o.lags;
+std::vector<std::size_t> checked_lags(std::vector<std::size_t> lags, const mapping::Series& s) {
     std::sort(lags.begin(), lags.end());
     lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
+    if (lags.empty()) throw InputError("give at least one lag");
     if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
     if (lags.back() >= s.frames)
         throw InputError(fmt::format("{}{}: lag {} frames, the series has {}",
                                      s.source.empty() ? "" : s.source + ": ", s.name, lags.back(),
                                      s.frames));
+    return lags;
+}
+
+results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& o) {
+    if (o.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
+    const auto lags = checked_lags(o.lags, s);
     const double dt = mapping::time_step(s);
     const std::size_t D = s.dim, L = lags.size();
     const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2

@@ -21,6 +21,10 @@ struct KramersMoyalOptions {
 
 results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& options);
 
+/// Lags in frames sorted, without repeats, each from 1 to below the series' frames; throws
+/// InputError naming the series.
+std::vector<std::size_t> checked_lags(std::vector<std::size_t> lags, const mapping::Series& s);
+
 /// Kramers-Moyal against Green-Kubo on the same 1-D variable: the error-weighted mean of D2 over
 /// the bins flagged ok against the Green-Kubo headline D_value (the diffusion of X does not
 /// depend on the method). Adds the info "cross_check" to `km`, and beyond 3 sigma combined a

@@ -2,6 +2,7 @@
 
 #include "core/error.hpp"
 #include "estimators/histogram.hpp"
+#include "estimators/kramers_moyal.hpp"
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -56,54 +57,47 @@ struct Model {
     }
 };
 
-// Maximises the likelihood over u = ln D (BFGS, central-difference gradient), from `u`.
+// The objective (minus the log-likelihood per transition) and its central-difference gradient.
+struct Objective {
+    const Model* m;
+    const std::vector<double>* N;
+    double scale;
+    double value(const double* u) const {
+        const double ll = m->log_likelihood(u, *N);
+        return std::isfinite(ll) ? -ll * scale : 1e300;
+    }
+    void gradient(const gsl_vector* x, gsl_vector* g) const {
+        std::vector<double> y(x->data, x->data + x->size);
+        for (std::size_t k = 0; k < x->size; ++k) {
+            const double h = 1e-5, keep = y[k];
+            y[k] = keep + h;
+            const double up = value(y.data());
+            y[k] = keep - h;
+            const double down = value(y.data());
+            y[k] = keep;
+            gsl_vector_set(g, k, std::isfinite(up - down) ? (up - down) / (2 * h) : 0.0);
+        }
+    }
+};
+
+// Maximises the likelihood over u = ln D (BFGS), from `u`.
 bool fit(const Model& m, const std::vector<double>& N, std::vector<double>& u) {
-    struct Ctx {
-        const Model* m;
-        const std::vector<double>* N;
-        double scale;
-    } ctx{&m, &N, 1.0};
     double total = 0;
     for (double c : N)
         total += c;
-    ctx.scale = total > 0 ? 1 / total : 1; // per transition: an objective of order 1
+    // Per transition: an objective of order 1.
+    Objective ctx{&m, &N, total > 0 ? 1 / total : 1};
     gsl_multimin_function_fdf F;
     F.n = u.size();
     F.params = &ctx;
-    auto value = [](const gsl_vector* x, void* p) {
-        auto* c = static_cast<Ctx*>(p);
-        const double ll = c->m->log_likelihood(x->data, *c->N);
-        return std::isfinite(ll) ? -ll * c->scale : 1e300;
+    F.f = [](const gsl_vector* x, void* p) { return static_cast<Objective*>(p)->value(x->data); };
+    F.df = [](const gsl_vector* x, void* p, gsl_vector* g) {
+        static_cast<Objective*>(p)->gradient(x, g);
     };
-    auto gradient = [](const gsl_vector* x, void* p, gsl_vector* g) {
-        auto* c = static_cast<Ctx*>(p);
-        std::vector<double> y(x->data, x->data + x->size);
-        for (std::size_t k = 0; k < x->size; ++k) {
-            const double h = 1e-5, keep = y[k];
-            y[k] = keep + h;
-            const double up = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
-            y[k] = keep - h;
-            const double down = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
-            y[k] = keep;
-            gsl_vector_set(g, k, std::isfinite(up - down) ? (up - down) / (2 * h) : 0.0);
-        }
-    };
-    F.f = value;
-    F.df = gradient;
     F.fdf = [](const gsl_vector* x, void* p, double* f, gsl_vector* g) {
-        auto* c = static_cast<Ctx*>(p);
-        const double ll = c->m->log_likelihood(x->data, *c->N);
-        *f = std::isfinite(ll) ? -ll * c->scale : 1e300;
-        std::vector<double> y(x->data, x->data + x->size);
-        for (std::size_t k = 0; k < x->size; ++k) {
-            const double h = 1e-5, keep = y[k];
-            y[k] = keep + h;
-            const double up = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
-            y[k] = keep - h;
-            const double down = -c->m->log_likelihood(y.data(), *c->N) * c->scale;
-            y[k] = keep;
-            gsl_vector_set(g, k, std::isfinite(up - down) ? (up - down) / (2 * h) : 0.0);
-        }
+        auto* c = static_cast<Objective*>(p);
+        *f = c->value(x->data);
+        c->gradient(x, g);
     };
     gsl_vector* x = gsl_vector_alloc(u.size());
     for (std::size_t k = 0; k < u.size(); ++k)
@@ -136,14 +130,7 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
                                      "components given)",
                                      s.name, s.dim));
     if (o.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
-    auto lags = o.lags;
-    std::sort(lags.begin(), lags.end());
-    lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
-    if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
-    if (lags.back() >= s.frames)
-        throw InputError(fmt::format("{}{}: lag {} frames, the series has {}",
-                                     s.source.empty() ? "" : s.source + ": ", s.name, lags.back(),
-                                     s.frames));
+    const auto lags = checked_lags(o.lags, s);
     const double dt = mapping::time_step(s);
     const Axis axis = o.axes.empty() ? auto_axes(s.x, 1, o.bins).front() : o.axes.front();
     const std::size_t nb = axis.bins;
