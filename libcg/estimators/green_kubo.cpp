@@ -261,8 +261,21 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
     // A flux of extreme scale (beyond 1e+-50) is divided by its largest value first: products of
     // it would overflow or underflow. The integrals are multiplied back by the square.
     double big = 0;
-    for (std::size_t k = 0; k < T * R * d; ++k)
-        big = std::max(big, std::abs(pr.J[k]));
+    {
+        // Four running maxima in registers: std::max through a reference stored `big` to
+        // memory on every one of the 10^7 values.
+        double m[4] = {0, 0, 0, 0};
+        const std::size_t n = T * R * d;
+        std::size_t k = 0;
+        for (; k + 4 <= n; k += 4)
+            for (int l = 0; l < 4; ++l) {
+                const double a = std::abs(pr.J[k + static_cast<std::size_t>(l)]);
+                m[l] = a > m[l] ? a : m[l];
+            }
+        for (; k < n; ++k)
+            m[0] = std::abs(pr.J[k]) > m[0] ? std::abs(pr.J[k]) : m[0];
+        big = std::max({m[0], m[1], m[2], m[3]});
+    }
     if (std::isfinite(big) && big > 0 && (big > 1e50 || big < 1e-50)) {
         if (pr.own.empty()) pr.own.assign(pr.J, pr.J + T * R * d);
         for (auto& v : pr.own)
@@ -273,11 +286,18 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
     // dJ = J - <J> with <J> pooled over every replica and frame: a per-series mean would bias
     // each integral by about -2 tau D / T_series.
     pr.mean_flux.assign(d, 0.0);
-    for (std::size_t k = 0; k < T * R; ++k)
-        for (std::size_t c = 0; c < d; ++c)
-            pr.mean_flux[c] += pr.J[k * d + c];
-    for (auto& m : pr.mean_flux)
-        m /= static_cast<double>(T * R);
+    for (std::size_t c = 0; c < d; ++c) {
+        // Four partial sums in registers (one chain of 10^7 dependent additions is slow).
+        double a[4] = {0, 0, 0, 0};
+        const std::size_t n = T * R;
+        std::size_t k = 0;
+        for (; k + 4 <= n; k += 4)
+            for (std::size_t l = 0; l < 4; ++l)
+                a[l] += pr.J[(k + l) * d + c];
+        for (; k < n; ++k)
+            a[0] += pr.J[k * d + c];
+        pr.mean_flux[c] = (a[0] + a[1] + a[2] + a[3]) / static_cast<double>(n);
+    }
     return pr;
 }
 
@@ -924,8 +944,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
                 r.scalars.emplace_back(name + "_spectral_error", e);
                 r.scalars.emplace_back(name + "_spectral_cutoff",
                                        sp.ok ? static_cast<double>(sp.cutoff) * dw : nan);
-                if (sp.ok && !none &&
-                    std::abs(v - pl.value) > 3 * std::hypot(e, pl.error)) {
+                if (sp.ok && !none && std::abs(v - pl.value) > 3 * std::hypot(e, pl.error)) {
                     r.warnings.push_back(fmt::format(
                         "{}: the statistical plateau ({:.4g} +- {:.2g}) and the spectral "
                         "estimate ({:.4g} +- {:.2g}) disagree",
