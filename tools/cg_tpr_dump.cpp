@@ -6,13 +6,27 @@
 #include <gromacs/topology/atoms.h>
 #include <gromacs/topology/topology.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <vector>
+
+#include <sys/resource.h>
+#include <sys/stat.h>
 
 int main(int argc, char** argv) {
     if (argc != 2) {
         std::fprintf(stderr, "usage: cg-tpr-dump FILE.tpr\n");
         return 2;
+    }
+    // A damaged count in the file can make libgromacs allocate and zero tens of GB (a flipped
+    // byte of data-small/lj.tpr took 97 s): the address space is capped at 4 GB or 2000 times
+    // the file, whichever is more, so that such a file fails fast instead.
+    struct stat st;
+    if (stat(argv[1], &st) == 0) {
+        const rlim_t size = static_cast<rlim_t>(st.st_size);
+        const rlim_t cap = std::max<rlim_t>(rlim_t{4} << 30, size * 2000);
+        const struct rlimit limit { cap, cap };
+        setrlimit(RLIMIT_AS, &limit);
     }
     t_topology top;
     PbcType pbc;
