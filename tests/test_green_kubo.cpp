@@ -286,8 +286,8 @@ namespace {
 // R Langevin particles in a harmonic well U = k x^2 / 2 (m = kT = 1), friction gamma, by BAOAB
 // with a step of h, sampled every `every` steps: positions with exact velocities. D = 1/gamma;
 // the velocity correlation decays in 1/gamma, the position relaxes in gamma / k.
-mapping::Series harmonic_langevin(std::size_t T, std::size_t R, double gamma, double k,
-                                  double h, std::size_t every, unsigned seed) {
+mapping::Series harmonic_langevin(std::size_t T, std::size_t R, double gamma, double k, double h,
+                                  std::size_t every, unsigned seed) {
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> n(0, 1);
     mapping::Series s;
@@ -451,6 +451,19 @@ TEST(GreenKubo, HoppingLevelAfterTheFallIsNotThePlateau) {
         EXPECT_EQ(r.note("D_flag"), "plateau-problem") << "max-lag " << max_lag;
         EXPECT_NEAR(r.scalar("D_value"), 0.05, 2 * r.scalar("D_value_error"))
             << "max-lag " << max_lag << ": " << r.note("D_headline");
+    }
+    // D(x), flat at 0.05: the bins at the barrier top do not turn over themselves, but share
+    // the pooled diagnosis; none is ok, and each headline covers 0.05 (they came out 3-6 sigma
+    // high, flagged ok, before).
+    estimators::GreenKuboOptions o;
+    o.max_lag = 100;
+    estimators::ConditionalGreenKuboOptions co;
+    co.axes = {{-1.5, 1.5, 6}};
+    auto dx = estimators::green_kubo_conditional(s, o, co).front();
+    for (std::size_t b = 0; b < dx.rows(); ++b) {
+        EXPECT_EQ(dx.label("D_flag")[b], "plateau-problem") << "bin " << b;
+        EXPECT_NEAR(dx.column("D_value")[b], 0.05, 3 * dx.column("D_value_error")[b])
+            << "bin " << b;
     }
 }
 

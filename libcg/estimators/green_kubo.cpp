@@ -1103,6 +1103,47 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             r.add_column(name + suffix);
     }
     std::size_t missing = 0, modelled = 0;
+    // The bins' common diagnosis: their pooled running integral (all bins' numerators over all
+    // their origins, per part for the errors). Where it shows the plateau problem, so does
+    // every bin: a bin at a barrier top may not turn over itself (X leaves it before its
+    // relaxation shows), yet its integral is shaped by the same slow relaxation.
+    std::vector<bool> pooled_problem(dd, false);
+    if (P >= 2) {
+        auto pooled = [&](const std::vector<double>& nums, const std::vector<double>& orgs) {
+            std::vector<double> C((L + 1) * dd, 0.0);
+            for (std::size_t t = 0; t <= L; ++t) {
+                double n = 0;
+                for (std::size_t b = 0; b < B; ++b)
+                    n += orgs[b * (L + 1) + t];
+                for (std::size_t q = 0; q < dd; ++q) {
+                    double v = 0;
+                    for (std::size_t b = 0; b < B; ++b)
+                        v += nums[(b * (L + 1) + t) * dd + q];
+                    C[t * dd + q] = n > 0 ? o.prefactor * v / n : 0.0;
+                }
+            }
+            return running_integral(C, dd, dt);
+        };
+        const auto Iall = pooled(num_all, org_all);
+        std::vector<std::vector<double>> Ip;
+        for (std::size_t p = 0; p < P; ++p)
+            Ip.push_back(pooled(num[p], org[p]));
+        for (std::size_t q = 0; q < dd; ++q) {
+            std::vector<double> mean(L + 1), err(L + 1);
+            for (std::size_t t = 0; t <= L; ++t) {
+                double m = 0, ss = 0;
+                for (const auto& v : Ip)
+                    m += v[t * dd + q] / static_cast<double>(P);
+                for (const auto& v : Ip)
+                    ss += (v[t * dd + q] - m) * (v[t * dd + q] - m);
+                mean[t] = Iall[t * dd + q];
+                err[t] = std::sqrt(ss / static_cast<double>(P - 1) / static_cast<double>(P));
+            }
+            pooled_problem[q] =
+                diagnose(mean, err, tau, "pooled", nullptr, confined[q / d] || confined[q % d])
+                    .flag == "plateau-problem";
+        }
+    }
     for (std::size_t b = 0; b < B; ++b) {
         auto centre = bins.centre(b);
         for (std::size_t c = 0; c < d; ++c)
@@ -1139,6 +1180,8 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                         std::sqrt(static_cast<double>(used - 1) / static_cast<double>(used) * ss);
                 }
                 pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d]);
+                if (pooled_problem[q] && (pl.flag == "ok" || pl.flag == "too-short"))
+                    pl.flag = "plateau-problem";
             } else {
                 pl.flag = "under-sampled";
             }
