@@ -207,7 +207,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     const std::size_t safe_lag =
         std::isfinite(tau_v) ? static_cast<std::size_t>(std::ceil(40 * tau_v)) : 0;
     const bool inertial_by_velocity = std::isfinite(tau_v) && lags.front() < safe_lag;
-    std::size_t rising = 0, judged = 0, negative = 0, curved = 0, extrapolated = 0, beyond = 0;
+    std::size_t rising = 0, judged = 0;
     // Lags beyond the relaxation of X: the displacement over the shortest lag already spreads
     // as X itself does (its mean square past the variance of X), and D2 is then a property of
     // the equilibrium spread, not of the diffusion.
@@ -327,21 +327,25 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             // No value where one is expected (one lag only, or sums that overflowed).
             for (std::size_t q = 0; q < nq && flag == "ok"; ++q)
                 if (!std::isfinite(corr[q])) flag = "no-value";
-            if (flag == "negative-D2") ++negative;
-            if (flag == "ok" && saturated) flag = "lag-long", ++beyond;
+            if (flag == "ok" && saturated) flag = "lag-long";
             if (flag == "ok" && inertial_by_velocity) flag = "inertial";
-            if (flag == "ok" && nonlinear) flag = "lag-nonlinear", ++curved;
-            if (flag == "ok" && large) flag = "large-extrapolation", ++extrapolated;
+            if (flag == "ok" && nonlinear) flag = "lag-nonlinear";
+            if (flag == "ok" && large) flag = "large-extrapolation";
         }
         flags.push_back(flag);
     }
+    // Flags that a stronger finding replaces (the values are usable, with that caveat).
+    auto weak = [](const std::string& f) {
+        return f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation";
+    };
+    auto bins_flagged = [&](const char* f) {
+        return static_cast<std::size_t>(std::count(flags.begin(), flags.end(), f));
+    };
     const bool inertial_by_lags = !inertial_by_velocity && judged >= 2 && 2 * rising > judged;
-    if (inertial_by_lags) {
+    if (inertial_by_lags)
         // Inertia is what curves D2 in the lag here: the bins say so rather than lag-nonlinear.
         for (auto& f : flags)
-            if (f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation") f = "inertial";
-        curved = extrapolated = 0;
-    }
+            if (weak(f)) f = "inertial";
     if (inertial_by_velocity)
         r.warnings.push_back(fmt::format(
             "the velocities decorrelate in {:.3g} frames, and the smallest lag, {} frames, is "
@@ -356,7 +360,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             "diffusive at these lags (inertia, or correlated noise), and the extrapolation to lag "
             "0 goes the wrong way; use longer lags (flag inertial)",
             rising, judged));
-    if (negative)
+    if (const auto negative = bins_flagged("negative-D2"))
         r.warnings.push_back(fmt::format(
             "D2 comes out negative in {} bins (flag negative-D2): the lags are too long for the "
             "extrapolation to lag 0, or too few samples",
@@ -371,13 +375,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             const std::size_t lo_b = b ? b - 1 : 0, hi_b = b + 1 < nb ? b + 1 : b;
             if (!std::isfinite(d1[lo_b]) || !std::isfinite(d1[hi_b])) continue;
             const double k = -(d1[hi_b] - d1[lo_b]) / (xc[hi_b] - xc[lo_b]);
-            if (std::abs(k) * taus[0] > 0.4 &&
-                (flags[b] == "ok" || flags[b] == "large-extrapolation" ||
-                 flags[b] == "lag-nonlinear")) {
-                if (flags[b] == "large-extrapolation") --extrapolated;
-                if (flags[b] == "lag-nonlinear") --curved;
-                flags[b] = "lag-long", ++beyond;
-            }
+            if (std::abs(k) * taus[0] > 0.4 && weak(flags[b])) flags[b] = "lag-long";
         }
     }
     {
@@ -386,38 +384,34 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         std::size_t filled = 0;
         for (const auto& f : flags)
             filled += f != "empty" && f != "under-sampled";
-        if (beyond > 0 && 2 * beyond >= filled)
+        const std::size_t relaxed = bins_flagged("lag-long");
+        if (relaxed > 0 && 2 * relaxed >= filled)
             for (auto& f : flags)
-                if (f == "ok" || f == "large-extrapolation" || f == "lag-nonlinear") {
-                    if (f == "large-extrapolation") --extrapolated;
-                    if (f == "lag-nonlinear") --curved;
-                    f = "lag-long", ++beyond;
-                }
+                if (weak(f)) f = "lag-long";
     }
     if (too_long) {
         for (auto& f : flags)
-            if (f == "ok" || f == "large-extrapolation" || f == "lag-nonlinear") f = "lag-long";
+            if (weak(f)) f = "lag-long";
         r.warnings.push_back(fmt::format(
             "over the shortest lag ({} frames) X already moves as far as it spreads at "
             "equilibrium: the lags are beyond the relaxation of X and D1, D2 are not its drift and "
             "diffusion (flag lag-long); use shorter lags",
             lags.front()));
-        curved = extrapolated = 0;
     }
-    if (beyond && !too_long)
+    if (const auto beyond = bins_flagged("lag-long"); beyond && !too_long)
         r.warnings.push_back(fmt::format(
             "in {} bins X relaxes within the shortest lag (its local relaxation rate from the "
             "drift's slope times the lag above 0.5, or a mean square displacement that hardly "
             "grows between the lags; flag lag-long): D1 and D2 there describe the relaxed "
             "spread, not the drift and diffusion; use shorter lags",
             beyond));
-    if (extrapolated)
+    if (const auto extrapolated = bins_flagged("large-extrapolation"))
         r.warnings.push_back(fmt::format(
             "the extrapolation to lag 0 changes D2 by more than 25 % of the shortest lag's value "
             "in {} bins (flag large-extrapolation): the lags are comparable to the relaxation "
             "of X, and the straight line is not to be trusted there; use shorter lags",
             extrapolated));
-    if (curved)
+    if (const auto curved = bins_flagged("lag-nonlinear"))
         r.warnings.push_back(fmt::format(
             "D1 or D2 is curved in the lag beyond its errors in {} bins (flag lag-nonlinear): "
             "there the value is a parabola's intercept, and its error includes its difference "
