@@ -21,17 +21,21 @@ namespace {
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
 // The log-likelihood of counts N (N[j * n + i]: from bin i to bin j in one lag) under the
-// propagator exp(R tau) of boundary diffusivities exp(u) with populations p.
+// propagator exp(R tau) of boundary diffusivities exp(u) with populations p, and its gradient
+// in u. R is similar to the symmetric S = p^{-1/2} R p^{1/2} (off-diagonal D / dx^2, diagonal
+// minus the rates out of each bin); with S = V diag(l) V^T, P = p^{1/2} V diag(e^{l tau}) V^T
+// p^{-1/2}, and the derivative of exp(S tau) along dS is V (Phi o (V^T dS V)) V^T with
+// Phi_ab = (e^{l_a tau} - e^{l_b tau}) / (l_a - l_b) (tau e^{l_a tau} where they meet): one
+// eigendecomposition gives the value and every derivative.
 struct Model {
     std::size_t n = 0;
     double dx = 1, tau = 1;
     Eigen::VectorXd sqrtp;
 
-    double log_likelihood(const double* u, const std::vector<double>& N) const {
-        // The symmetrised rate matrix S = p^{-1/2} R p^{1/2}: off-diagonal D / dx^2, diagonal
-        // minus the rates out of each bin.
-        Eigen::MatrixXd S =
-            Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+    double log_likelihood(const double* u, const std::vector<double>& N,
+                          double* gradient = nullptr) const {
+        const auto m = static_cast<Eigen::Index>(n);
+        Eigen::MatrixXd S = Eigen::MatrixXd::Zero(m, m);
         for (std::size_t i = 0; i + 1 < n; ++i) {
             const auto a = static_cast<Eigen::Index>(i), b = a + 1;
             const double k = std::exp(u[i]) / (dx * dx);
@@ -41,42 +45,64 @@ struct Model {
         }
         Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S);
         if (es.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
-        const Eigen::VectorXd e = (es.eigenvalues() * tau).array().min(0.0).exp().matrix();
+        const Eigen::VectorXd l = (es.eigenvalues() * tau).array().min(0.0).matrix();
+        const Eigen::VectorXd e = l.array().exp().matrix();
         const Eigen::MatrixXd& V = es.eigenvectors();
         const Eigen::MatrixXd Q = V * e.asDiagonal() * V.transpose(); // symmetric propagator
+        // G(b, a) = dll / dQ(b, a) = N(a -> b) / Q(b, a): P and Q differ by a constant factor.
+        Eigen::MatrixXd G = Eigen::MatrixXd::Zero(m, m);
         double ll = 0;
         for (std::size_t i = 0; i < n; ++i)
             for (std::size_t j = 0; j < n; ++j) {
                 const double c = N[j * n + i];
                 if (c <= 0) continue;
                 const auto a = static_cast<Eigen::Index>(i), b = static_cast<Eigen::Index>(j);
-                const double P = Q(b, a) * sqrtp[b] / sqrtp[a];
-                ll += c * std::log(std::max(P, 1e-300));
+                const double q = std::max(Q(b, a), 1e-300);
+                ll += c * std::log(q * sqrtp[b] / sqrtp[a]);
+                G(b, a) = c / q;
             }
+        if (gradient) {
+            Eigen::MatrixXd W = V.transpose() * G * V;
+            for (Eigen::Index a = 0; a < m; ++a)
+                for (Eigen::Index b = 0; b < m; ++b) {
+                    const double d = l[a] - l[b];
+                    const double phi =
+                        std::abs(d) > 1e-8 ? (e[a] - e[b]) / d : e[b] * (1 + d / 2); // times tau
+                    W(a, b) *= phi * tau;
+                }
+            const Eigen::MatrixXd M = V * W * V.transpose(); // dll / dS(b, a) at M(b, a)
+            for (std::size_t i = 0; i + 1 < n; ++i) {
+                const auto a = static_cast<Eigen::Index>(i), b = a + 1;
+                const double k = std::exp(u[i]) / (dx * dx); // dS / du = S's k terms
+                gradient[i] = k * (M(a, b) + M(b, a) - M(a, a) * sqrtp[b] / sqrtp[a] -
+                                   M(b, b) * sqrtp[a] / sqrtp[b]);
+            }
+        }
         return ll;
     }
 };
 
-// The objective (minus the log-likelihood per transition) and its central-difference gradient.
+// The objective (minus the log-likelihood per transition) and its gradient.
 struct Objective {
     const Model* m;
     const std::vector<double>* N;
     double scale;
-    double value(const double* u) const {
-        const double ll = m->log_likelihood(u, *N);
-        return std::isfinite(ll) ? -ll * scale : 1e300;
+    double value(const double* u, double* g = nullptr) const {
+        const double ll = m->log_likelihood(u, *N, g);
+        if (!std::isfinite(ll)) {
+            if (g) std::fill(g, g + m->n - 1, 0.0);
+            return 1e300;
+        }
+        if (g)
+            for (std::size_t k = 0; k + 1 < m->n; ++k)
+                g[k] = std::isfinite(g[k]) ? -g[k] * scale : 0.0;
+        return -ll * scale;
     }
     void gradient(const gsl_vector* x, gsl_vector* g) const {
-        std::vector<double> y(x->data, x->data + x->size);
-        for (std::size_t k = 0; k < x->size; ++k) {
-            const double h = 1e-5, keep = y[k];
-            y[k] = keep + h;
-            const double up = value(y.data());
-            y[k] = keep - h;
-            const double down = value(y.data());
-            y[k] = keep;
-            gsl_vector_set(g, k, std::isfinite(up - down) ? (up - down) / (2 * h) : 0.0);
-        }
+        std::vector<double> y(x->data, x->data + x->size), d(x->size);
+        value(y.data(), d.data());
+        for (std::size_t k = 0; k < x->size; ++k)
+            gsl_vector_set(g, k, d[k]);
     }
 };
 
@@ -96,8 +122,10 @@ bool fit(const Model& m, const std::vector<double>& N, std::vector<double>& u) {
     };
     F.fdf = [](const gsl_vector* x, void* p, double* f, gsl_vector* g) {
         auto* c = static_cast<Objective*>(p);
-        *f = c->value(x->data);
-        c->gradient(x, g);
+        std::vector<double> y(x->data, x->data + x->size), d(x->size);
+        *f = c->value(y.data(), d.data());
+        for (std::size_t k = 0; k < x->size; ++k)
+            gsl_vector_set(g, k, d[k]);
     };
     gsl_vector* x = gsl_vector_alloc(u.size());
     for (std::size_t k = 0; k < u.size(); ++k)
