@@ -202,6 +202,30 @@ for args, expect in [(["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag
           f"cg {' '.join(args)}: one error line containing {expect!r}: {p.stderr.strip()[:300]}")
 r = json.loads(run("km", "--lags", "1,2", d("lj.dump"), "--json").stdout)["results"][0]
 check(r["columns"].get("D1_x_lag2") is not None, "--lags 1,2 FILE: the file is the input, not a lag")
+
+# The propagator route (issue 14) on the bundled LAMMPS double well, where D = 0.05 exactly:
+# the one-D fit within 3 sigma, every boundary flagged, the CSV and HDF5 written; its errors.
+well = ["km", d("well.dump.gz"), "--timestep", "0.005", "--var", "position", "--components", "x",
+        "--range", "-1.8:1.8", "--bins", "24", "--lags", "76,100"]
+prefix = os.path.join(scratch, "prop")
+res = json.loads(run(*well, "--propagator", "40,80,160", "--json", "-o", prefix).stdout)["results"]
+prop = [r for r in res if r["kind"] == "propagator"]
+check(len(prop) == 1, f"km --propagator adds one propagator result: {[r['kind'] for r in res]}")
+if prop:
+    sc = prop[0]["scalars"]
+    check(abs(sc["D_uniform"] - 0.05) < 3 * sc["D_uniform_error"] and sc["D_uniform_error"] < 0.005,
+          f"propagator D_uniform {sc['D_uniform']} +- {sc['D_uniform_error']}, exact 0.05")
+    flags = prop[0]["columns"]["flag"]
+    check(len(flags) == 22 and set(flags) <= {"ok", "unresolved", "few-crossings", "lag-dependent"},
+          f"a flag per inner boundary: {flags}")
+    check(os.path.exists(prefix + ".propagator.csv"), "the propagator's CSV is written")
+    with h5py.File(prefix + ".h5") as f:
+        check(any("propagator" in k for k in f["results"].keys()), f"the propagator in the HDF5: {list(f['results'].keys())}")
+flat = ["km", d("well.dump.gz"), "--timestep", "0.005", "--var", "position", "--components", "xy"]
+for args, expect in [(flat + ["--propagator", "10,20"], "1-D variable"),
+                     (well + ["--propagator", "0,10"], "--propagator 0,10: lags are whole numbers")]:
+    p = run(*args, expect=1)
+    check(expect in p.stderr, f"cg {' '.join(args)}: says {expect!r}: {p.stderr.strip()[:300]}")
 p = run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400")
 check("only 2 time blocks" in p.stdout or "errors are rough" in p.stdout, f"few blocks are reported: {p.stdout[:200]}")
 rows = json.loads(run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400", "--json").stdout)["results"][0]["columns"]["D"]

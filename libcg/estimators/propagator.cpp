@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 namespace cg::estimators {
 
@@ -82,37 +83,48 @@ struct Model {
     }
 };
 
-// The objective (minus the log-likelihood per transition) and its gradient.
+// The objective (minus the log-likelihood per transition) and its gradient; `uniform`: one
+// parameter, the same D on every boundary.
 struct Objective {
     const Model* m;
     const std::vector<double>* N;
     double scale;
-    double value(const double* u, double* g = nullptr) const {
-        const double ll = m->log_likelihood(u, *N, g);
+    bool uniform = false;
+    double value(const double* x, double* g = nullptr) const {
+        const std::size_t k = m->n - 1;
+        std::vector<double> u(x, x + (uniform ? 1 : k)), d(k, 0.0);
+        if (uniform) u.assign(k, x[0]);
+        const double ll = m->log_likelihood(u.data(), *N, g ? d.data() : nullptr);
         if (!std::isfinite(ll)) {
-            if (g) std::fill(g, g + m->n - 1, 0.0);
+            if (g) std::fill(g, g + (uniform ? 1 : k), 0.0);
             return 1e300;
         }
-        if (g)
-            for (std::size_t k = 0; k + 1 < m->n; ++k)
-                g[k] = std::isfinite(g[k]) ? -g[k] * scale : 0.0;
+        if (g) {
+            for (auto& v : d)
+                v = std::isfinite(v) ? -v * scale : 0.0;
+            if (uniform)
+                g[0] = std::accumulate(d.begin(), d.end(), 0.0);
+            else
+                std::copy(d.begin(), d.end(), g);
+        }
         return -ll * scale;
     }
     void gradient(const gsl_vector* x, gsl_vector* g) const {
-        std::vector<double> y(x->data, x->data + x->size), d(x->size);
-        value(y.data(), d.data());
+        std::vector<double> d(x->size);
+        value(x->data, d.data());
         for (std::size_t k = 0; k < x->size; ++k)
             gsl_vector_set(g, k, d[k]);
     }
 };
 
 // Maximises the likelihood over u = ln D (BFGS), from `u`.
+// One parameter in `u`: the same D on every boundary.
 bool fit(const Model& m, const std::vector<double>& N, std::vector<double>& u) {
     double total = 0;
     for (double c : N)
         total += c;
     // Per transition: an objective of order 1.
-    Objective ctx{&m, &N, total > 0 ? 1 / total : 1};
+    Objective ctx{&m, &N, total > 0 ? 1 / total : 1, u.size() == 1 && m.n > 2};
     gsl_multimin_function_fdf F;
     F.n = u.size();
     F.params = &ctx;
@@ -122,8 +134,8 @@ bool fit(const Model& m, const std::vector<double>& N, std::vector<double>& u) {
     };
     F.fdf = [](const gsl_vector* x, void* p, double* f, gsl_vector* g) {
         auto* c = static_cast<Objective*>(p);
-        std::vector<double> y(x->data, x->data + x->size), d(x->size);
-        *f = c->value(y.data(), d.data());
+        std::vector<double> d(x->size);
+        *f = c->value(x->data, d.data());
         for (std::size_t k = 0; k < x->size; ++k)
             gsl_vector_set(g, k, d[k]);
     };
@@ -205,6 +217,11 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     for (std::size_t i = 0; i + 1 < n; ++i)
         xb.push_back(axis.lo + static_cast<double>(lo + i + 1) * dx); // the boundary i+1/2
     std::vector<std::vector<double>> value(lags.size()), error(lags.size());
+    std::vector<double> crossings(n - 1, 0.0); // at the longest lag, each way summed
+    // The one D that best explains every transition (the same on each boundary): a global D
+    // like Green-Kubo's, well determined where single boundaries are not (at lags long against
+    // a bin's own relaxation the propagator hardly depends on D inside a well).
+    std::vector<double> mean(lags.size(), nan), mean_error(lags.size(), nan);
     std::size_t failed = 0;
     for (std::size_t l = 0; l < lags.size(); ++l) {
         // Transition counts at this lag, in all and per block (the block of the start).
@@ -219,6 +236,9 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
                 const std::size_t k = (b - lo) * n + (a - lo);
                 N[k] += 1;
                 Nb[plan.block(t, rep)][k] += 1;
+                if (l + 1 == lags.size())
+                    for (std::size_t i = std::min(a, b); i < std::max(a, b); ++i)
+                        crossings[i - lo] += 1;
                 const double d = s.at(t + lags[l], rep, 0) - s.at(t, rep, 0);
                 sq += d * d, cnt += 1;
             }
@@ -228,12 +248,16 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
         if (!fit(m, N, u)) ++failed;
         for (double v : u)
             value[l].push_back(std::exp(v));
+        std::vector<double> one(1, u.front());
+        if (!fit(m, N, one)) ++failed;
+        mean[l] = std::exp(one[0]);
         error[l].assign(n - 1, nan);
         if (plan.count >= 2) {
             // Delete-a-group jackknife over at most 16 groups of blocks: each refit costs a
             // likelihood maximisation.
             const std::size_t G = std::min<std::size_t>(B, 16);
             std::vector<double> s1(n - 1, 0.0), s2(n - 1, 0.0);
+            double m1 = 0, m2 = 0;
             std::size_t used = 0;
             for (std::size_t g = 0; g < G; ++g) {
                 std::vector<double> part(N);
@@ -244,14 +268,17 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
                 if (!fit(m, part, v)) continue;
                 for (std::size_t i = 0; i + 1 < n; ++i)
                     s1[i] += std::exp(v[i]), s2[i] += std::exp(2 * v[i]);
+                std::vector<double> w(1, one[0]);
+                if (fit(m, part, w)) m1 += std::exp(w[0]), m2 += std::exp(2 * w[0]);
                 ++used;
             }
-            if (used >= 2)
-                for (std::size_t i = 0; i + 1 < n; ++i) {
-                    const double k = static_cast<double>(used);
+            if (used >= 2) {
+                const double k = static_cast<double>(used);
+                for (std::size_t i = 0; i + 1 < n; ++i)
                     error[l][i] =
                         std::sqrt(std::max(0.0, (k - 1) / k * (s2[i] - s1[i] * s1[i] / k)));
-                }
+                mean_error[l] = std::sqrt(std::max(0.0, (k - 1) / k * (m2 - m1 * m1 / k)));
+            }
         }
     }
     // The headline is the longest lag; the flag says whether D still changes with the lag.
@@ -261,16 +288,35 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     std::vector<std::string> flags;
     for (std::size_t i = 0; i + 1 < n; ++i) {
         std::string f = std::isfinite(error[L - 1][i]) ? "ok" : "no-error";
+        // Fewer than ~100 crossings: the blocks' estimates, and so the error, are too noisy.
+        if (f == "ok" && crossings[i] < 100) f = "few-crossings";
         if (L >= 2 && std::abs(value[0][i] - D[i]) > 3 * std::hypot(error[0][i], error[L - 1][i]))
             f = "lag-dependent";
+        // At lags long against a bin's own relaxation the transitions hardly depend on D there.
+        if (f == "ok" && error[L - 1][i] > 0.5 * D[i]) f = "unresolved";
         flags.push_back(f);
     }
+    r.add_column("crossings", crossings);
     for (std::size_t l = 0; l < L; ++l) {
         r.add_column(fmt::format("D_lag{}", lags[l]), value[l]);
         r.add_column(fmt::format("D_lag{}_error", lags[l]), error[l]);
     }
+    std::size_t dependent = 0;
+    for (const auto& f : flags)
+        dependent += f == "lag-dependent";
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
+    r.scalars.emplace_back("D_uniform", mean[L - 1]);
+    r.scalars.emplace_back("D_uniform_error", mean_error[L - 1]);
+    for (std::size_t l = 0; l + 1 < L; ++l) {
+        r.scalars.emplace_back(fmt::format("D_uniform_lag{}", lags[l]), mean[l]);
+        r.scalars.emplace_back(fmt::format("D_uniform_lag{}_error", lags[l]), mean_error[l]);
+    }
+    const bool mean_dependent = L >= 2 && std::abs(mean[0] - mean[L - 1]) >
+                                              3 * std::hypot(mean_error[0], mean_error[L - 1]);
+    r.info.emplace_back("D_uniform_flag", !std::isfinite(mean_error[L - 1]) ? "no-error"
+                                          : mean_dependent                  ? "lag-dependent"
+                                                                            : "ok");
     r.scalars.emplace_back("dt", dt);
     r.scalars.emplace_back("bin_width", dx);
     std::vector<std::string> F;
@@ -289,17 +335,51 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     if (failed)
         r.warnings.push_back(
             fmt::format("the likelihood fit did not converge at {} of {} lags", failed, L));
-    std::size_t dependent = 0;
-    for (const auto& f : r.label("flag"))
-        dependent += f == "lag-dependent";
-    if (dependent)
+    if (dependent || mean_dependent)
         r.warnings.push_back(fmt::format(
-            "D changes with the lag beyond its errors at {} of {} boundaries (flag "
+            "D changes with the lag beyond its errors at {} of {} boundaries{} (flag "
             "lag-dependent): X is not yet Markovian at the shorter lags (inertia or memory); "
             "the headline is the longest lag's",
-            dependent, n - 1));
+            dependent, n - 1, mean_dependent ? " and in the uniform fit" : ""));
+    std::size_t unresolved = 0, few = 0;
+    for (const auto& f : r.label("flag"))
+        unresolved += f == "unresolved", few += f == "few-crossings";
+    if (few)
+        r.warnings.push_back(fmt::format(
+            "fewer than 100 transitions cross {} of {} boundaries at the longest lag (flag "
+            "few-crossings): too few for D or its error there",
+            few, n - 1));
+    if (unresolved)
+        r.warnings.push_back(fmt::format(
+            "D is not determined by the transitions at {} of {} boundaries (error above half the "
+            "value, flag unresolved): the longest lag is long against the time to cross a bin "
+            "there; D_uniform, one D for all, is still determined",
+            unresolved, n - 1));
     if (!s.dt) r.warnings.push_back("the series has no time step: D is per frame");
     return r;
+}
+
+void cross_check_propagator(results::Result& prop, const results::Result& gk) {
+    auto scalar = [](const results::Result& r, const std::string& name) {
+        for (const auto& [n, v] : r.scalars)
+            if (n == name) return v;
+        return nan;
+    };
+    const double p = scalar(prop, "D_uniform"), pe = scalar(prop, "D_uniform_error");
+    const double d = scalar(gk, "D_value"), de = scalar(gk, "D_value_error");
+    if (!std::isfinite(p) || !(pe > 0) || !std::isfinite(d) || !(de > 0)) return;
+    const double z = std::abs(p - d) / std::hypot(pe, de);
+    prop.info.emplace_back("cross_check",
+                           fmt::format("propagator D_uniform {:.4g} +- {:.2g}, Green-Kubo D {:.4g} "
+                                       "+- {:.2g}: {:.1f} sigma apart",
+                                       p, pe, d, de, z));
+    prop.info.emplace_back("cross_check_flag", z > 3 ? "methods-disagree" : "ok");
+    if (z > 3)
+        prop.warnings.push_back(fmt::format(
+            "the propagator's uniform D ({:.4g} +- {:.2g}) and Green-Kubo D ({:.4g} +- {:.2g}) "
+            "disagree by {:.1f} sigma: the lags may be too short for X to be Markovian, the bins "
+            "too coarse for the potential, or the Green-Kubo integral not converged",
+            p, pe, d, de, z));
 }
 
 } // namespace cg::estimators

@@ -26,6 +26,13 @@ struct PropagatorOptions {
 
 /// Result "propagator": per bin boundary x_{i+1/2}, D at each lag with its error, the headline
 /// D (the longest lag) and a flag; per bin F in the info. Needs a 1-D variable.
+/// The scalars D_uniform and D_uniform_error are the maximum likelihood of one D for every
+/// boundary, at the longest lag (and per lag); info D_uniform_flag.
 results::Result propagator(const mapping::Series& s, const PropagatorOptions& options);
+
+/// The propagator's D_uniform against the Green-Kubo headline D_value of the same variable: adds
+/// the info "cross_check" to `prop`, and beyond 3 sigma combined a warning and the info
+/// "cross_check_flag" = methods-disagree.
+void cross_check_propagator(results::Result& prop, const results::Result& gk);
 
 } // namespace cg::estimators

@@ -196,6 +196,65 @@ struct Plot {
     int width = 1000, height = 700;
 };
 
+// Kramers-Moyal, what the extrapolation did: each D column against the lag for a few bins
+// (at most six, spread over the filled ones), the naive values with their errors at the lags
+// and the lag-0 value with its error at 0, joined by a dashed line.
+template <class Name>
+Plot km_lags(const Result& r, const std::vector<std::string>& values, const Units& u,
+             const Name& name) {
+    Plot p{name("kramers-moyal-lags"), "", ""};
+    const double dt = scalar_or_nan(r, "dt");
+    const auto& x = r.columns.front().second;
+    std::string column; // the first D2 column
+    for (const auto& v : values)
+        if (v.rfind("D2_", 0) == 0) {
+            column = v;
+            break;
+        }
+    if (column.empty() || !finite(dt)) return p;
+    std::vector<std::size_t> lags;
+    const std::string prefix = column + "_lag";
+    for (const auto& [n, c] : r.columns)
+        if (n.rfind(prefix, 0) == 0 && n.find("_error") == std::string::npos)
+            lags.push_back(std::stoul(n.substr(prefix.size())));
+    if (lags.size() < 2) return p;
+    std::vector<std::size_t> filled;
+    for (std::size_t b = 0; b < x.size(); ++b)
+        if (finite(r.column(column)[b])) filled.push_back(b);
+    if (filled.empty()) return p;
+    const std::size_t shown = std::min<std::size_t>(6, filled.size());
+    const auto& flags = r.label("flag");
+    std::string data = "$lags << EOD\n", plot;
+    for (std::size_t k = 0; k < shown; ++k) {
+        const std::size_t b =
+            filled[(k * (filled.size() - 1)) / std::max<std::size_t>(shown - 1, 1)];
+        data += fmt::format("# x = {:.6g}\n0 {:.10g} {:.10g}\n", x[b], r.column(column)[b],
+                            r.column(column + "_error")[b]);
+        for (std::size_t l : lags) {
+            const std::string c = fmt::format("{}{}", prefix, l);
+            data += fmt::format("{:.10g} {:.10g} {:.10g}\n", static_cast<double>(l) * dt,
+                                r.column(c)[b], r.column(c + "_error")[b]);
+        }
+        data += "\n\n";
+        const char* col = colours[k % 8];
+        if (k) plot += ", \\\n     ";
+        plot += fmt::format(
+            "$lags index {0} using 1:2:3 with yerrorbars pt 7 ps 0.7 lc rgb '{1}' "
+            "title {2}, \\\n     $lags index {0} using 1:2 with lines dt 2 lc rgb "
+            "'{1}' notitle",
+            k, col, quote(fmt::format("x = {:.3g} ({})", x[b], b < flags.size() ? flags[b] : "")));
+    }
+    p.data = data + "EOD\n";
+    p.body =
+        fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\nset key "
+                    "outside right box\nplot ",
+                    quote(column + " against the lag: naive values at the lags, the "
+                                   "extrapolation to lag 0 at 0"),
+                    quote("lag" + u.bracket(u.time)), quote(column + u.bracket(u.diffusion())));
+    p.body += plot + "\n";
+    return p;
+}
+
 std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index,
                            const std::string& prefix) {
     const Result& r = results[index];
@@ -329,10 +388,13 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     if (values.empty()) return out;
     std::string ylabel = r.kind == "drift"                    ? "drift v(x)" + u.bracket(u.rate())
                          : r.kind == "green-kubo-conditional" ? "D(x)" + u.bracket(u.diffusion())
+                         : r.kind == "propagator"             ? "D(x)" + u.bracket(u.diffusion())
                          : r.kind == "kramers-moyal"          ? "D1(x), D2(x)"
                                                               : "<A>(x)";
     std::string title = r.kind == "drift"                    ? "drift (the mean of Ẋ in each bin)"
                         : r.kind == "green-kubo-conditional" ? "D(x): Green-Kubo plateau per bin"
+                        : r.kind == "propagator"
+                            ? "D(x) on the bin boundaries: propagator (Hummer 2005), longest lag"
                         : r.kind == "kramers-moyal"
                             ? "Kramers-Moyal coefficients (lag-0 extrapolated)"
                             : r.kind;
@@ -341,6 +403,10 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     Plot p{name(r.kind), "", ""};
     p.body = curves_1d(r, values, ylabel, title, u, p.data, "val");
     out.push_back(std::move(p));
+    if (r.kind == "kramers-moyal" && ncoord == 1) {
+        if (auto lags = km_lags(r, values, u, name); !lags.body.empty())
+            out.push_back(std::move(lags));
+    }
     return out;
 }
 

@@ -9,6 +9,7 @@
 #include "estimators/conditional.hpp"
 #include "estimators/histogram.hpp"
 #include "estimators/kramers_moyal.hpp"
+#include "estimators/propagator.hpp"
 #include "io/table.hpp"
 #include "io/topology.hpp"
 #include "scene.hpp"
@@ -39,6 +40,7 @@ const std::map<std::string, std::set<std::string>>& analyze_sections() {
         {"canonical", {"grid", "min_effective"}},
         {"drift", {"bins", "range"}},
         {"kramers_moyal", {"bins", "range", "lags"}},
+        {"propagator", {"bins", "range", "lags", "min_count"}},
         {"average", {"of", "bins", "range", "canonical"}},
         {"green_kubo",
          {"preset", "route", "max_lag", "blocks", "prefactor", "flux", "volume", "kT", "heat_flux",
@@ -88,10 +90,12 @@ Command analyze_command() {
                 prov.options = nlohmann::json::parse(s.dump());
                 prov.add_input(o->scene);
                 if (!s.has("histogram") && !s.has("canonical") && !s.has("drift") &&
-                    !s.has("average") && !s.has("kramers_moyal") && !s.has("green_kubo"))
+                    !s.has("average") && !s.has("kramers_moyal") && !s.has("propagator") &&
+                    !s.has("green_kubo"))
                     throw InputError(o->scene +
                                      ": the scene names no estimator ([histogram], [canonical], "
-                                     "[drift], [average], [kramers_moyal], [green_kubo])");
+                                     "[drift], [average], [kramers_moyal], [propagator], "
+                                     "[green_kubo])");
                 std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
                 if (file == s.file(""))
                     throw InputError(o->scene + ": [input] needs file = \"...\"");
@@ -133,9 +137,11 @@ Command analyze_command() {
                 var.masses = s.list<std::string>("variable", "masses");
                 // Distributions in space bin positions in the box; displacements (km, gk) need
                 // them unwrapped.
-                var.spec.unwrap =
-                    s.get<std::string>("variable", "unwrap")
-                        .value_or(s.has("kramers_moyal") || s.has("green_kubo") ? "auto" : "wrap");
+                var.spec.unwrap = s.get<std::string>("variable", "unwrap")
+                                      .value_or(s.has("kramers_moyal") || s.has("propagator") ||
+                                                        s.has("green_kubo")
+                                                    ? "auto"
+                                                    : "wrap");
                 // Both in one scene: the displacements take X unwrapped, Omega, drift and <A>^x
                 // bin it folded into the box (unless the scene names an unwrapping).
                 var.spec.also_wrapped = !s.get<std::string>("variable", "unwrap") &&
@@ -166,6 +172,11 @@ Command analyze_command() {
                 estimators::KramersMoyalOptions ko;
                 if (auto b = s.list<std::size_t>("kramers_moyal", "bins"); !b.empty()) ko.bins = b;
                 if (auto l = s.list<std::size_t>("kramers_moyal", "lags"); !l.empty()) ko.lags = l;
+                estimators::PropagatorOptions po;
+                if (auto b = s.list<std::size_t>("propagator", "bins"); !b.empty()) po.bins = b;
+                if (auto l = s.list<std::size_t>("propagator", "lags"); !l.empty()) po.lags = l;
+                if (auto m = s.get<std::size_t>("propagator", "min_count")) po.min_count = *m;
+                s.list<double>("propagator", "range");
                 std::string prefix = o->output.empty()
                                          ? s.get<std::string>("output", "prefix").value_or("")
                                          : o->output;
@@ -259,19 +270,26 @@ Command analyze_command() {
                     ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
                     out.push_back(estimators::kramers_moyal(series, ko));
                 }
+                if (s.has("propagator")) {
+                    po.axes = axes_of(s, "propagator", series.dim, po.bins);
+                    out.push_back(estimators::propagator(series, po));
+                }
                 if (s.has("green_kubo")) {
                     gk.axes = axes_of(s, "green_kubo", series.dim, gk.bins);
                     for (auto& r : gk.run(series, !var.columns.empty()))
                         out.push_back(std::move(r));
                 }
                 // Both routes to D on the same variable: they must agree.
-                results::Result *km = nullptr, *gkr = nullptr;
+                results::Result *km = nullptr, *gkr = nullptr, *prop = nullptr;
                 for (auto& r : out)
                     if (r.kind == "kramers-moyal")
                         km = &r;
+                    else if (r.kind == "propagator")
+                        prop = &r;
                     else if (r.kind == "green-kubo")
                         gkr = &r;
                 if (km && gkr && series.dim == 1) estimators::cross_check(*km, *gkr);
+                if (prop && gkr) estimators::cross_check_propagator(*prop, *gkr);
                 report(out, prov, common, prefix, &series, true);
                 return 0;
             };

@@ -11,6 +11,7 @@
 #include "estimators/conditional.hpp"
 #include "estimators/histogram.hpp"
 #include "estimators/kramers_moyal.hpp"
+#include "estimators/propagator.hpp"
 
 namespace cg::cli {
 
@@ -137,9 +138,26 @@ Command average_command() {
         }};
 }
 
+namespace {
+
+// "1,2,4" as lags in frames; `what` names the option in the error.
+std::vector<std::size_t> frame_lags(const std::string& text, const std::string& what) {
+    std::vector<std::size_t> out;
+    for (double l : parse_vector(text, what)) {
+        if (!(l >= 1) || l != std::floor(l) || l > 1e12)
+            throw InputError(
+                fmt::format("{} {}: lags are whole numbers of frames, at least 1", what, text));
+        out.push_back(static_cast<std::size_t>(l));
+    }
+    return out;
+}
+
+} // namespace
+
 Command km_command() {
     struct Options : EstimateOptions {
-        std::string lags = "1,2,3,4";
+        std::string lags = "1,2,3,4", propagator;
+        std::size_t min_count = 20;
     };
     return {
         "km", "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
@@ -149,22 +167,31 @@ Command km_command() {
             // One word "1,2,4": a list option would take the file name after it as a lag.
             app.add_option("--lags", o->lags,
                            "Lags in frames, comma-separated (at least two for the correction)");
+            app.add_option("--propagator", o->propagator,
+                           "Also D(x) by the propagator route (Hummer 2005) at these lags in "
+                           "frames, comma-separated, on the same bins (1-D X; lags of the order "
+                           "of the relaxation of X, e.g. 10,20,40)");
+            app.add_option("--propagator-min-count", o->min_count,
+                           "Samples below which a bin ends the propagator's grid");
             return [o, &common, &app]() -> int {
                 results::Provenance prov;
                 prov.command = "km";
                 prov.options = given_options(app);
-                auto s = o->var.series(o->file, o->in, app, common, prov);
                 estimators::KramersMoyalOptions ko;
-                ko.lags.clear();
-                for (double l : parse_vector(o->lags, "--lags")) {
-                    if (!(l >= 1) || l != std::floor(l) || l > 1e12)
-                        throw InputError(fmt::format(
-                            "--lags {}: lags are whole numbers of frames, at least 1", o->lags));
-                    ko.lags.push_back(static_cast<std::size_t>(l));
-                }
+                ko.lags = frame_lags(o->lags, "--lags");
+                estimators::PropagatorOptions po;
+                if (!o->propagator.empty()) po.lags = frame_lags(o->propagator, "--propagator");
+                po.min_count = o->min_count;
+                auto s = o->var.series(o->file, o->in, app, common, prov);
                 ko.bins = o->bins.bins;
                 ko.axes = o->bins.axes(s.dim);
-                report({estimators::kramers_moyal(s, ko)}, prov, common, o->output, &s);
+                std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
+                if (!o->propagator.empty()) {
+                    po.bins = o->bins.bins;
+                    po.axes = ko.axes;
+                    out.push_back(estimators::propagator(s, po));
+                }
+                report(out, prov, common, o->output, &s);
                 return 0;
             };
         }};
