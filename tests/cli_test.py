@@ -89,7 +89,7 @@ if p.returncode == 0:
           f"--window reported: {r['info']}")
     check(abs(r["scalars"]["eta"] - sum(inside) / len(inside)) < 1e-9 * abs(r["scalars"]["eta"]),
           "--window: eta is the mean running integral over the window")
-for w, words in (("0.6:0.2", "START < END"), ("0:50", "raise --max-lag"), ("0.2", "START:END"),
+for w, words in (("0.6:0.2", "START < END"), ("0:50", "raise the maximum lag"), ("0.2", "START:END"),
                  ("0.2:0.201", "fewer than two lags")):
     p = run(*visc, "--window", w, expect=1)
     check(p.stderr.startswith("cg: error: --window") and words in p.stderr, f"--window {w}: {p.stderr.strip()}")
@@ -248,6 +248,14 @@ out = json.loads(run("analyze", sc, "--json").stdout)["results"]
 hx = out[0]["columns"]["x"]
 check(0 < hx[0] and hx[-1] < 6.72, f"a scene with KM and GK bins positions in the box: {hx}")
 check(out[1]["info"]["zero_drift_check"].startswith("passed"), f"its zero-drift check: {out[1]['info']['zero_drift_check']}")
+# A scene's window: an empty or a bad one is an error that names the scene's key, not --window.
+for w, words in (("[]", "window = [START, END]"), ("[0.6, 0.2]", "[green_kubo] window 0.6:0.2"),
+                 ("[0, 50]", "[green_kubo] window 0:50")):
+    with open(sc, "w") as f:
+        f.write(f"[input]\nfile = '{d('lj.dump')}'\ntimestep = 0.005\n[green_kubo]\nmax_lag = 10\n"
+                f"window = {w}\n")
+    p = run("analyze", sc, expect=1)
+    check(words in p.stderr and "--window" not in p.stderr, f"scene window = {w}: {p.stderr.strip()[:300]}")
 p = run("--version")
 check(p.stdout.strip() != "" and p.stderr == "", "cg --version prints the version")
 

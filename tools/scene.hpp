@@ -58,6 +58,9 @@ class Scene {
     }
 
     bool has(const char* section) const { return root_.contains(section); }
+    bool has(const char* section, const char* key) const {
+        return static_cast<bool>(root_[section][key]);
+    }
 
     template <class T> std::optional<T> get(const char* section, const char* key) const {
         auto node = root_[section][key];

@@ -148,7 +148,9 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
         if (colon == std::string::npos ||
             !io::parse_number(std::string_view(window).substr(0, colon), go.window_start) ||
             !io::parse_number(std::string_view(window).substr(colon + 1), go.window_end))
-            throw InputError(fmt::format("--window {}: write START:END (units of tau)", window));
+            throw InputError(
+                fmt::format("{} {}: write START:END (units of tau)", window_source, window));
+        go.window_source = window_source;
     }
     go.invariants = invariants;
     go.use_x_as_flux =

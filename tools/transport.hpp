@@ -16,10 +16,11 @@ struct GreenKuboRequest {
     double volume = 0, kT = 0, prefactor = 1;
     double yeh_hummer_eta = 0, box_length = 0; ///< self-diffusion: the finite-size term
     std::size_t max_lag = 0;
-    std::size_t blocks = 0;    ///< time blocks for the errors (0: automatic)
-    std::string window;        ///< "START:END" in units of tau, or empty
-    bool flux_columns = false; ///< table input: the columns are the flux
-    bool conditional = false;  ///< also D(x; tau) on bins
+    std::size_t blocks = 0;                 ///< time blocks for the errors (0: automatic)
+    std::string window;                     ///< "START:END" in units of tau, or empty
+    std::string window_source = "--window"; ///< how errors name it
+    bool flux_columns = false;              ///< table input: the columns are the flux
+    bool conditional = false;               ///< also D(x; tau) on bins
     std::vector<std::size_t> bins{20};
     std::vector<estimators::Axis> axes;
     std::vector<std::vector<double>> invariants;

@@ -854,19 +854,19 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
     if (std::isfinite(o.window_start) || std::isfinite(o.window_end)) {
         const double a = o.window_start, b = o.window_end;
         if (!(std::isfinite(a) && std::isfinite(b) && a >= 0 && b > a))
-            throw InputError(fmt::format("--window {}:{}: give START:END in units of tau with "
+            throw InputError(fmt::format("{} {}:{}: give START:END in units of tau with "
                                          "0 <= START < END",
-                                         a, b));
+                                         o.window_source, a, b));
         if (b > tau.back() * (1 + 1e-12))
-            throw InputError(fmt::format("--window {}:{}: the running integral reaches tau = {:g} "
-                                         "(raise --max-lag)",
-                                         a, b, tau.back()));
+            throw InputError(fmt::format("{} {}:{}: the running integral reaches tau = {:g} "
+                                         "(raise the maximum lag)",
+                                         o.window_source, a, b, tau.back()));
         window_lags.first = static_cast<std::size_t>(std::ceil(a / dt - 1e-9));
         window_lags.second = std::min(L, static_cast<std::size_t>(std::floor(b / dt + 1e-9)));
         if (window_lags.second < window_lags.first + 1)
-            throw InputError(fmt::format("--window {}:{}: holds fewer than two lags (the lags "
+            throw InputError(fmt::format("{} {}:{}: holds fewer than two lags (the lags "
                                          "are {:g} apart)",
-                                         a, b, dt));
+                                         o.window_source, a, b, dt));
         r.info.emplace_back("window", fmt::format("given by the user: tau in [{:g}, {:g}]",
                                                   tau[window_lags.first], tau[window_lags.second]));
     }

@@ -46,6 +46,7 @@ struct GreenKuboOptions {
     /// is the headline (flag user-window); both NaN: the plateau is found.
     double window_start = std::numeric_limits<double>::quiet_NaN();
     double window_end = std::numeric_limits<double>::quiet_NaN();
+    std::string window_source = "window"; ///< how errors name it ("--window", a scene key)
 };
 
 results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options);

@@ -1,6 +1,7 @@
 #include "results/writers.hpp"
 
 #include "core/error.hpp"
+#include "results/plot.hpp"
 
 #include <fmt/format.h>
 #include <hdf5.h>
@@ -330,6 +331,53 @@ std::vector<Result> read_hdf5(const std::string& path) {
     return out;
 }
 
+namespace {
+
+bool ends_with(const std::string& s, const std::string& end) {
+    return s.size() >= end.size() && s.compare(s.size() - end.size(), end.size(), end) == 0;
+}
+
+// The per-bin values of D(x) and the Kramers-Moyal coefficients, with errors and flags, for
+// the report (at most 60 rows; the CSV has them all).
+std::string per_bin_table(const Result& r) {
+    std::vector<std::string> values;
+    if (r.kind == "green-kubo-conditional" && r.has_column("D_value"))
+        values = {"D_value"};
+    else if (r.kind == "propagator" && r.has_column("D"))
+        values = {"D"};
+    else if (r.kind == "kramers-moyal")
+        for (const auto& [n, c] : r.columns)
+            if ((n.rfind("D1_", 0) == 0 || n.rfind("D2_", 0) == 0) &&
+                n.find("_lag") == std::string::npos && !ends_with(n, "_error"))
+                values.push_back(n);
+    if (values.empty() || r.rows() == 0 || r.rows() > 60) return "";
+    const std::size_t nc = coordinate_columns(r);
+    std::string s = "  per bin:";
+    for (std::size_t c = 0; c < nc; ++c)
+        s += fmt::format(" {:>10}", r.columns[c].first);
+    for (const auto& v : values)
+        s += fmt::format(" {:>24}", v + " ± error");
+    const std::vector<std::string>* flags = nullptr; // the first per-row label (the flag)
+    for (const auto& [name, rows] : r.labels)
+        if (!flags && rows.size() == r.rows()) flags = &rows;
+    s += flags ? "  flag\n" : "\n";
+    for (std::size_t b = 0; b < r.rows(); ++b) {
+        s += "           ";
+        for (std::size_t c = 0; c < nc; ++c)
+            s += fmt::format(" {:>10.4g}", r.columns[c].second[b]);
+        for (const auto& v : values) {
+            const double x = r.column(v)[b];
+            const double e = r.has_column(v + "_error") ? r.column(v + "_error")[b] : std::nan("");
+            s += std::isfinite(x) ? fmt::format(" {:>12.5g} ± {:<9.2g}", x, e)
+                                  : fmt::format(" {:>24}", "none");
+        }
+        s += flags ? "  " + (*flags)[b] + "\n" : "\n";
+    }
+    return s;
+}
+
+} // namespace
+
 std::string report_text(const std::vector<Result>& results, const Provenance& p,
                         const std::vector<std::string>& files) {
     std::string s = fmt::format("cg {} — {}\n", CG_VERSION, p.command);
@@ -353,6 +401,10 @@ std::string report_text(const std::vector<Result>& results, const Provenance& p,
                                 "series_for_errors", "zero_drift_chi2", "zero_drift_dof"})
             for (const auto& [name, v] : r.scalars)
                 if (name == key) s += fmt::format("  {} = {}\n", name, fmt_value(v));
+        // The two-rate model's rates, next to the value they give.
+        for (const auto& [name, v] : r.scalars)
+            if (ends_with(name, "_fast_rate") || ends_with(name, "_slow_rate"))
+                s += fmt::format("  {} = {}\n", name, fmt_value(v));
         // Window of each plateau, next to its value.
         for (const auto& [name, v] : r.scalars)
             if (name.size() > 13 && name.substr(name.size() - 13) == "_window_start" &&
@@ -375,6 +427,7 @@ std::string report_text(const std::vector<Result>& results, const Provenance& p,
                 parts += fmt::format("{}{} {}", parts.empty() ? "" : ", ", n, f);
             s += fmt::format("  {} per bin: {}\n", name, parts);
         }
+        s += per_bin_table(r);
         for (const auto& w : r.warnings)
             s += fmt::format("  WARNING: {}\n", w), ++nwarn;
     }

@@ -204,10 +204,13 @@ Command analyze_command() {
                                                          fmt::join(allowed, ", ")));
                     gk.max_lag = s.get<std::size_t>(g, "max_lag").value_or(0);
                     gk.blocks = s.get<std::size_t>(g, "blocks").value_or(0);
-                    if (auto w = s.list<double>(g, "window"); !w.empty()) {
+                    if (s.has(g, "window")) {
+                        auto w = s.list<double>(g, "window");
                         if (w.size() != 2)
-                            throw InputError(o->scene + ": [green_kubo] window = [START, END]");
+                            throw InputError(o->scene + ": [green_kubo] window = [START, END] (two "
+                                                        "numbers, units of tau)");
                         gk.window = fmt::format("{}:{}", w[0], w[1]);
+                        gk.window_source = o->scene + ": [green_kubo] window";
                     }
                     gk.prefactor = s.get<double>(g, "prefactor").value_or(1.0);
                     gk.flux_columns = s.get<bool>(g, "flux").value_or(false);
