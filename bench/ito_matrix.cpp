@@ -5,9 +5,11 @@
 // relaxation time of about 5) and coarsely (every 0.5), and a double well U = 3 (x^2 - 1)^2
 // (barrier 3 kT, in-well relaxation about 0.14) sampled every 0.02. For each method and regime,
 // over SEEDS runs of 16 walkers x 20000 frames, pooled over the bins: the share of bins whose
-// flag claims a value, the median relative bias of the claimed values, the share of claimed
-// values whose exact D(x) lies within 1 and 2 of their own sigma, and the wall time of one
-// analysis. Usage: cg_bench_ito_matrix [SEEDS] (default 50).
+// flag claims a value, the median relative bias and the median relative size of the error of
+// the claimed values, the share of claimed
+// values whose exact value lies within 1 and 2 of their own sigma, and the wall time of one
+// analysis. The exact value of a Kramers-Moyal bin is the bin's average under the stationary
+// density; of a propagator boundary, D there. Usage: cg_bench_ito_matrix [SEEDS] (default 50).
 #include "estimators/kramers_moyal.hpp"
 #include "estimators/propagator.hpp"
 
@@ -31,7 +33,7 @@ double dD_of(double x) {
 
 struct Regime {
     const char* name;
-    std::function<double(double)> dU;
+    std::function<double(double)> U, dU;
     double frame_time, step;
     cg::estimators::Axis km_axis, prop_axis;
     std::vector<std::size_t> km_lags, prop_lags;
@@ -64,9 +66,23 @@ cg::mapping::Series walkers(const Regime& g, unsigned seed) {
     return s;
 }
 
+// What a binned estimator measures: f averaged over the bin [a, b] with the stationary density
+// exp(-U) (Simpson's rule on 200 intervals), not f at the centre (a 2-5 % difference in the
+// double well's steep bins, several of the errors).
+double bin_average(const Regime& g, double a, double b, const std::function<double(double)>& f) {
+    const int n = 200;
+    double w = 0, wf = 0;
+    for (int k = 0; k <= n; ++k) {
+        const double x = a + (b - a) * k / n, c = (k == 0 || k == n) ? 1 : (k % 2 ? 4 : 2);
+        const double p = std::exp(-g.U(x));
+        w += c * p, wf += c * p * f(x);
+    }
+    return wf / w;
+}
+
 struct Tally {
     std::size_t bins = 0, claimed = 0, in1 = 0, in2 = 0;
-    std::vector<double> bias;
+    std::vector<double> bias, size;
     double seconds = 0;
     std::size_t runs = 0;
     void add(double value, double error, double exact, bool claims) {
@@ -76,13 +92,16 @@ struct Tally {
         const double z = std::abs(value - exact) / error;
         in1 += z <= 1, in2 += z <= 2;
         bias.push_back((value - exact) / exact);
+        size.push_back(std::abs(value - exact) / exact);
     }
     void print(const char* regime, const char* method) {
         std::sort(bias.begin(), bias.end());
+        std::sort(size.begin(), size.end());
         const double c = static_cast<double>(std::max<std::size_t>(claimed, 1));
-        std::printf("%-26s %-22s %6.0f%% %+8.1f%% %6.0f%% %6.0f%% %9.3f\n", regime, method,
+        std::printf("%-26s %-22s %6.0f%% %+8.1f%% %8.1f%% %6.0f%% %6.0f%% %9.3f\n", regime, method,
                     100.0 * static_cast<double>(claimed) / static_cast<double>(bins),
                     bias.empty() ? NAN : 100 * bias[bias.size() / 2],
+                    size.empty() ? NAN : 100 * size[size.size() / 2],
                     100.0 * static_cast<double>(in1) / c, 100.0 * static_cast<double>(in2) / c,
                     seconds / static_cast<double>(runs));
     }
@@ -92,9 +111,14 @@ struct Tally {
 
 int main(int argc, char** argv) {
     const int seeds = argc > 1 ? std::atoi(argv[1]) : 50;
+    auto harmonic = [](double x) { return x * x / 2; };
+    auto harmonic_force = [](double x) { return x; };
+    auto well = [](double x) { return 3 * (x * x - 1) * (x * x - 1); };
+    auto well_force = [](double x) { return 12 * x * (x * x - 1); };
     const std::vector<Regime> regimes = {
         {"harmonic, frames 0.05",
-         [](double x) { return x; },
+         harmonic,
+         harmonic_force,
          0.05,
          0.005,
          {-2.4, 2.4, 12},
@@ -102,7 +126,8 @@ int main(int argc, char** argv) {
          {1, 2, 3, 4},
          {20, 40, 100}},
         {"harmonic, frames 0.5",
-         [](double x) { return x; },
+         harmonic,
+         harmonic_force,
          0.5,
          0.005,
          {-2.4, 2.4, 12},
@@ -110,7 +135,8 @@ int main(int argc, char** argv) {
          {1, 2, 3, 4},
          {2, 4, 10}},
         {"double well 3 kT, 0.02",
-         [](double x) { return 12 * x * (x * x - 1); },
+         well,
+         well_force,
          0.02,
          0.0005,
          {-1.6, 1.6, 16},
@@ -120,8 +146,8 @@ int main(int argc, char** argv) {
     };
     std::printf("Ito walkers, D(x) = 0.2 (1 + x^2/2); %d seeds x 16 walkers x 20000 frames\n",
                 seeds);
-    std::printf("%-26s %-22s %7s %9s %7s %7s %9s\n", "regime", "method", "claims", "bias",
-                "1 sigma", "2 sigma", "wall (s)");
+    std::printf("%-26s %-22s %7s %9s %9s %7s %7s %9s\n", "regime", "method", "claims", "bias",
+                "|error|", "1 sigma", "2 sigma", "wall (s)");
     for (const auto& g : regimes) {
         Tally km_d1, km_d2, prop;
         for (int seed = 0; seed < seeds; ++seed) {
@@ -134,13 +160,16 @@ int main(int argc, char** argv) {
             auto t1 = std::chrono::steady_clock::now();
             km_d2.seconds += std::chrono::duration<double>(t1 - t0).count(), ++km_d2.runs;
             for (std::size_t b = 0; b < km.rows(); ++b) {
-                const double x = km.column("x")[b];
+                const double x = km.column("x")[b], w = g.km_axis.width();
                 const auto& f = km.label("flag")[b];
                 const bool claims = f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation";
-                km_d2.add(km.column("D2_xx")[b], km.column("D2_xx_error")[b], D_of(x), claims);
+                km_d2.add(km.column("D2_xx")[b], km.column("D2_xx_error")[b],
+                          bin_average(g, x - w / 2, x + w / 2, D_of), claims);
                 // D1 against its exact value -D U' + D' (compared in units of |D1| + D / width
                 // to avoid dividing by the drift's zero).
-                const double d1 = -D_of(x) * g.dU(x) + dD_of(x);
+                const double d1 = bin_average(g, x - w / 2, x + w / 2, [&](double y) {
+                    return -D_of(y) * g.dU(y) + dD_of(y);
+                });
                 const double scale = std::abs(d1) + D_of(x) / g.km_axis.width();
                 km_d1.add(km.column("D1_x")[b] - d1 + scale, km.column("D1_x_error")[b], scale,
                           claims);

@@ -63,3 +63,25 @@ for name, ref, fn, unit in (("D*", 0.0325, diff, 12000), ("η*", 3.26, eta, 6000
     in2 = sum(abs(v - ref) < 2 * e for v, e in zip(vals, errs))
     print(f"| {name} | {statistics.mean(vals):.5g} | {statistics.stdev(vals):.2g} | {statistics.mean(errs):.2g} | "
           f"{in1}/10 | {in2}/10 |")
+print()
+print("Runs of 100 τ, the length a user would make (consecutive pieces of the long run; eta only):")
+print()
+rows = sum(1 for line in open(press) if not line.startswith("#"))
+pieces = rows // 20000
+vals, errs, flags, heads = [], [], {}, {}
+for k in range(pieces):
+    s, flag, _ = eta(k * 20000, (k + 1) * 20000)
+    v, e = s.get("D_value", s["D_plateau"]), s.get("D_value_error", s["D_plateau_error"])
+    if v is None or e is None:
+        flags[flag] = flags.get(flag, 0) + 1
+        continue
+    vals.append(v)
+    errs.append(e)
+    flags[flag] = flags.get(flag, 0) + 1
+ref = 3.26
+in1 = sum(abs(v - ref) < e for v, e in zip(vals, errs))
+in2 = sum(abs(v - ref) < 2 * e for v, e in zip(vals, errs))
+print("| pieces | flags | mean of the values | spread (sd) | mean reported σ | within 1σ of 3.26 | within 2σ |")
+print("|---|---|---|---|---|---|---|")
+print(f"| {pieces} | {', '.join(f'{k} {n}' for k, n in sorted(flags.items()))} | {statistics.mean(vals):.4g} | "
+      f"{statistics.stdev(vals):.2g} | {statistics.mean(errs):.2g} | {in1}/{len(vals)} | {in2}/{len(vals)} |")
