@@ -31,6 +31,7 @@ add_library(cg_lib STATIC
   results/writers.cpp
   results/plot.cpp
   sim/eos.cpp
+  sim/fokker_planck.cpp
   sim/philox.cpp
   sim/simulator.cpp
   io/summary.cpp
