@@ -111,6 +111,7 @@ struct Tally {
 
 int main(int argc, char** argv) {
     const int seeds = argc > 1 ? std::atoi(argv[1]) : 50;
+    const bool km_only = argc > 2 && std::string(argv[2]) == "km";
     auto harmonic = [](double x) { return x * x / 2; };
     auto harmonic_force = [](double x) { return x; };
     auto well = [](double x) { return 3 * (x * x - 1) * (x * x - 1); };
@@ -149,7 +150,7 @@ int main(int argc, char** argv) {
     std::printf("%-26s %-22s %7s %9s %9s %7s %7s %9s\n", "regime", "method", "claims", "bias",
                 "|error|", "1 sigma", "2 sigma", "wall (s)");
     for (const auto& g : regimes) {
-        Tally km_d1, km_d2, prop;
+        Tally km_d1, km_d2, prop, km_ok, km_curved, km_large;
         for (int seed = 0; seed < seeds; ++seed) {
             const auto s = walkers(g, 1000u + static_cast<unsigned>(seed));
             cg::estimators::KramersMoyalOptions ko;
@@ -163,8 +164,14 @@ int main(int argc, char** argv) {
                 const double x = km.column("x")[b], w = g.km_axis.width();
                 const auto& f = km.label("flag")[b];
                 const bool claims = f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation";
-                km_d2.add(km.column("D2_xx")[b], km.column("D2_xx_error")[b],
-                          bin_average(g, x - w / 2, x + w / 2, D_of), claims);
+                const double exact_d2 = bin_average(g, x - w / 2, x + w / 2, D_of);
+                km_d2.add(km.column("D2_xx")[b], km.column("D2_xx_error")[b], exact_d2, claims);
+                // By flag: what each claim is worth.
+                for (auto [t, name] :
+                     {std::pair{&km_ok, "ok"}, std::pair{&km_curved, "lag-nonlinear"},
+                      std::pair{&km_large, "large-extrapolation"}})
+                    if (f == name)
+                        t->add(km.column("D2_xx")[b], km.column("D2_xx_error")[b], exact_d2, true);
                 // D1 against its exact value -D U' + D' (compared in units of |D1| + D / width
                 // to avoid dividing by the drift's zero).
                 const double d1 = bin_average(g, x - w / 2, x + w / 2, [&](double y) {
@@ -174,6 +181,7 @@ int main(int argc, char** argv) {
                 km_d1.add(km.column("D1_x")[b] - d1 + scale, km.column("D1_x_error")[b], scale,
                           claims);
             }
+            if (km_only) continue;
             cg::estimators::PropagatorOptions po;
             po.lags = g.prop_lags;
             po.axes = {g.prop_axis};
@@ -188,6 +196,9 @@ int main(int argc, char** argv) {
         km_d1.seconds = km_d2.seconds, km_d1.runs = km_d2.runs;
         km_d2.print(g.name, "KM D2 (lags 1-4)");
         km_d1.print(g.name, "KM D1 (bias: of scale)");
-        prop.print(g.name, "propagator D (longest)");
+        km_ok.print(g.name, "  KM D2 flagged ok");
+        km_curved.print(g.name, "  KM D2 lag-nonlinear");
+        km_large.print(g.name, "  KM D2 large-extrap.");
+        if (!km_only) prop.print(g.name, "propagator D (longest)");
     }
 }

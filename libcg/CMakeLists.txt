@@ -32,6 +32,7 @@ add_library(cg_lib STATIC
   results/plot.cpp
   sim/eos.cpp
   sim/fokker_planck.cpp
+  model/fokker_planck_model.cpp
   sim/philox.cpp
   sim/simulator.cpp
   io/summary.cpp

@@ -469,10 +469,14 @@ TEST(Propagator, ItoSdeDiffusionAtLongLags) {
         ASSERT_GT(e, 0) << "boundary " << x;
         // The discretisation: bins of 0.4 against a D that varies on a scale of 1.4.
         in2 += std::abs(v - Dx(x)) <= 2 * e + 0.03 * Dx(x);
-        ok += p.label("flag")[i] == "ok";
+        ok += p.label("flag")[i] != "lag-dependent";
     }
     EXPECT_GE(in2, 14u);
     EXPECT_GE(ok, 14u) << "Markovian: the same D at every lag";
+    // One D for every boundary fits a D(x) that varies only in effect: its value moves with the
+    // lag, and its flag says so.
+    EXPECT_GT(p.scalar("D_uniform_error"), 0);
+    EXPECT_EQ(p.note("D_uniform_flag"), "lag-dependent");
 }
 
 TEST(Canonical, VectorisedSumsEqualPlainExp) {

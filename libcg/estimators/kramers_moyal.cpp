@@ -150,13 +150,16 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     auto estimate = [&](const double* sums, std::vector<double>& naive,
                         std::vector<double>& corrected) {
         naive.assign(L * nq, nan);
-        // The linear intercepts, then (three lags or more) the parabola's and its curvature.
-        corrected.assign(3 * nq, nan);
+        // The linear intercepts, then (three lags or more) the parabola's and its curvature,
+        // then (four or more) the intercept of the parabola through all but the longest lag.
+        corrected.assign(4 * nq, nan);
         for (std::size_t l = 0; l < L; ++l) {
             const double* a = sums + l * stride;
             if (a[0] <= 0) continue;
             for (std::size_t i = 0; i < D; ++i)
                 naive[l * nq + i] = a[1 + i] / a[0] / taus[l];
+            // The raw second moment: its tau -> 0 limit is the same as the conditional
+            // covariance's, and on the suite's cases it curves less in the lag.
             for (std::size_t p = 0; p < npair; ++p)
                 naive[l * nq + D + p] = a[1 + D + p] / a[0] / (2 * taus[l]);
         }
@@ -167,6 +170,12 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                     y[l] = naive[l * nq + q];
                 corrected[q] = intercept(taus, y);
                 if (L >= 3) parabola(taus, y, corrected[nq + q], corrected[2 * nq + q]);
+                if (L >= 4) {
+                    double c2 = nan;
+                    parabola(std::vector<double>(taus.begin(), taus.end() - 1),
+                             std::vector<double>(y.begin(), y.end() - 1), corrected[3 * nq + q],
+                             c2);
+                }
             }
     };
     std::vector<std::string> qnames;
@@ -271,23 +280,27 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             double u = static_cast<double>(used[slot]);
             return std::sqrt(std::max(0.0, (u - 1) / u * (s2[slot] - s1[slot] * s1[slot] / u)));
         };
-        // D(tau) curved beyond its errors over the lags: the line's intercept is biased, the
-        // parabola's is the value, and their difference counts in its error (the
-        // extrapolation's own model dependence: the next order is not known).
-        // A bin is curved when any of its coefficients is: then every coefficient of the bin
-        // takes the parabola (one whose own curvature is within its errors is still biased).
+        // With three lags or more the value is the parabola's intercept: a line's is biased by
+        // any curvature, also one within its errors (the Ito matrix: bins flagged ok at lags of
+        // 0.1-0.4 relaxation times were 1-4 % off, 0-48 % within 1 sigma). Its error adds the
+        // extrapolation's own model dependence: the largest difference from the line's
+        // intercept and (four lags or more) from the parabola's through all but the longest lag.
+        // A bin is lag-nonlinear when any coefficient curves beyond 3 sigma.
         bool nonlinear = false;
         for (std::size_t q = 0; q < nq && L >= 3; ++q) {
             const double c2 = corr[2 * nq + q], e2 = jk(nq * (L + 2) + q);
             nonlinear = nonlinear || (std::isfinite(c2) && e2 > 0 && std::abs(c2) > 3 * e2);
         }
         for (std::size_t q = 0; q < nq; ++q) {
-            if (nonlinear && std::isfinite(corr[nq + q])) {
+            if (L >= 3 && std::isfinite(corr[nq + q])) {
                 const double lin = corr[q], quad = corr[nq + q];
+                double spread = std::abs(quad - lin);
+                if (L >= 4 && std::isfinite(corr[3 * nq + q]))
+                    spread = std::max(spread, std::abs(quad - corr[3 * nq + q]));
                 corr[q] = quad;
                 r.columns[col_corr[q]].second.push_back(quad);
                 r.columns[col_corr_err[q]].second.push_back(
-                    std::hypot(jk(nq * (L + 1) + q), quad - lin));
+                    std::hypot(jk(nq * (L + 1) + q), spread));
             } else {
                 r.columns[col_corr[q]].second.push_back(corr[q]);
                 r.columns[col_corr_err[q]].second.push_back(jk(q));

@@ -1,9 +1,10 @@
 // Drift and diffusion from positions only (SPEC §5): conditional moments at lags tau,
 //   M1 = <dX>^x, M2 = <dX dX^T>^x (dX = X(t + tau) - X(t), conditioned on X(t) in the bin of x),
 // naive D1 = M1 / tau and D2 = M2 / (2 tau), and the finite-lag correction: the naive values at
-// several lags extrapolated linearly to tau -> 0 (they are biased at first order in tau:
-// M1 = tau D1 + tau^2 (D1 D1' + D2 D1'') / 2 + O(tau^3)). Block-jackknife errors, the
-// extrapolation included.
+// several lags extrapolated to tau -> 0 (they are biased at first order in tau: M1 = tau D1 + tau^2
+// (D1 D1' + D2 D1'') / 2 + O(tau^3)), by a line through two lags and a parabola through three or
+// more, whose error adds its difference from the line's and from the parabola through all but the
+// longest lag. Block-jackknife errors, the extrapolation included.
 #pragma once
 
 #include "estimators/binning.hpp"

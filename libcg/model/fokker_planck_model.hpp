@@ -1,0 +1,48 @@
+// From results to a model (issue 15): F(x) = -ln Omega(x) from a histogram and D(x) from
+// Green-Kubo per bin, the propagator or Kramers-Moyal, each as a smooth function with its
+// derivative, for the Fokker-Planck SDE (sim/fokker_planck.hpp).
+//
+// Smoothing: a weighted least-squares cubic B-spline through the binned values, each weighted
+// by its error (F by sigma_rho / rho; D fitted as ln D, which keeps it positive). The number of
+// coefficients is the one with the smallest leave-one-out cross-validation error (the hat
+// matrix gives it without refitting), from 4 up to one fewer than the points. The fit's
+// uncertainty comes from the coefficients' covariance: F_error and D_error on the nodes.
+#pragma once
+
+#include "results/result.hpp"
+#include "sim/fokker_planck.hpp"
+
+#include <string>
+#include <vector>
+
+namespace cg::model {
+
+struct ModelOptions {
+    /// Where D(x) comes from: "green-kubo" (D_value per bin), "propagator" (D per boundary),
+    /// "kramers-moyal" (D2 per bin), or "auto": the first of these among the results.
+    std::string diffusion = "auto";
+    std::size_t nodes = 201;
+    /// "reflecting" or "periodic" (a periodic X: the fit and the ends must match).
+    std::string boundary = "reflecting";
+};
+
+/// The model as a result of kind "fokker-planck-model": columns x, F, F_error, dF, D, D_error,
+/// dD on `nodes` points across the histogram's filled range; info: the sources and the
+/// smoothing chosen. Throws InputError naming what is missing.
+results::Result fit_model(const std::vector<results::Result>& results, const ModelOptions& o);
+
+/// The tabulated model of such a result, for the SDE integrator.
+sim::FokkerPlanckModel to_sde_model(const results::Result& model);
+
+/// A smooth fit of y(x) with errors e: the values and first derivatives at `at`, their errors,
+/// and the number of coefficients chosen. Points with a non-finite value or error, or e <= 0,
+/// are left out.
+struct SmoothFit {
+    std::vector<double> value, slope, error;
+    std::size_t coefficients = 0;
+    double chi2_per_dof = 0;
+};
+SmoothFit smooth(const std::vector<double>& x, const std::vector<double>& y,
+                 const std::vector<double>& e, double lo, double hi, const std::vector<double>& at);
+
+} // namespace cg::model

@@ -1,0 +1,266 @@
+// cg model RESULTS.h5: F(x) and D(x) of earlier runs as one smooth Fokker-Planck model;
+// cg sde MODEL.h5: its Ito SDE run for many walkers, written as an H5MD trajectory that cg
+// reads like any other (the round trip: the same estimators on the model's output).
+#include "command.hpp"
+#include "options.hpp"
+
+#include "io/h5md.hpp"
+#include "model/fokker_planck_model.hpp"
+#include "results/writers.hpp"
+#include "sim/fokker_planck.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <numeric>
+#include <random>
+#include <thread>
+
+namespace cg::cli {
+
+Command model_command() {
+    struct Options {
+        std::vector<std::string> files;
+        std::string output, diffusion = "auto";
+        std::size_t nodes = 201;
+    };
+    return {"model",
+            "A Fokker-Planck model from earlier results: F(x) from a histogram and D(x) from "
+            "Green-Kubo, the propagator or Kramers-Moyal, smoothed, with derivatives and errors",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                app.add_option("results", o->files,
+                               "Results files (PREFIX.h5 of omega, gk, km, analyze)")
+                    ->required()
+                    ->check(CLI::ExistingFile);
+                app.add_option("-o,--output", o->output,
+                               "Write PREFIX.fokker-planck-model.csv and PREFIX.h5");
+                app.add_option("--diffusion", o->diffusion,
+                               "Where D(x) comes from: auto (Green-Kubo, else propagator, else "
+                               "Kramers-Moyal), green-kubo, propagator, kramers-moyal")
+                    ->check(CLI::IsMember({"auto", "green-kubo", "propagator", "kramers-moyal"}));
+                app.add_option("--nodes", o->nodes, "Points of the model's table")
+                    ->check(CLI::Range(std::size_t{3}, std::size_t{1000000}));
+                return [o, &common, &app]() -> int {
+                    std::vector<results::Result> in;
+                    results::Provenance prov;
+                    prov.command = "model";
+                    prov.options = given_options(app);
+                    for (const auto& f : o->files) {
+                        for (auto& r : results::read_hdf5(f))
+                            in.push_back(std::move(r));
+                        prov.add_input(f);
+                    }
+                    model::ModelOptions mo;
+                    mo.diffusion = o->diffusion;
+                    mo.nodes = o->nodes;
+                    report({model::fit_model(in, mo)}, prov, common, o->output, nullptr);
+                    return 0;
+                };
+            }};
+}
+
+Command sde_command() {
+    struct Options {
+        std::string model, output, scheme = "auto", lower = "reflecting", upper = "reflecting";
+        std::size_t walkers = 256, every = 0;
+        double time = 100, dt = 0;
+        std::vector<double> start;
+        std::uint64_t seed = 1;
+        unsigned threads = 0;
+    };
+    return {
+        "sde",
+        "Run a Fokker-Planck model (cg model) as its Ito SDE for many walkers; writes an H5MD "
+        "trajectory cg reads",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            app.add_option("model", o->model, "Model file (PREFIX.h5 of cg model)")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("-o,--output", o->output,
+                           "Write PREFIX.h5md (walkers as particles, X as x)");
+            app.add_option("--walkers", o->walkers, "Independent walkers")
+                ->check(CLI::Range(std::size_t{1}, std::size_t{100000000}));
+            app.add_option("--time", o->time, "Time each walker runs (the model's time unit)")
+                ->check(positive_finite());
+            app.add_option("--dt", o->dt, "Time step (default: from the model's drift and D)")
+                ->check(positive_finite());
+            app.add_option("--every", o->every,
+                           "Write a frame every this many steps (default: "
+                           "about 2000 frames)");
+            app.add_option("--start", o->start,
+                           "Start every walker here (one value), or one per walker (default: "
+                           "drawn from exp(-F))")
+                ->delimiter(',');
+            app.add_option("--scheme", o->scheme,
+                           "euler-maruyama, leimkuhler-matthews (constant D), or auto (the "
+                           "second where D is constant)")
+                ->check(CLI::IsMember({"auto", "euler-maruyama", "leimkuhler-matthews"}));
+            for (auto [name, target] :
+                 {std::pair{"--lower", &o->lower}, std::pair{"--upper", &o->upper}})
+                app.add_option(name, *target,
+                               "The end of the model's range: reflecting, "
+                               "absorbing (exit times are reported) or periodic")
+                    ->check(CLI::IsMember({"reflecting", "absorbing", "periodic"}));
+            app.add_option("--seed", o->seed, "Random seed");
+            app.add_option("--threads", o->threads, "Threads (default: the cores)");
+            return [o, &common]() -> int {
+                const auto results = results::read_hdf5(o->model);
+                const results::Result* mr = nullptr;
+                for (const auto& r : results)
+                    if (r.kind == "fokker-planck-model") mr = &r;
+                if (!mr)
+                    throw InputError(o->model +
+                                     ": holds no fokker-planck-model (cg model writes one)");
+                const sim::FokkerPlanckModel m = model::to_sde_model(*mr);
+                std::vector<double> a, b;
+                m.coefficients(a, b);
+                const std::size_t n = m.F.size();
+                const double h = (m.hi - m.lo) / static_cast<double>(n - 1);
+                sim::FokkerPlanckOptions so;
+                using Scheme = sim::FokkerPlanckOptions::Scheme;
+                using Boundary = sim::FokkerPlanckOptions::Boundary;
+                const auto [dmin, dmax] = std::minmax_element(m.D.begin(), m.D.end());
+                const bool constant = *dmax <= *dmin * (1 + 1e-12);
+                so.scheme = o->scheme == "leimkuhler-matthews" || (o->scheme == "auto" && constant)
+                                ? Scheme::leimkuhler_matthews
+                                : Scheme::euler_maruyama;
+                auto boundary = [](const std::string& s) {
+                    return s == "absorbing"  ? Boundary::absorbing
+                           : s == "periodic" ? Boundary::periodic
+                                             : Boundary::reflecting;
+                };
+                so.lower = boundary(o->lower), so.upper = boundary(o->upper);
+                // The default step: the drift changes by at most 1 % per step, and a step's
+                // noise moves a walker by at most a hundredth of the range.
+                double slope = 0;
+                for (std::size_t i = 0; i + 1 < n; ++i)
+                    slope = std::max(slope, std::abs(a[i + 1] - a[i]) / h);
+                const double range = m.hi - m.lo;
+                so.dt = o->dt > 0 ? o->dt
+                                  : std::min(slope > 0 ? 0.01 / slope : 1e300,
+                                             range * range / (2e4 * *dmax));
+                const double steps = std::ceil(o->time / so.dt);
+                if (steps > 1e15)
+                    throw InputError(
+                        fmt::format("--time {} at dt {:g}: too many steps", o->time, so.dt));
+                so.steps = static_cast<std::size_t>(steps);
+                so.every = o->every ? o->every : std::max<std::size_t>(1, so.steps / 2000);
+                so.seed = o->seed;
+                so.threads =
+                    o->threads ? o->threads : std::max(1u, std::thread::hardware_concurrency());
+                // Start positions: given, or drawn from exp(-F) on the nodes.
+                std::vector<double> start;
+                if (o->start.size() == 1)
+                    start.assign(o->walkers, o->start.front());
+                else if (!o->start.empty()) {
+                    if (o->start.size() != o->walkers)
+                        throw InputError(fmt::format("--start has {} values for {} walkers: give "
+                                                     "one, or one per walker",
+                                                     o->start.size(), o->walkers));
+                    start = o->start;
+                } else {
+                    std::vector<double> cdf(n);
+                    double fmin = *std::min_element(m.F.begin(), m.F.end());
+                    for (std::size_t i = 0; i < n; ++i)
+                        cdf[i] = (i ? cdf[i - 1] : 0.0) + std::exp(-(m.F[i] - fmin));
+                    std::mt19937_64 rng(o->seed ^ 0xA5A5A5A5ull);
+                    std::uniform_real_distribution<double> u(0, cdf.back());
+                    for (std::size_t w = 0; w < o->walkers; ++w) {
+                        const auto k = static_cast<std::size_t>(
+                            std::lower_bound(cdf.begin(), cdf.end(), u(rng)) - cdf.begin());
+                        const double jitter = (u(rng) / cdf.back() - 0.5) * h;
+                        start.push_back(
+                            std::clamp(m.lo + static_cast<double>(k) * h + jitter, m.lo, m.hi));
+                    }
+                }
+                const auto run = sim::run_fokker_planck(m, start, so);
+                const double walker_steps =
+                    static_cast<double>(so.steps) * static_cast<double>(o->walkers);
+                // Exit times, where an end absorbs.
+                std::size_t absorbed = 0;
+                double s1 = 0, s2 = 0;
+                for (double t : run.exit_time)
+                    if (std::isfinite(t)) ++absorbed, s1 += t, s2 += t * t;
+                nlohmann::json summary{
+                    {"model", o->model},
+                    {"walkers", o->walkers},
+                    {"dt", so.dt},
+                    {"steps", so.steps},
+                    {"frames", run.frames},
+                    {"frame_time", run.frame_time},
+                    {"scheme", so.scheme == Scheme::leimkuhler_matthews ? "leimkuhler-matthews"
+                                                                        : "euler-maruyama"},
+                    {"seconds", run.seconds},
+                    {"walker_steps_per_second", run.seconds > 0 ? walker_steps / run.seconds : 0.0},
+                };
+                if (so.lower == Boundary::absorbing || so.upper == Boundary::absorbing) {
+                    summary["absorbed"] = absorbed;
+                    if (absorbed >= 2) {
+                        const double k = static_cast<double>(absorbed), mean = s1 / k;
+                        summary["mean_exit_time"] = mean;
+                        summary["mean_exit_time_error"] =
+                            std::sqrt(std::max(0.0, (s2 / k - mean * mean) / (k - 1)));
+                    }
+                    if (absorbed < o->walkers)
+                        warn(common, fmt::format("{} of {} walkers were not absorbed within "
+                                                 "--time {}: the mean exit time counts only the "
+                                                 "others and is biased low",
+                                                 o->walkers - absorbed, o->walkers, o->time));
+                }
+                if (!o->output.empty() && run.frames) {
+                    io::H5mdWriteOptions wo;
+                    wo.creator = "cg sde";
+                    io::H5mdWriter writer(o->output + ".h5md", wo);
+                    Frame f;
+                    f.natoms = o->walkers;
+                    f.ids.resize(o->walkers);
+                    std::iota(f.ids.begin(), f.ids.end(), 1);
+                    f.types.assign(o->walkers, 1);
+                    // A box three times the range, so that no walker is near its faces.
+                    Box box = Box::orthogonal(3 * range, 3 * range, 3 * range);
+                    box.origin = {m.lo - range, -1.5 * range, -1.5 * range};
+                    box.periodic = {false, false, false};
+                    f.box = box;
+                    f.wrapped = false;
+                    f.positions.assign(3 * o->walkers, 0.0);
+                    for (std::size_t fr = 0; fr < run.frames; ++fr) {
+                        f.step = static_cast<std::int64_t>(fr * so.every);
+                        f.time = static_cast<double>(fr) * run.frame_time;
+                        for (std::size_t w = 0; w < o->walkers; ++w) {
+                            const double x = run.x[fr * o->walkers + w];
+                            // An absorbed walker stays where it left.
+                            f.positions[3 * w] = std::isfinite(x) ? x : f.positions[3 * w];
+                        }
+                        writer.write(f);
+                    }
+                    writer.close();
+                    summary["trajectory"] = o->output + ".h5md";
+                }
+                if (common.json) {
+                    std::cout << summary.dump(1) << "\n";
+                } else {
+                    fmt::print("cg sde: {} walkers x {} steps of {:.4g} ({}), {:.3g} s, {:.3g} "
+                               "walker-steps/s\n",
+                               o->walkers, so.steps, so.dt, summary["scheme"].get<std::string>(),
+                               run.seconds, summary["walker_steps_per_second"].get<double>());
+                    if (summary.contains("mean_exit_time"))
+                        fmt::print("mean exit time {:.5g} +- {:.2g} ({} of {} walkers absorbed)\n",
+                                   summary["mean_exit_time"].get<double>(),
+                                   summary["mean_exit_time_error"].get<double>(), absorbed,
+                                   o->walkers);
+                    if (summary.contains("trajectory"))
+                        fmt::print("wrote {} ({} frames every {:.4g})\n",
+                                   summary["trajectory"].get<std::string>(), run.frames,
+                                   run.frame_time);
+                }
+                return 0;
+            };
+        },
+        false};
+}
+
+} // namespace cg::cli
