@@ -131,6 +131,25 @@ TEST(GreenKubo, ErrorBarsAreCalibratedOnOU) {
     EXPECT_GT(f2, 0.85) << f2;
 }
 
+// Errors from 4 time blocks: a "3 sigma" fall after the plateau is then a 6 % event per test, and
+// an OU flux (a true plateau) came out plateau-problem in several runs of 20 (the 100 tau
+// pieces of the LJ stress did too). The shape tests take Student's t quantile instead.
+TEST(GreenKubo, FewBlocksDoNotFakeThePlateauProblem) {
+    const double a = std::exp(-0.1 * 1.0), sigma = 1.0;
+    int problem = 0, few = 0;
+    for (unsigned seed = 0; seed < 60; ++seed) {
+        auto s = ou_flux(4000, 1, a, sigma, 300 + seed);
+        estimators::GreenKuboOptions o;
+        o.max_lag = 200;
+        o.blocks = 4;
+        auto r = estimators::green_kubo(s, o);
+        problem += r.note("D_flag") == "plateau-problem";
+        few += r.note("D_flag") == "few-error-blocks";
+    }
+    EXPECT_LE(problem, 2) << "of 60";
+    EXPECT_GE(few, 40) << "the few blocks are flagged";
+}
+
 TEST(Correlation, DirectSumEqualsTheFFT) {
     std::mt19937_64 rng(7);
     std::normal_distribution<double> n(0, 1);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
+#include <gsl/gsl_cdf.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multimin.h>
 
@@ -320,16 +321,17 @@ struct Shape {
     bool significant = false, turns = false, rising = false;
 };
 
-Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig, bool confined) {
+Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig, bool confined,
+               double k = 3) {
     Shape sh;
     const std::size_t L = I.size() - 1;
     if (L < 2) return sh;
     for (std::size_t t = 1; t <= L; ++t)
         if (std::abs(I[t]) > std::abs(I[sh.peak])) sh.peak = t;
     const double sign = I[sh.peak] < 0 ? -1.0 : 1.0;
-    sh.significant = sig[sh.peak] > 0 && std::abs(I[sh.peak]) > 3 * sig[sh.peak];
+    sh.significant = sig[sh.peak] > 0 && std::abs(I[sh.peak]) > k * sig[sh.peak];
     for (std::size_t t = sh.peak + 1; t <= L && sh.significant; ++t)
-        if (sig[t] > 0 && sign * (I[sh.peak] - I[t]) > 3 * sig[t]) {
+        if (sig[t] > 0 && sign * (I[sh.peak] - I[t]) > k * sig[t]) {
             sh.turns = true;
             sh.fall = t;
             break;
@@ -343,20 +345,30 @@ Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig, boo
     // the slow variables' doing even where it levels off (hops between wells).
     if (sh.turns && !confined && !(std::abs(I[L]) < 0.5 * std::abs(I[sh.peak]))) {
         const std::size_t m = (sh.fall + L) / 2;
-        sh.turns = m < L && sig[L] > 0 && sign * (I[m] - I[L]) > 3 * sig[L];
+        sh.turns = m < L && sig[L] > 0 && sign * (I[m] - I[L]) > k * sig[L];
     }
-    sh.rising = sig[L] > 0 && sign * (I[L] - I[L / 2]) > 3 * sig[L] && sh.peak == L;
+    sh.rising = sig[L] > 0 && sign * (I[L] - I[L / 2]) > k * sig[L] && sh.peak == L;
     return sh;
 }
 
 // The statistical plateau and its flag: ok, plateau-problem (the integral turns over beyond its
 // errors, with or without a flat window before the turn), too-short (the error comparable to
 // the value), no-plateau (noise, or still rising at the longest lag: the warning says which).
+// Errors from P < 8 pieces are themselves uncertain: a deviation of "3 sigma" is then as likely
+// as Student's t with P - 1 degrees of freedom makes it (6 % at P = 4), and the shape tests take
+// that t's quantile of 3 sigma instead (9.2 at P = 4, 4.5 at P = 7). From 8 pieces on, 3.
+double shape_threshold(std::size_t pieces) {
+    if (pieces < 2 || pieces >= 8) return 3;
+    return std::max(3.0, gsl_cdf_tdist_Pinv(0.99865, static_cast<double>(pieces - 1)));
+}
+
 Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err,
                  const std::vector<double>& tau, const std::string& name,
-                 std::vector<std::string>* warnings, bool confined = false) {
+                 std::vector<std::string>* warnings, bool confined = false,
+                 std::size_t pieces = 0) {
     Plateau pl = statistical_plateau(mean, err);
-    const Shape sh = shape_of(mean, err, confined);
+    const double k = shape_threshold(pieces);
+    const Shape sh = shape_of(mean, err, confined, k);
     auto warn = [&](std::string w) {
         if (warnings) warnings->push_back(std::move(w));
     };
@@ -377,7 +389,7 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
         // Also a fall below the window's value, beyond 3 sigma, after the window.
         bool below = false;
         for (std::size_t t = pl.b + 1; t < mean.size(); ++t)
-            below = below || (std::abs(mean[t]) < std::abs(pl.value) - 3 * err[t] &&
+            below = below || (std::abs(mean[t]) < std::abs(pl.value) - k * err[t] &&
                               std::abs(mean[t]) < std::abs(pl.value));
         if (below) {
             pl.flag = "plateau-problem";
@@ -649,7 +661,7 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
                 v[p] += o.prefactor * I[p][t * dd + i * d + i];
         tr_err[t] = spread(v, tr[t]);
     }
-    Plateau pl = diagnose(tr, tr_err, tau, "trace", nullptr);
+    Plateau pl = diagnose(tr, tr_err, tau, "trace", nullptr, false, P);
     if (pl.flag == "no-plateau") {
         r.info.emplace_back("tensor", "not analysed: the trace of the running integral has no "
                                       "plateau, so there is no common window");
@@ -914,7 +926,7 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
                     "the sampling is too coarse to resolve it and the integral is biased "
                     "(sample the flux more often, or use the Einstein route from positions)",
                     name, corr[1] / corr[0]));
-            Plateau pl = diagnose(mean, err, tau, name, &r.warnings, confined[i] || confined[j]);
+            Plateau pl = diagnose(mean, err, tau, name, &r.warnings, confined[i] || confined[j], P);
             const bool user_window = std::isfinite(o.window_start);
             if (user_window) {
                 // The user's window: its mean and mean sigma, as for a found plateau. The
@@ -1140,7 +1152,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                 err[t] = std::sqrt(ss / static_cast<double>(P - 1) / static_cast<double>(P));
             }
             pooled_problem[q] =
-                diagnose(mean, err, tau, "pooled", nullptr, confined[q / d] || confined[q % d])
+                diagnose(mean, err, tau, "pooled", nullptr, confined[q / d] || confined[q % d], P)
                     .flag == "plateau-problem";
         }
     }
@@ -1179,7 +1191,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                     err[t] =
                         std::sqrt(static_cast<double>(used - 1) / static_cast<double>(used) * ss);
                 }
-                pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d]);
+                pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d], P);
                 if (pooled_problem[q] && (pl.flag == "ok" || pl.flag == "too-short"))
                     pl.flag = "plateau-problem";
             } else {
