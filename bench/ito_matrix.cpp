@@ -98,12 +98,12 @@ struct Tally {
         std::sort(bias.begin(), bias.end());
         std::sort(size.begin(), size.end());
         const double c = static_cast<double>(std::max<std::size_t>(claimed, 1));
-        std::printf("%-26s %-22s %6.0f%% %+8.1f%% %8.1f%% %6.0f%% %6.0f%% %9.3f\n", regime, method,
-                    100.0 * static_cast<double>(claimed) / static_cast<double>(bins),
-                    bias.empty() ? NAN : 100 * bias[bias.size() / 2],
-                    size.empty() ? NAN : 100 * size[size.size() / 2],
-                    100.0 * static_cast<double>(in1) / c, 100.0 * static_cast<double>(in2) / c,
-                    seconds / static_cast<double>(runs));
+        std::printf(
+            "%-26s %-22s %6zu %6.0f%% %+8.1f%% %8.1f%% %6.0f%% %6.0f%% %9.3f\n", regime, method,
+            claimed, 100.0 * static_cast<double>(claimed) / static_cast<double>(bins),
+            bias.empty() ? NAN : 100 * bias[bias.size() / 2],
+            size.empty() ? NAN : 100 * size[size.size() / 2], 100.0 * static_cast<double>(in1) / c,
+            100.0 * static_cast<double>(in2) / c, seconds / static_cast<double>(runs));
     }
 };
 
@@ -147,8 +147,8 @@ int main(int argc, char** argv) {
     };
     std::printf("Ito walkers, D(x) = 0.2 (1 + x^2/2); %d seeds x 16 walkers x 20000 frames\n",
                 seeds);
-    std::printf("%-26s %-22s %7s %9s %9s %7s %7s %9s\n", "regime", "method", "claims", "bias",
-                "|error|", "1 sigma", "2 sigma", "wall (s)");
+    std::printf("%-26s %-22s %6s %7s %9s %9s %7s %7s %9s\n", "regime", "method", "values", "claims",
+                "bias", "|error|", "1 sigma", "2 sigma", "wall (s)");
     for (const auto& g : regimes) {
         Tally km_d1, km_d2, prop, km_ok, km_curved, km_large;
         for (int seed = 0; seed < seeds; ++seed) {

@@ -330,6 +330,11 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                 // The extrapolation moved D2 by more than a quarter of the shortest lag's
                 // value: it rests on lags comparable to the relaxation of X.
                 if (L >= 2 && std::abs(corr[q] - lo) > 0.25 * std::abs(lo)) large = true;
+                // The naive D2 changes by more than a fifth across the lags: the lags reach
+                // where higher orders in the lag matter, and an intercept through them can be
+                // off by more than its spread says (the Ito matrix's coarse harmonic case: bins
+                // 4 % off, 6 % within 1 sigma, before this flag).
+                if (L >= 2 && std::abs(hi - lo) > 0.2 * std::abs(lo)) large = true;
                 // The mean square displacement from the bin hardly grows between the shortest
                 // and the longest lag (less than a quarter of the linear growth of diffusion):
                 // X has already spread over its local well, and D2 measures that spread.

@@ -218,6 +218,9 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
         xb.push_back(axis.lo + static_cast<double>(lo + i + 1) * dx); // the boundary i+1/2
     std::vector<std::vector<double>> value(lags.size()), error(lags.size());
     std::vector<double> crossings(n - 1, 0.0); // at the longest lag, each way summed
+    // The discretisation's own error at the longest lag: the same fit on bins merged in pairs
+    // (second order in the width: the fine grid's error is about a third of the difference).
+    std::vector<double> discretisation(n - 1, 0.0);
     // The one D that best explains every transition (the same on each boundary): a global D
     // like Green-Kubo's, well determined where single boundaries are not (at lags long against
     // a bin's own relaxation the propagator hardly depends on D inside a well).
@@ -251,6 +254,40 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
         std::vector<double> one(1, u.front());
         if (!fit(m, N, one)) ++failed;
         mean[l] = std::exp(one[0]);
+        if (l + 1 == lags.size() && n >= 6) {
+            const std::size_t n2 = n / 2;
+            Model coarse = m;
+            coarse.n = n2;
+            coarse.dx = 2 * dx;
+            coarse.sqrtp.resize(static_cast<Eigen::Index>(n2));
+            for (std::size_t j = 0; j < n2; ++j) {
+                const auto a = static_cast<Eigen::Index>(2 * j);
+                coarse.sqrtp[static_cast<Eigen::Index>(j)] =
+                    std::sqrt(m.sqrtp[a] * m.sqrtp[a] + m.sqrtp[a + 1] * m.sqrtp[a + 1]);
+            }
+            std::vector<double> N2(n2 * n2, 0.0);
+            for (std::size_t i = 0; i < 2 * n2; ++i)
+                for (std::size_t j = 0; j < 2 * n2; ++j)
+                    N2[(j / 2) * n2 + i / 2] += N[j * n + i];
+            std::vector<double> u2(n2 - 1);
+            for (std::size_t j = 0; j + 1 < n2; ++j)
+                u2[j] = u[2 * j + 1];
+            if (fit(coarse, N2, u2)) {
+                // At the boundaries both grids share (fine 2j + 1), a third of the difference;
+                // between them the mean of the neighbours'.
+                for (std::size_t j = 0; j + 1 < n2; ++j)
+                    discretisation[2 * j + 1] =
+                        std::abs(std::exp(u[2 * j + 1]) - std::exp(u2[j])) / 3;
+                for (std::size_t i = 0; i + 1 < n; i += 2) {
+                    const double left = i >= 1 ? discretisation[i - 1] : nan;
+                    const double right = i + 1 < n - 1 ? discretisation[i + 1] : nan;
+                    discretisation[i] = std::isfinite(left) && std::isfinite(right)
+                                            ? 0.5 * (left + right)
+                                        : std::isfinite(left) ? left
+                                                              : right;
+                }
+            }
+        }
         error[l].assign(n - 1, nan);
         if (plan.count >= 2) {
             // Delete-a-group jackknife over at most 16 groups of blocks: each refit costs a
@@ -283,8 +320,13 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     }
     // The headline is the longest lag; the flag says whether D still changes with the lag.
     const std::size_t L = lags.size();
+    // The headline's error: the jackknife's and the discretisation's.
+    std::vector<double> headline_error(n - 1);
+    for (std::size_t i = 0; i + 1 < n; ++i)
+        headline_error[i] = std::hypot(error[L - 1][i], discretisation[i]);
     auto& D = r.add_column("D", value[L - 1]);
-    r.add_column("D_error", error[L - 1]);
+    r.add_column("D_error", headline_error);
+    r.add_column("D_discretisation", discretisation);
     std::vector<std::string> flags;
     for (std::size_t i = 0; i + 1 < n; ++i) {
         std::string f = std::isfinite(error[L - 1][i]) ? "ok" : "no-error";
