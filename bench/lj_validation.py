@@ -81,7 +81,7 @@ for k in range(pieces):
 ref = 3.26
 in1 = sum(abs(v - ref) < e for v, e in zip(vals, errs))
 in2 = sum(abs(v - ref) < 2 * e for v, e in zip(vals, errs))
-print("| pieces | flags | mean of the values | spread (sd) | mean reported σ | within 1σ of 3.26 | within 2σ |")
+print("| pieces | flags | mean of the values | spread (sd) | median reported σ | within 1σ of 3.26 | within 2σ |")
 print("|---|---|---|---|---|---|---|")
 print(f"| {pieces} | {', '.join(f'{k} {n}' for k, n in sorted(flags.items()))} | {statistics.mean(vals):.4g} | "
-      f"{statistics.stdev(vals):.2g} | {statistics.mean(errs):.2g} | {in1}/{len(vals)} | {in2}/{len(vals)} |")
+      f"{statistics.stdev(vals):.2g} | {statistics.median(errs):.2g} | {in1}/{len(vals)} | {in2}/{len(vals)} |")

@@ -4,6 +4,7 @@ scene runner, its outputs (JSON, CSV, HDF5), and its errors.
 usage: cli_test.py CG_BINARY DATA_DIR SCRATCH_DIR
 """
 import json
+import math
 import os
 import subprocess
 import sys
@@ -248,6 +249,47 @@ out = json.loads(run("analyze", sc, "--json").stdout)["results"]
 hx = out[0]["columns"]["x"]
 check(0 < hx[0] and hx[-1] < 6.72, f"a scene with KM and GK bins positions in the box: {hx}")
 check(out[1]["info"]["zero_drift_check"].startswith("passed"), f"its zero-drift check: {out[1]['info']['zero_drift_check']}")
+# The model, run (issue 15): well.toml's results -> cg model -> cg sde -> the SDE's trajectory
+# read back; its F(x) is the histogram's, and the walkers sample it.
+wp = os.path.join(scratch, "well")
+run("analyze", d("well.toml"), "-o", wp, "-q")
+mp = os.path.join(scratch, "model")
+m = json.loads(run("model", wp + ".h5", "-o", mp, "--json").stdout)["results"][0]
+check(m["kind"] == "fokker-planck-model" and len(m["columns"]["x"]) == 201, f"cg model: {m['kind']}")
+check(all(0.03 < v < 0.08 for v in m["columns"]["D"]), f"the model's D near 0.05: {m['columns']['D'][::50]}")
+sp = os.path.join(scratch, "sde")
+summary = json.loads(run("sde", mp + ".h5", "--walkers", "64", "--time", "100", "--seed", "3", "-o", sp, "--json").stdout)
+check(summary["walker_steps_per_second"] > 0 and os.path.exists(sp + ".h5md"), f"cg sde: {summary}")
+back = json.loads(run("omega", sp + ".h5md", "--var", "position", "--components", "x", "--bins", "12",
+                      "--range", "-1.8:1.8", "--kT", "1", "--json").stdout)["results"][0]
+hist = json.loads(run("omega", d("well.dump.gz"), "--timestep", "0.005", "--var", "position", "--components", "x",
+                      "--bins", "12", "--range", "-1.8:1.8", "--json").stdout)["results"][0]
+for k in (4, 7):  # the two wells: the model's walkers spend the MD's time there
+    a, ea = back["columns"]["density"][k], back["columns"]["density_error"][k]
+    b, eb = hist["columns"]["density"][k], hist["columns"]["density_error"][k]
+    check(abs(a - b) < 3 * (ea ** 2 + eb ** 2) ** 0.5 + 0.05 * b, f"bin {k}: SDE density {a} +- {ea}, MD {b} +- {eb}")
+# An absorbing upper end: the mean exit time from x0 against the exact double integral over the
+# model's own F and D, T = int_x0^b dy e^F(y) / D(y) int_a^y e^-F(z) dz (trapezoids on its nodes).
+x, F, D = m["columns"]["x"], m["columns"]["F"], m["columns"]["D"]
+x0 = 1.0
+inner, acc = [0.0], 0.0
+for i in range(1, len(x)):
+    acc += 0.5 * (x[i] - x[i - 1]) * (math.exp(-F[i]) + math.exp(-F[i - 1]))
+    inner.append(acc)
+g = [math.exp(F[i]) / D[i] * inner[i] for i in range(len(x))]
+exact = sum(0.5 * (x[i] - x[i - 1]) * (g[i] + g[i - 1]) for i in range(1, len(x)) if x[i - 1] >= x0 - 1e-12)
+ex = json.loads(run("sde", mp + ".h5", "--walkers", "40", "--time", str(8 * exact), "--start", str(x0), "--upper",
+                    "absorbing", "--dt", "0.01", "--json", "-q").stdout)
+check(ex.get("absorbed", 0) >= 39 and abs(ex["mean_exit_time"] - exact) < 3 * ex["mean_exit_time_error"] + 0.05 * exact,
+      f"absorbing end: {ex.get('mean_exit_time')} +- {ex.get('mean_exit_time_error')} ({ex.get('absorbed')} absorbed), exact {exact}")
+for args, words in ((["sde", wp + ".h5"], "holds no fokker-planck-model"),
+                    (["model", sp + ".h5md"], "not a cg results file"),
+                    (["model", os.path.join(scratch, "prop.h5")], "needs a 1-D histogram"),
+                    (["sde", mp + ".h5", "--start", "5"], "outside the model"),
+                    (["sde", mp + ".h5", "--walkers", "2", "--start", "0,0,0"], "one per walker")):
+    p = run(*args, expect=1)
+    check(words in p.stderr and p.stderr.count("\n") == 1, f"cg {' '.join(args)}: {p.stderr.strip()[:300]}")
+
 # A scene's window: an empty or a bad one is an error that names the scene's key, not --window.
 for w, words in (("[]", "window = [START, END]"), ("[0.6, 0.2]", "[green_kubo] window 0.6:0.2"),
                  ("[0, 50]", "[green_kubo] window 0:50")):
