@@ -59,18 +59,21 @@ for text in ("zero_drift_check: passed", "D_flag: plateau-problem", "D_plateau =
     check(text in report, f"report mentions {text!r}")
 # Plateau diagnosis: band, running integral, statistical and spectral lines; C linear (+ zero
 # line); |C| on a log axis.
-check_plot(prefix, "4_green-kubo", 8, (1000, 800))  # with the two-rate model line
+check_plot(prefix, "5_green-kubo", 8, (1000, 800))  # with the two-rate model line
 # Omega: histogram band + line, canonical band + line; F(x) band + line.
 check_plot(prefix, "0_omega", 6, (1000, 800))
 check_plot(prefix, "2_drift", 2, (1000, 700))
 check_plot(prefix, "3_kramers-moyal", 4, (1000, 700))
-check_plot(prefix, "5_green-kubo-conditional", 4, (1000, 700))  # plateau and headline
-check_plot(prefix, "6_green-kubo-conditional-running", 8, (1000, 700))
+# D2 against the lag for six bins: error bars and the dashed extrapolation each.
+check_plot(prefix, "3_kramers-moyal-lags", 12, (1000, 700))
+check_plot(prefix, "4_propagator", 2, (1000, 700))  # D on the boundaries with its band
+check_plot(prefix, "6_green-kubo-conditional", 4, (1000, 700))  # plateau and headline
+check_plot(prefix, "7_green-kubo-conditional-running", 8, (1000, 700))
 
 # cg plot redraws the same plots from the HDF5 file alone.
 p = run("plot", prefix + ".h5", "-o", os.path.join(scratch, "again"))
 again = os.path.join(scratch, "again")
-check_plot(again, "4_green-kubo", 8, (1000, 800))
+check_plot(again, "5_green-kubo", 8, (1000, 800))
 check_plot(again, "0_omega", 6, (1000, 800))
 run("plot", prefix + ".h5", "-o", os.path.join(scratch, "svgonly"), "--format", "svg")
 check(os.path.exists(os.path.join(scratch, "svgonly.0_omega.svg")) and
