@@ -290,6 +290,56 @@ for args, words in ((["sde", wp + ".h5"], "holds no fokker-planck-model"),
     p = run(*args, expect=1)
     check(words in p.stderr and p.stderr.count("\n") == 1, f"cg {' '.join(args)}: {p.stderr.strip()[:300]}")
 
+# The exports load in LAMMPS: a distance-like X (an OU series around 1.2, written as an .xvg
+# table), its model, the table as bond_style table, and LAMMPS's bond energy at r = 1.25 equal to
+# the table's own value there (LAMMPS interpolates it; lj units normalise thermo energies by the
+# atoms unless told not to).
+import random  # noqa: E402
+rng = random.Random(5)
+xvg = os.path.join(scratch, "r.xvg")
+with open(xvg, "w") as f:
+    f.write('@ s0 legend "r"\n')
+    v = 0.0
+    for t in range(40000):
+        v = 0.95 * v + math.sqrt(1 - 0.95 ** 2) * rng.gauss(0, 1)
+        f.write(f"{t * 0.01:.4f} {1.2 + 0.08 * v:.6f}\n")
+rp, rk = os.path.join(scratch, "rhist"), os.path.join(scratch, "rkm")
+run("omega", xvg, "--column", "r", "--bins", "16", "-o", rp, "-q")
+run("km", xvg, "--column", "r", "--bins", "10", "--lags", "1,2,3", "-o", rk, "-q")
+table = os.path.join(scratch, "pmf.table")
+run("model", rp + ".h5", rk + ".h5", "--lammps-table", table, "--gromacs-table", os.path.join(scratch, "pmf.xvg"),
+    "--kT", "1", "--diffusion", "kramers-moyal", "-q")
+rows = [tuple(map(float, l.split())) for l in open(table) if l.strip() and l.split()[0].isdigit()]
+check(len(rows) == 201 and all(rows[i][1] < rows[i + 1][1] for i in range(200)), "the table: 201 rising r values")
+r0 = 1.25
+k = max(i for i in range(len(rows)) if rows[i][1] <= r0)
+w = (r0 - rows[k][1]) / (rows[k + 1][1] - rows[k][1])
+e_table = (1 - w) * rows[k][2] + w * rows[k + 1][2]
+lmp_in = os.path.join(scratch, "in.table")
+with open(lmp_in, "w") as f:
+    f.write(f"""units lj
+atom_style bond
+region box block -5 5 -5 5 -5 5
+create_box 1 box bond/types 1 extra/bond/per/atom 1
+create_atoms 1 single 0 0 0
+create_atoms 1 single {r0} 0 0
+mass 1 1
+bond_style table linear 2000
+bond_coeff 1 {table} CG_PMF
+create_bonds single/bond 1 1 2
+thermo_style custom step ebond
+thermo_modify format float %.10g norm no
+run 0
+""")
+lp = subprocess.run(["lmp", "-in", lmp_in, "-log", "none"], capture_output=True, text=True, cwd=scratch)
+e_lmp = None
+lines = lp.stdout.splitlines()
+for i, line in enumerate(lines):
+    if line.split()[:2] == ["Step", "E_bond"] and i + 1 < len(lines):
+        e_lmp = float(lines[i + 1].split()[1])
+check(lp.returncode == 0 and e_lmp is not None and abs(e_lmp - e_table) < 1e-3 * max(1, abs(e_table)),
+      f"LAMMPS reads the exported table: E_bond {e_lmp} at r = {r0}, the table's {e_table}: {lp.stdout[-400:]}")
+
 # A scene's window: an empty or a bad one is an error that names the scene's key, not --window.
 for w, words in (("[]", "window = [START, END]"), ("[0.6, 0.2]", "[green_kubo] window 0.6:0.2"),
                  ("[0, 50]", "[green_kubo] window 0:50")):

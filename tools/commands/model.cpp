@@ -4,15 +4,18 @@
 #include "command.hpp"
 #include "options.hpp"
 
+#include "core/staged_file.hpp"
 #include "io/h5md.hpp"
 #include "model/fokker_planck_model.hpp"
 #include "results/writers.hpp"
 #include "sim/fokker_planck.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <numeric>
 #include <random>
@@ -23,8 +26,10 @@ namespace cg::cli {
 Command model_command() {
     struct Options {
         std::vector<std::string> files;
-        std::string output, diffusion = "auto";
+        std::string output, diffusion = "auto", lammps_table, gromacs_table;
         std::size_t nodes = 201;
+        double kT = 0;
+        int jacobian = 0;
     };
     return {"model",
             "A Fokker-Planck model from earlier results: F(x) from a histogram and D(x) from "
@@ -43,7 +48,24 @@ Command model_command() {
                     ->check(CLI::IsMember({"auto", "green-kubo", "propagator", "kramers-moyal"}));
                 app.add_option("--nodes", o->nodes, "Points of the model's table")
                     ->check(CLI::Range(std::size_t{3}, std::size_t{1000000}));
+                app.add_option("--lammps-table", o->lammps_table,
+                               "Also write the potential of mean force kT F(x) as a LAMMPS table "
+                               "(bond_style table / pair_style table, keyword CG_PMF)");
+                app.add_option("--gromacs-table", o->gromacs_table,
+                               "Also write it as a GROMACS tabulated potential (.xvg: x, V, -V')");
+                app.add_option("--kT", o->kT,
+                               "Thermal energy in the table's energy unit (needed "
+                               "by the exports)")
+                    ->check(positive_finite());
+                app.add_option("--jacobian", o->jacobian,
+                               "X is a distance in this many dimensions: the exports leave out "
+                               "the (d - 1) kT ln x of the volume element (3 for a pair "
+                               "potential)")
+                    ->check(CLI::Range(0, 3));
                 return [o, &common, &app]() -> int {
+                    if ((!o->lammps_table.empty() || !o->gromacs_table.empty()) && !(o->kT > 0))
+                        throw InputError("--lammps-table and --gromacs-table need --kT (the "
+                                         "thermal energy in the table's unit)");
                     std::vector<results::Result> in;
                     results::Provenance prov;
                     prov.command = "model";
@@ -56,7 +78,58 @@ Command model_command() {
                     model::ModelOptions mo;
                     mo.diffusion = o->diffusion;
                     mo.nodes = o->nodes;
-                    report({model::fit_model(in, mo)}, prov, common, o->output, nullptr);
+                    auto m = model::fit_model(in, mo);
+                    if (!o->lammps_table.empty() || !o->gromacs_table.empty()) {
+                        const auto& x = m.columns.front().second;
+                        if (o->jacobian > 0 && !(x.front() > 0))
+                            throw InputError(fmt::format(
+                                "--jacobian {}: X is a distance, but the model starts at {:g}",
+                                o->jacobian, x.front()));
+                        // The potential of mean force and its force, with the Jacobian out.
+                        std::vector<double> e(x.size()), f(x.size());
+                        for (std::size_t k = 0; k < x.size(); ++k) {
+                            const double jac = o->jacobian > 0 ? (o->jacobian - 1) : 0;
+                            e[k] =
+                                o->kT * (m.column("F")[k] + (jac > 0 ? jac * std::log(x[k]) : 0.0));
+                            f[k] = -o->kT * (m.column("dF")[k] + (jac > 0 ? jac / x[k] : 0.0));
+                        }
+                        const double e0 = *std::min_element(e.begin(), e.end());
+                        const std::string source = fmt::format(
+                            "potential of mean force of {} from {} (kT = {:g}; {})", m.variable,
+                            fmt::join(o->files, ", "), o->kT,
+                            o->jacobian > 0
+                                ? fmt::format("(d - 1) kT ln x of {}-D left out", o->jacobian)
+                                : "no Jacobian term");
+                        auto write = [&](const std::string& path, const std::string& text) {
+                            StagedFiles staged;
+                            const std::string tmp = staged.stage(path, o->files);
+                            std::ofstream out(tmp);
+                            out << text;
+                            out.close();
+                            if (!out) throw FileError(path, "cannot write the table");
+                            staged.commit();
+                            if (!common.quiet && !common.json) fmt::print("wrote {}\n", path);
+                        };
+                        if (!o->lammps_table.empty()) {
+                            std::string t =
+                                fmt::format("# cg model: {}\n\nCG_PMF\nN {}\n\n", source, x.size());
+                            for (std::size_t k = 0; k < x.size(); ++k)
+                                t += fmt::format("{} {:.10g} {:.10g} {:.10g}\n", k + 1, x[k],
+                                                 e[k] - e0, f[k]);
+                            write(o->lammps_table, t);
+                        }
+                        if (!o->gromacs_table.empty()) {
+                            std::string t =
+                                fmt::format("# cg model: {}\n# columns: x, V(x), -V'(x) (GROMACS "
+                                            "tabulated bonded potential: x in nm, V in kJ/mol)\n",
+                                            source);
+                            for (std::size_t k = 0; k < x.size(); ++k)
+                                t +=
+                                    fmt::format("{:.10g} {:.10g} {:.10g}\n", x[k], e[k] - e0, f[k]);
+                            write(o->gromacs_table, t);
+                        }
+                    }
+                    report({std::move(m)}, prov, common, o->output, nullptr);
                     return 0;
                 };
             }};
