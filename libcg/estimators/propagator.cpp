@@ -33,6 +33,22 @@ struct Model {
     double dx = 1, tau = 1;
     Eigen::VectorXd sqrtp;
 
+    // exp(lambda_2 tau) of the slowest relaxation (the largest eigenvalue below the zero one).
+    double slowest_decay(const double* u) const {
+        const auto m = static_cast<Eigen::Index>(n);
+        Eigen::MatrixXd S = Eigen::MatrixXd::Zero(m, m);
+        for (std::size_t i = 0; i + 1 < n; ++i) {
+            const auto a = static_cast<Eigen::Index>(i), b = a + 1;
+            const double k = std::exp(u[i]) / (dx * dx);
+            S(a, b) = S(b, a) = k;
+            S(a, a) -= k * sqrtp[b] / sqrtp[a];
+            S(b, b) -= k * sqrtp[a] / sqrtp[b];
+        }
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S, Eigen::EigenvaluesOnly);
+        if (es.info() != Eigen::Success || m < 2) return std::numeric_limits<double>::quiet_NaN();
+        return std::exp(es.eigenvalues()[m - 2] * tau); // ascending: the last is 0
+    }
+
     double log_likelihood(const double* u, const std::vector<double>& N,
                           double* gradient = nullptr) const {
         const auto m = static_cast<Eigen::Index>(n);
@@ -198,6 +214,21 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
                                      "no propagator",
                                      s.name, o.min_count));
     const std::size_t n = best_len, lo = best_first;
+    // Samples beyond the grid on either side (a range or trimmed bins that cut the data):
+    // transitions that leave the grid are lost, and the outer boundaries come out low.
+    std::size_t below = 0, above = 0;
+    for (double v : s.x) {
+        const double u = (v - axis.lo) / dx;
+        if (!(u >= static_cast<double>(lo)))
+            ++below;
+        else if (u >= static_cast<double>(lo + n))
+            ++above;
+    }
+    // What matters is the loss against the outermost bin's own samples (an OU cut at 3 sigma
+    // loses 0.2 % of all samples, but its outer boundary comes out 30 % low); a few per cent of
+    // them change nothing measurable.
+    if (static_cast<double>(below) < 0.05 * pop[lo]) below = 0;
+    if (static_cast<double>(above) < 0.05 * pop[lo + n - 1]) above = 0;
     double in_grid = 0;
     for (std::size_t b = lo; b < lo + n; ++b)
         in_grid += pop[b];
@@ -221,6 +252,7 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     // The discretisation's own error at the longest lag: the same fit on bins merged in pairs
     // (second order in the width: the fine grid's error is about a third of the difference).
     std::vector<double> discretisation(n - 1, 0.0);
+    double uniform_discretisation = 0, slowest_decay = nan;
     // The one D that best explains every transition (the same on each boundary): a global D
     // like Green-Kubo's, well determined where single boundaries are not (at lags long against
     // a bin's own relaxation the propagator hardly depends on D inside a well).
@@ -254,6 +286,7 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
         std::vector<double> one(1, u.front());
         if (!fit(m, N, one)) ++failed;
         mean[l] = std::exp(one[0]);
+        if (l + 1 == lags.size()) slowest_decay = m.slowest_decay(u.data());
         if (l + 1 == lags.size() && n >= 6) {
             const std::size_t n2 = n / 2;
             Model coarse = m;
@@ -272,6 +305,9 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
             std::vector<double> u2(n2 - 1);
             for (std::size_t j = 0; j + 1 < n2; ++j)
                 u2[j] = u[2 * j + 1];
+            std::vector<double> one2(1, one[0]);
+            if (fit(coarse, N2, one2))
+                uniform_discretisation = std::abs(mean[l] - std::exp(one2[0])) / 3;
             if (fit(coarse, N2, u2)) {
                 // At the boundaries both grids share (fine 2j + 1), a third of the difference;
                 // between them the mean of the neighbours'.
@@ -327,15 +363,22 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     auto& D = r.add_column("D", value[L - 1]);
     r.add_column("D_error", headline_error);
     r.add_column("D_discretisation", discretisation);
+    // X relaxes fully within the longest lag: the transitions are the equilibrium populations
+    // whatever D is, and no D is determined.
+    const bool relaxed = std::isfinite(slowest_decay) && slowest_decay < 0.05;
     std::vector<std::string> flags;
     for (std::size_t i = 0; i + 1 < n; ++i) {
-        std::string f = std::isfinite(error[L - 1][i]) ? "ok" : "no-error";
-        // Fewer than ~100 crossings: the blocks' estimates, and so the error, are too noisy.
-        if (f == "ok" && crossings[i] < 100) f = "few-crossings";
-        if (L >= 2 && std::abs(value[0][i] - D[i]) > 3 * std::hypot(error[0][i], error[L - 1][i]))
+        // The strongest finding first: no D, too few transitions, not determined, at the grid's
+        // cut edge, then a D that changes with the lag.
+        std::string f = relaxed                                                     ? "lag-long"
+                        : !std::isfinite(error[L - 1][i]) || !(error[L - 1][i] > 0) ? "no-error"
+                        : crossings[i] < 100                         ? "few-crossings"
+                        : error[L - 1][i] > 0.5 * D[i]               ? "unresolved"
+                        : ((below && i < 2) || (above && i + 3 > n)) ? "grid-edge"
+                                                                     : "ok";
+        if (f == "ok" && L >= 2 &&
+            std::abs(value[0][i] - D[i]) > 3 * std::hypot(error[0][i], error[L - 1][i]))
             f = "lag-dependent";
-        // At lags long against a bin's own relaxation the transitions hardly depend on D there.
-        if (f == "ok" && error[L - 1][i] > 0.5 * D[i]) f = "unresolved";
         flags.push_back(f);
     }
     r.add_column("crossings", crossings);
@@ -349,16 +392,23 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("D_uniform", mean[L - 1]);
-    r.scalars.emplace_back("D_uniform_error", mean_error[L - 1]);
-    for (std::size_t l = 0; l + 1 < L; ++l) {
+    const double uniform_error = std::hypot(mean_error[L - 1], uniform_discretisation);
+    r.scalars.emplace_back("D_uniform_error", uniform_error);
+    r.scalars.emplace_back("D_uniform_discretisation", uniform_discretisation);
+    r.scalars.emplace_back("slowest_decay_at_longest_lag", slowest_decay);
+    for (std::size_t l = 0; l < L; ++l) {
         r.scalars.emplace_back(fmt::format("D_uniform_lag{}", lags[l]), mean[l]);
         r.scalars.emplace_back(fmt::format("D_uniform_lag{}_error", lags[l]), mean_error[l]);
     }
     const bool mean_dependent = L >= 2 && std::abs(mean[0] - mean[L - 1]) >
                                               3 * std::hypot(mean_error[0], mean_error[L - 1]);
-    r.info.emplace_back("D_uniform_flag", !std::isfinite(mean_error[L - 1]) ? "no-error"
-                                          : mean_dependent                  ? "lag-dependent"
-                                                                            : "ok");
+    const char* uniform_flag = relaxed ? "lag-long"
+                               : !std::isfinite(mean_error[L - 1]) || !(mean_error[L - 1] > 0)
+                                   ? "no-error"
+                               : uniform_error > 0.5 * mean[L - 1] ? "unresolved"
+                               : mean_dependent                    ? "lag-dependent"
+                                                                   : "ok";
+    r.info.emplace_back("D_uniform_flag", uniform_flag);
     r.scalars.emplace_back("dt", dt);
     r.scalars.emplace_back("bin_width", dx);
     std::vector<std::string> F;
@@ -377,12 +427,25 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     if (failed)
         r.warnings.push_back(
             fmt::format("the likelihood fit did not converge at {} of {} lags", failed, L));
-    if (dependent || mean_dependent)
+    if (!relaxed && (dependent || mean_dependent))
         r.warnings.push_back(fmt::format(
             "D changes with the lag beyond its errors at {} of {} boundaries{} (flag "
-            "lag-dependent): X is not yet Markovian at the shorter lags (inertia or memory); "
-            "the headline is the longest lag's",
+            "lag-dependent): X is not yet Markovian at the shorter lags (inertia or memory), or "
+            "the bins are too coarse to cross within the shorter lags; the headline is the "
+            "longest lag's",
             dependent, n - 1, mean_dependent ? " and in the uniform fit" : ""));
+    if (relaxed)
+        r.warnings.push_back(fmt::format(
+            "X relaxes within the longest lag (its slowest mode decays to {:.2g} of itself): the "
+            "transitions show the equilibrium populations whatever D is, and no D is "
+            "determined (flag lag-long); use shorter lags",
+            slowest_decay));
+    if ((below || above) && n >= 3)
+        r.warnings.push_back(fmt::format(
+            "{} samples lie beyond the grid ({} below, {} above: the range or bins with fewer "
+            "than {} samples cut the data): transitions that leave the grid are lost, and the "
+            "outer boundaries come out low (flag grid-edge); a range over all the data avoids it",
+            below + above, below, above, o.min_count));
     std::size_t unresolved = 0, few = 0;
     for (const auto& f : r.label("flag"))
         unresolved += f == "unresolved", few += f == "few-crossings";
