@@ -425,22 +425,30 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
             beyond));
     if (const auto extrapolated = bins_flagged("large-extrapolation"))
         r.warnings.push_back(fmt::format(
-            "the extrapolation to lag 0 changes D2 by more than 25 % of the shortest lag's value "
-            "in {} bins (flag large-extrapolation): the lags are comparable to the relaxation "
-            "of X, and the straight line is not to be trusted there; use shorter lags",
+            "the extrapolation to lag 0 changes D2 by more than 25 % of the shortest lag's value, "
+            "or the naive D2 changes by more than 20 % across the lags, in {} bins (flag "
+            "large-extrapolation): the lags are comparable to the relaxation "
+            "of X, and the extrapolation is not to be trusted there; use shorter lags",
             extrapolated));
     if (const auto curved = bins_flagged("lag-nonlinear"))
         r.warnings.push_back(fmt::format(
             "D1 or D2 is curved in the lag beyond its errors in {} bins (flag lag-nonlinear): "
-            "there the value is a parabola's intercept, and its error includes its difference "
-            "from the line's; shorter lags would need less extrapolation",
+            "the parabola's intercept takes the curvature, and its error the extrapolation's model "
+            "dependence; shorter lags would need less extrapolation",
             curved));
     if (std::isfinite(tau_v)) r.scalars.emplace_back("velocity_correlation_frames", tau_v);
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("dt", dt);
-    r.info.emplace_back("correction",
-                        L >= 2 ? fmt::format("linear extrapolation to lag 0 from lags {} (frames)",
+    r.info.emplace_back(
+        "correction", L >= 3   ? fmt::format("extrapolation to lag 0 by a least-squares parabola "
+                                               "through lags {} (frames); its error adds the "
+                                               "spread to the line's{}",
+                                             fmt::join(lags, ", "),
+                                           L >= 4 ? " and to the parabola without the "
+                                                      "longest lag"
+                                                    : "")
+                      : L == 2 ? fmt::format("linear extrapolation to lag 0 from lags {} (frames)",
                                              fmt::join(lags, ", "))
                                : "none (one lag: naive values only)");
     r.info.emplace_back("unwrapping", s.unwrapping);

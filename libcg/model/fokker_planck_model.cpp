@@ -169,9 +169,35 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
         }
         return false;
     };
+    auto usable = [&](const std::string& f) {
+        return f == "ok" || f == "plateau-problem" || f == "lag-nonlinear" ||
+               f == "large-extrapolation" || f == "few-error-blocks" || f == "user-window";
+    };
+    // How many values of the picked source the model can use (by flag and value).
+    auto count_usable = [&]() {
+        const auto& xs = src->columns.front().second;
+        const auto& v = src->column(column);
+        const auto& e = src->column(column + "_error");
+        const std::vector<std::string>* fl = nullptr;
+        for (const auto& [n, rows] : src->labels)
+            if (n == flag_name && rows.size() == xs.size()) fl = &rows;
+        std::size_t k = 0;
+        for (std::size_t i = 0; i < xs.size(); ++i)
+            k += usable(fl ? (*fl)[i] : "ok") && v[i] > 0 && e[i] > 0 && std::isfinite(e[i]);
+        return k;
+    };
     if (o.diffusion == "auto") {
-        for (const char* k : {"green-kubo", "propagator", "kramers-moyal"})
-            if (pick(k)) break;
+        // Green-Kubo, then Kramers-Moyal, then the propagator: the first with 4 usable values.
+        const results::Result* first = nullptr;
+        std::string first_column, first_flag;
+        for (const char* k : {"green-kubo", "kramers-moyal", "propagator"}) {
+            src = nullptr, flag_name = "flag";
+            if (!pick(k)) continue;
+            if (!first) first = src, first_column = column, first_flag = flag_name;
+            if (count_usable() >= 4) break;
+            src = nullptr;
+        }
+        if (!src && first) src = first, column = first_column, flag_name = first_flag;
     } else if (o.diffusion == "green-kubo" || o.diffusion == "propagator" ||
                o.diffusion == "kramers-moyal") {
         pick(o.diffusion);
@@ -192,11 +218,6 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     const std::vector<std::string>* flags = nullptr;
     for (const auto& [n, rows] : src->labels)
         if (n == flag_name && rows.size() == dx.size()) flags = &rows;
-    auto usable = [&](const std::string& f) {
-        return f == "ok" || f == "plateau-problem" || f == "lag-nonlinear" ||
-               f == "large-extrapolation" || f == "unresolved" || f == "lag-dependent" ||
-               f == "few-error-blocks" || f == "user-window";
-    };
     std::vector<double> lx, ly, le;
     std::size_t left_out = 0;
     std::map<std::string, std::size_t> used_flags;

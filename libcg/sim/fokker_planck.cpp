@@ -77,10 +77,16 @@ FokkerPlanckRun run_fokker_planck(const FokkerPlanckModel& model, const std::vec
     if ((o.lower == Boundary::periodic) != (o.upper == Boundary::periodic))
         throw InputError("periodic boundaries come in pairs: both ends or neither");
     const double lo = model.lo, hi = model.hi, L = hi - lo;
-    for (std::size_t w = 0; w < start.size(); ++w)
-        if (!(start[w] >= lo && start[w] <= hi))
-            throw InputError(fmt::format("walker {} starts at {}, outside the model's {} .. {}", w,
-                                         start[w], lo, hi));
+    // Starts within rounding of an end are at the end (a user types -1.8 for -1.7999999999999998).
+    std::vector<double> x0(start);
+    for (std::size_t w = 0; w < x0.size(); ++w) {
+        const double tol = 1e-9 * L;
+        if (!(x0[w] >= lo - tol && x0[w] <= hi + tol))
+            throw InputError(fmt::format("walker {} starts at {:.10g}, outside the model's "
+                                         "{:.10g} .. {:.10g}",
+                                         w, x0[w], lo, hi));
+        x0[w] = std::clamp(x0[w], lo, hi);
+    }
     std::vector<double> a, b;
     model.coefficients(a, b, o.ito);
     const std::size_t n = a.size();
@@ -117,8 +123,9 @@ FokkerPlanckRun run_fokker_planck(const FokkerPlanckModel& model, const std::vec
         for (std::size_t c = c0; c < c1; ++c) {
             std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + c);
             std::normal_distribution<double> normal(0, 1);
+            std::uniform_real_distribution<double> uniform(0, 1);
             for (std::size_t w = c * chunk; w < std::min(W, (c + 1) * chunk); ++w) {
-                double x = start[w], xi = lm ? normal(rng) : 0.0;
+                double x = x0[w], xi = lm ? normal(rng) : 0.0;
                 if (run.frames) run.x[w] = x;
                 bool alive = true;
                 for (std::size_t s = 1; s <= o.steps && alive; ++s) {
@@ -127,14 +134,29 @@ FokkerPlanckRun run_fokker_planck(const FokkerPlanckModel& model, const std::vec
                         static_cast<std::size_t>(std::clamp(u, 0.0, static_cast<double>(n - 2)));
                     const double f = u - static_cast<double>(i);
                     const double drift = A[i] + f * dA[i], noise = Bn[i] + f * dB[i];
-                    const double z = normal(rng);
+                    const double z = normal(rng), xprev = x;
                     if (lm) {
                         x += drift + noise * 0.5 * (xi + z);
                         xi = z;
                     } else {
                         x += drift + noise * z;
                     }
-                    if (x < lo || x > hi) {
+                    // An absorbing end also takes walkers whose path crossed it within the
+                    // step and came back: the Brownian bridge between the two ends of the step
+                    // crosses a level at distance a and b from them with probability
+                    // exp(-a b / (D dt)) (without this the mean exit time is first order in
+                    // dt, 4-6 % high at the default step).
+                    const double Ddt = 0.5 * noise * noise;
+                    auto bridge = [&](double level) {
+                        const double d0 = std::abs(level - xprev), d1 = std::abs(level - x);
+                        return Ddt > 0 && uniform(rng) < std::exp(-d0 * d1 / Ddt);
+                    };
+                    if (x >= lo && x <= hi &&
+                        ((o.lower == Boundary::absorbing && bridge(lo)) ||
+                         (o.upper == Boundary::absorbing && bridge(hi)))) {
+                        run.exit_time[w] = static_cast<double>(s) * o.dt;
+                        alive = false;
+                    } else if (x < lo || x > hi) {
                         const Boundary edge = x < lo ? o.lower : o.upper;
                         if (edge == Boundary::absorbing) {
                             run.exit_time[w] = static_cast<double>(s) * o.dt;

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <thread>
@@ -163,7 +164,8 @@ Command sde_command() {
                 ->check(positive_finite());
             app.add_option("--every", o->every,
                            "Write a frame every this many steps (default: "
-                           "about 2000 frames)");
+                           "about 2000 frames)")
+                ->check(CLI::Range(std::size_t{1}, std::numeric_limits<std::size_t>::max()));
             app.add_option("--start", o->start,
                            "Start every walker here (one value), or one per walker (default: "
                            "drawn from exp(-F))")
@@ -217,9 +219,23 @@ Command sde_command() {
                                   : std::min(slope > 0 ? 0.01 / slope : 1e300,
                                              range * range / (2e4 * *dmax));
                 const double steps = std::ceil(o->time / so.dt);
-                if (steps > 1e15)
+                const double default_dt =
+                    std::min(slope > 0 ? 0.01 / slope : 1e300, range * range / (2e4 * *dmax));
+                if (steps * static_cast<double>(o->walkers) > 1e12)
+                    throw InputError(fmt::format(
+                        "--time {} at dt {:g} for {} walkers is {:.3g} walker-steps, hours at "
+                        "about 2e7 per second and core: a larger --dt (the default is {:.3g}) or "
+                        "a shorter --time",
+                        o->time, so.dt, o->walkers, steps * static_cast<double>(o->walkers),
+                        default_dt));
+                if (o->dt > 10 * default_dt)
+                    warn(common, fmt::format("--dt {:g} is {:.0f} times the default {:.3g}: the "
+                                             "drift changes by more than 10 % per step and the "
+                                             "stationary density is biased",
+                                             o->dt, o->dt / default_dt, default_dt));
+                if (o->dt > o->time)
                     throw InputError(
-                        fmt::format("--time {} at dt {:g}: too many steps", o->time, so.dt));
+                        fmt::format("--dt {:g} is longer than --time {:g}", o->dt, o->time));
                 so.steps = static_cast<std::size_t>(steps);
                 so.every = o->every ? o->every : std::max<std::size_t>(1, so.steps / 2000);
                 so.seed = o->seed;
@@ -255,9 +271,12 @@ Command sde_command() {
                     static_cast<double>(so.steps) * static_cast<double>(o->walkers);
                 // Exit times, where an end absorbs.
                 std::size_t absorbed = 0;
-                double s1 = 0, s2 = 0;
-                for (double t : run.exit_time)
+                double s1 = 0, s2 = 0, done = 0;
+                for (double t : run.exit_time) {
                     if (std::isfinite(t)) ++absorbed, s1 += t, s2 += t * t;
+                    done +=
+                        std::isfinite(t) ? std::round(t / so.dt) : static_cast<double>(so.steps);
+                }
                 nlohmann::json summary{
                     {"model", o->model},
                     {"walkers", o->walkers},
@@ -268,21 +287,33 @@ Command sde_command() {
                     {"scheme", so.scheme == Scheme::leimkuhler_matthews ? "leimkuhler-matthews"
                                                                         : "euler-maruyama"},
                     {"seconds", run.seconds},
-                    {"walker_steps_per_second", run.seconds > 0 ? walker_steps / run.seconds : 0.0},
+                    {"walker_steps_per_second", run.seconds > 0 ? done / run.seconds : 0.0},
                 };
                 if (so.lower == Boundary::absorbing || so.upper == Boundary::absorbing) {
                     summary["absorbed"] = absorbed;
-                    if (absorbed >= 2) {
-                        const double k = static_cast<double>(absorbed), mean = s1 / k;
+                    const double k = static_cast<double>(absorbed);
+                    if (absorbed == o->walkers && absorbed >= 2) {
+                        const double mean = s1 / k;
                         summary["mean_exit_time"] = mean;
                         summary["mean_exit_time_error"] =
                             std::sqrt(std::max(0.0, (s2 / k - mean * mean) / (k - 1)));
+                    } else if (absorbed >= 1) {
+                        // Not every walker left: the mean of those that did is biased low. For
+                        // exit times near exponential (a barrier), the likelihood's estimate of
+                        // the mean counts the time of every walker over the exits.
+                        const double total = s1 + static_cast<double>(o->walkers - absorbed) *
+                                                      static_cast<double>(so.steps) * so.dt;
+                        summary["mean_exit_time_censored"] = total / k;
+                        summary["mean_exit_time_censored_error"] = total / k / std::sqrt(k);
+                        const std::string w = fmt::format(
+                            "{} of {} walkers were not absorbed within --time {}: no mean exit "
+                            "time; mean_exit_time_censored = {:.4g} +- {:.2g} assumes exponential "
+                            "exit times (a barrier); run longer for the mean itself",
+                            o->walkers - absorbed, o->walkers, o->time, total / k,
+                            total / k / std::sqrt(k));
+                        summary["warnings"].push_back(w);
+                        warn(common, w);
                     }
-                    if (absorbed < o->walkers)
-                        warn(common, fmt::format("{} of {} walkers were not absorbed within "
-                                                 "--time {}: the mean exit time counts only the "
-                                                 "others and is biased low",
-                                                 o->walkers - absorbed, o->walkers, o->time));
                 }
                 if (!o->output.empty() && run.frames) {
                     io::H5mdWriteOptions wo;
@@ -320,6 +351,12 @@ Command sde_command() {
                                "walker-steps/s\n",
                                o->walkers, so.steps, so.dt, summary["scheme"].get<std::string>(),
                                run.seconds, summary["walker_steps_per_second"].get<double>());
+                    if (summary.contains("mean_exit_time_censored"))
+                        fmt::print("mean exit time, censored estimate {:.5g} +- {:.2g} ({} of {} "
+                                   "walkers absorbed)\n",
+                                   summary["mean_exit_time_censored"].get<double>(),
+                                   summary["mean_exit_time_censored_error"].get<double>(), absorbed,
+                                   o->walkers);
                     if (summary.contains("mean_exit_time"))
                         fmt::print("mean exit time {:.5g} +- {:.2g} ({} of {} walkers absorbed)\n",
                                    summary["mean_exit_time"].get<double>(),
