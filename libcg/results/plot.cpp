@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <sys/wait.h>
 
@@ -373,6 +374,38 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
         Plot p{name("canonical"), "", ""};
         p.body = curves_1d(r, {"ln_omega", "ln_omega_prefactor"}, "ln Ω(x) (+ const)",
                            "canonical route", u, p.data, "can");
+        out.push_back(std::move(p));
+        return out;
+    }
+    // The model: F and D on their own axes.
+    if (r.kind == "fokker-planck-model" && ncoord == 1) {
+        Plot f{name("fokker-planck-model-F"), "", ""};
+        f.body = curves_1d(r, {"F"}, "F / kT", "the model's F(x) = -ln Omega(x) (smoothed)", u,
+                           f.data, "mf");
+        out.push_back(std::move(f));
+        Plot d{name("fokker-planck-model-D"), "", ""};
+        d.body = curves_1d(r, {"D"}, "D(x)" + u.bracket(u.diffusion()),
+                           "the model's D(x) (smoothed)", u, d.data, "md");
+        out.push_back(std::move(d));
+        return out;
+    }
+    // The propagator: the boundaries whose flag says there is no value are left out of the plot
+    // (one undetermined boundary would set the scale).
+    if (r.kind == "propagator" && r.has_column("D")) {
+        Result shown = r;
+        const auto& flags = r.label("flag");
+        for (std::size_t b = 0; b < shown.rows() && b < flags.size(); ++b)
+            if (flags[b] != "ok" && flags[b] != "lag-dependent" && flags[b] != "grid-edge")
+                shown.column("D")[b] = shown.column("D_error")[b] =
+                    std::numeric_limits<double>::quiet_NaN();
+        Plot p{name(r.kind), "", ""};
+        p.body =
+            curves_1d(shown, {"D"}, "D(x)" + u.bracket(u.diffusion()),
+                      fmt::format("D(x) on the bin boundaries: propagator (Hummer 2005), "
+                                  "longest lag; D_uniform = {:.4g} +- {:.2g} ({})",
+                                  scalar_or_nan(r, "D_uniform"),
+                                  scalar_or_nan(r, "D_uniform_error"), r.note("D_uniform_flag")),
+                      u, p.data, "prop");
         out.push_back(std::move(p));
         return out;
     }

@@ -32,108 +32,112 @@ Command model_command() {
         double kT = 0;
         int jacobian = 0;
     };
-    return {"model",
-            "A Fokker-Planck model from earlier results: F(x) from a histogram and D(x) from "
-            "Green-Kubo, the propagator or Kramers-Moyal, smoothed, with derivatives and errors",
-            [](CLI::App& app, const Common& common) {
-                auto o = std::make_shared<Options>();
-                app.add_option("results", o->files,
-                               "Results files (PREFIX.h5 of omega, gk, km, analyze)")
-                    ->required()
-                    ->check(CLI::ExistingFile);
-                app.add_option("-o,--output", o->output,
-                               "Write PREFIX.fokker-planck-model.csv and PREFIX.h5");
-                app.add_option("--diffusion", o->diffusion,
-                               "Where D(x) comes from: auto (Green-Kubo, else propagator, else "
-                               "Kramers-Moyal), green-kubo, propagator, kramers-moyal")
-                    ->check(CLI::IsMember({"auto", "green-kubo", "propagator", "kramers-moyal"}));
-                app.add_option("--nodes", o->nodes, "Points of the model's table")
-                    ->check(CLI::Range(std::size_t{3}, std::size_t{1000000}));
-                app.add_option("--lammps-table", o->lammps_table,
-                               "Also write the potential of mean force kT F(x) as a LAMMPS table "
-                               "(bond_style table / pair_style table, keyword CG_PMF)");
-                app.add_option("--gromacs-table", o->gromacs_table,
-                               "Also write it as a GROMACS tabulated potential (.xvg: x, V, -V')");
-                app.add_option("--kT", o->kT,
-                               "Thermal energy in the table's energy unit (needed "
-                               "by the exports)")
-                    ->check(positive_finite());
-                app.add_option("--jacobian", o->jacobian,
-                               "X is a distance in this many dimensions: the exports leave out "
-                               "the (d - 1) kT ln x of the volume element (3 for a pair "
-                               "potential)")
-                    ->check(CLI::Range(0, 3));
-                return [o, &common, &app]() -> int {
-                    if ((!o->lammps_table.empty() || !o->gromacs_table.empty()) && !(o->kT > 0))
-                        throw InputError("--lammps-table and --gromacs-table need --kT (the "
-                                         "thermal energy in the table's unit)");
-                    std::vector<results::Result> in;
-                    results::Provenance prov;
-                    prov.command = "model";
-                    prov.options = given_options(app);
-                    for (const auto& f : o->files) {
-                        for (auto& r : results::read_hdf5(f))
-                            in.push_back(std::move(r));
-                        prov.add_input(f);
+    return {
+        "model",
+        "A Fokker-Planck model from earlier results: F(x) from a histogram and D(x) from "
+        "Green-Kubo, the propagator or Kramers-Moyal, smoothed, with derivatives and errors",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            app.add_option("results", o->files,
+                           "Results files (PREFIX.h5 of omega, gk, km, analyze)")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("-o,--output", o->output,
+                           "Write PREFIX.fokker-planck-model.csv and PREFIX.h5");
+            app.add_option("--diffusion", o->diffusion,
+                           "Where D(x) comes from: auto (Green-Kubo, else propagator, else "
+                           "Kramers-Moyal), green-kubo, propagator, kramers-moyal")
+                ->check(CLI::IsMember({"auto", "green-kubo", "propagator", "kramers-moyal"}));
+            app.add_option("--nodes", o->nodes, "Points of the model's table")
+                ->check(CLI::Range(std::size_t{3}, std::size_t{1000000}));
+            app.add_option("--lammps-table", o->lammps_table,
+                           "Also write the potential of mean force kT F(x) as a LAMMPS table "
+                           "(bond_style table / pair_style table, keyword CG_PMF)");
+            app.add_option("--gromacs-table", o->gromacs_table,
+                           "Also write it as a GROMACS tabulated potential (.xvg: x, V, -V')");
+            app.add_option("--kT", o->kT,
+                           "Thermal energy in the table's energy unit (needed "
+                           "by the exports)")
+                ->check(positive_finite());
+            app.add_option("--jacobian", o->jacobian,
+                           "X is a distance in this many dimensions: the exports leave out "
+                           "the (d - 1) kT ln x of the volume element (3 for a pair "
+                           "potential)")
+                ->check(CLI::Range(0, 3));
+            return [o, &common, &app]() -> int {
+                if ((!o->lammps_table.empty() || !o->gromacs_table.empty()) && !(o->kT > 0))
+                    throw InputError("--lammps-table and --gromacs-table need --kT (the "
+                                     "thermal energy in the table's unit)");
+                std::vector<results::Result> in;
+                results::Provenance prov;
+                prov.command = "model";
+                prov.options = given_options(app);
+                for (const auto& f : o->files) {
+                    for (auto& r : results::read_hdf5(f))
+                        in.push_back(std::move(r));
+                    prov.add_input(f);
+                }
+                model::ModelOptions mo;
+                mo.diffusion = o->diffusion;
+                mo.nodes = o->nodes;
+                results::Result m;
+                try {
+                    m = model::fit_model(in, mo);
+                } catch (const InputError& e) {
+                    throw InputError(fmt::format("{}: {}", fmt::join(o->files, ", "), e.what()));
+                }
+                if (!o->lammps_table.empty() || !o->gromacs_table.empty()) {
+                    const auto& x = m.columns.front().second;
+                    if (o->jacobian > 0 && !(x.front() > 0))
+                        throw InputError(fmt::format(
+                            "--jacobian {}: X is a distance, but the model starts at {:g}",
+                            o->jacobian, x.front()));
+                    // The potential of mean force and its force, with the Jacobian out.
+                    std::vector<double> e(x.size()), f(x.size());
+                    for (std::size_t k = 0; k < x.size(); ++k) {
+                        const double jac = o->jacobian > 0 ? (o->jacobian - 1) : 0;
+                        e[k] = o->kT * (m.column("F")[k] + (jac > 0 ? jac * std::log(x[k]) : 0.0));
+                        f[k] = -o->kT * (m.column("dF")[k] + (jac > 0 ? jac / x[k] : 0.0));
                     }
-                    model::ModelOptions mo;
-                    mo.diffusion = o->diffusion;
-                    mo.nodes = o->nodes;
-                    auto m = model::fit_model(in, mo);
-                    if (!o->lammps_table.empty() || !o->gromacs_table.empty()) {
-                        const auto& x = m.columns.front().second;
-                        if (o->jacobian > 0 && !(x.front() > 0))
-                            throw InputError(fmt::format(
-                                "--jacobian {}: X is a distance, but the model starts at {:g}",
-                                o->jacobian, x.front()));
-                        // The potential of mean force and its force, with the Jacobian out.
-                        std::vector<double> e(x.size()), f(x.size());
-                        for (std::size_t k = 0; k < x.size(); ++k) {
-                            const double jac = o->jacobian > 0 ? (o->jacobian - 1) : 0;
-                            e[k] =
-                                o->kT * (m.column("F")[k] + (jac > 0 ? jac * std::log(x[k]) : 0.0));
-                            f[k] = -o->kT * (m.column("dF")[k] + (jac > 0 ? jac / x[k] : 0.0));
-                        }
-                        const double e0 = *std::min_element(e.begin(), e.end());
-                        const std::string source = fmt::format(
-                            "potential of mean force of {} from {} (kT = {:g}; {})", m.variable,
-                            fmt::join(o->files, ", "), o->kT,
-                            o->jacobian > 0
-                                ? fmt::format("(d - 1) kT ln x of {}-D left out", o->jacobian)
-                                : "no Jacobian term");
-                        auto write = [&](const std::string& path, const std::string& text) {
-                            StagedFiles staged;
-                            const std::string tmp = staged.stage(path, o->files);
-                            std::ofstream out(tmp);
-                            out << text;
-                            out.close();
-                            if (!out) throw FileError(path, "cannot write the table");
-                            staged.commit();
-                            if (!common.quiet && !common.json) fmt::print("wrote {}\n", path);
-                        };
-                        if (!o->lammps_table.empty()) {
-                            std::string t =
-                                fmt::format("# cg model: {}\n\nCG_PMF\nN {}\n\n", source, x.size());
-                            for (std::size_t k = 0; k < x.size(); ++k)
-                                t += fmt::format("{} {:.10g} {:.10g} {:.10g}\n", k + 1, x[k],
-                                                 e[k] - e0, f[k]);
-                            write(o->lammps_table, t);
-                        }
-                        if (!o->gromacs_table.empty()) {
-                            std::string t =
-                                fmt::format("# cg model: {}\n# columns: x, V(x), -V'(x) (GROMACS "
-                                            "tabulated bonded potential: x in nm, V in kJ/mol)\n",
-                                            source);
-                            for (std::size_t k = 0; k < x.size(); ++k)
-                                t +=
-                                    fmt::format("{:.10g} {:.10g} {:.10g}\n", x[k], e[k] - e0, f[k]);
-                            write(o->gromacs_table, t);
-                        }
+                    const double e0 = *std::min_element(e.begin(), e.end());
+                    const std::string source = fmt::format(
+                        "potential of mean force of {} from {} (kT = {:g}; {})", m.variable,
+                        fmt::join(o->files, ", "), o->kT,
+                        o->jacobian > 0
+                            ? fmt::format("(d - 1) kT ln x of {}-D left out", o->jacobian)
+                            : "no Jacobian term");
+                    auto write = [&](const std::string& path, const std::string& text) {
+                        StagedFiles staged;
+                        const std::string tmp = staged.stage(path, o->files);
+                        std::ofstream out(tmp);
+                        out << text;
+                        out.close();
+                        if (!out) throw FileError(path, "cannot write the table");
+                        staged.commit();
+                        if (!common.quiet && !common.json) fmt::print("wrote {}\n", path);
+                    };
+                    if (!o->lammps_table.empty()) {
+                        std::string t =
+                            fmt::format("# cg model: {}\n\nCG_PMF\nN {}\n\n", source, x.size());
+                        for (std::size_t k = 0; k < x.size(); ++k)
+                            t += fmt::format("{} {:.10g} {:.10g} {:.10g}\n", k + 1, x[k], e[k] - e0,
+                                             f[k]);
+                        write(o->lammps_table, t);
                     }
-                    report({std::move(m)}, prov, common, o->output, nullptr);
-                    return 0;
-                };
-            }};
+                    if (!o->gromacs_table.empty()) {
+                        std::string t =
+                            fmt::format("# cg model: {}\n# columns: x, V(x), -V'(x) (GROMACS "
+                                        "tabulated bonded potential: x in nm, V in kJ/mol)\n",
+                                        source);
+                        for (std::size_t k = 0; k < x.size(); ++k)
+                            t += fmt::format("{:.10g} {:.10g} {:.10g}\n", x[k], e[k] - e0, f[k]);
+                        write(o->gromacs_table, t);
+                    }
+                }
+                report({std::move(m)}, prov, common, o->output, nullptr);
+                return 0;
+            };
+        }};
 }
 
 Command sde_command() {
@@ -266,7 +270,12 @@ Command sde_command() {
                             std::clamp(m.lo + static_cast<double>(k) * h + jitter, m.lo, m.hi));
                     }
                 }
-                const auto run = sim::run_fokker_planck(m, start, so);
+                sim::FokkerPlanckRun run;
+                try {
+                    run = sim::run_fokker_planck(m, start, so);
+                } catch (const InputError& e) {
+                    throw InputError(fmt::format("{} (--start): {}", o->model, e.what()));
+                }
                 const double walker_steps =
                     static_cast<double>(so.steps) * static_cast<double>(o->walkers);
                 // Exit times, where an end absorbs.
