@@ -33,8 +33,8 @@ struct Model {
     double dx = 1, tau = 1;
     Eigen::VectorXd sqrtp;
 
-    // exp(lambda_2 tau) of the slowest relaxation (the largest eigenvalue below the zero one).
-    double slowest_decay(const double* u) const {
+    // The symmetrised rate matrix of boundary diffusivities exp(u).
+    Eigen::MatrixXd rates(const double* u) const {
         const auto m = static_cast<Eigen::Index>(n);
         Eigen::MatrixXd S = Eigen::MatrixXd::Zero(m, m);
         for (std::size_t i = 0; i + 1 < n; ++i) {
@@ -44,6 +44,13 @@ struct Model {
             S(a, a) -= k * sqrtp[b] / sqrtp[a];
             S(b, b) -= k * sqrtp[a] / sqrtp[b];
         }
+        return S;
+    }
+
+    // exp(lambda_2 tau) of the slowest relaxation (the largest eigenvalue below the zero one).
+    double slowest_decay(const double* u) const {
+        const auto m = static_cast<Eigen::Index>(n);
+        const Eigen::MatrixXd S = rates(u);
         Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S, Eigen::EigenvaluesOnly);
         if (es.info() != Eigen::Success || m < 2) return std::numeric_limits<double>::quiet_NaN();
         return std::exp(es.eigenvalues()[m - 2] * tau); // ascending: the last is 0
@@ -52,14 +59,7 @@ struct Model {
     double log_likelihood(const double* u, const std::vector<double>& N,
                           double* gradient = nullptr) const {
         const auto m = static_cast<Eigen::Index>(n);
-        Eigen::MatrixXd S = Eigen::MatrixXd::Zero(m, m);
-        for (std::size_t i = 0; i + 1 < n; ++i) {
-            const auto a = static_cast<Eigen::Index>(i), b = a + 1;
-            const double k = std::exp(u[i]) / (dx * dx);
-            S(a, b) = S(b, a) = k;
-            S(a, a) -= k * sqrtp[b] / sqrtp[a];
-            S(b, b) -= k * sqrtp[a] / sqrtp[b];
-        }
+        const Eigen::MatrixXd S = rates(u);
         Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S);
         if (es.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
         const Eigen::VectorXd l = (es.eigenvalues() * tau).array().min(0.0).matrix();
