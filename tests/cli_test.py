@@ -176,6 +176,8 @@ for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "lin
                      ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", "line 4: [histogram] bins has the wrong type"),
                      ("[input]\nfile = 'missing.dump'\n[histogram]\n", "missing.dump"),
                      ("[input]\nfile = 'lj.dump'\n", "names no estimator"),
+                     ("[input]\nfile = 'lj.dump'\n[propagator]\nbins = -5\n", "line 4: [propagator] bins = -5: a whole number of at least 0"),
+                     ("[input]\nfile = 'lj.dump'\n[propagator]\nlags = []\n", "[propagator] lags = []: give at least one lag"),
                      ("[input\n", "bad.toml, line 1"),
                      ("[input]\nfile = 'lj-pressure.ave'\n[variable]\ncolumn = ['c_press[4]']\n[green_kubo]\n"
                       "preset = 'viscocity'\n", "'viscocity' is not one of"),

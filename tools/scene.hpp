@@ -70,10 +70,19 @@ class Scene {
         } else if constexpr (std::is_same_v<T, std::size_t>) {
             if (auto v = node.value<std::int64_t>(); v && *v >= 0)
                 return static_cast<std::size_t>(*v);
+            if (auto v = node.value<std::int64_t>())
+                fail(*node.node(),
+                     fmt::format("[{}] {} = {}: a whole number of at least 0", section, key, *v));
         } else {
             if (auto v = node.template value<T>()) return *v;
         }
         fail(*node.node(), fmt::format("[{}] {} has the wrong type", section, key));
+    }
+
+    // A negative whole number where a count is expected: say so rather than "wrong type".
+    void negative(const toml::node& n, const char* section, const char* key) const {
+        if (auto v = n.value<std::int64_t>(); v && *v < 0)
+            fail(n, fmt::format("[{}] {} = {}: a whole number of at least 0", section, key, *v));
     }
 
     template <class T> std::vector<T> list(const char* section, const char* key) const {
@@ -83,14 +92,17 @@ class Scene {
         if (auto arr = node.as_array()) {
             for (auto&& el : *arr) {
                 auto v = el.template value<T>();
-                if (!v)
+                if (!v) {
+                    negative(el, section, key);
                     fail(el, fmt::format("[{}] {} must be a list of {}", section, key,
                                          std::is_same_v<T, std::string> ? "strings" : "numbers"));
+                }
                 out.push_back(*v);
             }
             return out;
         }
         if (auto v = node.template value<T>()) return {*v};
+        if constexpr (std::is_same_v<T, std::size_t>) negative(*node.node(), section, key);
         fail(*node.node(), fmt::format("[{}] {} has the wrong type", section, key));
     }
 

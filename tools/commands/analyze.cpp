@@ -172,6 +172,12 @@ Command analyze_command() {
                 estimators::KramersMoyalOptions ko;
                 if (auto b = s.list<std::size_t>("kramers_moyal", "bins"); !b.empty()) ko.bins = b;
                 if (auto l = s.list<std::size_t>("kramers_moyal", "lags"); !l.empty()) ko.lags = l;
+                for (const char* sec : {"kramers_moyal", "propagator"})
+                    if (s.has(sec, "lags") && s.list<std::size_t>(sec, "lags").empty())
+                        throw InputError(fmt::format("{}: [{}] lags = []: give at least one lag "
+                                                     "(frames), or leave the key out for the "
+                                                     "defaults",
+                                                     o->scene, sec));
                 estimators::PropagatorOptions po;
                 if (auto b = s.list<std::size_t>("propagator", "bins"); !b.empty()) po.bins = b;
                 if (auto l = s.list<std::size_t>("propagator", "lags"); !l.empty()) po.lags = l;
