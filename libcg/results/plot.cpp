@@ -434,7 +434,20 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     if (r.kind == "drift" && !r.note("zero_drift_check").empty())
         title += "\nzero-drift check: " + r.note("zero_drift_check");
     Plot p{name(r.kind), "", ""};
-    p.body = curves_1d(r, values, ylabel, title, u, p.data, "val");
+    std::vector<std::string> d1, d2;
+    for (const auto& v : values)
+        (v.rfind("D1_", 0) == 0 ? d1 : d2).push_back(v);
+    if (r.kind == "kramers-moyal" && ncoord == 1 && !d1.empty() && !d2.empty()) {
+        // D1 and D2 differ in scale and unit: one panel each.
+        p.body = "set multiplot layout 2,1\n" +
+                 curves_1d(r, d1, "D1(x)" + u.bracket(u.rate()),
+                           "Kramers-Moyal drift D1 (lag-0 extrapolated)", u, p.data, "val1") +
+                 curves_1d(r, d2, "D2(x)" + u.bracket(u.diffusion()),
+                           "Kramers-Moyal diffusion D2 (lag-0 extrapolated)", u, p.data, "val2") +
+                 "unset multiplot\n";
+    } else {
+        p.body = curves_1d(r, values, ylabel, title, u, p.data, "val");
+    }
     out.push_back(std::move(p));
     if (r.kind == "kramers-moyal" && ncoord == 1) {
         if (auto lags = km_lags(r, values, u, name); !lags.body.empty())
