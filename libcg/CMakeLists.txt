@@ -27,6 +27,7 @@ add_library(cg_lib STATIC
   estimators/kramers_moyal.cpp
   estimators/propagator.cpp
   estimators/green_kubo.cpp
+  estimators/kinetics.cpp
   results/result.cpp
   results/writers.cpp
   results/plot.cpp

@@ -7,6 +7,7 @@ Command convert_command();
 Command omega_command();
 Command drift_command();
 Command km_command();
+Command kinetics_command();
 Command average_command();
 Command gk_command();
 Command analyze_command();
@@ -17,9 +18,10 @@ Command sde_command();
 
 const std::vector<Command>& commands() {
     static const std::vector<Command> all = {
-        info_command(), convert_command(),  omega_command(), drift_command(),
-        km_command(),   average_command(),  gk_command(),    analyze_command(),
-        plot_command(), simulate_command(), model_command(), sde_command(),
+        info_command(),     convert_command(),  omega_command(), drift_command(),
+        km_command(),       average_command(),  gk_command(),    analyze_command(),
+        plot_command(),     simulate_command(), model_command(), sde_command(),
+        kinetics_command(),
     };
     return all;
 }

@@ -10,6 +10,7 @@
 #include "estimators/canonical.hpp"
 #include "estimators/conditional.hpp"
 #include "estimators/histogram.hpp"
+#include "estimators/kinetics.hpp"
 #include "estimators/kramers_moyal.hpp"
 #include "estimators/propagator.hpp"
 
@@ -192,6 +193,63 @@ Command km_command() {
                     out.push_back(estimators::propagator(s, po));
                 }
                 report(out, prov, common, o->output, &s);
+                return 0;
+            };
+        }};
+}
+
+Command kinetics_command() {
+    struct Options {
+        std::string file, output, states;
+        InputOptions in;
+        VariableOptions var;
+        double window = 0;
+        std::size_t max_lag = 0, min_transitions = 10;
+    };
+    return {
+        "kinetics",
+        "Kinetics of a 1-D X: its autocorrelation and correlation time, and the rates between two "
+        "states, with errors (a model's run against the MD's)",
+        [](CLI::App& app, const Common& common) {
+            auto o = std::make_shared<Options>();
+            app.add_option("file", o->file, "Trajectory or table")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("-o,--output", o->output, "Write PREFIX.kinetics.csv and PREFIX.h5");
+            o->in.add_to(app);
+            o->var.add_to(app);
+            app.add_option("--window", o->window,
+                           "The window W of tau = int_0^W rho(t) dt, in the time unit (default: "
+                           "Sokal's, c = 5); give two runs the same W to compare them")
+                ->check(positive_finite());
+            app.add_option("--max-lag", o->max_lag,
+                           "Lags of rho(t) to report, in frames "
+                           "(default 3 W)");
+            app.add_option("--states", o->states,
+                           "Two states A,B as 'a,b': A is X < a, B is X > b (between: neither); "
+                           "gives the transition rates, lifetimes and the hop rate");
+            app.add_option("--min-transitions", o->min_transitions,
+                           "Fewer transitions in either direction are flagged few-transitions");
+            return [o, &common, &app]() -> int {
+                results::Provenance prov;
+                prov.command = "kinetics";
+                prov.options = given_options(app);
+                estimators::KineticsOptions ko;
+                if (o->window > 0) ko.window = o->window;
+                ko.max_lag = o->max_lag;
+                ko.min_transitions = o->min_transitions;
+                if (!o->states.empty()) {
+                    auto v = parse_vector(o->states, "--states");
+                    if (v.size() != 2)
+                        throw InputError("--states " + o->states +
+                                         ": two values a,b (A is X < a, B is X > b)");
+                    ko.states = std::make_pair(v[0], v[1]);
+                }
+                auto s = o->var.series(o->file, o->in, app, common, prov);
+                if (s.dim != 1)
+                    throw InputError(o->file + ": " + s.name + " has " + std::to_string(s.dim) +
+                                     " components; the kinetics take one (--components x)");
+                report({estimators::kinetics(s, ko)}, prov, common, o->output, &s);
                 return 0;
             };
         }};
