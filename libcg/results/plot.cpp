@@ -4,11 +4,13 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <sys/wait.h>
 
@@ -409,6 +411,20 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
         out.push_back(std::move(p));
         return out;
     }
+    if (r.kind == "kinetics") {
+        Plot p{name(r.kind), "", ""};
+        const double tau = scalar_or_nan(r, "tau");
+        p.body = curves_1d(
+            r, {"rho"}, "ρ(t) = C(t) / C(0)",
+            (finite(tau) ? fmt::format("autocorrelation of X: tau = {:.4g} ± {:.2g} over the "
+                                       "window {:.4g} ({})",
+                                       tau, scalar_or_nan(r, "tau_error"),
+                                       scalar_or_nan(r, "window"), r.note("tau_flag"))
+                         : "autocorrelation of X: no tau (" + r.note("tau_flag") + ")"),
+            Units{u.time, u.time}, p.data, "kin"); // its coordinate is the lag, a time
+        out.push_back(std::move(p));
+        return out;
+    }
     // Everything else: each value column with an _error partner, the lagged KM columns left out.
     std::vector<std::string> values;
     for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
@@ -486,60 +502,196 @@ std::size_t coordinate_columns(const Result& r) {
     return k;
 }
 
+namespace {
+
+// Writes one plot: its script (kept, data inline) and the images gnuplot draws from it.
+void write_plot(const Plot& p, const std::string& what, const PlotOptions& options,
+                std::vector<std::string>& files) {
+    auto where = [&](const std::string& f) { return options.stage ? options.stage(f) : f; };
+    const std::string script = p.name + ".gp";
+    // The script kept names the final images; the one gnuplot runs names where they are
+    // written (the temporary names when staged), and is removed after.
+    std::string kept = fmt::format("# cg plot: {}\n# run again with: gnuplot {}\nset encoding "
+                                   "utf8\nset termoption noenhanced\nset grid lc rgb "
+                                   "'#dddddd'\n{}",
+                                   what, script, p.data);
+    std::string run = kept;
+    for (const auto& f : options.formats) {
+        const std::string out = p.name + "." + f;
+        std::string terminal;
+        if (f == "png")
+            terminal = fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n",
+                                   p.width, p.height);
+        else if (f == "svg")
+            terminal = fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n",
+                                   p.width, p.height);
+        else
+            throw InputError("plot format " + f + ": use png or svg");
+        kept += terminal + "set output " + quote(out) + "\n" + p.body + "unset output\n";
+        run += terminal + "set output " + quote(where(out)) + "\n" + p.body + "unset output\n";
+        files.push_back(out);
+    }
+    const std::string kept_path = where(script);
+    const std::string run_path = options.stage ? kept_path + ".run" : kept_path;
+    auto write = [](const std::string& path, const std::string& text) {
+        std::ofstream gp(path);
+        gp << text;
+        gp.close();
+        if (!gp) throw FileError(path, "cannot write the plot script (is the disk full?)");
+    };
+    write(kept_path, kept);
+    if (run_path != kept_path) write(run_path, run);
+    try {
+        run_gnuplot(options.gnuplot, run_path);
+    } catch (...) {
+        if (run_path != kept_path) {
+            std::remove(run_path.c_str());
+            std::remove((run_path + ".log").c_str());
+        }
+        throw;
+    }
+    if (run_path != kept_path) std::remove(run_path.c_str());
+    files.push_back(script);
+}
+
+// One curve of a comparison: a quantity of one result over its coordinate, with errors.
+struct Curve {
+    std::string label;
+    std::vector<double> x, y, e;
+};
+
+// Whether a flagged row has a value worth drawing (as cg model would use it).
+bool usable(const std::string& kind, const std::string& f) {
+    if (kind == "propagator") return f == "ok" || f == "lag-dependent" || f == "grid-edge";
+    return f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation";
+}
+
+// The flags of the rows, when the result has them.
+const std::vector<std::string>* row_flags(const Result& r) {
+    for (const auto& [n, v] : r.labels)
+        if (n == "flag" && v.size() == r.rows()) return &v;
+    return nullptr;
+}
+
+// The quantities of a 1-D result that runs are compared by: F / kT (minimum 0), D(x), rho(t),
+// the drift. Rows without a value are left out.
+std::vector<std::pair<std::string, Curve>> quantities(const Result& r) {
+    std::vector<std::pair<std::string, Curve>> out;
+    if (r.rows() == 0 || r.kind == "green-kubo" || coordinate_columns(r) != 1) return out;
+    const auto& x = r.columns.front().second;
+    auto take = [&](const std::string& quantity, const std::string& col, bool log_density,
+                    const std::vector<std::string>* flags = nullptr) {
+        if (!r.has_column(col)) return;
+        Curve c;
+        const auto& v = r.column(col);
+        const auto* err = has_error(r, col) ? &r.column(col + "_error") : nullptr;
+        for (std::size_t k = 0; k < v.size(); ++k) {
+            double y = v[k], e = err ? (*err)[k] : 0.0;
+            if (flags && k < flags->size() && !usable(r.kind, (*flags)[k])) continue;
+            if (log_density) {
+                if (!(y > 0)) continue;
+                e = e / y, y = -std::log(y);
+            }
+            if (!finite(y)) continue;
+            c.x.push_back(x[k]), c.y.push_back(y), c.e.push_back(finite(e) ? e : 0.0);
+        }
+        if (c.x.empty()) return;
+        if (quantity == "F") {
+            const double m = *std::min_element(c.y.begin(), c.y.end());
+            for (auto& y : c.y)
+                y -= m;
+        }
+        out.emplace_back(quantity, std::move(c));
+    };
+    if (r.kind == "histogram") take("F", "density", true);
+    if (r.kind == "fokker-planck-model") take("F", "F", false), take("D", "D", false);
+    if (r.kind == "green-kubo-conditional")
+        take("D", r.has_column("D_value") ? "D_value" : "D", false);
+    if (r.kind == "propagator") take("D", "D", false, row_flags(r));
+    if (r.kind == "kramers-moyal")
+        take("D", r.has_column("D2_xx") ? "D2_xx" : "D2", false, row_flags(r));
+    if (r.kind == "kinetics") take("rho", "rho", false);
+    if (r.kind == "drift" && r.columns.size() > 1) take("drift", r.columns[1].first, false);
+    for (auto& [q, c] : out) {
+        c.label = r.kind;
+        if (r.kind == "kinetics" && finite(scalar_or_nan(r, "tau")))
+            c.label += fmt::format(" (tau = {:.4g} ± {:.2g})", scalar_or_nan(r, "tau"),
+                                   scalar_or_nan(r, "tau_error"));
+    }
+    return out;
+}
+
+} // namespace
+
 std::vector<std::string> plot(const std::vector<Result>& results, const std::string& prefix,
                               const PlotOptions& options) {
-    auto where = [&](const std::string& f) { return options.stage ? options.stage(f) : f; };
     std::vector<std::string> files;
     for (std::size_t i = 0; i < results.size(); ++i)
-        for (auto& p : plots_of(results, i, prefix)) {
-            const std::string script = p.name + ".gp";
-            // The script kept names the final images; the one gnuplot runs names where they
-            // are written (the temporary names when staged), and is removed after.
-            std::string kept = fmt::format(
-                "# cg plot: {} of {}\n# run again with: gnuplot {}\nset encoding utf8\nset "
-                "termoption noenhanced\nset grid lc rgb '#dddddd'\n{}",
-                results[i].kind, results[i].variable, script, p.data);
-            std::string run = kept;
-            for (const auto& f : options.formats) {
-                const std::string out = p.name + "." + f;
-                std::string terminal;
-                if (f == "png")
-                    terminal =
-                        fmt::format("set terminal pngcairo size {},{} font ',11' noenhanced\n",
-                                    p.width, p.height);
-                else if (f == "svg")
-                    terminal =
-                        fmt::format("set terminal svg size {},{} dynamic font ',11' noenhanced\n",
-                                    p.width, p.height);
-                else
-                    throw InputError("plot format " + f + ": use png or svg");
-                kept += terminal + "set output " + quote(out) + "\n" + p.body + "unset output\n";
-                run +=
-                    terminal + "set output " + quote(where(out)) + "\n" + p.body + "unset output\n";
-                files.push_back(out);
-            }
-            const std::string kept_path = where(script);
-            const std::string run_path = options.stage ? kept_path + ".run" : kept_path;
-            auto write = [](const std::string& path, const std::string& text) {
-                std::ofstream gp(path);
-                gp << text;
-                gp.close();
-                if (!gp) throw FileError(path, "cannot write the plot script (is the disk full?)");
-            };
-            write(kept_path, kept);
-            if (run_path != kept_path) write(run_path, run);
-            try {
-                run_gnuplot(options.gnuplot, run_path);
-            } catch (...) {
-                if (run_path != kept_path) {
-                    std::remove(run_path.c_str());
-                    std::remove((run_path + ".log").c_str());
+        for (auto& p : plots_of(results, i, prefix))
+            write_plot(p, results[i].kind + " of " + results[i].variable, options, files);
+    return files;
+}
+
+std::vector<std::string> plot_compare(const std::vector<Run>& runs, const std::string& prefix,
+                                      const PlotOptions& options) {
+    // Every quantity with curves from at least two runs gets a plot.
+    std::vector<std::string> order;
+    std::vector<std::vector<Curve>> curves;
+    std::vector<std::set<std::size_t>> from;
+    std::string xname, x_unit, time_unit;
+    for (std::size_t k = 0; k < runs.size(); ++k)
+        for (const auto& r : runs[k].results)
+            for (auto& [q, c] : quantities(r)) {
+                auto it = std::find(order.begin(), order.end(), q);
+                if (it == order.end()) {
+                    order.push_back(q);
+                    curves.emplace_back();
+                    from.emplace_back();
+                    it = order.end() - 1;
                 }
-                throw;
+                const std::size_t i = static_cast<std::size_t>(it - order.begin());
+                c.label = runs[k].label + ": " + c.label;
+                curves[i].push_back(std::move(c));
+                from[i].insert(k);
+                if (q != "rho" && xname.empty()) xname = r.columns.front().first;
+                if (x_unit.empty()) x_unit = r.note("x_unit");
+                if (time_unit.empty()) time_unit = r.note("time_unit");
             }
-            if (run_path != kept_path) std::remove(run_path.c_str());
-            files.push_back(script);
+    const Units u{x_unit, time_unit};
+    std::vector<std::string> files;
+    for (std::size_t i = 0; i < order.size(); ++i) {
+        if (from[i].size() < 2) continue;
+        const std::string& q = order[i];
+        Plot p{fmt::format("{}.compare-{}", prefix, q), "", ""};
+        const std::string xlabel = q == "rho" ? "lag t" + u.bracket(u.time)
+                                              : (xname.empty() ? "x" : xname) + u.bracket(u.x);
+        const std::string ylabel = q == "F"     ? "F / kT (minimum 0)"
+                                   : q == "D"   ? "D(x)" + u.bracket(u.diffusion())
+                                   : q == "rho" ? "ρ(t) = C(t) / C(0)"
+                                                : "drift v(x)" + u.bracket(u.rate());
+        const std::string title = q == "F"     ? "F(x) = -ln Ω(x): the runs compared"
+                                  : q == "D"   ? "D(x): the runs compared"
+                                  : q == "rho" ? "the autocorrelation of X: the runs compared"
+                                               : "the drift: the runs compared";
+        p.body = fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\nset key "
+                             "top right box opaque\nplot ",
+                             quote(title), quote(xlabel), quote(ylabel));
+        for (std::size_t k = 0; k < curves[i].size(); ++k) {
+            const auto& c = curves[i][k];
+            const std::string block = fmt::format("c{}", k);
+            p.data += datablock(block, {&c.x, &c.y, &c.e});
+            const char* col = colours[k % 8];
+            if (k) p.body += ", \\\n     ";
+            p.body += fmt::format("${0} using 1:($2-$3):($2+$3) with filledcurves fc rgb '{1}' fs "
+                                  "transparent solid 0.2 notitle, \\\n     ${0} using 1:2 with "
+                                  "{2} lw 2 lc rgb '{1}' title {3}",
+                                  block, col, c.x.size() > 60 ? "lines" : "linespoints pt 7 ps 0.6",
+                                  quote(c.label + " ± error"));
         }
+        p.body += "\n";
+        write_plot(p, q + " compared across " + std::to_string(runs.size()) + " runs", options,
+                   files);
+    }
     return files;
 }
 

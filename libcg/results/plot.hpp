@@ -27,6 +27,19 @@ struct PlotOptions {
 std::vector<std::string> plot(const std::vector<Result>& results, const std::string& prefix,
                               const PlotOptions& options = {});
 
+/// One run's results, under the label its curves get (e.g. "MD", "model").
+struct Run {
+    std::string label;
+    std::vector<Result> results;
+};
+
+/// The runs drawn together (the MD against its model): for each quantity that two runs or more
+/// hold, one plot of every curve with its error band: F / kT (minimum 0, from a histogram or a
+/// model), D(x) (Green-Kubo per bin, propagator, Kramers-Moyal, model), the autocorrelation
+/// rho(t) of cg kinetics, the drift. Files PREFIX.compare-QUANTITY.*; returns them.
+std::vector<std::string> plot_compare(const std::vector<Run>& runs, const std::string& prefix,
+                                      const PlotOptions& options = {});
+
 /// The leading columns of a result that are coordinates (bin centres, or tau).
 std::size_t coordinate_columns(const Result& r);
 
