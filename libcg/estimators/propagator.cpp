@@ -369,11 +369,15 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     std::vector<std::string> flags;
     for (std::size_t i = 0; i + 1 < n; ++i) {
         // The strongest finding first: no D, too few transitions, not determined, at the grid's
-        // cut edge, then a D that changes with the lag.
+        // cut edge, then a D that changes with the lag. Not determined: an error above a
+        // quarter of the value. The likelihood of a weakly determined D is skewed (flat towards
+        // large D, where the boundary no longer limits the transitions), so the jackknife's
+        // error understates how far off it can be: round trip (a) had an outer boundary at
+        // 4.0 +- 1.8 for an exact 0.05, which an error bound of half the value passed.
         std::string f = relaxed                                                     ? "lag-long"
                         : !std::isfinite(error[L - 1][i]) || !(error[L - 1][i] > 0) ? "no-error"
                         : crossings[i] < 100                         ? "few-crossings"
-                        : error[L - 1][i] > 0.5 * D[i]               ? "unresolved"
+                        : error[L - 1][i] > 0.25 * D[i]              ? "unresolved"
                         : ((below && i < 2) || (above && i + 3 > n)) ? "grid-edge"
                                                                      : "ok";
         if (f == "ok" && L >= 2 &&
@@ -405,9 +409,9 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     const char* uniform_flag = relaxed ? "lag-long"
                                : !std::isfinite(mean_error[L - 1]) || !(mean_error[L - 1] > 0)
                                    ? "no-error"
-                               : uniform_error > 0.5 * mean[L - 1] ? "unresolved"
-                               : mean_dependent                    ? "lag-dependent"
-                                                                   : "ok";
+                               : uniform_error > 0.25 * mean[L - 1] ? "unresolved"
+                               : mean_dependent                     ? "lag-dependent"
+                                                                    : "ok";
     r.info.emplace_back("D_uniform_flag", uniform_flag);
     r.scalars.emplace_back("dt", dt);
     r.scalars.emplace_back("bin_width", dx);
@@ -456,7 +460,8 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
             few, n - 1));
     if (unresolved)
         r.warnings.push_back(fmt::format(
-            "D is not determined by the transitions at {} of {} boundaries (error above half the "
+            "D is not determined by the transitions at {} of {} boundaries (error above a quarter "
+            "of the "
             "value, flag unresolved): the longest lag is long against the time to cross a bin "
             "there; D_uniform, one D for all, is still determined",
             unresolved, n - 1));
