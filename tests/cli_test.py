@@ -270,6 +270,38 @@ for k in (4, 7):  # the two wells: the model's walkers spend the MD's time there
     a, ea = back["columns"]["density"][k], back["columns"]["density_error"][k]
     b, eb = hist["columns"]["density"][k], hist["columns"]["density_error"][k]
     check(abs(a - b) < 3 * (ea ** 2 + eb ** 2) ** 0.5 + 0.05 * b, f"bin {k}: SDE density {a} +- {ea}, MD {b} +- {eb}")
+# Its kinetics (cg kinetics, round trip (a) in short; bench/roundtrip_well.sh in full): the model's
+# hop rate between the wells and its correlation time over one window against the MD's.
+run("sde", mp + ".h5", "--walkers", "128", "--time", "200", "--dt", "0.0025", "--every", "10", "--seed", "5",
+    "-o", sp + "-k", "-q")
+
+
+def kinetics(*args):
+    return json.loads(run("kinetics", *args, "--components", "x", "--states", "-0.5,0.5", "--window", "20",
+                          "--json", "-q").stdout)["results"][0]
+
+
+mdk, sdk = kinetics(d("well.dump.gz"), "--timestep", "0.005"), kinetics(sp + "-k.h5md")
+check(mdk["info"]["rate_flag"] == "ok" and mdk["scalars"]["transitions_AB"] == 21, f"MD transitions: {mdk['scalars']}")
+for key in ("hop_rate", "tau", "variance"):
+    a, ea, b, eb = (k["scalars"][s] for k in (sdk, mdk) for s in (key, key + "_error"))
+    check(abs(a - b) < 3 * math.hypot(ea, eb), f"round trip {key}: model {a} +- {ea}, MD {b} +- {eb}")
+# The runs drawn together: F and D of the MD and of its model, and rho(t) of both.
+run("kinetics", sp + "-k.h5md", "--states", "-0.5,0.5", "--window", "20", "-o", sp + "-kin", "-q")
+pp = os.path.join(scratch, "cmp")
+out = json.loads(run("plot", wp + ".h5", mp + ".h5", sp + "-kin.h5", "--labels", "MD,model,model", "-o", pp,
+                     "--format", "svg", "--json").stdout)
+svgs = sorted(os.path.basename(f) for f in out["files"] if f.endswith(".svg"))
+check(svgs == ["cmp.compare-D.svg", "cmp.compare-F.svg"], f"compare plots: {svgs}")
+gp = open(pp + ".compare-D.gp").read()
+check("MD: green-kubo-conditional" in gp and "model: fokker-planck-model" in gp and "kramers-moyal" not in gp,
+      "the D(x) compared: GK and the model, not KM's bins flagged inertial")
+p = run("plot", wp + ".h5", mp + ".h5", "--labels", "MD", expect=1)
+check("1 names for 2 results files" in p.stderr, f"--labels of the wrong length: {p.stderr.strip()[:200]}")
+for args, words in ((["--states", "1"], "two values a,b"), (["--states", "1,-1"], "must not exceed"),
+                    (["--window", "150"], "longer than half"), (["--components", "xy"], "the kinetics take one")):
+    p = run("kinetics", d("well.dump.gz"), "--timestep", "0.005", *args, expect=1)
+    check(words in p.stderr and p.stderr.count("\n") == 1, f"cg kinetics {' '.join(args)}: {p.stderr.strip()[:300]}")
 # An absorbing upper end: the mean exit time from x0 against the exact double integral over the
 # model's own F and D, T = int_x0^b dy e^F(y) / D(y) int_a^y e^-F(z) dz (trapezoids on its nodes).
 x, F, D = m["columns"]["x"], m["columns"]["F"], m["columns"]["D"]

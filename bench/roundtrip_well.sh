@@ -1,0 +1,52 @@
+#!/bin/bash
+# Round trip (a), issue 15: Langevin particles in a double well (real LAMMPS,
+# bench/in.roundtrip-well) -> F(x) and D(x) from the MD by each estimator (Green-Kubo per bin,
+# its propagator, Kramers-Moyal) -> cg model -> cg sde -> the same kinetics (cg kinetics) on the
+# MD and on each model: the correlation time of X, the rates between the wells (x < -0.5 and
+# x > 0.5), the variance and the fraction of time in the left well. The exact values (quadrature
+# of the 1-D Smoluchowski equation) are the first row.
+# The plots of the MD against the models go to out/roundtrip-well.compare-{F,D,rho}.png.
+# Usage: bench/roundtrip_well.sh [PARTICLES] [TIME] [WALKERS]   (defaults 64 1000 128: ~1 min)
+# Needs lmp (scripts/setup.sh --test).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source bench/common.sh
+n=${1:-64} T=${2:-1000} walkers=${3:-128}
+work=$(mktemp -d /tmp/cg-roundtrip.XXXXXX)
+trap 'rm -rf "$work"' EXIT
+now() { date +%s.%N; }
+t0=$(now)
+lmp -var n "$n" -var steps $((T * 200)) -var seed 4242 -var out "$work/md.dump" \
+    -in bench/in.roundtrip-well -log none -screen none
+t_md=$(awk "BEGIN{print $(now) - $t0}")
+# The scene of data-small/well.toml on this trajectory.
+sed -e "s|^file = .*|file = \"$work/md.dump\"|" -e "s|^prefix = .*|prefix = \"$work/md\"|" \
+    data-small/well.toml >"$work/md.toml"
+t0=$(now)
+$cg analyze "$work/md.toml" -q >/dev/null
+t_est=$(awk "BEGIN{print $(now) - $t0}")
+$cg kinetics "$work/md.dump" --timestep 0.005 --components x --states -0.5,0.5 --json -q \
+    -o "$work/md-kin" >"$work/md.kin.json"
+window=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['results'][0]['scalars']['window'])" "$work/md.kin.json")
+rows="" labels="" plots=()
+for d in green-kubo propagator kramers-moyal; do
+  # A D(x) with no usable bin (every one flagged) makes no model: the table says why.
+  if ! $cg model "$work/md.h5" --diffusion $d -o "$work/model-$d" -q >/dev/null \
+       2>"$work/model-$d.err"; then
+    rows="$rows $d:none"
+    continue
+  fi
+  t0=$(now)
+  $cg sde "$work/model-$d.h5" --walkers "$walkers" --time $((2 * T)) --dt 0.0025 --every 10 \
+      --seed 7 --threads 1 -o "$work/sde-$d" -q >/dev/null
+  t_sde=$(awk "BEGIN{print $(now) - $t0}")
+  $cg kinetics "$work/sde-$d.h5md" --components x --states -0.5,0.5 --window "$window" --json -q \
+      -o "$work/sde-$d-kin" >"$work/sde-$d.kin.json"
+  rows="$rows $d:$t_sde"
+  plots+=("$work/model-$d.h5" "$work/sde-$d-kin.h5")
+  labels="$labels,$d model,$d model"
+done
+mkdir -p out
+$cg plot "$work/md.h5" "$work/md-kin.h5" "${plots[@]}" --labels "MD,MD$labels" \
+    -o out/roundtrip-well --format png -q >/dev/null
+/usr/bin/python3 bench/roundtrip_table.py well "$work" "$n" "$T" "$walkers" "$t_md" "$t_est" $rows
