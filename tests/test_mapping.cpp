@@ -110,6 +110,32 @@ TEST(Mapping, DistanceAndItsRate) {
     EXPECT_DOUBLE_EQ(map(spec).at(0, 0, 0), 1.0);
 }
 
+TEST(Mapping, DistanceWithinEachMolecule) {
+    // Molecule 1: atom 1 to atom 2 (1.0 through the boundary); molecule 2: atom 3 to atom 4.
+    mapping::VariableSpec spec;
+    spec.kind = "distance";
+    spec.select = "id 1 3";
+    spec.select_b = "id 2 4";
+    spec.per_molecule = true;
+    auto s = map(spec);
+    ASSERT_EQ(s.replicas, 2u);
+    EXPECT_DOUBLE_EQ(s.at(0, 0, 0), 1.0);
+    EXPECT_DOUBLE_EQ(s.at(0, 1, 0), 4.0);
+    EXPECT_DOUBLE_EQ(s.at(1, 1, 0), 3.0);
+    EXPECT_DOUBLE_EQ(s.rate_at(0, 0, 0), 2.0); // e = +x, vB - vA = 1 - (-1)
+    EXPECT_DOUBLE_EQ(s.rate_at(0, 1, 0), -2.0);
+    // A molecule with atoms on one side only is named.
+    spec.select_b = "id 2";
+    try {
+        map(spec);
+        FAIL();
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("molecule 2 has atoms in 'id 1 3' but none in"),
+                  std::string::npos)
+            << e.what();
+    }
+}
+
 TEST(Mapping, SelectionErrorsNameTheProblem) {
     mapping::VariableSpec spec;
     spec.select = "type 7";

@@ -111,7 +111,8 @@ void VariableOptions::add_to(CLI::App& app) {
     app.add_option("--components", spec.components,
                    "Components of positions and centres of mass (x, y, z, xyz...)");
     app.add_flag("--per-molecule", spec.per_molecule,
-                 "com: one centre of mass per molecule of the selection");
+                 "com: one centre of mass per molecule of the selection; distance: one distance "
+                 "per molecule, between its atoms in --select and in --select-b");
     app.add_option("--index", spec.index_file, "GROMACS .ndx file for 'group NAME'")
         ->check(CLI::ExistingFile);
     app.add_option("--trajectory-group", spec.trajectory_group,

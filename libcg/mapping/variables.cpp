@@ -621,21 +621,39 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     if (is_position) {
         for (auto i : atoms)
             members.push_back({i});
-    } else if (is_com && spec.per_molecule) {
+    } else if ((is_com || is_distance) && spec.per_molecule) {
         const auto& mols =
             !f.molecules.empty() ? f.molecules : (topology ? topology->molecules : f.molecules);
         if (mols.size() != f.natoms)
-            throw InputError(
-                "com per molecule needs molecule ids (dump column mol, a data file or .tpr)");
-        std::map<std::int64_t, std::vector<std::size_t>> by_mol;
+            throw InputError(fmt::format(
+                "{} per molecule needs molecule ids (dump column mol, a data file or .tpr)",
+                spec.kind));
+        std::map<std::int64_t, std::vector<std::size_t>> by_mol, by_mol_b;
         for (auto i : atoms)
             by_mol[mols[i]].push_back(i);
+        if (is_distance) {
+            // One distance per molecule: between its atoms in select and its atoms in select_b.
+            if (spec.select_b.empty())
+                throw InputError("a distance needs two groups (select and select_b)");
+            for (auto i : select_atoms(f, spec.select_b, groups, topology))
+                by_mol_b[mols[i]].push_back(i);
+            for (const auto* side : {&by_mol, &by_mol_b})
+                for (const auto& [m, v] : *side)
+                    if (!(side == &by_mol ? by_mol_b : by_mol).count(m))
+                        throw InputError(fmt::format(
+                            "distance per molecule: molecule {} has atoms in '{}' but none in "
+                            "'{}'",
+                            m, side == &by_mol ? spec.select : spec.select_b,
+                            side == &by_mol ? spec.select_b : spec.select));
+            for (auto& [m, v] : by_mol_b)
+                members_b.push_back(std::move(v));
+        }
         for (auto& [m, v] : by_mol)
             members.push_back(std::move(v));
     } else {
         members.push_back(atoms);
     }
-    if (is_distance) {
+    if (is_distance && members_b.empty()) {
         if (spec.select_b.empty())
             throw InputError("a distance needs two groups (select and select_b)");
         members_b.push_back(select_atoms(f, spec.select_b, groups, topology));
@@ -709,8 +727,9 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     for (int c : comps)
         out.components.push_back(std::string(1, "xyz"[c]));
     if (is_distance) out.components = {"r"};
-    out.name = is_distance ? fmt::format("distance between centres of mass of '{}' and '{}'",
-                                         spec.select, spec.select_b)
+    out.name = is_distance
+                   ? fmt::format("distance between centres of mass of '{}' and '{}'{}", spec.select,
+                                 spec.select_b, spec.per_molecule ? " (each molecule)" : "")
                : is_com ? fmt::format("centre of mass {} of '{}'{}", spec.components, spec.select,
                                       spec.per_molecule ? " (each molecule)" : "")
                         : fmt::format("position {} of '{}'", spec.components, spec.select);
@@ -809,7 +828,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             }
             if (is_distance) {
                 Vec3 rb{}, vb{};
-                centre(members_b[0], f, rb, vb);
+                centre(members_b[g], f, rb, vb);
                 Vec3 d{rb[0] - r[0], rb[1] - r[1], rb[2] - r[2]};
                 if (f.box) d = minimum_image(d, *f.box);
                 double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);

@@ -24,8 +24,10 @@ struct VariableSpec {
     std::string select = "all";
     std::string select_b;         ///< the second group of a distance
     std::string components = "x"; ///< any of x, y, z in order ("xyz"); ignored for distance
-    bool per_molecule = false;    ///< com: one replica per molecule of the selection
-    std::string index_file;       ///< GROMACS .ndx for "group NAME"
+    /// com: one replica per molecule of the selection; distance: one per molecule, between its
+    /// atoms in select and in select_b (dimers, the ends of chains).
+    bool per_molecule = false;
+    std::string index_file; ///< GROMACS .ndx for "group NAME"
     /// The index group a trajectory of part of the topology's atoms was written from (needed
     /// only without atom ids, when several groups have the trajectory's atom count).
     std::string trajectory_group;
