@@ -283,7 +283,14 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
         if (!fit(m, N, u)) ++failed;
         for (double v : u)
             value[l].push_back(std::exp(v));
-        std::vector<double> one(1, u.front());
+        // The uniform fit starts from the median boundary: an undetermined one (a flat
+        // likelihood towards large D) as the start left BFGS there, at D = 122 +- 1e-5 for a
+        // distance in a liquid whose boundaries were all near 0.09 (round trip (b)).
+        std::vector<double> sorted(u);
+        std::nth_element(sorted.begin(),
+                         sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                         sorted.end());
+        std::vector<double> one(1, sorted[sorted.size() / 2]);
         if (!fit(m, N, one)) ++failed;
         mean[l] = std::exp(one[0]);
         if (l + 1 == lags.size()) slowest_decay = m.slowest_decay(u.data());
