@@ -259,6 +259,10 @@ mp = os.path.join(scratch, "model")
 m = json.loads(run("model", wp + ".h5", "-o", mp, "--json").stdout)["results"][0]
 check(m["kind"] == "fokker-planck-model" and len(m["columns"]["x"]) == 201, f"cg model: {m['kind']}")
 check(all(0.03 < v < 0.08 for v in m["columns"]["D"]), f"the model's D near 0.05: {m['columns']['D'][::50]}")
+dm = json.loads(run("model", wp + ".h5", "--draw", "3", "--json").stdout)["results"][0]
+dz = [(a - b) / e for a, b, e in zip(dm["columns"]["D"], m["columns"]["D"], m["columns"]["D_error"])]
+check("seed 3" in dm["info"]["drawn"] and 0 < max(map(abs, dz)) < 5 and "drawn" not in m["info"],
+      f"a model drawn from the fit's errors: D off the best fit by up to {max(map(abs, dz)):.2f} sigma")
 sp = os.path.join(scratch, "sde")
 summary = json.loads(run("sde", mp + ".h5", "--walkers", "64", "--time", "100", "--seed", "3", "-o", sp, "--json").stdout)
 check(summary["walker_steps_per_second"] > 0 and os.path.exists(sp + ".h5md"), f"cg sde: {summary}")

@@ -35,7 +35,8 @@ skipped = 0
 for doc, args in commands:
     words = shlex.split(args)
     # Placeholders (FILE, IN, OUT.h5md, SCENE.toml, V, T) stand for the user's own files and values.
-    if any(re.fullmatch(r"[A-Z][A-Z_]*(\.\.\.|\.[a-z0-9]+)?", w) for w in words):
+    # Shell variables ($k in a loop) are placeholders too.
+    if any(re.fullmatch(r"[A-Z][A-Z_]*(\.\.\.|\.[a-z0-9]+)?", w) or "$" in w for w in words):
         skipped += 1
         continue
     files = [w for w in words if re.search(r"\.(dump|xtc|trr|gro|h5md|h5|toml|ave|xvg|data|tpr|ndx|gz|ckpt|csv)$", w)]

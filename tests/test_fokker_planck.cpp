@@ -2,6 +2,7 @@
 // density of a double well, a mean first-passage time, and multiplicative noise, where the Ito
 // term decides the answer.
 #include "core/error.hpp"
+#include "model/fokker_planck_model.hpp"
 #include "sim/fokker_planck.hpp"
 
 #include <gtest/gtest.h>
@@ -10,6 +11,7 @@
 #include <cstdio>
 #include <functional>
 #include <numeric>
+#include <random>
 
 using namespace cg;
 
@@ -196,3 +198,96 @@ TEST(FokkerPlanck, BadModelsAndOptionsAreErrors) {
     o.lower = sim::FokkerPlanckOptions::Boundary::periodic;
     EXPECT_THROW(sim::run_fokker_planck(m, {0.5}, o), InputError); // one periodic end
 }
+
+namespace cg {
+namespace {
+
+// The model's smoothing and its draws: the spread of models drawn from the fit's uncertainty is
+// the fit's error band, and their mean is the fit.
+TEST(ModelFit, DrawsSpreadAsTheFitsErrors) {
+    std::mt19937_64 noise(4);
+    std::normal_distribution<double> g;
+    std::vector<double> x, y, e;
+    for (int i = 0; i < 40; ++i) {
+        x.push_back(0.1 * i + 0.05);
+        e.push_back(0.05 + 0.05 * (i % 3));
+        y.push_back(std::sin(x.back()) + e.back() * g(noise));
+    }
+    const std::vector<double> at{0.5, 2.0, 3.5};
+    const auto best = model::smooth(x, y, e, 0.0, 4.0, at);
+    std::vector<double> s1(at.size(), 0.0), s2(at.size(), 0.0);
+    const int draws = 400;
+    std::mt19937_64 rng(9);
+    for (int k = 0; k < draws; ++k) {
+        const auto d = model::smooth(x, y, e, 0.0, 4.0, at, &rng);
+        for (std::size_t i = 0; i < at.size(); ++i)
+            s1[i] += d.value[i], s2[i] += d.value[i] * d.value[i];
+    }
+    for (std::size_t i = 0; i < at.size(); ++i) {
+        const double mean = s1[i] / draws, sd = std::sqrt(s2[i] / draws - mean * mean);
+        EXPECT_NEAR(mean, best.value[i], 4 * best.error[i] / std::sqrt(draws)) << at[i];
+        // The standard deviation of 400 draws is within 7 % of the truth at 2 sigma.
+        EXPECT_NEAR(sd, best.error[i], 0.12 * best.error[i]) << at[i];
+        EXPECT_NEAR(best.value[i], std::sin(at[i]), 4 * best.error[i]) << at[i];
+    }
+}
+
+} // namespace
+} // namespace cg
+
+namespace cg {
+namespace {
+
+// The model's F reproduces the histogram's bin populations also at a steep wall, where a spline
+// through -ln(bin mean density) at the bin centres does not (it put twice the population into
+// the wall bin of a distance in a liquid).
+TEST(ModelFit, BinPopulationsAtAWall) {
+    auto U = [](double x) { return 4 * (std::pow(x, -12) - std::pow(x, -6)) + 0.5 * x; };
+    const double w = 0.1, x0 = 0.8;
+    const std::size_t bins = 25;
+    results::Result h;
+    h.kind = "histogram";
+    auto& hx = h.add_column("x");
+    auto& dens = h.add_column("density");
+    auto& derr = h.add_column("density_error");
+    double total = 0;
+    for (std::size_t b = 0; b < bins; ++b) {
+        double p = 0;
+        for (int k = 0; k < 1000; ++k)
+            p += std::exp(-U(x0 + w * (static_cast<double>(b) + (k + 0.5) / 1000))) * w / 1000;
+        hx.push_back(x0 + w * (static_cast<double>(b) + 0.5));
+        dens.push_back(p);
+        total += p;
+    }
+    for (auto& d : dens)
+        d /= total * w;
+    for (double d : dens)
+        derr.push_back(0.02 * d);
+    results::Result prop;
+    prop.kind = "propagator";
+    auto& px = prop.add_column("x");
+    auto& pd = prop.add_column("D");
+    auto& pe = prop.add_column("D_error");
+    for (std::size_t b = 1; b < bins; ++b)
+        px.push_back(x0 + w * static_cast<double>(b)), pd.push_back(0.1), pe.push_back(0.005);
+    prop.labels.emplace_back("flag", std::vector<std::string>(bins - 1, "ok"));
+    model::ModelOptions o;
+    o.nodes = 2001;
+    const auto m = model::fit_model({h, prop}, o);
+    const auto& x = m.column("x");
+    const auto& F = m.column("F");
+    // The model's population of each bin: trapezoids of exp(-F) on its nodes.
+    std::vector<double> pop(bins, 0.0);
+    double z = 0;
+    for (std::size_t i = 0; i + 1 < x.size(); ++i) {
+        const double a = 0.5 * (x[i + 1] - x[i]) * (std::exp(-F[i]) + std::exp(-F[i + 1]));
+        const auto b = static_cast<std::size_t>((0.5 * (x[i] + x[i + 1]) - x0) / w);
+        if (b < bins) pop[b] += a;
+        z += a;
+    }
+    for (std::size_t b = 0; b < bins; ++b)
+        EXPECT_NEAR(pop[b] / z, dens[b] * w, 3 * derr[b] * w + 1e-4) << "bin " << b;
+}
+
+} // namespace
+} // namespace cg

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <gsl/gsl_bspline.h>
+#include <gsl/gsl_linalg.h>
 #include <gsl/gsl_multifit.h>
 
 #include <algorithm>
@@ -73,8 +74,8 @@ double fit_with(Gsl& g, const std::vector<double>& x, const std::vector<double>&
 } // namespace
 
 SmoothFit smooth(const std::vector<double>& x0, const std::vector<double>& y0,
-                 const std::vector<double>& e0, double lo, double hi,
-                 const std::vector<double>& at) {
+                 const std::vector<double>& e0, double lo, double hi, const std::vector<double>& at,
+                 std::mt19937_64* draw) {
     std::vector<double> x, y, e;
     for (std::size_t i = 0; i < x0.size(); ++i)
         if (std::isfinite(x0[i]) && std::isfinite(y0[i]) && std::isfinite(e0[i]) && e0[i] > 0)
@@ -103,13 +104,43 @@ SmoothFit smooth(const std::vector<double>& x0, const std::vector<double>& y0,
     out.chi2_per_dof = dof > 0 ? chi2 / dof : nan;
     // Errors beyond what the points' own errors explain widen the band.
     const double inflate = dof > 0 ? std::max(1.0, chi2 / dof) : 1.0;
+    std::vector<double> coef(p);
+    for (std::size_t j = 0; j < p; ++j)
+        coef[j] = gsl_vector_get(g.c, j);
+    if (draw) {
+        // c + L z with L L^T the widened covariance (a tiny ridge keeps a flat direction
+        // positive definite).
+        gsl_matrix* L = gsl_matrix_alloc(p, p);
+        double trace = 0;
+        for (std::size_t j = 0; j < p; ++j)
+            trace += gsl_matrix_get(g.cov, j, j);
+        for (std::size_t j = 0; j < p; ++j)
+            for (std::size_t k = 0; k < p; ++k)
+                gsl_matrix_set(L, j, k,
+                               gsl_matrix_get(g.cov, j, k) * inflate +
+                                   (j == k ? 1e-12 * trace / static_cast<double>(p) : 0.0));
+        gsl_error_handler_t* handler = gsl_set_error_handler_off();
+        const int status = gsl_linalg_cholesky_decomp1(L);
+        gsl_set_error_handler(handler);
+        std::normal_distribution<double> normal;
+        std::vector<double> z(p);
+        for (auto& v : z)
+            v = normal(*draw);
+        if (status == 0)
+            for (std::size_t j = 0; j < p; ++j)
+                for (std::size_t k = 0; k <= j; ++k)
+                    coef[j] += gsl_matrix_get(L, j, k) * z[k];
+        gsl_matrix_free(L);
+        if (status != 0)
+            throw Error("the fit's covariance is not positive definite: no model can be drawn");
+    }
     for (double a : at) {
         const double xa = std::clamp(a, lo, hi);
         gsl_bspline_deriv_eval(xa, 1, g.dB, g.bw);
         double v = 0, s = 0, var = 0;
         for (std::size_t j = 0; j < p; ++j) {
-            v += gsl_matrix_get(g.dB, j, 0) * gsl_vector_get(g.c, j);
-            s += gsl_matrix_get(g.dB, j, 1) * gsl_vector_get(g.c, j);
+            v += gsl_matrix_get(g.dB, j, 0) * coef[j];
+            s += gsl_matrix_get(g.dB, j, 1) * coef[j];
             for (std::size_t k = 0; k < p; ++k)
                 var += gsl_matrix_get(g.dB, j, 0) * gsl_matrix_get(g.cov, j, k) *
                        gsl_matrix_get(g.dB, k, 0);
@@ -218,11 +249,23 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     const std::vector<std::string>* flags = nullptr;
     for (const auto& [n, rows] : src->labels)
         if (n == flag_name && rows.size() == dx.size()) flags = &rows;
+    // A Green-Kubo bin under the plateau problem whose running integral the two-rate model did
+    // not fit has its plateau as the value: biased low or high by the slow decay, by more than
+    // its error (a distance in a liquid had 0.152 +- 0.003 at the barrier for a D of about
+    // 0.09), so it is left out.
+    const std::vector<double>* gk_model =
+        src->kind == "green-kubo-conditional" && src->has_column("D_model")
+            ? &src->column("D_model")
+            : nullptr;
     std::vector<double> lx, ly, le;
-    std::size_t left_out = 0;
+    std::size_t left_out = 0, biased = 0;
     std::map<std::string, std::size_t> used_flags;
     for (std::size_t i = 0; i < dx.size(); ++i) {
         const std::string f = flags ? (*flags)[i] : "ok";
+        if (gk_model && f == "plateau-problem" && !std::isfinite((*gk_model)[i])) {
+            ++left_out, ++biased;
+            continue;
+        }
         if (!usable(f) || !(dv[i] > 0) || !(de[i] > 0) || !std::isfinite(de[i])) {
             ++left_out;
             continue;
@@ -234,7 +277,41 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     m.kind = "fokker-planck-model";
     m.variable = hist->variable;
     m.add_column(hist->columns.front().first, at);
-    const SmoothFit F = smooth(fx, fy, fe, lo, hi, at);
+    std::mt19937_64 rng(o.draw);
+    std::mt19937_64* draw = o.draw ? &rng : nullptr;
+    // A spline through -ln(bin average of the density) at the bin centres is not the F whose
+    // bin averages are the histogram's: where F changes by kT within a bin (a wall) the two
+    // differ, and the model put twice the MD's population into the wall bin of a distance in a
+    // liquid (round trip (b)). So each value fitted is shifted by its bin's own difference
+    // between the spline at the centre and -ln of the spline's bin average of exp(-F), a
+    // correction of the shape alone (the smoothing's residuals are not fed back), repeated until
+    // it settles.
+    const std::size_t sub = 16;
+    std::vector<double> fine;
+    for (double c : fx)
+        for (std::size_t k = 0; k < sub; ++k)
+            fine.push_back(c - w / 2 +
+                           w * (static_cast<double>(k) + 0.5) / static_cast<double>(sub));
+    std::vector<double> fit_y(fy), centre_and_fine(fx);
+    centre_and_fine.insert(centre_and_fine.end(), fine.begin(), fine.end());
+    double largest_shift = 0;
+    for (int it = 0; it < 6; ++it) {
+        const SmoothFit trial = smooth(fx, fit_y, fe, lo, hi, centre_and_fine);
+        double change = 0;
+        largest_shift = 0;
+        for (std::size_t i = 0; i < fx.size(); ++i) {
+            // The bin average relative to the centre, exp(-(F - F(centre))), for range.
+            double avg = 0;
+            for (std::size_t k = 0; k < sub; ++k)
+                avg += std::exp(-(trial.value[fx.size() + i * sub + k] - trial.value[i]));
+            const double shift = std::log(avg / static_cast<double>(sub));
+            change = std::max(change, std::abs(fy[i] + shift - fit_y[i]));
+            largest_shift = std::max(largest_shift, std::abs(shift));
+            fit_y[i] = fy[i] + shift;
+        }
+        if (change < 1e-3) break;
+    }
+    const SmoothFit F = smooth(fx, fit_y, fe, lo, hi, at, draw);
     const double fmin = *std::min_element(F.value.begin(), F.value.end());
     std::vector<double> Fv(F.value);
     for (auto& v : Fv)
@@ -247,7 +324,7 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     if (lx.size() >= 4) {
         // Fitted where there are values; beyond them held at the edge value.
         const double dlo = lx.front(), dhi = lx.back();
-        const SmoothFit L = smooth(lx, ly, le, dlo, dhi, at);
+        const SmoothFit L = smooth(lx, ly, le, dlo, dhi, at, draw);
         for (std::size_t k = 0; k < at.size(); ++k) {
             const bool inside = at[k] >= dlo && at[k] <= dhi;
             D[k] = std::exp(L.value[k]);
@@ -262,7 +339,8 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
         double sw = 0, swv = 0;
         for (std::size_t i = 0; i < lx.size(); ++i)
             sw += 1 / (le[i] * le[i]), swv += ly[i] / (le[i] * le[i]);
-        const double c = std::exp(swv / sw);
+        double c = std::exp(swv / sw);
+        if (draw) c *= std::exp(std::normal_distribution<double>(0, 1 / std::sqrt(sw))(rng));
         std::fill(D.begin(), D.end(), c);
         std::fill(De.begin(), De.end(), c / std::sqrt(sw));
         m.warnings.push_back(fmt::format("only {} values of D(x): the model takes one constant "
@@ -278,16 +356,38 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     m.add_column("dD", dD);
     m.info.emplace_back("F_from", fmt::format("{}: -ln density of {} bins", hist->kind, fx.size()));
     m.info.emplace_back("F_fit", fmt::format("cubic B-spline, {} coefficients (leave-one-out "
-                                             "cross-validation), chi2/dof {:.2g}; F in kT, its "
-                                             "minimum 0",
-                                             F.coefficients, F.chi2_per_dof));
+                                             "cross-validation), chi2/dof {:.2g}, through the "
+                                             "values whose bin averages are the histogram's "
+                                             "(the largest shift from -ln density {:.2g}); F "
+                                             "in kT, its minimum 0",
+                                             F.coefficients, F.chi2_per_dof, largest_shift));
     std::string flags_used;
     for (const auto& [f, c] : used_flags)
         flags_used += fmt::format("{}{} {}", flags_used.empty() ? "" : ", ", c, f);
     m.info.emplace_back("D_from", fmt::format("{} {} at {} points ({}); {} left out by their "
-                                              "flags or values",
-                                              src->kind, column, lx.size(), flags_used, left_out));
+                                              "flags or values{}",
+                                              src->kind, column, lx.size(), flags_used, left_out,
+                                              biased ? fmt::format(" ({} plateau-problem bins "
+                                                                   "with no two-rate model: "
+                                                                   "their plateau is biased)",
+                                                                   biased)
+                                                     : ""));
+    // D barely determined: the model's predictions carry that, which draws show.
+    double worst = 0;
+    for (double e : le)
+        worst = std::max(worst, e);
+    if (worst > 0.5)
+        m.warnings.push_back(fmt::format(
+            "some values of D have errors of up to {:.0f} % ({}): the model's D is barely "
+            "determined there; draw models from the errors (--draw) to see what that does to "
+            "its predictions",
+            100 * worst, src->kind));
     m.info.emplace_back("D_fit", d_how);
+    if (o.draw)
+        m.info.emplace_back("drawn", fmt::format("seed {}: the coefficients of F and ln D drawn "
+                                                 "from their covariance (widened by chi2/dof), "
+                                                 "one sample of the fit's uncertainty",
+                                                 o.draw));
     m.info.emplace_back("equation", "dX = [-D(X) F'(X) + D'(X)] dt + sqrt(2 D(X)) dW (Ito; F in "
                                     "kT)");
     if (F.chi2_per_dof > 3)

@@ -12,6 +12,8 @@
 #include "results/result.hpp"
 #include "sim/fokker_planck.hpp"
 
+#include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -24,6 +26,11 @@ struct ModelOptions {
     std::size_t nodes = 201;
     /// "reflecting" or "periodic" (a periodic X: the fit and the ends must match).
     std::string boundary = "reflecting";
+    /// 0: the best fit. Else a model drawn from the fit's uncertainty with this seed: the
+    /// spline coefficients of F and of ln D drawn from their Gaussian covariance (widened by
+    /// chi2/dof where that exceeds 1). An ensemble of draws carries the uncertainty of F and D
+    /// into what the model predicts.
+    std::uint64_t draw = 0;
 };
 
 /// The model as a result of kind "fokker-planck-model": columns x, F, F_error, dF, D, D_error,
@@ -42,7 +49,10 @@ struct SmoothFit {
     std::size_t coefficients = 0;
     double chi2_per_dof = 0;
 };
+/// With `draw`, the coefficients are drawn from their covariance before evaluating (a sample of
+/// the fit's uncertainty) and `value`/`slope` are that sample's.
 SmoothFit smooth(const std::vector<double>& x, const std::vector<double>& y,
-                 const std::vector<double>& e, double lo, double hi, const std::vector<double>& at);
+                 const std::vector<double>& e, double lo, double hi, const std::vector<double>& at,
+                 std::mt19937_64* draw = nullptr);
 
 } // namespace cg::model
