@@ -31,6 +31,7 @@ Command model_command() {
         std::size_t nodes = 201;
         double kT = 0;
         int jacobian = 0;
+        std::uint64_t draw = 0;
     };
     return {
         "model",
@@ -59,6 +60,10 @@ Command model_command() {
                            "Thermal energy in the table's energy unit (needed "
                            "by the exports)")
                 ->check(positive_finite());
+            app.add_option("--draw", o->draw,
+                           "Write a model drawn from the fit's uncertainty with this seed (>= 1) "
+                           "instead of the best fit: run several, each through cg sde, for the "
+                           "spread the errors of F and D give what the model predicts");
             app.add_option("--jacobian", o->jacobian,
                            "X is a distance in this many dimensions: the exports leave out "
                            "the (d - 1) kT ln x of the volume element (3 for a pair "
@@ -80,6 +85,7 @@ Command model_command() {
                 model::ModelOptions mo;
                 mo.diffusion = o->diffusion;
                 mo.nodes = o->nodes;
+                mo.draw = o->draw;
                 results::Result m;
                 try {
                     m = model::fit_model(in, mo);
@@ -144,7 +150,7 @@ Command sde_command() {
     struct Options {
         std::string model, output, scheme = "auto", lower = "reflecting", upper = "reflecting";
         std::size_t walkers = 256, every = 0;
-        double time = 100, dt = 0;
+        double time = 100, dt = 0, frame_time = 0;
         std::vector<double> start;
         std::uint64_t seed = 1;
         unsigned threads = 0;
@@ -170,6 +176,11 @@ Command sde_command() {
                            "Write a frame every this many steps (default: "
                            "about 2000 frames)")
                 ->check(CLI::Range(std::size_t{1}, std::numeric_limits<std::size_t>::max()));
+            app.add_option("--frame-time", o->frame_time,
+                           "Write a frame every this much time (the MD's spacing, so that rates "
+                           "count the same recrossings): the step is the default one or --dt "
+                           "made to divide it")
+                ->check(positive_finite());
             app.add_option("--start", o->start,
                            "Start every walker here (one value), or one per walker (default: "
                            "drawn from exp(-F))")
@@ -242,6 +253,22 @@ Command sde_command() {
                         fmt::format("--dt {:g} is longer than --time {:g}", o->dt, o->time));
                 so.steps = static_cast<std::size_t>(steps);
                 so.every = o->every ? o->every : std::max<std::size_t>(1, so.steps / 2000);
+                if (o->frame_time > 0) {
+                    if (o->every)
+                        throw InputError("--frame-time and --every both set the frame spacing: "
+                                         "give one");
+                    const double k = o->frame_time / so.dt;
+                    if (o->dt > 0 && std::abs(k - std::round(k)) > 1e-9 * k)
+                        throw InputError(fmt::format("--frame-time {:g} is not a whole number "
+                                                     "of steps of --dt {:g}",
+                                                     o->frame_time, o->dt));
+                    so.every = static_cast<std::size_t>(std::max(1.0, std::ceil(k - 1e-9)));
+                    so.dt = o->frame_time / static_cast<double>(so.every);
+                    so.steps = static_cast<std::size_t>(std::ceil(o->time / so.dt - 1e-9));
+                    if (so.steps < so.every)
+                        throw InputError(fmt::format("--frame-time {:g} is longer than --time {:g}",
+                                                     o->frame_time, o->time));
+                }
                 so.seed = o->seed;
                 so.threads =
                     o->threads ? o->threads : std::max(1u, std::thread::hardware_concurrency());
