@@ -324,7 +324,9 @@ for args, words in ((["sde", wp + ".h5"], "holds no fokker-planck-model"),
                     (["model", sp + ".h5md"], "not a cg results file"),
                     (["model", os.path.join(scratch, "prop.h5")], "needs a 1-D histogram"),
                     (["sde", mp + ".h5", "--start", "5"], "outside the model"),
-                    (["sde", mp + ".h5", "--walkers", "2", "--start", "0,0,0"], "one per walker")):
+                    (["sde", mp + ".h5", "--walkers", "2", "--start", "0,0,0"], "one per walker"),
+                    (["sde", mp + ".h5", "--frame-time", "0.025", "--every", "3"], "give one"),
+                    (["sde", mp + ".h5", "--frame-time", "0.025", "--dt", "0.01"], "not a whole number")):
     p = run(*args, expect=1)
     check(words in p.stderr and p.stderr.count("\n") == 1, f"cg {' '.join(args)}: {p.stderr.strip()[:300]}")
 
