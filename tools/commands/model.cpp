@@ -224,18 +224,25 @@ Command sde_command() {
                                              : Boundary::reflecting;
                 };
                 so.lower = boundary(o->lower), so.upper = boundary(o->upper);
-                // The default step: the drift changes by at most 1 % per step, and a step's
-                // noise moves a walker by at most a hundredth of the range.
-                double slope = 0;
-                for (std::size_t i = 0; i + 1 < n; ++i)
-                    slope = std::max(slope, std::abs(a[i + 1] - a[i]) / h);
+                // The default step: where the walkers are (F within 4 kT of its minimum) the
+                // drift changes by at most 10 % per step (Euler-Maruyama's stationary bias is
+                // then about 1 %: 1.3 % at 16 % in the double well of cg_bench_sde_order),
+                // anywhere by at most half (stable; a steep wall at the edge of a distance's
+                // range would otherwise set a step 20 times smaller), and a step's noise moves a
+                // walker by at most a hundredth of the range.
+                double slope = 0, slope_all = 0;
+                const double fmin = *std::min_element(m.F.begin(), m.F.end());
+                for (std::size_t i = 0; i + 1 < n; ++i) {
+                    const double s = std::abs(a[i + 1] - a[i]) / h;
+                    slope_all = std::max(slope_all, s);
+                    if (std::min(m.F[i], m.F[i + 1]) <= fmin + 4) slope = std::max(slope, s);
+                }
                 const double range = m.hi - m.lo;
-                so.dt = o->dt > 0 ? o->dt
-                                  : std::min(slope > 0 ? 0.01 / slope : 1e300,
-                                             range * range / (2e4 * *dmax));
+                const double default_dt = std::min({slope > 0 ? 0.1 / slope : 1e300,
+                                                    slope_all > 0 ? 0.5 / slope_all : 1e300,
+                                                    range * range / (2e4 * *dmax)});
+                so.dt = o->dt > 0 ? o->dt : default_dt;
                 const double steps = std::ceil(o->time / so.dt);
-                const double default_dt =
-                    std::min(slope > 0 ? 0.01 / slope : 1e300, range * range / (2e4 * *dmax));
                 if (steps * static_cast<double>(o->walkers) > 1e12)
                     throw InputError(fmt::format(
                         "--time {} at dt {:g} for {} walkers is {:.3g} walker-steps, hours at "
@@ -245,8 +252,9 @@ Command sde_command() {
                         default_dt));
                 if (o->dt > 10 * default_dt)
                     warn(common, fmt::format("--dt {:g} is {:.0f} times the default {:.3g}: the "
-                                             "drift changes by more than 10 % per step and the "
-                                             "stationary density is biased",
+                                             "drift changes by more than its own size per step "
+                                             "where the walkers are, and the stationary density "
+                                             "is biased",
                                              o->dt, o->dt / default_dt, default_dt));
                 if (o->dt > o->time)
                     throw InputError(
