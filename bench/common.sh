@@ -1,6 +1,7 @@
 # Shared by the bench scripts (source it after `cd` to the repository root): the cg binary, and
 # wall-clock timing as the median of three runs.
-cg=build/release/tools/cg
+# CG=PATH runs another binary (a copy, so that a rebuild does not change it under a running bench).
+cg=${CG:-build/release/tools/cg}
 [[ -x $cg ]] || { echo "build first: scripts/setup.sh" >&2; exit 1; }
 median() { sort -g | sed -n 2p; }
 seconds() { # command... -> wall seconds

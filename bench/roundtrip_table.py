@@ -1,10 +1,13 @@
 """The table of a round trip (bench/roundtrip_well.sh, bench/roundtrip_dimer.sh): cg kinetics of
 the MD and of the model of each D(x); for the double well (CASE well) the exact values of the
 overdamped equation with U = 2 (x^2 - 1)^2, kT = 1, D = 0.05, by quadrature; where the work
-folder has histograms of both (md-omega.json, sde-NAME-omega.json), their chi^2 per bin.
+folder has histograms of both (md-omega.json, sde-NAME-omega.json), their chi^2 per bin. A
+model's errors add the spread of the models drawn from the fit's errors (sde-NAME-drawK.kin.json)
+beyond their own sampling noise: the uncertainty of F and D from the MD.
 
 usage: roundtrip_table.py CASE WORK PARTICLES TIME WALKERS MD_SECONDS ESTIMATOR_SECONDS NAME:SECONDS...
 """
+import glob
 import json
 import math
 import os
@@ -46,7 +49,8 @@ ex = exact() if case == "well" else None
 md, md_info = load(f"{work}/md.kin.json")
 print(f"MD: {n} replicas x {T:g} time units (LAMMPS {t_md:.1f} s; cg analyze {t_est:.1f} s); "
       f"models: {walkers} walkers x {2 * T:g} each; window of tau {md['window']:g} "
-      f"(MD tau flag {md_info['tau_flag']}); states x < -0.5, x > 0.5, frames every "
+      f"(MD tau flag {md_info['tau_flag']}); states A: X < {md['state_A_below']:g}, B: X > "
+      f"{md['state_B_above']:g}; frames every "
       f"{md['frame_spacing']:g}")
 print(f"{'':14s}" + "".join(f"{k:>22s}" for k in keys) + f"{'cost s/(walker tau)':>21s}")
 if ex:
@@ -67,7 +71,27 @@ for name, secs in models:
         print(f"{name:14s}  no model: " + open(f"{work}/model-{name}.err").read().strip())
         continue
     s, info = load(f"{work}/sde-{name}.kin.json")
-    row(name, s, float(secs) / (walkers * 2 * T))
+    # The models drawn from the fit's errors: their spread beyond their own sampling noise is
+    # the error F and D carry into the prediction; it joins the best model's sampling error.
+    draws = [load(p)[0] for p in sorted(glob.glob(f"{work}/sde-{name}-draw*.kin.json"))]
+    spread = {}
+    if len(draws) >= 2:
+        for k in keys:
+            vals = [d[k] for d in draws if d[k] is not None]
+            own = [d[k + "_error"] ** 2 for d in draws if d[k + "_error"] is not None]
+            if len(vals) >= 2 and own:
+                var = float(np.var(vals, ddof=1)) - float(np.mean(own))
+                spread[k] = math.sqrt(max(var, 0.0))
+    total = dict(s)
+    for k, e in spread.items():
+        if total[k + "_error"] is not None:
+            total[k + "_error"] = math.hypot(total[k + "_error"], e)
+    row(name, total, float(secs) / (walkers * (2 * T if case == "well" else T)))
+    if spread:
+        print(f"{'  from F, D':14s}" + "".join(
+            f"{'± %.2g' % spread[k] if k in spread else '-':>22s}" for k in keys) +
+            f"   ({len(draws)} drawn models)")
+    s = total
     # model against MD: relative difference and z with the combined error
     cells = []
     for k in keys:

@@ -6,14 +6,16 @@
 # x > 0.5), the variance and the fraction of time in the left well. The exact values (quadrature
 # of the 1-D Smoluchowski equation) are the first row.
 # The plots of the MD against the models go to out/roundtrip-well.compare-{F,D,rho}.png.
-# Usage: bench/roundtrip_well.sh [PARTICLES] [TIME] [WALKERS]   (defaults 64 1000 128: ~1 min)
+# DRAWS=K models drawn from the fit's errors per D(x) (default 8) give the model's own error.
+# Usage: bench/roundtrip_well.sh [PARTICLES] [TIME] [WALKERS]   (defaults 64 1000 128: ~2 min)
 # Needs lmp (scripts/setup.sh --test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source bench/common.sh
 n=${1:-64} T=${2:-1000} walkers=${3:-128}
 work=$(mktemp -d /tmp/cg-roundtrip.XXXXXX)
-trap 'rm -rf "$work"' EXIT
+# KEEP=1 keeps the work folder (the MD, the models and their runs) for a look.
+if [[ -n ${KEEP:-} ]]; then echo "work folder: $work" >&2; else trap 'rm -rf "$work"' EXIT; fi
 now() { date +%s.%N; }
 t0=$(now)
 lmp -var n "$n" -var steps $((T * 200)) -var seed 4242 -var out "$work/md.dump" \
@@ -25,10 +27,11 @@ sed -e "s|^file = .*|file = \"$work/md.dump\"|" -e "s|^prefix = .*|prefix = \"$w
 t0=$(now)
 $cg analyze "$work/md.toml" -q >/dev/null
 t_est=$(awk "BEGIN{print $(now) - $t0}")
-$cg kinetics "$work/md.dump" --timestep 0.005 --components x --states -0.5,0.5 --json -q \
+states=(--states -0.5,0.5)
+$cg kinetics "$work/md.dump" --timestep 0.005 --components x "${states[@]}" --json -q \
     -o "$work/md-kin" >"$work/md.kin.json"
 window=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['results'][0]['scalars']['window'])" "$work/md.kin.json")
-rows="" labels="" plots=()
+rows="" labels="" plots=() draws=${DRAWS:-8}
 for d in green-kubo propagator kramers-moyal; do
   # A D(x) with no usable bin (every one flagged) makes no model: the table says why.
   if ! $cg model "$work/md.h5" --diffusion $d -o "$work/model-$d" -q >/dev/null \
@@ -37,11 +40,21 @@ for d in green-kubo propagator kramers-moyal; do
     continue
   fi
   t0=$(now)
-  $cg sde "$work/model-$d.h5" --walkers "$walkers" --time $((2 * T)) --dt 0.0025 --every 10 \
+  $cg sde "$work/model-$d.h5" --walkers "$walkers" --time $((2 * T)) --frame-time 0.025 \
       --seed 7 --threads 1 -o "$work/sde-$d" -q >/dev/null
   t_sde=$(awk "BEGIN{print $(now) - $t0}")
-  $cg kinetics "$work/sde-$d.h5md" --components x --states -0.5,0.5 --window "$window" --json -q \
+  $cg kinetics "$work/sde-$d.h5md" --components x "${states[@]}" --window "$window" --json -q \
       -o "$work/sde-$d-kin" >"$work/sde-$d.kin.json"
+  # The uncertainty of F and D: models drawn from the fit's errors, each run by a quarter
+  # of the walkers; the table takes the spread of their predictions beyond their own noise.
+  for ((k = 1; k <= draws; k++)); do
+    $cg model "$work/md.h5" --diffusion $d --draw $k -o "$work/draw" -q >/dev/null
+    $cg sde "$work/draw.h5" --walkers $((walkers / 4)) --time $((2 * T)) --frame-time 0.025 \
+        --seed $((100 + k)) --threads 1 -o "$work/sde-draw" -q >/dev/null
+    $cg kinetics "$work/sde-draw.h5md" --components x "${states[@]}" --window "$window" \
+        --json -q >"$work/sde-$d-draw$k.kin.json"
+  done
+  rm -f "$work/sde-draw.h5md"
   rows="$rows $d:$t_sde"
   plots+=("$work/model-$d.h5" "$work/sde-$d-kin.h5")
   labels="$labels,$d model,$d model"

@@ -66,6 +66,12 @@ add_test(NAME lj_transport
                  ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/lj_transport)
 set_tests_properties(lj_transport PROPERTIES TIMEOUT 900)
 
+# Round trip (b) in short: dimers in an LJ liquid (real LAMMPS, about a minute) -> model -> SDE.
+add_test(NAME roundtrip_dimer
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roundtrip_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/bench ${CMAKE_CURRENT_BINARY_DIR}/tmp/roundtrip_dimer)
+set_tests_properties(roundtrip_dimer PROPERTIES TIMEOUT 900)
+
 # Green-Kubo on the SDPD simulator's own stress (Helfand moments, Einstein route): the input eta.
 add_test(NAME sdpd_viscosity
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sdpd_viscosity_test.py $<TARGET_FILE:cg>

@@ -258,7 +258,7 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
             ? &src->column("D_model")
             : nullptr;
     std::vector<double> lx, ly, le;
-    std::size_t left_out = 0, biased = 0;
+    std::size_t left_out = 0, biased = 0, undetermined = 0;
     std::map<std::string, std::size_t> used_flags;
     for (std::size_t i = 0; i < dx.size(); ++i) {
         const std::string f = flags ? (*flags)[i] : "ok";
@@ -268,6 +268,13 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
         }
         if (!usable(f) || !(dv[i] > 0) || !(de[i] > 0) || !std::isfinite(de[i])) {
             ++left_out;
+            continue;
+        }
+        // An error above the value is no value: ln D's error de/D means nothing there, and
+        // models drawn from it spanned factors of e^10 in D (a Green-Kubo two-rate fit of
+        // 0.10 +- 0.37 for a distance in a liquid).
+        if (de[i] > dv[i]) {
+            ++left_out, ++undetermined;
             continue;
         }
         ++used_flags[f];
@@ -348,8 +355,13 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
                                          lx.size()));
         d_how = "constant: the error-weighted mean of the values";
     } else {
-        throw InputError(
-            fmt::format("{}: no bin of {} has a value the model can use", src->kind, column));
+        throw InputError(fmt::format(
+            "{}: no bin of {} has a value the model can use{}{}", src->kind, column,
+            biased ? fmt::format("; {} are plateau-problem bins whose plateau is biased", biased)
+                   : "",
+            undetermined
+                ? fmt::format("; {} have an error above the value (not determined)", undetermined)
+                : ""));
     }
     m.add_column("D", D);
     m.add_column("D_error", De);
@@ -365,18 +377,22 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     for (const auto& [f, c] : used_flags)
         flags_used += fmt::format("{}{} {}", flags_used.empty() ? "" : ", ", c, f);
     m.info.emplace_back("D_from", fmt::format("{} {} at {} points ({}); {} left out by their "
-                                              "flags or values{}",
+                                              "flags or values{}{}",
                                               src->kind, column, lx.size(), flags_used, left_out,
                                               biased ? fmt::format(" ({} plateau-problem bins "
                                                                    "with no two-rate model: "
                                                                    "their plateau is biased)",
                                                                    biased)
-                                                     : ""));
+                                                     : "",
+                                              undetermined ? fmt::format(" ({} with an error "
+                                                                         "above the value)",
+                                                                         undetermined)
+                                                           : ""));
     // D barely determined: the model's predictions carry that, which draws show.
     double worst = 0;
     for (double e : le)
         worst = std::max(worst, e);
-    if (worst > 0.5)
+    if (worst > 0.3)
         m.warnings.push_back(fmt::format(
             "some values of D have errors of up to {:.0f} % ({}): the model's D is barely "
             "determined there; draw models from the errors (--draw) to see what that does to "
