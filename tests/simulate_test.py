@@ -104,4 +104,16 @@ if p.returncode == 0:
     bad = subprocess.run([cg, "simulate", os.path.join(data, "taylor-green.toml"), "-o", prefix,
                           "--restart", runs["cut"] + ".ckpt"], capture_output=True, text=True)
     check(bad.returncode != 0 and "checkpoint" in bad.stderr, f"a checkpoint of another scene is refused: {bad.stderr.strip()}")
+# [run] equilibrate = N: the start's transient stays out of the files, which begin at step N.
+scene = open(os.path.join(data, "dpd.toml")).read().replace("[run]", "[run]\nequilibrate = 600")
+eq = os.path.join(scratch, "dpd-eq.toml")
+open(eq, "w").write(scene.replace('velocity = "maxwell"', 'velocity = "rest"'))
+p = subprocess.run([cg, "simulate", eq, "-o", prefix + "-eq", "--threads", "1"], capture_output=True, text=True)
+rows = list(csv.DictReader(open(prefix + "-eq.thermo.csv"))) if p.returncode == 0 else []
+T = np.mean([float(r["kinetic_temperature"]) for r in rows]) if rows else 0
+print(f"DPD from rest after 600 steps: kinetic temperature {T:.4f} (input 1)")
+check(rows and rows[0]["step"] == "600" and abs(T - 1) < 0.05, f"equilibrate: first row {rows[:1]}, T {T}")
+open(eq, "w").write(scene.replace("equilibrate = 600", "equilibrate = 1000"))
+p = subprocess.run([cg, "simulate", eq, "-o", prefix + "-eq"], capture_output=True, text=True)
+check(p.returncode != 0 and "equilibrate = 1000 is not below steps" in p.stderr, f"equilibrate >= steps: {p.stderr.strip()}")
 finish()

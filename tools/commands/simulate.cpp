@@ -41,7 +41,7 @@ const std::map<std::string, std::set<std::string>>& simulate_sections() {
           "b", "table", "fluctuations", "skin"}},
         {"run",
          {"dt", "steps", "output_every", "thermo_every", "body_force", "body_force_reversed",
-          "threads", "checkpoint_every"}},
+          "threads", "checkpoint_every", "equilibrate"}},
         {"output", {"prefix", "stress"}},
     };
     return known;
@@ -245,6 +245,13 @@ Command simulate_command() {
                 const auto thermo_every = std::max<std::size_t>(
                     s.get<std::size_t>("run", "thermo_every").value_or(every), 1);
                 const auto ckpt_every = s.get<std::size_t>("run", "checkpoint_every").value_or(0);
+                // Steps run before anything is written: the start's transient (a lattice at
+                // rest heats up as it melts) stays out of the trajectory and the thermo table.
+                const auto equilibrate = s.get<std::size_t>("run", "equilibrate").value_or(0);
+                if (equilibrate >= steps)
+                    throw InputError(fmt::format("{}: [run] equilibrate = {} is not below steps = "
+                                                 "{}: nothing would be written",
+                                                 scene, equilibrate, steps));
                 if (auto g = s.list<double>("run", "body_force"); !g.empty()) {
                     if (g.size() != ud)
                         throw InputError(
@@ -336,8 +343,10 @@ Command simulate_command() {
                 const double volume = p.box[0] * p.box[1] * (p.dim == 3 ? p.box[2] : 1.0);
                 auto record = [&](std::size_t step) {
                     const double t = static_cast<double>(step) * p.dt;
-                    if (step % every == 0) traj.write(frame_of(sim, step, t));
-                    if (step % thermo_every == 0) {
+                    const bool written = step >= equilibrate;
+                    if (written && (step - equilibrate) % every == 0)
+                        traj.write(frame_of(sim, step, t));
+                    if (written && (step - equilibrate) % thermo_every == 0) {
                         const auto m = sim.thermo();
                         std::fprintf(th,
                                      "%zu,%.10g,%.15g,%.15g,%.15g,%.15g,%.10g,%.6g,%.6g,"
