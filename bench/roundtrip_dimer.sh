@@ -12,6 +12,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source bench/common.sh
+source bench/roundtrip_models.sh
 T=${1:-2000} walkers=${2:-256}
 work=$(mktemp -d /tmp/cg-roundtrip.XXXXXX)
 # KEEP=1 keeps the work folder (the MD, the models and their runs) for a look.
@@ -56,38 +57,6 @@ $cg kinetics "$work/md.dump" --timestep 0.005 "${var[@]}" "${states[@]}" --json 
     -o "$work/md-kin" >"$work/md.kin.json"
 $cg omega "$work/md.dump" --timestep 0.005 "${var[@]}" --bins 26 --range 0.8:3.4 --json -q \
     >"$work/md-omega.json"
-window=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['results'][0]['scalars']['window'])" "$work/md.kin.json")
-rows="" labels="" plots=() draws=${DRAWS:-8}
-for d in green-kubo propagator; do
-  if ! $cg model "$work/md.h5" --diffusion $d -o "$work/model-$d" -q >/dev/null \
-       2>"$work/model-$d.err"; then
-    rows="$rows $d:none"
-    continue
-  fi
-  t0=$(now)
-  $cg sde "$work/model-$d.h5" --walkers "$walkers" --time "$T" --frame-time 0.025 \
-      --seed 7 --threads 1 -o "$work/sde-$d" -q >/dev/null
-  t_sde=$(awk "BEGIN{print $(now) - $t0}")
-  $cg kinetics "$work/sde-$d.h5md" --components x "${states[@]}" --window "$window" --json -q \
-      -o "$work/sde-$d-kin" >"$work/sde-$d.kin.json"
-  $cg omega "$work/sde-$d.h5md" --components x --bins 26 --range 0.8:3.4 --json -q \
-      >"$work/sde-$d-omega.json"
-  # The uncertainty of F and D: models drawn from the fit's errors, each run by a quarter
-  # of the walkers; the table takes the spread of their predictions beyond their own noise.
-  for ((k = 1; k <= draws; k++)); do
-    $cg model "$work/md.h5" --diffusion $d --draw $k -o "$work/draw" -q >/dev/null
-    $cg sde "$work/draw.h5" --walkers $((walkers / 4)) --time "$T" --frame-time 0.025 \
-        --seed $((100 + k)) --threads 1 -o "$work/sde-draw" -q >/dev/null
-    $cg kinetics "$work/sde-draw.h5md" --components x "${states[@]}" --window "$window" \
-        --json -q >"$work/sde-$d-draw$k.kin.json"
-  done
-  rm -f "$work/sde-draw.h5md"
-  rows="$rows $d:$t_sde"
-  plots+=("$work/model-$d.h5" "$work/sde-$d-kin.h5")
-  labels="$labels,$d model,$d model"
-done
-mkdir -p out
-$cg plot "$work/md.h5" "$work/md-kin.h5" "${plots[@]}" --labels "MD,MD$labels" \
-    -o out/roundtrip-dimer --format png -q >/dev/null
-# The cost of the MD per dimer: all 500 atoms are simulated for the 8 dimers.
-/usr/bin/python3 bench/roundtrip_table.py dimer "$work" 8 "$T" "$walkers" "$t_md" "$t_est" $rows
+# The MD cost is per dimer: all 500 atoms are simulated for the 8 dimers.
+omega_bins=(--bins 26 --range 0.8:3.4)
+roundtrip_models dimer 8 "$T" "$T" "$t_md" "$t_est" green-kubo propagator
