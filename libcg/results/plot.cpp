@@ -29,7 +29,8 @@ std::string quote(const std::string& s) {
             out += "\\n";
             continue;
         }
-        if (c == '"' || c == '\\') out += '\\';
+        // A backquote would run a shell command (gnuplot's substitution); escaped, it is text.
+        if (c == '"' || c == '\\' || c == '`') out += '\\';
         out += c;
     }
     return out + "\"";
@@ -474,7 +475,15 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
 
 void run_gnuplot(const std::string& gnuplot, const std::string& script) {
     const std::string log = script + ".log";
-    const std::string cmd = fmt::format("{} {} > {} 2>&1", gnuplot, quote(script), quote(log));
+    // The shell sees the paths in single quotes: nothing in them ($, backquotes) is expanded.
+    auto shell_quote = [](const std::string& t) {
+        std::string out = "'";
+        for (char c : t)
+            out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+        return out + "'";
+    };
+    const std::string cmd =
+        fmt::format("{} {} > {} 2>&1", gnuplot, shell_quote(script), shell_quote(log));
     const int status = std::system(cmd.c_str());
     if (status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
         std::ifstream in(log);

@@ -56,6 +56,9 @@ Command plot_command() {
                 po.formats = o->formats;
                 std::vector<std::string> files;
                 if (o->files.size() == 1) {
+                    if (!o->labels.empty())
+                        warn(common, "--labels names the runs of several results files; with "
+                                     "one it is not used");
                     files = results::plot(results::read_hdf5(o->files.front()), prefix, po);
                 } else {
                     std::vector<results::Run> runs;
@@ -66,11 +69,11 @@ Command plot_command() {
                                  : o->labels[k],
                              results::read_hdf5(o->files[k])});
                     files = results::plot_compare(runs, prefix, po);
+                    if (files.empty())
+                        throw InputError("no quantity is in two of these results files (F, D, "
+                                         "rho or the drift of a 1-D X): nothing to draw together");
                 }
-                const std::string what = o->files.size() == 1
-                                             ? o->files.front() + ": no result has a plot"
-                                             : "no quantity is in two of these results "
-                                               "files (F, D, rho, drift of a 1-D X)";
+                const std::string what = o->files.front() + ": no result has a plot";
                 if (common.json) {
                     std::cout << nlohmann::json{{"results", o->files.size() == 1
                                                                 ? nlohmann::json(o->files.front())
