@@ -300,9 +300,25 @@ check(svgs == ["cmp.compare-D.svg", "cmp.compare-F.svg"], f"compare plots: {svgs
 gp = open(pp + ".compare-D.gp").read()
 check("MD: green-kubo-conditional" in gp and "model: fokker-planck-model" in gp and "kramers-moyal" not in gp,
       "the D(x) compared: GK and the model, not KM's bins flagged inertial")
+pwn = os.path.join(scratch, "pwned")
+run("plot", wp + ".h5", mp + ".h5", "--labels", f"MD`touch {pwn}`,model$(touch {pwn})", "-o",
+    os.path.join(scratch, "cmp$(touch " + pwn + ")"), "--format", "svg")
+check(not os.path.exists(pwn), "labels and paths with backquotes and $() reach gnuplot and the shell as text")
+p = run("plot", sp + "-kin.h5", mp + ".h5", expect=1)
+check("nothing to draw together" in p.stderr, f"results with nothing in common: {p.stderr.strip()[:200]}")
 p = run("plot", wp + ".h5", mp + ".h5", "--labels", "MD", expect=1)
 check("1 names for 2 results files" in p.stderr, f"--labels of the wrong length: {p.stderr.strip()[:200]}")
-for args, words in ((["--states", "1"], "two values a,b"), (["--states", "1,-1"], "must not exceed"),
+notime = os.path.join(scratch, "notime.csv")
+with open(notime, "w") as f:
+    f.write("X\n" + "".join(f"{math.sin(0.05 * i) + 0.3 * math.sin(1.7 * i * i)}\n" for i in range(3000)))
+p = run("kinetics", notime, "--column", "X")
+check("are in frames" in p.stdout + p.stderr and "time_unit: frames" in p.stdout,
+      f"a table without times: {p.stdout.strip()[-300:]}")
+few = json.loads(run("kinetics", notime, "--column", "X", "--end", "12", "--window", "5", "--json",
+                     "-q").stdout)["results"][0]
+check(few["info"]["tau_flag"] == "no-error" and few["scalars"]["tau_error"] is None,
+      f"12 frames, one replica, a window of 5: no errors, flagged: {few['info']['tau_flag']}")
+for args, words in ((["--states", "nan,1"], "two finite values"), (["--states", "1"], "two values a,b"), (["--states", "1,-1"], "must not exceed"),
                     (["--window", "150"], "longer than half"), (["--components", "xy"], "the kinetics take one")):
     p = run("kinetics", d("well.dump.gz"), "--timestep", "0.005", *args, expect=1)
     check(words in p.stderr and p.stderr.count("\n") == 1, f"cg kinetics {' '.join(args)}: {p.stderr.strip()[:300]}")

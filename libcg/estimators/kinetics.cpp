@@ -46,60 +46,64 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
         throw InputError(fmt::format("{}: {} frames: the kinetics need at least 8", s.source, n));
     const double dt = mapping::time_step(s);
 
-    // Pieces for the errors: groups of whole replicas, or with fewer than 8 replicas, time blocks
-    // of each (about 16 pieces in all, each at least 8 frames long).
-    const std::size_t groups = R >= 8 ? std::min<std::size_t>(R, 32) : R;
-    const std::size_t blocks =
-        R >= 8 ? 1 : std::clamp<std::size_t>((16 + R - 1) / R, 1, std::max<std::size_t>(n / 8, 1));
-    const std::size_t span = n / blocks, P = groups * blocks;
-    auto piece = [&](std::size_t r, std::size_t b) { return b * groups + r * groups / R; };
-
     double mean = 0;
-    for (std::size_t t = 0; t < span * blocks; ++t)
+    for (std::size_t t = 0; t < n; ++t)
         for (std::size_t r = 0; r < R; ++r)
             mean += s.at(t, r, c);
-    mean /= static_cast<double>(span * blocks * R);
+    mean /= static_cast<double>(n * R);
 
-    // Sums of dx(s) dx(s + t) and origins per piece, t = 0..L.
-    const std::size_t L = span / 2;
-    std::vector<std::vector<double>> sums(P), origins(P);
-    std::vector<double> xsum(P, 0.0), xcount(P, 0.0);
-    for (std::size_t p = 0; p < P; ++p) {
-        const std::size_t b = p / groups;
-        CorrelationSums cs(span, 1, L);
-        for (std::size_t r = 0; r < R; ++r) {
-            if (piece(r, b) != p) continue;
-            cs.add(&s.x[(b * span * R + r) * D + c], R * D, &mean);
-            for (std::size_t t = 0; t < span; ++t)
-                xsum[p] += s.at(b * span + t, r, c);
-            xcount[p] += static_cast<double>(span);
+    // Pieces: `groups` groups of replicas times `blocks` time blocks of `span` frames each.
+    // Per piece the sums of dx(s) dx(s + t) and the origins, t = 0..span / 2.
+    struct Pieces {
+        std::size_t groups = 1, blocks = 1, span = 0, P = 1, L = 0;
+        std::vector<std::vector<double>> sums, origins;
+        std::vector<double> xsum, xcount;
+        std::size_t piece(std::size_t r, std::size_t b, std::size_t R) const {
+            return b * groups + r * groups / R;
         }
-        auto cov = cs.covariances();
-        sums[p].resize(L + 1);
-        origins[p].resize(L + 1);
-        const double k = static_cast<double>(cs.count());
-        for (std::size_t t = 0; t <= L; ++t) {
-            origins[p][t] = k * static_cast<double>(span - t);
-            sums[p][t] = cov[t] * origins[p][t];
+    };
+    auto accumulate = [&](std::size_t groups, std::size_t blocks) {
+        Pieces q;
+        q.groups = groups, q.blocks = blocks, q.span = n / blocks, q.P = groups * blocks;
+        q.L = q.span / 2;
+        q.sums.assign(q.P, std::vector<double>(q.L + 1, 0.0));
+        q.origins.assign(q.P, std::vector<double>(q.L + 1, 0.0));
+        q.xsum.assign(q.P, 0.0), q.xcount.assign(q.P, 0.0);
+        for (std::size_t p = 0; p < q.P; ++p) {
+            const std::size_t b = p / groups;
+            CorrelationSums cs(q.span, 1, q.L);
+            for (std::size_t r = 0; r < R; ++r) {
+                if (q.piece(r, b, R) != p) continue;
+                cs.add(&s.x[(b * q.span * R + r) * D + c], R * D, &mean);
+                for (std::size_t t = 0; t < q.span; ++t)
+                    q.xsum[p] += s.at(b * q.span + t, r, c);
+                q.xcount[p] += static_cast<double>(q.span);
+            }
+            auto cov = cs.covariances();
+            const double k = static_cast<double>(cs.count());
+            for (std::size_t t = 0; t <= q.L; ++t) {
+                q.origins[p][t] = k * static_cast<double>(q.span - t);
+                q.sums[p][t] = cov[t] * q.origins[p][t];
+            }
         }
-    }
-    auto rho_without = [&](std::size_t skip) {
-        std::vector<double> num(L + 1, 0.0), den(L + 1, 0.0), rho(L + 1, nan);
-        for (std::size_t p = 0; p < P; ++p)
+        return q;
+    };
+    auto rho_without = [](const Pieces& q, std::size_t skip) {
+        std::vector<double> num(q.L + 1, 0.0), den(q.L + 1, 0.0), rho(q.L + 1, nan);
+        for (std::size_t p = 0; p < q.P; ++p)
             if (p != skip)
-                for (std::size_t t = 0; t <= L; ++t)
-                    num[t] += sums[p][t], den[t] += origins[p][t];
+                for (std::size_t t = 0; t <= q.L; ++t)
+                    num[t] += q.sums[p][t], den[t] += q.origins[p][t];
         if (!(den[0] > 0 && num[0] > 0)) return rho;
         const double c0 = num[0] / den[0];
-        for (std::size_t t = 0; t <= L; ++t)
+        for (std::size_t t = 0; t <= q.L; ++t)
             rho[t] = den[t] > 0 ? num[t] / den[t] / c0 : nan;
         return rho;
     };
-    const auto rho = rho_without(P);
-    double variance = 0, origins0 = 0;
-    for (std::size_t p = 0; p < P; ++p)
-        variance += sums[p][0], origins0 += origins[p][0];
-    variance /= origins0;
+    // First the whole run, every replica whole: rho(t) to half the run, and the window.
+    const Pieces whole = accumulate(1, 1);
+    const auto rho = rho_without(whole, 1);
+    const double variance = whole.sums[0][0] / whole.origins[0][0];
     if (!(variance > 0))
         throw InputError(
             fmt::format("{}: {}: X does not vary, so it has no autocorrelation", s.source, s.name));
@@ -109,6 +113,7 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
     r.variable = s.name + (D > 1 ? " (" + s.components[c] + ")" : "");
     std::string tau_flag = "ok";
     std::size_t M = 0;
+    const std::size_t L = whole.L;
     if (o.window) {
         const double w = *o.window / dt;
         if (!(w >= 1) || !std::isfinite(w))
@@ -116,10 +121,9 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
                 fmt::format("--window {:g}: at least one frame spacing ({:g})", *o.window, dt));
         M = static_cast<std::size_t>(std::llround(w));
         if (M > L)
-            throw InputError(fmt::format(
-                "--window {:g}: longer than half a piece of the series ({:g}: {} frames of {:g}); "
-                "a shorter window, or a longer run",
-                *o.window, static_cast<double>(L) * dt, L, dt));
+            throw InputError(fmt::format("--window {:g}: longer than half the run ({:g}: {} "
+                                         "frames of {:g}); a shorter window, or a longer run",
+                                         *o.window, static_cast<double>(L) * dt, L, dt));
         r.info.emplace_back("window_from", "given");
     } else {
         auto it = integrated_time(rho, 5.0);
@@ -127,21 +131,38 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
         r.info.emplace_back("window_from", "Sokal's window, c = 5");
         if (!it.converged) tau_flag = "window-unconverged";
     }
-    if (tau_flag == "ok" && blocks > 1 && span < 10 * M) tau_flag = "short-pieces";
+    // Then the pieces for the errors: with 8 replicas or more, groups of whole replicas; with
+    // fewer, time blocks of each, as many as keep a block 20 windows long (at most about 16
+    // pieces; at least two blocks, each at least two windows long, where the run allows it).
+    const std::size_t groups = R >= 8 ? std::min<std::size_t>(R, 32) : R;
+    std::size_t blocks = 1;
+    if (R < 8) {
+        const std::size_t most = (16 + R - 1) / R, fit = n / (20 * M), longest = n / (2 * M);
+        blocks = std::clamp<std::size_t>(fit, std::min<std::size_t>(2, longest),
+                                         std::max<std::size_t>(most, 1));
+        blocks = std::max<std::size_t>(std::min(blocks, longest), 1);
+    }
+    const Pieces q = accumulate(groups, blocks);
+    const std::size_t P = q.P, span = q.span;
+    if (P < 2)
+        tau_flag = tau_flag == "ok" ? "no-error" : tau_flag;
+    else if (tau_flag == "ok" && blocks > 1 && span < 10 * M)
+        tau_flag = "short-pieces";
     const std::size_t Lout = o.max_lag ? std::min(o.max_lag, L) : std::min(L, 3 * M);
 
-    // The jackknife of rho(t), tau, the mean and the variance.
+    // The jackknife of rho(t) (to half a piece), tau, the mean and the variance.
     std::vector<std::vector<double>> rho_out(Lout + 1);
     std::vector<double> tau_out, mean_out, var_out;
     if (P >= 2)
         for (std::size_t p = 0; p < P; ++p) {
-            auto rp = rho_without(p);
-            for (std::size_t t = 0; t <= Lout; ++t)
+            auto rp = rho_without(q, p);
+            for (std::size_t t = 0; t <= Lout && t <= q.L; ++t)
                 rho_out[t].push_back(rp[t]);
-            tau_out.push_back(std::isfinite(rp[M]) ? integral(rp, M, dt) : nan);
+            tau_out.push_back(M <= q.L && std::isfinite(rp[M]) ? integral(rp, M, dt) : nan);
             double xs = 0, xc = 0, vs = 0, vc = 0;
-            for (std::size_t q = 0; q < P; ++q)
-                if (q != p) xs += xsum[q], xc += xcount[q], vs += sums[q][0], vc += origins[q][0];
+            for (std::size_t k = 0; k < P; ++k)
+                if (k != p)
+                    xs += q.xsum[k], xc += q.xcount[k], vs += q.sums[k][0], vc += q.origins[k][0];
             mean_out.push_back(xs / xc);
             var_out.push_back(vs / vc);
         }
@@ -160,14 +181,28 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
                  {"variance_error", jackknife(var_out)},
                  {"tau", tau},
                  {"tau_error", std::isfinite(tau) ? jackknife(tau_out) : nan},
-                 {"window", static_cast<double>(M) * dt},
+                 {"window", tau_flag == "window-unconverged" ? nan : static_cast<double>(M) * dt},
                  {"frame_spacing", dt},
                  {"pieces", static_cast<double>(P)}};
     r.info.emplace_back("tau_flag", tau_flag);
     r.info.emplace_back("tau", "the integral of rho(t) = C(t) / C(0) from 0 to the window");
-    r.info.emplace_back("pieces",
-                        blocks > 1 ? fmt::format("{} time blocks of each of {} replicas", blocks, R)
-                                   : fmt::format("{} groups of replicas", groups));
+    r.info.emplace_back("pieces", blocks > 1
+                                      ? fmt::format("{} time blocks of {:g} of each of {} "
+                                                    "replicas",
+                                                    blocks, static_cast<double>(span) * dt, R)
+                                      : fmt::format("{} groups of replicas", groups));
+    if (!s.dt && s.time.empty()) {
+        r.info.emplace_back("time_unit", "frames");
+        r.warnings.push_back(fmt::format(
+            "{}: the input has no times: tau, the window, the lags and the rates are in frames "
+            "(give --timestep for a dump of steps, or a table with a time column)",
+            s.name));
+    }
+    if (tau_flag == "no-error")
+        r.warnings.push_back(fmt::format(
+            "{}: one replica too short for two blocks of two windows each: no errors (a longer "
+            "run, more replicas, or a shorter --window)",
+            s.name));
     if (tau_flag == "window-unconverged")
         r.warnings.push_back(fmt::format(
             "{}: rho(t) does not decay within half the run ({:g}): no window W >= 5 tau(W), so "
@@ -176,11 +211,16 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
     if (tau_flag == "short-pieces")
         r.warnings.push_back(fmt::format(
             "{}: the time blocks of the errors ({:g}) are shorter than 10 windows ({:g}): the "
-            "errors of tau may be too small; more replicas or a longer run",
+            "errors (of tau, the mean, the variance and the rates) may be too small; more "
+            "replicas or a longer run",
             s.name, static_cast<double>(span) * dt, static_cast<double>(M) * dt));
 
     if (o.states) {
         const double a = o.states->first, b = o.states->second;
+        if (!std::isfinite(a) || !std::isfinite(b))
+            throw InputError(fmt::format("--states {:g},{:g}: two finite values a,b (A is X < a, "
+                                         "B is X > b)",
+                                         a, b));
         if (!(a <= b))
             throw InputError(fmt::format("--states {:g},{:g}: A is X < {:g} and B is X > {:g}, so "
                                          "the first must not exceed the second",
@@ -192,7 +232,7 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
             for (std::size_t t = 0; t < n; ++t) {
                 const double v = s.at(t, rep, c);
                 const int core = v < a ? 1 : (v > b ? 2 : 0);
-                const std::size_t p = piece(rep, std::min(t / span, blocks - 1));
+                const std::size_t p = q.piece(rep, std::min(t / span, blocks - 1), R);
                 if (t > 0) {
                     T[p] += dt;
                     if (last == 1) TA[p] += dt;
@@ -236,6 +276,10 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
         poisson(kab, nab);
         poisson(kba, nba);
         poisson(hop, nab + nba);
+        // No transition: the rate is below about one count in the time, not zero +- 0.
+        if (nab == 0 && total(TA, P) > 0) kab.error = 1 / total(TA, P);
+        if (nba == 0 && total(TB, P) > 0) kba.error = 1 / total(TB, P);
+        if (nab + nba == 0) hop.error = 1 / total(T, P);
         auto life = [](const Stat& k) {
             return k.value > 0 ? Stat{1 / k.value, k.error / (k.value * k.value)} : Stat{nan, nan};
         };

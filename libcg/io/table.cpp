@@ -229,7 +229,7 @@ class TableParser {
                 start_columns(names.size());
                 t_.names = names;
                 for (std::size_t c = 0; c < names.size(); ++c) {
-                    if (lower(names[c]) == "time") t_.time_column = c;
+                    if (lower(names[c]) == "time" || lower(names[c]) == "t") t_.time_column = c;
                     if (lower(names[c]) == "step") t_.step_column = c;
                 }
                 header = true;

@@ -906,6 +906,14 @@ Series map_columns(const io::Table& table, const std::vector<std::string>& colum
     else if (table.step_column && timestep)
         for (double s : table.columns[*table.step_column])
             out.time.push_back(s * *timestep);
+    else if (timestep) {
+        // No time and no step column: --timestep is the time between rows.
+        for (std::size_t t = 0; t < out.frames; ++t)
+            out.time.push_back(static_cast<double>(t) * *timestep);
+        out.notes.push_back(fmt::format("times are row x --timestep {:g} (the table has no time "
+                                        "or step column)",
+                                        *timestep));
+    }
     set_spacing(out, {}, "data row");
     out.even = false; // a column's parity is unknown: no vanishing-drift check
     out.unwrapping = "none";

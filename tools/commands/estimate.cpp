@@ -223,13 +223,14 @@ Command kinetics_command() {
                            "Sokal's, c = 5); give two runs the same W to compare them")
                 ->check(positive_finite());
             app.add_option("--max-lag", o->max_lag,
-                           "Lags of rho(t) to report, in frames "
-                           "(default 3 W)");
+                           "Lags of rho(t) to report, in frames (default 3 W)")
+                ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40));
             app.add_option("--states", o->states,
                            "Two states A,B as 'a,b': A is X < a, B is X > b (between: neither); "
                            "gives the transition rates, lifetimes and the hop rate");
             app.add_option("--min-transitions", o->min_transitions,
-                           "Fewer transitions in either direction are flagged few-transitions");
+                           "Fewer transitions in either direction are flagged few-transitions")
+                ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40));
             return [o, &common, &app]() -> int {
                 results::Provenance prov;
                 prov.command = "kinetics";
@@ -248,7 +249,8 @@ Command kinetics_command() {
                 auto s = o->var.series(o->file, o->in, app, common, prov);
                 if (s.dim != 1)
                     throw InputError(o->file + ": " + s.name + " has " + std::to_string(s.dim) +
-                                     " components; the kinetics take one (--components x)");
+                                     " components; the kinetics take one (one --column, or "
+                                     "--components x)");
                 report({estimators::kinetics(s, ko)}, prov, common, o->output, &s);
                 return 0;
             };

@@ -63,7 +63,8 @@ Command model_command() {
             app.add_option("--draw", o->draw,
                            "Write a model drawn from the fit's uncertainty with this seed (>= 1) "
                            "instead of the best fit: run several, each through cg sde, for the "
-                           "spread the errors of F and D give what the model predicts");
+                           "spread the errors of F and D give what the model predicts")
+                ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1} << 62));
             app.add_option("--jacobian", o->jacobian,
                            "X is a distance in this many dimensions: the exports leave out "
                            "the (d - 1) kT ln x of the volume element (3 for a pair "
@@ -242,41 +243,59 @@ Command sde_command() {
                                                     slope_all > 0 ? 0.5 / slope_all : 1e300,
                                                     range * range / (2e4 * *dmax)});
                 so.dt = o->dt > 0 ? o->dt : default_dt;
-                const double steps = std::ceil(o->time / so.dt);
-                if (steps * static_cast<double>(o->walkers) > 1e12)
-                    throw InputError(fmt::format(
-                        "--time {} at dt {:g} for {} walkers is {:.3g} walker-steps, hours at "
-                        "about 2e7 per second and core: a larger --dt (the default is {:.3g}) or "
-                        "a shorter --time",
-                        o->time, so.dt, o->walkers, steps * static_cast<double>(o->walkers),
-                        default_dt));
-                if (o->dt > 10 * default_dt)
-                    warn(common, fmt::format("--dt {:g} is {:.0f} times the default {:.3g}: the "
-                                             "drift changes by more than its own size per step "
-                                             "where the walkers are, and the stationary density "
-                                             "is biased",
-                                             o->dt, o->dt / default_dt, default_dt));
                 if (o->dt > o->time)
                     throw InputError(
                         fmt::format("--dt {:g} is longer than --time {:g}", o->dt, o->time));
-                so.steps = static_cast<std::size_t>(steps);
-                so.every = o->every ? o->every : std::max<std::size_t>(1, so.steps / 2000);
+                double every = 0;
                 if (o->frame_time > 0) {
                     if (o->every)
                         throw InputError("--frame-time and --every both set the frame spacing: "
                                          "give one");
+                    if (o->frame_time > o->time)
+                        throw InputError(fmt::format("--frame-time {:g} is longer than --time {:g}",
+                                                     o->frame_time, o->time));
                     const double k = o->frame_time / so.dt;
                     if (o->dt > 0 && std::abs(k - std::round(k)) > 1e-9 * k)
                         throw InputError(fmt::format("--frame-time {:g} is not a whole number "
                                                      "of steps of --dt {:g}",
                                                      o->frame_time, o->dt));
-                    so.every = static_cast<std::size_t>(std::max(1.0, std::ceil(k - 1e-9)));
-                    so.dt = o->frame_time / static_cast<double>(so.every);
-                    so.steps = static_cast<std::size_t>(std::ceil(o->time / so.dt - 1e-9));
-                    if (so.steps < so.every)
-                        throw InputError(fmt::format("--frame-time {:g} is longer than --time {:g}",
-                                                     o->frame_time, o->time));
+                    every = std::max(1.0, std::ceil(k - 1e-9));
+                    so.dt = o->frame_time / every;
                 }
+                const double steps = std::ceil(o->time / so.dt - 1e-9);
+                // Checked in floating point, before anything is cast or allocated.
+                if (!(steps * static_cast<double>(o->walkers) <= 1e12))
+                    throw InputError(fmt::format(
+                        "--time {} at dt {:g} for {} walkers is {:.3g} walker-steps, hours at "
+                        "about 2e7 per second and core: a larger {} (the default step is {:.3g}) "
+                        "or a shorter --time",
+                        o->time, so.dt, o->walkers, steps * static_cast<double>(o->walkers),
+                        o->frame_time > 0 ? "--frame-time" : "--dt", default_dt));
+                if (so.dt > 10 * default_dt)
+                    warn(common, fmt::format("the step {:g} is {:.0f} times the default {:.3g}: "
+                                             "the drift changes by more than its own size per "
+                                             "step where the walkers are, and the stationary "
+                                             "density is biased",
+                                             so.dt, so.dt / default_dt, default_dt));
+                if (o->time < so.dt)
+                    warn(common, fmt::format("--time {:g} is shorter than one step ({:g}): the "
+                                             "walkers run one step",
+                                             o->time, so.dt));
+                so.steps = static_cast<std::size_t>(steps);
+                if (every == 0)
+                    every = o->every ? static_cast<double>(o->every)
+                                     : std::max(1.0, std::floor(steps / 2000));
+                if (every > steps)
+                    warn(common, fmt::format("a frame every {:g} steps in a run of {:g}: the "
+                                             "trajectory holds the start only",
+                                             every, steps));
+                so.every = static_cast<std::size_t>(std::min(every, 1e18));
+                const double frames = std::floor(steps / every) + 1;
+                if (!o->output.empty() && frames * static_cast<double>(o->walkers) > 2.5e8)
+                    throw InputError(fmt::format(
+                        "{:g} frames of {} walkers is {:.3g} positions to keep: a longer "
+                        "--frame-time or --every, fewer walkers or a shorter --time",
+                        frames, o->walkers, frames * static_cast<double>(o->walkers)));
                 so.seed = o->seed;
                 so.threads =
                     o->threads ? o->threads : std::max(1u, std::thread::hardware_concurrency());
@@ -309,7 +328,7 @@ Command sde_command() {
                 try {
                     run = sim::run_fokker_planck(m, start, so);
                 } catch (const InputError& e) {
-                    throw InputError(fmt::format("{} (--start): {}", o->model, e.what()));
+                    throw InputError(fmt::format("{}: {}", o->model, e.what()));
                 }
                 const double walker_steps =
                     static_cast<double>(so.steps) * static_cast<double>(o->walkers);
