@@ -235,3 +235,16 @@ TEST(Mapping, SmoothCellFieldsConserveMassAndGiveExactRates) {
                 1e-12);
     EXPECT_TRUE(e.xdot.empty());
 }
+
+TEST(Mapping, AGapIsNamedBeforeTheRounding) {
+    // 20000 rows 0.05 apart printed with few digits (the rounding heuristic sees 5e-5), one gap
+    // of 100 rows: the gap is named, not the precision.
+    std::vector<double> t;
+    for (int k = 0; k < 20100; ++k)
+        if (k < 10000 || k >= 10100) t.push_back(0.05 * k);
+    for (auto& v : t)
+        v = std::round(v * 100) / 100;
+    const auto sp = mapping::time_spacing(t, "row");
+    EXPECT_FALSE(sp.dt);
+    EXPECT_NE(sp.problem.find("not evenly spaced: row 10000"), std::string::npos) << sp.problem;
+}

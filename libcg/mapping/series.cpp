@@ -60,6 +60,24 @@ TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
         }
         return 0;
     };
+    std::vector<double> gaps(n - 1);
+    for (std::size_t k = 1; k < n; ++k)
+        gaps[k - 1] = t[k] - t[k - 1];
+    std::vector<double> sorted(gaps);
+    std::nth_element(sorted.begin(),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    const double typical = sorted[sorted.size() / 2];
+    auto uneven = [&](std::size_t bad) {
+        out.problem =
+            fmt::format("the {} times are not evenly spaced: {} {} (t = {:.9g}) comes "
+                        "{:.9g} after {} {}, where most {}s are {:.9g} apart",
+                        row, row, bad, t[bad], t[bad] - t[bad - 1], row, bad - 1, row, typical);
+        return out;
+    };
+    // A gap (frames missing, a time repeated) off the typical spacing by half of it is uneven
+    // whatever the rounding: it is named before the rounding is looked at.
+    for (std::size_t k = 1; k < n; ++k)
+        if (!(std::abs(gaps[k - 1] - typical) <= 0.5 * std::abs(typical))) return uneven(k);
     std::size_t bad = dt > 0 ? worst(strict) : 1;
     if (bad != 0 && dt > 0) {
         const double u = stored_precision(t);
@@ -78,12 +96,6 @@ TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
         out.dt = dt;
         return out;
     }
-    std::vector<double> gaps(n - 1);
-    for (std::size_t k = 1; k < n; ++k)
-        gaps[k - 1] = t[k] - t[k - 1];
-    std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2),
-                     gaps.end());
-    const double typical = gaps[gaps.size() / 2];
     // The first frame off the typical spacing (the line through the ends can be off everywhere).
     for (std::size_t k = 1; k < n; ++k)
         if (std::abs(t[k] - t[k - 1] - typical) >
@@ -91,11 +103,7 @@ TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
             bad = k;
             break;
         }
-    out.problem =
-        fmt::format("the {} times are not evenly spaced: {} {} (t = {:.9g}) comes "
-                    "{:.9g} after {} {}, where most {}s are {:.9g} apart",
-                    row, row, bad, t[bad], t[bad] - t[bad - 1], row, bad - 1, row, typical);
-    return out;
+    return uneven(bad);
 }
 
 double time_step(const Series& s) {
