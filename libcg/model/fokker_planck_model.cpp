@@ -200,21 +200,11 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
         }
         return false;
     };
-    auto usable = [&](const std::string& f) {
-        return f == "ok" || f == "plateau-problem" || f == "lag-nonlinear" ||
-               f == "large-extrapolation" || f == "few-error-blocks" || f == "user-window";
-    };
-    // How many values of the picked source the model can use (by flag and value).
+    // How many values of the picked source the model can use.
     auto count_usable = [&]() {
-        const auto& xs = src->columns.front().second;
-        const auto& v = src->column(column);
-        const auto& e = src->column(column + "_error");
-        const std::vector<std::string>* fl = nullptr;
-        for (const auto& [n, rows] : src->labels)
-            if (n == flag_name && rows.size() == xs.size()) fl = &rows;
         std::size_t k = 0;
-        for (std::size_t i = 0; i < xs.size(); ++i)
-            k += usable(fl ? (*fl)[i] : "ok") && v[i] > 0 && e[i] > 0 && std::isfinite(e[i]);
+        for (std::size_t i = 0; i < src->rows(); ++i)
+            k += results::row_use(*src, column, flag_name, i) == results::RowUse::usable;
         return k;
     };
     if (o.diffusion == "auto") {
@@ -249,35 +239,18 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     const std::vector<std::string>* flags = nullptr;
     for (const auto& [n, rows] : src->labels)
         if (n == flag_name && rows.size() == dx.size()) flags = &rows;
-    // A Green-Kubo bin under the plateau problem whose running integral the two-rate model did
-    // not fit has its plateau as the value: biased low or high by the slow decay, by more than
-    // its error (a distance in a liquid had 0.152 +- 0.003 at the barrier for a D of about
-    // 0.09), so it is left out.
-    const std::vector<double>* gk_model =
-        src->kind == "green-kubo-conditional" && src->has_column("D_model")
-            ? &src->column("D_model")
-            : nullptr;
     std::vector<double> lx, ly, le;
     std::size_t left_out = 0, biased = 0, undetermined = 0;
     std::map<std::string, std::size_t> used_flags;
     for (std::size_t i = 0; i < dx.size(); ++i) {
-        const std::string f = flags ? (*flags)[i] : "ok";
-        if (gk_model && f == "plateau-problem" && !std::isfinite((*gk_model)[i])) {
-            ++left_out, ++biased;
-            continue;
-        }
-        if (!usable(f) || !(dv[i] > 0) || !(de[i] > 0) || !std::isfinite(de[i])) {
+        const auto use = results::row_use(*src, column, flag_name, i);
+        if (use != results::RowUse::usable) {
             ++left_out;
+            biased += use == results::RowUse::biased;
+            undetermined += use == results::RowUse::undetermined;
             continue;
         }
-        // An error above the value is no value: ln D's error de/D means nothing there, and
-        // models drawn from it spanned factors of e^10 in D (a Green-Kubo two-rate fit of
-        // 0.10 +- 0.37 for a distance in a liquid).
-        if (de[i] > dv[i]) {
-            ++left_out, ++undetermined;
-            continue;
-        }
-        ++used_flags[f];
+        ++used_flags[flags ? (*flags)[i] : "ok"];
         lx.push_back(dx[i]), ly.push_back(std::log(dv[i])), le.push_back(de[i] / dv[i]);
     }
     results::Result m;

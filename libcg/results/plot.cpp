@@ -569,42 +569,22 @@ struct Curve {
     std::vector<double> x, y, e;
 };
 
-// Whether a flagged row has a value worth drawing (as cg model would use it).
-bool usable(const std::string& kind, const std::string& f) {
-    if (kind == "propagator") return f == "ok" || f == "lag-dependent" || f == "grid-edge";
-    if (kind == "green-kubo-conditional")
-        return f == "ok" || f == "plateau-problem" || f == "few-error-blocks" || f == "user-window";
-    return f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation";
-}
-
-// The flags of the rows, when the result has them.
-const std::vector<std::string>* row_flags(const Result& r, const std::string& name = "flag") {
-    for (const auto& [n, v] : r.labels)
-        if (n == name && v.size() == r.rows()) return &v;
-    return nullptr;
-}
-
 // The quantities of a 1-D result that runs are compared by: F / kT (minimum 0), D(x), rho(t),
 // the drift. Rows without a value are left out.
 std::vector<std::pair<std::string, Curve>> quantities(const Result& r) {
     std::vector<std::pair<std::string, Curve>> out;
     if (r.rows() == 0 || r.kind == "green-kubo" || coordinate_columns(r) != 1) return out;
     const auto& x = r.columns.front().second;
+    // flag_column: judge each row as cg model does (results::row_use); empty: take them all.
     auto take = [&](const std::string& quantity, const std::string& col, bool log_density,
-                    const std::vector<std::string>* flags = nullptr) {
+                    const std::string& flag_column = {}) {
         if (!r.has_column(col)) return;
         Curve c;
         const auto& v = r.column(col);
         const auto* err = has_error(r, col) ? &r.column(col + "_error") : nullptr;
         for (std::size_t k = 0; k < v.size(); ++k) {
             double y = v[k], e = err ? (*err)[k] : 0.0;
-            if (flags && k < flags->size() && !usable(r.kind, (*flags)[k])) continue;
-            // As cg model: a D whose error exceeds it is not determined, and a Green-Kubo bin
-            // under the plateau problem without the two-rate model has a biased plateau.
-            if (quantity == "D" && err && !(e <= std::abs(y))) continue;
-            if (r.kind == "green-kubo-conditional" && flags && (*flags)[k] == "plateau-problem" &&
-                r.has_column("D_model") && !finite(r.column("D_model")[k]))
-                continue;
+            if (!flag_column.empty() && row_use(r, col, flag_column, k) != RowUse::usable) continue;
             if (log_density) {
                 if (!(y > 0)) continue;
                 e = e / y, y = -std::log(y);
@@ -623,10 +603,9 @@ std::vector<std::pair<std::string, Curve>> quantities(const Result& r) {
     if (r.kind == "histogram") take("F", "density", true);
     if (r.kind == "fokker-planck-model") take("F", "F", false), take("D", "D", false);
     if (r.kind == "green-kubo-conditional")
-        take("D", r.has_column("D_value") ? "D_value" : "D", false, row_flags(r, "D_flag"));
-    if (r.kind == "propagator") take("D", "D", false, row_flags(r));
-    if (r.kind == "kramers-moyal")
-        take("D", r.has_column("D2_xx") ? "D2_xx" : "D2", false, row_flags(r));
+        take("D", r.has_column("D_value") ? "D_value" : "D", false, "D_flag");
+    if (r.kind == "propagator") take("D", "D", false, "flag");
+    if (r.kind == "kramers-moyal") take("D", r.has_column("D2_xx") ? "D2_xx" : "D2", false, "flag");
     if (r.kind == "kinetics") take("rho", "rho", false);
     if (r.kind == "drift" && r.columns.size() > 1) take("drift", r.columns[1].first, false);
     for (auto& [q, c] : out) {

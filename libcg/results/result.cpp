@@ -1,5 +1,6 @@
 #include "results/result.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <utility>
 
@@ -42,6 +43,29 @@ std::string Result::note(const std::string& key) const {
     for (const auto& [k, v] : info)
         if (k == key) return v;
     return {};
+}
+
+RowUse row_use(const Result& r, const std::string& value, const std::string& flag_column,
+               std::size_t i) {
+    std::string f = "ok";
+    for (const auto& [n, rows] : r.labels)
+        if (n == flag_column && rows.size() == r.rows() && i < rows.size()) f = rows[i];
+    // A plateau-problem bin with no two-rate model has its plateau as the value, biased by the
+    // slow decay beyond its error (a distance in a liquid: 0.152 +- 0.003 at the barrier for a
+    // D of about 0.09).
+    if (r.kind == "green-kubo-conditional" && f == "plateau-problem" && r.has_column("D_model") &&
+        !std::isfinite(r.column("D_model")[i]))
+        return RowUse::biased;
+    const bool flag_ok = f == "ok" || f == "plateau-problem" || f == "lag-nonlinear" ||
+                         f == "large-extrapolation" || f == "few-error-blocks" ||
+                         f == "user-window";
+    const double v = r.column(value)[i];
+    const double e = r.has_column(value + "_error") ? r.column(value + "_error")[i] : NAN;
+    if (!flag_ok || !(v > 0) || !(e > 0) || !std::isfinite(e)) return RowUse::flagged;
+    // An error above the value is no value: models drawn from ln D's error spanned factors of
+    // e^10 in D (a Green-Kubo two-rate fit of 0.10 +- 0.37).
+    if (e > v) return RowUse::undetermined;
+    return RowUse::usable;
 }
 
 } // namespace cg::results

@@ -32,4 +32,13 @@ struct Result {
     std::size_t rows() const { return columns.empty() ? 0 : columns.front().second.size(); }
 };
 
+/// Whether row i of a binned diffusion coefficient (column `value` with `value`_error, flags in
+/// the labels `flag_column`) is a value a model can take, and if not why. cg model and the
+/// comparison plots judge by it. Left out: a flag that says there is no value, a value that is
+/// not positive or has no error, an error above the value (not determined), and a Green-Kubo
+/// bin under the plateau problem whose two-rate model did not fit (its plateau is biased).
+enum class RowUse { usable, flagged, undetermined, biased };
+RowUse row_use(const Result& r, const std::string& value, const std::string& flag_column,
+               std::size_t i);
+
 } // namespace cg::results

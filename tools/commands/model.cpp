@@ -232,11 +232,11 @@ Command sde_command() {
                 // range would otherwise set a step 20 times smaller), and a step's noise moves a
                 // walker by at most a hundredth of the range.
                 double slope = 0, slope_all = 0;
-                const double fmin = *std::min_element(m.F.begin(), m.F.end());
+                const double f_lowest = *std::min_element(m.F.begin(), m.F.end());
                 for (std::size_t i = 0; i + 1 < n; ++i) {
                     const double s = std::abs(a[i + 1] - a[i]) / h;
                     slope_all = std::max(slope_all, s);
-                    if (std::min(m.F[i], m.F[i + 1]) <= fmin + 4) slope = std::max(slope, s);
+                    if (std::min(m.F[i], m.F[i + 1]) <= f_lowest + 4) slope = std::max(slope, s);
                 }
                 const double range = m.hi - m.lo;
                 const double default_dt = std::min({slope > 0 ? 0.1 / slope : 1e300,
@@ -330,8 +330,6 @@ Command sde_command() {
                 } catch (const InputError& e) {
                     throw InputError(fmt::format("{}: {}", o->model, e.what()));
                 }
-                const double walker_steps =
-                    static_cast<double>(so.steps) * static_cast<double>(o->walkers);
                 // Exit times, where an end absorbs.
                 std::size_t absorbed = 0;
                 double s1 = 0, s2 = 0, done = 0;
