@@ -28,12 +28,14 @@ add_library(cg_lib STATIC
   estimators/propagator.cpp
   estimators/green_kubo.cpp
   estimators/kinetics.cpp
+  estimators/modes.cpp
   results/result.cpp
   results/writers.cpp
   results/plot.cpp
   sim/eos.cpp
   sim/fokker_planck.cpp
   model/fokker_planck_model.cpp
+  model/fluid_model.cpp
   sim/philox.cpp
   sim/simulator.cpp
   io/summary.cpp

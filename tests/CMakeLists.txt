@@ -14,6 +14,7 @@ add_executable(cg_tests
   test_simulator.cpp
   test_fokker_planck.cpp
   test_kinetics.cpp
+  test_fluid.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"

@@ -12,6 +12,7 @@ import warnings
 
 warnings.simplefilter("ignore")
 import h5py  # noqa: E402
+import numpy as np  # noqa: E402
 
 cg, data, scratch = sys.argv[1:4]
 os.makedirs(scratch, exist_ok=True)
@@ -395,6 +396,77 @@ for i, line in enumerate(lines):
         e_lmp = float(lines[i + 1].split()[1])
 check(lp.returncode == 0 and e_lmp is not None and abs(e_lmp - e_table) < 1e-3 * max(1, abs(e_table)),
       f"LAMMPS reads the exported table: E_bond {e_lmp} at r = {r0}, the table's {e_table}: {lp.stdout[-400:]}")
+
+# cg modes (round trip (c)): the same numbers from the dump, the trr and the H5MD of one run, and
+# its kT and <|rho_k|^2>/V recomputed here from the H5MD's positions and velocities (h5py).
+mres = {}
+for name in ("lj.dump", "lj.h5md"):
+    mres[name] = json.loads(run("modes", d(name), "--mass", "*=1", "--json", "-q").stdout)["results"][0]["scalars"]
+with h5py.File(d("lj.h5md"), "r") as f:
+    g = f["particles"][list(f["particles"])[0]]
+    pos, vel = g["position/value"][()], g["velocity/value"][()]
+    edges = g["box/edges"]
+    box = edges["value"][()] if isinstance(edges, h5py.Group) else edges[()]
+Lh = float(np.asarray(box).reshape(-1, 3)[0][0]) if box is not None else mres["lj.h5md"]["volume"] ** (1 / 3)
+kk = 2 * math.pi / Lh
+jt2 = rho2 = count = 0.0
+for fr in range(pos.shape[0]):
+    for a in range(3):
+        ph = [kk * x[a] for x in pos[fr]]
+        for part in (math.cos, math.sin):
+            w = [part(v) for v in ph]
+            rho2 += sum(w) ** 2
+            for b in ((a + 1) % 3, (a + 2) % 3):
+                jt2 += sum(wi * vel[fr][i][b] for i, wi in enumerate(w)) ** 2
+            count += 1
+n_at = pos.shape[1]
+kT_ref, S_ref = jt2 / (2 * count) * 2 / n_at, rho2 / count * 2 / Lh ** 3
+mh = mres["lj.h5md"]
+check(abs(mh["kT_1"] - kT_ref) < 1e-9 * kT_ref and abs(mh["density_fluctuation_1"] - S_ref) < 1e-9 * S_ref,
+      f"cg modes kT {mh['kT_1']} and S {mh['density_fluctuation_1']} vs numpy {kT_ref}, {S_ref}")
+check(all(abs(mres["lj.dump"][q] - mh[q]) < 1e-6 * abs(mh[q]) for q in ("kT_1", "density_fluctuation_1")),
+      "cg modes: the dump and the H5MD of one run agree")
+p = run("modes", d("lj.gro"), "--mass", "*=1", expect=1)
+check("at least 32" in p.stderr and p.stderr.count("\n") == 1, f"cg modes of one frame: {p.stderr.strip()[:200]}")
+p = run("modes", d("lj.xtc"), "--mass", "*=1", expect=1)
+check("velocities" in p.stderr, f"cg modes without velocities: {p.stderr.strip()[:200]}")
+p = run("modes", d("triclinic.dump"), "--mass", "*=1", expect=1)
+check("orthogonal" in p.stderr or "cubic" in p.stderr, f"cg modes of a triclinic box: {p.stderr.strip()[:200]}")
+
+# cg fluid: a van der Waals fluid's state points -> the scene -> cg simulate runs it; and bad
+# state tables.
+states = os.path.join(scratch, "vdw-states.csv")
+with open(states, "w") as f:
+    f.write("rho,T,T_error,P,P_error,e\n")
+    for r_ in (0.3, 0.35, 0.4, 0.45, 0.5):
+        for T_ in (1.0, 1.25, 1.5, 1.75, 2.0):
+            P_ = r_ * T_ / (1 - 0.3 * r_) - r_ * r_
+            f.write(f"{r_},{T_},{1e-4 * T_},{P_},{1e-4 * abs(P_) + 1e-5},{1.5 * T_ - r_}\n")
+fp = os.path.join(scratch, "vdw")
+fl = json.loads(run("fluid", states, "--density", "0.4", "--temperature", "1.5", "--eta", "1", "--kappa", "1",
+                    "--particle-mass", "200", "--particles", "5", "--json", "-q", "-o", fp).stdout)["results"][0]
+check(abs(fl["scalars"]["pressure"] - (0.4 * 1.5 / 0.88 - 0.16)) < 1e-4 and fl["scalars"]["chi2_dof"] < 2,
+      f"cg fluid: the van der Waals pressure {fl['scalars']['pressure']}")
+scene = open(fp + ".toml").read()
+check('table = "vdw.eos.txt"' in scene and "kind = \"sdpd\"" in scene, f"cg fluid's scene: {scene[:300]}")
+run("simulate", fp + ".toml", "--steps", "600", "--threads", "1", "-q")
+th = open(fp + "-sdpd.thermo.csv").read().splitlines()
+check(len(th) > 2, "the scene of cg fluid runs in cg simulate")
+bad = os.path.join(scratch, "bad-states.csv")
+for text, words in (("rho,T,P\n0.4,1,1\n", "the columns rho, T, P and e"),
+                    ("rho,T,P,e\n0.4,1,1,x\n", "line 2: e = 'x'"),
+                    ("rho,T,P,e\n0.4,1,1,1\n0.5,1,1,1\n", "at least 3 densities")):
+    with open(bad, "w") as f:
+        f.write(text)
+    p = run("fluid", bad, "--density", "0.4", "--temperature", "1", "--eta", "1", "--kappa", "1",
+            "--particle-mass", "10", "-o", fp + "-bad", expect=1)
+    check(words in p.stderr and p.stderr.count("\n") == 1, f"cg fluid of {text!r}: {p.stderr.strip()[:200]}")
+p = run("fluid", states, "--density", "0.4", "--temperature", "5", "--eta", "1", "--kappa", "1",
+        "--particle-mass", "10", "-o", fp + "-bad", expect=1)
+check("outside the state points" in p.stderr, f"cg fluid at a state beyond the points: {p.stderr.strip()[:200]}")
+p = run("fluid", states, "--density", "0.4", "--temperature", "1.5", "--eta", d("lj.dump"), "--kappa", "1",
+        "--particle-mass", "10", "-o", fp + "-bad", expect=1)
+check(p.stderr.count("\n") == 1, f"cg fluid --eta of a file that is not results: {p.stderr.strip()[:200]}")
 
 # A scene's window: an empty or a bad one is an error that names the scene's key, not --window.
 for w, words in (("[]", "window = [START, END]"), ("[0.6, 0.2]", "[green_kubo] window 0.6:0.2"),

@@ -8,6 +8,8 @@ Command omega_command();
 Command drift_command();
 Command km_command();
 Command kinetics_command();
+Command modes_command();
+Command fluid_command();
 Command average_command();
 Command gk_command();
 Command analyze_command();
@@ -22,6 +24,8 @@ const std::vector<Command>& commands() {
         km_command(),       average_command(),  gk_command(),    analyze_command(),
         plot_command(),     simulate_command(), model_command(), sde_command(),
         kinetics_command(),
+        modes_command(),
+        fluid_command(),
     };
     return all;
 }

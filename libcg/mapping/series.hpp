@@ -36,6 +36,9 @@ struct Series {
     std::vector<double> a;
     std::vector<std::string> a_names;
     std::vector<std::string> notes; ///< provenance for reports
+    /// Modes only: |k| of each wavenumber's four components, the mean box volume, the total mass.
+    std::vector<double> wavevectors;
+    double volume = 0, total_mass = 0;
 
     std::size_t samples() const { return frames * replicas; }
     double at(std::size_t frame, std::size_t replica, std::size_t c) const {

@@ -392,6 +392,85 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
     return out;
 }
 
+// The hydrodynamic modes of all atoms (see map_trajectory): per frame, per axis a and wavenumber
+// n, the real and imaginary parts of rho_k, j_L and the two j_T at k = 2 pi n / L_a.
+Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const VariableSpec& spec,
+                 const std::vector<double>& mass, const std::vector<std::size_t>& atoms) {
+    if (!f.box || !f.box->is_orthogonal())
+        throw InputError(fmt::format("{}: modes need an orthogonal periodic box", reader.path()));
+    if (!f.has_velocities())
+        throw InputError(
+            fmt::format("{}: modes need velocities (the momentum currents)", reader.path()));
+    const auto& ns = spec.wavenumbers;
+    if (ns.empty()) throw InputError("modes: give at least one wavenumber n (k = 2 pi n / L)");
+    for (auto n : ns)
+        if (n < 1 || n > 1000000)
+            throw InputError(fmt::format("modes: wavenumber {}: 1 to 1e6 (k = 2 pi n / L)", n));
+    auto edges = [&](const Frame& g) {
+        const auto& m = g.box->matrix;
+        return std::array<double, 3>{m[0], m[4], m[8]};
+    };
+    const auto L0 = edges(f);
+    for (int a = 1; a < 3; ++a)
+        if (std::abs(L0[static_cast<std::size_t>(a)] - L0[0]) > 1e-6 * L0[0])
+            throw InputError(fmt::format("{}: modes need a cubic box (the edges are {:g}, {:g}, "
+                                         "{:g}): the modes along each axis are pooled",
+                                         reader.path(), L0[0], L0[1], L0[2]));
+    Series out;
+    out.replicas = 6; // 3 axes x (real, imaginary)
+    out.dim = 4 * ns.size();
+    for (auto n : ns)
+        for (const char* c : {"rho", "jl", "jt1", "jt2"})
+            out.components.push_back(fmt::format("{}_{}", c, n));
+    out.name = fmt::format("modes of {} atoms at k = 2 pi n / L, n = {}", atoms.size(),
+                           fmt::join(ns, ","));
+    out.even = false; // the currents are odd; the estimator of modes treats each field alone
+    out.unwrapping = "none (modes are periodic)";
+    for (auto i : atoms)
+        out.total_mass += mass[i];
+    const std::size_t K = ns.size();
+    std::vector<double> row(out.replicas * out.dim);
+    double volume = 0;
+    std::size_t frames_read = 0;
+    bool overridden = false;
+    do {
+        if (!f.has_velocities()) throw InputError("velocities disappear between frames");
+        const auto L = edges(f);
+        volume += L[0] * L[1] * L[2];
+        std::fill(row.begin(), row.end(), 0.0);
+        for (auto i : atoms) {
+            const double* r = &f.positions[3 * i];
+            const double* v = &f.velocities[3 * i];
+            const double m = mass[i];
+            for (std::size_t a = 0; a < 3; ++a) {
+                const std::size_t b1 = (a + 1) % 3, b2 = (a + 2) % 3;
+                const double phase = 2 * M_PI * (r[a] - f.box->origin[a]) / L[a];
+                for (std::size_t k = 0; k < K; ++k) {
+                    const double arg = phase * static_cast<double>(ns[k]);
+                    const double part[2] = {std::cos(arg), std::sin(arg)};
+                    for (std::size_t p = 0; p < 2; ++p) {
+                        double* o = &row[(2 * a + p) * out.dim + 4 * k];
+                        const double w = m * part[p];
+                        o[0] += w;
+                        o[1] += w * v[a];
+                        o[2] += w * v[b1];
+                        o[3] += w * v[b2];
+                    }
+                }
+            }
+        }
+        out.x.insert(out.x.end(), row.begin(), row.end());
+        out.time.push_back(frame_time(f, reader, frames.index(), overridden));
+        ++frames_read;
+    } while (frames.next(f));
+    out.frames = frames_read;
+    out.volume = volume / static_cast<double>(frames_read);
+    const double Lmean = std::cbrt(out.volume);
+    for (auto n : ns)
+        out.wavevectors.push_back(2 * M_PI * static_cast<double>(n) / Lmean);
+    return out;
+}
+
 // What makes consecutive frames one time series. A frame that repeats the step of the one before
 // (a run continued into the same dump writes its first step again) is left out, with a warning.
 // Atoms without ids are taken in file order: LAMMPS keeps it only with dump_modify sort id, so a
@@ -608,12 +687,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
 
     const bool is_position = spec.kind == "position", is_com = spec.kind == "com",
                is_distance = spec.kind == "distance";
-    const bool is_cells = spec.kind == "cells";
-    if (!is_position && !is_com && !is_distance && !is_cells)
+    const bool is_cells = spec.kind == "cells", is_modes = spec.kind == "modes";
+    if (!is_position && !is_com && !is_distance && !is_cells && !is_modes)
         throw InputError(
             fmt::format("variable '{}': use position, com, distance or cells", spec.kind));
-    std::vector<int> comps =
-        is_distance || is_cells ? std::vector<int>{} : parse_components(spec.components);
+    std::vector<int> comps = is_distance || is_cells || is_modes
+                                 ? std::vector<int>{}
+                                 : parse_components(spec.components);
 
     // Replicas: lists of atoms whose (mass-weighted) centre is one sample.
     std::vector<std::vector<std::size_t>> members, members_b;
@@ -690,8 +770,19 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             throw InputError(fmt::format(
                 "{}: {} needs atom masses and {} has none: give a topology (--topology: data "
                 "file, .tpr), masses by type (--mass TYPE=M) or one mass for all (--mass '*=M')",
-                reader.path(), is_cells ? "a cell field" : "a centre of mass", reader.path()));
+                reader.path(),
+                is_cells   ? "a cell field"
+                : is_modes ? "a mode"
+                           : "a centre of mass",
+                reader.path()));
         }
+    }
+    if (is_modes) {
+        Series modes = map_modes(frames, f, reader, spec, mass, members[0]);
+        modes.source = reader.path();
+        if (modes.time.size() != modes.frames) modes.time.clear();
+        set_spacing(modes, warn);
+        return modes;
     }
     if (is_cells) {
         Series cells = map_cells(frames, f, reader, spec, mass);

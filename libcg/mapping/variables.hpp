@@ -51,9 +51,16 @@ struct VariableSpec {
     /// "energy" (kinetic + energy_column per atom; no exact Ẋ: use the Helfand route).
     std::string field = "mass";
     std::string energy_column; ///< per-atom potential energy, e.g. c_pe
+    // kind = "modes": the hydrodynamic modes of all atoms at k = 2 pi n / L along each axis of a
+    // cubic box, n in `wavenumbers` (see map_trajectory).
+    std::vector<std::size_t> wavenumbers{1};
 };
 
-/// Maps the selected frames of a trajectory to the series of the variable; masses and molecule
+/// Maps the selected frames of a trajectory to the series of the variable (kind "modes": per axis
+/// a of the box and wavenumber n, k = 2 pi n / L, the Fourier components sum_i m_i e^{i k r_ia},
+/// sum_i m_i v_ia e^{i k r_ia} and the two transverse sum_i m_i v_ib e^{i k r_ia}; replicas are
+/// the axes times the real and imaginary parts, components "rho_n", "jl_n", "jt1_n", "jt2_n" per
+/// n); masses and molecule
 /// ids come from the frames, else from `topology`, else from spec.type_masses. Throws InputError
 /// for an impossible request (naming what is missing), FormatError from the reader.
 Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,

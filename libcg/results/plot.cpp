@@ -426,6 +426,24 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
         out.push_back(std::move(p));
         return out;
     }
+    if (r.kind == "modes") {
+        // One plot per wavenumber: the normalised autocorrelations of its three fields.
+        for (const auto& [key, k] : r.scalars) {
+            if (key.rfind("k_", 0) != 0) continue;
+            const std::string n = key.substr(2);
+            Plot p{name(r.kind) + "-k" + n, "", ""};
+            p.body = curves_1d(
+                r, {"transverse_" + n, "longitudinal_" + n, "density_" + n}, "C(t) / C(0)",
+                fmt::format("modes at k = {:.4g}: nu = {:.4g} ± {:.2g} ({}), sound speed {:.4g} ± "
+                            "{:.2g} ({})",
+                            k, scalar_or_nan(r, "nu_" + n), scalar_or_nan(r, "nu_error_" + n),
+                            r.note("nu_flag_" + n), scalar_or_nan(r, "sound_speed_" + n),
+                            scalar_or_nan(r, "sound_speed_error_" + n), r.note("sound_flag_" + n)),
+                Units{u.time, u.time}, p.data, "modes" + n);
+            out.push_back(std::move(p));
+        }
+        return out;
+    }
     // Everything else: each value column with an _error partner, the lagged KM columns left out.
     std::vector<std::string> values;
     for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
@@ -608,8 +626,22 @@ std::vector<std::pair<std::string, Curve>> quantities(const Result& r) {
     if (r.kind == "kramers-moyal") take("D", r.has_column("D2_xx") ? "D2_xx" : "D2", false, "flag");
     if (r.kind == "kinetics") take("rho", "rho", false);
     if (r.kind == "drift" && r.columns.size() > 1) take("drift", r.columns[1].first, false);
+    if (r.kind == "modes")
+        // Keyed by k itself, so that runs in other boxes meet at the same k.
+        for (const auto& [key, k] : r.scalars)
+            if (key.rfind("k_", 0) == 0) {
+                const std::string n = key.substr(2);
+                take(fmt::format("transverse-k{:.3g}", k), "transverse_" + n, false);
+                take(fmt::format("longitudinal-k{:.3g}", k), "longitudinal_" + n, false);
+            }
     for (auto& [q, c] : out) {
         c.label = r.kind;
+        if (r.kind == "modes" && q.rfind("transverse", 0) == 0)
+            for (const auto& [key, k] : r.scalars)
+                if (key.rfind("k_", 0) == 0 && fmt::format("transverse-k{:.3g}", k) == q)
+                    c.label += fmt::format(" (nu = {:.4g} ± {:.2g})",
+                                           scalar_or_nan(r, "nu_" + key.substr(2)),
+                                           scalar_or_nan(r, "nu_error_" + key.substr(2)));
         if (r.kind == "kinetics" && finite(scalar_or_nan(r, "tau")))
             c.label += fmt::format(" (tau = {:.4g} ± {:.2g})", scalar_or_nan(r, "tau"),
                                    scalar_or_nan(r, "tau_error"));
@@ -649,7 +681,8 @@ std::vector<std::string> plot_compare(const std::vector<Run>& runs, const std::s
                 c.label = runs[k].label + ": " + c.label;
                 curves[i].push_back(std::move(c));
                 from[i].insert(k);
-                if (q != "rho" && xname.empty()) xname = r.columns.front().first;
+                if (q != "rho" && r.kind != "modes" && xname.empty())
+                    xname = r.columns.front().first;
                 if (x_unit.empty()) x_unit = r.note("x_unit");
                 if (time_unit.empty()) time_unit = r.note("time_unit");
             }
@@ -659,14 +692,19 @@ std::vector<std::string> plot_compare(const std::vector<Run>& runs, const std::s
         if (from[i].size() < 2) continue;
         const std::string& q = order[i];
         Plot p{fmt::format("{}.compare-{}", prefix, q), "", ""};
-        const std::string xlabel = q == "rho" ? "lag t" + u.bracket(u.time)
-                                              : (xname.empty() ? "x" : xname) + u.bracket(u.x);
-        const std::string ylabel = q == "F"     ? "F / kT (minimum 0)"
-                                   : q == "D"   ? "D(x)" + u.bracket(u.diffusion())
-                                   : q == "rho" ? "ρ(t) = C(t) / C(0)"
-                                                : "drift v(x)" + u.bracket(u.rate());
-        const std::string title = q == "F"     ? "F(x) = -ln Ω(x): the runs compared"
-                                  : q == "D"   ? "D(x): the runs compared"
+        const bool mode = q.rfind("transverse-", 0) == 0 || q.rfind("longitudinal-", 0) == 0;
+        const std::string xlabel = q == "rho" || mode
+                                       ? "lag t" + u.bracket(u.time)
+                                       : (xname.empty() ? "x" : xname) + u.bracket(u.x);
+        const std::string ylabel = q == "F"             ? "F / kT (minimum 0)"
+                                   : q == "D"           ? "D(x)" + u.bracket(u.diffusion())
+                                   : q == "rho" || mode ? "ρ(t) = C(t) / C(0)"
+                                                        : "drift v(x)" + u.bracket(u.rate());
+        const std::string title = q == "F"   ? "F(x) = -ln Ω(x): the runs compared"
+                                  : q == "D" ? "D(x): the runs compared"
+                                  : mode     ? "the " + q.substr(0, q.find('-')) +
+                                               " current at k = " + q.substr(q.find('-') + 2) +
+                                               ": the runs compared"
                                   : q == "rho" ? "the autocorrelation of X: the runs compared"
                                                : "the drift: the runs compared";
         p.body = fmt::format("set title {} noenhanced\nset xlabel {}\nset ylabel {}\nset key "

@@ -12,6 +12,7 @@
 #include "estimators/histogram.hpp"
 #include "estimators/kinetics.hpp"
 #include "estimators/kramers_moyal.hpp"
+#include "estimators/modes.hpp"
 #include "estimators/propagator.hpp"
 
 namespace cg::cli {
@@ -255,6 +256,59 @@ Command kinetics_command() {
                 return 0;
             };
         }};
+}
+
+Command modes_command() {
+    struct Options {
+        std::string file, output;
+        InputOptions in;
+        VariableOptions var;
+        std::vector<std::size_t> wavenumbers{1};
+        std::size_t max_lag = 0;
+    };
+    return {"modes",
+            "Hydrodynamic modes of a fluid at k = 2 pi n / L: the kinematic viscosity from the "
+            "transverse current, the sound speed from the longitudinal one, the density "
+            "fluctuation and the temperature, with errors",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                app.add_option("file", o->file, "Trajectory with velocities (cubic box)")
+                    ->required()
+                    ->check(CLI::ExistingFile);
+                app.add_option("-o,--output", o->output, "Write PREFIX.modes.csv and PREFIX.h5");
+                o->in.add_to(app);
+                app.add_option("--k", o->wavenumbers,
+                               "Wavenumbers n (k = 2 pi n / L along each axis), comma-separated")
+                    ->delimiter(',')
+                    ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
+                app.add_option("--max-lag", o->max_lag,
+                               "Lags of the correlations, in frames (default: 3 windows of the "
+                               "transverse decay, or twice the longitudinal current's second "
+                               "zero)")
+                    ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40));
+                app.add_option("--select", o->var.spec.select,
+                               "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'");
+                app.add_option("--index", o->var.spec.index_file, "GROMACS .ndx for 'group NAME'")
+                    ->check(CLI::ExistingFile);
+                app.add_option("--topology", o->var.topology,
+                               "Masses: LAMMPS data file, .tpr or .gro")
+                    ->check(CLI::ExistingFile);
+                app.add_option("--mass", o->var.masses,
+                               "Mass of an atom type, TYPE=MASS (repeat), or *=MASS for every "
+                               "atom");
+                return [o, &common, &app]() -> int {
+                    results::Provenance prov;
+                    prov.command = "modes";
+                    prov.options = given_options(app);
+                    o->var.spec.kind = "modes";
+                    o->var.spec.wavenumbers = o->wavenumbers;
+                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    estimators::ModesOptions mo;
+                    mo.max_lag = o->max_lag;
+                    report({estimators::modes(s, mo)}, prov, common, o->output, &s);
+                    return 0;
+                };
+            }};
 }
 
 } // namespace cg::cli

@@ -68,6 +68,7 @@ Frame frame_of(const sim::Simulator& s, std::size_t step, double time) {
             f.velocities[3 * i + a] = v[i * d + a];
         }
     f.wrapped = true;
+    f.masses.assign(s.size(), p.mass); // H5MD's fixed mass: cell fields and modes need it
     if (p.model != sim::Model::Dpd) {
         f.extra_names.push_back("density");
         f.extras.push_back(s.densities());
