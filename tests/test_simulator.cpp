@@ -59,8 +59,9 @@ sim::Simulator lattice(int dim, int n, double h, double dt, double eta, double k
 // thermal noise (dt = 0.002, eta = 1): positions jittered by 0.05, unit-variance velocities with
 // zero total momentum, drawn from lattice_seed; the noise from seed.
 sim::Simulator fluctuating_gas_2d(int n, double np, double h, double kappa, unsigned seed,
-                                  unsigned lattice_seed) {
+                                  unsigned lattice_seed, bool gaussian = false) {
     sim::Parameters p;
+    p.gaussian_noise = gaussian;
     p.dim = 2;
     p.box = {double(n), double(n), 1};
     p.h = h;
@@ -343,7 +344,9 @@ TEST(Sdpd, PairNoiseWordsAreRandom123Philox) {
     }
 }
 
-TEST(Sdpd, EinsteinDistributionIsStationary) {
+namespace {
+
+void einstein_distribution(bool gaussian) {
     // SPEC §7, eq. 95: an isolated SDPD system samples P ~ delta(E - E0) delta(P) exp(S/k_B).
     // For the ideal gas S_i = k_B n_p (ln V_i + (d/2) ln E_i), so the positions decouple and the
     // energies share E0 as a Dirichlet: each E_i/E0 ~ Beta(a, b) with a = d n_p / 2 + 1, and the
@@ -352,7 +355,7 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     // where the Ito terms matter: the first two moments of both against the exact values.
     const int n = 4, dim = 2;
     const double np = 6;
-    auto s = fluctuating_gas_2d(n, np, 1.9, 2, 7, 2);
+    auto s = fluctuating_gas_2d(n, np, 1.9, 2, 7, 2, gaussian);
     const double N = n * n;
     const double E0 = s.thermo().total();
     s.run(20000);
@@ -378,10 +381,10 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     const double mean_k = k1 / ck, var_k = k2 / ck - mean_k * mean_k;
     std::printf("E_i/E0: mean %.5f (exact %.5f), var %.4g (exact %.4g)\n", mean_e, me, var_e, ve);
     std::printf("K/E0:   mean %.5f (exact %.5f), var %.4g (exact %.4g)\n", mean_k, mk, var_k, vk);
-    RecordProperty("energy_mean_ratio", std::to_string(mean_e / me));
-    RecordProperty("energy_var_ratio", std::to_string(var_e / ve));
-    RecordProperty("kinetic_mean_ratio", std::to_string(mean_k / mk));
-    RecordProperty("kinetic_var_ratio", std::to_string(var_k / vk));
+    ::testing::Test::RecordProperty("energy_mean_ratio", std::to_string(mean_e / me));
+    ::testing::Test::RecordProperty("energy_var_ratio", std::to_string(var_e / ve));
+    ::testing::Test::RecordProperty("kinetic_mean_ratio", std::to_string(mean_k / mk));
+    ::testing::Test::RecordProperty("kinetic_var_ratio", std::to_string(var_k / vk));
     // Measured over these 1.2 million steps: the means within 0.04 % and 0.2 %, the variances
     // within 0.8 % and 0.1 %. (With n_p = 4 a noise kick drove an energy below zero after some
     // 850 000 steps: the explicit step's limit when k_B/C is large.)
@@ -389,6 +392,18 @@ TEST(Sdpd, EinsteinDistributionIsStationary) {
     EXPECT_NEAR(var_e / ve, 1, 0.02); // the temperature fluctuations: T_i = E_i / n_p
     EXPECT_NEAR(mean_k / mk, 1, 0.01);
     EXPECT_NEAR(var_k / vk, 1, 0.05);
+}
+
+} // namespace
+
+TEST(Sdpd, EinsteinDistributionIsStationary) {
+    einstein_distribution(false);
+}
+
+// The same with Gaussian pair noise ([model] noise = "gaussian"): the uniform increments of the
+// default change nothing this test can see.
+TEST(Sdpd, EinsteinDistributionIsStationaryWithGaussianNoise) {
+    einstein_distribution(true);
 }
 
 TEST(Sdpd, NoiseKeepsMomentumAndEnergyExactAtAnyThreadCount) {

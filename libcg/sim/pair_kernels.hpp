@@ -323,6 +323,7 @@ struct NoiseBlock {
     const std::uint32_t* ids = nullptr; // the partners' ids
     std::uint32_t* bits = nullptr;      // the Philox words, 4 columns of cap
     std::uint32_t idi = 0, ctr0 = 0, ctr3 = 0, key0 = 0, key1 = 0;
+    bool gaussian = false;                 // Box-Muller increments instead of uniform ones
     double ui[3]{}, sd = 0, sT = 0, T = 0; // particle i
     double invh = 0, c = 0, gamma = 0, T0 = 0, sdt = 0, sqrt_vk = 0, sqrt_2ck = 0, sqrt4T = 0;
     double wi = 0, dpi[3]{}, ei = 0; // out: i's sums
@@ -349,18 +350,37 @@ template <int Dim, Model M> [[gnu::always_inline]] inline void noise_block(Noise
     philox_pairs(B.idi, B.ids, n, B.ctr0, B.ctr3, B.key0, B.key1, B.bits, cap);
     const std::uint32_t *X0w = B.bits, *X1w = X0w + cap, *X2w = X1w + cap, *X3w = X2w + cap;
     const std::uint32_t idi = B.idi;
+    if (!B.gaussian) {
 #pragma omp simd
-    for (std::size_t k = 0; k < n; ++k) {
-        // One 16-bit half h to a uniform number of unit variance.
-        auto unit = [](std::uint32_t h) {
-            return ((static_cast<double>(static_cast<std::int32_t>(h)) + 0.5) * 0x1.0p-16 - 0.5) *
-                   sqrt12;
-        };
-        Z[0 * cap + k] = unit(X0w[k] & 0xFFFFu), Z[1 * cap + k] = unit(X0w[k] >> 16);
-        Z[2 * cap + k] = unit(X1w[k] & 0xFFFFu), Z[3 * cap + k] = unit(X1w[k] >> 16);
-        Z[4 * cap + k] = unit(X2w[k] & 0xFFFFu), Z[5 * cap + k] = unit(X2w[k] >> 16);
-        Z[6 * cap + k] = unit(X3w[k] & 0xFFFFu), Z[7 * cap + k] = unit(X3w[k] >> 16);
-        if constexpr (En) // the heat noise is antisymmetric: dS_ij = -dS_ji
+        for (std::size_t k = 0; k < n; ++k) {
+            // One 16-bit half h to a uniform number of unit variance.
+            auto unit = [](std::uint32_t h) {
+                return ((static_cast<double>(static_cast<std::int32_t>(h)) + 0.5) * 0x1.0p-16 -
+                        0.5) *
+                       sqrt12;
+            };
+            Z[0 * cap + k] = unit(X0w[k] & 0xFFFFu), Z[1 * cap + k] = unit(X0w[k] >> 16);
+            Z[2 * cap + k] = unit(X1w[k] & 0xFFFFu), Z[3 * cap + k] = unit(X1w[k] >> 16);
+            Z[4 * cap + k] = unit(X2w[k] & 0xFFFFu), Z[5 * cap + k] = unit(X2w[k] >> 16);
+            Z[6 * cap + k] = unit(X3w[k] & 0xFFFFu), Z[7 * cap + k] = unit(X3w[k] >> 16);
+        }
+    } else {
+        // Box-Muller on pairs of the same halves: two Gaussians from two uniforms in (0, 1)
+        // (65536 levels: the largest |z| is 4.8, a tail of 1.6e-6 left out).
+        for (std::size_t k = 0; k < n; ++k) {
+            auto u = [](std::uint32_t h) { return (static_cast<double>(h) + 0.5) * 0x1.0p-16; };
+            const std::uint32_t w[4] = {X0w[k], X1w[k], X2w[k], X3w[k]};
+            for (std::size_t q = 0; q < 4; ++q) {
+                const double r = std::sqrt(-2 * std::log(u(w[q] & 0xFFFFu))),
+                             ph = 6.283185307179586477 * u(w[q] >> 16);
+                Z[(2 * q) * cap + k] = r * std::cos(ph);
+                Z[(2 * q + 1) * cap + k] = r * std::sin(ph);
+            }
+        }
+    }
+    if constexpr (En) { // the heat noise is antisymmetric: dS_ij = -dS_ji
+#pragma omp simd
+        for (std::size_t k = 0; k < n; ++k)
             Z[zV * cap + k] = idi < B.ids[k] ? Z[zV * cap + k] : -Z[zV * cap + k];
     }
     const double invh = B.invh, c = B.c, Ti = B.T, gT = 2 * B.gamma * B.T0;

@@ -830,6 +830,7 @@ template <int Dim, Model M, bool Noise> void Simulator::Impl::density_loop() {
         proto.sqrt_vk = std::sqrt(visc * k12);
         proto.sqrt_2ck = std::sqrt(2 * cond * k12);
         proto.sqrt4T = std::sqrt(4 * p.temperature);
+        proto.gaussian = p.gaussian_noise;
         proto.ctr0 = static_cast<std::uint32_t>(step);
         proto.ctr3 = static_cast<std::uint32_t>(step >> 32);
         proto.key0 = static_cast<std::uint32_t>(p.seed);
@@ -1237,6 +1238,7 @@ std::vector<std::pair<const char*, double>> fingerprint(const Parameters& p) {
             {"body force z", p.body_force[2]},
             {"reversed body force", p.reversed_body_force ? 1.0 : 0.0},
             {"fluctuations", p.fluctuations ? 1.0 : 0.0},
+            {"gaussian noise", p.gaussian_noise ? 1.0 : 0.0},
             {"seed", static_cast<double>(p.seed)},
             {"stress", p.stress ? 1.0 : 0.0},
             {"skin", p.skin}};

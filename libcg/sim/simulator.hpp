@@ -77,6 +77,9 @@ struct Parameters {
     bool reversed_body_force = false;
     /// Thermal fluctuations, k_B = 1; off: the deterministic model, which draws no noise.
     bool fluctuations = false;
+    /// The pair noise's increments: Gaussian (Box-Muller on the same Philox words) instead of
+    /// uniform numbers of unit variance (the default: the same covariance, cheaper).
+    bool gaussian_noise = false;
     std::uint64_t seed = 1;
     /// Compute the pressure tensor and its time integral (for Green-Kubo on the simulator's
     /// own stress); off: no virial is summed.

@@ -38,7 +38,7 @@ const std::map<std::string, std::set<std::string>>& simulate_sections() {
           "jitter"}},
         {"model",
          {"kind", "h", "eta", "kappa", "gamma", "repulsion", "equation_of_state", "molecules", "a",
-          "b", "table", "fluctuations", "skin"}},
+          "b", "table", "fluctuations", "noise", "skin"}},
         {"run",
          {"dt", "steps", "output_every", "thermo_every", "body_force", "body_force_reversed",
           "threads", "checkpoint_every", "equilibrate"}},
@@ -185,6 +185,11 @@ Command simulate_command() {
                 p.gamma = s.get<double>("model", "gamma").value_or(4.5);
                 p.repulsion = s.get<double>("model", "repulsion").value_or(0.0);
                 p.fluctuations = s.get<bool>("model", "fluctuations").value_or(false);
+                const auto noise = s.get<std::string>("model", "noise").value_or("uniform");
+                if (noise != "uniform" && noise != "gaussian")
+                    throw InputError(scene + ": [model] noise = \"" + noise +
+                                     "\": uniform or gaussian");
+                p.gaussian_noise = noise == "gaussian";
                 if (auto sk = s.get<double>("model", "skin")) p.skin = *sk;
                 p.seed = seed;
                 p.threads =
