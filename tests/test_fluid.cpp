@@ -94,6 +94,19 @@ TEST(Modes, OverdampedSoundIsFlaggedNotANumber) {
     EXPECT_TRUE(std::isnan(r.scalar("sound_speed_1")));
 }
 
+// An elastic medium: the transverse current as a damped cosine (an AR(2)), shear waves. No nu.
+TEST(Modes, ShearWavesAreFlaggedNotAViscosity) {
+    auto s = modes_series(20000, 5);
+    for (std::size_t t = 0; t < s.frames; ++t)
+        for (std::size_t rep = 0; rep < 6; ++rep) {
+            double* x = &s.x[(t * 6 + rep) * 4];
+            x[2] = x[1], x[3] = x[1]; // j_T := j_L, which oscillates
+        }
+    const auto r = estimators::modes(s, {});
+    EXPECT_EQ(r.note("nu_flag_1"), "shear-waves");
+    EXPECT_TRUE(std::isnan(r.scalar("nu_1")));
+}
+
 TEST(Modes, RefusesOtherSeries) {
     auto s = modes_series(100, 4);
     s.wavevectors.clear();

@@ -585,6 +585,26 @@ TEST(EquationsOfState, VanDerWaalsIsThermodynamicallyConsistent) {
     EXPECT_FALSE(eos.invalid(10, 0.05).empty()); // inside the excluded volume
 }
 
+TEST(EquationsOfState, BackgroundPressureIsAnExactShiftOfTheEntropy) {
+    // S'(E', V) = S(E' - P_b V, V): the same T and C, P' = P - P_b, and still consistent.
+    const auto base = std::make_shared<sim::VanDerWaals>(30, 3, 0.4, 0.1);
+    const double pb = 7.5;
+    const sim::BackgroundPressure eos(base, pb);
+    for (double E : {40.0, 60.0, 90.0})
+        for (double V : {0.5, 1.0, 2.0}) {
+            const auto st = eos.state(E, V), b = base->state(E - pb * V, V);
+            EXPECT_DOUBLE_EQ(st.T, b.T);
+            EXPECT_DOUBLE_EQ(st.C, b.C);
+            EXPECT_NEAR(st.P, b.P - pb, 1e-12 * std::abs(b.P));
+            const double h = 1e-5;
+            const double dSdE = (eos.entropy(E + h, V) - eos.entropy(E - h, V)) / (2 * h),
+                         dSdV = (eos.entropy(E, V + h) - eos.entropy(E, V - h)) / (2 * h);
+            EXPECT_NEAR(1 / st.T, dSdE, 1e-7 * dSdE);
+            EXPECT_NEAR(st.P / st.T, dSdV, 1e-7 * std::abs(dSdV) + 1e-9);
+            EXPECT_NEAR(eos.energy(st.T, V), E, 1e-10 * E);
+        }
+}
+
 TEST(EquationsOfState, TabulatedEntropyReproducesTheIdealGas) {
     // s(e, rho) of an ideal gas of n_p molecules per particle (mass m) tabulated on a grid:
     // T, P, C and S at points between the nodes within the interpolation error.

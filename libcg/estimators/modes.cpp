@@ -213,8 +213,21 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
                 cr_o[t].push_back(r_[t] / r_[0]);
             }
         }
+        // A transverse current that swings below zero beyond 3 of its errors carries shear
+        // waves: the medium is elastic at this k (a solid, or a liquid beyond its Maxwell
+        // time), and its decay is no viscosity.
+        bool shear_waves = false;
+        {
+            const auto zt = zeros(wt, 1.0);
+            if (std::isfinite(zt[0]))
+                for (auto t = static_cast<std::size_t>(std::ceil(zt[0]));
+                     t <= L && (!std::isfinite(zt[1]) || static_cast<double>(t) <= zt[1]); ++t)
+                    shear_waves |= wt[t] / wt[0] < -3 * jackknife(ct_o[t]);
+        }
+        if (shear_waves) nu_flag = "shear-waves";
         const double rate_e = jackknife(rate_o), nuint_e = jackknife(nuint_o);
-        const double nu = whole.rate / (kk * kk), nu_e = rate_e / (kk * kk);
+        const double nu = shear_waves ? nan : whole.rate / (kk * kk),
+                     nu_e = shear_waves ? nan : rate_e / (kk * kk);
         if (nu_flag == "ok" && std::isfinite(nu) && std::isfinite(whole.nu_int) &&
             std::abs(nu - whole.nu_int) > 2 * std::hypot(nu_e, nuint_e))
             nu_flag = "methods-disagree";
@@ -239,7 +252,7 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
                           {"decay_rate_error" + sfx, rate_e},
                           {"nu" + sfx, nu},
                           {"nu_error" + sfx, nu_e},
-                          {"nu_integral" + sfx, whole.nu_int},
+                          {"nu_integral" + sfx, shear_waves ? nan : whole.nu_int},
                           {"nu_integral_error" + sfx, nuint_e},
                           {"fit_from" + sfx, static_cast<double>(range.first) * dt},
                           {"fit_to" + sfx, static_cast<double>(range.second) * dt},
@@ -255,7 +268,10 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
         if (nu_flag != "ok")
             r.warnings.push_back(fmt::format(
                 "k = {:g}: nu is flagged {}: {}", kk, nu_flag,
-                nu_flag == "few-points"
+                nu_flag == "shear-waves"
+                    ? "the transverse current oscillates (shear waves): the medium is elastic at "
+                      "this k, and its decay rate is not nu k^2; no nu"
+                : nu_flag == "few-points"
                     ? "the transverse current falls from 0.9 to 0.2 within 3 frames; write frames "
                       "more often"
                 : nu_flag == "methods-disagree"

@@ -176,4 +176,26 @@ double TabulatedEntropy::isothermal_pressure(double T, double V) const {
     return state(energy(T, V), V).P;
 }
 
+BackgroundPressure::BackgroundPressure(std::shared_ptr<const EquationOfState> base, double pressure)
+    : base_(std::move(base)), pb_(pressure) {
+    if (!std::isfinite(pressure)) throw InputError("background pressure: a finite number");
+}
+ThermoState BackgroundPressure::state(double E, double V) const {
+    auto s = base_->state(E - pb_ * V, V);
+    s.P -= pb_;
+    return s;
+}
+double BackgroundPressure::entropy(double E, double V) const {
+    return base_->entropy(E - pb_ * V, V);
+}
+double BackgroundPressure::energy(double T, double V) const {
+    return base_->energy(T, V) + pb_ * V;
+}
+double BackgroundPressure::isothermal_pressure(double T, double V) const {
+    return base_->isothermal_pressure(T, V) - pb_;
+}
+std::string BackgroundPressure::invalid(double E, double V) const {
+    return base_->invalid(E - pb_ * V, V);
+}
+
 } // namespace cg::sim

@@ -89,4 +89,25 @@ class TabulatedEntropy final : public EquationOfState {
     std::unique_ptr<Spline> spline_;
 };
 
+/// A background pressure P_b taken out of another equation of state exactly: the particle's
+/// entropy is S'(E', V) = S(E' - P_b V, V), so T is the same, P' = P - P_b and C the same, and
+/// the stored energy E' is the physical E plus P_b V. It is an SDPD fluid in its own right
+/// (conserving sum K + E', with exp(sum S') its Einstein distribution), whose forces lack the
+/// uniform P_b: a particle lattice at a liquid's pressure is rigid under shear (G ~ P), and with
+/// P_b near P the particles flow as a fluid (round trip (c) of docs/roundtrips.md).
+class BackgroundPressure final : public EquationOfState {
+  public:
+    BackgroundPressure(std::shared_ptr<const EquationOfState> base, double pressure);
+    ThermoState state(double E, double V) const override;
+    double entropy(double E, double V) const override;
+    double energy(double T, double V) const override;
+    double isothermal_pressure(double T, double V) const override;
+    std::string invalid(double E, double V) const override;
+    double background() const { return pb_; }
+
+  private:
+    std::shared_ptr<const EquationOfState> base_;
+    double pb_;
+};
+
 } // namespace cg::sim

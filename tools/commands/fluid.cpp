@@ -165,6 +165,7 @@ Command fluid_command() {
                 const std::size_t equilibrate = std::max<std::size_t>(
                     500, static_cast<std::size_t>(10 * h / st.sound_speed / dt));
 
+                const double pb = m.pressure(st.e_int, o->density);
                 results::Result r;
                 r.kind = "fluid";
                 r.variable = fmt::format("SDPD model of {} state points", points.size());
@@ -196,6 +197,7 @@ Command fluid_command() {
                              {"kappa_error", kappa_e},
                              {"nu", eta / o->density},
                              {"particle_mass", M},
+                             {"background_pressure", pb},
                              {"spacing", a},
                              {"h", h},
                              {"box", n * a},
@@ -264,6 +266,10 @@ kappa = {kappa:.10g}
 fluctuations = true
 equation_of_state = "table"
 table = "{table}"
+# The particles' pressure at the state, out of the forces (an exact shift of the entropy): at a
+# liquid's pressure a lattice of particles is rigid under shear, and without it the transverse
+# current oscillates instead of decaying. The thermo table's P columns are then P - P_b.
+background_pressure = {pb:.10g}
 
 [run]
 dt = {dt:.10g}
@@ -283,7 +289,7 @@ stress = true
                     fmt::arg("L", n * a), fmt::arg("h", h), fmt::arg("table", table_name),
                     fmt::arg("dt", dt), fmt::arg("steps", steps + equilibrate),
                     fmt::arg("eq", equilibrate), fmt::arg("every", every),
-                    fmt::arg("prefix", o->output));
+                    fmt::arg("prefix", o->output), fmt::arg("pb", pb));
                 StagedFiles staged;
                 for (const auto& [suffix, text] : {std::pair{std::string(".eos.txt"), table},
                                                    std::pair{std::string(".toml"), scene}}) {

@@ -38,7 +38,7 @@ const std::map<std::string, std::set<std::string>>& simulate_sections() {
           "jitter"}},
         {"model",
          {"kind", "h", "eta", "kappa", "gamma", "repulsion", "equation_of_state", "molecules", "a",
-          "b", "table", "fluctuations", "noise", "skin"}},
+          "b", "table", "fluctuations", "noise", "background_pressure", "skin"}},
         {"run",
          {"dt", "steps", "output_every", "thermo_every", "body_force", "body_force_reversed",
           "threads", "checkpoint_every", "equilibrate"}},
@@ -48,7 +48,8 @@ const std::map<std::string, std::set<std::string>>& simulate_sections() {
 }
 
 // Frame of the current state for the H5MD writer (2-D states get z = 0).
-Frame frame_of(const sim::Simulator& s, std::size_t step, double time) {
+// `pb`: a background pressure, whose P_b V_i the stored energies carry (written without it).
+Frame frame_of(const sim::Simulator& s, std::size_t step, double time, double pb) {
     const auto& p = s.parameters();
     const auto d = static_cast<std::size_t>(p.dim);
     Frame f;
@@ -75,7 +76,13 @@ Frame frame_of(const sim::Simulator& s, std::size_t step, double time) {
     }
     if (p.model == sim::Model::Sdpd) {
         f.extra_names.insert(f.extra_names.end(), {"internal_energy", "temperature"});
-        f.extras.push_back(s.energies());
+        auto E = s.energies();
+        if (pb != 0) {
+            const auto dens = s.densities();
+            for (std::size_t i = 0; i < E.size(); ++i)
+                E[i] -= pb / dens[i];
+        }
+        f.extras.push_back(std::move(E));
         f.extras.push_back(s.temperatures());
     }
     return f;
@@ -223,6 +230,15 @@ Command simulate_command() {
                 } else
                     throw InputError(scene + ": [model] equation_of_state is ideal-gas, "
                                              "van-der-waals or table");
+                // A background pressure comes out of the forces as an exact shift of S.
+                const double background =
+                    s.get<double>("model", "background_pressure").value_or(0.0);
+                if (const double pb = background; pb != 0) {
+                    if (p.model == sim::Model::Dpd)
+                        throw InputError(scene + ": [model] background_pressure is for the SDPD "
+                                                 "models (DPD has no equation of state)");
+                    eos = std::make_shared<sim::BackgroundPressure>(eos, pb);
+                }
                 p.dt = s.get<double>("run", "dt").value_or(1e-3);
                 // Physical inputs, checked before anything runs (they failed only at step 1, as
                 // "NaN ... reduce dt").
@@ -351,7 +367,7 @@ Command simulate_command() {
                     const double t = static_cast<double>(step) * p.dt;
                     const bool written = step >= equilibrate;
                     if (written && (step - equilibrate) % every == 0)
-                        traj.write(frame_of(sim, step, t));
+                        traj.write(frame_of(sim, step, t, background));
                     if (written && (step - equilibrate) % thermo_every == 0) {
                         const auto m = sim.thermo();
                         std::fprintf(th,
