@@ -72,6 +72,10 @@ add_test(NAME roundtrip_dimer
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roundtrip_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/bench ${CMAKE_CURRENT_BINARY_DIR}/tmp/roundtrip_dimer)
 set_tests_properties(roundtrip_dimer PROPERTIES TIMEOUT 900)
+add_test(NAME roundtrip_fluid
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roundtrip_fluid_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tmp/roundtrip_fluid)
+set_tests_properties(roundtrip_fluid PROPERTIES TIMEOUT 900)
 
 # Green-Kubo on the SDPD simulator's own stress (Helfand moments, Einstein route): the input eta.
 add_test(NAME sdpd_viscosity

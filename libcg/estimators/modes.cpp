@@ -217,12 +217,13 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
         // waves: the medium is elastic at this k (a solid, or a liquid beyond its Maxwell
         // time), and its decay is no viscosity.
         bool shear_waves = false;
-        {
-            const auto zt = zeros(wt, 1.0);
-            if (std::isfinite(zt[0]))
-                for (auto t = static_cast<std::size_t>(std::ceil(zt[0]));
-                     t <= L && (!std::isfinite(zt[1]) || static_cast<double>(t) <= zt[1]); ++t)
-                    shear_waves |= wt[t] / wt[0] < -3 * jackknife(ct_o[t]);
+        if (const auto zt = zeros(wt, 1.0); std::isfinite(zt[0])) {
+            // The lobe's extreme, between the first two zeros, against its own error.
+            auto ext = static_cast<std::size_t>(std::ceil(zt[0]));
+            for (auto t = ext; t <= L && (!std::isfinite(zt[1]) || static_cast<double>(t) <= zt[1]);
+                 ++t)
+                if (wt[t] < wt[ext]) ext = t;
+            shear_waves = ext <= L && wt[ext] / wt[0] < -3 * jackknife(ct_o[ext]);
         }
         if (shear_waves) nu_flag = "shear-waves";
         const double rate_e = jackknife(rate_o), nuint_e = jackknife(nuint_o);
