@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Round trip (c) of docs/roundtrips.md: an LJ fluid (rho* = 0.8, T* = 1.5) -> its equation of
-# state from 49 MD state points, eta and kappa by Green-Kubo -> an SDPD scene (cg fluid) ->
+# state from 48 MD state points, eta and kappa by Green-Kubo -> an SDPD scene (cg fluid) ->
 # cg simulate -> the same measurements on both (cg modes, cg kinetics on cell fields) -> the
 # table (bench/roundtrip_fluid_table.py).
 # usage: bench/roundtrip_fluid.sh [DIR]    (default /tmp/cg-roundtrip-fluid; the MD is kept there

@@ -67,9 +67,9 @@ def modes_at(r, k, what):
     for key, kk in r["scalars"].items():
         if key.startswith("k_") and abs(kk - k) < 5e-3 * k:
             n = key[2:]
-            err = "nu_error_" if what == "nu" else what + "_error_"
-            return sc(r, f"{what}_{n}"), sc(r, err + n), r["info"].get(
-                "nu_flag_" + n if what == "nu" else "sound_flag_" + n if what == "sound_speed" else "", "")
+            flags = [r["info"].get("nu_flag_" + n if what == "nu" else "sound_flag_" + n if what == "sound_speed"
+                                   else "", "ok"), r["info"].get("errors_flag_" + n, "ok")]
+            return sc(r, f"{what}_{n}"), sc(r, f"{what}_{n}_error"), ", ".join(f for f in flags if f != "ok")
     return None
 
 
@@ -93,7 +93,7 @@ labels = list(cols)
 # Pressure of the MD: the mean trace / 3 of its pressure tensor.
 p = np.loadtxt(os.path.join(work, "pressure.ave"), comments="#")
 cols["MD"]["P"] = block_mean(p[:, 1:4].mean(axis=1))
-cols["MD"]["T"] = (sc(md_modes, "kT_1"), sc(md_modes, "kT_error_1"))
+cols["MD"]["T"] = (sc(md_modes, "kT_1"), sc(md_modes, "kT_1_error"))
 
 h = sc(fluid, "h")
 ks = sorted({round(kk, 4) for c in cols.values() for key, kk in c["modes"]["scalars"].items() if key.startswith("k_")})

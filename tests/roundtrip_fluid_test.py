@@ -1,5 +1,5 @@
 """Round trip (c) in short (docs/roundtrips.md; bench/roundtrip_fluid.sh in full): the LJ fluid's
-equation of state from 49 LAMMPS state points (tests/inputs/lj-states.csv, made by the bench),
+equation of state from 48 LAMMPS state points (data-small/lj-states.csv, made by the bench),
 one of them run again here in real LAMMPS and compared, the SDPD model at rho = 0.8, T = 1.55
 (cg fluid), run by cg simulate for 600 tau, and measured by cg modes. Checks: the rerun state
 point within 4 sigma of the table's; the fit's chi^2; the model's temperature within 2 % and
@@ -33,7 +33,7 @@ def run(*args):
     return p
 
 
-states = os.path.join(repo, "tests", "inputs", "lj-states.csv")
+states = os.path.join(repo, "data-small", "lj-states.csv")
 lines = [ln for ln in open(states) if not ln.startswith("#")]
 table = np.genfromtxt(lines, delimiter=",", names=True)
 # One state point again, in LAMMPS: rho 0.8 near T 1.6, 8000 steps.

@@ -58,14 +58,14 @@ mapping::Series modes_series(std::size_t frames, std::uint64_t seed) {
 TEST(Modes, ViscositySoundAndEquipartitionOfExactSeries) {
     const auto r = estimators::modes(modes_series(40000, 1), {});
     const double nu = Gamma / (k_mode * k_mode), c = omega / k_mode;
-    EXPECT_NEAR(r.scalar("nu_1"), nu, 3 * r.scalar("nu_error_1"));
-    EXPECT_LT(r.scalar("nu_error_1"), 0.05 * nu);
+    EXPECT_NEAR(r.scalar("nu_1"), nu, 3 * r.scalar("nu_1_error"));
+    EXPECT_LT(r.scalar("nu_1_error"), 0.05 * nu);
     // The integral over Sokal's window (5 tau) misses exp(-5) of it.
-    EXPECT_NEAR(r.scalar("nu_integral_1"), nu, 3 * r.scalar("nu_integral_error_1") + 0.01 * nu);
-    EXPECT_NEAR(r.scalar("sound_speed_1"), c, 3 * r.scalar("sound_speed_error_1"));
-    EXPECT_LT(r.scalar("sound_speed_error_1"), 0.02 * c);
-    EXPECT_NEAR(r.scalar("kT_1"), kT, 3 * r.scalar("kT_error_1"));
-    EXPECT_NEAR(r.scalar("density_fluctuation_1"), S, 3 * r.scalar("density_fluctuation_error_1"));
+    EXPECT_NEAR(r.scalar("nu_integral_1"), nu, 3 * r.scalar("nu_integral_1_error") + 0.01 * nu);
+    EXPECT_NEAR(r.scalar("sound_speed_1"), c, 3 * r.scalar("sound_speed_1_error"));
+    EXPECT_LT(r.scalar("sound_speed_1_error"), 0.02 * c);
+    EXPECT_NEAR(r.scalar("kT_1"), kT, 3 * r.scalar("kT_1_error"));
+    EXPECT_NEAR(r.scalar("density_fluctuation_1"), S, 3 * r.scalar("density_fluctuation_1_error"));
     EXPECT_EQ(r.note("nu_flag_1"), "ok");
     EXPECT_EQ(r.note("sound_flag_1"), "ok");
 }
@@ -77,8 +77,8 @@ TEST(Modes, ErrorsCoverOverSeeds) {
     const double nu = Gamma / (k_mode * k_mode), c = omega / k_mode;
     for (std::uint64_t seed = 10; seed < 30; ++seed) {
         const auto r = estimators::modes(modes_series(20000, seed), {});
-        nu_in += std::abs(r.scalar("nu_1") - nu) < 2 * r.scalar("nu_error_1");
-        c_in += std::abs(r.scalar("sound_speed_1") - c) < 2 * r.scalar("sound_speed_error_1");
+        nu_in += std::abs(r.scalar("nu_1") - nu) < 2 * r.scalar("nu_1_error");
+        c_in += std::abs(r.scalar("sound_speed_1") - c) < 2 * r.scalar("sound_speed_1_error");
     }
     EXPECT_GE(nu_in, 15);
     EXPECT_GE(c_in, 15);

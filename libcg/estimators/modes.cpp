@@ -140,7 +140,6 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
     };
     std::vector<Out> curves;
     std::size_t Lout = 0;
-    std::string pieces;
     for (std::size_t k = 0; k < K; ++k) {
         const double kk = s.wavevectors[k];
         const std::string sfx = fmt::format("_{}", s.components[4 * k].substr(4));
@@ -170,7 +169,6 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
                      qr = accumulate(s, k, rho_field, B, L);
         L = qt.L;
         Lout = std::max(Lout, L);
-        pieces = fmt::format("{} time blocks of {:g}", B, static_cast<double>(qt.span) * dt);
         const auto wt = pooled(qt, B), wl = pooled(ql, B), wr = pooled(qr, B);
         std::vector<double> rho_w(wt.size());
         for (std::size_t t = 0; t < wt.size(); ++t)
@@ -223,7 +221,10 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
             for (auto t = ext; t <= L && (!std::isfinite(zt[1]) || static_cast<double>(t) <= zt[1]);
                  ++t)
                 if (wt[t] < wt[ext]) ext = t;
-            shear_waves = ext <= L && wt[ext] / wt[0] < -3 * jackknife(ct_o[ext]);
+            // A wave's lobe is deep (below -0.1) and comes within three times the first
+            // zero; noise in a decayed tail is shallow and late.
+            shear_waves = ext <= L && static_cast<double>(ext) <= 3 * zt[0] &&
+                          wt[ext] / wt[0] < -0.1 && wt[ext] / wt[0] < -3 * jackknife(ct_o[ext]);
         }
         if (shear_waves) nu_flag = "shear-waves";
         const double rate_e = jackknife(rate_o), nuint_e = jackknife(nuint_o);
@@ -250,20 +251,32 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
         r.scalars.insert(r.scalars.end(),
                          {{"k" + sfx, kk},
                           {"decay_rate" + sfx, whole.rate},
-                          {"decay_rate_error" + sfx, rate_e},
+                          {"decay_rate" + sfx + "_error", rate_e},
                           {"nu" + sfx, nu},
-                          {"nu_error" + sfx, nu_e},
+                          {"nu" + sfx + "_error", nu_e},
                           {"nu_integral" + sfx, shear_waves ? nan : whole.nu_int},
-                          {"nu_integral_error" + sfx, nuint_e},
+                          {"nu_integral" + sfx + "_error", shear_waves ? nan : nuint_e},
                           {"fit_from" + sfx, static_cast<double>(range.first) * dt},
                           {"fit_to" + sfx, static_cast<double>(range.second) * dt},
                           {"window" + sfx, static_cast<double>(W) * dt},
                           {"sound_speed" + sfx, sound},
-                          {"sound_speed_error" + sfx, std::isfinite(sound) ? c_e : nan},
+                          {"sound_speed" + sfx + "_error", std::isfinite(sound) ? c_e : nan},
                           {"density_fluctuation" + sfx, whole.S},
-                          {"density_fluctuation_error" + sfx, jackknife(S_o)},
+                          {"density_fluctuation" + sfx + "_error", jackknife(S_o)},
                           {"kT" + sfx, whole.kT},
-                          {"kT_error" + sfx, jackknife(kT_o)}});
+                          {"kT" + sfx + "_error", jackknife(kT_o)},
+                          {"blocks" + sfx, static_cast<double>(B)}});
+        // Fewer than 8 blocks: the jackknife's errors are themselves too uncertain to trust.
+        const bool few_blocks = B < 8;
+        r.info.emplace_back("errors_flag" + sfx, few_blocks ? "few-blocks" : "ok");
+        r.info.emplace_back("pieces" + sfx, fmt::format("{} time blocks of {:g}", B,
+                                                        static_cast<double>(qt.span) * dt));
+        if (few_blocks)
+            r.warnings.push_back(fmt::format(
+                "k = {:g}: the errors come from {} time blocks of {:g} (each at least 10 windows "
+                "of the transverse decay): too few to trust them; a run of 80 windows ({:g}) or "
+                "more",
+                kk, B, static_cast<double>(qt.span) * dt, 80 * static_cast<double>(W) * dt));
         r.info.emplace_back("nu_flag" + sfx, nu_flag);
         r.info.emplace_back("sound_flag" + sfx, sound_flag);
         if (nu_flag != "ok")
@@ -312,7 +325,6 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
     r.scalars.emplace_back("volume", s.volume);
     r.scalars.emplace_back("mass", s.total_mass);
     r.scalars.emplace_back("frame_spacing", dt);
-    r.info.emplace_back("pieces", pieces);
     r.info.emplace_back("nu", "the decay rate of the transverse current's autocorrelation over "
                               "lags fit_from..fit_to (exp(-nu k^2 t)), over k^2");
     r.info.emplace_back("nu_integral", "1 / (k^2 int_0^window rho_T(t) dt), Sokal's window");

@@ -395,7 +395,8 @@ Series map_cells(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
 // The hydrodynamic modes of all atoms (see map_trajectory): per frame, per axis a and wavenumber
 // n, the real and imaginary parts of rho_k, j_L and the two j_T at k = 2 pi n / L_a.
 Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const VariableSpec& spec,
-                 const std::vector<double>& mass, const std::vector<std::size_t>& atoms) {
+                 const std::vector<double>& mass, const std::vector<std::size_t>& atoms,
+                 const WarningHandler& warn) {
     if (!f.box || !f.box->is_orthogonal())
         throw InputError(fmt::format("{}: modes need an orthogonal periodic box", reader.path()));
     if (!f.has_velocities())
@@ -403,9 +404,20 @@ Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
             fmt::format("{}: modes need velocities (the momentum currents)", reader.path()));
     const auto& ns = spec.wavenumbers;
     if (ns.empty()) throw InputError("modes: give at least one wavenumber n (k = 2 pi n / L)");
-    for (auto n : ns)
-        if (n < 1 || n > 1000000)
-            throw InputError(fmt::format("modes: wavenumber {}: 1 to 1e6 (k = 2 pi n / L)", n));
+    for (std::size_t a = 0; a < ns.size(); ++a) {
+        if (ns[a] < 1 || ns[a] > 1000000)
+            throw InputError(fmt::format("modes: wavenumber {}: 1 to 1e6 (k = 2 pi n / L)", ns[a]));
+        for (std::size_t b = 0; b < a; ++b)
+            if (ns[a] == ns[b])
+                throw InputError(fmt::format("modes: wavenumber {} is given twice", ns[a]));
+    }
+    // A 2-D run (every z the same) has no modes along z: they would be pooled in as constants.
+    bool flat = f.natoms > 1;
+    for (std::size_t i = 1; i < f.natoms && flat; ++i)
+        flat = f.positions[3 * i + 2] == f.positions[2];
+    if (flat)
+        throw InputError(
+            fmt::format("{}: every atom has the same z: modes are for 3-D runs", reader.path()));
     auto edges = [&](const Frame& g) {
         const auto& m = g.box->matrix;
         return std::array<double, 3>{m[0], m[4], m[8]};
@@ -422,8 +434,7 @@ Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
     for (auto n : ns)
         for (const char* c : {"rho", "jl", "jt1", "jt2"})
             out.components.push_back(fmt::format("{}_{}", c, n));
-    out.name = fmt::format("modes of {} atoms at k = 2 pi n / L, n = {}", atoms.size(),
-                           fmt::join(ns, ","));
+    out.name = fmt::format("{} atoms at k = 2 pi n / L, n = {}", atoms.size(), fmt::join(ns, ","));
     out.even = false; // the currents are odd; the estimator of modes treats each field alone
     out.unwrapping = "none (modes are periodic)";
     for (auto i : atoms)
@@ -432,10 +443,17 @@ Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
     std::vector<double> row(out.replicas * out.dim);
     double volume = 0;
     std::size_t frames_read = 0;
-    bool overridden = false;
+    bool overridden = false, box_warned = false;
     do {
         if (!f.has_velocities()) throw InputError("velocities disappear between frames");
         const auto L = edges(f);
+        if (!box_warned && std::abs(L[0] - L0[0]) > 1e-4 * L0[0] && warn) {
+            warn(fmt::format("{}: the box changes (an edge of {:g}, then {:g} at frame {}): the "
+                             "modes take k = 2 pi n / L of each frame's L, and the result k "
+                             "from the mean volume",
+                             reader.path(), L0[0], L[0], frames_read));
+            box_warned = true;
+        }
         volume += L[0] * L[1] * L[2];
         std::fill(row.begin(), row.end(), 0.0);
         for (auto i : atoms) {
@@ -778,7 +796,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         }
     }
     if (is_modes) {
-        Series modes = map_modes(frames, f, reader, spec, mass, members[0]);
+        Series modes = map_modes(frames, f, reader, spec, mass, members[0], warn);
         modes.source = reader.path();
         if (modes.time.size() != modes.frames) modes.time.clear();
         set_spacing(modes, warn);

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 namespace cg::model {
 
@@ -35,7 +36,9 @@ std::vector<StatePoint> read_state_points(const std::string& path) {
         if (f.empty() || (f.size() == 1 && f[0].empty())) continue;
         if (col.empty()) {
             for (std::size_t k = 0; k < f.size(); ++k)
-                col[f[k]] = k;
+                if (!col.emplace(f[k], k).second)
+                    throw InputError(fmt::format("{}, line {}: the column '{}' appears twice", path,
+                                                 number, f[k]));
             for (const char* need : {"rho", "T", "P", "e"})
                 if (!col.count(need))
                     throw InputError(fmt::format("{}, line {}: the header needs the columns rho, "
@@ -58,10 +61,12 @@ std::vector<StatePoint> read_state_points(const std::string& path) {
         };
         StatePoint p{get("rho", 0), get("T", 0),       get("T_error", 0),
                      get("P", 0),   get("P_error", 0), get("e", 0)};
-        if (!(p.rho > 0) || !(p.T > 0) || p.T_error < 0 || p.P_error < 0)
-            throw InputError(fmt::format("{}, line {}: rho and T must be above 0 and the errors "
-                                         "not negative",
-                                         path, number));
+        for (const auto& [name, v, positive] :
+             {std::tuple{"rho", p.rho, true}, std::tuple{"T", p.T, true},
+              std::tuple{"T_error", p.T_error, false}, std::tuple{"P_error", p.P_error, false}})
+            if (positive ? !(v > 0) : v < 0)
+                throw InputError(fmt::format("{}, line {}: {} = {:g}: {}", path, number, name, v,
+                                             positive ? "above 0" : "not negative"));
         out.push_back(p);
     }
     if (out.empty()) throw InputError(path + ": no state points");
@@ -136,8 +141,11 @@ FluidModel fit_fluid(const std::vector<StatePoint>& points, const FluidFitOption
     };
     std::vector<Row> rows;
     bool errors = true;
-    for (const auto& p : points)
+    std::size_t with = 0;
+    for (const auto& p : points) {
         errors &= p.T_error > 0 && p.P_error > 0;
+        with += p.T_error > 0 && p.P_error > 0;
+    }
     for (const auto& p : points) {
         Row r;
         r.e = p.e - (M > 0 ? half_d * p.T / M : 0.0);
@@ -164,15 +172,23 @@ FluidModel fit_fluid(const std::vector<StatePoint>& points, const FluidFitOption
     std::map<long long, int> count;
     for (const auto& r : rows)
         ++count[std::llround(r.rho * 1e6)];
-    std::size_t good = 0;
-    for (auto& [k, n] : count)
-        good += n >= 3;
-    if (by_rho.size() < 3 || good != by_rho.size())
+    if (by_rho.size() < 3)
         throw InputError(fmt::format("the state points need a grid: at least 3 densities, each "
                                      "at 3 temperatures or more ({} densities here)",
                                      by_rho.size()));
+    for (auto& [k, n] : count)
+        if (n < 3)
+            throw InputError(fmt::format("the state points need a grid: at least 3 densities, "
+                                         "each at 3 temperatures or more (rho = {:g} has {})",
+                                         static_cast<double>(k) * 1e-6, n));
     FluidModel m;
     m.particle_mass = M, m.dim = o.dim, m.points = rows.size();
+    if (!errors)
+        m.weights = with == 0 ? "no errors: 0.1 % of 1/T and of P/T for every state point, so "
+                                "chi^2 is relative to that"
+                              : fmt::format("errors of T and P on {} of {} state points only: "
+                                            "all weighted alike, by 0.1 % of 1/T and P/T",
+                                            with, points.size());
     m.rho_lo = rlo, m.rho_hi = rhi;
     // The table spans the energies of all the data; per density, the data's own range (the
     // rest of a row is the fit's extrapolation, which table_problem checks).

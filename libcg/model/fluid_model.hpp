@@ -37,6 +37,7 @@ struct FluidModel {
     double e0 = 0, se = 1, r0 = 0, sr = 1; ///< the scaling u = (e - e0)/se, w = (rho - r0)/sr
     std::vector<double> c;                 ///< c_ij, i = 0..degree_e, j = 0..degree_rho (c_00 = 0)
     double chi2_dof = 0;
+    std::string weights; ///< empty: weighted by the state points' errors; else why not
     std::size_t points = 0;
     double particle_mass = 0;
     int dim = 3;

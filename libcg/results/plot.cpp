@@ -436,9 +436,10 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
                 r, {"transverse_" + n, "longitudinal_" + n, "density_" + n}, "C(t) / C(0)",
                 fmt::format("modes at k = {:.4g}: nu = {:.4g} ± {:.2g} ({}), sound speed {:.4g} ± "
                             "{:.2g} ({})",
-                            k, scalar_or_nan(r, "nu_" + n), scalar_or_nan(r, "nu_error_" + n),
+                            k, scalar_or_nan(r, "nu_" + n), scalar_or_nan(r, "nu_" + n + "_error"),
                             r.note("nu_flag_" + n), scalar_or_nan(r, "sound_speed_" + n),
-                            scalar_or_nan(r, "sound_speed_error_" + n), r.note("sound_flag_" + n)),
+                            scalar_or_nan(r, "sound_speed_" + n + "_error"),
+                            r.note("sound_flag_" + n)),
                 Units{u.time, u.time}, p.data, "modes" + n);
             out.push_back(std::move(p));
         }
@@ -641,7 +642,7 @@ std::vector<std::pair<std::string, Curve>> quantities(const Result& r) {
                 if (key.rfind("k_", 0) == 0 && fmt::format("transverse-k{:.3g}", k) == q)
                     c.label += fmt::format(" (nu = {:.4g} ± {:.2g})",
                                            scalar_or_nan(r, "nu_" + key.substr(2)),
-                                           scalar_or_nan(r, "nu_error_" + key.substr(2)));
+                                           scalar_or_nan(r, "nu_" + key.substr(2) + "_error"));
         if (r.kind == "kinetics" && finite(scalar_or_nan(r, "tau")))
             c.label += fmt::format(" (tau = {:.4g} ± {:.2g})", scalar_or_nan(r, "tau"),
                                    scalar_or_nan(r, "tau_error"));

@@ -396,6 +396,8 @@ std::string report_text(const std::vector<Result>& results, const Provenance& p,
             for (const auto& [n2, v2] : r.scalars)
                 if (n2 == name + "_error") e = v2, paired = true;
             if (paired) s += fmt::format("  {} = {} ± {}\n", name, fmt_value(v), fmt_value(e));
+            // A fluid model's values are its inputs' consequences, most without an error.
+            if (!paired && r.kind == "fluid") s += fmt::format("  {} = {}\n", name, fmt_value(v));
         }
         for (const char* key : {"samples", "effective_samples", "tau_int_frames", "blocks",
                                 "series_for_errors", "zero_drift_chi2", "zero_drift_dof"})

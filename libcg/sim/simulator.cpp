@@ -587,8 +587,9 @@ void Simulator::Impl::state_pass(double predict) {
                                 eos->isothermal_pressure(p.temperature, V), V));
     const double Ei = E[bad] + predict * Edot[bad];
     const auto why = eos->invalid(Ei, V);
-    broken(bad, fmt::format("leaves the equation of state at E = {:g}, V = {:g}: {} (time step "
-                            "beyond the stability limit? reduce dt)",
+    broken(bad, fmt::format("leaves the equation of state at E = {:g}, V = {:g}: {} (a table "
+                            "too narrow for the particles' fluctuations, or a step beyond the "
+                            "stability limit: widen the table, heavier particles, or reduce dt)",
                             Ei, V, why.empty() ? "heat capacity <= 0" : why));
 }
 

@@ -30,7 +30,7 @@ std::pair<double, double> coefficient(const std::string& text, const std::string
     io::require_regular_file(text);
     for (const auto& r : results::read_hdf5(text))
         for (const auto& [k, x] : r.scalars)
-            if (k == name) {
+            if (k == name && r.kind == "green-kubo") {
                 double e = 0;
                 for (const auto& [k2, x2] : r.scalars)
                     if (k2 == name + "_error") e = x2;
@@ -92,8 +92,10 @@ Command fluid_command() {
             pm->excludes(bx);
             app.add_option("--particles", o->particles, "Particles per box edge (a cubic lattice)")
                 ->check(CLI::Range(std::size_t{3}, std::size_t{1000}));
-            app.add_option("--h-ratio", o->h_ratio, "Kernel support h in lattice spacings")
-                ->check(CLI::Range(1.0, 10.0));
+            app.add_option("--h-ratio", o->h_ratio,
+                           "Kernel support h in lattice spacings (1.5 to 10; below 2 the kernel "
+                           "density of the lattice is biased by several %)")
+                ->check(CLI::Range(1.5, 10.0));
             app.add_option("--frame-time", o->frame_time,
                            "Time between frames of the scene's trajectory (default: 50 steps)")
                 ->check(positive_finite());
@@ -117,10 +119,17 @@ Command fluid_command() {
                     o->particle_mass > 0 ? o->particle_mass : o->density * std::pow(o->box / n, 3);
                 const double a = std::cbrt(M / o->density), h = o->h_ratio * a;
 
+                io::require_regular_file(o->states); // a FIFO would be read once, or hang
                 const auto points = model::read_state_points(o->states);
                 model::FluidFitOptions fo;
                 fo.particle_mass = M;
-                const auto m = model::fit_fluid(points, fo);
+                const auto m = [&] {
+                    try {
+                        return model::fit_fluid(points, fo);
+                    } catch (const InputError& e) {
+                        throw InputError(o->states + ": " + e.what());
+                    }
+                }();
                 // The temperatures the state points cover at this density.
                 double T_lo = HUGE_VAL, T_hi = -HUGE_VAL;
                 for (int k = 0; k <= 1000; ++k) {
@@ -129,6 +138,10 @@ Command fluid_command() {
                     const double T = m.temperature(e, o->density);
                     T_lo = std::min(T_lo, T), T_hi = std::max(T_hi, T);
                 }
+                if (!(T_lo <= T_hi))
+                    throw InputError(fmt::format("{}: the density {:g} is outside the state "
+                                                 "points (rho from {:g} to {:g})",
+                                                 o->states, o->density, m.rho_lo, m.rho_hi));
                 if (!(T_lo <= o->temperature && o->temperature <= T_hi))
                     throw InputError(fmt::format(
                         "{}: the state rho = {:g}, T = {:g} is outside the state points (at this "
@@ -159,6 +172,12 @@ Command fluid_command() {
                               1, static_cast<std::size_t>(std::llround(o->frame_time / dt)))
                         : 50;
                 if (o->frame_time > 0) dt = o->frame_time / static_cast<double>(every);
+                if (o->run_time > 0 && !(o->run_time / dt < 1e12))
+                    throw InputError(fmt::format("--time {:g}: {:g} steps of {:g}: at most 1e12",
+                                                 o->run_time, o->run_time / dt, dt));
+                if (o->frame_time > 0 && o->run_time > 0 && o->frame_time > o->run_time)
+                    throw InputError(fmt::format("--frame-time {:g} is longer than --time {:g}",
+                                                 o->frame_time, o->run_time));
                 const std::size_t steps =
                     o->run_time > 0 ? static_cast<std::size_t>(std::ceil(o->run_time / dt)) : 1000;
                 // Equilibrate for about ten sound crossings of h, at least 500 steps.
@@ -168,7 +187,7 @@ Command fluid_command() {
                 const double pb = m.pressure(st.e_int, o->density);
                 results::Result r;
                 r.kind = "fluid";
-                r.variable = fmt::format("SDPD model of {} state points", points.size());
+                r.variable = fmt::format("{} state points", points.size());
                 auto& cr = r.add_column("rho");
                 auto& cT = r.add_column("T");
                 auto& cP = r.add_column("P");
@@ -213,6 +232,11 @@ Command fluid_command() {
                           {"particles", "the SDPD particles' own ideal gas (e (d/2) T/M, P rho "
                                         "T/M) is taken out of the table; the simulator adds it"},
                           {"mass_fluctuation", "<dM^2>/V of a large open cell, T rho^2 kappa_T"}};
+                if (!m.weights.empty()) {
+                    r.warnings.push_back("the fit is weighted without the state points' errors: " +
+                                         m.weights);
+                    r.info.emplace_back("weights", m.weights);
+                }
                 if (m.chi2_dof > 2)
                     r.warnings.push_back(fmt::format(
                         "the fit of s(e, rho) has chi^2/dof = {:.3g} at degree {}: the state "
