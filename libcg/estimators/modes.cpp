@@ -176,6 +176,9 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
         const auto range = fit_range(rho_w);
         std::string nu_flag = it.converged ? "ok" : "window-unconverged";
         if (range.second < range.first + 2) nu_flag = "few-points";
+        // The fit must reach C_T / C_T(0) = 0.2 within the lags: else it took only the start.
+        if (nu_flag == "ok" && range.second + 1 >= rho_w.size() && rho_w.back() > 0.2)
+            nu_flag = "lags-too-short";
         const bool short_blocks = qt.span < 10 * W;
 
         struct Derived {
@@ -285,6 +288,9 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
                 nu_flag == "shear-waves"
                     ? "the transverse current oscillates (shear waves): the medium is elastic at "
                       "this k, and its decay rate is not nu k^2; no nu"
+                : nu_flag == "lags-too-short"
+                    ? "the transverse current is still above 0.2 at the last lag: a longer "
+                      "--max-lag"
                 : nu_flag == "few-points"
                     ? "the transverse current falls from 0.9 to 0.2 within 3 frames; write frames "
                       "more often"

@@ -37,7 +37,8 @@ std::pair<double, double> coefficient(const std::string& text, const std::string
                 if (!std::isfinite(x) || x < 0)
                     throw InputError(fmt::format("{} {}: its {} is {:g}", option, text, name, x));
                 if (r.note(name + "_flag") != "ok" && !r.note(name + "_flag").empty())
-                    throw InputError(fmt::format("{} {}: its {} is flagged {}: no value to use",
+                    throw InputError(fmt::format("{} {}: its {} is flagged {}: no value to use "
+                                                 "(give a number if you accept one)",
                                                  option, text, name, r.note(name + "_flag")));
                 return {x, e};
             }
