@@ -567,6 +567,22 @@ TEST(IsothermalModels, NoiseAndFrictionHoldTheInputTemperature) {
         }
 }
 
+namespace {
+
+// T and P from the entropy by finite differences, 1/T = dS/dE and P/T = dS/dV, and energy()
+// inverting the temperature.
+void expect_consistent(const sim::EquationOfState& eos, double E, double V) {
+    const auto st = eos.state(E, V);
+    const double h = 1e-5;
+    const double dSdE = (eos.entropy(E + h, V) - eos.entropy(E - h, V)) / (2 * h),
+                 dSdV = (eos.entropy(E, V + h) - eos.entropy(E, V - h)) / (2 * h);
+    EXPECT_NEAR(1 / st.T, dSdE, 1e-7 * dSdE);
+    EXPECT_NEAR(st.P / st.T, dSdV, 1e-7 * std::abs(dSdV) + 1e-9);
+    EXPECT_NEAR(eos.energy(st.T, V), E, 1e-10 * E);
+}
+
+} // namespace
+
 TEST(EquationsOfState, VanDerWaalsIsThermodynamicallyConsistent) {
     // T and P from the entropy by finite differences: 1/T = dS/dE, P/T = dS/dV; and energy()
     // inverts the temperature.
@@ -574,12 +590,7 @@ TEST(EquationsOfState, VanDerWaalsIsThermodynamicallyConsistent) {
     for (double E : {20.0, 45.0, 80.0})
         for (double V : {0.5, 1.0, 2.0}) {
             const auto st = eos.state(E, V);
-            const double h = 1e-5;
-            const double dSdE = (eos.entropy(E + h, V) - eos.entropy(E - h, V)) / (2 * h),
-                         dSdV = (eos.entropy(E, V + h) - eos.entropy(E, V - h)) / (2 * h);
-            EXPECT_NEAR(1 / st.T, dSdE, 1e-7 * dSdE);
-            EXPECT_NEAR(st.P / st.T, dSdV, 1e-7 * std::abs(dSdV) + 1e-9);
-            EXPECT_NEAR(eos.energy(st.T, V), E, 1e-10 * E);
+            expect_consistent(eos, E, V);
             EXPECT_NEAR(eos.isothermal_pressure(st.T, V), st.P, 1e-10 * std::abs(st.P) + 1e-12);
         }
     EXPECT_FALSE(eos.invalid(10, 0.05).empty()); // inside the excluded volume
@@ -596,12 +607,7 @@ TEST(EquationsOfState, BackgroundPressureIsAnExactShiftOfTheEntropy) {
             EXPECT_DOUBLE_EQ(st.T, b.T);
             EXPECT_DOUBLE_EQ(st.C, b.C);
             EXPECT_NEAR(st.P, b.P - pb, 1e-12 * std::abs(b.P));
-            const double h = 1e-5;
-            const double dSdE = (eos.entropy(E + h, V) - eos.entropy(E - h, V)) / (2 * h),
-                         dSdV = (eos.entropy(E, V + h) - eos.entropy(E, V - h)) / (2 * h);
-            EXPECT_NEAR(1 / st.T, dSdE, 1e-7 * dSdE);
-            EXPECT_NEAR(st.P / st.T, dSdV, 1e-7 * std::abs(dSdV) + 1e-9);
-            EXPECT_NEAR(eos.energy(st.T, V), E, 1e-10 * E);
+            expect_consistent(eos, E, V);
         }
 }
 

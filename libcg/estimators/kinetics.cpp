@@ -3,6 +3,7 @@
 
 #include "core/error.hpp"
 #include "estimators/correlation.hpp"
+#include "estimators/jackknife.hpp"
 
 #include <fmt/format.h>
 
@@ -15,15 +16,6 @@ namespace cg::estimators {
 namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-
-// The jackknife error of a statistic from its leave-one-out values (NaN ones skipped).
-double jackknife(const std::vector<double>& left_out) {
-    double s1 = 0, s2 = 0, u = 0;
-    for (double v : left_out)
-        if (std::isfinite(v)) s1 += v, s2 += v * v, u += 1;
-    if (u < 2) return nan;
-    return std::sqrt(std::max(0.0, (u - 1) / u * (s2 - s1 * s1 / u)));
-}
 
 // tau = int_0^{M dt} rho by the trapezoid rule.
 double integral(const std::vector<double>& rho, std::size_t M, double dt) {
