@@ -81,12 +81,16 @@ for name, label in runs:
     th = np.genfromtxt(os.path.join(work, name + "-run.thermo.csv"), delimiter=",", names=True)
     with h5py.File(os.path.join(work, name + "-run.h5md"), "r") as h:
         Ti = h["particles/trajectory/temperature/value"][()]
+        # The background pressure's share of the virial is P_b sum_i V_i / V, V_i = 1/d_i.
+        vol_share = (1 / h["particles/trajectory/density/value"][()]).sum(axis=1).mean() / sc(f, "box") ** 3
     C = sc(f, "particle_mass") * (sc(f, "cv") - 1.5 / sc(f, "particle_mass"))
     cols[label] = {"modes": result(name + "-modes"), "L": sc(f, "box"), "fluid": f, "th": th,
                    "seconds": float(open(os.path.join(work, name + ".seconds")).read()),
                    # the Einstein distribution of one particle: var T_i = (T^2 / C)(1 + 1/C)
                    "Tvar": (Ti.var() / (Ti.mean() ** 2 / C * (1 + 1 / C)), None),
-                   "P": block_mean((th["Pxx"] + th["Pyy"] + th["Pzz"]) / 3 + sc(f, "background_pressure")),
+                   "P": block_mean((th["Pxx"] + th["Pyy"] + th["Pzz"]) / 3
+                                   + sc(f, "background_pressure") * vol_share),
+                   "vol_share": vol_share,
                    "T": block_mean(th["kinetic_temperature"])}
 labels = list(cols)
 

@@ -60,7 +60,12 @@ check(fl["chi2_dof"] < 2, f"the fit of s(e, rho): chi^2/dof {fl['chi2_dof']}")
 run("simulate", prefix + ".toml", "--threads", "1", "-o", prefix + "-run", "-q")
 th = np.genfromtxt(prefix + "-run.thermo.csv", delimiter=",", names=True)
 T = th["kinetic_temperature"].mean()
-P = ((th["Pxx"] + th["Pyy"] + th["Pzz"]) / 3).mean() + fl["background_pressure"]
+# The background pressure's share of the virial: P_b sum_i V_i / V (V_i = 1/d_i, the trajectory's density).
+import h5py  # noqa: E402
+
+with h5py.File(prefix + "-run.h5md", "r") as h:
+    share = (1 / h["particles/trajectory/density/value"][()]).sum(axis=1).mean() / 51.3 ** 3
+P = ((th["Pxx"] + th["Pyy"] + th["Pzz"]) / 3).mean() + fl["background_pressure"] * share
 check(abs(T / 1.55 - 1) < 0.02, f"the model's temperature {T:.4f} for 1.55")
 check(abs(P / fl["pressure"] - 1) < 0.08, f"the model's pressure {P:.4f} against the equation of state's "
       f"{fl['pressure']:.4f}")
