@@ -464,6 +464,18 @@ for text, words in (("rho,T,P\n0.4,1,1\n", "the columns rho, T, P and e"),
 p = run("fluid", states, "--density", "0.4", "--temperature", "5", "--eta", "1", "--kappa", "1",
         "--particle-mass", "10", "-o", fp + "-bad", expect=1)
 check("outside the state points" in p.stderr, f"cg fluid at a state beyond the points: {p.stderr.strip()[:200]}")
+fifo = os.path.join(scratch, "states.fifo")
+if not os.path.exists(fifo):
+    os.mkfifo(fifo)
+try:
+    p = subprocess.run([cg, "fluid", fifo, "--density", "0.4", "--temperature", "1.5", "--eta", "1", "--kappa", "1",
+                        "--particle-mass", "10", "-o", fp + "-bad"], capture_output=True, text=True, timeout=20)
+    check(p.returncode == 1 and "not a regular file" in p.stderr, f"cg fluid of a FIFO: {p.stderr.strip()[:200]}")
+except subprocess.TimeoutExpired:
+    check(False, "cg fluid of a FIFO hangs")
+p = run("fluid", states, "--density", "0.4", "--temperature", "1.5", "--eta", "1", "--kappa", "1",
+        "--particle-mass", "10", "--h-ratio", "nan", "-o", fp + "-bad", expect=1)
+check("--h-ratio" in p.stderr, f"cg fluid --h-ratio nan: {p.stderr.strip()[:200]}")
 p = run("fluid", states, "--density", "0.4", "--temperature", "1.5", "--eta", d("lj.dump"), "--kappa", "1",
         "--particle-mass", "10", "-o", fp + "-bad", expect=1)
 check(p.stderr.count("\n") == 1, f"cg fluid --eta of a file that is not results: {p.stderr.strip()[:200]}")

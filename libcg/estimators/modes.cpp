@@ -219,8 +219,11 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
                 if (wt[t] < wt[ext]) ext = t;
             // A wave's lobe is deep (below -0.1) and comes within three times the first
             // zero; noise in a decayed tail is shallow and late.
+            // With fewer than 8 blocks the error cannot judge it, and only a lobe below -0.3
+            // counts (a solid's: -0.45 in round trip (c) without the background pressure).
             shear_waves = ext <= L && static_cast<double>(ext) <= 3 * zt[0] &&
-                          wt[ext] / wt[0] < -0.1 && wt[ext] / wt[0] < -3 * jackknife(ct_o[ext]);
+                          wt[ext] / wt[0] < (B < 8 ? -0.3 : -0.1) &&
+                          wt[ext] / wt[0] < -3 * jackknife(ct_o[ext]);
         }
         if (shear_waves) nu_flag = "shear-waves";
         const double rate_e = jackknife(rate_o), nuint_e = jackknife(nuint_o);

@@ -105,6 +105,9 @@ Command fluid_command() {
             app.add_option("--table-points", o->table_points, "Points of the table per variable")
                 ->check(CLI::Range(std::size_t{8}, std::size_t{2000}));
             return [o, &common, &app]() -> int {
+                io::require_regular_file(o->states); // a FIFO would be read once, or hang
+                if (!std::isfinite(o->h_ratio))
+                    throw InputError("--h-ratio: a number from 1.5 to 10");
                 if (!app.count("--particle-mass") && !app.count("--box"))
                     throw InputError("give the SDPD particle's size: --particle-mass M or --box L");
                 results::Provenance prov;
@@ -120,7 +123,6 @@ Command fluid_command() {
                     o->particle_mass > 0 ? o->particle_mass : o->density * std::pow(o->box / n, 3);
                 const double a = std::cbrt(M / o->density), h = o->h_ratio * a;
 
-                io::require_regular_file(o->states); // a FIFO would be read once, or hang
                 const auto points = model::read_state_points(o->states);
                 model::FluidFitOptions fo;
                 fo.particle_mass = M;
