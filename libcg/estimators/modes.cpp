@@ -141,6 +141,7 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
         const std::size_t Lw = n / 2;
         const auto ct = pooled(accumulate(s, k, transverse, 1, Lw), 1);
         const auto cl = pooled(accumulate(s, k, longitudinal, 1, Lw), 1);
+        const auto cr = pooled(accumulate(s, k, rho_field, 1, Lw), 1);
         if (!(ct[0] > 0) || !(cl[0] > 0))
             throw InputError(fmt::format("{}: the momentum currents at k = {:g} do not vary "
                                          "(velocities all zero?)",
@@ -189,11 +190,13 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
             d.kT = 2 * t_[0] / s.total_mass;
             return d;
         };
-        // The whole run's values from every frame (the blocks leave out the last n mod B).
-        const Blocks at = accumulate(s, k, transverse, 1, L),
-                     al = accumulate(s, k, longitudinal, 1, L),
-                     ar = accumulate(s, k, rho_field, 1, L);
-        const Derived whole = derive(pooled(at, 1), pooled(al, 1), pooled(ar, 1));
+        // The whole run's values from every frame (the blocks leave out the last n mod B),
+        // from its correlations to L.
+        auto upto = [L](const std::vector<double>& c) {
+            return std::vector<double>(
+                c.begin(), c.begin() + static_cast<std::ptrdiff_t>(std::min(L + 1, c.size())));
+        };
+        const Derived whole = derive(upto(ct), upto(cl), upto(cr));
         std::vector<double> rate_o, nuint_o, c_o, S_o, kT_o;
         std::vector<std::vector<double>> ct_o(L + 1), cl_o(L + 1), cr_o(L + 1);
         for (std::size_t b = 0; b < B; ++b) {

@@ -110,7 +110,7 @@ double FluidModel::pressure(double e, double rho) const {
 double FluidModel::energy(double T, double rho) const {
     // T(e) rises with e where the fit is stable: a scan for the first crossing of T over the
     // data's energies (a quarter of their range beyond either end), then bisection.
-    const double width = e_max - e_min, lo0 = e_min - 0.25 * width, hi0 = e_max + 0.25 * width;
+    const double width = e_hi - e_lo, lo0 = e_lo - 0.25 * width, hi0 = e_hi + 0.25 * width;
     auto temp = [&](double e) { return temperature(e, rho); };
     constexpr int scan = 400;
     double lo = lo0, hi = lo0;
@@ -160,27 +160,27 @@ FluidModel fit_fluid(const std::vector<StatePoint>& points, const FluidFitOption
         rows.push_back(r);
     }
     // The grid: at least 3 densities, each with at least 3 states.
-    std::map<long long, std::pair<double, double>> by_rho;
+    // Per density (to 1e-6): its range of e and its number of states.
+    struct Density {
+        double e_lo = HUGE_VAL, e_hi = -HUGE_VAL;
+        int states = 0;
+    };
+    std::map<long long, Density> by_rho;
     double rlo = HUGE_VAL, rhi = -HUGE_VAL;
     for (const auto& r : rows) {
-        const auto key = std::llround(r.rho * 1e6);
-        auto [it, fresh] = by_rho.try_emplace(key, r.e, r.e);
-        it->second.first = std::min(it->second.first, r.e);
-        it->second.second = std::max(it->second.second, r.e);
+        auto& g = by_rho[std::llround(r.rho * 1e6)];
+        g.e_lo = std::min(g.e_lo, r.e), g.e_hi = std::max(g.e_hi, r.e), ++g.states;
         rlo = std::min(rlo, r.rho), rhi = std::max(rhi, r.rho);
     }
-    std::map<long long, int> count;
-    for (const auto& r : rows)
-        ++count[std::llround(r.rho * 1e6)];
     if (by_rho.size() < 3)
         throw InputError(fmt::format("the state points need a grid: at least 3 densities, each "
                                      "at 3 temperatures or more ({} densities here)",
                                      by_rho.size()));
-    for (auto& [k, n] : count)
-        if (n < 3)
+    for (const auto& [k, g] : by_rho)
+        if (g.states < 3)
             throw InputError(fmt::format("the state points need a grid: at least 3 densities, "
                                          "each at 3 temperatures or more (rho = {:g} has {})",
-                                         static_cast<double>(k) * 1e-6, n));
+                                         static_cast<double>(k) * 1e-6, g.states));
     FluidModel m;
     m.particle_mass = M, m.dim = o.dim, m.points = rows.size();
     if (!errors)
@@ -191,14 +191,13 @@ FluidModel fit_fluid(const std::vector<StatePoint>& points, const FluidFitOption
                                             with, points.size());
     m.rho_lo = rlo, m.rho_hi = rhi;
     // The table spans the energies of all the data; per density, the data's own range (the
-    // rest of a row is the fit's extrapolation, which table_problem checks).
+    // rest of a row is the fit's extrapolation, which table_check checks).
     double elo_all = HUGE_VAL, ehi_all = -HUGE_VAL;
-    for (auto& [k, r] : by_rho) {
-        m.rows.push_back({static_cast<double>(k) * 1e-6, r.first, r.second});
-        elo_all = std::min(elo_all, r.first), ehi_all = std::max(ehi_all, r.second);
+    for (const auto& [k, g] : by_rho) {
+        m.rows.push_back({static_cast<double>(k) * 1e-6, g.e_lo, g.e_hi});
+        elo_all = std::min(elo_all, g.e_lo), ehi_all = std::max(ehi_all, g.e_hi);
     }
     m.e_lo = elo_all, m.e_hi = ehi_all;
-    m.e_min = elo_all, m.e_max = ehi_all;
     m.e0 = 0.5 * (elo_all + ehi_all), m.se = 0.5 * (ehi_all - elo_all);
     m.r0 = 0.5 * (rlo + rhi), m.sr = 0.5 * (rhi - rlo);
 
@@ -303,14 +302,20 @@ bool FluidModel::in_data(double e, double rho) const {
     return e >= a.e_lo + f * (b.e_lo - a.e_lo) && e <= a.e_hi + f * (b.e_hi - a.e_hi);
 }
 
+namespace {
+
+// Point k of n evenly over [lo, hi].
+double node(double lo, double hi, std::size_t k, std::size_t n) {
+    return lo + (hi - lo) * static_cast<double>(k) / static_cast<double>(n - 1);
+}
+
+} // namespace
+
 std::pair<std::string, double> table_check(const FluidModel& m, std::size_t ne, std::size_t nr) {
     std::size_t outside = 0;
     for (std::size_t j = 0; j < nr; ++j)
         for (std::size_t i = 0; i < ne; ++i) {
-            const double rho = m.rho_lo + (m.rho_hi - m.rho_lo) * static_cast<double>(j) /
-                                              static_cast<double>(nr - 1),
-                         e = m.e_lo + (m.e_hi - m.e_lo) * static_cast<double>(i) /
-                                          static_cast<double>(ne - 1);
+            const double rho = node(m.rho_lo, m.rho_hi, j, nr), e = node(m.e_lo, m.e_hi, i, ne);
             const auto d = m.at(e, rho);
             outside += !m.in_data(e, rho);
             if (!(d.se > 0) || !(d.see < 0) || !std::isfinite(d.sr))
@@ -328,15 +333,11 @@ std::pair<std::string, double> table_check(const FluidModel& m, std::size_t ne, 
 std::string entropy_table(const FluidModel& m, std::size_t ne, std::size_t nr,
                           const std::string& header) {
     std::string out = header;
-    for (std::size_t j = 0; j < nr; ++j) {
-        const double rho =
-            m.rho_lo + (m.rho_hi - m.rho_lo) * static_cast<double>(j) / static_cast<double>(nr - 1);
+    for (std::size_t j = 0; j < nr; ++j)
         for (std::size_t i = 0; i < ne; ++i) {
-            const double e =
-                m.e_lo + (m.e_hi - m.e_lo) * static_cast<double>(i) / static_cast<double>(ne - 1);
+            const double rho = node(m.rho_lo, m.rho_hi, j, nr), e = node(m.e_lo, m.e_hi, i, ne);
             out += fmt::format("{:.17g} {:.17g} {:.17g}\n", e, rho, m.at(e, rho).s);
         }
-    }
     return out;
 }
 

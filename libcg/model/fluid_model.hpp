@@ -41,9 +41,8 @@ struct FluidModel {
     std::size_t points = 0;
     double particle_mass = 0;
     int dim = 3;
-    /// The range of the data (e of the particles): the table's.
+    /// The range of the data (e of the particles): the table's, and the one energy() searches.
     double rho_lo = 0, rho_hi = 0, e_lo = 0, e_hi = 0;
-    double e_min = 0, e_max = 0; ///< the same (the range energy() searches)
     /// Per density of the data, its range of e.
     struct Row {
         double rho, e_lo, e_hi;
