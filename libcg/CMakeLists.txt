@@ -35,6 +35,7 @@ add_library(cg_lib STATIC
   sim/eos.cpp
   sim/fokker_planck.cpp
   model/fokker_planck_model.cpp
+  model/grid_model.cpp
   model/fluid_model.cpp
   sim/philox.cpp
   sim/simulator.cpp

@@ -117,3 +117,7 @@ add_test(NAME damaged_files
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/damage_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/damaged_files)
 set_tests_properties(damaged_files PROPERTIES TIMEOUT 1200)
+add_test(NAME roundtrip_well2d
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roundtrip_well2d_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/bench ${CMAKE_CURRENT_BINARY_DIR}/tmp/roundtrip_well2d)
+set_tests_properties(roundtrip_well2d PROPERTIES TIMEOUT 600)

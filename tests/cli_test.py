@@ -346,6 +346,42 @@ for args, words in ((["sde", wp + ".h5"], "holds no fokker-planck-model"),
                     (["sde", mp + ".h5", "--frame-time", "0.025", "--dt", "0.01"], "not a whole number")):
     p = run(*args, expect=1)
     check(words in p.stderr and p.stderr.count("\n") == 1, f"cg {' '.join(args)}: {p.stderr.strip()[:300]}")
+import random as random_ou  # noqa: E402
+rng_ou = random_ou.Random(8)
+# The n-D model (a 2-D X): a 2-D Ornstein-Uhlenbeck table (F = (x^2 + y^2) / 2, D = 1), its
+# model with one D tensor, cg sde on it with periodic ends (a smoke test; the 2-D round trip on
+# LAMMPS is tests/roundtrip_well2d_test.py), the walkers written as x, y, and the errors.
+ou2 = os.path.join(scratch, "ou2.csv")
+with open(ou2, "w") as f:
+    f.write("time,x,y\n")
+    ox = oy = 0.0
+    for i in range(20000):
+        f.write(f"{0.01 * i:.2f},{ox:.6f},{oy:.6f}\n")
+        ox += -ox * 0.01 + math.sqrt(0.02) * rng_ou.gauss(0, 1)
+        oy += -oy * 0.01 + math.sqrt(0.02) * rng_ou.gauss(0, 1)
+xy = ["--column", "x", "--column", "y", "--bins", "8", "--range=-2.5:2.5", "--range=-2.5:2.5"]
+h2, k2 = os.path.join(scratch, "h2"), os.path.join(scratch, "k2")
+run("omega", ou2, *xy, "-o", h2, "-q")
+run("km", ou2, *xy, "--lags", "1,2", "-o", k2, "-q")
+p = run("model", h2 + ".h5", k2 + ".h5", "-o", h2 + "-m", "--constant-diffusion", "--json")
+m2 = json.loads(p.stdout)["results"][0]
+check(m2["kind"] == "fokker-planck-model-nd" and len(m2["columns"]["x"]) == 121 * 121 and
+      "constant" in m2["info"]["D_fit"] and 0.8 < m2["columns"]["D_xx"][0] < 1.2,
+      f"a 2-D model: {m2['kind']}, {m2['info'].get('D_fit')}, D_xx {m2['columns']['D_xx'][0]}")
+s2 = json.loads(run("sde", h2 + "-m.h5", "--walkers", "20", "--time", "5", "--lower", "periodic", "--upper",
+                    "periodic", "-o", h2 + "-s", "--json").stdout)
+back2 = json.loads(run("info", h2 + "-s.h5md", "--json").stdout)
+check(s2["frames"] > 1 and s2["refused_steps"] == 0 and back2["atoms"] == 20,
+      f"cg sde of the 2-D model: {s2}, {back2.get('atoms')}")
+for args, words in ((["model", h2 + ".h5"], "no Kramers-Moyal result of a 2-D variable"),
+                    (["model", h2 + ".h5", k2 + ".h5", "--lammps-table", os.path.join(scratch, "t.table"), "--kT",
+                      "1"], "this model is n-D"),
+                    (["model", wp + ".h5", "--constant-diffusion"], "for an n-D model"),
+                    (["model", h2 + ".h5", k2 + ".h5", "--diffusion", "propagator"], "is for 1-D"),
+                    (["sde", h2 + "-m.h5", "--start", "1"], "give 2, or 2 per walker"),
+                    (["sde", h2 + "-m.h5", "--lower", "periodic,periodic,reflecting"], "one per axis")):
+    p = run(*args, expect=1)
+    check(words in p.stderr and p.stderr.count("\n") == 1, f"cg {' '.join(args)}: {p.stderr.strip()[:300]}")
 
 # The exports load in LAMMPS: a distance-like X (an OU series around 1.2, written as an .xvg
 # table), its model, the table as bond_style table, and LAMMPS's bond energy at r = 1.25 equal to

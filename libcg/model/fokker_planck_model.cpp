@@ -73,6 +73,36 @@ double fit_with(Gsl& g, const std::vector<double>& x, const std::vector<double>&
 
 } // namespace
 
+void draw_coefficients(const std::vector<double>& cov, double inflate, std::vector<double>& coef,
+                       std::mt19937_64& rng) {
+    // c + L z with L L^T the widened covariance (a tiny ridge keeps a flat direction positive
+    // definite).
+    const std::size_t p = coef.size();
+    gsl_matrix* L = gsl_matrix_alloc(p, p);
+    double trace = 0;
+    for (std::size_t j = 0; j < p; ++j)
+        trace += cov[j * p + j];
+    for (std::size_t j = 0; j < p; ++j)
+        for (std::size_t k = 0; k < p; ++k)
+            gsl_matrix_set(L, j, k,
+                           cov[j * p + k] * inflate +
+                               (j == k ? 1e-12 * trace / static_cast<double>(p) : 0.0));
+    gsl_error_handler_t* handler = gsl_set_error_handler_off();
+    const int status = gsl_linalg_cholesky_decomp1(L);
+    gsl_set_error_handler(handler);
+    std::normal_distribution<double> normal;
+    std::vector<double> z(p);
+    for (auto& v : z)
+        v = normal(rng);
+    if (status == 0)
+        for (std::size_t j = 0; j < p; ++j)
+            for (std::size_t k = 0; k <= j; ++k)
+                coef[j] += gsl_matrix_get(L, j, k) * z[k];
+    gsl_matrix_free(L);
+    if (status != 0)
+        throw Error("the fit's covariance is not positive definite: no model can be drawn");
+}
+
 SmoothFit smooth(const std::vector<double>& x0, const std::vector<double>& y0,
                  const std::vector<double>& e0, double lo, double hi, const std::vector<double>& at,
                  std::mt19937_64* draw) {
@@ -108,31 +138,11 @@ SmoothFit smooth(const std::vector<double>& x0, const std::vector<double>& y0,
     for (std::size_t j = 0; j < p; ++j)
         coef[j] = gsl_vector_get(g.c, j);
     if (draw) {
-        // c + L z with L L^T the widened covariance (a tiny ridge keeps a flat direction
-        // positive definite).
-        gsl_matrix* L = gsl_matrix_alloc(p, p);
-        double trace = 0;
-        for (std::size_t j = 0; j < p; ++j)
-            trace += gsl_matrix_get(g.cov, j, j);
+        std::vector<double> cov(p * p);
         for (std::size_t j = 0; j < p; ++j)
             for (std::size_t k = 0; k < p; ++k)
-                gsl_matrix_set(L, j, k,
-                               gsl_matrix_get(g.cov, j, k) * inflate +
-                                   (j == k ? 1e-12 * trace / static_cast<double>(p) : 0.0));
-        gsl_error_handler_t* handler = gsl_set_error_handler_off();
-        const int status = gsl_linalg_cholesky_decomp1(L);
-        gsl_set_error_handler(handler);
-        std::normal_distribution<double> normal;
-        std::vector<double> z(p);
-        for (auto& v : z)
-            v = normal(*draw);
-        if (status == 0)
-            for (std::size_t j = 0; j < p; ++j)
-                for (std::size_t k = 0; k <= j; ++k)
-                    coef[j] += gsl_matrix_get(L, j, k) * z[k];
-        gsl_matrix_free(L);
-        if (status != 0)
-            throw Error("the fit's covariance is not positive definite: no model can be drawn");
+                cov[j * p + k] = gsl_matrix_get(g.cov, j, k);
+        draw_coefficients(cov, inflate, coef, *draw);
     }
     for (double a : at) {
         const double xa = std::clamp(a, lo, hi);
@@ -157,8 +167,13 @@ results::Result fit_model(const std::vector<results::Result>& results, const Mod
     for (const auto& r : results)
         if (r.kind == "histogram" && results::coordinate_columns(r) == 1 && !hist) hist = &r;
     if (!hist)
-        throw InputError("the model needs a 1-D histogram among the results (cg omega, or "
-                         "[histogram] in a scene)");
+        for (const auto& r : results)
+            if (r.kind == "histogram" && results::coordinate_columns(r) >= 2 &&
+                results::coordinate_columns(r) <= 3)
+                return fit_model_nd(results, o, r);
+    if (!hist)
+        throw InputError("the model needs a 1-D histogram, or a dense 2-D or 3-D one, among "
+                         "the results (cg omega, or [histogram] in a scene)");
     const auto& hx = hist->columns.front().second;
     const auto& rho = hist->column("density");
     const auto& rho_e = hist->column("density_error");

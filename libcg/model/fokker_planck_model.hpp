@@ -31,15 +31,37 @@ struct ModelOptions {
     /// chi2/dof where that exceeds 1). An ensemble of draws carries the uncertainty of F and D
     /// into what the model predicts.
     std::uint64_t draw = 0;
+    /// n-D: nodes per axis (0: about 121 in 2-D, 41 in 3-D, a whole number per bin).
+    std::size_t nodes_per_axis = 0;
+    /// n-D: one constant D tensor, the error-weighted mean of the bins, in place of D(x).
+    bool constant_diffusion = false;
 };
 
 /// The model as a result of kind "fokker-planck-model": columns x, F, F_error, dF, D, D_error,
 /// dD on `nodes` points across the histogram's filled range; info: the sources and the
-/// smoothing chosen. Throws InputError naming what is missing.
+/// smoothing chosen. Throws InputError naming what is missing. Without a 1-D histogram but
+/// with a dense 2-D or 3-D one, the n-D model (fit_model_nd).
 results::Result fit_model(const std::vector<results::Result>& results, const ModelOptions& o);
+
+/// The n-D model (grid_model.cpp), kind "fokker-planck-model-nd": on a grid that refines the
+/// histogram's bins (nodes_<c> per axis, row-major, the last axis fastest), the columns of the
+/// components, F, F_error, dF_<c>, D_<ab> and D_<ab>_error (a <= b), divD_<c>, v_<c> and
+/// v_<c>_error where the drift is not zero, and domain (1 where the cell whose lowest corner
+/// is the node lies in a filled bin). F: a tensor-product cubic B-spline through -ln density,
+/// with the bin-average shift of the 1-D fit. D: Kramers-Moyal's D2 tensor of the same
+/// variable, ln D_aa and D_ab by tensor splines (or their weighted means). v: cg drift's, when
+/// its chi2 against zero is beyond dof + 4 sqrt(2 dof).
+results::Result fit_model_nd(const std::vector<results::Result>& results, const ModelOptions& o,
+                             const results::Result& histogram);
 
 /// The tabulated model of such a result, for the SDE integrator.
 sim::FokkerPlanckModel to_sde_model(const results::Result& model);
+sim::FokkerPlanckGridModel to_sde_grid_model(const results::Result& model);
+
+/// Adds to `coef` a draw from the Gaussian of covariance `cov` (p x p, row-major) times
+/// `inflate`. Throws Error when the covariance is not positive definite.
+void draw_coefficients(const std::vector<double>& cov, double inflate, std::vector<double>& coef,
+                       std::mt19937_64& rng);
 
 /// A smooth fit of y(x) with errors e: the values and first derivatives at `at`, their errors,
 /// and the number of coefficients chosen. Points with a non-finite value or error, or e <= 0,

@@ -14,6 +14,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -28,7 +29,8 @@ Command model_command() {
     struct Options {
         std::vector<std::string> files;
         std::string output, diffusion = "auto", lammps_table, gromacs_table;
-        std::size_t nodes = 201;
+        std::size_t nodes = 201, nodes_per_axis = 0;
+        bool constant_diffusion = false;
         double kT = 0;
         int jacobian = 0;
         std::uint64_t draw = 0;
@@ -51,6 +53,13 @@ Command model_command() {
                 ->check(CLI::IsMember({"auto", "green-kubo", "propagator", "kramers-moyal"}));
             app.add_option("--nodes", o->nodes, "Points of the model's table")
                 ->check(CLI::Range(std::size_t{3}, std::size_t{1000000}));
+            app.add_option("--nodes-per-axis", o->nodes_per_axis,
+                           "n-D model: nodes per axis (default about 121 in 2-D, 41 in 3-D, a "
+                           "whole number per bin)")
+                ->check(CLI::Range(std::size_t{3}, std::size_t{2001}));
+            app.add_flag("--constant-diffusion", o->constant_diffusion,
+                         "n-D model: one constant D tensor, the error-weighted mean of the bins' "
+                         "values, in place of a fitted D(x)");
             app.add_option("--lammps-table", o->lammps_table,
                            "Also write the potential of mean force kT F(x) as a LAMMPS table "
                            "(bond_style table / pair_style table, keyword CG_PMF)");
@@ -87,12 +96,22 @@ Command model_command() {
                 mo.diffusion = o->diffusion;
                 mo.nodes = o->nodes;
                 mo.draw = o->draw;
+                mo.nodes_per_axis = o->nodes_per_axis;
+                mo.constant_diffusion = o->constant_diffusion;
                 results::Result m;
                 try {
                     m = model::fit_model(in, mo);
                 } catch (const InputError& e) {
                     throw InputError(fmt::format("{}: {}", fmt::join(o->files, ", "), e.what()));
                 }
+                const bool nd = m.kind == "fokker-planck-model-nd";
+                if (nd && (!o->lammps_table.empty() || !o->gromacs_table.empty()))
+                    throw InputError("--lammps-table and --gromacs-table export a 1-D potential "
+                                     "of mean force; this model is n-D");
+                if (!nd && (o->nodes_per_axis || o->constant_diffusion))
+                    throw InputError(fmt::format("{} is for an n-D model; this one is 1-D",
+                                                 o->nodes_per_axis ? "--nodes-per-axis"
+                                                                   : "--constant-diffusion"));
                 if (!o->lammps_table.empty() || !o->gromacs_table.empty()) {
                     const auto& x = m.columns.front().second;
                     if (o->jacobian > 0 && !(x.front() > 0))
@@ -149,7 +168,8 @@ Command model_command() {
 
 Command sde_command() {
     struct Options {
-        std::string model, output, scheme = "auto", lower = "reflecting", upper = "reflecting";
+        std::string model, output, scheme = "auto";
+        std::vector<std::string> lower{"reflecting"}, upper{"reflecting"};
         std::size_t walkers = 256, every = 0;
         double time = 100, dt = 0, frame_time = 0;
         std::vector<double> start;
@@ -166,7 +186,8 @@ Command sde_command() {
                 ->required()
                 ->check(CLI::ExistingFile);
             app.add_option("-o,--output", o->output,
-                           "Write PREFIX.h5md (walkers as particles, X as x)");
+                           "Write PREFIX.h5md (walkers as particles, X as x, or x, y, z for "
+                           "an n-D model)");
             app.add_option("--walkers", o->walkers, "Independent walkers")
                 ->check(CLI::Range(std::size_t{1}, std::size_t{100000000}));
             app.add_option("--time", o->time, "Time each walker runs (the model's time unit)")
@@ -183,8 +204,9 @@ Command sde_command() {
                            "made to divide it")
                 ->check(positive_finite());
             app.add_option("--start", o->start,
-                           "Start every walker here (one value), or one per walker (default: "
-                           "drawn from exp(-F))")
+                           "Start every walker here (one value, or one per axis of an n-D "
+                           "model), or give every walker its own (default: drawn from "
+                           "exp(-F))")
                 ->delimiter(',');
             app.add_option("--scheme", o->scheme,
                            "euler-maruyama, leimkuhler-matthews (constant D), or auto (the "
@@ -194,7 +216,9 @@ Command sde_command() {
                  {std::pair{"--lower", &o->lower}, std::pair{"--upper", &o->upper}})
                 app.add_option(name, *target,
                                "The end of the model's range: reflecting, "
-                               "absorbing (exit times are reported) or periodic")
+                               "absorbing (exit times are reported) or periodic; for an n-D "
+                               "model one for every axis, or one per axis (comma-separated)")
+                    ->delimiter(',')
                     ->check(CLI::IsMember({"reflecting", "absorbing", "periodic"}));
             app.add_option("--seed", o->seed, "Random seed");
             app.add_option("--threads", o->threads, "Threads (default: the cores)");
@@ -202,46 +226,88 @@ Command sde_command() {
                 const auto results = results::read_hdf5(o->model);
                 const results::Result* mr = nullptr;
                 for (const auto& r : results)
-                    if (r.kind == "fokker-planck-model") mr = &r;
+                    if (r.kind == "fokker-planck-model" || r.kind == "fokker-planck-model-nd")
+                        mr = &r;
                 if (!mr)
                     throw InputError(o->model +
                                      ": holds no fokker-planck-model (cg model writes one)");
-                const sim::FokkerPlanckModel m = model::to_sde_model(*mr);
+                // Both models as a grid model (the 1-D one keeps its own, faster integrator).
+                const bool nd = mr->kind == "fokker-planck-model-nd";
+                sim::FokkerPlanckModel m1;
+                sim::FokkerPlanckGridModel m;
+                if (nd) {
+                    m = model::to_sde_grid_model(*mr);
+                } else {
+                    m1 = model::to_sde_model(*mr);
+                    m.lo = {m1.lo}, m.hi = {m1.hi}, m.nodes = {m1.F.size()};
+                    m.F = m1.F, m.D = m1.D, m.gradF = m1.dF, m.divD = m1.dD;
+                }
+                const std::size_t d = m.dim(), n = m.size();
                 std::vector<double> a, b;
                 m.coefficients(a, b);
-                const std::size_t n = m.F.size();
-                const double h = (m.hi - m.lo) / static_cast<double>(n - 1);
                 sim::FokkerPlanckOptions so;
                 using Scheme = sim::FokkerPlanckOptions::Scheme;
                 using Boundary = sim::FokkerPlanckOptions::Boundary;
-                const auto [dmin, dmax] = std::minmax_element(m.D.begin(), m.D.end());
-                const bool constant = *dmax <= *dmin * (1 + 1e-12);
+                bool constant = true;
+                double dmax = 0;
+                for (std::size_t i = 0; i < n; ++i)
+                    for (std::size_t k = 0; k < d * d; ++k) {
+                        constant = constant && std::abs(m.D[i * d * d + k] - m.D[k]) <=
+                                                   1e-12 * std::abs(m.D[(k / d) * (d + 1)]);
+                        if (k % (d + 1) == 0) dmax = std::max(dmax, m.D[i * d * d + k]);
+                    }
                 so.scheme = o->scheme == "leimkuhler-matthews" || (o->scheme == "auto" && constant)
                                 ? Scheme::leimkuhler_matthews
                                 : Scheme::euler_maruyama;
-                auto boundary = [](const std::string& s) {
-                    return s == "absorbing"  ? Boundary::absorbing
-                           : s == "periodic" ? Boundary::periodic
-                                             : Boundary::reflecting;
+                auto ends = [&](const std::vector<std::string>& given, const char* name) {
+                    if (given.size() != 1 && given.size() != d)
+                        throw InputError(fmt::format("{} has {} values for a {}-D model: one, or "
+                                                     "one per axis",
+                                                     name, given.size(), d));
+                    std::vector<Boundary> out;
+                    for (std::size_t k = 0; k < d; ++k) {
+                        const std::string& e = given[given.size() == 1 ? 0 : k];
+                        out.push_back(e == "absorbing"  ? Boundary::absorbing
+                                      : e == "periodic" ? Boundary::periodic
+                                                        : Boundary::reflecting);
+                    }
+                    return out;
                 };
-                so.lower = boundary(o->lower), so.upper = boundary(o->upper);
+                so.lower_by_axis = ends(o->lower, "--lower");
+                so.upper_by_axis = ends(o->upper, "--upper");
+                so.lower = so.lower_by_axis[0], so.upper = so.upper_by_axis[0];
                 // The default step: where the walkers are (F within 4 kT of its minimum) the
                 // drift changes by at most 10 % per step (Euler-Maruyama's stationary bias is
                 // then about 1 %: 1.3 % at 16 % in the double well of cg_bench_sde_order),
                 // anywhere by at most half (stable; a steep wall at the edge of a distance's
                 // range would otherwise set a step 20 times smaller), and a step's noise moves a
-                // walker by at most a hundredth of the range.
-                double slope = 0, slope_all = 0;
-                const double f_lowest = *std::min_element(m.F.begin(), m.F.end());
-                for (std::size_t i = 0; i + 1 < n; ++i) {
-                    const double s = std::abs(a[i + 1] - a[i]) / h;
-                    slope_all = std::max(slope_all, s);
-                    if (std::min(m.F[i], m.F[i + 1]) <= f_lowest + 4) slope = std::max(slope, s);
+                // walker by at most a hundredth of the range. In n-D the slope is the largest
+                // of the drift's derivatives between neighbouring nodes in the domain.
+                double slope = 0, slope_all = 0, f_lowest = 1e300, range = 1e300;
+                for (std::size_t i = 0; i < n; ++i)
+                    f_lowest = std::min(f_lowest, m.F[i]);
+                std::vector<std::size_t> stride(d, 1);
+                for (std::size_t k = d; k-- > 1;)
+                    stride[k - 1] = stride[k] * m.nodes[k];
+                const auto& dom = nd ? mr->column("domain") : std::vector<double>{};
+                for (std::size_t k = 0; k < d; ++k) {
+                    range = std::min(range, m.hi[k] - m.lo[k]);
+                    const double h = (m.hi[k] - m.lo[k]) / static_cast<double>(m.nodes[k] - 1);
+                    for (std::size_t i = 0; i < n; ++i) {
+                        if ((i / stride[k]) % m.nodes[k] + 1 == m.nodes[k]) continue;
+                        const std::size_t j = i + stride[k];
+                        if (nd && !(dom[i] != 0 && dom[j] != 0)) continue;
+                        for (std::size_t r = 0; r < d; ++r) {
+                            const double sl = std::abs(a[j * d + r] - a[i * d + r]) / h;
+                            slope_all = std::max(slope_all, sl);
+                            if (std::min(m.F[i], m.F[j]) <= f_lowest + 4)
+                                slope = std::max(slope, sl);
+                        }
+                    }
                 }
-                const double range = m.hi - m.lo;
                 const double default_dt = std::min({slope > 0 ? 0.1 / slope : 1e300,
                                                     slope_all > 0 ? 0.5 / slope_all : 1e300,
-                                                    range * range / (2e4 * *dmax)});
+                                                    range * range / (2e4 * dmax)});
                 so.dt = o->dt > 0 ? o->dt : default_dt;
                 if (o->dt > o->time)
                     throw InputError(
@@ -299,34 +365,58 @@ Command sde_command() {
                 so.seed = o->seed;
                 so.threads =
                     o->threads ? o->threads : std::max(1u, std::thread::hardware_concurrency());
-                // Start positions: given, or drawn from exp(-F) on the nodes.
+                // Start positions: given, or drawn from exp(-F) over the cells of the domain.
                 std::vector<double> start;
-                if (o->start.size() == 1)
-                    start.assign(o->walkers, o->start.front());
+                if (o->start.size() == d)
+                    for (std::size_t w = 0; w < o->walkers; ++w)
+                        start.insert(start.end(), o->start.begin(), o->start.end());
                 else if (!o->start.empty()) {
-                    if (o->start.size() != o->walkers)
-                        throw InputError(fmt::format("--start has {} values for {} walkers: give "
-                                                     "one, or one per walker",
-                                                     o->start.size(), o->walkers));
+                    if (o->start.size() != o->walkers * d)
+                        throw InputError(fmt::format(
+                            "--start has {} values for {} walkers of a {}-D model: give {}, or "
+                            "{} per walker",
+                            o->start.size(), o->walkers, d, d == 1 ? "one" : std::to_string(d),
+                            d == 1 ? "one" : std::to_string(d)));
                     start = o->start;
                 } else {
                     std::vector<double> cdf(n);
-                    double fmin = *std::min_element(m.F.begin(), m.F.end());
                     for (std::size_t i = 0; i < n; ++i)
-                        cdf[i] = (i ? cdf[i - 1] : 0.0) + std::exp(-(m.F[i] - fmin));
+                        cdf[i] = (i ? cdf[i - 1] : 0.0) +
+                                 (nd && dom[i] == 0 ? 0.0 : std::exp(-(m.F[i] - f_lowest)));
                     std::mt19937_64 rng(o->seed ^ 0xA5A5A5A5ull);
                     std::uniform_real_distribution<double> u(0, cdf.back());
                     for (std::size_t w = 0; w < o->walkers; ++w) {
                         const auto k = static_cast<std::size_t>(
                             std::lower_bound(cdf.begin(), cdf.end(), u(rng)) - cdf.begin());
-                        const double jitter = (u(rng) / cdf.back() - 0.5) * h;
-                        start.push_back(
-                            std::clamp(m.lo + static_cast<double>(k) * h + jitter, m.lo, m.hi));
+                        // 1-D: a node, jittered by half a spacing; n-D: a point of the cell
+                        // whose lowest corner the node is (in the domain by construction).
+                        for (std::size_t c = 0; c < d; ++c) {
+                            const double h =
+                                (m.hi[c] - m.lo[c]) / static_cast<double>(m.nodes[c] - 1);
+                            std::size_t i = (k / stride[c]) % m.nodes[c];
+                            const double f = u(rng) / cdf.back();
+                            double x;
+                            if (nd) {
+                                i = std::min(i, m.nodes[c] - 2);
+                                x = m.lo[c] + (static_cast<double>(i) + f) * h;
+                            } else {
+                                x = m.lo[c] + (static_cast<double>(i) + f - 0.5) * h;
+                            }
+                            start.push_back(std::clamp(x, m.lo[c], m.hi[c]));
+                        }
                     }
                 }
-                sim::FokkerPlanckRun run;
+                sim::FokkerPlanckGridRun run;
                 try {
-                    run = sim::run_fokker_planck(m, start, so);
+                    if (nd) {
+                        run = sim::run_fokker_planck(m, start, so);
+                    } else {
+                        auto r1 = sim::run_fokker_planck(m1, start, so);
+                        run.walkers = r1.walkers, run.frames = r1.frames, run.dim = 1;
+                        run.frame_time = r1.frame_time, run.seconds = r1.seconds;
+                        run.x = std::move(r1.x), run.exit_time = std::move(r1.exit_time);
+                        run.final_x = std::move(r1.final_x);
+                    }
                 } catch (const InputError& e) {
                     throw InputError(fmt::format("{}: {}", o->model, e.what()));
                 }
@@ -350,7 +440,12 @@ Command sde_command() {
                     {"seconds", run.seconds},
                     {"walker_steps_per_second", run.seconds > 0 ? done / run.seconds : 0.0},
                 };
-                if (so.lower == Boundary::absorbing || so.upper == Boundary::absorbing) {
+                if (nd) summary["refused_steps"] = run.refused;
+                bool absorbing = false;
+                for (std::size_t k = 0; k < d; ++k)
+                    absorbing = absorbing || so.lower_by_axis[k] == Boundary::absorbing ||
+                                so.upper_by_axis[k] == Boundary::absorbing;
+                if (absorbing) {
                     summary["absorbed"] = absorbed;
                     const double k = static_cast<double>(absorbed);
                     if (absorbed == o->walkers && absorbed >= 2) {
@@ -385,9 +480,16 @@ Command sde_command() {
                     f.ids.resize(o->walkers);
                     std::iota(f.ids.begin(), f.ids.end(), 1);
                     f.types.assign(o->walkers, 1);
-                    // A box three times the range, so that no walker is near its faces.
-                    Box box = Box::orthogonal(3 * range, 3 * range, 3 * range);
-                    box.origin = {m.lo - range, -1.5 * range, -1.5 * range};
+                    // A box three times the range on each axis of X (the others 3 times the
+                    // smallest), so that no walker is near its faces.
+                    std::array<double, 3> len{}, origin{};
+                    for (std::size_t k = 0; k < 3; ++k) {
+                        const double L = k < d ? m.hi[k] - m.lo[k] : range;
+                        len[k] = 3 * L;
+                        origin[k] = k < d ? m.lo[k] - L : -1.5 * L;
+                    }
+                    Box box = Box::orthogonal(len[0], len[1], len[2]);
+                    box.origin = origin;
                     box.periodic = {false, false, false};
                     f.box = box;
                     f.wrapped = false;
@@ -395,11 +497,12 @@ Command sde_command() {
                     for (std::size_t fr = 0; fr < run.frames; ++fr) {
                         f.step = static_cast<std::int64_t>(fr * so.every);
                         f.time = static_cast<double>(fr) * run.frame_time;
-                        for (std::size_t w = 0; w < o->walkers; ++w) {
-                            const double x = run.x[fr * o->walkers + w];
-                            // An absorbed walker stays where it left.
-                            f.positions[3 * w] = std::isfinite(x) ? x : f.positions[3 * w];
-                        }
+                        for (std::size_t w = 0; w < o->walkers; ++w)
+                            for (std::size_t k = 0; k < d; ++k) {
+                                const double x = run.x[(fr * o->walkers + w) * d + k];
+                                // An absorbed walker stays where it left.
+                                if (std::isfinite(x)) f.positions[3 * w + k] = x;
+                            }
                         writer.write(f);
                     }
                     writer.close();
