@@ -472,6 +472,47 @@ TEST(FokkerPlanckGrid, StepsOutOfTheDomainAreRefused) {
     EXPECT_THROW(sim::run_fokker_planck(m, {0.5, 0.5}, o), InputError); // starts outside
 }
 
+// 3-D: F = (x^2 + 2 y^2 + 3 z^2) / 2 with a full constant D. The stationary covariance is
+// K^-1 = diag(1, 1/2, 1/3) whatever D is.
+TEST(FokkerPlanckGrid, ThreeDimensionalStationaryCovariance) {
+    sim::FokkerPlanckGridModel m;
+    const std::size_t n = 25;
+    m.lo = {-5, -5, -5}, m.hi = {5, 5, 5}, m.nodes = {n, n, n};
+    const double k[3] = {1, 2, 3};
+    const double D[9] = {0.6, 0.1, -0.1, 0.1, 0.4, 0.05, -0.1, 0.05, 0.3};
+    for (std::size_t i = 0; i < n * n * n; ++i) {
+        const std::size_t c[3] = {i / (n * n), (i / n) % n, i % n};
+        double f = 0;
+        for (int a = 0; a < 3; ++a) {
+            const double x = -5 + 10.0 * static_cast<double>(c[a]) / static_cast<double>(n - 1);
+            f += 0.5 * k[a] * x * x;
+            m.gradF.push_back(k[a] * x);
+        }
+        m.F.push_back(f);
+        m.D.insert(m.D.end(), D, D + 9);
+    }
+    sim::FokkerPlanckOptions o;
+    o.scheme = sim::FokkerPlanckOptions::Scheme::leimkuhler_matthews;
+    o.dt = 5e-3;
+    o.steps = 20000;
+    o.every = 100;
+    o.threads = 2;
+    const auto run = sim::run_fokker_planck(m, std::vector<double>(3 * 800, 0.0), o);
+    double c[3][3] = {};
+    double cnt = 0;
+    for (std::size_t f = 40; f < run.frames; ++f)
+        for (std::size_t w = 0; w < run.walkers; ++w, cnt += 1)
+            for (int a = 0; a < 3; ++a)
+                for (int b = 0; b < 3; ++b)
+                    c[a][b] +=
+                        run.x[(f * run.walkers + w) * 3 + a] * run.x[(f * run.walkers + w) * 3 + b];
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+            const double exact = a == b ? 1 / k[a] : 0.0;
+            EXPECT_NEAR(c[a][b] / cnt, exact, 0.03) << a << b;
+        }
+}
+
 TEST(FokkerPlanckGrid, BadModelsAreErrors) {
     sim::FokkerPlanckGridModel m;
     m.lo = {0, 0}, m.hi = {1, 1}, m.nodes = {2, 2};

@@ -39,7 +39,7 @@ struct TensorBasis {
         for (std::size_t a = 0; a < d; ++a) {
             bw.push_back(gsl_bspline_alloc(4, p[a] - 2));
             gsl_bspline_knots_uniform(lo[a], hi[a], bw.back());
-            dB.push_back(gsl_matrix_alloc(p[a], 2));
+            dB.push_back(gsl_matrix_alloc(4, 2)); // the 4 non-zero cubic B-splines
         }
     }
     ~TensorBasis() {
@@ -56,30 +56,38 @@ struct TensorBasis {
             n *= k;
         return n;
     }
-    // The basis (values) and its derivative along each axis (grad, size() x d) at x, clamped
-    // into the range; outside it on an axis the derivative along that axis is 0 (held).
-    void eval(const double* x, std::vector<double>& value, std::vector<double>& grad) const {
-        std::vector<std::vector<double>> b(d), db(d);
+    // The 4^d basis functions that are not zero at x (their indices, values, and derivatives
+    // along each axis: grad, 4^d x d), x clamped into the range; outside it on an axis the
+    // derivative along that axis is 0 (held).
+    void eval(const double* x, std::vector<std::size_t>& index, std::vector<double>& value,
+              std::vector<double>& grad) const {
+        double b[3][4], db[3][4];
+        std::size_t first[3];
         for (std::size_t a = 0; a < d; ++a) {
             const bool held = x[a] < lo[a] || x[a] > hi[a];
-            gsl_bspline_deriv_eval(std::clamp(x[a], lo[a], hi[a]), 1, dB[a], bw[a]);
-            for (std::size_t j = 0; j < p[a]; ++j) {
-                b[a].push_back(gsl_matrix_get(dB[a], j, 0));
-                db[a].push_back(held ? 0.0 : gsl_matrix_get(dB[a], j, 1));
+            std::size_t i0 = 0, i1 = 0;
+            gsl_bspline_deriv_eval_nonzero(std::clamp(x[a], lo[a], hi[a]), 1, dB[a], &i0, &i1,
+                                           bw[a]);
+            first[a] = i0;
+            for (std::size_t j = 0; j < 4; ++j) {
+                b[a][j] = gsl_matrix_get(dB[a], j, 0);
+                db[a][j] = held ? 0.0 : gsl_matrix_get(dB[a], j, 1);
             }
         }
-        const std::size_t n = size();
-        value.assign(n, 1.0);
-        grad.assign(n * d, 1.0);
+        std::size_t n = 1;
+        for (std::size_t a = 0; a < d; ++a)
+            n *= 4;
+        index.assign(n, 0), value.assign(n, 1.0), grad.assign(n * d, 1.0);
         for (std::size_t k = 0; k < n; ++k) {
-            std::size_t rest = k;
-            for (std::size_t a = d; a-- > 0;) {
-                const std::size_t j = rest % p[a];
-                rest /= p[a];
+            std::size_t flat = 0;
+            for (std::size_t a = 0; a < d; ++a) {
+                const std::size_t j = (k >> (2 * (d - 1 - a))) & 3;
+                flat = flat * p[a] + first[a] + j;
                 value[k] *= b[a][j];
                 for (std::size_t g = 0; g < d; ++g)
                     grad[k * d + g] *= g == a ? db[a][j] : b[a][j];
             }
+            index[k] = flat;
         }
     }
     // The rows of the roughness penalty: second differences of the coefficients along each
@@ -121,27 +129,29 @@ struct Solved {
     double chi2 = 0, edf = 0, score = std::numeric_limits<double>::infinity();
 };
 struct Design {
-    std::size_t n = 0, q = 0;
-    std::vector<double> X;   ///< n x q
-    std::vector<double> XtW; ///< X^T W X, q x q
-    std::vector<double> PtP; ///< q x q
-    double scale = 1;        ///< trace(X^T W X) / trace(P^T P): lambda is relative to it
+    std::size_t n = 0, q = 0, nz = 0;
+    std::vector<std::size_t> index; ///< n x nz: the basis functions not zero at each point
+    std::vector<double> X;          ///< n x nz: their values
+    std::vector<double> XtW;        ///< X^T W X, q x q
+    std::vector<double> PtP;        ///< q x q
+    double scale = 1;               ///< trace(X^T W X) / trace(P^T P): lambda is relative to it
 };
 Design design(const TensorBasis& tb, const std::vector<double>& x, const std::vector<double>& e) {
     Design D;
     D.n = e.size(), D.q = tb.size();
     const std::size_t q = D.q;
-    D.X.resize(D.n * q);
     D.XtW.assign(q * q, 0.0), D.PtP.assign(q * q, 0.0);
+    std::vector<std::size_t> idx;
     std::vector<double> v, g;
     for (std::size_t i = 0; i < D.n; ++i) {
-        tb.eval(&x[i * tb.d], v, g);
-        std::copy(v.begin(), v.end(), D.X.begin() + static_cast<std::ptrdiff_t>(i * q));
+        tb.eval(&x[i * tb.d], idx, v, g);
+        D.nz = v.size();
+        D.index.insert(D.index.end(), idx.begin(), idx.end());
+        D.X.insert(D.X.end(), v.begin(), v.end());
         const double w = 1 / (e[i] * e[i]);
-        for (std::size_t j = 0; j < q; ++j)
-            if (v[j] != 0)
-                for (std::size_t k = 0; k < q; ++k)
-                    D.XtW[j * q + k] += w * v[j] * v[k];
+        for (std::size_t j = 0; j < v.size(); ++j)
+            for (std::size_t k = 0; k < v.size(); ++k)
+                D.XtW[idx[j] * q + idx[k]] += w * v[j] * v[k];
     }
     std::size_t rows = 0;
     const auto P = tb.penalty(rows);
@@ -165,10 +175,11 @@ Solved solve(const Design& D, const std::vector<double>& y, const std::vector<do
     for (std::size_t j = 0; j < q; ++j)
         for (std::size_t k = 0; k < q; ++k)
             gsl_matrix_set(M, j, k, D.XtW[j * q + k] + lambda * D.scale * D.PtP[j * q + k]);
+    const std::size_t nz = D.nz;
     for (std::size_t i = 0; i < n; ++i) {
         const double w = y[i] / (e[i] * e[i]);
-        for (std::size_t j = 0; j < q; ++j)
-            if (D.X[i * q + j] != 0) (*gsl_vector_ptr(b, j)) += w * D.X[i * q + j];
+        for (std::size_t j = 0; j < nz; ++j)
+            (*gsl_vector_ptr(b, D.index[i * nz + j])) += w * D.X[i * nz + j];
     }
     Solved s;
     gsl_error_handler_t* handler = gsl_set_error_handler_off();
@@ -184,14 +195,14 @@ Solved solve(const Design& D, const std::vector<double>& y, const std::vector<do
                 s.cov[j * q + k] = gsl_matrix_get(M, j, k);
         }
         for (std::size_t i = 0; i < n; ++i) {
-            const double* xi = &D.X[i * q];
+            const double* xi = &D.X[i * nz];
+            const std::size_t* ii = &D.index[i * nz];
             double fit = 0, h = 0;
-            for (std::size_t j = 0; j < q; ++j) {
-                if (xi[j] == 0) continue;
-                fit += xi[j] * s.coef[j];
+            for (std::size_t j = 0; j < nz; ++j) {
+                fit += xi[j] * s.coef[ii[j]];
                 double row = 0;
-                for (std::size_t k = 0; k < q; ++k)
-                    if (xi[k] != 0) row += s.cov[j * q + k] * xi[k];
+                for (std::size_t k = 0; k < nz; ++k)
+                    row += s.cov[ii[j] * q + ii[k]] * xi[k];
                 h += xi[j] * row;
             }
             const double z = (y[i] - fit) / e[i];
@@ -229,9 +240,18 @@ NdFit smooth_nd(const std::vector<double>& x, const std::vector<double>& y,
     Solved s;
     if (!(lambda > 0)) {
         double best = std::numeric_limits<double>::infinity();
-        for (int k = -6; k <= 6; ++k) {
+        // Every second decade from 1e-6 to 1e6, then the decades either side of the best.
+        int at_best = 0;
+        auto trial = [&](int k) {
             Solved t = solve(D, y, e, std::pow(10.0, k));
-            if (t.score < best) best = t.score, lambda = std::pow(10.0, k), s = t;
+            if (t.score < best) best = t.score, lambda = std::pow(10.0, k), s = t, at_best = k;
+        };
+        for (int k = -6; k <= 6; k += 2)
+            trial(k);
+        if (lambda > 0) {
+            const int mid = at_best;
+            if (mid > -6) trial(mid - 1);
+            if (mid < 6) trial(mid + 1);
         }
         if (!(lambda > 0))
             throw InputError(fmt::format("the smooth {}-D fit of {} values has no solution at any "
@@ -251,17 +271,17 @@ NdFit smooth_nd(const std::vector<double>& x, const std::vector<double>& y,
     if (draw) draw_coefficients(s.cov, inflate, s.coef, *draw);
     const std::size_t m = at.size() / d;
     out.value.resize(m), out.error.resize(m), out.grad.assign(m * d, 0.0);
+    std::vector<std::size_t> idx;
     std::vector<double> v, g;
     for (std::size_t i = 0; i < m; ++i) {
-        tb.eval(&at[i * d], v, g);
+        tb.eval(&at[i * d], idx, v, g);
         double val = 0, var = 0;
-        for (std::size_t j = 0; j < q; ++j) {
-            val += v[j] * s.coef[j];
+        for (std::size_t j = 0; j < v.size(); ++j) {
+            val += v[j] * s.coef[idx[j]];
             for (std::size_t a = 0; a < d; ++a)
-                out.grad[i * d + a] += g[j * d + a] * s.coef[j];
-            if (v[j] != 0)
-                for (std::size_t k = 0; k < q; ++k)
-                    var += v[j] * s.cov[j * q + k] * v[k];
+                out.grad[i * d + a] += g[j * d + a] * s.coef[idx[j]];
+            for (std::size_t k = 0; k < v.size(); ++k)
+                var += v[j] * s.cov[idx[j] * q + idx[k]] * v[k];
         }
         out.value[i] = val;
         out.error[i] = std::sqrt(std::max(0.0, var * inflate));
@@ -420,7 +440,9 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
 
     std::mt19937_64 rng(o.draw);
     std::mt19937_64* draw = o.draw ? &rng : nullptr;
-    const std::size_t max_p = d == 2 ? 22 : 10;
+    // D and v vary slowly and come on coarser bins: fewer coefficients (a 3-D fit's cost grows
+    // as their number cubed).
+    const std::size_t max_p = d == 2 ? 22 : 10, max_p_Dv = d == 2 ? 14 : 6;
     // F: as in 1-D, each value shifted so that the spline's own bin averages of exp(-F) are the
     // histogram's (with 6 or 4 sub-points per axis and bin), the number of coefficients chosen
     // once by cross-validation.
@@ -585,7 +607,7 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
                 }
                 continue;
             }
-            const NdFit s = smooth_nd(dx, y, e, dlo, dhi, distinct(*km, d), at, max_p, draw);
+            const NdFit s = smooth_nd(dx, y, e, dlo, dhi, distinct(*km, d), at, max_p_Dv, draw);
             d_fits.push_back(fmt::format("{}: {}", dname(a, b), describe(s)));
             for (std::size_t k = 0; k < total; ++k) {
                 const double val = a == b ? std::exp(s.value[k]) : s.value[k];
@@ -739,7 +761,7 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
                 for (std::size_t i : rows)
                     y.push_back(dr->column("drift_" + comp[a])[i]),
                         e.push_back(dr->column("drift_" + comp[a] + "_error")[i]);
-                const NdFit s = smooth_nd(vx, y, e, vlo, vhi, distinct(*dr, d), at, max_p, draw);
+                const NdFit s = smooth_nd(vx, y, e, vlo, vhi, distinct(*dr, d), at, max_p_Dv, draw);
                 pv.push_back(fmt::format("v_{}: {}", comp[a], describe(s)));
                 m.add_column("v_" + comp[a], s.value);
                 m.add_column("v_" + comp[a] + "_error", s.error);
