@@ -2,7 +2,7 @@
 // Green-Kubo per bin, the propagator or Kramers-Moyal, each as a smooth function with its
 // derivative, for the Fokker-Planck SDE (sim/fokker_planck.hpp).
 //
-// Smoothing: a weighted least-squares cubic B-spline through the binned values, each weighted
+// Smoothing (1-D): a weighted least-squares cubic B-spline through the binned values, each weighted
 // by its error (F by sigma_rho / rho; D fitted as ln D, which keeps it positive). The number of
 // coefficients is the one with the smallest leave-one-out cross-validation error (the hat
 // matrix gives it without refitting), from 4 up to one fewer than the points. The fit's
