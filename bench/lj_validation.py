@@ -1,5 +1,5 @@
 """How the errors of D* and eta* shrink with the length of the run, and whether they are honest:
-one LAMMPS run of the state of SPEC's reference values (LJ, rho* = 0.8442, T* = 0.722, cut 2.5,
+one LAMMPS run at the state of the published reference values (LJ, rho* = 0.8442, T* = 0.722, cut 2.5,
 N = 1372; tests/inputs/lj_transport.lmp), 3000 tau, analysed by cg gk over its first 300, 750,
 1500 and 3000 tau; then cut into ten runs of 300 tau, each analysed alone, to compare the spread
 of the ten estimates with the error bar each of them reports.

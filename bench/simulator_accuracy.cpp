@@ -1,9 +1,9 @@
-// Speed against error of the stochastic models (SPEC §9): for each time step, the drift of the
-// total energy, the equipartition error m<v^2>/((1 - 1/N) T) - 1 with 1/T = <1/T_i> (SDPD) or the
-// input T (the isothermal models), for SDPD also the error of <T_i> = T (1 + k_B/C), each with
-// its standard error from 20 blocks, and the wall time, over the same simulated time.
-// 100 particles in 2-D (10 x 10 at density 1, h = 2.5), n_p = 10 (k_B/C = 0.1), 400 time units
-// after 20 to settle. Usage: cg_bench_simulator_accuracy [time (400)]
+// Speed against error of the stochastic models (docs/physics.md §9): for each time step, the drift
+// of the total energy, the equipartition error m<v^2>/((1 - 1/N) T) - 1 with 1/T = <1/T_i> (SDPD)
+// or the input T (the isothermal models), for SDPD also the error of <T_i> = T (1 + k_B/C), each
+// with its standard error from 20 blocks, and the wall time, over the same simulated time. 100
+// particles in 2-D (10 x 10 at density 1, h = 2.5), n_p = 10 (k_B/C = 0.1), 400 time units after 20
+// to settle. Usage: cg_bench_simulator_accuracy [time (400)]
 #include "core/error.hpp"
 #include "sim/simulator.hpp"
 

@@ -75,7 +75,7 @@ if p.returncode == 0:
         # 10 tau of stress is too short to find one: no number, and a warning that says so.
         check(eta is None and any("no plateau" in w for w in r["warnings"]), "no plateau is reported as such")
     else:
-        # Published eta* = 3.24-3.28 at this state (SPEC): within 3 of our (large) error bars.
+        # Published eta* = 3.24-3.28 at this state (Meier et al. 2004; docs/physics.md, Published values): within 3 of our (large) error bars.
         check(abs(eta - 3.26) < 3 * err, f"eta* = {eta} +- {err}")
 run("gk", d("lj-pressure.ave"), "--preset", "viscosity", "--column", "c_press[4]", expect=1)  # no volume, kT
 # --window: the user's own window is the headline, reported as such; a bad one is refused.

@@ -1,4 +1,4 @@
-"""Green-Kubo on a real LAMMPS run at the state of SPEC's reference values (LJ, rho* = 0.8442,
+"""Green-Kubo on a real LAMMPS run at the state of the published reference values (LJ, rho* = 0.8442,
 T* = 0.722, cut 2.5, N = 1372, 300 tau: about a minute of lmp): the self-diffusion coefficient
 must match D* = 0.0325 (N = 1372), the shear viscosity (from all six stress components, the
 traceless symmetric route) eta* = 3.24-3.28 and the thermal conductivity (from LAMMPS's heat/flux,

@@ -1,5 +1,6 @@
-// Estimators on cases with exact answers (SPEC §1-§3, §5). Tolerances are multiples of the
-// errors the estimators compute (a test of the error bars too), plus stated discretisation terms.
+// Estimators on cases with exact answers (docs/physics.md §1-§3, §5). Tolerances are multiples of
+// the errors the estimators compute (a test of the error bars too), plus stated discretisation
+// terms.
 #include "estimators/canonical.hpp"
 #include "estimators/conditional.hpp"
 #include "estimators/histogram.hpp"

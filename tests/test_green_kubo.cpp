@@ -62,7 +62,7 @@ TEST(GreenKubo, OrnsteinUhlenbeckBothMethods) {
     EXPECT_NEAR(r.scalar("D_spectral"), D, 3 * r.scalar("D_spectral_error"));
     EXPECT_LT(r.scalar("D_plateau_error"), 0.1 * D);
     // sigma(tau) of a Gaussian flux: var I(tau) ~ 4 I^2 tau / T per series, over the number of
-    // series (SPEC §4). 64 replicas: the spread itself is then known to about 9 %.
+    // series (docs/physics.md §4). 64 replicas: the spread itself is then known to about 9 %.
     auto many = estimators::green_kubo(ou_flux(20000, 64, a, sigma, 3), o);
     const auto& err = many.column("D_error");
     double predicted = std::sqrt(4 * D * D * 30.0 / (20000 * 0.1) / 64);

@@ -264,8 +264,9 @@ TEST(Sdpd, ShearWaveDecaysWithTheInputViscosity) {
 
 TEST(Sdpd, FluctuationsGiveEquipartitionAndTheTemperatureStatistics) {
     // 36 particles of an ideal gas with n_p = 10 (k_B/C = 0.1: large fluctuations) in 2-D, with
-    // thermal noise: total energy and momentum stay fixed in every step, and (SPEC §7) with
-    // 1/T = <1/T_i>: m <v_a^2> = (1 - 1/N) T, <T_i> = T (1 + k_B/C), var T_i = (T^2/C)(1 + k_B/C).
+    // thermal noise: total energy and momentum stay fixed in every step, and (docs/physics.md §7)
+    // with 1/T = <1/T_i>: m <v_a^2> = (1 - 1/N) T, <T_i> = T (1 + k_B/C), var T_i = (T^2/C)(1 +
+    // k_B/C).
     const int n = 6;
     const double np = 10, C = np;
     auto s = fluctuating_gas_2d(n, np, 2.5, 1, 3, 1);
@@ -347,12 +348,13 @@ TEST(Sdpd, PairNoiseWordsAreRandom123Philox) {
 namespace {
 
 void einstein_distribution(bool gaussian) {
-    // SPEC §7, eq. 95: an isolated SDPD system samples P ~ delta(E - E0) delta(P) exp(S/k_B).
-    // For the ideal gas S_i = k_B n_p (ln V_i + (d/2) ln E_i), so the positions decouple and the
-    // energies share E0 as a Dirichlet: each E_i/E0 ~ Beta(a, b) with a = d n_p / 2 + 1, and the
-    // kinetic energy K/E0 ~ Beta(d (N - 1) / 2, N a) (the momentum constraint removes d degrees
-    // of freedom). A small system (N = 16, 2-D) with large fluctuations (n_p = 6, k_B/C = 1/6),
-    // where the Ito terms matter: the first two moments of both against the exact values.
+    // docs/physics.md §7, eq. 95: an isolated SDPD system samples P ~ delta(E - E0) delta(P)
+    // exp(S/k_B). For the ideal gas S_i = k_B n_p (ln V_i + (d/2) ln E_i), so the positions
+    // decouple and the energies share E0 as a Dirichlet: each E_i/E0 ~ Beta(a, b) with a = d n_p /
+    // 2 + 1, and the kinetic energy K/E0 ~ Beta(d (N - 1) / 2, N a) (the momentum constraint
+    // removes d degrees of freedom). A small system (N = 16, 2-D) with large fluctuations (n_p = 6,
+    // k_B/C = 1/6), where the Ito terms matter: the first two moments of both against the exact
+    // values.
     const int n = 4, dim = 2;
     const double np = 6;
     auto s = fluctuating_gas_2d(n, np, 1.9, 2, 7, 2, gaussian);
@@ -541,7 +543,8 @@ TEST(IsothermalModels, DpdRestartsFromACheckpointBitForBit) {
 
 TEST(IsothermalModels, NoiseAndFrictionHoldTheInputTemperature) {
     // Isothermal SDPD and DPD from rest: momentum stays zero to rounding, and the kinetic
-    // temperature 2K / (d (N - 1)) settles at the input T (SPEC §7: m <v^2> = (1 - 1/N) d T).
+    // temperature 2K / (d (N - 1)) settles at the input T (docs/physics.md §7: m <v^2> = (1 - 1/N)
+    // d T).
     for (auto model : {sim::Model::IsothermalSdpd, sim::Model::Dpd})
         for (int dim : {2, 3}) {
             auto s = isothermal(model, dim, dim == 3 ? 6 : 12, 5e-3);

@@ -25,11 +25,11 @@ mapping::Series pool_components(mapping::Series s) {
 }
 
 // The shear-viscosity copies of the stress: from Pxy Pxz Pyz alone, or from all six components
-// through the traceless symmetric tensor P° (SPEC §4): eta = V / (10 kT) int <P°(0):P°(t)> dt =
-// V/kT int (1/10) [2 sum_{a<b} C_ab + sum_a C°_aa]. As a mean over six copies that is the
-// off-diagonal components scaled by sqrt(6 * 2/10) and the diagonal of P° by sqrt(6/10); for an
-// isotropic fluid each copy then has the correlation of P_xy, and five independent components
-// instead of three shrink the error.
+// through the traceless symmetric tensor P° (docs/physics.md §4): eta = V / (10 kT) int
+// <P°(0):P°(t)> dt = V/kT int (1/10) [2 sum_{a<b} C_ab + sum_a C°_aa]. As a mean over six copies
+// that is the off-diagonal components scaled by sqrt(6 * 2/10) and the diagonal of P° by
+// sqrt(6/10); for an isotropic fluid each copy then has the correlation of P_xy, and five
+// independent components instead of three shrink the error.
 mapping::Series stress_copies(mapping::Series s) {
     if (s.dim == 3) return pool_components(std::move(s));
     if (s.dim != 6)

@@ -1,5 +1,5 @@
 // Green-Kubo requests shared by `cg gk` and the [green_kubo] section of a scene: the transport
-// presets of SPEC §4 (self-diffusion, shear viscosity, thermal conductivity), their
+// presets of docs/physics.md §4 (self-diffusion, shear viscosity, thermal conductivity), their
 // normalisations, the Yeh-Hummer term, and D(x) on bins.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Omega(x) by the canonical route (SPEC §2, eqs. 51-55). For a 1-D variable:
+// Omega(x) by the canonical route (docs/physics.md §2, eqs. 51-55). For a 1-D variable:
 //   Z(lambda) = <exp(-lambda X)> over all samples, for a grid of lambda in one pass, in logs;
 //   x*(lambda) = <X e^{-lambda X}> / <e^{-lambda X}>, decreasing (dx*/dlambda = -Cov_lambda(X));
 //   lambda(x) by a bracketing root finder (GSL Brent) on the Hermite interpolant of x*(lambda);

@@ -1,7 +1,7 @@
-// Conditional averages on bins of X (SPEC §3, eq. 46): the drift v(x) = <iLX>^x (the mean of Ẋ
-// in the bin of x) and <A>^x of any quantity A mapped on the same frames, with block errors.
-// For a variable even under time reversal the drift must vanish at equilibrium: the result says
-// whether it does (chi^2 over the bins against zero).
+// Conditional averages on bins of X (docs/physics.md §3, eq. 46): the drift v(x) = <iLX>^x (the
+// mean of Ẋ in the bin of x) and <A>^x of any quantity A mapped on the same frames, with block
+// errors. For a variable even under time reversal the drift must vanish at equilibrium: the result
+// says whether it does (chi^2 over the bins against zero).
 #pragma once
 
 #include "estimators/binning.hpp"

@@ -81,7 +81,7 @@ class CorrelationSums {
     void* fwd_;
 };
 
-/// Cross-correlations conditioned on the bin of the origin (SPEC §4):
+/// Cross-correlations conditioned on the bin of the origin (docs/physics.md §4):
 ///   C_ij(t | b) = <(x_i(s + t) - v_bi) (x_j(s) - v_bj) | X(s) in b>,
 /// the sums over series of the numerators and of the origins per lag, so that parts can be
 /// left out (jackknife). `bin[s]` is the bin of origin s (npos: none); v_b are the shifts.

@@ -639,8 +639,8 @@ std::string element_name(const mapping::Series& s, std::size_t i, std::size_t j)
 }
 
 // Symmetric and antisymmetric parts, eigenvalues of the symmetric part (the smallest with a
-// jackknife error over the parts), and the degeneracy for named invariants (SPEC §6). The
-// tensor of each part is its running integral averaged over the plateau window of the trace.
+// jackknife error over the parts), and the degeneracy for named invariants (docs/physics.md §6).
+// The tensor of each part is its running integral averaged over the plateau window of the trace.
 void tensor_properties(const mapping::Series& s, const std::vector<std::vector<double>>& I,
                        const std::vector<double>& tau, const GreenKuboOptions& o,
                        results::Result& r) {
@@ -1046,7 +1046,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     if (!bins.dense()) throw InputError("D(x) needs a grid of at most 2^22 bins");
     const std::size_t B = bins.size();
     // The bin of every origin (frames of the flux x replicas), and the drift v_b of each bin
-    // (the mean flux of the origins in it), removed from both factors (SPEC §4).
+    // (the mean flux of the origins in it), removed from both factors (docs/physics.md §4).
     std::vector<std::size_t> label(pr.T * R);
     std::vector<double> shift(B * d, 0.0), cnt(B, 0.0);
     for (std::size_t k = 0; k < pr.T * R; ++k) {

@@ -1,4 +1,4 @@
-// Green-Kubo running integrals and the plateau problem (SPEC §4, eqs. 45, 56-58):
+// Green-Kubo running integrals and the plateau problem (docs/physics.md §4, eqs. 45, 56-58):
 //   D_ij(tau) = int_0^tau <dJ_j(0) dJ_i(t)> dt,   dJ = J - <J>,
 // for a flux J (Ẋ of a CG variable, or a table column that is a flux), averaged over replicas,
 // with sigma(tau) from the spread of replicas (or of time blocks for one series). The plateau is
@@ -17,7 +17,7 @@
 // (MSD(tau + dt) - MSD(tau - dt)) / (4 dt), exact for any sampling interval.
 // Tensors (d > 1) get their symmetric and antisymmetric parts, the eigenvalues of the symmetric
 // part with the smallest one's error (positive semidefinite within errors?), and the degeneracy
-// M g = 0 for invariants with gradient g that the user names (SPEC §6).
+// M g = 0 for invariants with gradient g that the user names (docs/physics.md §6).
 #pragma once
 
 #include "estimators/binning.hpp"
@@ -58,9 +58,9 @@ struct ConditionalGreenKuboOptions {
 };
 
 /// D_ij(x; tau) = int_0^tau <dẊ_j(0) dẊ_i(t)>^x, dẊ = Ẋ - v(X(0)), conditioned on X(0) in the
-/// bin of x (SPEC §4), with jackknife errors over the same parts as the global integral and the
-/// statistical plateau per bin. Returns the per-bin values ("green-kubo-conditional") and the
-/// running integrals of the diagonal per bin ("green-kubo-conditional-running").
+/// bin of x (docs/physics.md §4), with jackknife errors over the same parts as the global integral
+/// and the statistical plateau per bin. Returns the per-bin values ("green-kubo-conditional") and
+/// the running integrals of the diagonal per bin ("green-kubo-conditional-running").
 std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                                                     const GreenKuboOptions& options,
                                                     const ConditionalGreenKuboOptions& bins);

@@ -1,6 +1,7 @@
-// Omega(x) by histograms (SPEC §1): density-normalised 1-D, 2-D and sparse n-D histograms with
-// block-average errors per bin, the integrated autocorrelation time, the effective sample count,
-// and F(x) = -kT ln Omega(x) when kT is given. Empty and under-sampled bins are flagged.
+// Omega(x) by histograms (docs/physics.md §1): density-normalised 1-D, 2-D and sparse n-D
+// histograms with block-average errors per bin, the integrated autocorrelation time, the effective
+// sample count, and F(x) = -kT ln Omega(x) when kT is given. Empty and under-sampled bins are
+// flagged.
 #pragma once
 
 #include "estimators/binning.hpp"

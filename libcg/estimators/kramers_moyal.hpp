@@ -1,4 +1,4 @@
-// Drift and diffusion from positions only (SPEC §5): conditional moments at lags tau,
+// Drift and diffusion from positions only (docs/physics.md §5): conditional moments at lags tau,
 //   M1 = <dX>^x, M2 = <dX dX^T>^x (dX = X(t + tau) - X(t), conditioned on X(t) in the bin of x),
 // naive D1 = M1 / tau and D2 = M2 / (2 tau), and the finite-lag correction: the naive values at
 // several lags extrapolated to tau -> 0 (they are biased at first order in tau: M1 = tau D1 + tau^2

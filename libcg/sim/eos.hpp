@@ -1,4 +1,4 @@
-// Equations of state of a fluid particle from its entropy S(E, V) (SPEC §7, k_B = 1):
+// Equations of state of a fluid particle from its entropy S(E, V) (docs/physics.md §7, k_B = 1):
 // 1/T = dS/dE, P/T = +dS/dV, C = dE/dT at fixed V. Evaluated once per particle and step, never
 // inside the pair loops, so a virtual call costs nothing there.
 #pragma once

@@ -1,5 +1,6 @@
-// The reference particle simulator (SPEC §7): SDPD with the energy equation (eqs. 99-121 with
-// SPEC's corrections), isothermal SDPD, and DPD (eq. 122), in periodic 2-D or 3-D boxes.
+// The reference particle simulator (docs/physics.md §7): SDPD with the energy equation (eqs. 99-121
+// with docs/physics.md's corrections), isothermal SDPD, and DPD (eq. 122), in periodic 2-D or 3-D
+// boxes.
 //
 // SDPD: particles {r_i, v_i, E_i} of equal mass, the Lucy kernel, densities d_i = sum_j W(r_ij)
 // (j = i included), an entropy-based equation of state (sim/eos.hpp), the reversible forces and
@@ -7,7 +8,7 @@
 // viscous heating and heat conduction of eq. 115 with a_ij = [2(d+2)/(d+3)] eta w_ij,
 // c_ij = 2 kappa w_ij, w_ij = -W'(r_ij) / (r_ij d_i d_j); thermal fluctuations with a symmetric
 // random matrix dW_ij per pair (covariance of (G + G^T)/2), a scalar dV_ij, A^2 = 8 a T_i T_j /
-// (T_i + T_j), C^2 = 2 c T_i T_j and the Ito drifts of SPEC §7.
+// (T_i + T_j), C^2 = 2 c T_i T_j and the Ito drifts of docs/physics.md §7.
 // Isothermal SDPD: no energy variable, the pressure P(T, V) of the equation of state at the
 // input temperature, A^2 = 4 T a_ij. DPD: F_i = sum_j [a W_ij - gamma W_ij (e.v_ij)] e_ij plus
 // noise sqrt(2 gamma T W_ij) dW_ij e_ij with one scalar dW_ij per pair (repulsive for a > 0).
@@ -19,11 +20,11 @@
 // changes: the pairs share f_ij.(u_i - u_j) (the reversible part as in eq. 107, friction half and
 // half) and particle i pays in addition dP_i.(v_i - u_i) + |dP_i|^2/(2m), so the total energy
 // K + sum E_i is conserved to rounding in every step and realisation (the |dP_i|^2/(2m) of the
-// noise is the kinetic Ito term of SPEC §7). The noise (weak order 1, uniform increments of unit
-// variance from Philox4x32-10 keyed on step and the particle ids, the same for i and j whatever
-// the thread or particle order; amplitudes at the state of the step's start) is drawn before the
-// forces and added to the predicted velocity, so that the friction answers it within the step
-// (the kinetic temperature is then off by O((gamma dt)^2), not 2 gamma dt), and enters in the
+// noise is the kinetic Ito term of docs/physics.md §7). The noise (weak order 1, uniform increments
+// of unit variance from Philox4x32-10 keyed on step and the particle ids, the same for i and j
+// whatever the thread or particle order; amplitudes at the state of the step's start) is drawn
+// before the forces and added to the predicted velocity, so that the friction answers it within the
+// step (the kinetic temperature is then off by O((gamma dt)^2), not 2 gamma dt), and enters in the
 // second half kick.
 //
 // Neighbours: a Verlet list (each pair once) within h + skin, from a cell list, rebuilt when a

@@ -1,5 +1,5 @@
 // cg gk: Green-Kubo running integrals with automatic plateau detection, for a CG variable's Ẋ or
-// a flux column, and the transport-coefficient presets of SPEC §4.
+// a flux column, and the transport-coefficient presets of docs/physics.md §4.
 #include "command.hpp"
 #include "options.hpp"
 
