@@ -97,7 +97,7 @@ labels = list(cols)
 # Pressure of the MD: the mean trace / 3 of its pressure tensor.
 p = np.loadtxt(os.path.join(work, "pressure.ave"), comments="#")
 cols["MD"]["P"] = block_mean(p[:, 1:4].mean(axis=1))
-cols["MD"]["T"] = (sc(md_modes, "kT_1"), sc(md_modes, "kT_1_error"))
+cols["MD"]["T"] = (sc(md_modes, "kinetic_temperature"), sc(md_modes, "kinetic_temperature_error"))
 
 h = sc(fluid, "h")
 ks = sorted({round(kk, 4) for c in cols.values() for key, kk in c["modes"]["scalars"].items() if key.startswith("k_")})
@@ -134,7 +134,7 @@ line("var T_i / ((T²/C)(1 + 1/C)), one particle", "1", ["" if c == "MD" else fm
 
 md_tau = md_steps * 0.005
 cost = {"MD": t_md / md_tau / L_md ** 3}
-notes = [f"- MD: 4000 atoms, L = {L_md:.4g}, {md_tau:g} τ in {t_md:.0f} s of lmp (one core): "
+notes = [f"- MD: 4000 atoms, L = {L_md:.4g}, {md_tau:g} τ in {t_md:.0f} core-seconds of lmp: "
          f"{cost['MD'] * 1e6:.3g} µs per σ³·τ."]
 for c in labels[1:]:
     th = cols[c]["th"]

@@ -39,6 +39,9 @@ struct Series {
     /// Modes only: |k| of each wavenumber's four components, the mean box volume, the total mass.
     std::vector<double> wavevectors;
     double volume = 0, total_mass = 0;
+    /// Modes only: per frame sum m v^2 over the atoms, and their number.
+    std::vector<double> kinetic;
+    std::size_t atoms = 0;
 
     std::size_t samples() const { return frames * replicas; }
     double at(std::size_t frame, std::size_t replica, std::size_t c) const {

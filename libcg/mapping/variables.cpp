@@ -456,10 +456,12 @@ Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
         }
         volume += L[0] * L[1] * L[2];
         std::fill(row.begin(), row.end(), 0.0);
+        double twice_kinetic = 0;
         for (auto i : atoms) {
             const double* r = &f.positions[3 * i];
             const double* v = &f.velocities[3 * i];
             const double m = mass[i];
+            twice_kinetic += m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
             for (std::size_t a = 0; a < 3; ++a) {
                 const std::size_t b1 = (a + 1) % 3, b2 = (a + 2) % 3;
                 const double phase = 2 * M_PI * (r[a] - f.box->origin[a]) / L[a];
@@ -478,10 +480,12 @@ Series map_modes(io::SelectedFrames& frames, Frame& f, io::Reader& reader, const
             }
         }
         out.x.insert(out.x.end(), row.begin(), row.end());
+        out.kinetic.push_back(twice_kinetic);
         out.time.push_back(frame_time(f, reader, frames.index(), overridden));
         ++frames_read;
     } while (frames.next(f));
     out.frames = frames_read;
+    out.atoms = atoms.size();
     out.volume = volume / static_cast<double>(frames_read);
     const double Lmean = std::cbrt(out.volume);
     for (auto n : ns)
