@@ -9,6 +9,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(CG_BUILD_TESTS "Build the test suite" ON)
 option(CG_BUILD_BENCH "Build the benchmarks" ON)
 option(CG_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(CG_PYTHON "Build the Python module when pybind11 is found" ON)
 option(CG_WITH_GROMACS "Use libgromacs for .tpr topologies and as the xtc/trr test oracle" ON)
 set(CG_SANITIZE "" CACHE STRING "Sanitizers for cg's own code, e.g. address,undefined (not for libgromacs helpers)")
 
@@ -44,8 +45,23 @@ add_library(cg_warnings INTERFACE)
 target_compile_options(cg_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                        -Wno-sign-conversion)
 
+# Position-independent code everywhere, so that the Python module (a shared object) can link the
+# same static libraries as the executable.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_subdirectory(libcg)
 add_subdirectory(tools)
+# The Python module `cg` (pybind11, Debian's python3-pybind11), built when pybind11 is there.
+# For Debian's /usr/bin/python3 (the python3 first on PATH may be another).
+if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG QUIET)
+if(CG_PYTHON AND pybind11_FOUND AND Python3_Development.Module_FOUND)
+  add_subdirectory(python)
+else()
+  message(STATUS "pybind11 or the Python headers not found: the Python module is not built")
+endif()
 
 if(CG_BUILD_TESTS)
   enable_testing()

@@ -8,9 +8,9 @@ cd "$(dirname "$0")/.."
 
 build_pkgs=(cmake g++ make pkg-config zlib1g-dev libhdf5-dev libfftw3-dev libgsl-dev libeigen3-dev
             librandom123-dev libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
-            libgtest-dev libgmock-dev libbenchmark-dev libgromacs-dev)
-# cg draws its plots with gnuplot (the cairo PNG and SVG terminals).
-run_pkgs=(gnuplot-nox)
+            libgtest-dev libgmock-dev libbenchmark-dev libgromacs-dev python3-dev python3-pybind11)
+# cg draws its plots with gnuplot (the cairo PNG and SVG terminals); the Python module needs numpy.
+run_pkgs=(gnuplot-nox python3-numpy)
 # The tests make data with LAMMPS, check files with gmx and cross-check readers with MDAnalysis.
 test_pkgs=(lammps lammps-examples gromacs python3-mdanalysis python3-h5py python3-numpy)
 
@@ -30,3 +30,15 @@ fi
 
 cmake --preset release >/dev/null
 cmake --build --preset release -j"$(nproc)"
+# The Python module, where Debian's /usr/bin/python3 looks (/usr/local/lib/python3.11/dist-packages):
+# `import cg` then works without PYTHONPATH.
+if [[ -d build/release/python/cg ]]; then
+  site=$(/usr/bin/python3 -c 'import sysconfig; print(sysconfig.get_path("platlib"))')
+  if [[ $(id -u) -eq 0 || -w $site ]]; then
+    mkdir -p "$site" && rm -rf "$site/cg" && cp -r build/release/python/cg "$site/cg"
+    echo "setup: the Python module cg is installed in $site/cg"
+  else
+    echo "setup: to import cg from /usr/bin/python3, run this as root, or set" \
+         "PYTHONPATH=$PWD/build/release/python"
+  fi
+fi

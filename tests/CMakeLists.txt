@@ -121,3 +121,11 @@ add_test(NAME roundtrip_well2d
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roundtrip_well2d_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/bench ${CMAKE_CURRENT_BINARY_DIR}/tmp/roundtrip_well2d)
 set_tests_properties(roundtrip_well2d PROPERTIES TIMEOUT 600)
+
+# The Python module, from the build folder (scripts/setup.sh installs it for /usr/bin/python3).
+if(TARGET _cg)
+  add_test(NAME python
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_test.py $<TARGET_FILE:cg>
+                   ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/python)
+  set_tests_properties(python PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+endif()

@@ -1,6 +1,15 @@
-add_executable(cg main.cpp commands.cpp options.cpp commands/info.cpp commands/convert.cpp commands/estimate.cpp commands/analyze.cpp commands/gk.cpp commands/plot.cpp commands/simulate.cpp commands/model.cpp commands/fluid.cpp transport.cpp)
-target_include_directories(cg PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cg PRIVATE cg_lib cg_warnings CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::TOMLPP)
+# The subcommands as a library: the cg executable and the Python module (python/) run them
+# through cli.hpp.
+add_library(cg_commands STATIC cli.cpp commands.cpp options.cpp commands/info.cpp
+            commands/convert.cpp commands/estimate.cpp commands/analyze.cpp commands/gk.cpp
+            commands/plot.cpp commands/simulate.cpp commands/model.cpp commands/fluid.cpp
+            transport.cpp)
+target_include_directories(cg_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cg_commands PUBLIC cg_lib CLI11::CLI11 nlohmann_json::nlohmann_json
+                      PkgConfig::TOMLPP PRIVATE cg_warnings)
+
+add_executable(cg main.cpp)
+target_link_libraries(cg PRIVATE cg_commands cg_warnings)
 
 if(CG_WITH_GROMACS)
   add_executable(cg-tpr-dump cg_tpr_dump.cpp)

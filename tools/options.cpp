@@ -1,5 +1,7 @@
 #include "options.hpp"
 
+#include "cli.hpp"
+
 #include "core/staged_file.hpp"
 #include "io/text_parse.hpp"
 #include "progress.hpp"
@@ -243,6 +245,15 @@ nlohmann::json given_options(const CLI::App& app) {
     return out;
 }
 
+namespace {
+std::vector<results::Result>* result_sink = nullptr;
+} // namespace
+
+std::vector<results::Result>* set_result_sink(std::vector<results::Result>* sink) {
+    std::swap(sink, result_sink);
+    return sink;
+}
+
 void report(std::vector<results::Result> results, const results::Provenance& provenance,
             const Common& common, const std::string& output_prefix, const mapping::Series* series,
             bool summary) {
@@ -305,6 +316,11 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
         } catch (const FileError& e) {
             throw Error(staged.final_names(e.what()));
         }
+    }
+    if (result_sink) {
+        for (auto& r : results)
+            result_sink->push_back(std::move(r));
+        return;
     }
     if (summary && !common.json) {
         fmt::print("{}", results::report_text(results, provenance, files));

@@ -75,6 +75,8 @@ nlohmann::json given_options(const CLI::App& app);
 /// Writes results as the user asked: text (or JSON) on stdout; with -o, CSV and HDF5 files, a
 /// text report (PREFIX.report.txt) and with --plot the plots. `series` gives the units for
 /// labels. With `summary`, stdout gets the report instead of every table (cg analyze).
+/// Under the Python module (cli.hpp's set_result_sink) the results go to the sink instead of
+/// stdout.
 void report(std::vector<results::Result> results, const results::Provenance& provenance,
             const Common& common, const std::string& output_prefix,
             const mapping::Series* series = nullptr, bool summary = false);

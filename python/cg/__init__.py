@@ -1,0 +1,200 @@
+"""cg from Python: trajectories as numpy arrays, and every cg subcommand as a function.
+
+    import cg
+    traj = cg.open("data-small/lj.dump", timestep=0.005)
+    len(traj), traj[0].positions.shape            # (51, (256, 3)): numpy views, no copy
+    for frame in traj[10:20:2]: ...
+
+    res = cg.omega("data-small/lj.dump", var="position", components="z", bins=8)
+    res[0]["density"], res[0].scalars["tau_int_frames"], res[0].flags
+
+A keyword argument is the command line's option of the same name (`max_lag=200` is
+`--max-lag=200`; `True` gives a flag; a list repeats the option: `bins=[24, 20]`), with the same
+default, check and error message, raised as cg.InputError. `cg.help("omega")` prints the options.
+Warnings come as Python warnings of category cg.Warning; a malformed file raises cg.FormatError
+with its place (`.file`, `.frame`, `.line`, `.byte`).
+"""
+import warnings
+
+from . import _cg
+
+__version__ = _cg.__version__
+Error = _cg.Error
+InputError = _cg.InputError
+FileError = _cg.FileError
+FormatError = _cg.FormatError
+Warning = _cg.Warning  # noqa: A001
+formats = _cg.formats
+
+# Where a format error happened: its file, frame (0-based), line and byte, None where unknown.
+for _i, _name in enumerate(("file", "frame", "line", "byte"), start=1):
+    setattr(FormatError, _name, property(lambda self, i=_i: self.args[i] if len(self.args) > i else None))
+del _i, _name
+
+
+class Trajectory:
+    """A trajectory file, read by cg's reader for its format (guessed from the content and the
+    name unless `format` is given). `len()` counts the complete frames (a scan of the file the
+    first time); `traj[i]` and `traj[a:b:c]` seek; iteration reads in order. Each frame's arrays
+    are numpy views of that frame's storage: a new frame does not overwrite an earlier one."""
+
+    def __init__(self, path, format=None, timestep=None, particles=None, warn=None):
+        if warn is None:
+            warn = lambda message: warnings.warn(message, Warning, 3)  # noqa: E731
+        self._reader = _cg.open_reader(str(path), format or "", timestep, particles or "", warn)
+        self.path = str(path)
+
+    @property
+    def format(self):
+        return self._reader.format
+
+    def __len__(self):
+        return self._reader.frame_count()
+
+    def _frame(self, index):
+        n = len(self)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError(f"frame {index} of a trajectory of {n} frames")
+        self._reader.seek(index)
+        return self._reader.read()
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return FrameRange(self, range(len(self))[index])
+        return self._frame(int(index))
+
+    def __iter__(self):
+        self._reader.seek(0)
+        while True:
+            frame = self._reader.read()
+            if frame is None:
+                return
+            yield frame
+
+    def __repr__(self):
+        return f"cg.Trajectory({self.path!r}, format={self.format!r})"
+
+
+class FrameRange:
+    """Frames of a trajectory at a range of indices, read when visited."""
+
+    def __init__(self, trajectory, indices):
+        self._t, self._i = trajectory, indices
+
+    def __len__(self):
+        return len(self._i)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return FrameRange(self._t, self._i[k])
+        return self._t._frame(self._i[k])
+
+    def __iter__(self):
+        for i in self._i:
+            yield self._t._frame(i)
+
+
+def open(path, format=None, timestep=None, particles=None, warn=None):  # noqa: A001
+    """Opens a trajectory (LAMMPS dump, xtc, trr, gro, H5MD, ...): a cg.Trajectory.
+    `timestep`: the MD step, for times from steps; `particles`: the H5MD particles group;
+    `warn`: a function that receives the reader's warnings (a cut-off last frame, ...); by
+    default they are Python warnings of category cg.Warning."""
+    return Trajectory(path, format, timestep, particles, warn)
+
+
+class Result:
+    """One result of a subcommand: `kind`, `variable`, `columns` (name -> numpy array; also
+    `result[name]`), `labels` (per-row text, such as `flags`), `scalars`, `info` and
+    `warnings`."""
+
+    def __init__(self, d):
+        self.kind = d["kind"]
+        self.variable = d["variable"]
+        self.columns = d["columns"]
+        self.labels = d["labels"]
+        self.scalars = d["scalars"]
+        self.info = d["info"]
+        self.warnings = list(d["warnings"])
+
+    @property
+    def flags(self):
+        return self.labels.get("flag")
+
+    def __getitem__(self, name):
+        if name in self.columns:
+            return self.columns[name]
+        if name in self.labels:
+            return self.labels[name]
+        if name in self.scalars:
+            return self.scalars[name]
+        raise KeyError(f"{self.kind} result has no column, label or scalar {name!r}")
+
+    def to_dict(self):
+        """The result as plain Python: columns as lists, as `cg ... --json` prints it."""
+        return {"kind": self.kind, "variable": self.variable,
+                "columns": {k: v.tolist() for k, v in self.columns.items()},
+                "labels": dict(self.labels), "scalars": dict(self.scalars), "info": dict(self.info),
+                "warnings": list(self.warnings)}
+
+    def __contains__(self, name):
+        return name in self.columns or name in self.labels or name in self.scalars
+
+    def __repr__(self):
+        return f"<cg.Result {self.kind} of {self.variable}: {len(self.columns)} columns>"
+
+
+def _arguments(options):
+    args = []
+    for key, value in options.items():
+        flag = "-o" if key == "o" else "--" + key.replace("_", "-")
+        if value is None or value is False:
+            continue
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if value is True:
+            args.append(flag)
+        elif flag == "-o":
+            for v in values:
+                args += [flag, str(v)]
+        else:
+            # --key=value, so that a value that starts with "-" (a range -2:2) stays a value
+            args += [f"{flag}={v}" for v in values]
+    return args
+
+
+def run(subcommand, *inputs, **options):
+    """Runs `cg SUBCOMMAND INPUTS... --OPTION=VALUE...` in this process and returns the list of
+    results it reported (empty for subcommands that report none, whose output goes to the
+    terminal). Errors raise cg.InputError with the command line's message; warnings, the
+    command's and its results', are Python warnings of category cg.Warning (quiet=True: none)."""
+    code, results = _cg.run([subcommand, *map(str, inputs), *_arguments(options)])
+    if code != 0:
+        raise Error(f"cg {subcommand} exited with status {code}")
+    out = [Result(r) for r in results]
+    # A result's warnings (the lines the command line prints with its table) as Python warnings.
+    if not options.get("quiet"):
+        for r in out:
+            for w in r.warnings:
+                warnings.warn(f"{r.kind}: {w}", Warning, 3)
+    return out
+
+
+def help(subcommand):  # noqa: A001
+    """The options of a subcommand, as `cg SUBCOMMAND --help` prints them."""
+    return _cg.help(subcommand)
+
+
+def _subcommand(name, summary):
+    def call(*inputs, **options):
+        return run(name, *inputs, **options)
+
+    call.__name__ = name
+    call.__doc__ = f"{summary}.\n\nKeyword arguments are the options of `cg {name}` (cg.help({name!r}))."
+    return call
+
+
+# One function per subcommand, from the command line's own list.
+for _name, _summary, _reports in _cg.commands():
+    globals()[_name] = _subcommand(_name, _summary)
+del _name, _summary, _reports

@@ -1,0 +1,247 @@
+// cg._cg: the Python module's native part. Readers give frames whose arrays are numpy views of
+// the frame's own storage (no copy; the array keeps its frame alive). Subcommands run through
+// the command line's own parser (tools/cli.hpp), so that a keyword argument is the option of
+// the same name with its default, check and error message: nothing is declared twice.
+#include "cli.hpp"
+#include "command.hpp"
+
+#include "core/error.hpp"
+#include "core/frame.hpp"
+#include "io/reader.hpp"
+#include "io/registry.hpp"
+#include "results/result.hpp"
+
+#include <gsl/gsl_errno.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace py = pybind11;
+
+namespace {
+
+using FramePtr = std::shared_ptr<cg::Frame>;
+
+// A numpy view (rows x cols) of a frame's vector, owned by the Python frame `owner`; None when
+// the frame has no such field.
+template <class T>
+py::object view(std::vector<T>& v, std::size_t rows, std::size_t cols, const py::object& owner) {
+    if (v.empty()) return py::none();
+    if (cols == 1) return py::array_t<T>({rows}, {sizeof(T)}, v.data(), owner);
+    return py::array_t<T>({rows, cols}, {cols * sizeof(T), sizeof(T)}, v.data(), owner);
+}
+
+py::dict to_python(const cg::results::Result& r) {
+    py::dict columns, labels, scalars, info;
+    for (const auto& [name, values] : r.columns)
+        columns[py::str(name)] = py::array_t<double>(values.size(), values.data());
+    for (const auto& [name, values] : r.labels)
+        labels[py::str(name)] = py::cast(values);
+    for (const auto& [name, value] : r.scalars)
+        scalars[py::str(name)] = value;
+    for (const auto& [name, value] : r.info)
+        info[py::str(name)] = value;
+    py::dict d;
+    d["kind"] = r.kind;
+    d["variable"] = r.variable;
+    d["columns"] = columns;
+    d["labels"] = labels;
+    d["scalars"] = scalars;
+    d["info"] = info;
+    d["warnings"] = py::cast(r.warnings);
+    return d;
+}
+
+} // namespace
+
+PYBIND11_MODULE(_cg, m) {
+    m.doc() = "cg's native part: trajectory readers and the subcommands (use the package cg)";
+    gsl_set_error_handler_off();
+    static py::exception<cg::Error> error(m, "Error", PyExc_RuntimeError);
+    static py::exception<cg::InputError> input_error(m, "InputError", error.ptr());
+    static py::exception<cg::FileError> file_error(m, "FileError", error.ptr());
+    // A format error carries its place: args = (message, file, frame, line, byte), None where
+    // unknown (the package names them as attributes).
+    static py::exception<cg::FormatError> format_error(m, "FormatError", error.ptr());
+    py::register_exception_translator([](std::exception_ptr p) {
+        try {
+            if (p) std::rethrow_exception(p);
+        } catch (const cg::FormatError& e) {
+            const cg::Place& at = e.place();
+            auto known = [](std::int64_t v) -> py::object {
+                return v < 0 ? py::none() : py::cast(v);
+            };
+            py::tuple args =
+                py::make_tuple(e.what(), at.file.empty() ? py::none() : py::cast(at.file),
+                               known(at.frame), known(at.line), known(at.byte));
+            PyErr_SetObject(format_error.ptr(), args.ptr());
+        } catch (const cg::InputError& e) {
+            input_error(e.what());
+        } catch (const cg::FileError& e) {
+            file_error(e.what());
+        } catch (const cg::Error& e) {
+            error(e.what());
+        }
+    });
+    m.attr("__version__") = CG_VERSION;
+    m.attr("Warning") = py::reinterpret_steal<py::object>(
+        PyErr_NewException("cg._cg.Warning", PyExc_UserWarning, nullptr));
+
+    py::class_<cg::Frame, FramePtr>(m, "Frame", "One frame: numpy views of its arrays")
+        .def_property_readonly("natoms", [](const cg::Frame& f) { return f.natoms; })
+        .def_property_readonly("step", [](const cg::Frame& f) { return f.step; })
+        .def_property_readonly("time", [](const cg::Frame& f) { return f.time; })
+        .def_property_readonly(
+            "positions",
+            [](py::object self) {
+                auto& f = self.cast<cg::Frame&>();
+                return view(f.positions, f.natoms, 3, self);
+            },
+            "(natoms, 3) positions, ordered by atom id where the file has ids")
+        .def_property_readonly("velocities",
+                               [](py::object self) {
+                                   auto& f = self.cast<cg::Frame&>();
+                                   return view(f.velocities, f.natoms, 3, self);
+                               })
+        .def_property_readonly("forces",
+                               [](py::object self) {
+                                   auto& f = self.cast<cg::Frame&>();
+                                   return view(f.forces, f.natoms, 3, self);
+                               })
+        .def_property_readonly("images",
+                               [](py::object self) {
+                                   auto& f = self.cast<cg::Frame&>();
+                                   return view(f.images, f.natoms, 3, self);
+                               })
+        .def_property_readonly("ids",
+                               [](py::object self) {
+                                   auto& f = self.cast<cg::Frame&>();
+                                   return view(f.ids, f.ids.size(), 1, self);
+                               })
+        .def_property_readonly("types",
+                               [](py::object self) {
+                                   auto& f = self.cast<cg::Frame&>();
+                                   return view(f.types, f.types.size(), 1, self);
+                               })
+        .def_property_readonly("masses",
+                               [](py::object self) {
+                                   auto& f = self.cast<cg::Frame&>();
+                                   return view(f.masses, f.masses.size(), 1, self);
+                               })
+        .def_property_readonly("wrapped", [](const cg::Frame& f) { return f.wrapped; })
+        .def_property_readonly(
+            "box",
+            [](const cg::Frame& f) -> py::object {
+                if (!f.box) return py::none();
+                py::array_t<double> a({3, 3});
+                std::copy(f.box->matrix.begin(), f.box->matrix.end(), a.mutable_data());
+                return a;
+            },
+            "3 x 3, rows the cell vectors a, b, c; None without a box")
+        .def_property_readonly("origin",
+                               [](const cg::Frame& f) -> py::object {
+                                   if (!f.box) return py::none();
+                                   return py::array_t<double>(3, f.box->origin.data());
+                               })
+        .def_property_readonly(
+            "periodic",
+            [](const cg::Frame& f) -> py::object {
+                if (!f.box) return py::none();
+                return py::cast(std::vector<bool>(f.box->periodic.begin(), f.box->periodic.end()));
+            })
+        .def_property_readonly("extras", [](py::object self) {
+            auto& f = self.cast<cg::Frame&>();
+            py::dict d;
+            for (std::size_t k = 0; k < f.extra_names.size(); ++k)
+                d[py::str(f.extra_names[k])] = view(f.extras[k], f.natoms, 1, self);
+            return d;
+        });
+
+    py::class_<cg::io::Reader>(m, "Reader")
+        .def_property_readonly("format", &cg::io::Reader::format)
+        .def_property_readonly("path", &cg::io::Reader::path)
+        .def("frame_count", &cg::io::Reader::frame_count, py::call_guard<py::gil_scoped_release>())
+        .def("seek", &cg::io::Reader::seek, py::call_guard<py::gil_scoped_release>())
+        .def("position", &cg::io::Reader::position)
+        .def("read", [](cg::io::Reader& r) -> py::object {
+            auto f = std::make_shared<cg::Frame>();
+            bool ok = false;
+            {
+                py::gil_scoped_release release;
+                ok = r.next(*f);
+            }
+            if (!ok) return py::none();
+            return py::cast(f);
+        });
+
+    m.def(
+        "open_reader",
+        [](const std::string& path, const std::string& format, py::object timestep,
+           const std::string& particles, py::object warn) {
+            cg::io::ReadOptions ro;
+            if (!timestep.is_none()) ro.timestep = timestep.cast<double>();
+            ro.particle_group = particles;
+            if (!warn.is_none())
+                ro.warn = [warn](const std::string& message) {
+                    py::gil_scoped_acquire gil;
+                    warn(message);
+                };
+            return cg::io::open(path, format, ro);
+        },
+        py::arg("path"), py::arg("format") = "", py::arg("timestep") = py::none(),
+        py::arg("particles") = "", py::arg("warn") = py::none());
+
+    m.def("formats", [] {
+        std::vector<std::string> names;
+        for (const auto& f : cg::io::formats().all())
+            names.push_back(f.name);
+        return names;
+    });
+
+    m.def(
+        "commands",
+        [] {
+            std::vector<std::tuple<std::string, std::string, bool>> out;
+            for (const auto& c : cg::cli::commands())
+                out.emplace_back(c.name, c.summary, c.writes_results);
+            return out;
+        },
+        "The subcommands: (name, summary, whether it reports results)");
+    m.def("help", &cg::cli::help, "The --help text of a subcommand");
+    m.def(
+        "run",
+        [](const std::vector<std::string>& args) {
+            std::vector<cg::results::Result> out;
+            int code = 0;
+            {
+                // One subcommand at a time: the sinks are the process's. Warnings become Python
+                // warnings (cg.Warning) as they come.
+                py::object warnings = py::module_::import("warnings");
+                py::object category = py::module_::import("cg._cg").attr("Warning");
+                auto* before = cg::cli::set_result_sink(&out);
+                auto warn_before = cg::cli::set_warning_sink([&](const std::string& message) {
+                    warnings.attr("warn")(message, category, 2);
+                });
+                auto restore = [&] {
+                    cg::cli::set_result_sink(before);
+                    cg::cli::set_warning_sink(warn_before);
+                };
+                try {
+                    code = cg::cli::run(args, false);
+                } catch (...) {
+                    restore();
+                    throw;
+                }
+                restore();
+            }
+            py::list results;
+            for (const auto& r : out)
+                results.append(to_python(r));
+            return py::make_tuple(code, results);
+        },
+        "Runs `cg ARGS...` in this process: (exit code, the results it reported)");
+}

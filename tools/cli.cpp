@@ -1,0 +1,106 @@
+#include "cli.hpp"
+
+#include "command.hpp"
+#include "core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <exception>
+
+namespace cg::cli {
+
+namespace {
+WarningSink warning_sink;
+} // namespace
+
+WarningSink set_warning_sink(WarningSink sink) {
+    std::swap(sink, warning_sink);
+    return sink;
+}
+
+void warn(const Common& common, const std::string& message) {
+    if (common.quiet) return;
+    if (warning_sink)
+        warning_sink(message);
+    else
+        fmt::print(stderr, "cg: warning: {}\n", message);
+}
+
+namespace {
+
+// The application with every subcommand declared; `run` receives the chosen one's runner.
+struct Application {
+    CLI::App app{"cg: coarse-graining from molecular-dynamics trajectories", "cg"};
+    Common common;
+    std::function<int()> run;
+    Application() {
+        app.require_subcommand(1);
+        app.set_version_flag("--version", CG_VERSION);
+        for (const auto& c : commands()) {
+            CLI::App* sub = app.add_subcommand(c.name, c.summary);
+            sub->add_flag("--json", common.json, "Print one JSON document on standard output");
+            sub->add_flag("-q,--quiet", common.quiet, "No progress line and no warnings");
+            if (c.writes_results) {
+                sub->add_flag("--all-rows", common.full_tables,
+                              "Print every row of long tables on the terminal (else the first "
+                              "and last rows)");
+                sub->add_flag("--plot", common.plot,
+                              "Also draw the results as PNG and SVG next to the -o files "
+                              "(gnuplot)");
+            }
+            auto runner = c.setup(*sub, common);
+            sub->callback([this, runner] { run = runner; });
+        }
+    }
+    std::string subcommand() const {
+        return app.get_subcommands().empty() ? std::string("cg")
+                                             : "cg " + app.get_subcommands().front()->get_name();
+    }
+};
+
+} // namespace
+
+int run(const std::vector<std::string>& args, bool print) {
+    Application a;
+    std::vector<std::string> reversed(args.rbegin(), args.rend()); // CLI11 takes them reversed
+    try {
+        a.app.parse(reversed);
+    } catch (const CLI::CallForHelp& e) {
+        if (print) return a.app.exit(e);
+        throw InputError(a.app.get_subcommands().empty() ? a.app.help()
+                                                         : a.app.get_subcommands().front()->help());
+    } catch (const CLI::CallForAllHelp& e) {
+        if (print) return a.app.exit(e);
+        throw InputError(a.app.help("", CLI::AppFormatMode::All));
+    } catch (const CLI::CallForVersion& e) {
+        if (print) return a.app.exit(e);
+        throw InputError(CG_VERSION);
+    } catch (const CLI::ParseError& e) {
+        // One line and exit 1 like every other input error (CLI11's own codes are 100+).
+        const std::string message =
+            fmt::format("{} ({} --help lists the options)", e.what(), a.subcommand());
+        if (!print) throw InputError(message);
+        fmt::print(stderr, "cg: error: {}\n", message);
+        return 1;
+    }
+    if (!print) return a.run ? a.run() : 0;
+    try {
+        return a.run ? a.run() : 0;
+    } catch (const cg::Error& e) {
+        fmt::print(stderr, "cg: error: {}\n", e.what());
+        return 1;
+    } catch (const std::exception& e) {
+        fmt::print(stderr, "cg: error: {}\n", e.what());
+        return 2;
+    }
+}
+
+std::string help(const std::string& subcommand) {
+    Application a;
+    for (CLI::App* sub : a.app.get_subcommands({}))
+        if (sub->get_name() == subcommand) return sub->help();
+    throw InputError(fmt::format("cg has no subcommand {}", subcommand));
+}
+
+} // namespace cg::cli

@@ -1,0 +1,32 @@
+// The command line as a function: the `cg` executable and the Python module both run a
+// subcommand through it, so that options, their defaults and their checks are declared once.
+#pragma once
+
+#include "results/result.hpp"
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace cg::cli {
+
+/// Parses `args` (the subcommand and its arguments, without the program name) and runs it.
+/// With `print`, as the executable does: help and errors go to the terminal and the exit code is
+/// returned. Without it (the Python module), a parse or input error is thrown as cg::InputError
+/// or cg::Error with the message the executable would print, and a call for help throws
+/// cg::InputError with the help text.
+int run(const std::vector<std::string>& args, bool print);
+
+/// While set, the results a subcommand reports are appended here instead of being printed (the
+/// files of -o are still written). Returns the sink it replaces.
+std::vector<results::Result>* set_result_sink(std::vector<results::Result>* sink);
+
+/// While set, warnings (cg's `warn`) go here instead of stderr (the Python module turns them into
+/// Python warnings). Returns the handler it replaces.
+using WarningSink = std::function<void(const std::string&)>;
+WarningSink set_warning_sink(WarningSink sink);
+
+/// The --help text of a subcommand.
+std::string help(const std::string& subcommand);
+
+} // namespace cg::cli
