@@ -167,6 +167,22 @@ PYBIND11_MODULE(_cg, m) {
         .def("frame_count", &cg::io::Reader::frame_count, py::call_guard<py::gil_scoped_release>())
         .def("seek", &cg::io::Reader::seek, py::call_guard<py::gil_scoped_release>())
         .def("position", &cg::io::Reader::position)
+        .def(
+            "read_batch",
+            [](cg::io::Reader& r, std::size_t max) {
+                // The readers decode a batch on several threads where the format allows.
+                std::vector<cg::Frame> frames;
+                std::size_t n = 0;
+                {
+                    py::gil_scoped_release release;
+                    n = r.next_batch(frames, max);
+                }
+                py::list out;
+                for (std::size_t i = 0; i < n; ++i)
+                    out.append(py::cast(std::make_shared<cg::Frame>(std::move(frames[i]))));
+                return out;
+            },
+            py::arg("max"), "Up to max next frames (a list; empty at the end)")
         .def("read", [](cg::io::Reader& r) -> py::object {
             auto f = std::make_shared<cg::Frame>();
             bool ok = false;

@@ -15,6 +15,7 @@ add_executable(cg_tests
   test_fokker_planck.cpp
   test_kinetics.cpp
   test_fluid.cpp
+  test_writers.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"

@@ -332,7 +332,7 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
     r.scalars.emplace_back("frame_spacing", dt);
     // The run's kinetic temperature from every atom, sum m v^2 / (3 N - 3) (the total momentum
     // is fixed in an MD of N atoms), its error from the spread of 16 time blocks' means: the
-    // temperature the modes' k_B T estimates by one mode, with 40 times less noise.
+    // temperature the modes' k_B T estimates by one mode, with far less noise.
     if (s.kinetic.size() == n && s.atoms > 1) {
         const double dof = 3.0 * static_cast<double>(s.atoms) - 3.0;
         const std::size_t B = std::min<std::size_t>(16, n);

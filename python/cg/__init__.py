@@ -66,12 +66,13 @@ class Trajectory:
         return self._frame(int(index))
 
     def __iter__(self):
+        # In batches, which the readers decode on several threads where the format allows.
         self._reader.seek(0)
         while True:
-            frame = self._reader.read()
-            if frame is None:
+            batch = self._reader.read_batch(32)
+            if not batch:
                 return
-            yield frame
+            yield from batch
 
     def __repr__(self):
         return f"cg.Trajectory({self.path!r}, format={self.format!r})"
