@@ -16,7 +16,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -233,6 +235,14 @@ PYBIND11_MODULE(_cg, m) {
         [](const std::vector<std::string>& args) {
             std::vector<cg::results::Result> out;
             int code = 0;
+            // What the subcommand writes on std::cout (the JSON document of those that print
+            // rather than report results, under --json) is returned as text.
+            std::ostringstream text;
+            struct Redirect {
+                std::streambuf* saved;
+                explicit Redirect(std::streambuf* to) : saved(std::cout.rdbuf(to)) {}
+                ~Redirect() { std::cout.rdbuf(saved); }
+            } redirect(text.rdbuf());
             {
                 // One subcommand at a time: the sinks are the process's. Warnings become Python
                 // warnings (cg.Warning) as they come.
@@ -257,7 +267,8 @@ PYBIND11_MODULE(_cg, m) {
             py::list results;
             for (const auto& r : out)
                 results.append(to_python(r));
-            return py::make_tuple(code, results);
+            return py::make_tuple(code, results, text.str());
         },
-        "Runs `cg ARGS...` in this process: (exit code, the results it reported)");
+        "Runs `cg ARGS...` in this process: (exit code, the results it reported, what it wrote "
+        "on std::cout)");
 }

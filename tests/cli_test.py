@@ -373,13 +373,23 @@ s2 = json.loads(run("sde", h2 + "-m.h5", "--walkers", "20", "--time", "5", "--lo
 back2 = json.loads(run("info", h2 + "-s.h5md", "--json").stdout)
 check(s2["frames"] > 1 and s2["refused_steps"] == 0 and back2["atoms"] == 20,
       f"cg sde of the 2-D model: {s2}, {back2.get('atoms')}")
+# The histogram's range is wider than the data: an absorbing end there is out of reach, a warning.
+hw = os.path.join(scratch, "h2w")
+run("omega", ou2, "--column", "x", "--column", "y", "--bins", "12", "--range=-6:6", "--range=-6:6", "-o", hw, "-q")
+run("model", hw + ".h5", k2 + ".h5", "--constant-diffusion", "-o", hw + "-m", "-q")
+p = run("sde", hw + "-m.h5", "--walkers", "8", "--time", "2", "--lower", "absorbing,reflecting")
+check("no filled bin next to it" in p.stderr and "no walker was absorbed" in p.stderr and "refused" in p.stdout,
+      f"an absorbing end out of the domain's reach: {p.stderr.strip()[:300]} / {p.stdout.strip()[:200]}")
 for args, words in ((["model", h2 + ".h5"], "no Kramers-Moyal result of a 2-D variable"),
                     (["model", h2 + ".h5", k2 + ".h5", "--lammps-table", os.path.join(scratch, "t.table"), "--kT",
                       "1"], "this model is n-D"),
                     (["model", wp + ".h5", "--constant-diffusion"], "for an n-D model"),
                     (["model", h2 + ".h5", k2 + ".h5", "--diffusion", "propagator"], "is for 1-D"),
                     (["sde", h2 + "-m.h5", "--start", "1"], "give 2, or 2 per walker"),
-                    (["sde", h2 + "-m.h5", "--lower", "periodic,periodic,reflecting"], "one per axis")):
+                    (["sde", h2 + "-m.h5", "--lower", "periodic,periodic,reflecting"], "one per axis"),
+                    (["model", h2 + ".h5", k2 + ".h5", "--nodes", "50"], "--nodes is for a 1-D model"),
+                    (["model", h2 + ".h5", h2 + ".h5", k2 + ".h5"], "2 histograms"),
+                    (["model", h2 + ".h5", k2 + ".h5", k2 + ".h5"], "2 Kramers-Moyal results")):
     p = run(*args, expect=1)
     check(words in p.stderr and p.stderr.count("\n") == 1, f"cg {' '.join(args)}: {p.stderr.strip()[:300]}")
 

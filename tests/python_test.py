@@ -122,6 +122,26 @@ except cg.FormatError as e:
     check(e.file == bad and e.line == 13 and e.frame == 0 and isinstance(e, cg.Error),
           f"cg.FormatError carries the place: file {e.file}, frame {e.frame}, line {e.line}, byte {e.byte}: {e}")
 check(res[0].to_dict()["columns"]["density"] == list(res[0]["density"]), "Result.to_dict")
+# A subcommand that prints: its JSON document with json=True; a file that shrinks while open is an
+# error, not a crash; a bad timestep and a float index are refused.
+info = cg.info(d("lj.dump"), json=True)
+check(isinstance(info, dict) and info.get("atoms") == 256, f"cg.info(json=True): {str(info)[:100]}")
+shrink = os.path.join(scratch, "shrink.dump")
+shutil.copy(d("lj.dump"), shrink)
+ts = cg.open(shrink)
+len(ts)
+os.truncate(shrink, os.path.getsize(shrink) // 3)
+try:
+    ts[-1]
+    check(False, "reading a file that shrank raises")
+except cg.FileError as e:
+    check("shrank" in str(e), f"a file that shrank: {e}")
+for bad, kind in ((lambda: cg.open(d("lj.dump"), timestep=-1), cg.InputError), (lambda: cg.open(d("lj.dump"))[1.5], TypeError)):
+    try:
+        bad()
+        check(False, f"refused: {kind.__name__}")
+    except kind:
+        pass
 
 # The documented examples (the python blocks of README.md and docs/guide.md), run as written from
 # a copy of the bundled data.

@@ -707,6 +707,7 @@ struct Synthetic2d {
         km.add_column("D2_xx", d[0]), km.add_column("D2_xx_error", de[0]);
         km.add_column("D2_xy", d[1]), km.add_column("D2_xy_error", de[1]);
         km.add_column("D2_yy", d[2]), km.add_column("D2_yy_error", de[2]);
+        km.add_column("count", std::vector<double>(kx.size(), 1000.0));
         km.labels.emplace_back("flag", kf);
         results.push_back(km);
         if (!with_drift) return;

@@ -63,6 +63,17 @@ struct Application {
 
 int run(const std::vector<std::string>& args, bool print) {
     Application a;
+    // An unknown first word is a wrong subcommand (CLI11 would say one is required).
+    const bool known = std::any_of(commands().begin(), commands().end(), [&](const Command& c) {
+        return !args.empty() && args.front() == c.name;
+    });
+    if (!args.empty() && !args.front().empty() && args.front()[0] != '-' && !known) {
+        const std::string message =
+            fmt::format("cg has no subcommand '{}' (cg --help lists them)", args.front());
+        if (!print) throw InputError(message);
+        fmt::print(stderr, "cg: error: {}\n", message);
+        return 1;
+    }
     std::vector<std::string> reversed(args.rbegin(), args.rend()); // CLI11 takes them reversed
     try {
         a.app.parse(reversed);

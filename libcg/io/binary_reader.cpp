@@ -9,6 +9,7 @@ BinaryFrameReader::BinaryFrameReader(const std::string& path, ReadOptions option
 
 bool BinaryFrameReader::advance(Frame* frame) {
     if (truncated_) return false;
+    src_.check_intact();
     std::uint64_t start = src_.offset();
     if (src_.remaining() == 0) {
         index_.resize(position_);

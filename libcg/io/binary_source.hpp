@@ -23,9 +23,12 @@ class BinarySource {
     std::uint64_t offset() const { return pos_; }
     std::uint64_t remaining() const { return size_ - pos_; }
     void seek(std::uint64_t offset) {
+        map_.check_intact();
         pos_ = offset <= size_ ? offset : size_;
         map_.moved_to(pos_);
     }
+    /// Throws FileError when the file shrank since it was mapped.
+    void check_intact() const { map_.check_intact(); }
     const unsigned char* data() const { return data_; }
 
     /// Hands mapped pages before `offset` back to the kernel (bounded resident memory while a

@@ -79,6 +79,7 @@ class GroReader final : public Reader {
 
     bool read(Frame* f) {
         if (truncated_) return false;
+        src_.check_intact();
         std::uint64_t start = src_.offset();
         std::int64_t start_line = src_.line_number() + 1;
         std::string_view line;

@@ -289,6 +289,7 @@ class LammpsDumpReader final : public Reader {
     // itself is cut off (a warning is given).
     bool begin_frame(Header& h) {
         if (truncated_) return false;
+        src_.check_intact();
         h.time.reset(); // headers are reused from batch to batch
         h.start = src_.offset();
         if (position_ == index_.size()) index_.push_back({h.start, src_.line_number() + 1});

@@ -12,7 +12,7 @@
 
 namespace cg::io {
 
-MappedFile::MappedFile(const std::string& path) {
+MappedFile::MappedFile(const std::string& path) : path_(path) {
     int fd = ::open(path.c_str(), O_RDONLY);
     if (fd < 0) throw FileError(path, std::string("cannot open: ") + std::strerror(errno));
     struct stat st {};
@@ -30,11 +30,21 @@ MappedFile::MappedFile(const std::string& path) {
         }
         madvise(map_, size_, MADV_SEQUENTIAL);
     }
-    ::close(fd);
+    fd_ = fd; // kept open: check_intact asks it for the file's size now
 }
 
 MappedFile::~MappedFile() {
     if (map_) munmap(map_, size_);
+    if (fd_ >= 0) ::close(fd_);
+}
+
+void MappedFile::check_intact() const {
+    struct stat st {};
+    if (fd_ >= 0 && fstat(fd_, &st) == 0 && static_cast<std::uint64_t>(st.st_size) < size_)
+        throw FileError(path_, "the file shrank from " + std::to_string(size_) + " to " +
+                                   std::to_string(st.st_size) +
+                                   " bytes while it was being read (another program rewrote or "
+                                   "truncated it): open it again");
 }
 
 void MappedFile::release_before(std::uint64_t offset) {

@@ -22,8 +22,14 @@ class MappedFile {
     void release_before(std::uint64_t offset);
     /// Tells the mapping that the reader moved back to `offset` (after a seek).
     void moved_to(std::uint64_t offset);
+    /// Throws FileError when the file is now shorter than when it was mapped (another program
+    /// rewrote or truncated it): reading its pages past the new end would kill the process
+    /// (SIGBUS). The readers check at each frame and seek.
+    void check_intact() const;
 
   private:
+    std::string path_;
+    int fd_ = -1;
     void* map_ = nullptr;
     std::uint64_t size_ = 0;
     std::uint64_t released_ = 0;

@@ -17,7 +17,7 @@ struct TrajectorySummary {
     std::optional<std::int64_t> step_interval; ///< between frames 0 and 1
     std::optional<double> time_first, time_last, time_interval;
     std::optional<Box> box_first;
-    bool box_changes = false; ///< only known with check
+    bool box_changes = false;         ///< only known with check
     bool box_turns_triclinic = false; ///< an orthogonal first box, a triclinic one later (check)
     /// What makes the frames no single even series, found with check: a repeated step (a run
     /// continued into the same file), a time that goes back.

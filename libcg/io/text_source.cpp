@@ -165,6 +165,7 @@ void TextSource::release_before(std::uint64_t offset) {
 void TextSource::seek(std::uint64_t offset, std::int64_t line_number) {
     line_number_ = line_number - 1;
     if (!gz_) {
+        map_->check_intact();
         pos_ = line_start_ = buf_begin_ + std::min<std::uint64_t>(offset, map_->size());
         map_->moved_to(offset);
         return;

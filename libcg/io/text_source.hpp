@@ -71,6 +71,11 @@ class TextSource {
         return Place{path_, frame, line_number_, static_cast<std::int64_t>(line_offset())};
     }
 
+    /// Throws FileError when the (memory-mapped) file shrank since it was opened.
+    void check_intact() const {
+        if (map_) map_->check_intact();
+    }
+
     /// Moves to `offset`, which must be the start of a line whose number is `line_number`.
     void seek(std::uint64_t offset, std::int64_t line_number);
 

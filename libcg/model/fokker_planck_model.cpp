@@ -163,14 +163,25 @@ SmoothFit smooth(const std::vector<double>& x0, const std::vector<double>& y0,
 }
 
 results::Result fit_model(const std::vector<results::Result>& results, const ModelOptions& o) {
+    // One histogram makes the model: with several, which one is meant is the user's to say.
     const results::Result* hist = nullptr;
-    for (const auto& r : results)
-        if (r.kind == "histogram" && results::coordinate_columns(r) == 1 && !hist) hist = &r;
-    if (!hist)
-        for (const auto& r : results)
-            if (r.kind == "histogram" && results::coordinate_columns(r) >= 2 &&
-                results::coordinate_columns(r) <= 3)
-                return fit_model_nd(results, o, r);
+    std::size_t one_d = 0, n_d = 0;
+    const results::Result* hist_nd = nullptr;
+    for (const auto& r : results) {
+        if (r.kind != "histogram") continue;
+        const std::size_t dim = results::coordinate_columns(r);
+        if (dim == 1 && !hist) hist = &r;
+        one_d += dim == 1;
+        if (dim >= 2 && dim <= 3) {
+            if (!hist_nd) hist_nd = &r;
+            ++n_d;
+        }
+    }
+    if (one_d > 1 || (!hist && n_d > 1))
+        throw InputError(fmt::format("the results hold {} histograms{}: give the model the files "
+                                     "of one variable",
+                                     hist ? one_d : n_d, hist ? " of a 1-D variable" : ""));
+    if (!hist && hist_nd) return fit_model_nd(results, o, *hist_nd);
     if (!hist)
         throw InputError("the model needs a 1-D histogram, or a dense 2-D or 3-D one, among "
                          "the results (cg omega, or [histogram] in a scene)");

@@ -518,8 +518,16 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
 
     // D(x): the Kramers-Moyal tensor D2_ab of the same variable.
     const results::Result* km = nullptr;
+    std::size_t kms = 0;
     for (const auto& r : results)
-        if (r.kind == "kramers-moyal" && results::coordinate_columns(r) == d && !km) km = &r;
+        if (r.kind == "kramers-moyal" && results::coordinate_columns(r) == d) {
+            if (!km) km = &r;
+            ++kms;
+        }
+    if (kms > 1)
+        throw InputError(fmt::format("the results hold {} Kramers-Moyal results of a {}-D "
+                                     "variable: give the model one",
+                                     kms, d));
     if (o.diffusion != "auto" && o.diffusion != "kramers-moyal")
         throw InputError(fmt::format("the {}-D model takes D from Kramers-Moyal (cg km on the "
                                      "same {} components); --diffusion {} is for 1-D",
@@ -538,25 +546,47 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
                 throw InputError(fmt::format("the Kramers-Moyal result has no {} (its components "
                                              "must be the histogram's: {})",
                                              dname(a, b), fmt::join(comp, ", ")));
-    std::vector<std::size_t> use;
+    // The bins a smooth D(x) takes: every diagonal value usable (results::row_use: a flag with
+    // a value, above 0, an error below it), the off-diagonal ones finite with errors. The ones
+    // left out are counted by why. A constant D averages more: every bin whose extrapolation
+    // exists (also negative-D2 and undetermined ones: leaving out the low side of noisy values
+    // would bias the mean up), each value weighted by its error.
+    const auto& kflags = flags_of(*km);
+    auto has_value = [&](std::size_t i) {
+        const std::string f = i < kflags.size() ? kflags[i] : "ok";
+        return f == "ok" || f == "lag-nonlinear" || f == "large-extrapolation" ||
+               f == "few-error-blocks" || f == "negative-D2";
+    };
+    std::vector<std::size_t> use, use_mean;
     std::map<std::string, std::size_t> left_by_flag;
     for (std::size_t i = 0; i < km->rows(); ++i) {
-        bool ok = true;
-        for (std::size_t a = 0; a < d && ok; ++a)
-            ok = results::row_use(*km, dname(a, a), "flag", i) == results::RowUse::usable;
-        for (std::size_t a = 0; a < d && ok; ++a)
-            for (std::size_t b = a + 1; b < d && ok; ++b) {
+        std::string why;
+        bool finite = true;
+        for (std::size_t a = 0; a < d; ++a)
+            for (std::size_t b = a; b < d; ++b) {
+                const double v = km->column(dname(a, b))[i];
                 const double e = km->column(dname(a, b) + "_error")[i];
-                ok = std::isfinite(km->column(dname(a, b))[i]) && e > 0 && std::isfinite(e);
+                finite = finite && std::isfinite(v) && std::isfinite(e) && e > 0;
             }
-        if (ok)
-            use.push_back(i);
-        else {
-            const auto& f = flags_of(*km);
-            ++left_by_flag[i < f.size() ? f[i] : "no value"];
+        if (has_value(i) && finite) use_mean.push_back(i);
+        for (std::size_t a = 0; a < d && why.empty(); ++a) {
+            const auto u = results::row_use(*km, dname(a, a), "flag", i);
+            if (u == results::RowUse::undetermined)
+                why = fmt::format("{} with an error above it", dname(a, a));
+            else if (u != results::RowUse::usable)
+                why = i < kflags.size() && kflags[i] != "ok"
+                          ? kflags[i]
+                          : fmt::format("{} not above 0 or without an error (a component that "
+                                        "does not move?)",
+                                        dname(a, a));
         }
+        if (why.empty() && !finite) why = "an off-diagonal value without an error";
+        if (why.empty())
+            use.push_back(i);
+        else
+            ++left_by_flag[why];
     }
-    if (use.empty()) {
+    if (use.empty() && !(o.constant_diffusion && !use_mean.empty())) {
         std::string why;
         for (const auto& [f, c] : left_by_flag)
             why += fmt::format("{}{} {}", why.empty() ? "" : ", ", c, f);
@@ -564,6 +594,7 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
                                      "use ({})",
                                      why));
     }
+    if (use.empty()) use = use_mean;
     std::vector<double> dx;
     for (std::size_t i : use)
         for (std::size_t a = 0; a < d; ++a)
@@ -587,25 +618,38 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
     std::vector<std::string> d_fits;
     for (std::size_t a = 0; a < d; ++a)
         for (std::size_t b = a; b < d; ++b) {
+            if (constant) {
+                // The mean of the values over use_mean weighted by the bins' sample counts: the
+                // D of all the displacements pooled. (Weights 1/error^2 would favour the bins
+                // whose noise came out low, as errors scale with the values: 25 % low on a D
+                // that varies threefold.) Without counts, 1/error^2.
+                const bool counts = km->has_column("count");
+                double sw = 0, swv = 0, se2 = 0;
+                for (std::size_t i : use_mean) {
+                    const double v = km->column(dname(a, b))[i];
+                    const double ev = km->column(dname(a, b) + "_error")[i];
+                    const double w = counts ? km->column("count")[i] : 1 / (ev * ev);
+                    sw += w, swv += w * v, se2 += w * w * ev * ev;
+                }
+                double c = swv / sw;
+                const double ce = std::sqrt(se2) / sw;
+                if (draw) c += std::normal_distribution<double>(0, ce)(rng);
+                if (a == b && !(c > 0))
+                    throw InputError(fmt::format("the mean {} over {} bins is {:.3g}: not above "
+                                                 "0, no D",
+                                                 dname(a, b), use_mean.size(), c));
+                for (std::size_t k = 0; k < total; ++k) {
+                    Dn[(k * d + a) * d + b] = Dn[(k * d + b) * d + a] = c;
+                    De[(k * d + a) * d + b] = De[(k * d + b) * d + a] = ce;
+                }
+                continue;
+            }
             std::vector<double> y, e;
             for (std::size_t i : use) {
                 const double v = km->column(dname(a, b))[i],
                              ev = km->column(dname(a, b) + "_error")[i];
                 // The diagonal as ln D (positive); the off-diagonal as it is.
                 y.push_back(a == b ? std::log(v) : v), e.push_back(a == b ? ev / v : ev);
-            }
-            if (constant) {
-                double sw = 0, swv = 0;
-                for (std::size_t j = 0; j < y.size(); ++j)
-                    sw += 1 / (e[j] * e[j]), swv += y[j] / (e[j] * e[j]);
-                double c = swv / sw, ce = 1 / std::sqrt(sw);
-                if (draw) c += std::normal_distribution<double>(0, ce)(rng);
-                for (std::size_t k = 0; k < total; ++k) {
-                    const double val = a == b ? std::exp(c) : c;
-                    Dn[(k * d + a) * d + b] = Dn[(k * d + b) * d + a] = val;
-                    De[(k * d + a) * d + b] = De[(k * d + b) * d + a] = a == b ? val * ce : ce;
-                }
-                continue;
             }
             const NdFit s = smooth_nd(dx, y, e, dlo, dhi, distinct(*km, d), at, max_p_Dv, draw);
             d_fits.push_back(fmt::format("{}: {}", dname(a, b), describe(s)));
@@ -661,15 +705,17 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
         m.add_column("divD_" + comp[a], c);
     }
     if (constant) {
-        d_how = fmt::format("constant: the error-weighted mean of {} bins{}", use.size(),
+        d_how = fmt::format("constant: the mean of the values of {} bins weighted by their "
+                            "samples (every bin with an extrapolated value, negative ones too){}",
+                            use_mean.size(),
                             o.constant_diffusion ? " (--constant-diffusion)"
                                                  : fmt::format(" (fewer than {} values across "
                                                                "the range for a smooth fit)",
                                                                min_pts));
         if (!o.constant_diffusion)
             m.warnings.push_back(fmt::format("only {} bins of D(x): the model takes one "
-                                             "constant D tensor, their weighted mean",
-                                             use.size()));
+                                             "constant D tensor, the weighted mean of {} bins",
+                                             use.size(), use_mean.size()));
     } else {
         d_how = fmt::format("ln D_aa and D_ab by tensor cubic P-splines, held at the edge "
                             "values beyond the bins with values; {}",
@@ -682,15 +728,24 @@ results::Result fit_model_nd(const std::vector<results::Result>& results, const 
     std::string left;
     for (const auto& [f, c] : left_by_flag)
         left += fmt::format("{}{} {}", left.empty() ? "" : ", ", c, f);
-    m.info.emplace_back("D_from", fmt::format("kramers-moyal D2 tensor at {} bins; {} left out{}",
-                                              use.size(), km->rows() - use.size(),
-                                              left.empty() ? "" : " (" + left + ")"));
+    const std::size_t n_used = constant ? use_mean.size() : use.size();
+    m.info.emplace_back("D_from",
+                        fmt::format("kramers-moyal D2 tensor at {} bins; {} left out{}", n_used,
+                                    km->rows() - n_used, left.empty() ? "" : " (" + left + ")"));
     m.info.emplace_back("D_fit", d_how);
 
     // The drift v(x) of cg drift, where it is not zero within its errors.
     const results::Result* dr = nullptr;
+    std::size_t drs = 0;
     for (const auto& r : results)
-        if (r.kind == "drift" && results::coordinate_columns(r) == d && !dr) dr = &r;
+        if (r.kind == "drift" && results::coordinate_columns(r) == d) {
+            if (!dr) dr = &r;
+            ++drs;
+        }
+    if (drs > 1)
+        throw InputError(fmt::format("the results hold {} drift results of a {}-D variable: give "
+                                     "the model one",
+                                     drs, d));
     std::string v_how = "none: no drift result given (v = 0)";
     bool with_v = false;
     if (dr) {

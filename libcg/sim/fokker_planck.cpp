@@ -17,6 +17,25 @@ namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
+// Runs work(c0, c1) over the chunks [0, chunks) on up to `threads` threads, each a contiguous
+// range of chunks (every chunk has its own random stream: the numbers do not depend on the
+// threads); returns the wall time in seconds.
+double run_chunks(std::size_t chunks, unsigned threads,
+                  const std::function<void(std::size_t, std::size_t)>& work) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const unsigned T = std::max(1u, std::min<unsigned>(threads, static_cast<unsigned>(chunks)));
+    if (T == 1) {
+        work(0, chunks);
+    } else {
+        std::vector<std::thread> pool;
+        for (unsigned t = 0; t < T; ++t)
+            pool.emplace_back(work, chunks * t / T, chunks * (t + 1) / T);
+        for (auto& th : pool)
+            th.join();
+    }
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // Central differences inside, one-sided at the ends.
 std::vector<double> derivative(const std::vector<double>& f, double h) {
     const std::size_t n = f.size();
@@ -174,18 +193,7 @@ FokkerPlanckRun run_fokker_planck(const FokkerPlanckModel& model, const std::vec
             }
         }
     };
-    const auto t0 = std::chrono::steady_clock::now();
-    const unsigned T = std::max(1u, std::min<unsigned>(o.threads, static_cast<unsigned>(chunks)));
-    if (T == 1) {
-        work(0, chunks);
-    } else {
-        std::vector<std::thread> pool;
-        for (unsigned t = 0; t < T; ++t)
-            pool.emplace_back(work, chunks * t / T, chunks * (t + 1) / T);
-        for (auto& th : pool)
-            th.join();
-    }
-    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run.seconds = run_chunks(chunks, o.threads, work);
     return run;
 }
 
@@ -501,18 +509,7 @@ FokkerPlanckGridRun run_fokker_planck(const FokkerPlanckGridModel& model,
             }
         }
     };
-    const auto t0 = std::chrono::steady_clock::now();
-    const unsigned T = std::max(1u, std::min<unsigned>(o.threads, static_cast<unsigned>(chunks)));
-    if (T == 1) {
-        work(0, chunks);
-    } else {
-        std::vector<std::thread> pool;
-        for (unsigned t = 0; t < T; ++t)
-            pool.emplace_back(work, chunks * t / T, chunks * (t + 1) / T);
-        for (auto& th : pool)
-            th.join();
-    }
-    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run.seconds = run_chunks(chunks, o.threads, work);
     for (auto r : refused)
         run.refused += r;
     return run;

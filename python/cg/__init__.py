@@ -14,6 +14,9 @@ default, check and error message, raised as cg.InputError. `cg.help("omega")` pr
 Warnings come as Python warnings of category cg.Warning; a malformed file raises cg.FormatError
 with its place (`.file`, `.frame`, `.line`, `.byte`).
 """
+import json
+import math
+import operator
 import warnings
 
 from . import _cg
@@ -39,6 +42,9 @@ class Trajectory:
     are numpy views of that frame's storage: a new frame does not overwrite an earlier one."""
 
     def __init__(self, path, format=None, timestep=None, particles=None, warn=None):
+        if timestep is not None and not (isinstance(timestep, (int, float)) and not isinstance(timestep, bool)
+                                         and math.isfinite(timestep) and timestep > 0):
+            raise InputError(f"timestep {timestep!r}: a finite number above 0 (the MD step)")
         if warn is None:
             warn = lambda message: warnings.warn(message, Warning, 3)  # noqa: E731
         self._reader = _cg.open_reader(str(path), format or "", timestep, particles or "", warn)
@@ -53,21 +59,26 @@ class Trajectory:
 
     def _frame(self, index):
         n = len(self)
-        if index < 0:
-            index += n
-        if not 0 <= index < n:
+        i = index + n if index < 0 else index
+        if not 0 <= i < n:
             raise IndexError(f"frame {index} of a trajectory of {n} frames")
+        index = i
         self._reader.seek(index)
         return self._reader.read()
 
     def __getitem__(self, index):
         if isinstance(index, slice):
             return FrameRange(self, range(len(self))[index])
-        return self._frame(int(index))
+        if isinstance(index, bool):
+            raise TypeError("a frame index is an integer, not a bool")
+        return self._frame(operator.index(index))
 
     def __iter__(self):
-        # In batches, which the readers decode on several threads where the format allows.
-        self._reader.seek(0)
+        # In batches, which the readers decode on several threads where the format allows. (No
+        # seek at the start: a file cut within its first frame has no frame 0 to seek to, and
+        # reading says so with a warning.)
+        if self._reader.position() != 0:
+            self._reader.seek(0)
         while True:
             batch = self._reader.read_batch(32)
             if not batch:
@@ -164,20 +175,25 @@ def _arguments(options):
     return args
 
 
-def run(subcommand, *inputs, **options):
+def run(subcommand, *inputs, _stacklevel=3, **options):
     """Runs `cg SUBCOMMAND INPUTS... --OPTION=VALUE...` in this process and returns the list of
     results it reported (empty for subcommands that report none, whose output goes to the
-    terminal). Errors raise cg.InputError with the command line's message; warnings, the
+    terminal; with json=True those return the JSON document they print, as a dict: cg.sde's
+    summary with refused_steps and exit times, cg.info's description). Errors raise cg.InputError with the command line's message; warnings, the
     command's and its results', are Python warnings of category cg.Warning (quiet=True: none)."""
-    code, results = _cg.run([subcommand, *map(str, inputs), *_arguments(options)])
+    code, results, text = _cg.run([subcommand, *map(str, inputs), *_arguments(options)])
     if code != 0:
         raise Error(f"cg {subcommand} exited with status {code}")
+    if not results and options.get("json") and text.strip():
+        return json.loads(text)  # the document of a subcommand that prints (sde, simulate, info)
+    if text:
+        print(text, end="")
     out = [Result(r) for r in results]
     # A result's warnings (the lines the command line prints with its table) as Python warnings.
     if not options.get("quiet"):
         for r in out:
             for w in r.warnings:
-                warnings.warn(f"{r.kind}: {w}", Warning, 3)
+                warnings.warn(f"{r.kind}: {w}", Warning, _stacklevel)
     return out
 
 
@@ -188,7 +204,7 @@ def help(subcommand):  # noqa: A001
 
 def _subcommand(name, summary):
     def call(*inputs, **options):
-        return run(name, *inputs, **options)
+        return run(name, *inputs, _stacklevel=4, **options)
 
     call.__name__ = name
     call.__doc__ = f"{summary}.\n\nKeyword arguments are the options of `cg {name}` (cg.help({name!r}))."

@@ -108,6 +108,10 @@ Command model_command() {
                 if (nd && (!o->lammps_table.empty() || !o->gromacs_table.empty()))
                     throw InputError("--lammps-table and --gromacs-table export a 1-D potential "
                                      "of mean force; this model is n-D");
+                if (nd && (app.count("--nodes") || app.count("--jacobian")))
+                    throw InputError(fmt::format("{} is for a 1-D model; this one is n-D (its "
+                                                 "grid: --nodes-per-axis)",
+                                                 app.count("--nodes") ? "--nodes" : "--jacobian"));
                 if (!nd && (o->nodes_per_axis || o->constant_diffusion))
                     throw InputError(fmt::format("{} is for an n-D model; this one is 1-D",
                                                  o->nodes_per_axis ? "--nodes-per-axis"
@@ -275,6 +279,36 @@ Command sde_command() {
                 };
                 so.lower_by_axis = ends(o->lower, "--lower");
                 so.upper_by_axis = ends(o->upper, "--upper");
+                // An absorbing end of an n-D model that no filled bin touches is out of the
+                // walkers' reach: the domain ends before it.
+                if (nd)
+                    for (std::size_t k = 0; k < d; ++k)
+                        for (int upper = 0; upper < 2; ++upper) {
+                            if ((upper ? so.upper_by_axis[k] : so.lower_by_axis[k]) !=
+                                Boundary::absorbing)
+                                continue;
+                            std::vector<std::size_t> cells(d);
+                            std::size_t all = 1;
+                            for (std::size_t a = 0; a < d; ++a)
+                                cells[a] = m.nodes[a] - 1, all *= cells[a];
+                            bool touches = false;
+                            for (std::size_t c = 0; c < all && !touches; ++c) {
+                                std::size_t rest = c, ik = 0;
+                                for (std::size_t a = d; a-- > 0;) {
+                                    if (a == k) ik = rest % cells[a];
+                                    rest /= cells[a];
+                                }
+                                touches = m.domain[c] && ik == (upper ? cells[k] - 1 : 0);
+                            }
+                            if (!touches)
+                                warn(common,
+                                     fmt::format("the absorbing {} end of {} ({:g}) has no filled "
+                                                 "bin next to it: the model's domain (the "
+                                                 "histogram's filled bins) ends before it, and "
+                                                 "no walker can reach it",
+                                                 upper ? "upper" : "lower", mr->columns[k].first,
+                                                 upper ? m.hi[k] : m.lo[k]));
+                        }
                 so.lower = so.lower_by_axis[0], so.upper = so.upper_by_axis[0];
                 // The default step: where the walkers are (F within 4 kT of its minimum) the
                 // drift changes by at most 10 % per step (Euler-Maruyama's stationary bias is
@@ -445,6 +479,13 @@ Command sde_command() {
                 for (std::size_t k = 0; k < d; ++k)
                     absorbing = absorbing || so.lower_by_axis[k] == Boundary::absorbing ||
                                 so.upper_by_axis[k] == Boundary::absorbing;
+                if (absorbing && absorbed == 0) {
+                    const std::string w = fmt::format("no walker was absorbed within --time {}: no "
+                                                      "exit time",
+                                                      o->time);
+                    summary["warnings"].push_back(w);
+                    warn(common, w);
+                }
                 if (absorbing) {
                     summary["absorbed"] = absorbed;
                     const double k = static_cast<double>(absorbed);
@@ -515,6 +556,11 @@ Command sde_command() {
                                "walker-steps/s\n",
                                o->walkers, so.steps, so.dt, summary["scheme"].get<std::string>(),
                                run.seconds, summary["walker_steps_per_second"].get<double>());
+                    if (nd)
+                        fmt::print("{} steps refused at the edge of the model's domain ({:.2g} % "
+                                   "of all)\n",
+                                   run.refused,
+                                   100.0 * static_cast<double>(run.refused) / std::max(1.0, done));
                     if (summary.contains("mean_exit_time_censored"))
                         fmt::print("mean exit time, censored estimate {:.5g} +- {:.2g} ({} of {} "
                                    "walkers absorbed)\n",
