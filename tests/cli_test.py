@@ -472,6 +472,10 @@ check(abs(mh["kT_1"] - kT_ref) < 1e-9 * kT_ref and abs(mh["density_fluctuation_1
       f"cg modes kT {mh['kT_1']} and S {mh['density_fluctuation_1']} vs numpy {kT_ref}, {S_ref}")
 check(all(abs(mres["lj.dump"][q] - mh[q]) < 1e-6 * abs(mh[q]) for q in ("kT_1", "density_fluctuation_1")),
       "cg modes: the dump and the H5MD of one run agree")
+# The run's kinetic temperature from every atom, sum m v^2 / (3N - 3) over all frames.
+kin_ref = float((vel.astype(float) ** 2).sum(axis=(1, 2)).mean()) / (3 * n_at - 3)
+check(abs(mh["kinetic_temperature"] - kin_ref) < 1e-9 * kin_ref and 0 < mh["kinetic_temperature_error"] < 0.05 * kin_ref,
+      f"cg modes kinetic_temperature {mh['kinetic_temperature']} +- {mh['kinetic_temperature_error']} vs numpy {kin_ref}")
 p = run("modes", d("lj.gro"), "--mass", "*=1", expect=1)
 check("at least 32" in p.stderr and p.stderr.count("\n") == 1, f"cg modes of one frame: {p.stderr.strip()[:200]}")
 p = run("modes", d("lj.xtc"), "--mass", "*=1", expect=1)
