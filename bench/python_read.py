@@ -59,4 +59,4 @@ t_cli, _ = median_time(lambda: subprocess.run([binary, "gk", path, *gk, "-q", "-
                                               capture_output=True))
 t_py, res = median_time(lambda: cg.gk(path, preset="self-diffusion", timestep=0.005, max_lag=400, quiet=True))
 print(f"cg gk --preset self-diffusion: command line {t_cli:.2f} s, cg.gk {t_py:.2f} s "
-      f"({100 * (t_py / t_cli - 1):+.1f} %); D = {res[0].scalars.get('D', float('nan')):.5g}")
+      f"({100 * (t_py / t_cli - 1):+.1f} %); D = {res[0].scalars.get('D_value', float('nan')):.5g}")
