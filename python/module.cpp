@@ -205,8 +205,14 @@ PYBIND11_MODULE(_cg, m) {
             ro.particle_group = particles;
             if (!warn.is_none())
                 ro.warn = [warn](const std::string& message) {
+                    // Readers may warn from their decoding threads: an exception of the
+                    // callback (warnings turned into errors) must not cross them.
                     py::gil_scoped_acquire gil;
-                    warn(message);
+                    try {
+                        warn(message);
+                    } catch (py::error_already_set& e) {
+                        e.discard_as_unraisable("the warning callback of cg.open");
+                    }
                 };
             return cg::io::open(path, format, ro);
         },
