@@ -48,6 +48,9 @@ target_compile_options(cg_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -
 # Position-independent code everywhere, so that the Python module (a shared object) can link the
 # same static libraries as the executable.
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# ... without the cost of PIC's semantic interposition (calls between cg's own functions stay
+# open to inlining, as in a non-PIC build).
+add_compile_options(-fno-semantic-interposition)
 add_subdirectory(libcg)
 add_subdirectory(tools)
 # The Python module `cg` (pybind11, Debian's python3-pybind11), built when pybind11 is there.
