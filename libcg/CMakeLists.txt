@@ -29,6 +29,8 @@ add_library(cg_lib STATIC
   estimators/green_kubo.cpp
   estimators/kinetics.cpp
   estimators/modes.cpp
+  estimators/transport.cpp
+  estimators/descriptor.cpp
   results/result.cpp
   results/writers.cpp
   results/plot.cpp

@@ -237,6 +237,17 @@ PYBIND11_MODULE(_cg, m) {
         "The subcommands: (name, summary, whether it reports results)");
     m.def("help", &cg::cli::help, "The --help text of a subcommand");
     m.def(
+        "options",
+        [](const std::string& subcommand) {
+            std::vector<std::tuple<std::string, std::string, std::string, std::string, bool, bool>>
+                out;
+            for (const auto& o : cg::cli::options(subcommand))
+                out.emplace_back(o.keyword, o.flag, o.help, o.default_json, o.is_flag, o.required);
+            return out;
+        },
+        "A subcommand's options: (keyword, flag, help, default as JSON for an estimator's "
+        "option or '', is a flag, is required)");
+    m.def(
         "run",
         [](const std::vector<std::string>& args) {
             std::vector<cg::results::Result> out;

@@ -16,6 +16,7 @@ add_executable(cg_tests
   test_kinetics.cpp
   test_fluid.cpp
   test_writers.cpp
+  test_descriptor.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"
@@ -122,6 +123,18 @@ add_test(NAME roundtrip_well2d
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/roundtrip_well2d_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/bench ${CMAKE_CURRENT_BINARY_DIR}/tmp/roundtrip_well2d)
 set_tests_properties(roundtrip_well2d PROPERTIES TIMEOUT 600)
+
+# One default everywhere: the command line, scenes and Python (when built) against each other.
+add_test(NAME interface_defaults
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/defaults_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/defaults)
+if(TARGET _cg)
+  set_tests_properties(interface_defaults PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+endif()
+
+# The guide's option tables are the descriptors' (cg options --markdown).
+add_test(NAME option_tables
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/option_tables.py $<TARGET_FILE:cg> --check)
 
 # The Python module, from the build folder (scripts/setup.sh installs it for /usr/bin/python3).
 if(TARGET _cg)

@@ -91,7 +91,7 @@ if p.returncode == 0:
           f"--window reported: {r['info']}")
     check(abs(r["scalars"]["eta"] - sum(inside) / len(inside)) < 1e-9 * abs(r["scalars"]["eta"]),
           "--window: eta is the mean running integral over the window")
-for w, words in (("0.6:0.2", "START < END"), ("0:50", "raise the maximum lag"), ("0.2", "START:END"),
+for w, words in (("0.6:0.2", "--window 0.6:0.2: START:END, finite numbers with END > START"), ("0:50", "raise the maximum lag"), ("0.2", "START:END"),
                  ("0.2:0.201", "fewer than two lags")):
     p = run(*visc, "--window", w, expect=1)
     check(p.stderr.startswith("cg: error: --window") and words in p.stderr, f"--window {w}: {p.stderr.strip()}")
@@ -174,16 +174,16 @@ if p.returncode == 0:
 # Scene errors name the key and the line.
 bad = os.path.join(scratch, "bad.toml")
 for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "line 4: unknown key 'binz' in [histogram] (did you mean 'bins'?)"),
-                     ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", "line 4: [histogram] bins has the wrong type"),
+                     ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", "line 4: [histogram] bins many: whole numbers of at least 1"),
                      ("[input]\nfile = 'missing.dump'\n[histogram]\n", "missing.dump"),
                      ("[input]\nfile = 'lj.dump'\n", "names no estimator"),
-                     ("[input]\nfile = 'lj.dump'\n[propagator]\nbins = -5\n", "line 4: [propagator] bins = -5: a whole number of at least 0"),
-                     ("[input]\nfile = 'lj.dump'\n[propagator]\nlags = []\n", "[propagator] lags = []: give at least one lag"),
+                     ("[input]\nfile = 'lj.dump'\n[propagator]\nbins = -5\n", "line 4: [propagator] bins -5: whole numbers of at least 1"),
+                     ("[input]\nfile = 'lj.dump'\n[propagator]\nlags = []\n", "[propagator] lags = []: give at least one value"),
                      ("[input\n", "bad.toml, line 1"),
                      ("[input]\nfile = 'lj-pressure.ave'\n[variable]\ncolumn = ['c_press[4]']\n[green_kubo]\n"
-                      "preset = 'viscocity'\n", "'viscocity' is not one of"),
+                      "preset = 'viscocity'\n", "[green_kubo] preset viscocity: one of none, self-diffusion"),
                      ("[input]\nfile = 'lj-pressure.ave'\n[variable]\ncolumn = ['c_press[4]']\n[green_kubo]\n"
-                      "invariants = [1, 1]\n", "line 6: [green_kubo] invariants must be a list of lists")]:
+                      "invariants = [1, 1]\n", "line 6: [green_kubo] invariants [1,1]: lists of finite numbers")]:
     with open(bad, "w") as f:
         f.write(text)
     p = run("analyze", bad, expect=1)
@@ -194,10 +194,10 @@ for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "lin
 ave = d("lj-pressure.ave")
 for args, expect in [(["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "1500"], "lags reach at most half"),
                      (["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "600"], "give a shorter --max-lag"),
-                     (["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "-1"], "not a whole number of at least 0"),
+                     (["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "-1"], "--max-lag -1: a whole number of at least 0"),
                      (["gk", ave, "--column", "c_press[4]", "--flux", "--blocks", "5000"], "--blocks 5000"),
                      (["gk", ave, "--column", "c_press[4]", "--flux", "--blocks", "1"], "at least 2 time blocks"),
-                     (["omega", d("lj.dump"), "--bins", "0"], "'0' is not a whole number of at least 1"),
+                     (["omega", d("lj.dump"), "--bins", "0"], "--bins 0: whole numbers of at least 1"),
                      (["omega", "missing.dump"], "missing.dump"),
                      (["omega", d("lj.dump"), "--timestep", "nan"], "not a finite number above 0"),
                      (["km", d("lj.dump"), "--lags", "0,1"], "at least 1")]:
@@ -227,7 +227,7 @@ if prop:
         check(any("propagator" in k for k in f["results"].keys()), f"the propagator in the HDF5: {list(f['results'].keys())}")
 flat = ["km", d("well.dump.gz"), "--timestep", "0.005", "--var", "position", "--components", "xy"]
 for args, expect in [(flat + ["--propagator", "10,20"], "1-D variable"),
-                     (well + ["--propagator", "0,10"], "--propagator 0,10: lags are whole numbers")]:
+                     (well + ["--propagator", "0,10"], "--propagator 0,10: whole numbers of at least 1")]:
     p = run(*args, expect=1)
     check(expect in p.stderr, f"cg {' '.join(args)}: says {expect!r}: {p.stderr.strip()[:300]}")
 p = run("gk", ave, "--column", "c_press[4]", "--flux", "--max-lag", "400")
@@ -319,7 +319,7 @@ few = json.loads(run("kinetics", notime, "--column", "X", "--end", "12", "--wind
                      "-q").stdout)["results"][0]
 check(few["info"]["tau_flag"] == "no-error" and few["scalars"]["tau_error"] is None,
       f"12 frames, one replica, a window of 5: no errors, flagged: {few['info']['tau_flag']}")
-for args, words in ((["--states", "nan,1"], "two finite values"), (["--states", "1"], "two values a,b"), (["--states", "1,-1"], "must not exceed"),
+for args, words in ((["--states", "nan,1"], "--states nan,1: 2 finite numbers"), (["--states", "1"], "--states 1: 2 finite numbers"), (["--states", "1,-1"], "must not exceed"),
                     (["--window", "150"], "longer than half"), (["--components", "xy"], "the kinetics take one")):
     p = run("kinetics", d("well.dump.gz"), "--timestep", "0.005", *args, expect=1)
     check(words in p.stderr and p.stderr.count("\n") == 1, f"cg kinetics {' '.join(args)}: {p.stderr.strip()[:300]}")
@@ -531,7 +531,7 @@ p = run("fluid", states, "--density", "0.4", "--temperature", "1.5", "--eta", d(
 check(p.stderr.count("\n") == 1, f"cg fluid --eta of a file that is not results: {p.stderr.strip()[:200]}")
 
 # A scene's window: an empty or a bad one is an error that names the scene's key, not --window.
-for w, words in (("[]", "window = [START, END]"), ("[0.6, 0.2]", "[green_kubo] window 0.6:0.2"),
+for w, words in (("[]", "[green_kubo] window []: START:END"), ("[0.6, 0.2]", "[green_kubo] window [0.6,0.2]: START:END"),
                  ("[0, 50]", "[green_kubo] window 0:50")):
     with open(sc, "w") as f:
         f.write(f"[input]\nfile = '{d('lj.dump')}'\ntimestep = 0.005\n[green_kubo]\nmax_lag = 10\n"

@@ -3,7 +3,7 @@
 add_library(cg_commands STATIC cli.cpp commands.cpp options.cpp commands/info.cpp
             commands/convert.cpp commands/estimate.cpp commands/analyze.cpp commands/gk.cpp
             commands/plot.cpp commands/simulate.cpp commands/model.cpp commands/fluid.cpp
-            transport.cpp)
+            commands/options_table.cpp)
 target_include_directories(cg_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg_commands PUBLIC cg_lib CLI11::CLI11 nlohmann_json::nlohmann_json
                       PkgConfig::TOMLPP PRIVATE cg_warnings)

@@ -2,6 +2,7 @@
 
 #include "command.hpp"
 #include "core/error.hpp"
+#include "options.hpp"
 
 #include <fmt/format.h>
 
@@ -35,6 +36,7 @@ struct Application {
     Common common;
     std::function<int()> run;
     Application() {
+        forget_option_specs();
         app.require_subcommand(1);
         app.set_version_flag("--version", CG_VERSION);
         for (const auto& c : commands()) {
@@ -111,6 +113,29 @@ std::string help(const std::string& subcommand) {
     Application a;
     for (CLI::App* sub : a.app.get_subcommands({}))
         if (sub->get_name() == subcommand) return sub->help();
+    throw InputError(fmt::format("cg has no subcommand {}", subcommand));
+}
+
+std::vector<OptionInfo> options(const std::string& subcommand) {
+    Application a;
+    for (CLI::App* sub : a.app.get_subcommands({})) {
+        if (sub->get_name() != subcommand) continue;
+        std::vector<OptionInfo> out;
+        for (const CLI::Option* opt : sub->get_options()) {
+            std::string flag = opt->get_name();
+            if (flag == "--help" || opt->get_lnames().empty()) continue; // positionals, -h
+            OptionInfo info;
+            info.flag = "--" + opt->get_lnames().front();
+            info.keyword = opt->get_lnames().front();
+            std::replace(info.keyword.begin(), info.keyword.end(), '-', '_');
+            info.help = opt->get_description();
+            info.is_flag = opt->get_expected_max() == 0;
+            info.required = opt->get_required();
+            if (const auto* spec = option_spec(opt)) info.default_json = spec->default_value.dump();
+            out.push_back(std::move(info));
+        }
+        return out;
+    }
     throw InputError(fmt::format("cg has no subcommand {}", subcommand));
 }
 

@@ -26,6 +26,14 @@ std::vector<results::Result>* set_result_sink(std::vector<results::Result>* sink
 using WarningSink = std::function<void(const std::string&)>;
 WarningSink set_warning_sink(WarningSink sink);
 
+/// A subcommand's option as the Python module shows it: keyword (the long flag with '_' for
+/// '-'), help, and for an estimator's option its default as JSON (empty for the others).
+struct OptionInfo {
+    std::string keyword, flag, help, default_json;
+    bool is_flag = false, required = false;
+};
+std::vector<OptionInfo> options(const std::string& subcommand);
+
 /// The --help text of a subcommand.
 std::string help(const std::string& subcommand);
 

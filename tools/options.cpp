@@ -6,6 +6,7 @@
 #include "io/text_parse.hpp"
 #include "progress.hpp"
 #include "results/plot.hpp"
+#include "scene.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -201,29 +202,124 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     return s;
 }
 
-void BinOptions::add_to(CLI::App& app, std::size_t default_bins) {
-    bins = {default_bins};
-    app.add_option("--bins", bins, "Bins per component (one value for all)")->check(at_least_one());
-    app.add_option("--range", ranges,
-                   "LO:HI of the bins, per component (default: the data's range)");
+namespace {
+std::map<const CLI::Option*, const estimators::OptionSpec*>& specs_declared() {
+    static std::map<const CLI::Option*, const estimators::OptionSpec*> m;
+    return m;
+}
+} // namespace
+
+const estimators::OptionSpec* option_spec(const CLI::Option* option) {
+    auto it = specs_declared().find(option);
+    return it == specs_declared().end() ? nullptr : it->second;
 }
 
-std::vector<estimators::Axis> BinOptions::axes(std::size_t dim) const {
-    std::vector<estimators::Axis> out;
-    if (ranges.empty()) return out;
-    if (ranges.size() != dim)
-        throw InputError(
-            fmt::format("--range given {} times for a {}-component variable", ranges.size(), dim));
-    for (std::size_t d = 0; d < dim; ++d) {
-        auto colon = ranges[d].find(':');
-        double lo = 0, hi = 0;
-        if (colon == std::string::npos ||
-            !io::parse_number(std::string_view(ranges[d]).substr(0, colon), lo) ||
-            !io::parse_number(std::string_view(ranges[d]).substr(colon + 1), hi) || !(hi > lo) ||
-            !std::isfinite(lo) || !std::isfinite(hi))
-            throw InputError(
-                fmt::format("--range {}: write LO:HI with finite numbers, HI > LO", ranges[d]));
-        out.push_back({lo, hi, bins.size() == dim ? bins[d] : bins.front()});
+namespace {
+std::string type_name(const estimators::OptionSpec& s) {
+    using estimators::OptionType;
+    switch (s.type) {
+    case OptionType::count:
+        return "N";
+    case OptionType::counts:
+        return "N[,N...]";
+    case OptionType::number:
+        return "X";
+    case OptionType::numbers:
+        return s.size == 2 ? "X,X" : "X[,X...]";
+    case OptionType::interval:
+    case OptionType::intervals:
+        return "LO:HI";
+    case OptionType::vectors:
+        return "X,X,...";
+    case OptionType::choice: {
+        std::string c;
+        for (const auto& v : s.choices)
+            c += (c.empty() ? "" : ",") + v;
+        return "{" + c + "}";
+    }
+    default:
+        return "TEXT";
+    }
+}
+} // namespace
+
+void forget_option_specs() {
+    specs_declared().clear();
+}
+
+nlohmann::json scene_values(const Scene& scene, const estimators::Descriptor& d) {
+    nlohmann::json out = nlohmann::json::object();
+    const char* section = d.name.c_str();
+    for (const auto& spec : d.options) {
+        auto v = scene.json_value(section, spec.key.c_str());
+        if (!v) {
+            if (spec.required && scene.has(section))
+                throw InputError(fmt::format("{}: [{}] needs {} ({})", scene.path(), d.name,
+                                             spec.key, spec.help));
+            continue;
+        }
+        out[spec.key] = estimators::check(
+            spec, v->first,
+            fmt::format("{}, line {}: [{}] {}", scene.path(), v->second, d.name, spec.key));
+    }
+    return out;
+}
+
+void EstimatorArgs::add_to(CLI::App& app, const std::string& prefix,
+                           const std::set<std::string>& skip,
+                           const std::map<std::string, std::string>& rename) {
+    using estimators::OptionType;
+    for (const auto& spec : descriptor->options) {
+        if (skip.count(spec.key)) continue;
+        std::string flag = spec.cli_flag();
+        // A renamed option is a switch with a value (km's --propagator 10,20,40): absent, it
+        // is off, so it shows no default.
+        const bool renamed = rename.count(spec.key) > 0;
+        if (renamed)
+            flag = rename.at(spec.key);
+        else if (!prefix.empty())
+            flag = "--" + prefix + flag.substr(2);
+        std::string help = spec.help;
+        if (!spec.unit.empty()) help += ", in " + spec.unit;
+        if (renamed)
+            help = "Also " + descriptor->summary + ", with these " + spec.key + ": " + help;
+        if (spec.type != OptionType::flag && !renamed) {
+            const std::string d = spec.default_text();
+            if (d != "none") help += "; default: " + d;
+        }
+        CLI::Option* opt = nullptr;
+        if (spec.type == OptionType::flag) {
+            opt = app.add_flag(flag, flags[spec.key], help);
+        } else {
+            // One value per occurrence (a list option taking every word would swallow the file
+            // name after it); lists are comma-separated or repeated.
+            opt = app.add_option(flag, texts[spec.key], help)
+                      ->expected(1)
+                      ->allow_extra_args(false)
+                      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+                      ->type_name(type_name(spec));
+            if (spec.required) opt->required();
+        }
+        flag_of[spec.key] = flag;
+        declared[spec.key] = opt;
+        if (!renamed) specs_declared()[opt] = &spec;
+    }
+}
+
+bool EstimatorArgs::given(const std::string& key) const {
+    auto it = declared.find(key);
+    return it != declared.end() && it->second->count() > 0;
+}
+
+nlohmann::json EstimatorArgs::values() const {
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& spec : descriptor->options) {
+        if (!given(spec.key)) continue;
+        const std::string& flag = flag_of.at(spec.key);
+        if (spec.type == estimators::OptionType::flag)
+            out[spec.key] = flags.at(spec.key);
+        else
+            out[spec.key] = estimators::parse(spec, texts.at(spec.key), flag);
     }
     return out;
 }

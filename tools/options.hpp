@@ -5,7 +5,9 @@
 
 #include "io/reader.hpp"
 
+#include <map>
 #include <memory>
+#include <set>
 
 namespace cg::cli {
 
@@ -33,6 +35,7 @@ struct InputOptions {
 } // namespace cg::cli
 
 #include "estimators/binning.hpp"
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "mapping/variables.hpp"
 #include "results/result.hpp"
@@ -59,14 +62,38 @@ struct VariableOptions {
                            const Common& common, results::Provenance& provenance) const;
 };
 
-/// --bins and --range for estimators on bins of X.
-struct BinOptions {
-    std::vector<std::size_t> bins{50};
-    std::vector<std::string> ranges; ///< "LO:HI" per component
-    void add_to(CLI::App& app, std::size_t default_bins = 50);
-    /// Explicit axes when --range was given (else empty: the data's range).
-    std::vector<estimators::Axis> axes(std::size_t dim) const;
+/// An estimator's options on the command line, made from its descriptor: each option is declared
+/// with the descriptor's flag, help and default, and values() checks what was given with the
+/// descriptor's words before any input is read.
+struct EstimatorArgs {
+    explicit EstimatorArgs(const estimators::Descriptor& d) : descriptor(&d) {}
+    /// Declares the options on `app`: each flag with `prefix` after its dashes ("lambda-" gives
+    /// --lambda-grid), except the keys in `skip` (shared with another estimator) and those in
+    /// `rename` (key -> flag).
+    void add_to(CLI::App& app, const std::string& prefix = "",
+                const std::set<std::string>& skip = {},
+                const std::map<std::string, std::string>& rename = {});
+    /// {key: checked value} of the options given; absent ones are left out (their defaults).
+    nlohmann::json values() const;
+    bool given(const std::string& key) const;
+
+    const estimators::Descriptor* descriptor;
+    std::map<std::string, std::vector<std::string>> texts;
+    std::map<std::string, bool> flags;
+    std::map<std::string, std::string> flag_of; ///< key -> flag as declared
+    std::map<std::string, const CLI::Option*> declared;
 };
+
+/// The descriptor option behind a command-line option declared by EstimatorArgs (else null),
+/// for the Python module's signatures and docstrings.
+const estimators::OptionSpec* option_spec(const CLI::Option* option);
+/// Forgets the options recorded for option_spec (before a new application is declared).
+void forget_option_specs();
+
+/// The values a scene gives in the descriptor's section, checked with the descriptor's words
+/// ("FILE, line N: [section] key VALUE: ..."); a required option missing is an error.
+class Scene;
+nlohmann::json scene_values(const Scene& scene, const estimators::Descriptor& descriptor);
 
 /// The options the user gave on the command line, as {name: value or [values]} for the
 /// provenance of the results (so that --volume, --kT, --max-lag of a result are kept).

@@ -7,6 +7,7 @@
 #include "core/strings.hpp"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
 #include <filesystem>
@@ -128,6 +129,16 @@ class Scene {
         return out;
     }
 
+    /// The value of a key as JSON (numbers, strings, booleans and lists of them) with its line,
+    /// or none when the key is not there.
+    std::optional<std::pair<nlohmann::json, std::int64_t>> json_value(const char* section,
+                                                                      const char* key) const {
+        auto node = root_[section][key];
+        if (!node) return std::nullopt;
+        return std::pair{to_json(*node.node(), section, key),
+                         static_cast<std::int64_t>(node.node()->source().begin.line)};
+    }
+
     /// A path in the scene, relative to the scene file's folder.
     std::string file(const std::string& p) const {
         return fs::path(p).is_absolute() || dir_.empty() ? p : (dir_ / p).string();
@@ -140,6 +151,20 @@ class Scene {
     }
 
   private:
+    nlohmann::json to_json(const toml::node& n, const char* section, const char* key) const {
+        if (auto v = n.value_exact<std::int64_t>()) return *v;
+        if (auto v = n.value_exact<double>()) return *v;
+        if (auto v = n.value_exact<bool>()) return *v;
+        if (auto v = n.value_exact<std::string>()) return *v;
+        if (auto arr = n.as_array()) {
+            nlohmann::json out = nlohmann::json::array();
+            for (auto&& el : *arr)
+                out.push_back(to_json(el, section, key));
+            return out;
+        }
+        fail(n, fmt::format("[{}] {} has the wrong type (a number, text, true/false or a list)",
+                            section, key));
+    }
     [[noreturn]] void fail(const toml::node& node, const std::string& why) const {
         throw InputError(fmt::format("{}, line {}: {}", path_, node.source().begin.line, why));
     }

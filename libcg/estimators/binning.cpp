@@ -104,4 +104,27 @@ std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
     return axes;
 }
 
+std::vector<Axis> bin_axes(const std::vector<double>& x, std::size_t dim,
+                           const std::vector<std::size_t>& bins, const std::vector<double>& range,
+                           const std::vector<Axis>& axes) {
+    if (!axes.empty()) return axes;
+    if (bins.size() != 1 && bins.size() != dim)
+        throw InputError(fmt::format("bins: {} values for a {}-component variable (one for all, "
+                                     "or one per component)",
+                                     bins.size(), dim));
+    if (range.empty()) return auto_axes(x, dim, bins);
+    if (range.size() != 2 * dim)
+        throw InputError(fmt::format("range: {} intervals for a {}-component variable (LO:HI per "
+                                     "component)",
+                                     range.size() / 2, dim));
+    std::vector<Axis> out;
+    for (std::size_t d = 0; d < dim; ++d) {
+        const double lo = range[2 * d], hi = range[2 * d + 1];
+        if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo))
+            throw InputError(fmt::format("range {}:{}: finite numbers with HI > LO", lo, hi));
+        out.push_back({lo, hi, bins.size() == dim ? bins[d] : bins.front()});
+    }
+    return out;
+}
+
 } // namespace cg::estimators

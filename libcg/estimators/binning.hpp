@@ -56,4 +56,11 @@ class Binning {
 std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
                             const std::vector<std::size_t>& bins);
 
+/// The axes an estimator bins on: `axes` when given, else `range` (lo, hi per component, the
+/// options' form) with `bins`, else the data's range. Throws InputError when `range` or `bins`
+/// do not fit `dim` components.
+std::vector<Axis> bin_axes(const std::vector<double>& x, std::size_t dim,
+                           const std::vector<std::size_t>& bins, const std::vector<double>& range,
+                           const std::vector<Axis>& axes);
+
 } // namespace cg::estimators

@@ -12,6 +12,7 @@
 // Omega comes out as its concave hull).
 #pragma once
 
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -26,6 +27,7 @@ struct CanonicalOptions {
     std::vector<double> at; ///< 1-D x values; empty: the bin centres of `histogram`, else 50 points
     std::vector<std::vector<double>> points; ///< n-D x values when there is no histogram
 };
+const Schema<CanonicalOptions>& canonical_schema();
 
 /// The canonical route for a series; `histogram` (the histogram result of the same series)
 /// supplies the x values when none are given and the comparison flags.

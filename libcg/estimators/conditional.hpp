@@ -5,16 +5,27 @@
 #pragma once
 
 #include "estimators/binning.hpp"
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
 namespace cg::estimators {
 
 struct ConditionalOptions {
-    std::vector<std::size_t> bins{50};
-    std::vector<Axis> axes;     ///< empty: the data's range
+    std::vector<std::size_t> bins{20};
+    std::vector<double> range;  ///< lo, hi per component; empty: the data's range
+    std::vector<Axis> axes;     ///< explicit axes (before `range`)
     std::size_t min_count = 10; ///< fewer: flagged, left out of the zero-drift check
 };
+const Schema<ConditionalOptions>& drift_schema();
+
+/// The conditional averages of cg average and a scene's [average]: the quantities A and the
+/// bins, and whether <A> by canonical reweighting is wanted too.
+struct AverageOptions : ConditionalOptions {
+    std::vector<std::string> of; ///< the quantities A (columns)
+    bool canonical = false;
+};
+const Schema<AverageOptions>& average_schema();
 
 /// <A>^x for A given as values with the layout of s.x but `a_dim` components per replica.
 results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a,

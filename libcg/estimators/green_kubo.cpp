@@ -1042,7 +1042,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d, R = pr.R;
     const double dt = pr.dt;
     const std::vector<bool> confined = confinement(s, o, L);
-    Binning bins(co.axes.empty() ? auto_axes(s.x, s.dim, co.bins) : co.axes);
+    Binning bins(bin_axes(s.x, s.dim, co.bins, co.range, co.axes));
     if (!bins.dense()) throw InputError("D(x) needs a grid of at most 2^22 bins");
     const std::size_t B = bins.size();
     // The bin of every origin (frames of the flux x replicas), and the drift v_b of each bin

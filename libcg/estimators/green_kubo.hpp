@@ -21,6 +21,7 @@
 #pragma once
 
 #include "estimators/binning.hpp"
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -53,7 +54,8 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
 
 struct ConditionalGreenKuboOptions {
     std::vector<std::size_t> bins{20};
-    std::vector<Axis> axes;        ///< empty: the data's range
+    std::vector<double> range;     ///< lo, hi per component; empty: the data's range
+    std::vector<Axis> axes;        ///< explicit axes (before `range`)
     std::size_t min_origins = 100; ///< fewer origins in a bin: flagged under-sampled, no value
 };
 

@@ -76,7 +76,7 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     if (s.samples() == 0) throw InputError("histogram of an empty series");
     for (double v : s.x)
         if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
-    Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
+    Binning bins(bin_axes(s.x, s.dim, o.bins, o.range, o.axes));
     if (bins.dim() != s.dim)
         throw InputError(
             fmt::format("{} histogram axes for a {}-component variable", bins.dim(), s.dim));
@@ -169,6 +169,22 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
             "{} samples fall outside the histogram range and are not counted", outside));
     r.info.emplace_back("binning", bins.dense() ? "dense" : "sparse (occupied bins only)");
     return r;
+}
+
+const Schema<HistogramOptions>& histogram_schema() {
+    static const auto schema = [] {
+        Schema<HistogramOptions> s("histogram", "Omega(x) by a histogram, with block errors");
+        add_bin_options(s);
+        s.add(&HistogramOptions::kT,
+              opt("kT", OptionType::number, "Thermal energy: also F(x) = -kT ln Omega(x)")
+                  .in_unit("energy")
+                  .above_zero());
+        s.add(&HistogramOptions::min_count,
+              opt("min_count", OptionType::count,
+                  "Samples below which a bin is flagged under-sampled"));
+        return s;
+    }();
+    return schema;
 }
 
 } // namespace cg::estimators

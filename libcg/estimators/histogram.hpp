@@ -5,6 +5,7 @@
 #pragma once
 
 #include "estimators/binning.hpp"
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -39,10 +40,12 @@ void describe_blocks(const BlockPlan& plan, results::Result& r);
 
 struct HistogramOptions {
     std::vector<std::size_t> bins{50}; ///< per axis (one value: the same for all)
-    std::vector<Axis> axes;            ///< explicit ranges; empty: the data's range
+    std::vector<double> range;         ///< lo, hi per component; empty: the data's range
+    std::vector<Axis> axes;            ///< explicit axes (before `range`)
     std::optional<double> kT;          ///< gives F(x) = -kT ln Omega
     std::size_t min_count = 10;        ///< fewer samples in a bin: flagged under-sampled
 };
+const Schema<HistogramOptions>& histogram_schema();
 
 results::Result histogram(const mapping::Series& s, const HistogramOptions& options);
 

@@ -7,6 +7,7 @@
 // when there are 8 or more, else time blocks.
 #pragma once
 
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -26,6 +27,7 @@ struct KineticsOptions {
     std::optional<std::pair<double, double>> states;
     std::size_t min_transitions = 10; ///< fewer in either direction: flagged few-transitions
 };
+const Schema<KineticsOptions>& kinetics_schema();
 
 results::Result kinetics(const mapping::Series& s, const KineticsOptions& options);
 

@@ -101,7 +101,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     const double dt = mapping::time_step(s);
     const std::size_t D = s.dim, L = lags.size();
     const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
-    Binning bins(o.axes.empty() ? auto_axes(s.x, s.dim, o.bins) : o.axes);
+    Binning bins(bin_axes(s.x, s.dim, o.bins, o.range, o.axes));
     BlockPlan plan = plan_blocks(s);
     const std::size_t B = plan.blocks();
     // acc[b][(k * L + l) * stride]: count, sum dX (D), sum dX dX (npair)
@@ -504,6 +504,24 @@ void cross_check(results::Result& km, const results::Result& gk) {
     } else {
         km.info.emplace_back("cross_check_flag", "ok");
     }
+}
+
+const Schema<KramersMoyalOptions>& kramers_moyal_schema() {
+    static const auto schema = [] {
+        Schema<KramersMoyalOptions> s("kramers_moyal",
+                                      "Kramers-Moyal drift and diffusion from positions only, "
+                                      "naive and corrected to lag 0");
+        add_bin_options(s);
+        s.add(&KramersMoyalOptions::lags,
+              opt("lags", OptionType::counts, "Lags (at least two for the correction)")
+                  .in_unit("frames")
+                  .at_least(1));
+        s.add(&KramersMoyalOptions::min_count,
+              opt("min_count", OptionType::count,
+                  "Samples below which a bin is flagged under-sampled"));
+        return s;
+    }();
+    return schema;
 }
 
 } // namespace cg::estimators

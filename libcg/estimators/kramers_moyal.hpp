@@ -8,6 +8,7 @@
 #pragma once
 
 #include "estimators/binning.hpp"
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -15,10 +16,12 @@ namespace cg::estimators {
 
 struct KramersMoyalOptions {
     std::vector<std::size_t> lags{1, 2, 3, 4}; ///< in frames
-    std::vector<std::size_t> bins{30};
-    std::vector<Axis> axes;
+    std::vector<std::size_t> bins{20};
+    std::vector<double> range; ///< lo, hi per component; empty: the data's range
+    std::vector<Axis> axes;    ///< explicit axes (before `range`)
     std::size_t min_count = 10;
 };
+const Schema<KramersMoyalOptions>& kramers_moyal_schema();
 
 results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& options);
 

@@ -350,8 +350,9 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
         for (double m : means)
             var += (m - mean) * (m - mean);
         r.scalars.emplace_back("kinetic_temperature", mean);
-        r.scalars.emplace_back("kinetic_temperature_error",
-                               std::sqrt(var / (static_cast<double>(B) * static_cast<double>(B - 1))));
+        r.scalars.emplace_back(
+            "kinetic_temperature_error",
+            std::sqrt(var / (static_cast<double>(B) * static_cast<double>(B - 1))));
         r.info.emplace_back("kinetic_temperature",
                             fmt::format("sum m v^2 / (3 N - 3) over the {} atoms and every frame; "
                                         "its error from 16 time blocks",
@@ -370,6 +371,23 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
                              "--timestep for a dump of steps)");
     }
     return r;
+}
+
+const Schema<ModesOptions>& modes_schema() {
+    static const auto schema = [] {
+        Schema<ModesOptions> s("modes", "Hydrodynamic modes of a fluid at k = 2 pi n / L");
+        s.add(&ModesOptions::max_lag,
+              opt("max_lag", OptionType::count, "Lags of the correlations")
+                  .in_unit("frames")
+                  .at_least(1)
+                  .otherwise("3 windows of the transverse decay, or twice the longitudinal "
+                             "current's second zero"));
+        s.add(
+            &ModesOptions::blocks,
+            opt("blocks", OptionType::count, "Time blocks of the jackknife, at most").at_least(2));
+        return s;
+    }();
+    return schema;
 }
 
 } // namespace cg::estimators

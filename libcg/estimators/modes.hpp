@@ -6,6 +6,7 @@
 // k -> 0) and the temperature by equipartition. Errors by the jackknife over time blocks.
 #pragma once
 
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -17,6 +18,7 @@ struct ModesOptions {
     /// or twice the second zero of the longitudinal one, whichever is longer.
     std::size_t max_lag = 0;
 };
+const Schema<ModesOptions>& modes_schema();
 
 results::Result modes(const mapping::Series& s, const ModesOptions& options);
 

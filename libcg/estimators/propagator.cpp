@@ -188,7 +188,7 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     if (o.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
     const auto lags = checked_lags(o.lags, s);
     const double dt = mapping::time_step(s);
-    const Axis axis = o.axes.empty() ? auto_axes(s.x, 1, o.bins).front() : o.axes.front();
+    const Axis axis = bin_axes(s.x, 1, o.bins, o.range, o.axes).front();
     const std::size_t nb = axis.bins;
     if (nb < 3) throw InputError("the propagator estimate needs at least 3 bins");
     const double dx = axis.width();
@@ -497,6 +497,23 @@ void cross_check_propagator(results::Result& prop, const results::Result& gk) {
             "disagree by {:.1f} sigma: the lags may be too short for X to be Markovian, the bins "
             "too coarse for the potential, or the Green-Kubo integral not converged",
             p, pe, d, de, z));
+}
+
+const Schema<PropagatorOptions>& propagator_schema() {
+    static const auto schema = [] {
+        Schema<PropagatorOptions> s("propagator",
+                                    "D(x) and F(x) from the transition counts at several lags "
+                                    "(Hummer 2005; 1-D variables)");
+        add_bin_options(s);
+        s.add(&PropagatorOptions::lags,
+              opt("lags", OptionType::counts, "Lags, of the order of the relaxation of X")
+                  .in_unit("frames")
+                  .at_least(1));
+        s.add(&PropagatorOptions::min_count,
+              opt("min_count", OptionType::count, "Samples below which a bin ends the grid"));
+        return s;
+    }();
+    return schema;
 }
 
 } // namespace cg::estimators

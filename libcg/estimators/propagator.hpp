@@ -10,6 +10,7 @@
 #pragma once
 
 #include "estimators/binning.hpp"
+#include "estimators/descriptor.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -20,9 +21,11 @@ namespace cg::estimators {
 struct PropagatorOptions {
     std::vector<std::size_t> lags{10, 20, 40}; ///< in frames
     std::vector<std::size_t> bins{16};
-    std::vector<Axis> axes;     ///< empty: the data's range
+    std::vector<double> range;  ///< lo, hi; empty: the data's range
+    std::vector<Axis> axes;     ///< explicit axes (before `range`)
     std::size_t min_count = 20; ///< samples below which a bin ends the grid
 };
+const Schema<PropagatorOptions>& propagator_schema();
 
 /// Result "propagator": per bin boundary x_{i+1/2}, D at each lag with its error, the headline
 /// D (the longest lag) and a flag; per bin F in the info. Needs a 1-D variable.

@@ -14,6 +14,7 @@ default, check and error message, raised as cg.InputError. `cg.help("omega")` pr
 Warnings come as Python warnings of category cg.Warning; a malformed file raises cg.FormatError
 with its place (`.file`, `.frame`, `.line`, `.byte`).
 """
+import inspect
 import json
 import math
 import operator
@@ -203,11 +204,36 @@ def help(subcommand):  # noqa: A001
 
 
 def _subcommand(name, summary):
+    """The function of `cg NAME`: its signature and docstring from the subcommand's options (an
+    estimator's with the default of its descriptor, the one the command line and scenes use)."""
+    params, lines = [inspect.Parameter("inputs", inspect.Parameter.VAR_POSITIONAL)], []
+    for keyword, flag, text, default_json, is_flag, required in _cg.options(name):
+        if keyword == "output":
+            keyword = "o"
+        if keyword in ("json", "quiet", "plot", "all_rows", "o"):
+            default = False if is_flag else None
+        elif is_flag:
+            default = False
+        elif default_json:
+            default = json.loads(default_json)
+            default = None if default in ([], "") else default
+        else:
+            default = None
+        if keyword.isidentifier() and all(p.name != keyword for p in params):
+            params.append(inspect.Parameter(keyword, inspect.Parameter.KEYWORD_ONLY,
+                                            default=inspect.Parameter.empty if required else default))
+        shown = "" if default in (None, False) else f" (default {default!r})"
+        lines.append(f"    {keyword}{shown}: {text} [{flag}]")
+
     def call(*inputs, **options):
         return run(name, *inputs, _stacklevel=4, **options)
 
     call.__name__ = name
-    call.__doc__ = f"{summary}.\n\nKeyword arguments are the options of `cg {name}` (cg.help({name!r}))."
+    call.__qualname__ = name
+    call.__signature__ = inspect.Signature(params)
+    call.__doc__ = (f"{summary}.\n\nRuns `cg {name}`: the positional arguments are its inputs, "
+                    f"each keyword its option of the same name (cg.help({name!r}) prints them).\n\n"
+                    "Keyword arguments:\n" + "\n".join(lines) + "\n")
     return call
 
 

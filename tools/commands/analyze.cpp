@@ -10,10 +10,10 @@
 #include "estimators/histogram.hpp"
 #include "estimators/kramers_moyal.hpp"
 #include "estimators/propagator.hpp"
+#include "estimators/transport.hpp"
 #include "io/table.hpp"
 #include "io/topology.hpp"
 #include "scene.hpp"
-#include "transport.hpp"
 
 #include <fmt/format.h>
 
@@ -29,43 +29,34 @@ namespace cg::cli {
 
 namespace {
 
-const std::map<std::string, std::set<std::string>>& analyze_sections() {
-    static const std::map<std::string, std::set<std::string>> known = {
-        {"input", {"file", "format", "particles", "timestep", "begin", "end", "stride"}},
-        {"variable",
-         {"column", "finite_difference", "kind", "select", "select_b", "components", "per_molecule",
-          "index", "trajectory_group", "topology", "atom_style", "masses", "unwrap", "cells",
-          "field", "energy_column"}},
-        {"histogram", {"bins", "range", "kT", "min_count"}},
-        {"canonical", {"grid", "min_effective"}},
-        {"drift", {"bins", "range"}},
-        {"kramers_moyal", {"bins", "range", "lags"}},
-        {"propagator", {"bins", "range", "lags", "min_count"}},
-        {"average", {"of", "bins", "range", "canonical"}},
-        {"green_kubo",
-         {"preset", "route", "max_lag", "blocks", "prefactor", "flux", "volume", "kT", "heat_flux",
-          "yeh_hummer_eta", "box_length", "conditional", "bins", "range", "invariants", "window"}},
-        {"output", {"prefix"}},
+// The estimators a scene may name, as sections.
+const std::vector<const estimators::Descriptor*>& scene_estimators() {
+    static const std::vector<const estimators::Descriptor*> all = {
+        &estimators::histogram_schema(),     &estimators::canonical_schema(),
+        &estimators::drift_schema(),         &estimators::average_schema(),
+        &estimators::kramers_moyal_schema(), &estimators::propagator_schema(),
+        &estimators::transport_schema(),
     };
-    return known;
+    return all;
 }
 
-std::vector<estimators::Axis> axes_of(const Scene& s, const char* section, std::size_t dim,
-                                      std::vector<std::size_t> bins) {
-    auto ranges = s.list<double>(section, "range");
-    if (ranges.empty()) return {};
-    if (ranges.size() != 2 * dim)
-        throw InputError(fmt::format("{}: [{}] range needs {} numbers (lo, hi per component)",
-                                     s.path(), section, 2 * dim));
-    std::vector<estimators::Axis> out;
-    for (std::size_t d = 0; d < dim; ++d) {
-        const double lo = ranges[2 * d], hi = ranges[2 * d + 1];
-        if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo))
-            throw InputError(fmt::format("{}: [{}] range {} .. {}: finite numbers with hi > lo",
-                                         s.path(), section, lo, hi));
-        out.push_back({lo, hi, bins.size() == dim ? bins[d] : bins.front()});
-    }
-    return out;
+// The sections of a scene and their keys: the estimators' from their descriptors.
+const std::map<std::string, std::set<std::string>>& analyze_sections() {
+    static const auto known = [] {
+        std::map<std::string, std::set<std::string>> m = {
+            {"input", {"file", "format", "particles", "timestep", "begin", "end", "stride"}},
+            {"variable",
+             {"column", "finite_difference", "kind", "select", "select_b", "components",
+              "per_molecule", "index", "trajectory_group", "topology", "atom_style", "masses",
+              "unwrap", "cells", "field", "energy_column"}},
+            {"output", {"prefix"}},
+        };
+        for (const auto* d : scene_estimators())
+            for (const auto& o : d->options)
+                m[d->name].insert(o.key);
+        return m;
+    }();
+    return known;
 }
 
 } // namespace
@@ -89,13 +80,15 @@ Command analyze_command() {
                 prov.command = "analyze " + o->scene;
                 prov.options = nlohmann::json::parse(s.dump());
                 prov.add_input(o->scene);
-                if (!s.has("histogram") && !s.has("canonical") && !s.has("drift") &&
-                    !s.has("average") && !s.has("kramers_moyal") && !s.has("propagator") &&
-                    !s.has("green_kubo"))
-                    throw InputError(o->scene +
-                                     ": the scene names no estimator ([histogram], [canonical], "
-                                     "[drift], [average], [kramers_moyal], [propagator], "
-                                     "[green_kubo])");
+                bool any = false;
+                std::vector<std::string> names;
+                for (const auto* d : scene_estimators()) {
+                    any = any || s.has(d->name.c_str());
+                    names.push_back("[" + d->name + "]");
+                }
+                if (!any)
+                    throw InputError(fmt::format("{}: the scene names no estimator ({})", o->scene,
+                                                 fmt::join(names, ", ")));
                 std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
                 if (file == s.file(""))
                     throw InputError(o->scene + ": [input] needs file = \"...\"");
@@ -148,7 +141,6 @@ Command analyze_command() {
                                         var.spec.unwrap == "auto" &&
                                         (s.has("histogram") || s.has("canonical") ||
                                          s.has("drift") || s.has("average"));
-                var.averaged = s.list<std::string>("average", "of");
                 if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
                     if (c.size() != 3)
                         throw InputError(o->scene + ": [variable] cells = [nx, ny, nz]");
@@ -157,82 +149,28 @@ Command analyze_command() {
                 var.spec.field = s.get<std::string>("variable", "field").value_or("mass");
                 var.spec.energy_column =
                     s.get<std::string>("variable", "energy_column").value_or("");
-                if (s.has("average") && var.averaged.empty())
-                    throw InputError(o->scene + ": [average] needs of = [\"column\", ...]");
-                // Every option is read (and type-checked) before the input is.
-                estimators::HistogramOptions ho;
-                if (auto b = s.list<std::size_t>("histogram", "bins"); !b.empty()) ho.bins = b;
-                if (auto kT = s.get<double>("histogram", "kT")) ho.kT = *kT;
-                if (auto m = s.get<std::size_t>("histogram", "min_count")) ho.min_count = *m;
-                estimators::CanonicalOptions co;
-                if (auto g = s.get<std::size_t>("canonical", "grid")) co.grid = *g;
-                if (auto m = s.get<double>("canonical", "min_effective")) co.min_effective = *m;
-                estimators::ConditionalOptions dro;
-                if (auto b = s.list<std::size_t>("drift", "bins"); !b.empty()) dro.bins = b;
-                estimators::KramersMoyalOptions ko;
-                if (auto b = s.list<std::size_t>("kramers_moyal", "bins"); !b.empty()) ko.bins = b;
-                if (auto l = s.list<std::size_t>("kramers_moyal", "lags"); !l.empty()) ko.lags = l;
-                for (const char* sec : {"kramers_moyal", "propagator"})
-                    if (s.has(sec, "lags") && s.list<std::size_t>(sec, "lags").empty())
-                        throw InputError(fmt::format("{}: [{}] lags = []: give at least one lag "
-                                                     "(frames), or leave the key out for the "
-                                                     "defaults",
-                                                     o->scene, sec));
-                estimators::PropagatorOptions po;
-                if (auto b = s.list<std::size_t>("propagator", "bins"); !b.empty()) po.bins = b;
-                if (auto l = s.list<std::size_t>("propagator", "lags"); !l.empty()) po.lags = l;
-                if (auto m = s.get<std::size_t>("propagator", "min_count")) po.min_count = *m;
-                s.list<double>("propagator", "range");
+                // Every option is read and checked before the input is.
+                auto values = [&](const estimators::Descriptor& d) { return scene_values(s, d); };
+                const auto ho =
+                    estimators::histogram_schema().make(values(estimators::histogram_schema()));
+                const auto co =
+                    estimators::canonical_schema().make(values(estimators::canonical_schema()));
+                const auto dro =
+                    estimators::drift_schema().make(values(estimators::drift_schema()));
+                const auto ko = estimators::kramers_moyal_schema().make(
+                    values(estimators::kramers_moyal_schema()));
+                const auto po =
+                    estimators::propagator_schema().make(values(estimators::propagator_schema()));
+                const auto avo =
+                    estimators::average_schema().make(values(estimators::average_schema()));
+                auto gk =
+                    estimators::transport_schema().make(values(estimators::transport_schema()));
+                gk.window_source = o->scene + ": [green_kubo] window";
+                var.averaged = avo.of;
+                if (s.has("green_kubo")) gk.prepare(var.spec, !var.columns.empty());
                 std::string prefix = o->output.empty()
                                          ? s.get<std::string>("output", "prefix").value_or("")
                                          : o->output;
-                s.list<double>("histogram", "range");
-                s.list<double>("drift", "range");
-                s.list<double>("kramers_moyal", "range");
-                s.list<double>("average", "range");
-                estimators::ConditionalOptions avo;
-                if (auto b = s.list<std::size_t>("average", "bins"); !b.empty()) avo.bins = b;
-                const bool average_canonical = s.get<bool>("average", "canonical").value_or(false);
-                GreenKuboRequest gk;
-                if (s.has("green_kubo")) {
-                    const char* g = "green_kubo";
-                    gk.preset = s.get<std::string>(g, "preset").value_or("none");
-                    gk.route = s.get<std::string>(g, "route").value_or("green-kubo");
-                    for (const auto& [value, allowed] :
-                         {std::pair{gk.preset,
-                                    std::vector<std::string>{"none", "self-diffusion", "viscosity",
-                                                             "thermal-conductivity"}},
-                          std::pair{gk.route, std::vector<std::string>{"green-kubo", "einstein"}}})
-                        if (std::find(allowed.begin(), allowed.end(), value) == allowed.end())
-                            throw InputError(fmt::format("{}: [green_kubo] '{}' is not one of "
-                                                         "{}",
-                                                         o->scene, value,
-                                                         fmt::join(allowed, ", ")));
-                    gk.max_lag = s.get<std::size_t>(g, "max_lag").value_or(0);
-                    gk.blocks = s.get<std::size_t>(g, "blocks").value_or(0);
-                    if (s.has(g, "window")) {
-                        auto w = s.list<double>(g, "window");
-                        if (w.size() != 2)
-                            throw InputError(o->scene + ": [green_kubo] window = [START, END] (two "
-                                                        "numbers, units of tau)");
-                        gk.window = fmt::format("{}:{}", w[0], w[1]);
-                        gk.window_source = o->scene + ": [green_kubo] window";
-                    }
-                    gk.prefactor = s.get<double>(g, "prefactor").value_or(1.0);
-                    gk.flux_columns = s.get<bool>(g, "flux").value_or(false);
-                    gk.volume = s.get<double>(g, "volume").value_or(0);
-                    gk.kT = s.get<double>(g, "kT").value_or(0);
-                    gk.heat_flux = s.get<std::string>(g, "heat_flux").value_or("JV");
-                    if (gk.heat_flux != "JV" && gk.heat_flux != "J")
-                        throw InputError(o->scene + ": [green_kubo] heat_flux is \"JV\" or \"J\"");
-                    gk.yeh_hummer_eta = s.get<double>(g, "yeh_hummer_eta").value_or(0);
-                    gk.box_length = s.get<double>(g, "box_length").value_or(0);
-                    gk.conditional = s.get<bool>(g, "conditional").value_or(false);
-                    if (auto b = s.list<std::size_t>(g, "bins"); !b.empty()) gk.bins = b;
-                    s.list<double>(g, "range");
-                    gk.invariants = s.matrix(g, "invariants");
-                    gk.prepare(var);
-                }
                 if (var.spec.components.empty()) var.spec.components = "x";
 
                 auto series = var.series(file, in, dummy, common, prov);
@@ -249,23 +187,17 @@ Command analyze_command() {
                 }
                 const mapping::Series& binned = binned_copy.x.empty() ? series : binned_copy;
                 std::vector<results::Result> out;
-                if (s.has("histogram") || s.has("canonical")) {
-                    ho.axes = axes_of(s, "histogram", series.dim, ho.bins);
+                if (s.has("histogram") || s.has("canonical"))
                     out.push_back(estimators::histogram(binned, ho));
-                }
                 if (s.has("canonical")) {
                     auto hist = out.front();
                     out.push_back(estimators::canonical(binned, co, &hist));
                 }
-                if (s.has("drift")) {
-                    dro.axes = axes_of(s, "drift", series.dim, dro.bins);
-                    out.push_back(estimators::drift(binned, dro));
-                }
+                if (s.has("drift")) out.push_back(estimators::drift(binned, dro));
                 if (s.has("average")) {
-                    avo.axes = axes_of(s, "average", series.dim, avo.bins);
                     out.push_back(estimators::conditional_average(
                         binned, series.a, series.a_names.size(), series.a_names, avo));
-                    if (average_canonical) {
+                    if (avo.canonical) {
                         estimators::CanonicalOptions cao;
                         cao.at = out.back().columns.front().second;
                         out.push_back(estimators::canonical(binned, cao));
@@ -275,19 +207,11 @@ Command analyze_command() {
                     for (auto& r : out)
                         r.info.emplace_back("unwrapping", "wrapped into the box (each centre "
                                                           "folded after its group is made whole)");
-                if (s.has("kramers_moyal")) {
-                    ko.axes = axes_of(s, "kramers_moyal", series.dim, ko.bins);
-                    out.push_back(estimators::kramers_moyal(series, ko));
-                }
-                if (s.has("propagator")) {
-                    po.axes = axes_of(s, "propagator", series.dim, po.bins);
-                    out.push_back(estimators::propagator(series, po));
-                }
-                if (s.has("green_kubo")) {
-                    gk.axes = axes_of(s, "green_kubo", series.dim, gk.bins);
-                    for (auto& r : gk.run(series, !var.columns.empty()))
+                if (s.has("kramers_moyal")) out.push_back(estimators::kramers_moyal(series, ko));
+                if (s.has("propagator")) out.push_back(estimators::propagator(series, po));
+                if (s.has("green_kubo"))
+                    for (auto& r : estimators::transport(series, gk, !var.columns.empty()))
                         out.push_back(std::move(r));
-                }
                 // Both routes to D on the same variable: they must agree.
                 results::Result *km = nullptr, *gkr = nullptr, *prop = nullptr;
                 for (auto& r : out)

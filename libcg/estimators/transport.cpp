@@ -1,6 +1,6 @@
-#include "transport.hpp"
+#include "estimators/transport.hpp"
 
-#include "io/text_parse.hpp"
+#include "core/error.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -9,7 +9,7 @@
 #include <numbers>
 #include <sstream>
 
-namespace cg::cli {
+namespace cg::estimators {
 
 namespace {
 
@@ -93,34 +93,17 @@ mapping::Series drop_frozen_components(mapping::Series s, std::vector<std::strin
 
 } // namespace
 
-std::vector<double> parse_vector(const std::string& text, const std::string& what) {
-    std::vector<double> v;
-    std::stringstream in(text);
-    for (std::string tok; std::getline(in, tok, ',');) {
-        try {
-            std::size_t used = 0;
-            v.push_back(std::stod(tok, &used));
-            if (tok.find_first_not_of(" \t", used) != std::string::npos) throw std::exception();
-        } catch (const std::exception&) {
-            throw InputError(
-                fmt::format("{} {}: not a comma-separated list of numbers", what, text));
-        }
-    }
-    return v;
-}
-
-void GreenKuboRequest::prepare(VariableOptions& var) const {
-    const bool table = !var.columns.empty();
+void TransportOptions::prepare(mapping::VariableSpec& spec, bool table) const {
     if (route == "einstein" && preset != "none" && preset != "self-diffusion")
         throw InputError("the Einstein route takes positions: preset self-diffusion or none");
     if (preset == "self-diffusion") {
         if (table)
             throw InputError("self-diffusion takes velocities (or positions) from a trajectory, "
                              "not table columns");
-        var.spec.kind = "position";
-        if (var.spec.components.empty()) var.spec.components = "xyz";
+        spec.kind = "position";
+        if (spec.components.empty()) spec.components = "xyz";
         // The velocity route needs no positions: they are neither unwrapped nor kept.
-        var.spec.positions = route == "einstein";
+        spec.positions = route == "einstein";
     }
     if (preset == "viscosity" || preset == "thermal-conductivity") {
         if (!table) throw InputError(fmt::format("{} needs flux columns (--column ...)", preset));
@@ -135,28 +118,27 @@ void GreenKuboRequest::prepare(VariableOptions& var) const {
     }
     if (conditional && preset != "none")
         throw InputError("D(x) goes with a CG variable, not a transport preset");
-    if (var.spec.components.empty()) var.spec.components = "x";
+    if (spec.components.empty()) spec.components = "x";
 }
 
-std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table) const {
-    estimators::GreenKuboOptions go;
+std::vector<results::Result> transport(mapping::Series s, const TransportOptions& o, bool table) {
+    const auto& [preset, route, max_lag, blocks, window, prefactor, flux_columns, volume, kT,
+                 heat_flux, yeh_hummer_eta, box_length, conditional, bins, range, invariants,
+                 window_source] = o;
+    GreenKuboOptions go;
     go.max_lag = max_lag;
     go.blocks = blocks;
     go.prefactor = prefactor;
     if (!window.empty()) {
-        const auto colon = window.find(':');
-        if (colon == std::string::npos ||
-            !io::parse_number(std::string_view(window).substr(0, colon), go.window_start) ||
-            !io::parse_number(std::string_view(window).substr(colon + 1), go.window_end))
-            throw InputError(
-                fmt::format("{} {}: write START:END (units of tau)", window_source, window));
+        go.window_start = window[0];
+        go.window_end = window[1];
         go.window_source = window_source;
     }
     go.invariants = invariants;
     go.use_x_as_flux =
         table && (flux_columns || preset == "viscosity" || preset == "thermal-conductivity");
     const bool einstein = route == "einstein";
-    if (einstein) go.route = estimators::GreenKuboOptions::Route::einstein;
+    if (einstein) go.route = GreenKuboOptions::Route::einstein;
     std::string what = "diffusion tensor", note;
     if (preset == "self-diffusion") {
         // D = (1/3) sum_a int <v_a v_a>: the pooled mean. The atoms of one fluid move together
@@ -214,7 +196,7 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
             s.components.push_back(fmt::format("c{}", c + 1));
         go.independent_replicas = false;
     }
-    std::vector<results::Result> out{estimators::green_kubo(s, go)};
+    std::vector<results::Result> out{green_kubo(s, go)};
     auto& r = out.front();
     r.info.emplace_back("quantity", what);
     if (!note.empty()) r.warnings.push_back(note);
@@ -245,13 +227,86 @@ std::vector<results::Result> GreenKuboRequest::run(mapping::Series s, bool table
             "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
     }
     if (conditional) {
-        estimators::ConditionalGreenKuboOptions co;
+        ConditionalGreenKuboOptions co;
         co.bins = bins;
-        co.axes = axes;
-        for (auto& c : estimators::green_kubo_conditional(s, go, co))
+        co.range = range;
+        for (auto& c : green_kubo_conditional(s, go, co))
             out.push_back(std::move(c));
     }
     return out;
 }
 
-} // namespace cg::cli
+const Schema<TransportOptions>& transport_schema() {
+    using T = TransportOptions;
+    static const auto schema = [] {
+        Schema<T> s("green_kubo", "Green-Kubo diffusion tensors and transport coefficients with "
+                                  "automatic plateau detection");
+        s.add(&T::preset,
+              opt("preset", OptionType::choice,
+                  "self-diffusion (velocities of the selected atoms, D = (1/3) sum), "
+                  "viscosity (columns Pxy Pxz Pyz, or all six Pxx Pyy Pzz Pxy Pxz Pyz for "
+                  "the traceless stress; volume, kT), thermal-conductivity (heat-flux "
+                  "columns, volume, kT)")
+                  .one_of({"none", "self-diffusion", "viscosity", "thermal-conductivity"}));
+        s.add(&T::route, opt("route", OptionType::choice,
+                             "green-kubo (integral of the flux correlation) or einstein "
+                             "(positions only: half the slope of the mean squared "
+                             "displacement)")
+                             .one_of({"green-kubo", "einstein"}));
+        s.add(&T::max_lag,
+              opt("max_lag", OptionType::count, "Frames of the correlation and running integral")
+                  .in_unit("frames")
+                  .otherwise("frames / 10 when independent replicas give the errors, "
+                             "frames / 50 with time blocks"));
+        s.add(&T::blocks,
+              opt("blocks", OptionType::count, "Time blocks for the errors, when blocks give them")
+                  .otherwise("up to 50, each at least 5 times max_lag"));
+        s.add(&T::window, opt("window", OptionType::interval,
+                              "Take the mean running integral over this window of tau "
+                              "instead of the plateau cg finds (flag user-window)")
+                              .in_unit("time")
+                              .otherwise("the plateau cg finds"));
+        s.add(&T::prefactor,
+              opt("prefactor", OptionType::number, "Multiply the integrals by this"));
+        s.add(&T::flux, opt("flux", OptionType::flag,
+                            "Table input: the columns are the flux (else their "
+                            "finite-difference rate)"));
+        s.add(&T::volume,
+              opt("volume", OptionType::number, "Volume (viscosity, thermal conductivity)")
+                  .above_zero()
+                  .otherwise("none (viscosity and thermal conductivity need it)"));
+        s.add(&T::kT,
+              opt("kT", OptionType::number, "k_B T (viscosity, thermal conductivity, Yeh-Hummer)")
+                  .in_unit("energy")
+                  .above_zero()
+                  .otherwise("none (viscosity, thermal conductivity and the Yeh-Hummer "
+                             "term need it)"));
+        s.add(&T::heat_flux, opt("heat_flux", OptionType::choice,
+                                 "thermal-conductivity: the columns hold J*V (as LAMMPS "
+                                 "compute heat/flux writes) or J")
+                                 .one_of({"JV", "J"}));
+        s.add(&T::yeh_hummer_eta,
+              opt("yeh_hummer_eta", OptionType::number,
+                  "self-diffusion: add D_inf = D + kT xi / (6 pi eta L) for this shear "
+                  "viscosity eta (cubic box, xi = 2.837298; needs kT and box_length)")
+                  .flag_is("--yeh-hummer")
+                  .above_zero()
+                  .otherwise("no finite-size term"));
+        s.add(&T::box_length, opt("box_length", OptionType::number,
+                                  "Edge L of the cubic box, for the Yeh-Hummer term")
+                                  .in_unit("length")
+                                  .above_zero()
+                                  .otherwise("none"));
+        s.add(&T::conditional, opt("conditional", OptionType::flag,
+                                   "Also D(x; tau) conditioned on X(0) in bins of x"));
+        add_bin_options(s, " of D(x)");
+        s.add(&T::invariants, opt("invariants", OptionType::vectors,
+                                  "Gradients of invariants, one number per component "
+                                  "each: checks the degeneracy D g = 0")
+                                  .flag_is("--invariant"));
+        return s;
+    }();
+    return schema;
+}
+
+} // namespace cg::estimators

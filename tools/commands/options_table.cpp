@@ -1,0 +1,114 @@
+// cg options [NAME]: every estimator's options as its descriptor declares them (the scene key,
+// the command line's flag, the value it takes, the default), as text, a Markdown table (the
+// guide's tables are these) or JSON.
+#include "command.hpp"
+
+#include "core/error.hpp"
+#include "estimators/descriptor.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <iostream>
+
+namespace cg::cli {
+
+namespace {
+const char* type_name(estimators::OptionType t) {
+    using T = estimators::OptionType;
+    switch (t) {
+    case T::flag:
+        return "flag";
+    case T::count:
+        return "count";
+    case T::counts:
+        return "counts";
+    case T::number:
+        return "number";
+    case T::numbers:
+        return "numbers";
+    case T::text:
+        return "text";
+    case T::texts:
+        return "texts";
+    case T::choice:
+        return "choice";
+    case T::interval:
+        return "interval";
+    case T::intervals:
+        return "intervals";
+    case T::vectors:
+        return "vectors";
+    }
+    return "";
+}
+} // namespace
+
+Command options_command() {
+    struct Options {
+        std::string name;
+        bool markdown = false;
+    };
+    return {"options",
+            "The options of each estimator: scene key, command-line flag, value and default "
+            "(the one declaration the command line, scenes and Python share)",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                app.add_option("name", o->name,
+                               "An estimator (histogram, canonical, drift, average, "
+                               "kramers_moyal, propagator, green_kubo, kinetics, modes); "
+                               "default: all");
+                app.add_flag("--markdown", o->markdown, "Markdown tables, as the guide has them");
+                return [o, &common]() -> int {
+                    std::vector<const estimators::Descriptor*> list;
+                    if (o->name.empty()) {
+                        list = estimators::descriptors();
+                    } else if (const auto* d = estimators::find_descriptor(o->name)) {
+                        list = {d};
+                    } else {
+                        std::vector<std::string> names;
+                        for (const auto* e : estimators::descriptors())
+                            names.push_back(e->name);
+                        throw InputError(fmt::format("no estimator '{}' (one of {})", o->name,
+                                                     fmt::join(names, ", ")));
+                    }
+                    if (common.json) {
+                        nlohmann::json out = nlohmann::json::object();
+                        for (const auto* d : list) {
+                            auto& e = out[d->name];
+                            e["summary"] = d->summary;
+                            e["options"] = nlohmann::json::array();
+                            for (const auto& s : d->options)
+                                e["options"].push_back({{"key", s.key},
+                                                        {"flag", s.cli_flag()},
+                                                        {"type", type_name(s.type)},
+                                                        {"value", s.expects()},
+                                                        {"default", s.default_value},
+                                                        {"default_text", s.default_text()},
+                                                        {"unit", s.unit},
+                                                        {"required", s.required},
+                                                        {"help", s.help}});
+                        }
+                        std::cout << out.dump(2) << "\n";
+                        return 0;
+                    }
+                    for (std::size_t i = 0; i < list.size(); ++i) {
+                        const auto* d = list[i];
+                        if (i) std::cout << "\n";
+                        if (o->markdown) {
+                            std::cout << d->markdown();
+                            continue;
+                        }
+                        std::cout << fmt::format("[{}]  {}\n", d->name, d->summary);
+                        for (const auto& s : d->options)
+                            std::cout << fmt::format("  {:<16} {:<22} default {}\n      {}{}\n", s.key,
+                                       s.cli_flag(), s.default_text(), s.help,
+                                       s.unit.empty() ? "" : " (" + s.unit + ")");
+                    }
+                    return 0;
+                };
+            },
+            false};
+}
+
+} // namespace cg::cli
