@@ -711,19 +711,4 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
     return r;
 }
 
-const Schema<CanonicalOptions>& canonical_schema() {
-    static const auto schema = [] {
-        Schema<CanonicalOptions> s("canonical",
-                                   "Omega(x) by the canonical route Z(lambda) (1-D variables)");
-        s.add(&CanonicalOptions::grid,
-              opt("grid", OptionType::count, "Points of the lambda grid").at_least(3));
-        s.add(&CanonicalOptions::min_effective,
-              opt("min_effective", OptionType::number,
-                  "Effective sample size below which a lambda point is cut")
-                  .above_zero());
-        return s;
-    }();
-    return schema;
-}
-
 } // namespace cg::estimators

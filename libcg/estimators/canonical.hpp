@@ -27,7 +27,21 @@ struct CanonicalOptions {
     std::vector<double> at; ///< 1-D x values; empty: the bin centres of `histogram`, else 50 points
     std::vector<std::vector<double>> points; ///< n-D x values when there is no histogram
 };
-const Schema<CanonicalOptions>& canonical_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<CanonicalOptions>& canonical_schema() {
+    static const auto schema = [] {
+        Schema<CanonicalOptions> s("canonical",
+                                   "Omega(x) by the canonical route Z(lambda) (1-D variables)");
+        s.add(&CanonicalOptions::grid,
+              opt("grid", OptionType::count, "Points of the lambda grid").at_least(3));
+        s.add(&CanonicalOptions::min_effective,
+              opt("min_effective", OptionType::number,
+                  "Effective sample size below which a lambda point is cut")
+                  .above_zero());
+        return s;
+    }();
+    return schema;
+}
 
 /// The canonical route for a series; `histogram` (the histogram result of the same series)
 /// supplies the x values when none are given and the comparison flags.

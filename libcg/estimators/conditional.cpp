@@ -149,36 +149,4 @@ results::Result drift(const mapping::Series& s, const ConditionalOptions& o) {
     return r;
 }
 
-const Schema<ConditionalOptions>& drift_schema() {
-    static const auto schema = [] {
-        Schema<ConditionalOptions> s(
-            "drift", "The drift v(x) = <Xdot>^x, with the zero-drift check for even variables");
-        add_bin_options(s);
-        s.add(&ConditionalOptions::min_count,
-              opt("min_count", OptionType::count,
-                  "Samples below which a bin is flagged and left out of the zero-drift check"));
-        return s;
-    }();
-    return schema;
-}
-
-const Schema<AverageOptions>& average_schema() {
-    static const auto schema = [] {
-        Schema<AverageOptions> s("average",
-                                 "Constrained averages <A>^x of other columns on bins of X");
-        s.add(&AverageOptions::of,
-              opt("of", OptionType::texts,
-                  "Quantity A: a table column, or a per-atom dump column with positions")
-                  .needed());
-        add_bin_options(s);
-        s.add(&AverageOptions::min_count,
-              opt("min_count", OptionType::count, "Samples below which a bin is flagged"));
-        s.add(&AverageOptions::canonical,
-              opt("canonical", OptionType::flag,
-                  "Also <A>^lambda(x) by canonical reweighting (1-D X)"));
-        return s;
-    }();
-    return schema;
-}
-
 } // namespace cg::estimators

@@ -17,7 +17,19 @@ struct ConditionalOptions {
     std::vector<Axis> axes;     ///< explicit axes (before `range`)
     std::size_t min_count = 10; ///< fewer: flagged, left out of the zero-drift check
 };
-const Schema<ConditionalOptions>& drift_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<ConditionalOptions>& drift_schema() {
+    static const auto schema = [] {
+        Schema<ConditionalOptions> s(
+            "drift", "The drift v(x) = <Xdot>^x, with the zero-drift check for even variables");
+        add_bin_options(s);
+        s.add(&ConditionalOptions::min_count,
+              opt("min_count", OptionType::count,
+                  "Samples below which a bin is flagged and left out of the zero-drift check"));
+        return s;
+    }();
+    return schema;
+}
 
 /// The conditional averages of cg average and a scene's [average]: the quantities A and the
 /// bins, and whether <A> by canonical reweighting is wanted too.
@@ -25,7 +37,25 @@ struct AverageOptions : ConditionalOptions {
     std::vector<std::string> of; ///< the quantities A (columns)
     bool canonical = false;
 };
-const Schema<AverageOptions>& average_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<AverageOptions>& average_schema() {
+    static const auto schema = [] {
+        Schema<AverageOptions> s("average",
+                                 "Constrained averages <A>^x of other columns on bins of X");
+        s.add(&AverageOptions::of,
+              opt("of", OptionType::texts,
+                  "Quantity A: a table column, or a per-atom dump column with positions")
+                  .needed());
+        add_bin_options(s);
+        s.add(&AverageOptions::min_count,
+              opt("min_count", OptionType::count, "Samples below which a bin is flagged"));
+        s.add(&AverageOptions::canonical,
+              opt("canonical", OptionType::flag,
+                  "Also <A>^lambda(x) by canonical reweighting (1-D X)"));
+        return s;
+    }();
+    return schema;
+}
 
 /// <A>^x for A given as values with the layout of s.x but `a_dim` components per replica.
 results::Result conditional_average(const mapping::Series& s, const std::vector<double>& a,

@@ -171,20 +171,4 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     return r;
 }
 
-const Schema<HistogramOptions>& histogram_schema() {
-    static const auto schema = [] {
-        Schema<HistogramOptions> s("histogram", "Omega(x) by a histogram, with block errors");
-        add_bin_options(s);
-        s.add(&HistogramOptions::kT,
-              opt("kT", OptionType::number, "Thermal energy: also F(x) = -kT ln Omega(x)")
-                  .in_unit("energy")
-                  .above_zero());
-        s.add(&HistogramOptions::min_count,
-              opt("min_count", OptionType::count,
-                  "Samples below which a bin is flagged under-sampled"));
-        return s;
-    }();
-    return schema;
-}
-
 } // namespace cg::estimators

@@ -45,7 +45,22 @@ struct HistogramOptions {
     std::optional<double> kT;          ///< gives F(x) = -kT ln Omega
     std::size_t min_count = 10;        ///< fewer samples in a bin: flagged under-sampled
 };
-const Schema<HistogramOptions>& histogram_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<HistogramOptions>& histogram_schema() {
+    static const auto schema = [] {
+        Schema<HistogramOptions> s("histogram", "Omega(x) by a histogram, with block errors");
+        add_bin_options(s);
+        s.add(&HistogramOptions::kT,
+              opt("kT", OptionType::number, "Thermal energy: also F(x) = -kT ln Omega(x)")
+                  .in_unit("energy")
+                  .above_zero());
+        s.add(&HistogramOptions::min_count,
+              opt("min_count", OptionType::count,
+                  "Samples below which a bin is flagged under-sampled"));
+        return s;
+    }();
+    return schema;
+}
 
 results::Result histogram(const mapping::Series& s, const HistogramOptions& options);
 

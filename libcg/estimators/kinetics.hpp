@@ -27,7 +27,41 @@ struct KineticsOptions {
     std::optional<std::pair<double, double>> states;
     std::size_t min_transitions = 10; ///< fewer in either direction: flagged few-transitions
 };
-const Schema<KineticsOptions>& kinetics_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<KineticsOptions>& kinetics_schema() {
+    static const auto schema = [] {
+        Schema<KineticsOptions> s("kinetics", "The autocorrelation and correlation time of a 1-D "
+                                              "X, and the rates between two states");
+        s.add(&KineticsOptions::window,
+              opt("window", OptionType::number,
+                  "The window W of tau = int_0^W rho(t) dt; give two runs the same W to "
+                  "compare them")
+                  .in_unit("time")
+                  .above_zero()
+                  .otherwise("Sokal's, c = 5"));
+        s.add(&KineticsOptions::max_lag,
+              opt("max_lag", OptionType::count, "Lags of rho(t) to report")
+                  .in_unit("frames")
+                  .at_least(1)
+                  .otherwise("3 W"));
+        s.add(opt("states", OptionType::numbers,
+                  "Two states a,b: A is X < a, B is X > b (between: neither); gives the "
+                  "transition rates, lifetimes and the hop rate")
+                  .exactly(2),
+              nullptr, [](KineticsOptions& o, const nlohmann::json& v) {
+                  if (v.is_null())
+                      o.states.reset();
+                  else
+                      o.states = std::make_pair(v[0].get<double>(), v[1].get<double>());
+              });
+        s.add(&KineticsOptions::min_transitions,
+              opt("min_transitions", OptionType::count,
+                  "Fewer transitions in either direction are flagged few-transitions")
+                  .at_least(1));
+        return s;
+    }();
+    return schema;
+}
 
 results::Result kinetics(const mapping::Series& s, const KineticsOptions& options);
 

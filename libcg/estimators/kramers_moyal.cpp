@@ -506,22 +506,4 @@ void cross_check(results::Result& km, const results::Result& gk) {
     }
 }
 
-const Schema<KramersMoyalOptions>& kramers_moyal_schema() {
-    static const auto schema = [] {
-        Schema<KramersMoyalOptions> s("kramers_moyal",
-                                      "Kramers-Moyal drift and diffusion from positions only, "
-                                      "naive and corrected to lag 0");
-        add_bin_options(s);
-        s.add(&KramersMoyalOptions::lags,
-              opt("lags", OptionType::counts, "Lags (at least two for the correction)")
-                  .in_unit("frames")
-                  .at_least(1));
-        s.add(&KramersMoyalOptions::min_count,
-              opt("min_count", OptionType::count,
-                  "Samples below which a bin is flagged under-sampled"));
-        return s;
-    }();
-    return schema;
-}
-
 } // namespace cg::estimators

@@ -21,7 +21,24 @@ struct KramersMoyalOptions {
     std::vector<Axis> axes;    ///< explicit axes (before `range`)
     std::size_t min_count = 10;
 };
-const Schema<KramersMoyalOptions>& kramers_moyal_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<KramersMoyalOptions>& kramers_moyal_schema() {
+    static const auto schema = [] {
+        Schema<KramersMoyalOptions> s("kramers_moyal",
+                                      "Kramers-Moyal drift and diffusion from positions only, "
+                                      "naive and corrected to lag 0");
+        add_bin_options(s);
+        s.add(&KramersMoyalOptions::lags,
+              opt("lags", OptionType::counts, "Lags (at least two for the correction)")
+                  .in_unit("frames")
+                  .at_least(1));
+        s.add(&KramersMoyalOptions::min_count,
+              opt("min_count", OptionType::count,
+                  "Samples below which a bin is flagged under-sampled"));
+        return s;
+    }();
+    return schema;
+}
 
 results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& options);
 

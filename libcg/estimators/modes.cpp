@@ -373,21 +373,4 @@ results::Result modes(const mapping::Series& s, const ModesOptions& o) {
     return r;
 }
 
-const Schema<ModesOptions>& modes_schema() {
-    static const auto schema = [] {
-        Schema<ModesOptions> s("modes", "Hydrodynamic modes of a fluid at k = 2 pi n / L");
-        s.add(&ModesOptions::max_lag,
-              opt("max_lag", OptionType::count, "Lags of the correlations")
-                  .in_unit("frames")
-                  .at_least(1)
-                  .otherwise("3 windows of the transverse decay, or twice the longitudinal "
-                             "current's second zero"));
-        s.add(
-            &ModesOptions::blocks,
-            opt("blocks", OptionType::count, "Time blocks of the jackknife, at most").at_least(2));
-        return s;
-    }();
-    return schema;
-}
-
 } // namespace cg::estimators

@@ -18,7 +18,23 @@ struct ModesOptions {
     /// or twice the second zero of the longitudinal one, whichever is longer.
     std::size_t max_lag = 0;
 };
-const Schema<ModesOptions>& modes_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<ModesOptions>& modes_schema() {
+    static const auto schema = [] {
+        Schema<ModesOptions> s("modes", "Hydrodynamic modes of a fluid at k = 2 pi n / L");
+        s.add(&ModesOptions::max_lag,
+              opt("max_lag", OptionType::count, "Lags of the correlations")
+                  .in_unit("frames")
+                  .at_least(1)
+                  .otherwise("3 windows of the transverse decay, or twice the longitudinal "
+                             "current's second zero"));
+        s.add(
+            &ModesOptions::blocks,
+            opt("blocks", OptionType::count, "Time blocks of the jackknife, at most").at_least(2));
+        return s;
+    }();
+    return schema;
+}
 
 results::Result modes(const mapping::Series& s, const ModesOptions& options);
 

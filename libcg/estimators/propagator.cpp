@@ -499,21 +499,4 @@ void cross_check_propagator(results::Result& prop, const results::Result& gk) {
             p, pe, d, de, z));
 }
 
-const Schema<PropagatorOptions>& propagator_schema() {
-    static const auto schema = [] {
-        Schema<PropagatorOptions> s("propagator",
-                                    "D(x) and F(x) from the transition counts at several lags "
-                                    "(Hummer 2005; 1-D variables)");
-        add_bin_options(s);
-        s.add(&PropagatorOptions::lags,
-              opt("lags", OptionType::counts, "Lags, of the order of the relaxation of X")
-                  .in_unit("frames")
-                  .at_least(1));
-        s.add(&PropagatorOptions::min_count,
-              opt("min_count", OptionType::count, "Samples below which a bin ends the grid"));
-        return s;
-    }();
-    return schema;
-}
-
 } // namespace cg::estimators

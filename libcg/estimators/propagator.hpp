@@ -25,7 +25,23 @@ struct PropagatorOptions {
     std::vector<Axis> axes;     ///< explicit axes (before `range`)
     std::size_t min_count = 20; ///< samples below which a bin ends the grid
 };
-const Schema<PropagatorOptions>& propagator_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<PropagatorOptions>& propagator_schema() {
+    static const auto schema = [] {
+        Schema<PropagatorOptions> s("propagator",
+                                    "D(x) and F(x) from the transition counts at several lags "
+                                    "(Hummer 2005; 1-D variables)");
+        add_bin_options(s);
+        s.add(&PropagatorOptions::lags,
+              opt("lags", OptionType::counts, "Lags, of the order of the relaxation of X")
+                  .in_unit("frames")
+                  .at_least(1));
+        s.add(&PropagatorOptions::min_count,
+              opt("min_count", OptionType::count, "Samples below which a bin ends the grid"));
+        return s;
+    }();
+    return schema;
+}
 
 /// Result "propagator": per bin boundary x_{i+1/2}, D at each lag with its error, the headline
 /// D (the longest lag) and a flag; per bin F in the info. Needs a 1-D variable.

@@ -31,7 +31,79 @@ struct TransportOptions {
     /// mapping.
     void prepare(mapping::VariableSpec& variable, bool table) const;
 };
-const Schema<TransportOptions>& transport_schema();
+/// The options of the estimator as the command line, scenes and Python take them.
+inline const Schema<TransportOptions>& transport_schema() {
+    using T = TransportOptions;
+    static const auto schema = [] {
+        Schema<T> s("green_kubo", "Green-Kubo diffusion tensors and transport coefficients with "
+                                  "automatic plateau detection");
+        s.add(&T::preset,
+              opt("preset", OptionType::choice,
+                  "self-diffusion (velocities of the selected atoms, D = (1/3) sum), "
+                  "viscosity (columns Pxy Pxz Pyz, or all six Pxx Pyy Pzz Pxy Pxz Pyz for "
+                  "the traceless stress; volume, kT), thermal-conductivity (heat-flux "
+                  "columns, volume, kT)")
+                  .one_of({"none", "self-diffusion", "viscosity", "thermal-conductivity"}));
+        s.add(&T::route, opt("route", OptionType::choice,
+                             "green-kubo (integral of the flux correlation) or einstein "
+                             "(positions only: half the slope of the mean squared "
+                             "displacement)")
+                             .one_of({"green-kubo", "einstein"}));
+        s.add(&T::max_lag,
+              opt("max_lag", OptionType::count, "Frames of the correlation and running integral")
+                  .in_unit("frames")
+                  .otherwise("frames / 10 when independent replicas give the errors, "
+                             "frames / 50 with time blocks"));
+        s.add(&T::blocks,
+              opt("blocks", OptionType::count, "Time blocks for the errors, when blocks give them")
+                  .otherwise("up to 50, each at least 5 times max_lag"));
+        s.add(&T::window, opt("window", OptionType::interval,
+                              "Take the mean running integral over this window of tau "
+                              "instead of the plateau cg finds (flag user-window)")
+                              .in_unit("time")
+                              .otherwise("the plateau cg finds"));
+        s.add(&T::prefactor,
+              opt("prefactor", OptionType::number, "Multiply the integrals by this"));
+        s.add(&T::flux, opt("flux", OptionType::flag,
+                            "Table input: the columns are the flux (else their "
+                            "finite-difference rate)"));
+        s.add(&T::volume,
+              opt("volume", OptionType::number, "Volume (viscosity, thermal conductivity)")
+                  .above_zero()
+                  .otherwise("none (viscosity and thermal conductivity need it)"));
+        s.add(&T::kT,
+              opt("kT", OptionType::number, "k_B T (viscosity, thermal conductivity, Yeh-Hummer)")
+                  .in_unit("energy")
+                  .above_zero()
+                  .otherwise("none (viscosity, thermal conductivity and the Yeh-Hummer "
+                             "term need it)"));
+        s.add(&T::heat_flux, opt("heat_flux", OptionType::choice,
+                                 "thermal-conductivity: the columns hold J*V (as LAMMPS "
+                                 "compute heat/flux writes) or J")
+                                 .one_of({"JV", "J"}));
+        s.add(&T::yeh_hummer_eta,
+              opt("yeh_hummer_eta", OptionType::number,
+                  "self-diffusion: add D_inf = D + kT xi / (6 pi eta L) for this shear "
+                  "viscosity eta (cubic box, xi = 2.837298; needs kT and box_length)")
+                  .flag_is("--yeh-hummer")
+                  .above_zero()
+                  .otherwise("no finite-size term"));
+        s.add(&T::box_length, opt("box_length", OptionType::number,
+                                  "Edge L of the cubic box, for the Yeh-Hummer term")
+                                  .in_unit("length")
+                                  .above_zero()
+                                  .otherwise("none"));
+        s.add(&T::conditional, opt("conditional", OptionType::flag,
+                                   "Also D(x; tau) conditioned on X(0) in bins of x"));
+        add_bin_options(s, " of D(x)");
+        s.add(&T::invariants, opt("invariants", OptionType::vectors,
+                                  "Gradients of invariants, one number per component "
+                                  "each: checks the degeneracy D g = 0")
+                                  .flag_is("--invariant"));
+        return s;
+    }();
+    return schema;
+}
 
 /// The analysis of the mapped series: the global tensor or coefficient, then D(x).
 std::vector<results::Result> transport(mapping::Series series, const TransportOptions& options,
