@@ -4,22 +4,27 @@
 // the same name with its default, check and error message: nothing is declared twice.
 #include "cli.hpp"
 #include "command.hpp"
+#include "simulation.hpp"
 
 #include "core/error.hpp"
 #include "core/frame.hpp"
 #include "io/reader.hpp"
 #include "io/registry.hpp"
+#include "results/plot.hpp"
 #include "results/result.hpp"
 
+#include <fmt/format.h>
 #include <gsl/gsl_errno.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace py = pybind11;
@@ -57,6 +62,42 @@ py::dict to_python(const cg::results::Result& r) {
     d["warnings"] = py::cast(r.warnings);
     return d;
 }
+
+// A result back from its Python form (Result.to_dict).
+cg::results::Result from_python(const py::dict& d) {
+    cg::results::Result r;
+    r.kind = d["kind"].cast<std::string>();
+    r.variable = d["variable"].cast<std::string>();
+    for (const auto& [name, values] : d["columns"].cast<py::dict>())
+        r.add_column(name.cast<std::string>(), values.cast<std::vector<double>>());
+    for (const auto& [name, values] : d["labels"].cast<py::dict>())
+        r.labels.emplace_back(name.cast<std::string>(), values.cast<std::vector<std::string>>());
+    for (const auto& [name, value] : d["scalars"].cast<py::dict>())
+        r.scalars.emplace_back(name.cast<std::string>(), value.cast<double>());
+    for (const auto& [name, value] : d["info"].cast<py::dict>())
+        r.info.emplace_back(name.cast<std::string>(), value.cast<std::string>());
+    r.warnings = d["warnings"].cast<std::vector<std::string>>();
+    return r;
+}
+
+// Per-particle values (n per particle) as an (N, n) array, or (N,) for n = 1; a copy.
+py::array_t<double> particle_array(const std::vector<double>& v, std::size_t n) {
+    if (n == 1) return py::array_t<double>(v.size(), v.data());
+    return py::array_t<double>({v.size() / n, n}, v.data());
+}
+
+// Warnings to Python's warnings module while a scope lives.
+struct PythonWarnings {
+    cg::cli::WarningSink before;
+    PythonWarnings() {
+        py::object warnings = py::module_::import("warnings");
+        py::object category = py::module_::import("cg._cg").attr("Warning");
+        before = cg::cli::set_warning_sink([warnings, category](const std::string& message) {
+            warnings.attr("warn")(message, category, 3);
+        });
+    }
+    ~PythonWarnings() { cg::cli::set_warning_sink(before); }
+};
 
 } // namespace
 
@@ -236,6 +277,97 @@ PYBIND11_MODULE(_cg, m) {
         },
         "The subcommands: (name, summary, whether it reports results)");
     m.def("help", &cg::cli::help, "The --help text of a subcommand");
+
+    // The simulator of cg simulate, stepped from Python.
+    using cg::sim::Simulator;
+    py::class_<Simulator>(m, "Simulator")
+        .def(
+            "step",
+            [](Simulator& s, std::size_t steps) {
+                py::gil_scoped_release unlocked;
+                s.run(steps);
+            },
+            py::arg("steps") = 1)
+        .def_property_readonly("steps_done", &Simulator::steps_done)
+        .def_property_readonly("size", &Simulator::size)
+        .def_property_readonly("threads", &Simulator::threads)
+        .def_property_readonly("dim", [](const Simulator& s) { return s.parameters().dim; })
+        .def_property_readonly("dt", [](const Simulator& s) { return s.parameters().dt; })
+        .def_property_readonly("model",
+                               [](const Simulator& s) { return model_name(s.parameters().model); })
+        .def_property_readonly("box",
+                               [](const Simulator& s) {
+                                   const auto& p = s.parameters();
+                                   return std::vector<double>(p.box.begin(), p.box.begin() + p.dim);
+                               })
+        .def("positions",
+             [](const Simulator& s) {
+                 return particle_array(s.positions(), static_cast<std::size_t>(s.parameters().dim));
+             })
+        .def("velocities",
+             [](const Simulator& s) {
+                 return particle_array(s.velocities(),
+                                       static_cast<std::size_t>(s.parameters().dim));
+             })
+        .def("energies", [](const Simulator& s) { return particle_array(s.energies(), 1); })
+        .def("densities", [](const Simulator& s) { return particle_array(s.densities(), 1); })
+        .def("temperatures", [](const Simulator& s) { return particle_array(s.temperatures(), 1); })
+        .def("pressure_tensor",
+             [](const Simulator& s) {
+                 const auto t = s.pressure_tensor();
+                 return py::array_t<double>({3, 3}, t.data());
+             })
+        .def("thermo", [](const Simulator& s) {
+            const auto t = s.thermo();
+            py::dict d;
+            d["kinetic"] = t.kinetic;
+            d["internal"] = t.internal;
+            d["total"] = t.total();
+            d["entropy"] = t.entropy;
+            d["momentum"] = std::vector<double>(t.momentum.begin(), t.momentum.end());
+            d["temperature"] = t.mean_temperature;
+            d["kinetic_temperature"] = t.kinetic_temperature;
+            d["entropy_production"] = s.entropy_production();
+            return d;
+        });
+    m.def(
+        "plot_results",
+        [](const py::list& results, const std::string& prefix) {
+            std::vector<cg::results::Result> rs;
+            for (const auto& item : results)
+                rs.push_back(from_python(item.cast<py::dict>()));
+            const auto dir = std::filesystem::path(prefix).parent_path();
+            if (!dir.empty()) std::filesystem::create_directories(dir);
+            return cg::results::plot(rs, prefix);
+        },
+        "Draws results (dicts as Result.to_dict gives them) to PREFIX.N_KIND.png/.svg; returns the "
+        "files");
+    m.def(
+        "load_simulation",
+        [](const std::string& path, bool force, int threads) {
+            PythonWarnings w;
+            cg::cli::Common common;
+            auto sc = cg::cli::read_simulation_scene(path, common, threads);
+            Simulator sim = sc.initial();
+            if (const auto [dt_max, why] = sim.stability_limit(); sc.p.dt > dt_max) {
+                const std::string message =
+                    fmt::format("{}: dt = {:g} is above the stability estimate {:.3g} set by {}",
+                                path, sc.p.dt, dt_max, why);
+                if (!force)
+                    throw cg::InputError(message +
+                                         ": lower [run] dt, or give force=True to run anyway");
+                cg::cli::warn(common, message + "; the run may break (force=True)");
+            }
+            py::dict run;
+            run["steps"] = sc.steps;
+            run["output_every"] = sc.every;
+            run["thermo_every"] = sc.thermo_every;
+            run["equilibrate"] = sc.equilibrate;
+            run["prefix"] = sc.prefix;
+            return py::make_tuple(std::move(sim), run);
+        },
+        py::arg("path"), py::arg("force") = false, py::arg("threads") = 0,
+        "The simulator of a cg simulate scene at its start, and the scene's [run] settings");
     m.def(
         "options",
         [](const std::string& subcommand) {
@@ -249,7 +381,7 @@ PYBIND11_MODULE(_cg, m) {
         "option or '', is a flag, is required)");
     m.def(
         "run",
-        [](const std::vector<std::string>& args) {
+        [](const std::vector<std::string>& args, const py::object& progress) {
             std::vector<cg::results::Result> out;
             int code = 0;
             // What the subcommand writes on std::cout (the JSON document of those that print
@@ -269,9 +401,21 @@ PYBIND11_MODULE(_cg, m) {
                 auto warn_before = cg::cli::set_warning_sink([&](const std::string& message) {
                     warnings.attr("warn")(message, category, 2);
                 });
+                // Progress to the callback, from this thread only (a reader's decoding threads
+                // do not report progress; the check keeps it so).
+                const auto caller = std::this_thread::get_id();
+                auto progress_before = cg::cli::set_progress_sink(
+                    progress.is_none()
+                        ? cg::cli::ProgressSink{}
+                        : cg::cli::ProgressSink([&progress, caller](const std::string& what,
+                                                                    std::uint64_t done,
+                                                                    std::uint64_t total) {
+                              if (std::this_thread::get_id() == caller) progress(what, done, total);
+                          }));
                 auto restore = [&] {
                     cg::cli::set_result_sink(before);
                     cg::cli::set_warning_sink(warn_before);
+                    cg::cli::set_progress_sink(progress_before);
                 };
                 try {
                     code = cg::cli::run(args, false);
@@ -286,6 +430,7 @@ PYBIND11_MODULE(_cg, m) {
                 results.append(to_python(r));
             return py::make_tuple(code, results, text.str());
         },
+        py::arg("args"), py::arg("progress") = py::none(),
         "Runs `cg ARGS...` in this process: (exit code, the results it reported, what it wrote "
-        "on std::cout)");
+        "on std::cout); `progress(what, done, total)` is called as it goes");
 }

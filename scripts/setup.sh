@@ -11,8 +11,9 @@ build_pkgs=(cmake g++ make pkg-config zlib1g-dev libhdf5-dev libfftw3-dev libgsl
             libgtest-dev libgmock-dev libbenchmark-dev libgromacs-dev python3-dev python3-pybind11)
 # cg draws its plots with gnuplot (the cairo PNG and SVG terminals); the Python module needs numpy.
 run_pkgs=(gnuplot-nox python3-numpy)
-# The tests make data with LAMMPS, check files with gmx and cross-check readers with MDAnalysis.
-test_pkgs=(lammps lammps-examples gromacs python3-mdanalysis python3-h5py python3-numpy)
+# The tests make data with LAMMPS, check files with gmx, cross-check readers with MDAnalysis and
+# run the Python module's suite with pytest.
+test_pkgs=(lammps lammps-examples gromacs python3-mdanalysis python3-h5py python3-numpy python3-pytest)
 
 missing=()
 for p in "${build_pkgs[@]}" "${run_pkgs[@]}" "${test_pkgs[@]}"; do

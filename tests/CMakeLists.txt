@@ -142,4 +142,13 @@ if(TARGET _cg)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_test.py $<TARGET_FILE:cg>
                    ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_BINARY_DIR}/tmp/python)
   set_tests_properties(python PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+  # The pytest suite, one ctest per file.
+  file(GLOB python_suites ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(suite IN LISTS python_suites)
+    get_filename_component(name ${suite} NAME_WE)
+    add_test(NAME python.${name}
+             COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${suite})
+    set_tests_properties(python.${name} PROPERTIES ENVIRONMENT
+                         "PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG=$<TARGET_FILE:cg>")
+  endforeach()
 endif()

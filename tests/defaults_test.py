@@ -51,6 +51,7 @@ def same(kind, a, b, what):
 
 options = cli("options")
 d = {name: {o["key"]: o["default"] for o in e["options"]} for name, e in options.items()}
+unset = {(name, o["key"]) for name, e in options.items() for o in e["options"] if o["unset"]}
 check(set(d) == {"histogram", "canonical", "drift", "average", "kramers_moyal", "propagator",
                  "green_kubo", "kinetics", "modes"}, f"cg options lists every estimator: {sorted(d)}")
 check(d["drift"]["bins"] == d["average"]["bins"] and d["kramers_moyal"]["lags"] == [1, 2, 3, 4],
@@ -118,8 +119,7 @@ if cg is not None:
         params = inspect.signature(getattr(cg, command)).parameters
         for est, key, keyword in keys:
             keyword = keyword or key
-            want = d[est][key]
-            want = None if want in ([], "") else want
+            want = None if (est, key) in unset else d[est][key]
             if keyword not in params:
                 wrong.append(f"cg.{command} has no keyword {keyword}")
             elif params[keyword].default is not inspect.Parameter.empty and \

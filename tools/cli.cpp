@@ -13,7 +13,16 @@ namespace cg::cli {
 
 namespace {
 WarningSink warning_sink;
+ProgressSink the_progress_sink;
 } // namespace
+
+ProgressSink set_progress_sink(ProgressSink sink) {
+    std::swap(sink, the_progress_sink);
+    return sink;
+}
+const ProgressSink& progress_sink() {
+    return the_progress_sink;
+}
 
 WarningSink set_warning_sink(WarningSink sink) {
     std::swap(sink, warning_sink);
@@ -131,7 +140,8 @@ std::vector<OptionInfo> options(const std::string& subcommand) {
             info.help = opt->get_description();
             info.is_flag = opt->get_expected_max() == 0;
             info.required = opt->get_required();
-            if (const auto* spec = option_spec(opt)) info.default_json = spec->default_value.dump();
+            if (const auto* spec = option_spec(opt))
+                info.default_json = spec->default_unset() ? "null" : spec->default_value.dump();
             out.push_back(std::move(info));
         }
         return out;

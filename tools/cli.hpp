@@ -4,6 +4,7 @@
 
 #include "results/result.hpp"
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -25,6 +26,15 @@ std::vector<results::Result>* set_result_sink(std::vector<results::Result>* sink
 /// Python warnings). Returns the handler it replaces.
 using WarningSink = std::function<void(const std::string&)>;
 WarningSink set_warning_sink(WarningSink sink);
+
+/// While set, progress goes here instead of the terminal's progress line (the Python module's
+/// progress= callback): what is running ("reading FILE", "simulate"), how much is done and of
+/// how much (bytes of the file read, or frames when the size is not known, or steps; total 0
+/// when not known). Called at most four times a second. Returns the handler it replaces.
+using ProgressSink =
+    std::function<void(const std::string& what, std::uint64_t done, std::uint64_t total)>;
+ProgressSink set_progress_sink(ProgressSink sink);
+const ProgressSink& progress_sink();
 
 /// A subcommand's option as the Python module shows it: keyword (the long flag with '_' for
 /// '-'), help, and for an estimator's option its default as JSON (empty for the others).

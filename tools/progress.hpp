@@ -3,6 +3,7 @@
 // --quiet; cleared when done.
 #pragma once
 
+#include "cli.hpp"
 #include "command.hpp"
 
 #include <fmt/format.h>
@@ -18,7 +19,8 @@ namespace cg::cli {
 class ProgressLine {
   public:
     ProgressLine(const Common& common, std::string what)
-        : what_(std::move(what)), on_(!common.quiet && !common.json && isatty(STDERR_FILENO)),
+        : what_(std::move(what)), sink_(progress_sink()),
+          on_(!common.quiet && !common.json && isatty(STDERR_FILENO)),
           start_(std::chrono::steady_clock::now()), last_(start_) {}
     ~ProgressLine() {
         if (shown_) fmt::print(stderr, "\r{:<{}}\r", "", width_);
@@ -27,6 +29,11 @@ class ProgressLine {
     ProgressLine& operator=(const ProgressLine&) = delete;
 
     void operator()(std::size_t frames, std::uint64_t done, std::uint64_t total) {
+        if (sink_) {
+            if (due(0) || (total > 0 && done >= total))
+                done > 0 ? sink_(what_, done, total) : sink_(what_, frames, 0);
+            return;
+        }
         if (!on_ || !due()) return; // nothing for short runs
         const double elapsed =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -48,6 +55,10 @@ class ProgressLine {
 
     /// Steps of a simulation: "step 1200 of 5000, 24 %, ETA 31 s".
     void steps(std::size_t done, std::size_t first, std::size_t total) {
+        if (sink_) {
+            if (due(0) || done == total) sink_(what_, done, total);
+            return;
+        }
         if (!on_ || !due()) return;
         const double elapsed =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -58,11 +69,11 @@ class ProgressLine {
     }
 
   private:
-    // At most four lines a second, and none in the first half second.
-    bool due() {
+    // At most four lines a second, and none in the first `quiet` seconds.
+    bool due(double quiet = 0.5) {
         const auto now = std::chrono::steady_clock::now();
         if (std::chrono::duration<double>(now - last_).count() < 0.25 ||
-            std::chrono::duration<double>(now - start_).count() < 0.5)
+            std::chrono::duration<double>(now - start_).count() < quiet)
             return false;
         last_ = now;
         return true;
@@ -75,6 +86,7 @@ class ProgressLine {
     }
 
     std::string what_;
+    ProgressSink sink_;
     bool on_, shown_ = false;
     std::size_t width_ = 0;
     std::chrono::steady_clock::time_point start_, last_;

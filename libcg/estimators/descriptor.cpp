@@ -105,12 +105,15 @@ bool is_finite_number(const nlohmann::json& v) {
 
 } // namespace
 
+bool OptionSpec::default_unset() const {
+    return default_value.is_null() ||
+           (default_value.is_number() && default_value == 0 && !automatic.empty()) ||
+           (default_value.is_array() && default_value.empty()) ||
+           (default_value.is_string() && default_value.get<std::string>().empty());
+}
+
 std::string OptionSpec::default_text() const {
-    const bool unset = default_value.is_null() ||
-                       (default_value.is_number() && default_value == 0 && !automatic.empty()) ||
-                       (default_value.is_array() && default_value.empty()) ||
-                       (default_value.is_string() && default_value.get<std::string>().empty());
-    if (unset) return automatic.empty() ? "none" : automatic;
+    if (default_unset()) return automatic.empty() ? "none" : automatic;
     if (type == OptionType::flag) return default_value.get<bool>() ? "on" : "off";
     return cli_text(*this, default_value);
 }

@@ -57,6 +57,9 @@ struct OptionSpec {
     std::string cli_flag() const;
     /// What a value must be, as errors say it: "a whole number of at least 1".
     std::string expects() const;
+    /// Whether the default is "not given" (null, empty, or a 0 that `automatic` explains): the
+    /// Python signature shows None, the docs the `automatic` text.
+    bool default_unset() const;
     /// The default as the docs write it ("20", "1,2,3,4", "automatic: frames / 10").
     std::string default_text() const;
 };

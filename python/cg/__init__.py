@@ -176,13 +176,16 @@ def _arguments(options):
     return args
 
 
-def run(subcommand, *inputs, _stacklevel=3, **options):
+def run(subcommand, *inputs, _stacklevel=3, progress=None, **options):
     """Runs `cg SUBCOMMAND INPUTS... --OPTION=VALUE...` in this process and returns the list of
     results it reported (empty for subcommands that report none, whose output goes to the
     terminal; with json=True those return the JSON document they print, as a dict: cg.sde's
     summary with refused_steps and exit times, cg.info's description). Errors raise cg.InputError with the command line's message; warnings, the
-    command's and its results', are Python warnings of category cg.Warning (quiet=True: none)."""
-    code, results, text = _cg.run([subcommand, *map(str, inputs), *_arguments(options)])
+    command's and its results', are Python warnings of category cg.Warning (quiet=True: none).
+    `progress(what, done, total)`, if given, is called up to four times a second while the input
+    is read ("reading FILE": bytes done of the file's, or frames and 0 when its size is not
+    known) or a simulation runs ("simulate": steps); an exception it raises stops the run."""
+    code, results, text = _cg.run([subcommand, *map(str, inputs), *_arguments(options)], progress)
     if code != 0:
         raise Error(f"cg {subcommand} exited with status {code}")
     if not results and options.get("json") and text.strip():
@@ -215,8 +218,7 @@ def _subcommand(name, summary):
         elif is_flag:
             default = False
         elif default_json:
-            default = json.loads(default_json)
-            default = None if default in ([], "") else default
+            default = json.loads(default_json)  # null where the default means "not given"
         else:
             default = None
         if keyword.isidentifier() and all(p.name != keyword for p in params):
@@ -224,6 +226,9 @@ def _subcommand(name, summary):
                                             default=inspect.Parameter.empty if required else default))
         shown = "" if default in (None, False) else f" (default {default!r})"
         lines.append(f"    {keyword}{shown}: {text} [{flag}]")
+
+    params.append(inspect.Parameter("progress", inspect.Parameter.KEYWORD_ONLY, default=None))
+    lines.append("    progress: a function progress(what, done, total) called as the run goes (cg.run)")
 
     def call(*inputs, **options):
         return run(name, *inputs, _stacklevel=4, **options)
@@ -241,3 +246,98 @@ def _subcommand(name, summary):
 for _name, _summary, _reports in _cg.commands():
     globals()[_name] = _subcommand(_name, _summary)
 del _name, _summary, _reports
+
+_plot_files = plot  # noqa: F821  (cg plot FILES...: the subcommand)
+
+
+def plot(*results, prefix=None, **options):  # noqa: F811
+    """Draws results as `cg ... --plot` does (gnuplot: PNG and SVG with their scripts) and returns
+    the files written. `results`: cg.Result objects, or lists of them as the subcommands return
+    them, drawn to PREFIX.N_KIND.png (`prefix` required); or, as `cg plot`, results files
+    (PREFIX.h5 of several runs, compared), with that subcommand's keywords."""
+    flat = []
+    for r in results:
+        flat.extend(r if isinstance(r, (list, tuple)) else [r])
+    if flat and all(isinstance(r, Result) for r in flat):
+        if not prefix:
+            raise InputError("cg.plot of results needs prefix='out/name' (where the files go)")
+        if options:
+            raise InputError(f"cg.plot of results takes only prefix=, not {sorted(options)}")
+        return list(_cg.plot_results([r.to_dict() for r in flat], str(prefix)))
+    if any(isinstance(r, Result) for r in flat):
+        raise InputError("cg.plot takes results or results files, not both")
+    if prefix is not None:
+        options["o"] = prefix
+    return _plot_files(*flat, **options)
+
+
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise InputError(f"scene value {v!r}: a finite number")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise InputError(f"scene value {v!r}: a number, text, true/false or a list of them")
+
+
+class Simulation:
+    """A scene of `cg simulate` (a TOML file, or a dict {section: {key: value}} of the same
+    sections) held in memory: `step(n)` advances it, and its state reads as numpy arrays. Nothing
+    is written (cg.simulate(path) runs a scene to its files). As on the command line, a dt above
+    the stability estimate is refused unless force=True; `threads` overrides [run] threads."""
+
+    def __init__(self, scene, force=False, threads=None):
+        import os
+        import tempfile
+        if isinstance(scene, dict):
+            # Written next to where Python runs, so that relative paths (a table) mean the same.
+            text = "".join(f"[{section}]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in keys.items())
+                           for section, keys in scene.items())
+            fd, path = tempfile.mkstemp(suffix=".toml", prefix=".cg-scene-", dir=os.getcwd())
+            try:
+                with os.fdopen(fd, "w") as f:
+                    f.write(text)
+                self._sim, self.run = _cg.load_simulation(path, force, threads or 0)
+            except Error as e:  # name the dict, not the file it was written to
+                raise type(e)(*(a.replace(path, "the scene dict") if isinstance(a, str) else a
+                                for a in e.args)) from None
+            finally:
+                os.unlink(path)
+            self.scene = dict(scene)
+        else:
+            self._sim, self.run = _cg.load_simulation(str(scene), force, threads or 0)
+            self.scene = str(scene)
+
+    def step(self, steps=1):
+        """Advances `steps` time steps (the GIL released meanwhile); returns self."""
+        if isinstance(steps, bool) or operator.index(steps) < 0:
+            raise InputError(f"steps {steps!r}: a whole number of at least 0")
+        self._sim.step(operator.index(steps))
+        return self
+
+    @property
+    def steps_done(self):
+        return self._sim.steps_done
+
+    @property
+    def time(self):
+        return self._sim.steps_done * self._sim.dt
+
+    def __len__(self):
+        return self._sim.size
+
+    def __getattr__(self, name):
+        # dim, dt, model, box, threads; positions(), velocities(), energies(), densities(),
+        # temperatures(), pressure_tensor(), thermo()
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self._sim, name)
+
+    def __repr__(self):
+        return (f"<cg.Simulation {self._sim.model} {self._sim.dim}-D, {self._sim.size} particles, "
+                f"step {self._sim.steps_done}>")

@@ -85,6 +85,7 @@ Command options_command() {
                                                         {"value", s.expects()},
                                                         {"default", s.default_value},
                                                         {"default_text", s.default_text()},
+                                                        {"unset", s.default_unset()},
                                                         {"unit", s.unit},
                                                         {"required", s.required},
                                                         {"help", s.help}});
@@ -101,9 +102,9 @@ Command options_command() {
                         }
                         std::cout << fmt::format("[{}]  {}\n", d->name, d->summary);
                         for (const auto& s : d->options)
-                            std::cout << fmt::format("  {:<16} {:<22} default {}\n      {}{}\n", s.key,
-                                       s.cli_flag(), s.default_text(), s.help,
-                                       s.unit.empty() ? "" : " (" + s.unit + ")");
+                            std::cout << fmt::format("  {:<16} {:<22} default {}\n      {}{}\n",
+                                                     s.key, s.cli_flag(), s.default_text(), s.help,
+                                                     s.unit.empty() ? "" : " (" + s.unit + ")");
                     }
                     return 0;
                 };

@@ -6,6 +6,7 @@
 #include "options.hpp"
 #include "progress.hpp"
 #include "scene.hpp"
+#include "simulation.hpp"
 
 #include "io/h5md.hpp"
 #include "sim/simulator.hpp"
@@ -120,6 +121,185 @@ int idle_cores() {
 
 } // namespace
 
+SimulationScene read_simulation_scene(const std::string& path, const Common& common, int threads,
+                                      std::size_t steps_override, const std::string& output,
+                                      const std::string& restart) {
+    Scene s(path, simulate_sections(), "system");
+    const std::string& scene = path;
+    SimulationScene out;
+    out.path = path;
+    sim::Parameters p;
+    p.model = sim::parse_model(s.get<std::string>("model", "kind").value_or("sdpd"));
+    p.dim = static_cast<int>(s.get<std::size_t>("system", "dim").value_or(3));
+    if (p.dim != 2 && p.dim != 3) throw InputError(scene + ": [system] dim is 2 or 3");
+    const auto ud = static_cast<std::size_t>(p.dim);
+    auto lattice = s.list<std::size_t>("system", "lattice");
+    if (lattice.size() == 1) lattice.assign(ud, lattice.front());
+    if (lattice.size() != ud)
+        throw InputError(fmt::format("{}: [system] lattice needs {} numbers "
+                                     "(particles per edge)",
+                                     scene, ud));
+    {
+        // About a kilobyte per particle (docs/performance.md): refuse what cannot
+        // fit this machine's memory rather than grow until the kernel kills the run.
+        double n = 1;
+        for (auto l : lattice)
+            n *= static_cast<double>(l);
+        const double bytes = 1100.0 * n;
+        const double avail = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
+                             static_cast<double>(::sysconf(_SC_PAGE_SIZE));
+        if (n < 1 || (avail > 0 && bytes > 0.8 * avail))
+            throw InputError(
+                fmt::format("{}: [system] lattice = {} is {:.3g} particles, about {:.3g} GB; this "
+                            "machine has {:.3g} GB",
+                            scene, fmt::join(lattice, " x "), n, bytes / 1e9, avail / 1e9));
+    }
+    const double a = s.get<double>("system", "spacing").value_or(1.0);
+    p.mass = s.get<double>("system", "mass").value_or(std::pow(a, p.dim));
+    const double T0 = s.get<double>("system", "temperature").value_or(1.0);
+    p.temperature = T0;
+    const std::string velocity = s.get<std::string>("system", "velocity").value_or("maxwell");
+    if (velocity != "maxwell" && velocity != "rest" && velocity != "taylor-green")
+        throw InputError(scene + ": [system] velocity is maxwell, rest or "
+                                 "taylor-green");
+    const double amplitude = s.get<double>("system", "amplitude").value_or(0.05);
+    const double jitter = s.get<double>("system", "jitter").value_or(0.0);
+    const auto seed = s.get<std::size_t>("system", "seed").value_or(1);
+    p.h = s.get<double>("model", "h").value_or(3 * a);
+    p.eta = s.get<double>("model", "eta").value_or(1.0);
+    p.kappa = s.get<double>("model", "kappa").value_or(1.0);
+    p.gamma = s.get<double>("model", "gamma").value_or(4.5);
+    p.repulsion = s.get<double>("model", "repulsion").value_or(0.0);
+    p.fluctuations = s.get<bool>("model", "fluctuations").value_or(false);
+    const auto noise = s.get<std::string>("model", "noise").value_or("uniform");
+    if (noise != "uniform" && noise != "gaussian")
+        throw InputError(scene + ": [model] noise = \"" + noise + "\": uniform or gaussian");
+    p.gaussian_noise = noise == "gaussian";
+    if (auto sk = s.get<double>("model", "skin")) p.skin = *sk;
+    p.seed = seed;
+    p.threads =
+        threads > 0 ? threads : static_cast<int>(s.get<std::size_t>("run", "threads").value_or(0));
+    // A restart continues bit for bit at the thread count of the run that wrote
+    // the checkpoint (the threads' partial sums are added in their order), so that
+    // count is the default; another one is warned of.
+    const int writer_threads = restart.empty() ? 0 : sim::Simulator::checkpoint_threads(restart);
+    if (p.threads == 0) p.threads = writer_threads > 0 ? writer_threads : idle_cores();
+
+    // The equation of state (both SDPD models; DPD has none).
+    std::shared_ptr<sim::EquationOfState> eos;
+    const std::string eos_name =
+        s.get<std::string>("model", "equation_of_state").value_or("ideal-gas");
+    const double np = s.get<double>("model", "molecules").value_or(100.0);
+    if (eos_name == "ideal-gas")
+        eos = std::make_shared<sim::IdealGas>(np, p.dim);
+    else if (eos_name == "van-der-waals")
+        eos =
+            std::make_shared<sim::VanDerWaals>(np, p.dim, s.get<double>("model", "a").value_or(0.0),
+                                               s.get<double>("model", "b").value_or(0.0));
+    else if (eos_name == "table") {
+        auto t = s.get<std::string>("model", "table");
+        if (!t)
+            throw InputError(scene + ": [model] equation_of_state = \"table\" "
+                                     "needs table = \"FILE\" (columns e rho s)");
+        eos = std::make_shared<sim::TabulatedEntropy>(s.file(*t), p.mass);
+    } else
+        throw InputError(scene + ": [model] equation_of_state is ideal-gas, "
+                                 "van-der-waals or table");
+    // A background pressure comes out of the forces as an exact shift of S.
+    const double background = s.get<double>("model", "background_pressure").value_or(0.0);
+    if (const double pb = background; pb != 0) {
+        if (p.model == sim::Model::Dpd)
+            throw InputError(scene + ": [model] background_pressure is for the SDPD "
+                                     "models (DPD has no equation of state)");
+        eos = std::make_shared<sim::BackgroundPressure>(eos, pb);
+    }
+    p.dt = s.get<double>("run", "dt").value_or(1e-3);
+    // Physical inputs, checked before anything runs (they failed only at step 1, as
+    // "NaN ... reduce dt").
+    for (const auto& [section, key, value, zero_ok] :
+         {std::tuple{"system", "spacing", a, false}, std::tuple{"system", "mass", p.mass, false},
+          std::tuple{"system", "temperature", T0, p.model != sim::Model::Sdpd && !p.fluctuations},
+          std::tuple{"model", "h", p.h, false}, std::tuple{"model", "eta", p.eta, true},
+          std::tuple{"model", "kappa", p.kappa, true}, std::tuple{"model", "gamma", p.gamma, true},
+          std::tuple{"model", "molecules", np, false}, std::tuple{"run", "dt", p.dt, false}})
+        if (!std::isfinite(value) || value < 0 || (!zero_ok && value == 0))
+            throw InputError(fmt::format("{}: [{}] {} = {}: a finite number {}", scene, section,
+                                         key, value, zero_ok ? "of at least 0" : "above 0"));
+    if (p.h <= a)
+        warn(common, fmt::format("{}: [model] h = {:g} is not above the spacing {:g}: "
+                                 "a particle has few or no neighbours within h",
+                                 scene, p.h, a));
+    const auto steps =
+        steps_override > 0 ? steps_override : s.get<std::size_t>("run", "steps").value_or(1000);
+    const auto every =
+        std::max<std::size_t>(s.get<std::size_t>("run", "output_every").value_or(10), 1);
+    const auto thermo_every =
+        std::max<std::size_t>(s.get<std::size_t>("run", "thermo_every").value_or(every), 1);
+    const auto ckpt_every = s.get<std::size_t>("run", "checkpoint_every").value_or(0);
+    // Steps run before anything is written: the start's transient (a lattice at
+    // rest heats up as it melts) stays out of the trajectory and the thermo table.
+    const auto equilibrate = s.get<std::size_t>("run", "equilibrate").value_or(0);
+    if (equilibrate >= steps)
+        throw InputError(fmt::format("{}: [run] equilibrate = {} is not below steps = "
+                                     "{}: nothing would be written",
+                                     scene, equilibrate, steps));
+    if (auto g = s.list<double>("run", "body_force"); !g.empty()) {
+        if (g.size() != ud)
+            throw InputError(fmt::format("{}: [run] body_force needs {} numbers", scene, ud));
+        for (std::size_t k = 0; k < ud; ++k)
+            p.body_force[k] = g[k];
+    }
+    p.reversed_body_force = s.get<bool>("run", "body_force_reversed").value_or(false);
+    p.stress = s.get<bool>("output", "stress").value_or(false);
+    std::string prefix =
+        output.empty() ? s.get<std::string>("output", "prefix").value_or("sim") : output;
+    for (std::size_t k = 0; k < ud; ++k)
+        p.box[k] = static_cast<double>(lattice[k]) * a;
+    // The initial state: a lattice (jittered by `jitter` spacings), velocities,
+    // energies for T0 at the lattice's volume per particle.
+    out.initial = [=]() {
+        std::mt19937_64 rng(seed);
+        std::normal_distribution<double> g(0, 1);
+        std::vector<double> r, v, E;
+        const std::size_t nz = ud == 3 ? lattice[2] : 1;
+        const double k = 2 * std::numbers::pi / p.box[0];
+        for (std::size_t z = 0; z < nz; ++z)
+            for (std::size_t y = 0; y < lattice[1]; ++y)
+                for (std::size_t x = 0; x < lattice[0]; ++x) {
+                    const double c[3] = {(static_cast<double>(x) + 0.5) * a,
+                                         (static_cast<double>(y) + 0.5) * a,
+                                         (static_cast<double>(z) + 0.5) * a};
+                    for (std::size_t q = 0; q < ud; ++q)
+                        r.push_back(c[q] + jitter * a * g(rng));
+                    for (std::size_t q = 0; q < ud; ++q) {
+                        double u = 0;
+                        if (velocity == "maxwell")
+                            u = std::sqrt(T0 / p.mass) * g(rng);
+                        else if (velocity == "taylor-green")
+                            u = q == 0   ? amplitude * std::sin(k * c[0]) * std::cos(k * c[1])
+                                : q == 1 ? -amplitude * std::cos(k * c[0]) * std::sin(k * c[1])
+                                         : 0.0;
+                        v.push_back(u);
+                    }
+                    if (p.model == sim::Model::Sdpd)
+                        E.push_back(eos->energy(T0, std::pow(a, p.dim)));
+                }
+        if (velocity == "maxwell") sim::remove_mean_velocity(v, p.dim);
+        return sim::Simulator(p, eos, r, v, E);
+    };
+    out.p = p;
+    out.eos = eos;
+    out.background = background;
+    out.steps = steps;
+    out.every = every;
+    out.thermo_every = thermo_every;
+    out.checkpoint_every = ckpt_every;
+    out.equilibrate = equilibrate;
+    out.prefix = prefix;
+    out.writer_threads = writer_threads;
+    return out;
+}
+
 Command simulate_command() {
     struct Options {
         std::string scene, output, restart;
@@ -146,184 +326,19 @@ Command simulate_command() {
             app.add_flag("--force", o->force,
                          "Run even when dt is above the stability estimate (else an error)");
             return [o, &common]() -> int {
-                Scene s(o->scene, simulate_sections(), "system");
-                const std::string& scene = o->scene;
-                sim::Parameters p;
-                p.model = sim::parse_model(s.get<std::string>("model", "kind").value_or("sdpd"));
-                p.dim = static_cast<int>(s.get<std::size_t>("system", "dim").value_or(3));
-                if (p.dim != 2 && p.dim != 3) throw InputError(scene + ": [system] dim is 2 or 3");
-                const auto ud = static_cast<std::size_t>(p.dim);
-                auto lattice = s.list<std::size_t>("system", "lattice");
-                if (lattice.size() == 1) lattice.assign(ud, lattice.front());
-                if (lattice.size() != ud)
-                    throw InputError(fmt::format("{}: [system] lattice needs {} numbers "
-                                                 "(particles per edge)",
-                                                 scene, ud));
-                {
-                    // About a kilobyte per particle (docs/performance.md): refuse what cannot
-                    // fit this machine's memory rather than grow until the kernel kills the run.
-                    double n = 1;
-                    for (auto l : lattice)
-                        n *= static_cast<double>(l);
-                    const double bytes = 1100.0 * n;
-                    const double avail = static_cast<double>(::sysconf(_SC_PHYS_PAGES)) *
-                                         static_cast<double>(::sysconf(_SC_PAGE_SIZE));
-                    if (n < 1 || (avail > 0 && bytes > 0.8 * avail))
-                        throw InputError(fmt::format(
-                            "{}: [system] lattice = {} is {:.3g} particles, about {:.3g} GB; this "
-                            "machine has {:.3g} GB",
-                            scene, fmt::join(lattice, " x "), n, bytes / 1e9, avail / 1e9));
-                }
-                const double a = s.get<double>("system", "spacing").value_or(1.0);
-                p.mass = s.get<double>("system", "mass").value_or(std::pow(a, p.dim));
-                const double T0 = s.get<double>("system", "temperature").value_or(1.0);
-                p.temperature = T0;
-                const std::string velocity =
-                    s.get<std::string>("system", "velocity").value_or("maxwell");
-                if (velocity != "maxwell" && velocity != "rest" && velocity != "taylor-green")
-                    throw InputError(scene + ": [system] velocity is maxwell, rest or "
-                                             "taylor-green");
-                const double amplitude = s.get<double>("system", "amplitude").value_or(0.05);
-                const double jitter = s.get<double>("system", "jitter").value_or(0.0);
-                const auto seed = s.get<std::size_t>("system", "seed").value_or(1);
-                p.h = s.get<double>("model", "h").value_or(3 * a);
-                p.eta = s.get<double>("model", "eta").value_or(1.0);
-                p.kappa = s.get<double>("model", "kappa").value_or(1.0);
-                p.gamma = s.get<double>("model", "gamma").value_or(4.5);
-                p.repulsion = s.get<double>("model", "repulsion").value_or(0.0);
-                p.fluctuations = s.get<bool>("model", "fluctuations").value_or(false);
-                const auto noise = s.get<std::string>("model", "noise").value_or("uniform");
-                if (noise != "uniform" && noise != "gaussian")
-                    throw InputError(scene + ": [model] noise = \"" + noise +
-                                     "\": uniform or gaussian");
-                p.gaussian_noise = noise == "gaussian";
-                if (auto sk = s.get<double>("model", "skin")) p.skin = *sk;
-                p.seed = seed;
-                p.threads =
-                    o->threads > 0
-                        ? o->threads
-                        : static_cast<int>(s.get<std::size_t>("run", "threads").value_or(0));
-                // A restart continues bit for bit at the thread count of the run that wrote
-                // the checkpoint (the threads' partial sums are added in their order), so that
-                // count is the default; another one is warned of.
-                const int writer_threads =
-                    o->restart.empty() ? 0 : sim::Simulator::checkpoint_threads(o->restart);
-                if (p.threads == 0) p.threads = writer_threads > 0 ? writer_threads : idle_cores();
-
-                // The equation of state (both SDPD models; DPD has none).
-                std::shared_ptr<sim::EquationOfState> eos;
-                const std::string eos_name =
-                    s.get<std::string>("model", "equation_of_state").value_or("ideal-gas");
-                const double np = s.get<double>("model", "molecules").value_or(100.0);
-                if (eos_name == "ideal-gas")
-                    eos = std::make_shared<sim::IdealGas>(np, p.dim);
-                else if (eos_name == "van-der-waals")
-                    eos = std::make_shared<sim::VanDerWaals>(
-                        np, p.dim, s.get<double>("model", "a").value_or(0.0),
-                        s.get<double>("model", "b").value_or(0.0));
-                else if (eos_name == "table") {
-                    auto t = s.get<std::string>("model", "table");
-                    if (!t)
-                        throw InputError(scene + ": [model] equation_of_state = \"table\" "
-                                                 "needs table = \"FILE\" (columns e rho s)");
-                    eos = std::make_shared<sim::TabulatedEntropy>(s.file(*t), p.mass);
-                } else
-                    throw InputError(scene + ": [model] equation_of_state is ideal-gas, "
-                                             "van-der-waals or table");
-                // A background pressure comes out of the forces as an exact shift of S.
-                const double background =
-                    s.get<double>("model", "background_pressure").value_or(0.0);
-                if (const double pb = background; pb != 0) {
-                    if (p.model == sim::Model::Dpd)
-                        throw InputError(scene + ": [model] background_pressure is for the SDPD "
-                                                 "models (DPD has no equation of state)");
-                    eos = std::make_shared<sim::BackgroundPressure>(eos, pb);
-                }
-                p.dt = s.get<double>("run", "dt").value_or(1e-3);
-                // Physical inputs, checked before anything runs (they failed only at step 1, as
-                // "NaN ... reduce dt").
-                for (const auto& [section, key, value, zero_ok] :
-                     {std::tuple{"system", "spacing", a, false},
-                      std::tuple{"system", "mass", p.mass, false},
-                      std::tuple{"system", "temperature", T0,
-                                 p.model != sim::Model::Sdpd && !p.fluctuations},
-                      std::tuple{"model", "h", p.h, false}, std::tuple{"model", "eta", p.eta, true},
-                      std::tuple{"model", "kappa", p.kappa, true},
-                      std::tuple{"model", "gamma", p.gamma, true},
-                      std::tuple{"model", "molecules", np, false},
-                      std::tuple{"run", "dt", p.dt, false}})
-                    if (!std::isfinite(value) || value < 0 || (!zero_ok && value == 0))
-                        throw InputError(fmt::format("{}: [{}] {} = {}: a finite number {}", scene,
-                                                     section, key, value,
-                                                     zero_ok ? "of at least 0" : "above 0"));
-                if (p.h <= a)
-                    warn(common, fmt::format("{}: [model] h = {:g} is not above the spacing {:g}: "
-                                             "a particle has few or no neighbours within h",
-                                             scene, p.h, a));
-                const auto steps =
-                    o->steps > 0 ? o->steps : s.get<std::size_t>("run", "steps").value_or(1000);
-                const auto every = std::max<std::size_t>(
-                    s.get<std::size_t>("run", "output_every").value_or(10), 1);
-                const auto thermo_every = std::max<std::size_t>(
-                    s.get<std::size_t>("run", "thermo_every").value_or(every), 1);
-                const auto ckpt_every = s.get<std::size_t>("run", "checkpoint_every").value_or(0);
-                // Steps run before anything is written: the start's transient (a lattice at
-                // rest heats up as it melts) stays out of the trajectory and the thermo table.
-                const auto equilibrate = s.get<std::size_t>("run", "equilibrate").value_or(0);
-                if (equilibrate >= steps)
-                    throw InputError(fmt::format("{}: [run] equilibrate = {} is not below steps = "
-                                                 "{}: nothing would be written",
-                                                 scene, equilibrate, steps));
-                if (auto g = s.list<double>("run", "body_force"); !g.empty()) {
-                    if (g.size() != ud)
-                        throw InputError(
-                            fmt::format("{}: [run] body_force needs {} numbers", scene, ud));
-                    for (std::size_t k = 0; k < ud; ++k)
-                        p.body_force[k] = g[k];
-                }
-                p.reversed_body_force = s.get<bool>("run", "body_force_reversed").value_or(false);
-                p.stress = s.get<bool>("output", "stress").value_or(false);
-                std::string prefix = o->output.empty()
-                                         ? s.get<std::string>("output", "prefix").value_or("sim")
-                                         : o->output;
-                for (std::size_t k = 0; k < ud; ++k)
-                    p.box[k] = static_cast<double>(lattice[k]) * a;
-                // The initial state: a lattice (jittered by `jitter` spacings), velocities,
-                // energies for T0 at the lattice's volume per particle.
-                auto make = [&]() {
-                    std::mt19937_64 rng(seed);
-                    std::normal_distribution<double> g(0, 1);
-                    std::vector<double> r, v, E;
-                    const std::size_t nz = ud == 3 ? lattice[2] : 1;
-                    const double k = 2 * std::numbers::pi / p.box[0];
-                    for (std::size_t z = 0; z < nz; ++z)
-                        for (std::size_t y = 0; y < lattice[1]; ++y)
-                            for (std::size_t x = 0; x < lattice[0]; ++x) {
-                                const double c[3] = {(static_cast<double>(x) + 0.5) * a,
-                                                     (static_cast<double>(y) + 0.5) * a,
-                                                     (static_cast<double>(z) + 0.5) * a};
-                                for (std::size_t q = 0; q < ud; ++q)
-                                    r.push_back(c[q] + jitter * a * g(rng));
-                                for (std::size_t q = 0; q < ud; ++q) {
-                                    double u = 0;
-                                    if (velocity == "maxwell")
-                                        u = std::sqrt(T0 / p.mass) * g(rng);
-                                    else if (velocity == "taylor-green")
-                                        u = q == 0 ? amplitude * std::sin(k * c[0]) *
-                                                         std::cos(k * c[1])
-                                            : q == 1 ? -amplitude * std::cos(k * c[0]) *
-                                                           std::sin(k * c[1])
-                                                     : 0.0;
-                                    v.push_back(u);
-                                }
-                                if (p.model == sim::Model::Sdpd)
-                                    E.push_back(eos->energy(T0, std::pow(a, p.dim)));
-                            }
-                    if (velocity == "maxwell") sim::remove_mean_velocity(v, p.dim);
-                    return sim::Simulator(p, eos, r, v, E);
-                };
+                auto sc = read_simulation_scene(o->scene, common, o->threads, o->steps, o->output,
+                                                o->restart);
+                const std::string& scene = sc.path;
+                const sim::Parameters& p = sc.p;
+                const auto& eos = sc.eos;
+                const double background = sc.background;
+                const std::size_t steps = sc.steps, every = sc.every,
+                                  thermo_every = sc.thermo_every, ckpt_every = sc.checkpoint_every,
+                                  equilibrate = sc.equilibrate;
+                const std::string& prefix = sc.prefix;
+                const int writer_threads = sc.writer_threads;
                 sim::Simulator sim = o->restart.empty()
-                                         ? make()
+                                         ? sc.initial()
                                          : sim::Simulator::read_checkpoint(o->restart, p, eos);
                 if (writer_threads > 0 && sim.threads() != writer_threads)
                     warn(common, fmt::format("the checkpoint was written on {} thread(s), this "

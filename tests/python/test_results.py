@@ -1,0 +1,58 @@
+"""Results from Python: cg.plot of results, the progress callback, and the signatures and
+docstrings made from the estimators' descriptors."""
+import inspect
+import json
+import os
+import subprocess
+
+import pytest
+
+import cg
+
+
+def test_plot_of_results_writes_the_files(data, scratch):
+    res = cg.omega(data("lj.dump"), var="position", components="z", bins=8, kT=0.722, quiet=True)
+    files = cg.plot(res, prefix="out/lj")
+    assert any(f.endswith("_omega.png") for f in files) and all(os.path.getsize(f) > 0 for f in files)
+    with pytest.raises(cg.InputError, match="prefix"):
+        cg.plot(res)
+
+
+def test_plot_of_results_files_is_the_subcommand(data, scratch):
+    cg.omega(data("lj.dump"), var="position", components="z", bins=8, o="md", quiet=True)
+    cg.plot("md.h5", o="cmp", quiet=True)
+    assert any(name.startswith("cmp") and name.endswith(".png") for name in os.listdir("."))
+
+
+def test_progress_callback_sees_the_run_and_can_stop_it(data, scratch):
+    calls = []
+    cg.simulate(data("dpd.toml"), o="dpd", quiet=True, progress=lambda *a: calls.append(a))
+    assert calls and calls[-1] == ("simulate", 1000, 1000)
+    assert all(d <= t for _, d, t in calls)
+
+    def stop(what, done, total):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        cg.simulate(data("dpd.toml"), o="dpd2", quiet=True, progress=stop)
+
+
+def test_signatures_carry_the_descriptor_defaults():
+    options = {k: {o["key"]: o["default"] for o in v["options"]}
+               for k, v in json.loads(subprocess.run([os.environ.get("CG", "cg"), "options", "--json"],
+                                                     capture_output=True, text=True).stdout or "{}").items()} \
+        if os.environ.get("CG") else None
+    p = inspect.signature(cg.km).parameters
+    assert p["lags"].default == [1, 2, 3, 4] and p["propagator"].default is None
+    assert p["propagator_min_count"].default == 20 and p["progress"].default is None
+    assert inspect.signature(cg.gk).parameters["yeh_hummer"].default is None
+    if options:
+        assert p["bins"].default == options["kramers_moyal"]["bins"]
+    assert "lags (default [1, 2, 3, 4])" in cg.km.__doc__
+
+
+def test_option_errors_have_the_command_line_words(data):
+    with pytest.raises(cg.InputError, match=r"--bins 0: whole numbers of at least 1"):
+        cg.drift(data("lj.dump"), bins=0)
+    with pytest.raises(cg.InputError, match=r"--range 1:0: LO:HI per component"):
+        cg.drift(data("lj.dump"), range="1:0")
