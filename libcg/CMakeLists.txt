@@ -31,6 +31,7 @@ add_library(cg_lib STATIC
   estimators/modes.cpp
   estimators/transport.cpp
   estimators/descriptor.cpp
+  estimators/statistics.cpp
   results/result.cpp
   results/writers.cpp
   results/plot.cpp

@@ -376,8 +376,8 @@ NdPoint solve_nd(const std::vector<double>& xs, std::size_t n, std::size_t d,
             a += l1, a2 += l1 * l1, c += l2, c2 += l2 * l2;
         }
         double nb = static_cast<double>(B);
-        p.ln_omega_error = std::sqrt(std::max(0.0, (nb - 1) / nb * (a2 - a * a / nb)));
-        p.ln_omega_prefactor_error = std::sqrt(std::max(0.0, (nb - 1) / nb * (c2 - c * c / nb)));
+        p.ln_omega_error = jackknife_sums(a, a2, nb);
+        p.ln_omega_prefactor_error = jackknife_sums(c, c2, nb);
     }
     return p;
 }
@@ -569,7 +569,7 @@ results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o
                 }
                 if (used >= 2) {
                     double nb = static_cast<double>(used);
-                    e = std::sqrt(std::max(0.0, (nb - 1) / nb * (am2 - am * am / nb)));
+                    e = jackknife_sums(am, am2, nb);
                 }
             }
             acol[j]->push_back(v);
@@ -592,8 +592,8 @@ results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o
             }
             if (used >= 2) {
                 double nb = static_cast<double>(used);
-                e1 = std::sqrt(std::max(0.0, (nb - 1) / nb * (a2 - a * a / nb)));
-                e2 = std::sqrt(std::max(0.0, (nb - 1) / nb * (c2 - c * c / nb)));
+                e1 = jackknife_sums(a, a2, nb);
+                e2 = jackknife_sums(c, c2, nb);
             }
         }
         lne.push_back(e1);

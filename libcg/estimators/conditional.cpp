@@ -89,7 +89,7 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
                 }
                 if (used >= 2) {
                     double u = static_cast<double>(used);
-                    err = std::sqrt(std::max(0.0, (u - 1) / u * (m2 - m * m / u)));
+                    err = jackknife_sums(m, m2, u);
                 }
             }
             res.columns[mean_col[c]].second.push_back(mean);

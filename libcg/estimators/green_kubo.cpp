@@ -2,6 +2,7 @@
 
 #include "core/error.hpp"
 #include "estimators/correlation.hpp"
+#include "estimators/statistics.hpp"
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -589,7 +590,7 @@ ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<dou
             double ss = 0;
             for (double x : v)
                 ss += (x - m) * (x - m);
-            jk = std::sqrt((n - 1) / n * ss);
+            jk = jackknife_ss(ss, n);
         }
     }
     e.error = std::hypot(jk, model_spread);
@@ -651,7 +652,7 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
         double ss = 0;
         for (double x : v)
             ss += (x - mean) * (x - mean);
-        return std::sqrt(ss / static_cast<double>(P - 1) / static_cast<double>(P));
+        return block_mean_error(ss, static_cast<double>(P));
     };
     std::vector<double> tr(L + 1), tr_err(L + 1);
     for (std::size_t t = 0; t <= L; ++t) {
@@ -719,7 +720,7 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
     double lm = std::accumulate(loo.begin(), loo.end(), 0.0) / static_cast<double>(P), ss = 0;
     for (double v : loo)
         ss += (v - lm) * (v - lm);
-    const double lam_err = std::sqrt(static_cast<double>(P - 1) / static_cast<double>(P) * ss);
+    const double lam_err = jackknife_ss(ss, static_cast<double>(P));
     r.scalars.emplace_back("eigenvalue_min_error", lam_err);
     if (lam[0] >= 0)
         r.info.emplace_back("positive_semidefinite", "yes");
@@ -1149,7 +1150,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                 for (const auto& v : Ip)
                     ss += (v[t * dd + q] - m) * (v[t * dd + q] - m);
                 mean[t] = Iall[t * dd + q];
-                err[t] = std::sqrt(ss / static_cast<double>(P - 1) / static_cast<double>(P));
+                err[t] = block_mean_error(ss, static_cast<double>(P));
             }
             pooled_problem[q] =
                 diagnose(mean, err, tau, "pooled", nullptr, confined[q / d] || confined[q % d], P)
@@ -1188,8 +1189,7 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                     for (const auto& v : loo)
                         if (std::isfinite(v[t * dd + q]))
                             ss += (v[t * dd + q] - m) * (v[t * dd + q] - m);
-                    err[t] =
-                        std::sqrt(static_cast<double>(used - 1) / static_cast<double>(used) * ss);
+                    err[t] = jackknife_ss(ss, static_cast<double>(used));
                 }
                 pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d], P);
                 if (pooled_problem[q] && (pl.flag == "ok" || pl.flag == "too-short"))

@@ -6,6 +6,7 @@
 
 #include "estimators/binning.hpp"
 #include "estimators/descriptor.hpp"
+#include "estimators/statistics.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -14,29 +15,6 @@
 #include <optional>
 
 namespace cg::estimators {
-
-/// How samples are cut into blocks for error bars: time blocks of >= 10 tau_int frames, times
-/// groups of replicas (independent copies: atoms, molecules), at most about 100 blocks in all.
-/// Every block is one independent estimate; the spread of the blocks gives the error.
-struct BlockPlan {
-    std::size_t length = 1; ///< frames per time block
-    std::size_t time_blocks = 0;
-    std::size_t replica_groups = 1;
-    std::size_t replicas = 1;
-    std::size_t count = 0; ///< time_blocks * replica_groups
-    double tau = 0.5;      ///< tau_int of X in frames
-    bool tau_converged = true;
-    double effective_samples = 0; ///< frames * replicas / (2 tau)
-    /// The block of the sample of replica r at frame t (the last time block takes leftovers).
-    std::size_t block(std::size_t t, std::size_t r) const {
-        std::size_t bt = std::min(t / length, std::max<std::size_t>(time_blocks, 1) - 1);
-        return bt * replica_groups + r * replica_groups / replicas;
-    }
-    std::size_t blocks() const { return std::max<std::size_t>(count, 1); }
-};
-BlockPlan plan_blocks(const mapping::Series& s);
-/// Adds tau, blocks and effective samples to a result, with warnings for short series.
-void describe_blocks(const BlockPlan& plan, results::Result& r);
 
 struct HistogramOptions {
     std::vector<std::size_t> bins{50}; ///< per axis (one value: the same for all)

@@ -278,7 +278,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
         auto jk = [&](std::size_t slot) {
             if (used[slot] < 2 || occupied < 2) return nan;
             double u = static_cast<double>(used[slot]);
-            return std::sqrt(std::max(0.0, (u - 1) / u * (s2[slot] - s1[slot] * s1[slot] / u)));
+            return jackknife_sums(s1[slot], s2[slot], u);
         };
         // With three lags or more the value is the parabola's intercept: a line's is biased by
         // any curvature, also one within its errors (the Ito matrix: bins flagged ok at lags of

@@ -4,7 +4,7 @@
 
 #include "core/error.hpp"
 #include "estimators/correlation.hpp"
-#include "estimators/jackknife.hpp"
+#include "estimators/statistics.hpp"
 
 #include <fmt/format.h>
 
