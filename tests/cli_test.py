@@ -199,7 +199,7 @@ for args, expect in [(["gk", ave, "--column", "c_press[4]", "--flux", "--max-lag
                      (["gk", ave, "--column", "c_press[4]", "--flux", "--blocks", "1"], "at least 2 time blocks"),
                      (["omega", d("lj.dump"), "--bins", "0"], "--bins 0: whole numbers of at least 1"),
                      (["omega", "missing.dump"], "missing.dump"),
-                     (["omega", d("lj.dump"), "--timestep", "nan"], "not a finite number above 0"),
+                     (["omega", d("lj.dump"), "--timestep", "nan"], "--timestep nan: a finite number above 0"),
                      (["km", d("lj.dump"), "--lags", "0,1"], "at least 1")]:
     p = run(*args, expect=1)
     check(p.stderr.startswith("cg: error: ") and expect in p.stderr and p.stderr.count("\n") == 1,

@@ -52,8 +52,9 @@ def same(kind, a, b, what):
 options = cli("options")
 d = {name: {o["key"]: o["default"] for o in e["options"]} for name, e in options.items()}
 unset = {(name, o["key"]) for name, e in options.items() for o in e["options"] if o["unset"]}
-check(set(d) == {"histogram", "canonical", "drift", "average", "kramers_moyal", "propagator",
-                 "green_kubo", "kinetics", "modes"}, f"cg options lists every estimator: {sorted(d)}")
+check(set(d) == {"input", "variable", "histogram", "canonical", "drift", "average", "kramers_moyal",
+                 "propagator", "green_kubo", "kinetics", "modes"},
+      f"cg options lists the input, the variable and every estimator: {sorted(d)}")
 check(d["drift"]["bins"] == d["average"]["bins"] and d["kramers_moyal"]["lags"] == [1, 2, 3, 4],
       f"drift and average bin alike; km lags {d['kramers_moyal']['lags']}")
 
@@ -81,6 +82,17 @@ check(len(km["propagator"]["columns"]["x"]) + 1 == d["propagator"]["bins"][0],
       f"propagator: its own default bins ({d['propagator']['bins']}) when --bins is not given")
 gk = results(cli("gk", well, *variable))
 same("green-kubo", gk, scene("gk", "[green_kubo]\n"), "cg gk and [green_kubo]")
+
+# The input and the variable: a scene's [input] and [variable] take the command line's options.
+sel = results(cli("omega", well, *variable, "--time-begin", "2.5", "--stride", "3", "--bins", "7"))
+s = scene("select", "[histogram]\nbins = 7\n").get("histogram")  # noqa: F841 (the defaults)
+path = os.path.join(scratch, "select.toml")
+with open(path, "w") as f:
+    f.write(f'[input]\nfile = "{well}"\ntimestep = 0.005\ntime_begin = 2.5\nstride = 3\n\n'
+            '[variable]\nkind = "position"\ncomponents = "x"\n\n[histogram]\nbins = 7\n')
+same("histogram", sel, results(cli("analyze", path)), "--time-begin/--stride and [input] time_begin/stride")
+check(sel["histogram"]["scalars"]["samples"] < omega["histogram"]["scalars"]["samples"] / 3,
+      f"time_begin and stride select frames: {sel['histogram']['scalars']['samples']} samples")
 
 # A scene's wrong value is refused with the descriptor's words, naming the file and line.
 bad = os.path.join(scratch, "bad.toml")

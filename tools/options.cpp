@@ -12,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 
 namespace cg::cli {
 
@@ -48,33 +49,60 @@ const CLI::Validator& positive_finite() {
     return v;
 }
 
-void InputOptions::add_to(CLI::App& app) {
-    app.add_option("--format", format,
-                   "Input format, when the file's name and content do not tell");
-    app.add_option("--timestep", timestep,
-                   "MD time step, for formats that store only steps (time = step x dt)")
-        ->check(positive_finite());
-    app.add_option("--particles", particles,
-                   "H5MD: the particles group to read (default: the first, with a warning when "
-                   "there are several)");
-    app.add_option("--begin", begin, "First frame (0-based index)");
-    app.add_option("--end", end, "Stop before this frame index");
-    app.add_option("--stride", selection.stride, "Visit every n-th frame")->check(at_least_one());
-    app.add_option("--time-begin", time_begin, "First time to visit (needs frame times)");
-    app.add_option("--time-end", time_end, "Last time to visit (needs frame times)");
+const estimators::Schema<InputOptions>& input_schema() {
+    using estimators::opt;
+    using estimators::OptionType;
+    using O = InputOptions;
+    static const auto schema = [] {
+        estimators::Schema<O> s("input", "The input file's format and the frames to visit");
+        s.add(&O::format, opt("format", OptionType::text,
+                              "Input format, when the file's name and content do not tell")
+                              .otherwise("from the name and content"));
+        s.add(&O::timestep,
+              opt("timestep", OptionType::number,
+                  "MD time step, for formats that store only steps (time = step x dt)")
+                  .in_unit("time")
+                  .above_zero()
+                  .otherwise("the file's times"));
+        s.add(&O::particles, opt("particles", OptionType::text, "H5MD: the particles group to read")
+                                 .otherwise("the first, with a warning when there are several"));
+        s.add_at(
+            [](O & o) -> auto& { return o.selection.begin; },
+            opt("begin", OptionType::count, "First frame (0-based index)").otherwise("the first"));
+        s.add_at(
+            [](O & o) -> auto& { return o.selection.end; },
+            opt("end", OptionType::count, "Stop before this frame index").otherwise("the last"));
+        s.add_at(
+            [](O & o) -> auto& { return o.selection.stride; },
+            opt("stride", OptionType::count, "Visit every n-th frame").at_least(1));
+        s.add_at(
+            [](O & o) -> auto& { return o.selection.time_begin; },
+            opt("time_begin", OptionType::number, "First time to visit (needs frame times)")
+                .in_unit("time"));
+        s.add_at(
+            [](O & o) -> auto& { return o.selection.time_end; },
+            opt("time_end", OptionType::number, "Last time to visit (needs frame times)")
+                .in_unit("time"));
+        return s;
+    }();
+    return schema;
 }
 
-io::FrameSelection InputOptions::frames(const CLI::App& app) const {
-    io::FrameSelection s = selection;
-    if (app.count("--begin")) s.begin = begin;
-    if (app.count("--end")) s.end = end;
-    if (app.count("--time-begin")) s.time_begin = time_begin;
-    if (app.count("--time-end")) s.time_end = time_end;
-    return s;
+void InputOptions::add_to(CLI::App& app) {
+    cli = std::make_shared<EstimatorArgs>(input_schema());
+    cli->add_to(app);
+}
+
+InputOptions InputOptions::given() const {
+    InputOptions o = input_schema().make(cli->values());
+    o.cli = cli;
+    o.resolved = true;
+    return o;
 }
 
 std::unique_ptr<io::Reader> InputOptions::open(const std::string& path,
                                                const Common& common) const {
+    if (cli && !resolved) throw std::logic_error("InputOptions::open before given()");
     io::ReadOptions ro;
     if (timestep > 0) ro.timestep = timestep;
     ro.particle_group = particles;
@@ -96,48 +124,115 @@ std::unique_ptr<io::Reader> InputOptions::open(const std::string& path,
 
 namespace cg::cli {
 
-void VariableOptions::add_to(CLI::App& app) {
-    app.add_option("--column", columns,
-                   "Table column(s) to use as X (name or 1-based number); repeat for n-D");
-    app.add_flag("--finite-difference", finite_difference,
-                 "Table input: Ẋ by central differences of the rows");
-    app.add_option("--var", spec.kind, "Trajectory variable: position, com, distance or cells")
-        ->check(CLI::IsMember({"position", "com", "distance", "cells"}));
-    app.add_option("--cells", spec.cells, "cells: grid size NX,NY,NZ (>= 3 each)")->delimiter(',');
-    app.add_option("--field", spec.field, "cells: mass, momentum (with --components) or energy")
-        ->check(CLI::IsMember({"mass", "momentum", "energy"}));
-    app.add_option("--energy-column", spec.energy_column,
-                   "cells, energy: per-atom potential energy column (e.g. c_pe)");
-    app.add_option("--select", spec.select,
-                   "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'");
-    app.add_option("--select-b", spec.select_b, "Second group of a distance");
-    app.add_option("--components", spec.components,
-                   "Components of positions and centres of mass (x, y, z, xyz...)");
-    app.add_flag("--per-molecule", spec.per_molecule,
-                 "com: one centre of mass per molecule of the selection; distance: one distance "
-                 "per molecule, between its atoms in --select and in --select-b");
-    app.add_option("--index", spec.index_file, "GROMACS .ndx file for 'group NAME'")
-        ->check(CLI::ExistingFile);
-    app.add_option("--trajectory-group", spec.trajectory_group,
-                   "Index group the trajectory was written from, when it holds part of the "
-                   "topology's atoms and has no atom ids (e.g. an xtc of one group)");
-    app.add_option("--topology", topology,
-                   "Masses, types and molecules: LAMMPS data file, .tpr or .gro")
-        ->check(CLI::ExistingFile);
-    app.add_option("--atom-style", atom_style,
-                   "Atom style of a LAMMPS data file whose Atoms section does not say (full, "
-                   "molecular, bond, angle, atomic, charge, ...)");
-    app.add_option("--mass", masses,
-                   "Mass of an atom type, TYPE=MASS (repeat), or *=MASS for every atom");
-    app.add_option("--unwrap", spec.unwrap,
-                   "auto, images, continuity, none, or wrap (each centre folded into the box; "
-                   "the default of omega, drift and average)")
-        ->check(CLI::IsMember({"auto", "images", "continuity", "none", "wrap"}));
+const estimators::Schema<VariableOptions>& variable_schema() {
+    using estimators::opt;
+    using estimators::OptionType;
+    using O = VariableOptions;
+    static const auto schema = [] {
+        estimators::Schema<O> s("variable", "What X is: table columns, or a variable of a "
+                                            "trajectory");
+        s.add(&O::columns,
+              opt("column", OptionType::texts,
+                  "Table column(s) to use as X (name or 1-based number); several for n-D"));
+        s.add(&O::finite_difference, opt("finite_difference", OptionType::flag,
+                                         "Table input: Xdot by central differences of the rows"));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.kind; },
+            opt("kind", OptionType::choice, "Trajectory variable: position, com, distance or cells")
+                .flag_is("--var")
+                .one_of({"position", "com", "distance", "cells"}));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.select; },
+            opt("select", OptionType::text,
+                "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'"));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.select_b; },
+            opt("select_b", OptionType::text, "Second group of a distance"));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.components; },
+            opt("components", OptionType::text,
+                "Components of positions and centres of mass (x, y, z, xyz...); a "
+                "transport preset takes its own"));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.per_molecule; },
+            opt("per_molecule", OptionType::flag,
+                "com: one centre of mass per molecule of the selection; distance: one "
+                "distance per molecule, between its atoms in select and in select_b"));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.index_file; },
+            opt("index", OptionType::text, "GROMACS .ndx file for 'group NAME'"));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.trajectory_group; },
+            opt("trajectory_group", OptionType::text,
+                "Index group the trajectory was written from, when it holds part of the "
+                "topology's atoms and has no atom ids (e.g. an xtc of one group)"));
+        s.add(&O::topology, opt("topology", OptionType::text,
+                                "Masses, types and molecules: LAMMPS data file, .tpr or .gro"));
+        s.add(&O::atom_style,
+              opt("atom_style", OptionType::text,
+                  "Atom style of a LAMMPS data file whose Atoms section does not say (full, "
+                  "molecular, bond, angle, atomic, charge, ...)"));
+        s.add(&O::masses, opt("masses", OptionType::texts,
+                              "Mass of an atom type, TYPE=MASS (several), or *=MASS for every "
+                              "atom")
+                              .flag_is("--mass"));
+        s.add(opt("unwrap", OptionType::choice,
+                  "auto (image flags, else the file's unwrapped coordinates, else continuity), "
+                  "images, continuity, none, or wrap (each centre folded into the box)")
+                  .one_of({"auto", "images", "continuity", "none", "wrap"})
+                  .otherwise("wrap for omega, drift and average; auto for displacements"),
+              nullptr, [](O& o, const nlohmann::json& v) {
+                  o.spec.unwrap = v.get<std::string>();
+                  o.unwrap_given = true;
+              });
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.cells; },
+            opt("cells", OptionType::counts, "cells: grid size NX,NY,NZ").at_least(3).exactly(3));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.field; },
+            opt("field", OptionType::choice, "cells: mass, momentum (with components) or energy")
+                .one_of({"mass", "momentum", "energy"}));
+        s.add_at(
+            [](O & o) -> auto& { return o.spec.energy_column; },
+            opt("energy_column", OptionType::text,
+                "cells, energy: per-atom potential energy column (e.g. c_pe)"));
+        return s;
+    }();
+    return schema;
+}
+
+std::vector<const estimators::Descriptor*> all_descriptors() {
+    std::vector<const estimators::Descriptor*> all = {&input_schema(), &variable_schema()};
+    for (const auto* d : estimators::descriptors())
+        all.push_back(d);
+    return all;
+}
+
+void VariableOptions::add_to(CLI::App& app, const std::set<std::string>& only) {
+    cli = std::make_shared<EstimatorArgs>(variable_schema());
+    std::set<std::string> skip;
+    if (!only.empty())
+        for (const auto& o : variable_schema().options)
+            if (!only.count(o.key)) skip.insert(o.key);
+    cli->add_to(app, "", skip);
+}
+
+VariableOptions VariableOptions::given() const {
+    VariableOptions o = variable_schema().make(cli->values());
+    o.wrap_by_default = wrap_by_default;
+    o.cli = cli;
+    o.resolved = true;
+    return o;
+}
+
+bool VariableOptions::given(const std::string& key) const {
+    return cli && cli->given(key);
 }
 
 mapping::Series VariableOptions::series(const std::string& file, const InputOptions& in,
-                                        const CLI::App& app, const Common& common,
+                                        const Common& common,
                                         results::Provenance& provenance) const {
+    if (cli && !resolved) throw std::logic_error("VariableOptions::series before given()");
     io::require_regular_file(file); // before any sniffing opens it
     provenance.add_input(file);
     // A trajectory format named with --format wins over a table's name (a dump called x.csv).
@@ -146,7 +241,7 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     if (!columns.empty() || (!trajectory_format && io::is_table(file))) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
-        io::select_rows(table, in.frames(app),
+        io::select_rows(table, in.frames(),
                         in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt);
         auto s = mapping::map_columns(
             table, columns, finite_difference,
@@ -159,8 +254,7 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     }
     auto spec2 = spec;
     spec2.averaged = averaged;
-    if (wrap_by_default && !app.count("--unwrap") &&
-        (spec2.kind == "position" || spec2.kind == "com"))
+    if (wrap_by_default && !unwrap_given && (spec2.kind == "position" || spec2.kind == "com"))
         spec2.unwrap = "wrap";
     for (const auto& m : masses) {
         auto eq = m.find('=');
@@ -188,7 +282,7 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
     auto reader = in.open(file, common);
     ProgressLine progress(common, "reading " + file);
     auto s = mapping::map_trajectory(
-        *reader, in.frames(app), spec2, top ? &*top : nullptr,
+        *reader, in.frames(), spec2, top ? &*top : nullptr,
         [&common](const std::string& m) { warn(common, m); },
         [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
             progress(n, done, total);

@@ -3,6 +3,7 @@
 
 #include "command.hpp"
 
+#include "estimators/descriptor.hpp"
 #include "io/reader.hpp"
 
 #include <map>
@@ -17,20 +18,29 @@ const CLI::Validator& at_least_one();
 const CLI::Validator& non_negative_count();
 const CLI::Validator& positive_finite();
 
+struct EstimatorArgs;
+
+/// How to open the input and which frames to visit: [input] of a scene, --format, --timestep,
+/// --particles, --begin, --end, --stride, --time-begin, --time-end on the command line (one
+/// declaration, input_schema()).
 struct InputOptions {
     std::string format;
     std::string particles; ///< H5MD particle group
-    double timestep = 0;
+    double timestep = 0;   ///< 0: the file's times
     io::FrameSelection selection;
-    std::size_t begin = 0, end = 0;
-    double time_begin = 0, time_end = 0;
 
-    /// Declares --format, --timestep, --begin, --end, --stride, --time-begin, --time-end.
+    /// Declares the options on `app` (from input_schema()).
     void add_to(CLI::App& app);
+    /// The options as given on the command line declared by add_to (checked).
+    InputOptions given() const;
     /// Opens `path` with these options, warnings going to the CLI.
     std::unique_ptr<io::Reader> open(const std::string& path, const Common& common) const;
-    io::FrameSelection frames(const CLI::App& app) const;
+    io::FrameSelection frames() const { return selection; }
+
+    std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to
+    bool resolved = false;              ///< made by given() (open() refuses the declared form)
 };
+const estimators::Schema<InputOptions>& input_schema();
 
 } // namespace cg::cli
 
@@ -43,7 +53,9 @@ struct InputOptions {
 
 namespace cg::cli {
 
-/// What X is: a table column, or a variable of a trajectory (position, com, distance).
+/// What X is: a table column, or a variable of a trajectory (position, com, distance, cells):
+/// [variable] of a scene, --column, --var, --select, ... on the command line (one declaration,
+/// variable_schema()).
 struct VariableOptions {
     std::vector<std::string> columns; ///< table input
     bool finite_difference = false;
@@ -52,15 +64,29 @@ struct VariableOptions {
     std::string atom_style;            ///< of a LAMMPS data file, when its Atoms line does not say
     std::vector<std::string> masses;   ///< "TYPE=MASS"
     std::vector<std::string> averaged; ///< quantities A carried along for <A>^x
+    bool unwrap_given = false;         ///< spec.unwrap was given (not the default)
     /// Positions and centres of mass folded into the box unless --unwrap says otherwise (omega,
     /// drift, average: distributions in space, as gmx density bins them).
     bool wrap_by_default = false;
 
-    void add_to(CLI::App& app);
+    /// Declares the options on `app` (from variable_schema()); `only`: just these keys.
+    void add_to(CLI::App& app, const std::set<std::string>& only = {});
+    /// The options as given on the command line declared by add_to (checked); wrap_by_default
+    /// is kept.
+    VariableOptions given() const;
+    /// Whether the command line gave the option of this key.
+    bool given(const std::string& key) const;
     /// Maps `file` (a table or a trajectory) to the series of the variable.
-    mapping::Series series(const std::string& file, const InputOptions& in, const CLI::App& app,
-                           const Common& common, results::Provenance& provenance) const;
+    mapping::Series series(const std::string& file, const InputOptions& in, const Common& common,
+                           results::Provenance& provenance) const;
+
+    std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to
+    bool resolved = false;              ///< made by given() (series() refuses the declared form)
 };
+const estimators::Schema<VariableOptions>& variable_schema();
+
+/// The input's and the variable's descriptors, then every estimator's: what `cg options` lists.
+std::vector<const estimators::Descriptor*> all_descriptors();
 
 /// An estimator's options on the command line, made from its descriptor: each option is declared
 /// with the descriptor's flag, help and default, and values() checks what was given with the

@@ -153,6 +153,7 @@ nlohmann::json check(const OptionSpec& s, const nlohmann::json& value, const std
             throw InputError(fmt::format("{} = []: give at least one value, or leave it out for "
                                          "the default",
                                          where));
+        if (s.size && l.size() != s.size) fail(s, where, shown);
         for (const auto& e : l) {
             if (!whole(e)) fail(s, where, shown);
             out.push_back(as_count(e));

@@ -99,18 +99,20 @@ const std::vector<const Descriptor*>& descriptors();
 const Descriptor* find_descriptor(const std::string& name);
 
 namespace detail {
+template <class T> struct is_optional : std::false_type {};
+template <class T> struct is_optional<std::optional<T>> : std::true_type {};
 template <class T> nlohmann::json to_value(const T& v) {
-    if constexpr (std::is_same_v<T, std::optional<double>>)
+    if constexpr (is_optional<T>::value)
         return v ? nlohmann::json(*v) : nlohmann::json();
     else
         return nlohmann::json(v);
 }
 template <class T> void from_value(const nlohmann::json& j, T& out) {
-    if constexpr (std::is_same_v<T, std::optional<double>>) {
+    if constexpr (is_optional<T>::value) {
         if (j.is_null())
             out.reset();
         else
-            out = j.get<double>();
+            out = j.get<typename T::value_type>();
     } else {
         out = j.get<T>();
     }
@@ -134,6 +136,15 @@ template <class O> class Schema : public Descriptor {
         options.push_back(std::move(spec));
         set_.push_back(
             [member](O& o, const nlohmann::json& v) { detail::from_value(v, o.*member); });
+        return *this;
+    }
+    /// An option stored where `at` points in O (a member of a member: [](O& o) -> auto& {
+    /// return o.spec.kind; }); its default is O{}'s.
+    template <class At> Schema& add_at(At at, OptionSpec spec) {
+        O defaults{};
+        spec.default_value = detail::to_value(at(defaults));
+        options.push_back(std::move(spec));
+        set_.push_back([at](O& o, const nlohmann::json& v) { detail::from_value(v, at(o)); });
         return *this;
     }
     /// An option with its own setter (a value stored in another form), default `dflt`.

@@ -43,14 +43,13 @@ const std::vector<const estimators::Descriptor*>& scene_estimators() {
 // The sections of a scene and their keys: the estimators' from their descriptors.
 const std::map<std::string, std::set<std::string>>& analyze_sections() {
     static const auto known = [] {
-        std::map<std::string, std::set<std::string>> m = {
-            {"input", {"file", "format", "particles", "timestep", "begin", "end", "stride"}},
-            {"variable",
-             {"column", "finite_difference", "kind", "select", "select_b", "components",
-              "per_molecule", "index", "trajectory_group", "topology", "atom_style", "masses",
-              "unwrap", "cells", "field", "energy_column"}},
-            {"output", {"prefix"}},
-        };
+        std::map<std::string, std::set<std::string>> m = {{"input", {"file"}},
+                                                          {"output", {"prefix"}}};
+        for (const estimators::Descriptor* d :
+             {static_cast<const estimators::Descriptor*>(&input_schema()),
+              static_cast<const estimators::Descriptor*>(&variable_schema())})
+            for (const auto& o : d->options)
+                m[d->name].insert(o.key);
         for (const auto* d : scene_estimators())
             for (const auto& o : d->options)
                 m[d->name].insert(o.key);
@@ -92,63 +91,28 @@ Command analyze_command() {
                 std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
                 if (file == s.file(""))
                     throw InputError(o->scene + ": [input] needs file = \"...\"");
-                // The variable.
-                InputOptions in;
-                in.format = s.get<std::string>("input", "format").value_or("");
-                in.timestep = s.get<double>("input", "timestep").value_or(0);
-                if (s.get<double>("input", "timestep") &&
-                    (!(in.timestep > 0) || !std::isfinite(in.timestep)))
-                    throw InputError(
-                        fmt::format("{}: [input] timestep = {}: a finite number above 0", o->scene,
-                                    in.timestep));
-                in.particles = s.get<std::string>("input", "particles").value_or("");
-                CLI::App dummy; // frame selection from the scene rather than the command line
-                in.add_to(dummy);
-                std::vector<std::string> args;
-                for (const char* k : {"begin", "end", "stride"})
-                    if (auto v = s.get<std::size_t>("input", k)) {
-                        args.push_back(std::to_string(*v));
-                        args.push_back(std::string("--") + k);
-                    }
-                dummy.parse(args);
-                VariableOptions var;
-                var.columns = s.list<std::string>("variable", "column");
-                var.finite_difference =
-                    s.get<bool>("variable", "finite_difference").value_or(false);
-                var.spec.kind = s.get<std::string>("variable", "kind").value_or("position");
-                var.spec.select = s.get<std::string>("variable", "select").value_or("all");
-                var.spec.select_b = s.get<std::string>("variable", "select_b").value_or("");
+                // The input and the variable: their descriptors, as on the command line.
+                const auto in_values = scene_values(s, input_schema());
+                const auto var_values = scene_values(s, variable_schema());
+                const InputOptions in = input_schema().make(in_values);
+                VariableOptions var = variable_schema().make(var_values);
+                // Paths in a scene are relative to it.
+                if (var_values.contains("index")) var.spec.index_file = s.file(var.spec.index_file);
+                if (var_values.contains("topology")) var.topology = s.file(var.topology);
                 // Empty: the default, x, or a preset's (self-diffusion: xyz).
-                var.spec.components = s.get<std::string>("variable", "components").value_or("");
-                var.spec.per_molecule = s.get<bool>("variable", "per_molecule").value_or(false);
-                if (auto v = s.get<std::string>("variable", "index"))
-                    var.spec.index_file = s.file(*v);
-                if (auto v = s.get<std::string>("variable", "topology")) var.topology = s.file(*v);
-                var.atom_style = s.get<std::string>("variable", "atom_style").value_or("");
-                var.spec.trajectory_group =
-                    s.get<std::string>("variable", "trajectory_group").value_or("");
-                var.masses = s.list<std::string>("variable", "masses");
+                if (!var_values.contains("components")) var.spec.components.clear();
                 // Distributions in space bin positions in the box; displacements (km, gk) need
                 // them unwrapped.
-                var.spec.unwrap = s.get<std::string>("variable", "unwrap")
-                                      .value_or(s.has("kramers_moyal") || s.has("propagator") ||
-                                                        s.has("green_kubo")
-                                                    ? "auto"
-                                                    : "wrap");
+                if (!var.unwrap_given)
+                    var.spec.unwrap =
+                        s.has("kramers_moyal") || s.has("propagator") || s.has("green_kubo")
+                            ? "auto"
+                            : "wrap";
                 // Both in one scene: the displacements take X unwrapped, Omega, drift and <A>^x
                 // bin it folded into the box (unless the scene names an unwrapping).
-                var.spec.also_wrapped = !s.get<std::string>("variable", "unwrap") &&
-                                        var.spec.unwrap == "auto" &&
+                var.spec.also_wrapped = !var.unwrap_given && var.spec.unwrap == "auto" &&
                                         (s.has("histogram") || s.has("canonical") ||
                                          s.has("drift") || s.has("average"));
-                if (auto c = s.list<std::size_t>("variable", "cells"); !c.empty()) {
-                    if (c.size() != 3)
-                        throw InputError(o->scene + ": [variable] cells = [nx, ny, nz]");
-                    var.spec.cells = {c[0], c[1], c[2]};
-                }
-                var.spec.field = s.get<std::string>("variable", "field").value_or("mass");
-                var.spec.energy_column =
-                    s.get<std::string>("variable", "energy_column").value_or("");
                 // Every option is read and checked before the input is.
                 auto values = [&](const estimators::Descriptor& d) { return scene_values(s, d); };
                 const auto ho =
@@ -173,7 +137,7 @@ Command analyze_command() {
                                          : o->output;
                 if (var.spec.components.empty()) var.spec.components = "x";
 
-                auto series = var.series(file, in, dummy, common, prov);
+                auto series = var.series(file, in, common, prov);
                 // The series the equilibrium estimators bin: X folded into the box when the
                 // mapping kept it so.
                 mapping::Series binned_copy;

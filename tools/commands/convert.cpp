@@ -31,7 +31,8 @@ Command convert_command() {
                     ->check(CLI::IsMember({2, 3}));
                 o->in.add_to(app);
                 return [o, &common, &app]() -> int {
-                    auto reader = o->in.open(o->input, common);
+                    const InputOptions in = o->in.given();
+                    auto reader = in.open(o->input, common);
                     const std::filesystem::path out(o->output);
                     if (out.extension() != ".h5md" && out.extension() != ".h5")
                         warn(common, o->output + ": cg convert writes H5MD (name it .h5md)");
@@ -41,16 +42,16 @@ Command convert_command() {
                     std::size_t n = 0;
                     try {
                         const std::string tmp = staged.stage(o->output, {o->input});
-                        io::SelectedFrames frames(*reader, o->in.frames(app));
+                        io::SelectedFrames frames(*reader, in.frames());
                         std::unique_ptr<io::H5mdWriter> writer;
                         Frame f;
 
                         while (frames.next(f)) {
                             // A file with neither times nor steps (a gro without "t=") is numbered
                             // by frame when the user gives a time step.
-                            if (!f.time && f.step < 0 && o->in.timestep > 0) {
+                            if (!f.time && f.step < 0 && in.timestep > 0) {
                                 f.step = static_cast<std::int64_t>(frames.index());
-                                f.time = static_cast<double>(f.step) * o->in.timestep;
+                                f.time = static_cast<double>(f.step) * in.timestep;
                             }
                             if (!f.time)
                                 throw InputError(

@@ -54,9 +54,9 @@ Command omega_command() {
                     prov.options = given_options(app);
                     const auto ho = estimators::histogram_schema().make(o->histogram.values());
                     const auto co = estimators::canonical_schema().make(o->lambda.values());
-                    VariableOptions var = o->var;
+                    VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
-                    auto s = var.series(o->file, o->in, app, common, prov);
+                    auto s = var.series(o->file, o->in.given(), common, prov);
                     std::vector<results::Result> out{estimators::histogram(s, ho)};
                     if (o->canonical) out.push_back(estimators::canonical(s, co, &out.front()));
                     report(out, prov, common, o->output, &s);
@@ -81,9 +81,9 @@ Command drift_command() {
                     prov.command = "drift";
                     prov.options = given_options(app);
                     const auto co = estimators::drift_schema().make(o->drift.values());
-                    VariableOptions var = o->var;
+                    VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
-                    auto s = var.series(o->file, o->in, app, common, prov);
+                    auto s = var.series(o->file, o->in.given(), common, prov);
                     report({estimators::drift(s, co)}, prov, common, o->output, &s);
                     return 0;
                 };
@@ -106,10 +106,10 @@ Command average_command() {
                 prov.command = "average";
                 prov.options = given_options(app);
                 const auto co = estimators::average_schema().make(o->average.values());
-                VariableOptions var = o->var;
+                VariableOptions var = o->var.given();
                 var.averaged = co.of;
                 var.wrap_by_default = true;
-                auto s = var.series(o->file, o->in, app, common, prov);
+                auto s = var.series(o->file, o->in.given(), common, prov);
                 std::vector<results::Result> out{
                     estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
                 if (co.canonical) {
@@ -146,7 +146,7 @@ Command km_command() {
                     if (kv.contains(k)) pv[k] = kv[k];
                 const auto ko = estimators::kramers_moyal_schema().make(kv);
                 const auto po = estimators::propagator_schema().make(pv);
-                auto s = o->var.series(o->file, o->in, app, common, prov);
+                auto s = o->var.given().series(o->file, o->in.given(), common, prov);
                 std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
                 if (o->propagator.given("lags")) out.push_back(estimators::propagator(s, po));
                 report(out, prov, common, o->output, &s);
@@ -180,7 +180,7 @@ Command kinetics_command() {
                 prov.command = "kinetics";
                 prov.options = given_options(app);
                 const auto ko = estimators::kinetics_schema().make(o->kinetics.values());
-                auto s = o->var.series(o->file, o->in, app, common, prov);
+                auto s = o->var.given().series(o->file, o->in.given(), common, prov);
                 if (s.dim != 1)
                     throw InputError(o->file + ": " + s.name + " has " + std::to_string(s.dim) +
                                      " components; the kinetics take one (one --column, or "
@@ -215,24 +215,16 @@ Command modes_command() {
                     ->delimiter(',')
                     ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
                 o->modes.add_to(app);
-                app.add_option("--select", o->var.spec.select,
-                               "Atoms: all, 'type 1 2', 'id 1-10', 'mol 3', 'group NAME'");
-                app.add_option("--index", o->var.spec.index_file, "GROMACS .ndx for 'group NAME'")
-                    ->check(CLI::ExistingFile);
-                app.add_option("--topology", o->var.topology,
-                               "Masses: LAMMPS data file, .tpr or .gro")
-                    ->check(CLI::ExistingFile);
-                app.add_option("--mass", o->var.masses,
-                               "Mass of an atom type, TYPE=MASS (repeat), or *=MASS for every "
-                               "atom");
+                o->var.add_to(app, {"select", "index", "topology", "masses"});
                 return [o, &common, &app]() -> int {
                     results::Provenance prov;
                     prov.command = "modes";
                     prov.options = given_options(app);
                     const auto mo = estimators::modes_schema().make(o->modes.values());
-                    o->var.spec.kind = "modes";
-                    o->var.spec.wavenumbers = o->wavenumbers;
-                    auto s = o->var.series(o->file, o->in, app, common, prov);
+                    VariableOptions var = o->var.given();
+                    var.spec.kind = "modes";
+                    var.spec.wavenumbers = o->wavenumbers;
+                    auto s = var.series(o->file, o->in.given(), common, prov);
                     report({estimators::modes(s, mo)}, prov, common, o->output, &s);
                     return 0;
                 };

@@ -35,11 +35,12 @@ Command gk_command() {
                 prov.options = given_options(app);
                 auto gk = estimators::transport_schema().make(o->gk.values());
                 gk.window_source = "--window";
-                VariableOptions var = o->var;
-                if (!app.count("--components")) var.spec.components.clear(); // the preset's
+                const InputOptions in = o->in.given();
+                VariableOptions var = o->var.given();
+                if (!var.given("components")) var.spec.components.clear(); // the preset's
                 const bool table = !var.columns.empty();
                 gk.prepare(var.spec, table);
-                auto s = var.series(o->file, o->in, app, common, prov);
+                auto s = var.series(o->file, in, common, prov);
                 mapping::Series units;
                 units.x_unit = s.x_unit, units.time_unit = s.time_unit;
                 units.unwrapping = s.unwrapping;

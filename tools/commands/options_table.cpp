@@ -2,6 +2,7 @@
 // the command line's flag, the value it takes, the default), as text, a Markdown table (the
 // guide's tables are these) or JSON.
 #include "command.hpp"
+#include "options.hpp"
 
 #include "core/error.hpp"
 #include "estimators/descriptor.hpp"
@@ -55,21 +56,20 @@ Command options_command() {
             [](CLI::App& app, const Common& common) {
                 auto o = std::make_shared<Options>();
                 app.add_option("name", o->name,
-                               "An estimator (histogram, canonical, drift, average, "
-                               "kramers_moyal, propagator, green_kubo, kinetics, modes); "
-                               "default: all");
+                               "A section: input, variable, or an estimator (histogram, "
+                               "canonical, drift, average, kramers_moyal, propagator, "
+                               "green_kubo, kinetics, modes); default: all");
                 app.add_flag("--markdown", o->markdown, "Markdown tables, as the guide has them");
                 return [o, &common]() -> int {
                     std::vector<const estimators::Descriptor*> list;
-                    if (o->name.empty()) {
-                        list = estimators::descriptors();
-                    } else if (const auto* d = estimators::find_descriptor(o->name)) {
-                        list = {d};
-                    } else {
+                    const auto all = all_descriptors();
+                    for (const auto* d : all)
+                        if (o->name.empty() || d->name == o->name) list.push_back(d);
+                    if (list.empty()) {
                         std::vector<std::string> names;
-                        for (const auto* e : estimators::descriptors())
+                        for (const auto* e : all)
                             names.push_back(e->name);
-                        throw InputError(fmt::format("no estimator '{}' (one of {})", o->name,
+                        throw InputError(fmt::format("no section '{}' (one of {})", o->name,
                                                      fmt::join(names, ", ")));
                     }
                     if (common.json) {
