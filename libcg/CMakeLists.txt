@@ -42,11 +42,18 @@ add_library(cg_lib STATIC
   model/fluid_model.cpp
   sim/philox.cpp
   sim/simulator.cpp
+  sim/neighbours.cpp
+  sim/pair_passes.cpp
+  sim/integrator.cpp
+  sim/diagnostics.cpp
+  sim/checkpoint.cpp
   io/summary.cpp
 )
 # The simulator's pair kernels are SIMD loops: std::sqrt without errno is one instruction, and
 # without trapping math GCC may evaluate both arms of a select (if-conversion).
-set_source_files_properties(sim/simulator.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(sim/simulator.cpp sim/neighbours.cpp sim/pair_passes.cpp
+                            sim/integrator.cpp sim/diagnostics.cpp sim/checkpoint.cpp
+                            PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg_lib PUBLIC fmt::fmt nlohmann_json::nlohmann_json cg_sanitize PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX PkgConfig::FFTW GSL::gsl Eigen3::Eigen)
 target_compile_definitions(cg_lib PUBLIC CG_VERSION="${PROJECT_VERSION}")
