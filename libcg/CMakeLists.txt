@@ -48,6 +48,7 @@ add_library(cg_lib STATIC
   sim/diagnostics.cpp
   sim/checkpoint.cpp
   io/summary.cpp
+  io/parts.cpp
 )
 # The simulator's pair kernels are SIMD loops: std::sqrt without errno is one instruction, and
 # without trapping math GCC may evaluate both arms of a select (if-conversion).

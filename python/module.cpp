@@ -314,6 +314,9 @@ PYBIND11_MODULE(_cg, m) {
         .def("temperatures", [](const Simulator& s) { return particle_array(s.temperatures(), 1); })
         .def("pressure_tensor",
              [](const Simulator& s) {
+                 if (!s.parameters().stress)
+                     throw cg::InputError("pressure_tensor() needs the stress: give [output] "
+                                          "stress = true in the scene");
                  const auto t = s.pressure_tensor();
                  return py::array_t<double>({3, 3}, t.data());
              })
@@ -371,14 +374,16 @@ PYBIND11_MODULE(_cg, m) {
     m.def(
         "options",
         [](const std::string& subcommand) {
-            std::vector<std::tuple<std::string, std::string, std::string, std::string, bool, bool>>
+            std::vector<std::tuple<std::string, std::string, std::string, std::string, bool, bool,
+                                   std::string>>
                 out;
             for (const auto& o : cg::cli::options(subcommand))
-                out.emplace_back(o.keyword, o.flag, o.help, o.default_json, o.is_flag, o.required);
+                out.emplace_back(o.keyword, o.flag, o.help, o.default_json, o.is_flag, o.required,
+                                 o.type);
             return out;
         },
         "A subcommand's options: (keyword, flag, help, default as JSON for an estimator's "
-        "option or '', is a flag, is required)");
+        "option or '', is a flag, is required, the estimator option's type or '')");
     m.def(
         "run",
         [](const std::vector<std::string>& args, const py::object& progress) {

@@ -132,6 +132,15 @@ if(TARGET _cg)
   set_tests_properties(interface_defaults PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()
 
+# A run split across files, read as one (LAMMPS writes the parts and the whole run).
+add_test(NAME split_runs
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/split_runs_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/split_runs)
+if(TARGET _cg)
+  set_tests_properties(split_runs PROPERTIES ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+endif()
+
 # The guide's option tables are the descriptors' (cg options --markdown).
 add_test(NAME option_tables
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/option_tables.py $<TARGET_FILE:cg> --check)

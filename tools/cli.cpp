@@ -4,6 +4,8 @@
 #include "core/error.hpp"
 #include "options.hpp"
 
+#include "estimators/descriptor.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -140,8 +142,10 @@ std::vector<OptionInfo> options(const std::string& subcommand) {
             info.help = opt->get_description();
             info.is_flag = opt->get_expected_max() == 0;
             info.required = opt->get_required();
-            if (const auto* spec = option_spec(opt))
+            if (const auto* spec = option_spec(opt)) {
                 info.default_json = spec->default_unset() ? "null" : spec->default_value.dump();
+                info.type = estimators::type_name(spec->type);
+            }
             out.push_back(std::move(info));
         }
         return out;

@@ -40,6 +40,7 @@ const ProgressSink& progress_sink();
 /// '-'), help, and for an estimator's option its default as JSON (empty for the others).
 struct OptionInfo {
     std::string keyword, flag, help, default_json;
+    std::string type; ///< of an estimator's option (type_name), else empty
     bool is_flag = false, required = false;
 };
 std::vector<OptionInfo> options(const std::string& subcommand);

@@ -3,6 +3,7 @@
 #include "cli.hpp"
 
 #include "core/staged_file.hpp"
+#include "io/parts.hpp"
 #include "io/text_parse.hpp"
 #include "progress.hpp"
 #include "results/plot.hpp"
@@ -97,17 +98,30 @@ InputOptions InputOptions::given() const {
     InputOptions o = input_schema().make(cli->values());
     o.cli = cli;
     o.resolved = true;
+    o.check("--begin", "--end", "--time-begin", "--time-end");
     return o;
 }
 
-std::unique_ptr<io::Reader> InputOptions::open(const std::string& path,
+void InputOptions::check(const std::string& begin, const std::string& end,
+                         const std::string& time_begin, const std::string& time_end) const {
+    const auto& s = selection;
+    if (s.begin && s.end && *s.end <= *s.begin)
+        throw InputError(fmt::format("{} {} and {} {}: no frame between them (the end is not "
+                                     "included)",
+                                     begin, *s.begin, end, *s.end));
+    if (s.time_begin && s.time_end && *s.time_end < *s.time_begin)
+        throw InputError(fmt::format("{} {:g} and {} {:g}: the end comes before the beginning",
+                                     time_begin, *s.time_begin, time_end, *s.time_end));
+}
+
+std::unique_ptr<io::Reader> InputOptions::open(const std::vector<std::string>& paths,
                                                const Common& common) const {
     if (cli && !resolved) throw std::logic_error("InputOptions::open before given()");
     io::ReadOptions ro;
     if (timestep > 0) ro.timestep = timestep;
     ro.particle_group = particles;
     ro.warn = [&common](const std::string& m) { warn(common, m); };
-    return io::open(path, format, ro);
+    return io::open_parts(paths, format, ro);
 }
 
 } // namespace cg::cli
@@ -229,17 +243,25 @@ bool VariableOptions::given(const std::string& key) const {
     return cli && cli->given(key);
 }
 
-mapping::Series VariableOptions::series(const std::string& file, const InputOptions& in,
-                                        const Common& common,
+mapping::Series VariableOptions::series(const std::vector<std::string>& files,
+                                        const InputOptions& in, const Common& common,
                                         results::Provenance& provenance) const {
     if (cli && !resolved) throw std::logic_error("VariableOptions::series before given()");
-    io::require_regular_file(file); // before any sniffing opens it
-    provenance.add_input(file);
+    if (files.empty()) throw InputError("no input file");
+    for (const auto& f : files) {
+        io::require_regular_file(f); // before any sniffing opens it
+        provenance.add_input(f);
+    }
+    const std::string& file = files.front();
     // A trajectory format named with --format wins over a table's name (a dump called x.csv).
     const bool trajectory_format = !in.format.empty() && in.format != "xvg" &&
                                    in.format != "lammps-ave-time" && in.format != "csv";
     if (!columns.empty() || (!trajectory_format && io::is_table(file))) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
+        if (files.size() > 1)
+            throw InputError(fmt::format("{} and {}: several tables; give one (the runs split "
+                                         "across files that cg joins are trajectories)",
+                                         files[0], files[1]));
         auto table = io::read_table(file, "", [&common](const std::string& m) { warn(common, m); });
         io::select_rows(table, in.frames(),
                         in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt);
@@ -263,10 +285,13 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
         const bool all = eq == 1 && m[0] == '*';
         if (eq == std::string::npos ||
             (!all && !io::parse_number(std::string_view(m).substr(0, eq), type)) ||
-            !io::parse_number(std::string_view(m).substr(eq + 1), mass) || !(mass > 0) ||
-            !std::isfinite(mass))
-            throw InputError(
-                fmt::format("--mass {}: write TYPE=MASS (e.g. 1=39.948), or *=MASS for all", m));
+            !io::parse_number(std::string_view(m).substr(eq + 1), mass))
+            throw InputError(fmt::format(
+                "mass {}: write TYPE=MASS (e.g. 1=39.948), or *=MASS for all (--mass, [variable] "
+                "masses)",
+                m));
+        if (!(mass > 0) || !std::isfinite(mass))
+            throw InputError(fmt::format("mass {}: the mass must be a finite number above 0", m));
         if (all)
             spec2.all_mass = mass;
         else
@@ -279,8 +304,9 @@ mapping::Series VariableOptions::series(const std::string& file, const InputOpti
         top = io::read_topology(topology, "", to);
         provenance.add_input(topology);
     }
-    auto reader = in.open(file, common);
-    ProgressLine progress(common, "reading " + file);
+    auto reader = in.open(files, common);
+    ProgressLine progress(common, files.size() > 1 ? fmt::format("reading {} parts", files.size())
+                                                   : "reading " + file);
     auto s = mapping::map_trajectory(
         *reader, in.frames(), spec2, top ? &*top : nullptr,
         [&common](const std::string& m) { warn(common, m); },

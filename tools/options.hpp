@@ -33,8 +33,13 @@ struct InputOptions {
     void add_to(CLI::App& app);
     /// The options as given on the command line declared by add_to (checked).
     InputOptions given() const;
-    /// Opens `path` with these options, warnings going to the CLI.
-    std::unique_ptr<io::Reader> open(const std::string& path, const Common& common) const;
+    /// Refuses an empty frame range (end before begin), naming the options as given.
+    void check(const std::string& begin, const std::string& end, const std::string& time_begin,
+               const std::string& time_end) const;
+    /// Opens `paths` (one file, or the parts of a run read as one: io::open_parts) with these
+    /// options, warnings going to the CLI.
+    std::unique_ptr<io::Reader> open(const std::vector<std::string>& paths,
+                                     const Common& common) const;
     io::FrameSelection frames() const { return selection; }
 
     std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to
@@ -76,9 +81,10 @@ struct VariableOptions {
     VariableOptions given() const;
     /// Whether the command line gave the option of this key.
     bool given(const std::string& key) const;
-    /// Maps `file` (a table or a trajectory) to the series of the variable.
-    mapping::Series series(const std::string& file, const InputOptions& in, const Common& common,
-                           results::Provenance& provenance) const;
+    /// Maps `files` (a table, or a trajectory in one or several parts) to the series of the
+    /// variable.
+    mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
+                           const Common& common, results::Provenance& provenance) const;
 
     std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to
     bool resolved = false;              ///< made by given() (series() refuses the declared form)

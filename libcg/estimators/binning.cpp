@@ -114,8 +114,8 @@ std::vector<Axis> bin_axes(const std::vector<double>& x, std::size_t dim,
                                      bins.size(), dim));
     if (range.empty()) return auto_axes(x, dim, bins);
     if (range.size() != 2 * dim)
-        throw InputError(fmt::format("range: {} intervals for a {}-component variable (LO:HI per "
-                                     "component)",
+        throw InputError(fmt::format("range: {} LO:HI given for a {}-component variable (one "
+                                     "per component)",
                                      range.size() / 2, dim));
     std::vector<Axis> out;
     for (std::size_t d = 0; d < dim; ++d) {

@@ -19,6 +19,35 @@
 
 namespace cg::estimators {
 
+const char* type_name(OptionType t) {
+    using T = OptionType;
+    switch (t) {
+    case T::flag:
+        return "flag";
+    case T::count:
+        return "count";
+    case T::counts:
+        return "counts";
+    case T::number:
+        return "number";
+    case T::numbers:
+        return "numbers";
+    case T::text:
+        return "text";
+    case T::texts:
+        return "texts";
+    case T::choice:
+        return "choice";
+    case T::interval:
+        return "interval";
+    case T::intervals:
+        return "intervals";
+    case T::vectors:
+        return "vectors";
+    }
+    return "";
+}
+
 std::string OptionSpec::cli_flag() const {
     if (!flag.empty()) return flag;
     std::string f = "--" + key;
@@ -120,7 +149,12 @@ std::string OptionSpec::default_text() const {
 
 nlohmann::json check(const OptionSpec& s, const nlohmann::json& value, const std::string& where) {
     using nlohmann::json;
-    const std::string shown = value.is_string() ? value.get<std::string>() : value.dump();
+    // Texts as written for text options; elsewhere a text is shown quoted ("1" is not a number).
+    const bool textual =
+        s.type == OptionType::text || s.type == OptionType::texts || s.type == OptionType::choice;
+    const std::string shown = value.is_string() && textual ? value.get<std::string>()
+                              : value.is_string()          ? value.dump() + " (a text)"
+                                                           : value.dump();
     auto list = [&](const json& v) { return v.is_array() ? v : json::array({v}); };
     auto whole = [&](const json& v) {
         if (v.is_number_unsigned())
@@ -322,7 +356,10 @@ nlohmann::json Descriptor::defaults() const {
 }
 
 std::string Descriptor::markdown() const {
-    std::string out = fmt::format("`[{}]`: {}\n\n", name, summary);
+    std::string out = in_scenes ? fmt::format("`[{}]`: {}\n\n", name, summary)
+                                : fmt::format("`cg {}` (command line and Python only, not a scene "
+                                              "section): {}\n\n",
+                                              command.empty() ? name : command, summary);
     out += "| key | command line | value | default | meaning |\n|---|---|---|---|---|\n";
     for (const auto& o : options) {
         std::string help = o.help;

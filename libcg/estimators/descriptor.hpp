@@ -31,6 +31,9 @@ enum class OptionType {
     vectors,   ///< lists of numbers (command line "1,1,0", repeated; scene [[1, 1, 0]])
 };
 
+/// The type's name as `cg options --json` and the Python module give it ("counts", ...).
+const char* type_name(OptionType t);
+
 struct OptionSpec {
     std::string key; ///< the scene key and Python keyword (snake_case)
     OptionType type = OptionType::text;
@@ -86,6 +89,8 @@ struct Descriptor {
     std::string name;    ///< the scene section: histogram, drift, kramers_moyal, ...
     std::string summary; ///< one line
     std::vector<OptionSpec> options;
+    bool in_scenes = true; ///< a section of cg analyze's scenes (else a subcommand's only)
+    std::string command;   ///< the subcommand, where the name is not one
 
     const OptionSpec* find(const std::string& key) const;
     /// {key: default} of every option.

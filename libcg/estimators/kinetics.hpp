@@ -58,6 +58,7 @@ inline const Schema<KineticsOptions>& kinetics_schema() {
               opt("min_transitions", OptionType::count,
                   "Fewer transitions in either direction are flagged few-transitions")
                   .at_least(1));
+        s.in_scenes = false;
         return s;
     }();
     return schema;

@@ -31,6 +31,7 @@ inline const Schema<ModesOptions>& modes_schema() {
         s.add(
             &ModesOptions::blocks,
             opt("blocks", OptionType::count, "Time blocks of the jackknife, at most").at_least(2));
+        s.in_scenes = false;
         return s;
     }();
     return schema;

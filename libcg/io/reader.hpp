@@ -122,6 +122,9 @@ class SelectedFrames {
     Reader& reader_;
     FrameSelection sel_;
     bool started_ = false;
+    /// Looking for the first frame at or after time_begin: frame by frame, the stride counting
+    /// from the frame found.
+    bool searching_ = false;
     std::size_t index_ = 0;
     std::vector<Frame> ahead_;
     std::size_t ahead_next_ = 0, ahead_count_ = 0, ahead_first_ = 0;

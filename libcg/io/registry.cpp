@@ -203,6 +203,7 @@ std::size_t Reader::next_batch(std::vector<Frame>& frames, std::size_t max) {
 SelectedFrames::SelectedFrames(Reader& reader, FrameSelection selection)
     : reader_(reader), sel_(std::move(selection)) {
     if (sel_.stride == 0) throw InputError("frame stride must be at least 1");
+    searching_ = sel_.time_begin.has_value();
 }
 
 bool SelectedFrames::next(Frame& frame) {
@@ -217,6 +218,7 @@ bool SelectedFrames::next(Frame& frame) {
         if (sel_.time_end && frame.time && *frame.time > *sel_.time_end) return false;
         if (sel_.time_end && !frame.time)
             throw InputError(reader_.path() + ": selection by time, but the frames have no time");
+        searching_ = false; // the stride counts from here
         return true;
     }
 }
@@ -243,7 +245,8 @@ bool SelectedFrames::next_one(Frame& frame) {
         return reader_.next(frame);
     }
     if (sel_.stride > 1) {
-        for (std::size_t k = 1; k < sel_.stride; ++k)
+        // Frame by frame until time_begin is reached, then every stride-th.
+        for (std::size_t k = 1; k < sel_.stride && !searching_; ++k)
             if ((sel_.end && reader_.position() >= *sel_.end) || !reader_.skip()) return false;
         if (sel_.end && reader_.position() >= *sel_.end) return false;
         index_ = reader_.position();

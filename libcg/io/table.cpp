@@ -433,8 +433,11 @@ void select_rows(Table& t, const FrameSelection& sel, std::optional<double> time
                                   "--timestep)");
     const std::size_t n = t.rows(), end = std::min(sel.end.value_or(n), n);
     std::vector<std::size_t> keep;
+    // The stride counts from the first row selected (the first at or after time_begin), as for
+    // trajectories.
+    bool searching = sel.time_begin.has_value();
     for (std::size_t r = sel.begin.value_or(0); r < end;
-         r += std::max<std::size_t>(sel.stride, 1)) {
+         r += searching ? 1 : std::max<std::size_t>(sel.stride, 1)) {
         if (by_time) {
             double time = t.time_column ? t.columns[*t.time_column][r]
                                         : t.columns[*t.step_column][r] * *timestep;
@@ -442,6 +445,7 @@ void select_rows(Table& t, const FrameSelection& sel, std::optional<double> time
                 (sel.time_end && time > *sel.time_end))
                 continue;
         }
+        searching = false;
         keep.push_back(r);
     }
     if (keep.size() == n) return;

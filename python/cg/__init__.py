@@ -17,6 +17,7 @@ with its place (`.file`, `.frame`, `.line`, `.byte`).
 import inspect
 import json
 import math
+import os
 import operator
 import warnings
 
@@ -34,6 +35,10 @@ formats = _cg.formats
 for _i, _name in enumerate(("file", "frame", "line", "byte"), start=1):
     setattr(FormatError, _name, property(lambda self, i=_i: self.args[i] if len(self.args) > i else None))
 del _i, _name
+# The message alone (args also carry the place).
+for _cls in (Error, InputError, FileError, FormatError):
+    _cls.__str__ = lambda self: str(self.args[0]) if self.args else ""
+del _cls
 
 
 class Trajectory:
@@ -158,12 +163,54 @@ class Result:
         return f"<cg.Result {self.kind} of {self.variable}: {len(self.columns)} columns>"
 
 
-def _arguments(options):
+_tables = {}
+
+
+def _option_table(subcommand):
+    """keyword -> (flag, is a flag, estimator option type) of a subcommand's options."""
+    if subcommand not in _tables:
+        try:
+            rows = _cg.options(subcommand)
+        except Error:
+            rows = []  # an unknown subcommand: cg.run says so
+        _tables[subcommand] = {kw: (flag, is_flag, typ) for kw, flag, _, _, is_flag, _, typ in rows}
+        _tables[subcommand]["o"] = ("-o", False, "")
+    return _tables[subcommand]
+
+
+def _interval_texts(key, value, typ):
+    # range=(0, 1), range=[(0, 1), (-2, 2)], window=(0.1, 0.5): numbers as LO:HI texts.
+    nums = lambda v: all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)  # noqa: E731
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, (list, tuple)) for v in value):
+        pairs = list(value)
+    elif isinstance(value, (list, tuple)) and nums(value):
+        if len(value) % 2 or (typ == "interval" and len(value) != 2):
+            raise InputError(f"{key}={value!r}: LO, HI pairs (e.g. {key}=(0, 1) or '0:1')")
+        pairs = [value[i:i + 2] for i in range(0, len(value), 2)]
+    else:
+        return value
+    if not all(len(p) == 2 and nums(p) for p in pairs):
+        raise InputError(f"{key}={value!r}: LO, HI pairs (e.g. {key}=(0, 1) or '0:1')")
+    return [f"{lo!r}:{hi!r}" for lo, hi in pairs]
+
+
+def _arguments(options, table=None):
+    table = table or {}
     args = []
     for key, value in options.items():
-        flag = "-o" if key == "o" else "--" + key.replace("_", "-")
-        if value is None or value is False:
+        flag, is_flag, typ = table.get(key, ("-o" if key == "o" else "--" + key.replace("_", "-"), None, ""))
+        if value is None:
             continue
+        if is_flag is False and isinstance(value, bool):
+            raise InputError(f"{key}={value!r}: {flag} takes a value, not True or False")
+        if is_flag and not isinstance(value, bool):
+            raise InputError(f"{key}={value!r}: {flag} is a flag: True or False")
+        if value is False:
+            continue
+        if typ in ("interval", "intervals"):
+            value = _interval_texts(key, value, typ)
+        if isinstance(value, (list, tuple)) and not value:
+            raise InputError(f"{key}={value!r}: give at least one value, or leave it out for the default")
         values = value if isinstance(value, (list, tuple)) else [value]
         if value is True:
             args.append(flag)
@@ -185,7 +232,8 @@ def run(subcommand, *inputs, _stacklevel=3, progress=None, **options):
     `progress(what, done, total)`, if given, is called up to four times a second while the input
     is read ("reading FILE": bytes done of the file's, or frames and 0 when its size is not
     known) or a simulation runs ("simulate": steps); an exception it raises stops the run."""
-    code, results, text = _cg.run([subcommand, *map(str, inputs), *_arguments(options)], progress)
+    args = _arguments(options, _option_table(subcommand))
+    code, results, text = _cg.run([subcommand, *map(str, inputs), *args], progress)
     if code != 0:
         raise Error(f"cg {subcommand} exited with status {code}")
     if not results and options.get("json") and text.strip():
@@ -210,7 +258,7 @@ def _subcommand(name, summary):
     """The function of `cg NAME`: its signature and docstring from the subcommand's options (an
     estimator's with the default of its descriptor, the one the command line and scenes use)."""
     params, lines = [inspect.Parameter("inputs", inspect.Parameter.VAR_POSITIONAL)], []
-    for keyword, flag, text, default_json, is_flag, required in _cg.options(name):
+    for keyword, flag, text, default_json, is_flag, required, _ in _cg.options(name):
         if keyword == "output":
             keyword = "o"
         if keyword in ("json", "quiet", "plot", "all_rows", "o"):
@@ -271,18 +319,25 @@ def plot(*results, prefix=None, **options):  # noqa: F811
     return _plot_files(*flat, **options)
 
 
-def _toml_value(v):
+def _toml_value(v, section="", key=""):
+    where = f"the scene dict: [{section}] {key}" if key else "the scene dict"
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
         if isinstance(v, float) and not math.isfinite(v):
-            raise InputError(f"scene value {v!r}: a finite number")
+            raise InputError(f"{where} = {v!r}: a finite number")
         return repr(v)
     if isinstance(v, str):
         return json.dumps(v)  # a TOML basic string
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise InputError(f"scene value {v!r}: a number, text, true/false or a list of them")
+        return "[" + ", ".join(_toml_value(x, section, key) for x in v) + "]"
+    raise InputError(f"{where} = {v!r}: a number, text, true/false or a list of them")
+
+
+def _dict_message(message, path):
+    # "PATH, line N: ..." of the file a dict scene was written to, as "the scene dict: ...".
+    import re
+    return re.sub(re.escape(path) + r"(, line \d+)?", "the scene dict", message)
 
 
 class Simulation:
@@ -292,26 +347,37 @@ class Simulation:
     the stability estimate is refused unless force=True; `threads` overrides [run] threads."""
 
     def __init__(self, scene, force=False, threads=None):
-        import os
         import tempfile
         if isinstance(scene, dict):
+            for section, keys in scene.items():
+                if not isinstance(keys, dict):
+                    raise InputError(f"the scene dict: [{section}] is {keys!r}; each section is a "
+                                     f"dict of keys, e.g. {{'run': {{'dt': 0.005}}}}")
             # Written next to where Python runs, so that relative paths (a table) mean the same.
-            text = "".join(f"[{section}]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in keys.items())
+            text = "".join(f"[{section}]\n" + "".join(f"{k} = {_toml_value(v, section, k)}\n"
+                                                      for k, v in keys.items())
                            for section, keys in scene.items())
             fd, path = tempfile.mkstemp(suffix=".toml", prefix=".cg-scene-", dir=os.getcwd())
             try:
                 with os.fdopen(fd, "w") as f:
                     f.write(text)
-                self._sim, self.run = _cg.load_simulation(path, force, threads or 0)
-            except Error as e:  # name the dict, not the file it was written to
-                raise type(e)(*(a.replace(path, "the scene dict") if isinstance(a, str) else a
-                                for a in e.args)) from None
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    self._sim, self.run = _cg.load_simulation(path, force, threads or 0)
+            except Error as e:  # name the dict, not the file it was written to (nor its lines)
+                raise type(e)(_dict_message(str(e.args[0]), path)) from None
             finally:
                 os.unlink(path)
+            for w in caught:
+                warnings.warn(_dict_message(str(w.message), path), w.category, 2)
             self.scene = dict(scene)
-        else:
+        elif isinstance(scene, (str, os.PathLike)):
+            if not os.path.isfile(scene):
+                raise FileError(f"{scene}: cannot open: no such file")
             self._sim, self.run = _cg.load_simulation(str(scene), force, threads or 0)
             self.scene = str(scene)
+        else:
+            raise InputError(f"cg.Simulation({scene!r}): a scene file's path, or a dict of its sections")
 
     def step(self, steps=1):
         """Advances `steps` time steps (the GIL released meanwhile); returns self."""

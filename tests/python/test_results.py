@@ -56,3 +56,31 @@ def test_option_errors_have_the_command_line_words(data):
         cg.drift(data("lj.dump"), bins=0)
     with pytest.raises(cg.InputError, match=r"--range 1:0: LO:HI per component"):
         cg.drift(data("lj.dump"), range="1:0")
+
+
+def test_keyword_values_are_checked_before_the_command_line(data, scratch):
+    """A value-taking option given True (o=True once wrote ./--quiet.drift.csv), a flag given a
+    value, and an empty list are refused; numbers as intervals are written LO:HI."""
+    with pytest.raises(cg.InputError, match=r"o=True: -o takes a value"):
+        cg.drift(data("lj.dump"), o=True, quiet=True)
+    with pytest.raises(cg.InputError, match=r"select=True: --select takes a value"):
+        cg.drift(data("lj.dump"), select=True, min_count=5)
+    with pytest.raises(cg.InputError, match=r"canonical=1: --canonical is a flag"):
+        cg.omega(data("lj.dump"), canonical=1)
+    with pytest.raises(cg.InputError, match=r"lags=\[\]: give at least one value"):
+        cg.km(data("lj.dump"), lags=[])
+    assert not any(name.startswith("--") for name in os.listdir("."))
+    a = cg.drift(data("lj.dump"), var="position", components="z", range=(0, 6), bins=6, quiet=True)[0]
+    b = cg.drift(data("lj.dump"), var="position", components="z", range="0:6", bins=6, quiet=True)[0]
+    assert a["drift_z"].tolist() == b["drift_z"].tolist()
+    with pytest.raises(cg.InputError, match="LO, HI pairs"):
+        cg.drift(data("lj.dump"), range=(0, 1, 2))
+
+
+def test_format_error_reads_as_its_message(scratch):
+    bad = scratch / "bad.dump"
+    bad.write_text("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\n"
+                   "ITEM: ATOMS id x y z\n1 0.5 zz 0.5\n")
+    with pytest.raises(cg.FormatError) as e:
+        cg.omega(str(bad), var="position")
+    assert str(e.value).startswith(str(bad)) and "'zz'" in str(e.value) and e.value.line == 10

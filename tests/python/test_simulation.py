@@ -46,3 +46,16 @@ def test_bad_scenes_raise_input_error(scratch):
     with pytest.raises(cg.InputError, match="steps"):
         cg.Simulation(DPD2).step(-1)
     assert cg.Simulation({**DPD2, "run": {"dt": 5.0}}, force=True).steps_done == 0
+
+
+def test_scene_mistakes_name_the_dict_or_file(scratch):
+    with pytest.raises(cg.InputError, match=r"\[run\] is 5; each section is a dict"):
+        cg.Simulation({"run": 5})
+    with pytest.raises(cg.InputError, match=r"the scene dict: \[model\] gamma has the wrong type"):
+        cg.Simulation({**DPD2, "model": {**DPD2["model"], "gamma": "x"}})
+    with pytest.raises(cg.FileError, match="no such file"):
+        cg.Simulation("nope.toml")
+    with pytest.raises(cg.InputError, match="a scene file's path, or a dict"):
+        cg.Simulation(5)
+    with pytest.raises(cg.InputError, match=r"stress = true"):
+        cg.Simulation(DPD2).pressure_tensor()

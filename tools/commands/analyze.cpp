@@ -88,13 +88,18 @@ Command analyze_command() {
                 if (!any)
                     throw InputError(fmt::format("{}: the scene names no estimator ({})", o->scene,
                                                  fmt::join(names, ", ")));
-                std::string file = s.file(s.get<std::string>("input", "file").value_or(""));
-                if (file == s.file(""))
-                    throw InputError(o->scene + ": [input] needs file = \"...\"");
+                // One file, or the parts of a run in order: file = ["part1.dump", "part2.dump"].
+                std::vector<std::string> files;
+                for (const auto& f : s.list<std::string>("input", "file"))
+                    files.push_back(s.file(f));
+                if (files.empty() || files.front() == s.file(""))
+                    throw InputError(o->scene + ": [input] needs file = \"...\" (or a list of "
+                                                "the parts of one run)");
                 // The input and the variable: their descriptors, as on the command line.
                 const auto in_values = scene_values(s, input_schema());
                 const auto var_values = scene_values(s, variable_schema());
                 const InputOptions in = input_schema().make(in_values);
+                in.check("[input] begin", "end", "[input] time_begin", "time_end");
                 VariableOptions var = variable_schema().make(var_values);
                 // Paths in a scene are relative to it.
                 if (var_values.contains("index")) var.spec.index_file = s.file(var.spec.index_file);
@@ -137,7 +142,7 @@ Command analyze_command() {
                                          : o->output;
                 if (var.spec.components.empty()) var.spec.components = "x";
 
-                auto series = var.series(file, in, common, prov);
+                auto series = var.series(files, in, common, prov);
                 // The series the equilibrium estimators bin: X folded into the box when the
                 // mapping kept it so.
                 mapping::Series binned_copy;

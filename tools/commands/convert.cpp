@@ -32,7 +32,7 @@ Command convert_command() {
                 o->in.add_to(app);
                 return [o, &common, &app]() -> int {
                     const InputOptions in = o->in.given();
-                    auto reader = in.open(o->input, common);
+                    auto reader = in.open({o->input}, common);
                     const std::filesystem::path out(o->output);
                     if (out.extension() != ".h5md" && out.extension() != ".h5")
                         warn(common, o->output + ": cg convert writes H5MD (name it .h5md)");

@@ -19,13 +19,17 @@ namespace cg::cli {
 namespace {
 
 struct EstimateOptions {
-    std::string file, output;
+    std::vector<std::string> files;
+    std::string output;
     InputOptions in;
     VariableOptions var;
 };
 
 void add_common(CLI::App& app, EstimateOptions& o) {
-    app.add_option("file", o.file, "Trajectory or table")->required()->check(CLI::ExistingFile);
+    app.add_option("file", o.files,
+                   "Trajectory or table; several files: the parts of one run, in order")
+        ->required()
+        ->check(CLI::ExistingFile);
     app.add_option("-o,--output", o.output, "Write PREFIX.<kind>.csv files and PREFIX.h5");
     o.in.add_to(app);
     o.var.add_to(app);
@@ -56,7 +60,7 @@ Command omega_command() {
                     const auto co = estimators::canonical_schema().make(o->lambda.values());
                     VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
-                    auto s = var.series(o->file, o->in.given(), common, prov);
+                    auto s = var.series(o->files, o->in.given(), common, prov);
                     std::vector<results::Result> out{estimators::histogram(s, ho)};
                     if (o->canonical) out.push_back(estimators::canonical(s, co, &out.front()));
                     report(out, prov, common, o->output, &s);
@@ -83,7 +87,7 @@ Command drift_command() {
                     const auto co = estimators::drift_schema().make(o->drift.values());
                     VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
-                    auto s = var.series(o->file, o->in.given(), common, prov);
+                    auto s = var.series(o->files, o->in.given(), common, prov);
                     report({estimators::drift(s, co)}, prov, common, o->output, &s);
                     return 0;
                 };
@@ -109,7 +113,7 @@ Command average_command() {
                 VariableOptions var = o->var.given();
                 var.averaged = co.of;
                 var.wrap_by_default = true;
-                auto s = var.series(o->file, o->in.given(), common, prov);
+                auto s = var.series(o->files, o->in.given(), common, prov);
                 std::vector<results::Result> out{
                     estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
                 if (co.canonical) {
@@ -146,7 +150,7 @@ Command km_command() {
                     if (kv.contains(k)) pv[k] = kv[k];
                 const auto ko = estimators::kramers_moyal_schema().make(kv);
                 const auto po = estimators::propagator_schema().make(pv);
-                auto s = o->var.given().series(o->file, o->in.given(), common, prov);
+                auto s = o->var.given().series(o->files, o->in.given(), common, prov);
                 std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
                 if (o->propagator.given("lags")) out.push_back(estimators::propagator(s, po));
                 report(out, prov, common, o->output, &s);
@@ -157,7 +161,8 @@ Command km_command() {
 
 Command kinetics_command() {
     struct Options {
-        std::string file, output, states;
+        std::vector<std::string> files;
+        std::string output, states;
         InputOptions in;
         VariableOptions var;
         EstimatorArgs kinetics{estimators::kinetics_schema()};
@@ -168,7 +173,8 @@ Command kinetics_command() {
         "states, with errors (a model's run against the MD's)",
         [](CLI::App& app, const Common& common) {
             auto o = std::make_shared<Options>();
-            app.add_option("file", o->file, "Trajectory or table")
+            app.add_option("file", o->files,
+                           "Trajectory or table; several files: the parts of one run, in order")
                 ->required()
                 ->check(CLI::ExistingFile);
             app.add_option("-o,--output", o->output, "Write PREFIX.kinetics.csv and PREFIX.h5");
@@ -180,9 +186,10 @@ Command kinetics_command() {
                 prov.command = "kinetics";
                 prov.options = given_options(app);
                 const auto ko = estimators::kinetics_schema().make(o->kinetics.values());
-                auto s = o->var.given().series(o->file, o->in.given(), common, prov);
+                auto s = o->var.given().series(o->files, o->in.given(), common, prov);
                 if (s.dim != 1)
-                    throw InputError(o->file + ": " + s.name + " has " + std::to_string(s.dim) +
+                    throw InputError(o->files.front() + ": " + s.name + " has " +
+                                     std::to_string(s.dim) +
                                      " components; the kinetics take one (one --column, or "
                                      "--components x)");
                 report({estimators::kinetics(s, ko)}, prov, common, o->output, &s);
@@ -193,7 +200,8 @@ Command kinetics_command() {
 
 Command modes_command() {
     struct Options {
-        std::string file, output;
+        std::vector<std::string> files;
+        std::string output;
         InputOptions in;
         VariableOptions var;
         std::vector<std::size_t> wavenumbers{1};
@@ -205,7 +213,9 @@ Command modes_command() {
             "fluctuation and the temperature, with errors",
             [](CLI::App& app, const Common& common) {
                 auto o = std::make_shared<Options>();
-                app.add_option("file", o->file, "Trajectory with velocities (cubic box)")
+                app.add_option("file", o->files,
+                               "Trajectory with velocities (cubic box); several files: the parts "
+                               "of one run, in order")
                     ->required()
                     ->check(CLI::ExistingFile);
                 app.add_option("-o,--output", o->output, "Write PREFIX.modes.csv and PREFIX.h5");
@@ -224,7 +234,7 @@ Command modes_command() {
                     VariableOptions var = o->var.given();
                     var.spec.kind = "modes";
                     var.spec.wavenumbers = o->wavenumbers;
-                    auto s = var.series(o->file, o->in.given(), common, prov);
+                    auto s = var.series(o->files, o->in.given(), common, prov);
                     report({estimators::modes(s, mo)}, prov, common, o->output, &s);
                     return 0;
                 };

@@ -12,7 +12,8 @@ namespace cg::cli {
 
 Command gk_command() {
     struct Options {
-        std::string file, output;
+        std::vector<std::string> files;
+        std::string output;
         InputOptions in;
         VariableOptions var;
         EstimatorArgs gk{estimators::transport_schema()};
@@ -22,7 +23,8 @@ Command gk_command() {
         "Green-Kubo diffusion tensors and transport coefficients with automatic plateau detection",
         [](CLI::App& app, const Common& common) {
             auto o = std::make_shared<Options>();
-            app.add_option("file", o->file, "Trajectory or table")
+            app.add_option("file", o->files,
+                           "Trajectory or table; several files: the parts of one run, in order")
                 ->required()
                 ->check(CLI::ExistingFile);
             app.add_option("-o,--output", o->output, "Write PREFIX.green-kubo.csv and PREFIX.h5");
@@ -40,7 +42,7 @@ Command gk_command() {
                 if (!var.given("components")) var.spec.components.clear(); // the preset's
                 const bool table = !var.columns.empty();
                 gk.prepare(var.spec, table);
-                auto s = var.series(o->file, in, common, prov);
+                auto s = var.series(o->files, in, common, prov);
                 mapping::Series units;
                 units.x_unit = s.x_unit, units.time_unit = s.time_unit;
                 units.unwrapping = s.unwrapping;

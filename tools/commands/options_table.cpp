@@ -14,37 +14,6 @@
 
 namespace cg::cli {
 
-namespace {
-const char* type_name(estimators::OptionType t) {
-    using T = estimators::OptionType;
-    switch (t) {
-    case T::flag:
-        return "flag";
-    case T::count:
-        return "count";
-    case T::counts:
-        return "counts";
-    case T::number:
-        return "number";
-    case T::numbers:
-        return "numbers";
-    case T::text:
-        return "text";
-    case T::texts:
-        return "texts";
-    case T::choice:
-        return "choice";
-    case T::interval:
-        return "interval";
-    case T::intervals:
-        return "intervals";
-    case T::vectors:
-        return "vectors";
-    }
-    return "";
-}
-} // namespace
-
 Command options_command() {
     struct Options {
         std::string name;
@@ -77,11 +46,12 @@ Command options_command() {
                         for (const auto* d : list) {
                             auto& e = out[d->name];
                             e["summary"] = d->summary;
+                            e["in_scenes"] = d->in_scenes;
                             e["options"] = nlohmann::json::array();
                             for (const auto& s : d->options)
                                 e["options"].push_back({{"key", s.key},
                                                         {"flag", s.cli_flag()},
-                                                        {"type", type_name(s.type)},
+                                                        {"type", estimators::type_name(s.type)},
                                                         {"value", s.expects()},
                                                         {"default", s.default_value},
                                                         {"default_text", s.default_text()},
@@ -100,9 +70,10 @@ Command options_command() {
                             std::cout << d->markdown();
                             continue;
                         }
-                        std::cout << fmt::format("[{}]  {}\n", d->name, d->summary);
+                        std::cout << (d->in_scenes ? "[" + d->name + "]" : "cg " + d->name) << "  "
+                                  << d->summary << "\n";
                         for (const auto& s : d->options)
-                            std::cout << fmt::format("  {:<16} {:<22} default {}\n      {}{}\n",
+                            std::cout << fmt::format("  {:<18} {:<22} default {}\n      {}{}\n",
                                                      s.key, s.cli_flag(), s.default_text(), s.help,
                                                      s.unit.empty() ? "" : " (" + s.unit + ")");
                     }
