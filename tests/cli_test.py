@@ -174,7 +174,7 @@ if p.returncode == 0:
 # Scene errors name the key and the line.
 bad = os.path.join(scratch, "bad.toml")
 for text, expect in [("[input]\nfile = 'lj.dump'\n[histogram]\nbinz = 3\n", "line 4: unknown key 'binz' in [histogram] (did you mean 'bins'?)"),
-                     ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", "line 4: [histogram] bins many: whole numbers of at least 1"),
+                     ("[input]\nfile = 'lj.dump'\n[histogram]\nbins = 'many'\n", 'line 4: [histogram] bins "many" (a text): whole numbers of at least 1'),
                      ("[input]\nfile = 'missing.dump'\n[histogram]\n", "missing.dump"),
                      ("[input]\nfile = 'lj.dump'\n", "names no estimator"),
                      ("[input]\nfile = 'lj.dump'\n[propagator]\nbins = -5\n", "line 4: [propagator] bins -5: whole numbers of at least 1"),
