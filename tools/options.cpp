@@ -243,6 +243,14 @@ bool VariableOptions::given(const std::string& key) const {
     return cli && cli->given(key);
 }
 
+std::optional<std::size_t> VariableOptions::components_known() const {
+    if (!columns.empty()) return columns.size();
+    if (spec.kind == "distance") return 1;
+    if (spec.kind == "position" || spec.kind == "com")
+        return spec.components.empty() ? 1 : spec.components.size();
+    return std::nullopt;
+}
+
 mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                         const InputOptions& in, const Common& common,
                                         results::Provenance& provenance) const {
@@ -424,6 +432,27 @@ void EstimatorArgs::add_to(CLI::App& app, const std::string& prefix,
         declared[spec.key] = opt;
         if (!renamed) specs_declared()[opt] = &spec;
     }
+}
+
+void check_bin_counts(const nlohmann::json& values, std::optional<std::size_t> dim,
+                      const std::string& bins, const std::string& range) {
+    if (!dim) return;
+    const std::size_t d = *dim;
+    if (auto b = values.find("bins"); b != values.end() && b->size() != 1 && b->size() != d)
+        throw InputError(fmt::format("{} {}: {} values for a {}-component variable (one for all, "
+                                     "or one per component)",
+                                     bins, fmt::join(b->get<std::vector<std::size_t>>(), ","),
+                                     b->size(), d));
+    if (auto r = values.find("range"); r != values.end() && r->size() != 2 * d)
+        throw InputError(fmt::format("{}: {} LO:HI for a {}-component variable (one per "
+                                     "component)",
+                                     range, r->size() / 2, d));
+}
+
+void EstimatorArgs::check_bins(std::optional<std::size_t> dim) const {
+    const auto v = values();
+    check_bin_counts(v, dim, flag_of.count("bins") ? flag_of.at("bins") : "bins",
+                     flag_of.count("range") ? flag_of.at("range") : "range");
 }
 
 bool EstimatorArgs::given(const std::string& key) const {

@@ -81,6 +81,9 @@ struct VariableOptions {
     VariableOptions given() const;
     /// Whether the command line gave the option of this key.
     bool given(const std::string& key) const;
+    /// The components X will have, where the options tell before reading (table columns,
+    /// positions and centres of mass, distances); none for cells.
+    std::optional<std::size_t> components_known() const;
     /// Maps `files` (a table, or a trajectory in one or several parts) to the series of the
     /// variable.
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
@@ -108,6 +111,8 @@ struct EstimatorArgs {
     /// {key: checked value} of the options given; absent ones are left out (their defaults).
     nlohmann::json values() const;
     bool given(const std::string& key) const;
+    /// Refuses --bins and --range that do not fit `dim` components (when known), before reading.
+    void check_bins(std::optional<std::size_t> dim) const;
 
     const estimators::Descriptor* descriptor;
     std::map<std::string, std::vector<std::string>> texts;
@@ -126,6 +131,10 @@ void forget_option_specs();
 /// ("FILE, line N: [section] key VALUE: ..."); a required option missing is an error.
 class Scene;
 nlohmann::json scene_values(const Scene& scene, const estimators::Descriptor& descriptor);
+/// Refuses bins and range in `values` that do not fit `dim` components (when known); `bins` and
+/// `range` say how the messages name them.
+void check_bin_counts(const nlohmann::json& values, std::optional<std::size_t> dim,
+                      const std::string& bins, const std::string& range);
 
 /// The options the user gave on the command line, as {name: value or [values]} for the
 /// provenance of the results (so that --volume, --kT, --max-lag of a result are kept).

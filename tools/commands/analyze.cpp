@@ -141,6 +141,11 @@ Command analyze_command() {
                                          ? s.get<std::string>("output", "prefix").value_or("")
                                          : o->output;
                 if (var.spec.components.empty()) var.spec.components = "x";
+                for (const auto* d : scene_estimators())
+                    if (s.has(d->name.c_str()))
+                        check_bin_counts(values(*d), var.components_known(),
+                                         fmt::format("{}: [{}] bins", o->scene, d->name),
+                                         fmt::format("{}: [{}] range", o->scene, d->name));
 
                 auto series = var.series(files, in, common, prov);
                 // The series the equilibrium estimators bin: X folded into the box when the

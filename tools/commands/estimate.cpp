@@ -60,6 +60,7 @@ Command omega_command() {
                     const auto co = estimators::canonical_schema().make(o->lambda.values());
                     VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
+                    o->histogram.check_bins(var.components_known());
                     auto s = var.series(o->files, o->in.given(), common, prov);
                     std::vector<results::Result> out{estimators::histogram(s, ho)};
                     if (o->canonical) out.push_back(estimators::canonical(s, co, &out.front()));
@@ -87,6 +88,7 @@ Command drift_command() {
                     const auto co = estimators::drift_schema().make(o->drift.values());
                     VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
+                    o->drift.check_bins(var.components_known());
                     auto s = var.series(o->files, o->in.given(), common, prov);
                     report({estimators::drift(s, co)}, prov, common, o->output, &s);
                     return 0;
@@ -113,6 +115,7 @@ Command average_command() {
                 VariableOptions var = o->var.given();
                 var.averaged = co.of;
                 var.wrap_by_default = true;
+                o->average.check_bins(var.components_known());
                 auto s = var.series(o->files, o->in.given(), common, prov);
                 std::vector<results::Result> out{
                     estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
@@ -150,7 +153,9 @@ Command km_command() {
                     if (kv.contains(k)) pv[k] = kv[k];
                 const auto ko = estimators::kramers_moyal_schema().make(kv);
                 const auto po = estimators::propagator_schema().make(pv);
-                auto s = o->var.given().series(o->files, o->in.given(), common, prov);
+                const VariableOptions var = o->var.given();
+                o->km.check_bins(var.components_known());
+                auto s = var.series(o->files, o->in.given(), common, prov);
                 std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
                 if (o->propagator.given("lags")) out.push_back(estimators::propagator(s, po));
                 report(out, prov, common, o->output, &s);

@@ -42,6 +42,8 @@ Command gk_command() {
                 if (!var.given("components")) var.spec.components.clear(); // the preset's
                 const bool table = !var.columns.empty();
                 gk.prepare(var.spec, table);
+                if (var.spec.components.empty()) var.spec.components = "x";
+                o->gk.check_bins(var.components_known());
                 auto s = var.series(o->files, in, common, prov);
                 mapping::Series units;
                 units.x_unit = s.x_unit, units.time_unit = s.time_unit;
