@@ -223,7 +223,8 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
             s.xdot_route.find("velocities") != std::string::npos)
             throw InputError(s.name + ": the frames have no time, and the Green-Kubo integral of "
                                       "velocities needs the time between frames: give --timestep "
-                                      "DT (dumps without ITEM: TIME), or use --route einstein");
+                                      "DT (dumps without ITEM: TIME; [input] timestep in a scene), "
+                                      "or use --route einstein");
     }
     const std::size_t T = pr.T, R = pr.R, d = pr.d;
     if (T < 20) throw InputError("a Green-Kubo integral needs a longer series");

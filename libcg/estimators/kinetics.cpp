@@ -187,7 +187,8 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
         r.info.emplace_back("time_unit", "frames");
         r.warnings.push_back(fmt::format(
             "{}: the input has no times: tau, the window, the lags and the rates are in frames "
-            "(give --timestep for a dump of steps, or a table with a time column)",
+            "(give --timestep, [input] timestep in a scene, for a dump of steps, or a table "
+            "with a time column)",
             s.name));
     }
     if (tau_flag == "no-error")
