@@ -321,6 +321,8 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
             progress(n, done, total);
         });
+    // The end, for a progress callback (the terminal's line is cleared).
+    if (const auto p = reader->progress(); p.total > 0) progress(s.frames, p.total, p.total);
     const auto& info = reader->info();
     if (spec2.kind != "cells") {
         const bool lj = info.units == "lj";

@@ -30,8 +30,12 @@ class ProgressLine {
 
     void operator()(std::size_t frames, std::uint64_t done, std::uint64_t total) {
         if (sink_) {
-            if (due(0) || (total > 0 && done >= total))
+            const bool end = total > 0 && done >= total;
+            if (end && done == reported_) return; // the end once
+            if (due(0) || end) {
+                reported_ = done;
                 done > 0 ? sink_(what_, done, total) : sink_(what_, frames, 0);
+            }
             return;
         }
         if (!on_ || !due()) return; // nothing for short runs
@@ -87,6 +91,7 @@ class ProgressLine {
 
     std::string what_;
     ProgressSink sink_;
+    std::uint64_t reported_ = 0; ///< the last `done` given to the sink
     bool on_, shown_ = false;
     std::size_t width_ = 0;
     std::chrono::steady_clock::time_point start_, last_;

@@ -28,6 +28,10 @@ def test_progress_callback_sees_the_run_and_can_stop_it(data, scratch):
     calls = []
     cg.simulate(data("dpd.toml"), o="dpd", quiet=True, progress=lambda *a: calls.append(a))
     assert calls and calls[-1] == ("simulate", 1000, 1000)
+    reads = []
+    cg.omega(data("lj.dump"), var="position", quiet=True, progress=lambda *a: reads.append(a))
+    size = os.path.getsize(data("lj.dump"))
+    assert reads and reads[-1] == ("reading " + data("lj.dump"), size, size)
     assert all(d <= t for _, d, t in calls)
 
     def stop(what, done, total):
