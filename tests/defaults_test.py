@@ -85,7 +85,6 @@ same("green-kubo", gk, scene("gk", "[green_kubo]\n"), "cg gk and [green_kubo]")
 
 # The input and the variable: a scene's [input] and [variable] take the command line's options.
 sel = results(cli("omega", well, *variable, "--time-begin", "2.5", "--stride", "3", "--bins", "7"))
-s = scene("select", "[histogram]\nbins = 7\n").get("histogram")  # noqa: F841 (the defaults)
 path = os.path.join(scratch, "select.toml")
 with open(path, "w") as f:
     f.write(f'[input]\nfile = "{well}"\ntimestep = 0.005\ntime_begin = 2.5\nstride = 3\n\n'

@@ -345,7 +345,7 @@ const estimators::OptionSpec* option_spec(const CLI::Option* option) {
 }
 
 namespace {
-std::string type_name(const estimators::OptionSpec& s) {
+std::string cli_type_name(const estimators::OptionSpec& s) {
     using estimators::OptionType;
     switch (s.type) {
     case OptionType::count:
@@ -427,7 +427,7 @@ void EstimatorArgs::add_to(CLI::App& app, const std::string& prefix,
                       ->expected(1)
                       ->allow_extra_args(false)
                       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
-                      ->type_name(type_name(spec));
+                      ->type_name(cli_type_name(spec));
             if (spec.required) opt->required();
         }
         flag_of[spec.key] = flag;

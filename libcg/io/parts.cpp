@@ -122,14 +122,12 @@ class PartsReader final : public Reader {
             if (na == 0)
                 throw InputError(
                     fmt::format("{}: no complete frame in this part of the run", a.path()));
+            // The last two frames in one seek (a gzip part seeks by reading from its start).
             Frame last, before, first;
-            a.seek(na - 1);
-            a.next(last);
             const bool spacing = na >= 2;
-            if (spacing) {
-                a.seek(na - 2);
-                a.next(before);
-            }
+            a.seek(spacing ? na - 2 : na - 1);
+            if (spacing) a.next(before);
+            a.next(last);
             a.seek(0);
             if (!b.next(first))
                 throw InputError(
@@ -147,7 +145,10 @@ class PartsReader final : public Reader {
             const double t_first = steps ? static_cast<double>(first.step) : *first.time;
             const double dt =
                 spacing ? t_last - (steps ? static_cast<double>(before.step) : *before.time) : 0.0;
-            const double tol = steps ? 0.0 : 1e-6 * std::max(std::abs(dt), 1e-300);
+            // Times are compared to their stored precision (float32 keeps 7 digits of t), and never
+            // to more than half a frame.
+            double tol = steps ? 0.0 : std::max(1e-6 * std::abs(dt), 1e-6 * std::abs(t_last));
+            if (!steps && dt > 0) tol = std::min(tol, 0.5 * dt);
             const char* what = steps ? "step" : "time";
             if (std::abs(t_first - t_last) <= tol) {
                 drop_first_[k + 1] = true;

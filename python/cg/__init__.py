@@ -191,7 +191,7 @@ def _interval_texts(key, value, typ):
         return value
     if not all(len(p) == 2 and nums(p) for p in pairs):
         raise InputError(f"{key}={value!r}: LO, HI pairs (e.g. {key}=(0, 1) or '0:1')")
-    return [f"{lo!r}:{hi!r}" for lo, hi in pairs]
+    return [f"{float(lo)!r}:{float(hi)!r}" for lo, hi in pairs]
 
 
 def _arguments(options, table=None):
