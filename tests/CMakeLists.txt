@@ -133,6 +133,10 @@ if(TARGET _cg)
 endif()
 
 # A run split across files, read as one (LAMMPS writes the parts and the whole run).
+add_test(NAME streaming
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/streaming_test.py $<TARGET_FILE:cg>
+                 ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/streaming)
 add_test(NAME split_runs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/split_runs_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs

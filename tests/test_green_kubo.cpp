@@ -47,6 +47,35 @@ double exact_D(double a, double sigma, double dt) {
     return dt * sigma * sigma * (1 + a) / (2 * (1 - a));
 }
 
+// Langevin particles (m = kT = 1, gamma = 20) in the double well U = 2 (x^2 - 1)^2, by BAOAB at
+// step 0.005, a frame every 5 steps: X the positions, Ẋ the exact velocities; D = 0.05.
+mapping::Series double_well(std::size_t T, std::size_t R) {
+    const std::size_t every = 5;
+    const double step = 0.005, gamma = 20, h = 2;
+    std::mt19937_64 rng(31);
+    std::normal_distribution<double> n(0, 1);
+    mapping::Series s;
+    s.name = "x";
+    s.components = {"x"};
+    s.frames = T, s.replicas = R, s.dt = step * every;
+    s.x.resize(T * R), s.xdot.resize(T * R);
+    s.xdot_route = "exact (velocities)";
+    const double c = std::exp(-gamma * step), q = std::sqrt(1 - c * c);
+    auto force = [&](double x) { return -4 * h * x * (x * x - 1); };
+    for (std::size_t r = 0; r < R; ++r) {
+        double x = r % 2 ? 1.0 : -1.0, v = n(rng);
+        for (std::size_t t = 0; t < T; ++t) {
+            s.x[t * R + r] = x, s.xdot[t * R + r] = v;
+            for (std::size_t m = 0; m < every; ++m) {
+                v += 0.5 * step * force(x), x += 0.5 * step * v;
+                v = c * v + q * n(rng);
+                x += 0.5 * step * v, v += 0.5 * step * force(x);
+            }
+        }
+    }
+    return s;
+}
+
 } // namespace
 
 TEST(GreenKubo, OrnsteinUhlenbeckBothMethods) {
@@ -440,29 +469,7 @@ TEST(GreenKubo, CorrelationOverAllOriginsWhateverTheBlocks) {
 // between wells. That late level is not the plateau: with lags over many in-well relaxation
 // times the result is still plateau-problem, and the headline still covers D = 0.05.
 TEST(GreenKubo, HoppingLevelAfterTheFallIsNotThePlateau) {
-    const std::size_t T = 8000, R = 16, every = 5;
-    const double step = 0.005, gamma = 20, h = 2;
-    std::mt19937_64 rng(31);
-    std::normal_distribution<double> n(0, 1);
-    mapping::Series s;
-    s.name = "x";
-    s.components = {"x"};
-    s.frames = T, s.replicas = R, s.dt = step * every;
-    s.x.resize(T * R), s.xdot.resize(T * R);
-    s.xdot_route = "exact (velocities)";
-    const double c = std::exp(-gamma * step), q = std::sqrt(1 - c * c);
-    auto force = [&](double x) { return -4 * h * x * (x * x - 1); };
-    for (std::size_t r = 0; r < R; ++r) {
-        double x = r % 2 ? 1.0 : -1.0, v = n(rng);
-        for (std::size_t t = 0; t < T; ++t) {
-            s.x[t * R + r] = x, s.xdot[t * R + r] = v;
-            for (std::size_t m = 0; m < every; ++m) {
-                v += 0.5 * step * force(x), x += 0.5 * step * v;
-                v = c * v + q * n(rng);
-                x += 0.5 * step * v, v += 0.5 * step * force(x);
-            }
-        }
-    }
+    const auto s = double_well(8000, 16);
     for (std::size_t max_lag : {100u, 800u}) {
         estimators::GreenKuboOptions o;
         o.max_lag = max_lag;
@@ -506,4 +513,176 @@ TEST(GreenKubo, ExtremeScalesOfTheFlux) {
                     1e-9 * base.scalar("D_value_error"))
             << scale;
     }
+}
+
+namespace {
+
+// Every column and scalar of two results the same to `tol` relative (columns: of their largest
+// value), the flags and warnings identical. The two-rate model's rates are the exception: where
+// the fast decay is barely resolved, chi^2 is flat along the fast rate, and the simplex ends
+// elsewhere on it for differences of rounding (the model's D, and its error, do not move).
+void expect_same(const results::Result& a, const results::Result& b, double tol) {
+    ASSERT_EQ(a.columns.size(), b.columns.size());
+    for (std::size_t k = 0; k < a.columns.size(); ++k) {
+        const auto& [name, x] = a.columns[k];
+        const auto& y = b.column(name);
+        ASSERT_EQ(x.size(), y.size()) << name;
+        double big = 0;
+        for (double v : x)
+            big = std::isfinite(v) ? std::max(big, std::abs(v)) : big;
+        for (std::size_t t = 0; t < x.size(); ++t) {
+            if (std::isnan(x[t])) {
+                EXPECT_TRUE(std::isnan(y[t])) << name << " " << t;
+                continue;
+            }
+            EXPECT_NEAR(x[t], y[t], tol * big) << name << " " << t;
+        }
+    }
+    ASSERT_EQ(a.scalars.size(), b.scalars.size());
+    for (const auto& [name, v] : a.scalars) {
+        if (std::isnan(v)) {
+            EXPECT_TRUE(std::isnan(b.scalar(name))) << name;
+            continue;
+        }
+        const bool rate = name.ends_with("_fast_rate") || name.ends_with("_slow_rate");
+        EXPECT_NEAR(v, b.scalar(name), (rate ? 0.2 : tol) * std::max(std::abs(v), 1e-300)) << name;
+    }
+    EXPECT_EQ(a.info, b.info);
+    EXPECT_EQ(a.warnings, b.warnings);
+}
+
+// The series s handed to a stream in chunks of the given sizes (cycled), then finished.
+results::Result streamed(const mapping::Series& s, const estimators::GreenKuboOptions& o,
+                         std::vector<std::size_t> sizes) {
+    mapping::Series header = s;
+    header.x.clear(), header.xdot.clear();
+    estimators::GreenKuboStream st(header, s.frames, o);
+    const std::size_t w = s.replicas * s.dim;
+    std::size_t t = 0, k = 0;
+    while (t < s.frames) {
+        mapping::Series chunk = header;
+        chunk.frames = std::min(sizes[k++ % sizes.size()], s.frames - t);
+        for (auto [from, to] : {std::pair{&s.x, &chunk.x}, std::pair{&s.xdot, &chunk.xdot}})
+            if (!from->empty())
+                to->assign(from->begin() + static_cast<std::ptrdiff_t>(t * w),
+                           from->begin() + static_cast<std::ptrdiff_t>((t + chunk.frames) * w));
+        st.add(chunk);
+        t += chunk.frames;
+    }
+    return st.finish(header);
+}
+
+} // namespace
+
+// Issue 17: the Green-Kubo sums in one pass over chunks, holding one time block, give the
+// result of the whole series: chunks smaller and larger than a block, frames left after the
+// last block, a flux whose mean is far from zero (the first chunk's mean is only a first
+// estimate: the sums are corrected to the pooled mean), a tensor with cross-correlations, and
+// a flux of extreme scale.
+TEST(GreenKuboStream, ChunksGiveTheResultOfTheWholeSeries) {
+    estimators::GreenKuboOptions o;
+    o.independent_replicas = false;
+    o.max_lag = 60;
+    {
+        auto s = ou_flux(20011, 24, std::exp(-0.05), 1.0, 21); // 20011: not a multiple of blocks
+        for (auto& v : s.xdot)
+            v += 7.5;
+        const auto whole = estimators::green_kubo(s, o);
+        // The mean correlation is over all time origins of the run, as one FFT of each whole
+        // replica gives it (the blocks' joins and the frames after the last block included).
+        double mean = 0;
+        for (double v : s.xdot)
+            mean += v / static_cast<double>(s.xdot.size());
+        std::vector<double> C(61, 0.0);
+        for (std::size_t r = 0; r < 24; ++r) {
+            auto c = estimators::cross_covariances(s.xdot.data() + r, 20011, 1, 24, 60, &mean);
+            for (std::size_t t = 0; t <= 60; ++t)
+                C[t] += c[t] / 24;
+        }
+        for (std::size_t t = 0; t <= 60; ++t)
+            EXPECT_NEAR(whole.column("C")[t], C[t], 1e-12 * C[0]) << t;
+        for (const auto& sizes :
+             std::vector<std::vector<std::size_t>>{{1, 7, 300}, {20011}, {333}, {1000, 17}}) {
+            SCOPED_TRACE(sizes.front());
+            expect_same(whole, streamed(s, o, sizes), 1e-12);
+        }
+        auto b = o;
+        b.blocks = 7;
+        expect_same(estimators::green_kubo(s, b), streamed(s, b, {256}), 1e-12);
+        auto huge = s;
+        for (auto& v : huge.xdot)
+            v *= 1e70;
+        expect_same(estimators::green_kubo(huge, o), streamed(huge, o, {256}), 1e-12);
+    }
+    {
+        // Two components, the second partly the first: D_xy != 0.
+        auto a = ou_flux(8000, 3, std::exp(-0.1), 1.0, 22), b = ou_flux(8000, 3, 0.8, 0.5, 23);
+        mapping::Series s = a;
+        s.dim = 2, s.components = {"x", "y"};
+        s.xdot.resize(8000 * 3 * 2);
+        for (std::size_t k = 0; k < 8000 * 3; ++k)
+            s.xdot[2 * k] = a.xdot[k] - 0.3, s.xdot[2 * k + 1] = 0.6 * a.xdot[k] + b.xdot[k];
+        s.x.clear();
+        auto t = o;
+        t.max_lag = 40;
+        const auto whole = estimators::green_kubo(s, t);
+        EXPECT_GT(std::abs(whole.scalar("D_xy_plateau")), 5 * whole.scalar("D_xy_plateau_error"));
+        expect_same(whole, streamed(s, t, {129}), 1e-12);
+    }
+}
+
+// The Einstein route streams from X alone (the displacements across chunks included), and X
+// carried beside a flux is tested for confinement as the whole series is: a position in a
+// harmonic well (an OU X with its exact Ẋ) is confined at lags beyond its relaxation.
+TEST(GreenKuboStream, EinsteinRouteAndConfinement) {
+    estimators::GreenKuboOptions o;
+    o.independent_replicas = false;
+    o.max_lag = 50;
+    auto s = ou_flux(12007, 5, std::exp(-0.05), 1.0, 25);
+    s.x.resize(s.xdot.size());
+    for (std::size_t r = 0; r < 5; ++r) {
+        double x = 3.0 * static_cast<double>(r); // a random walk from the OU velocity
+        for (std::size_t t = 0; t < 12007; ++t)
+            s.x[t * 5 + r] = x += 0.1 * s.xdot[t * 5 + r];
+    }
+    auto e = o;
+    e.route = estimators::GreenKuboOptions::Route::einstein;
+    auto pos = s;
+    pos.xdot.clear();
+    expect_same(estimators::green_kubo(pos, e), streamed(pos, e, {1, 300, 4000}), 1e-12);
+    // A position in a harmonic well (an OU X, its Ẋ by differences) beside its flux: confined
+    // at lags beyond its relaxation (20 frames), which the stream finds as the whole series does.
+    auto well = ou_flux(12007, 5, std::exp(-0.05), 1.0, 26);
+    well.x = well.xdot;
+    for (std::size_t k = 0; k < well.x.size(); ++k)
+        well.xdot[k] = ((k / 5 + 1 < 12007 ? well.x[k + 5] : well.x[k]) - well.x[k]) / 0.1;
+    auto w = o;
+    const auto whole = estimators::green_kubo(well, w);
+    EXPECT_NE(whole.note("confined").find("x: the mean squared displacement"), std::string::npos);
+    auto flux_only = well;
+    flux_only.x.clear();
+    EXPECT_EQ(estimators::green_kubo(flux_only, w).note("confined"), "");
+    expect_same(whole, streamed(well, w, {777}), 1e-12);
+}
+
+TEST(GreenKuboStream, RefusesWhatItCannotDoAndCountsTheFrames) {
+    auto s = ou_flux(2000, 16, std::exp(-0.05), 1.0, 24);
+    mapping::Series header = s;
+    header.xdot.clear();
+    estimators::GreenKuboOptions o; // 16 independent replicas: their spread, the whole series
+    EXPECT_FALSE(estimators::GreenKuboStream::applies(header, o));
+    EXPECT_THROW(estimators::GreenKuboStream(header, 2000, o), std::logic_error);
+    o.independent_replicas = false;
+    o.max_lag = 20;
+    EXPECT_THROW(estimators::GreenKuboStream(header, 30, o), InputError); // too short
+    estimators::GreenKuboStream st(header, 1500, o);
+    mapping::Series chunk = s;
+    chunk.frames = 1000;
+    chunk.xdot.resize(1000 * 16);
+    st.add(chunk);
+    EXPECT_THROW(st.finish(header), estimators::StreamPlanChanged); // 1000 of 1500
+    EXPECT_THROW(st.add(chunk), estimators::StreamPlanChanged);     // 2000 of 1500
+    chunk.xdot.clear();
+    estimators::GreenKuboStream st2(header, 1500, o);
+    EXPECT_THROW(st2.add(chunk), InputError); // no velocities
 }

@@ -11,7 +11,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
@@ -134,6 +133,7 @@ std::unique_ptr<io::Reader> InputOptions::open(const std::vector<std::string>& p
 #include <fmt/ranges.h>
 
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 
 namespace cg::cli {
@@ -256,8 +256,11 @@ std::optional<std::size_t> VariableOptions::components_known() const {
 
 mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                         const InputOptions& in, const Common& common,
-                                        results::Provenance& provenance) const {
+                                        results::Provenance& provenance,
+                                        const Stream* stream) const {
     if (cli && !resolved) throw std::logic_error("VariableOptions::series before given()");
+    if (stream && !streams(files, in))
+        throw std::logic_error("VariableOptions::series: this input does not stream");
     if (files.empty()) throw InputError("no input file");
     for (const auto& f : files) {
         io::require_regular_file(f); // before any sniffing opens it
@@ -324,6 +327,14 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         provenance.add_input(topology);
     }
     auto reader = in.open(files, common);
+    if (stream) {
+        // The frames [begin, end) with the stride, counted from the reader's index (a scan of
+        // the file's frame headers, kept for the seeks).
+        const io::FrameSelection sel = in.frames();
+        const std::size_t n = reader->frame_count(), stride = std::max<std::size_t>(sel.stride, 1);
+        const std::size_t b = sel.begin.value_or(0), e = std::min(sel.end.value_or(n), n);
+        stream->start(e > b ? (e - b + stride - 1) / stride : 0);
+    }
     ProgressLine progress(common, files.size() > 1 ? fmt::format("reading {} parts", files.size())
                                                    : "reading " + file);
     auto s = mapping::map_trajectory(
@@ -331,7 +342,8 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         [&common](const std::string& m) { warn(common, m); },
         [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
             progress(n, done, total);
-        });
+        },
+        stream ? &stream->chunks : nullptr);
     // The end, for a progress callback (the terminal's line is cleared).
     if (const auto p = reader->progress(); p.total > 0) progress(s.frames, p.total, p.total);
     const auto& info = reader->info();
@@ -341,6 +353,22 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         s.time_unit = lj ? "τ" : info.time_unit;
     }
     return s;
+}
+
+bool VariableOptions::streams(const std::vector<std::string>& files, const InputOptions& in) const {
+    if (files.empty() || !columns.empty() || !averaged.empty()) return false;
+    // Not a FIFO or a folder (series() says what is wrong; sniffing a FIFO would block).
+    for (const auto& f : files) {
+        std::error_code ec;
+        if (!std::filesystem::is_regular_file(f, ec)) return false;
+    }
+    const bool trajectory_format = !in.format.empty() && in.format != "xvg" &&
+                                   in.format != "lammps-ave-time" && in.format != "csv";
+    if (!trajectory_format && io::is_table(files.front())) return false;
+    const io::FrameSelection sel = in.frames();
+    using K = mapping::VariableKind;
+    return !sel.time_begin && !sel.time_end && !spec.also_wrapped &&
+           (spec.kind == K::Position || spec.kind == K::Com || spec.kind == K::Distance);
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include "estimators/descriptor.hpp"
 #include "io/reader.hpp"
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -86,8 +87,20 @@ struct VariableOptions {
     std::optional<std::size_t> components_known() const;
     /// Maps `files` (a table, or a trajectory in one or several parts) to the series of the
     /// variable.
+    /// With `stream`: the frames go to stream->chunks as they are mapped, after stream->start
+    /// is told how many the selection holds, and the series comes back without their values
+    /// (for estimators that stream: a run too large to hold). Only where streams() says so.
+    struct Stream {
+        std::function<void(std::size_t)> start;
+        mapping::SeriesChunks chunks;
+    };
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
-                           const Common& common, results::Provenance& provenance) const;
+                           const Common& common, results::Provenance& provenance,
+                           const Stream* stream = nullptr) const;
+    /// Whether `files` can be mapped in chunks: a trajectory (not a table), its frames selected
+    /// by index (a selection by time is counted only by reading), a variable of atoms (position,
+    /// centre of mass, distance), no per-atom columns carried along.
+    bool streams(const std::vector<std::string>& files, const InputOptions& in) const;
 
     std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to
     bool resolved = false;              ///< made by given() (series() refuses the declared form)

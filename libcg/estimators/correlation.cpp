@@ -195,16 +195,25 @@ std::vector<double> CorrelationSums::raw_lags(std::size_t i, std::size_t j,
     return r;
 }
 
-std::vector<double> CorrelationSums::covariances() const {
+std::vector<double> CorrelationSums::sums() const {
     std::vector<double> out((L_ + 1) * d_ * d_, 0.0);
     if (count_ == 0) return out;
     for (std::size_t i = 0; i < d_; ++i)
         for (std::size_t j = 0; j < d_; ++j) {
             auto r = raw_lags(i, j, L_ + 1);
             for (std::size_t t = 0; t <= L_; ++t)
-                out[(t * d_ + i) * d_ + j] =
-                    r[t] / static_cast<double>(n_ - t) / static_cast<double>(count_);
+                out[(t * d_ + i) * d_ + j] = r[t];
         }
+    return out;
+}
+
+std::vector<double> CorrelationSums::covariances() const {
+    std::vector<double> out = sums();
+    if (count_ == 0) return out;
+    for (std::size_t t = 0; t <= L_; ++t)
+        for (std::size_t q = 0; q < d_ * d_; ++q)
+            out[t * d_ * d_ + q] =
+                out[t * d_ * d_ + q] / static_cast<double>(n_ - t) / static_cast<double>(count_);
     return out;
 }
 

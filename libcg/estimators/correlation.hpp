@@ -68,6 +68,9 @@ class CorrelationSums {
     /// C_ij(t) = <dx_i(s + t) dx_j(s)>, t = 0..max_lag, averaged over the series:
     /// (max_lag + 1) x d x d.
     std::vector<double> covariances() const;
+    /// The sums behind covariances(), not yet divided by the origins and series:
+    /// sum over series of sum_{s < n - t} dx_i(s + t) dx_j(s), (max_lag + 1) x d x d.
+    std::vector<double> sums() const;
     /// The periodogram of component c averaged over the series, P(w_k) = dt / n |sum_s dx(s)
     /// e^{-i w_k s}|^2 at w_k = 2 pi k / (n dt), k = 0..n/2 (from the full autocovariance).
     std::vector<double> periodogram(std::size_t c, double dt) const;

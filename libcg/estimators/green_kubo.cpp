@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <gsl/gsl_cdf.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multimin.h>
@@ -172,6 +173,10 @@ Spectral spectral_zero(const std::vector<double>& P, double dw, double M) {
     return out;
 }
 
+} // namespace
+
+namespace detail {
+
 // The flux, its mean, and the independent parts whose spread gives sigma.
 struct Prepared {
     std::vector<double> own; // the finite-difference flux of the Einstein route
@@ -196,43 +201,20 @@ struct Prepared {
     std::size_t members(std::size_t) const { return by_replica ? 1 : R; }
 };
 
-Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
-    Prepared pr;
-    pr.d = s.dim, pr.R = s.replicas, pr.T = s.frames;
-    pr.dt = mapping::time_step(s);
-    if (o.route == GreenKuboOptions::Route::einstein) {
-        // Helfand/Einstein: the rate of X over each sampling interval; the integral of its
-        // correlation is half the slope of the MSD, exactly, whatever the interval.
-        if (s.x.empty() || s.frames < 2) throw InputError(s.name + ": no positions");
-        pr.T = s.frames - 1;
-        pr.own.resize(pr.T * pr.R * pr.d);
-        for (std::size_t k = 0; k < pr.own.size(); ++k)
-            pr.own[k] = (s.x[k + pr.R * pr.d] - s.x[k]) / pr.dt;
-        pr.J = pr.own.data();
-        pr.flux = "finite differences of X (Einstein/Helfand route: D(tau) = (1/2) dMSD/dtau)";
-    } else {
-        const std::vector<double>& J = o.use_x_as_flux ? s.x : s.xdot;
-        if (J.empty())
-            throw InputError(s.name + ": no flux (Ẋ needs velocities; use --route einstein "
-                                      "for positions only, or the column itself as the flux)");
-        pr.J = J.data();
-        pr.flux = o.use_x_as_flux ? "the variable itself" : s.xdot_route;
-        // Velocities are per unit of time: integrated over lags counted in frames they would
-        // give D / dt, in no unit at all.
-        if (!o.use_x_as_flux && !s.dt && s.time_problem.empty() &&
-            s.xdot_route.find("velocities") != std::string::npos)
-            throw InputError(s.name + ": the frames have no time, and the Green-Kubo integral of "
-                                      "velocities needs the time between frames: give --timestep "
-                                      "DT (dumps without ITEM: TIME; [input] timestep in a scene), "
-                                      "or use --route einstein");
-    }
-    const std::size_t T = pr.T, R = pr.R, d = pr.d;
+} // namespace detail
+
+namespace {
+
+using detail::Prepared;
+
+// The independent parts whose spread gives sigma, and the longest lag, for a series of pr.T frames
+// of pr.R replicas: each replica over the whole run, or time blocks of the replica average (few
+// replicas, or replicas coupled to one another, such as the atoms of one liquid, whose collective
+// motion their spread would miss). By default the lags reach a tenth of the run with replicas,
+// and a fiftieth with time blocks (ten blocks of five times the longest lag).
+void plan_parts(Prepared& pr, const GreenKuboOptions& o) {
+    const std::size_t T = pr.T, R = pr.R;
     if (T < 20) throw InputError("a Green-Kubo integral needs a longer series");
-    // The independent estimates whose spread gives sigma: each replica over the whole run, or
-    // time blocks of the replica average (few replicas, or replicas coupled to one another, such
-    // as the atoms of one liquid, whose collective motion their spread would miss). By default
-    // the lags reach a tenth of the run with replicas, and a fiftieth with time blocks (ten
-    // blocks of five times the longest lag).
     pr.by_replica = o.independent_replicas && R >= 8;
     if (o.max_lag >= T / 2)
         throw InputError(fmt::format("--max-lag {}: the series has {} frames; the lags reach at "
@@ -261,25 +243,67 @@ Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
         for (std::size_t b = 0; b < B; ++b)
             pr.parts.push_back({b * (T / B), T / B});
     }
-    // A flux of extreme scale (beyond 1e+-50) is divided by its largest value first: products of
-    // it would overflow or underflow. The integrals are multiplied back by the square.
-    double big = 0;
-    {
-        // Four running maxima in registers: std::max through a reference stored `big` to
-        // memory on every one of the 10^7 values.
-        double m[4] = {0, 0, 0, 0};
-        const std::size_t n = T * R * d;
-        std::size_t k = 0;
-        for (; k + 4 <= n; k += 4)
-            for (int l = 0; l < 4; ++l) {
-                const double a = std::abs(pr.J[k + static_cast<std::size_t>(l)]);
-                m[l] = a > m[l] ? a : m[l];
-            }
-        for (; k < n; ++k)
-            m[0] = std::abs(pr.J[k]) > m[0] ? std::abs(pr.J[k]) : m[0];
-        big = std::max({m[0], m[1], m[2], m[3]});
+}
+
+// A flux of extreme scale (beyond 1e+-50) is divided by its largest value first: products of it
+// would overflow or underflow. The integrals are multiplied back by the square. Returns the
+// divisor: the largest |J| for such a flux, else 1.
+double flux_scale(const double* J, std::size_t n) {
+    // Four running maxima in registers: std::max through a reference stored `big` to memory on
+    // every one of the 10^7 values.
+    double m[4] = {0, 0, 0, 0};
+    std::size_t k = 0;
+    for (; k + 4 <= n; k += 4)
+        for (int l = 0; l < 4; ++l) {
+            const double a = std::abs(J[k + static_cast<std::size_t>(l)]);
+            m[l] = a > m[l] ? a : m[l];
+        }
+    for (; k < n; ++k)
+        m[0] = std::abs(J[k]) > m[0] ? std::abs(J[k]) : m[0];
+    const double big = std::max({m[0], m[1], m[2], m[3]});
+    return std::isfinite(big) && big > 0 && (big > 1e50 || big < 1e-50) ? big : 1.0;
+}
+
+std::string no_flux(const mapping::Series& s) {
+    return s.name + ": no flux (Ẋ needs velocities; use --route einstein for positions only, or "
+                    "the column itself as the flux)";
+}
+
+// Velocities are per unit of time: integrated over lags counted in frames they would give
+// D / dt, in no unit at all.
+void check_flux_time(const mapping::Series& s, const GreenKuboOptions& o) {
+    if (!o.use_x_as_flux && !s.dt && s.time_problem.empty() &&
+        s.xdot_route.find("velocities") != std::string::npos)
+        throw InputError(s.name + ": the frames have no time, and the Green-Kubo integral of "
+                                  "velocities needs the time between frames: give --timestep DT "
+                                  "(dumps without ITEM: TIME; [input] timestep in a scene), or "
+                                  "use --route einstein");
+}
+
+Prepared prepare(const mapping::Series& s, const GreenKuboOptions& o) {
+    Prepared pr;
+    pr.d = s.dim, pr.R = s.replicas, pr.T = s.frames;
+    pr.dt = mapping::time_step(s);
+    if (o.route == GreenKuboOptions::Route::einstein) {
+        // Helfand/Einstein: the rate of X over each sampling interval; the integral of its
+        // correlation is half the slope of the MSD, exactly, whatever the interval.
+        if (s.x.empty() || s.frames < 2) throw InputError(s.name + ": no positions");
+        pr.T = s.frames - 1;
+        pr.own.resize(pr.T * pr.R * pr.d);
+        for (std::size_t k = 0; k < pr.own.size(); ++k)
+            pr.own[k] = (s.x[k + pr.R * pr.d] - s.x[k]) / pr.dt;
+        pr.J = pr.own.data();
+        pr.flux = "finite differences of X (Einstein/Helfand route: D(tau) = (1/2) dMSD/dtau)";
+    } else {
+        const std::vector<double>& J = o.use_x_as_flux ? s.x : s.xdot;
+        if (J.empty()) throw InputError(no_flux(s));
+        pr.J = J.data();
+        check_flux_time(s, o);
+        pr.flux = o.use_x_as_flux ? "the variable itself" : s.xdot_route;
     }
-    if (std::isfinite(big) && big > 0 && (big > 1e50 || big < 1e-50)) {
+    plan_parts(pr, o);
+    const std::size_t T = pr.T, R = pr.R, d = pr.d;
+    if (const double big = flux_scale(pr.J, T * R * d); big != 1) {
         if (pr.own.empty()) pr.own.assign(pr.J, pr.J + T * R * d);
         for (auto& v : pr.own)
             v /= big;
@@ -311,6 +335,304 @@ std::vector<double> running_integral(const std::vector<double>& C, std::size_t d
         for (std::size_t q = 0; q < dd; ++q)
             I[t * dd + q] = I[(t - 1) * dd + q] + 0.5 * dt * (C[(t - 1) * dd + q] + C[t * dd + q]);
     return I;
+}
+
+} // namespace
+
+namespace detail {
+
+// What the parts give the conclusion: per part its running integral (L + 1) x dd and C(0); the
+// mean correlation; with time blocks the running integral of the correlation over all time
+// origins of the run; per component the sums over parts of the periodogram and of its square.
+struct PartSums {
+    std::vector<std::vector<double>> I, C0;
+    std::vector<double> Cmean, Iall;
+    std::vector<std::vector<double>> pgram, pg_sq;
+    std::size_t npg = 0; // the length of the series each periodogram is of
+};
+
+// Time blocks one at a time, for a flux that comes in order, in chunks of any size: only the
+// block being filled is held (and the last L frames of the one before), so a run too large to
+// hold streams through. Each block gives its correlation (its running integral and C(0) are the
+// pieces whose spread gives sigma) and its periodogram. The mean correlation over all time
+// origins of the run is assembled from the blocks' own pairs, the pairs across each join (at most
+// L frames either side, summed directly) and the pairs of the frames after the last block.
+//
+// The pooled mean <J> is known only at the end: the sums are of y = J - shift (the first frame's
+// mean over the replicas), and finish() makes them those of J - <J>. Per series, with e = <J> -
+// shift and S, H(t), Q(t) the sums of y over the whole segment, its first t and its last t frames,
+//   sum_{s<n-t} (y_i(s+t) - e_i)(y_j(s) - e_j)
+//     = W_ij(t) - e_j (S_i - H_i(t)) - e_i (S_j - Q_j(t)) + (n - t) e_i e_j,
+// which needs only the sums over the replicas of y per frame, d values a frame. The periodogram
+// of a block at w_k > 0 does not change when a constant is added (its e^{-i w_k s} sum to zero),
+// and the spectral estimate takes k >= 1 only: it is used as it comes.
+class TimeBlockSums {
+  public:
+    TimeBlockSums(std::size_t T, std::size_t R, std::size_t d, std::size_t L, std::size_t blocks,
+                  std::size_t block_length)
+        : T_(T), R_(R), d_(d), L_(L), B_(blocks), n_(block_length), A_((L + 1) * d * d, 0.0),
+          pgram_(d), pg_sq_(d) {
+        frame_sums_.reserve(T * d);
+    }
+
+    /// The next `frames` frames of the run, R x d values each.
+    void add(const double* J, std::size_t frames);
+    std::size_t frames() const { return seen_; }
+    /// The pooled mean <J> over every frame and replica, per component.
+    std::vector<double> mean() const;
+    PartSums finish(const std::vector<double>& mean, double dt);
+
+  private:
+    void close_block(const double* block);
+    // sum_r y_i(later) y_j(earlier) over the pairs with the earlier frame among the `nb` frames
+    // before a join and the later among the `na` after it, lags 1..L, into A_.
+    void pairs_across(const double* before, std::size_t nb, const double* after, std::size_t na);
+    // The same for pairs within the `n` frames of `seg`, lags 0..L.
+    void pairs_within(const double* seg, std::size_t n);
+    double pair_sum(const double* a, const double* b, std::size_t i, std::size_t j) const;
+    // The correction above, for a segment of `n` frames starting at frame `first`.
+    std::vector<double> corrected(const std::vector<double>& W, std::size_t first, std::size_t n,
+                                  const std::vector<double>& e) const;
+
+    std::size_t T_, R_, d_, L_, B_, n_;
+    std::vector<double> shift_;
+    std::vector<double> buf_, prev_; // the block being filled; the last frames of the one before
+    std::size_t fill_ = 0, prev_frames_ = 0, seen_ = 0, done_ = 0;
+    std::vector<double> A_;              // all origins: sum_r sum_s y_i(s + t) y_j(s)
+    std::vector<std::vector<double>> W_; // per block: the same within the block
+    std::vector<double> frame_sums_;     // per frame: sum_r y_c
+    std::vector<std::vector<double>> pgram_, pg_sq_;
+};
+
+void TimeBlockSums::add(const double* J, std::size_t frames) {
+    const std::size_t w = R_ * d_;
+    if (shift_.empty() && frames > 0) {
+        // The first frame's mean over the replicas, whatever the chunks.
+        shift_.assign(d_, 0.0);
+        for (std::size_t r = 0; r < R_; ++r)
+            for (std::size_t c = 0; c < d_; ++c)
+                shift_[c] += J[r * d_ + c];
+        for (auto& v : shift_)
+            v /= static_cast<double>(R_);
+    }
+    if (seen_ + frames > T_)
+        throw std::logic_error(
+            fmt::format("TimeBlockSums: {} frames planned, {} given", T_, seen_ + frames));
+    for (std::size_t f = 0; f < frames; ++f) {
+        const double* y = J + f * w;
+        for (std::size_t c = 0; c < d_; ++c) {
+            double a = 0;
+            for (std::size_t r = 0; r < R_; ++r)
+                a += y[r * d_ + c] - shift_[c];
+            frame_sums_.push_back(a);
+        }
+    }
+    std::size_t f = 0;
+    while (f < frames) {
+        if (done_ < B_) {
+            // A whole block in the input is taken where it lies; else it is gathered.
+            const std::size_t k = std::min(n_ - fill_, frames - f);
+            if (fill_ == 0 && k == n_) {
+                close_block(J + f * w);
+            } else {
+                if (buf_.empty()) buf_.resize(n_ * w);
+                std::copy(J + f * w, J + (f + k) * w,
+                          buf_.begin() + static_cast<std::ptrdiff_t>(fill_ * w));
+                fill_ += k;
+                if (fill_ == n_) close_block(buf_.data()), fill_ = 0;
+            }
+            f += k;
+        } else {
+            // The frames after the last block (fewer than the blocks): their pairs at finish.
+            const std::size_t k = frames - f;
+            if (buf_.size() < (fill_ + k) * w) buf_.resize((fill_ + k) * w);
+            std::copy(J + f * w, J + frames * w,
+                      buf_.begin() + static_cast<std::ptrdiff_t>(fill_ * w));
+            fill_ += k, f = frames;
+        }
+    }
+    seen_ += frames;
+}
+
+void TimeBlockSums::close_block(const double* block) {
+    const std::size_t w = R_ * d_;
+    if (done_ > 0) pairs_across(prev_.data(), prev_frames_, block, n_);
+    CorrelationSums total(n_, d_, L_);
+#pragma omp parallel if (R_ >= 16)
+    {
+        CorrelationSums mine(n_, d_, L_);
+#pragma omp for schedule(static)
+        for (std::size_t r = 0; r < R_; ++r)
+            mine.add(block + r * d_, w, shift_.data());
+#pragma omp critical
+        total.merge(mine);
+    }
+    W_.push_back(total.sums());
+    for (std::size_t q = 0; q < A_.size(); ++q)
+        A_[q] += W_.back()[q];
+    for (std::size_t c = 0; c < d_; ++c) {
+        auto pg = total.periodogram(c, 1.0);
+        if (pgram_[c].empty()) pgram_[c].assign(pg.size(), 0.0), pg_sq_[c].assign(pg.size(), 0.0);
+        for (std::size_t k = 0; k < pg.size(); ++k)
+            pgram_[c][k] += pg[k], pg_sq_[c][k] += pg[k] * pg[k];
+    }
+    prev_frames_ = std::min(L_, n_);
+    prev_.assign(block + (n_ - prev_frames_) * w, block + n_ * w);
+    ++done_;
+}
+
+double TimeBlockSums::pair_sum(const double* a, const double* b, std::size_t i,
+                               std::size_t j) const {
+    const double si = shift_[i], sj = shift_[j];
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    std::size_t r = 0;
+    for (; r + 4 <= R_; r += 4) {
+        s0 += (a[r * d_ + i] - si) * (b[r * d_ + j] - sj);
+        s1 += (a[(r + 1) * d_ + i] - si) * (b[(r + 1) * d_ + j] - sj);
+        s2 += (a[(r + 2) * d_ + i] - si) * (b[(r + 2) * d_ + j] - sj);
+        s3 += (a[(r + 3) * d_ + i] - si) * (b[(r + 3) * d_ + j] - sj);
+    }
+    for (; r < R_; ++r)
+        s0 += (a[r * d_ + i] - si) * (b[r * d_ + j] - sj);
+    return (s0 + s1) + (s2 + s3);
+}
+
+void TimeBlockSums::pairs_across(const double* before, std::size_t nb, const double* after,
+                                 std::size_t na) {
+    const std::size_t w = R_ * d_, dd = d_ * d_;
+    // Each lag's entries are its own: the lags share out over the threads (the longer lags
+    // have more pairs, hence dynamic).
+#pragma omp parallel for schedule(dynamic, 4) if (L_ * R_ >= 4096)
+    for (std::size_t t = 1; t <= L_; ++t)
+        for (std::size_t u = 1; u <= std::min(t, nb); ++u) {
+            if (t - u >= na) continue;
+            const double* late = after + (t - u) * w;
+            const double* early = before + (nb - u) * w;
+            for (std::size_t i = 0; i < d_; ++i)
+                for (std::size_t j = 0; j < d_; ++j)
+                    A_[t * dd + i * d_ + j] += pair_sum(late, early, i, j);
+        }
+}
+
+void TimeBlockSums::pairs_within(const double* seg, std::size_t n) {
+    const std::size_t w = R_ * d_, dd = d_ * d_;
+    for (std::size_t t = 0; t <= L_ && t < n; ++t)
+        for (std::size_t s = 0; s + t < n; ++s)
+            for (std::size_t i = 0; i < d_; ++i)
+                for (std::size_t j = 0; j < d_; ++j)
+                    A_[t * dd + i * d_ + j] += pair_sum(seg + (s + t) * w, seg + s * w, i, j);
+}
+
+std::vector<double> TimeBlockSums::mean() const {
+    std::vector<double> out(d_, 0.0);
+    for (std::size_t f = 0; f < seen_; ++f)
+        for (std::size_t c = 0; c < d_; ++c)
+            out[c] += frame_sums_[f * d_ + c];
+    for (std::size_t c = 0; c < d_; ++c)
+        out[c] = shift_[c] + out[c] / static_cast<double>(seen_ * R_);
+    return out;
+}
+
+std::vector<double> TimeBlockSums::corrected(const std::vector<double>& W, std::size_t first,
+                                             std::size_t n, const std::vector<double>& e) const {
+    const std::size_t d = d_, dd = d * d;
+    const double* fs = frame_sums_.data() + first * d;
+    std::vector<double> S(d, 0.0), H(d, 0.0), Q(d, 0.0);
+    for (std::size_t s = 0; s < n; ++s)
+        for (std::size_t c = 0; c < d; ++c)
+            S[c] += fs[s * d + c];
+    std::vector<double> out(W);
+    for (std::size_t t = 0; t <= L_ && t < n; ++t) {
+        if (t > 0)
+            for (std::size_t c = 0; c < d; ++c)
+                H[c] += fs[(t - 1) * d + c], Q[c] += fs[(n - t) * d + c];
+        const double pairs = static_cast<double>(R_ * (n - t));
+        for (std::size_t i = 0; i < d; ++i)
+            for (std::size_t j = 0; j < d; ++j)
+                out[t * dd + i * d + j] +=
+                    -e[j] * (S[i] - H[i]) - e[i] * (S[j] - Q[j]) + pairs * e[i] * e[j];
+    }
+    return out;
+}
+
+PartSums TimeBlockSums::finish(const std::vector<double>& mean, double dt) {
+    if (seen_ != T_)
+        throw std::logic_error(
+            fmt::format("TimeBlockSums: {} frames planned, {} given", T_, seen_));
+    const std::size_t dd = d_ * d_, rest = T_ - B_ * n_;
+    if (rest > 0) {
+        pairs_across(prev_.data(), prev_frames_, buf_.data(), rest);
+        pairs_within(buf_.data(), rest);
+    }
+    std::vector<double> e(d_);
+    for (std::size_t c = 0; c < d_; ++c)
+        e[c] = mean[c] - shift_[c];
+    // Sums to correlations: divided by the origins of each lag and the replicas.
+    auto normalised = [&](std::vector<double> C, std::size_t n) {
+        for (std::size_t t = 0; t * dd < C.size(); ++t)
+            for (std::size_t q = 0; q < dd; ++q)
+                C[t * dd + q] =
+                    C[t * dd + q] / static_cast<double>(n - t) / static_cast<double>(R_);
+        return C;
+    };
+    PartSums out;
+    for (std::size_t p = 0; p < B_; ++p) {
+        auto C = normalised(corrected(W_[p], p * n_, n_, e), n_);
+        out.C0.emplace_back(C.begin(), C.begin() + static_cast<std::ptrdiff_t>(dd));
+        out.I.push_back(running_integral(C, dd, dt));
+    }
+    out.Cmean = normalised(corrected(A_, 0, T_, e), T_);
+    out.Iall = running_integral(out.Cmean, dd, dt);
+    out.npg = n_;
+    for (std::size_t c = 0; c < d_; ++c) {
+        for (auto& v : pgram_[c])
+            v *= dt;
+        for (auto& v : pg_sq_[c])
+            v *= dt * dt;
+    }
+    out.pgram = std::move(pgram_), out.pg_sq = std::move(pg_sq_);
+    return out;
+}
+
+} // namespace detail
+
+namespace {
+
+using detail::PartSums;
+using detail::TimeBlockSums;
+
+// Each replica over the whole run.
+PartSums replica_sums(const Prepared& pr) {
+    const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d, n = pr.T;
+    PartSums out;
+    out.I.resize(P), out.C0.resize(P), out.pgram.resize(d), out.pg_sq.resize(d);
+    out.Cmean.assign((L + 1) * dd, 0.0);
+    out.npg = n;
+    for (std::size_t p = 0; p < P; ++p) {
+        CorrelationSums sums(n, d, L);
+        sums.add(pr.series(p, 0), pr.R * d, pr.mean_flux.data());
+        auto C = sums.covariances();
+        for (std::size_t q = 0; q < C.size(); ++q)
+            out.Cmean[q] += C[q] / static_cast<double>(P);
+        out.C0[p].assign(C.begin(), C.begin() + static_cast<std::ptrdiff_t>(dd));
+        out.I[p] = running_integral(C, dd, pr.dt);
+        for (std::size_t c = 0; c < d; ++c) {
+            auto pg = sums.periodogram(c, pr.dt);
+            if (out.pgram[c].empty()) out.pgram[c].assign(pg.size(), 0.0);
+            if (out.pg_sq[c].empty()) out.pg_sq[c].assign(pg.size(), 0.0);
+            for (std::size_t k = 0; k < pg.size(); ++k)
+                out.pgram[c][k] += pg[k], out.pg_sq[c][k] += pg[k] * pg[k];
+        }
+    }
+    return out;
+}
+
+// Time blocks of a series held whole: the same sums as a stream's, in the same order, to the
+// bit (the shift from the first frame, the mean from the per-frame sums).
+PartSums block_sums(const Prepared& pr) {
+    TimeBlockSums sums(pr.T, pr.R, pr.d, pr.L, pr.parts.size(), pr.parts.front().length);
+    sums.add(pr.J, pr.T);
+    return sums.finish(sums.mean(), pr.dt);
 }
 
 // The shape of a running integral, found whether or not it has a flat window: the lag of its
@@ -604,6 +926,54 @@ ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<dou
 // the longest lag reached its variance (half the plateau 2 Var a bounded variable's MSD reaches)?
 // Positions of a liquid's atoms, unwrapped, are not; a position in a well is. Fluxes given as
 // table columns have no X: not confined.
+} // namespace
+
+namespace detail {
+
+// The sums this needs, gathered over frames that come in chunks: per component the sums of
+// x - x0 and its square, and of the squared displacements over L frames (a ring of the last L
+// frames of X).
+class ConfinementSums {
+  public:
+    ConfinementSums(std::size_t R, std::size_t d, std::size_t L)
+        : R_(R), d_(d), L_(L), ring_(L * R * d), x0_(d, 0.0), s1_(d, 0.0), s2_(d, 0.0),
+          msd_(d, 0.0) {}
+    void add(const double* x, std::size_t frames) {
+        const std::size_t w = R_ * d_;
+        for (std::size_t f = 0; f < frames; ++f, ++n_) {
+            const double* y = x + f * w;
+            if (n_ == 0)
+                for (std::size_t k = 0; k < w; ++k)
+                    x0_[k % d_] += y[k] / static_cast<double>(R_);
+            double* old = ring_.data() + (n_ % L_) * w;
+            for (std::size_t k = 0; k < w; ++k) {
+                const double u = y[k] - x0_[k % d_];
+                s1_[k % d_] += u, s2_[k % d_] += u * u;
+                if (n_ >= L_) msd_[k % d_] += (y[k] - old[k]) * (y[k] - old[k]);
+                old[k] = y[k];
+            }
+        }
+    }
+    std::vector<bool> confined() const {
+        std::vector<bool> out(d_, false);
+        if (n_ <= L_) return out;
+        const double n = static_cast<double>(n_ * R_), m = static_cast<double>((n_ - L_) * R_);
+        for (std::size_t c = 0; c < d_; ++c) {
+            const double mean = s1_[c] / n, var = s2_[c] / n - mean * mean;
+            out[c] = var > 0 && msd_[c] / m > var;
+        }
+        return out;
+    }
+
+  private:
+    std::size_t R_, d_, L_, n_ = 0;
+    std::vector<double> ring_, x0_, s1_, s2_, msd_;
+};
+
+} // namespace detail
+
+namespace {
+
 std::vector<bool> confinement(const mapping::Series& s, const GreenKuboOptions& o, std::size_t L) {
     std::vector<bool> out(s.dim, false);
     if (o.use_x_as_flux || s.x.empty() || s.frames <= L) return out;
@@ -769,9 +1139,8 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
     }
 }
 
-} // namespace
-
-results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options) {
+// The invariants' degeneracy needs a tensor.
+void check_invariants(const mapping::Series& s, const GreenKuboOptions& options) {
     if (!options.invariants.empty() && s.dim < 2)
         throw InputError(fmt::format(
             "{}: an invariant's degeneracy D g = 0 needs a tensor, and X has one component per "
@@ -780,63 +1149,18 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
             s.name.find("cell") != std::string::npos
                 ? "; the cells of a field are replicas, not components"
                 : ""));
-    const Prepared pr = prepare(s, options);
+}
+
+// The running integrals, their errors, plateaus, spectral and model estimates and flags, from
+// the parts' sums.
+results::Result conclude(const mapping::Series& s, const GreenKuboOptions& options,
+                         const Prepared& pr, PartSums sums, const std::vector<bool>& confined) {
     GreenKuboOptions o = options;
     o.prefactor *= pr.flux_scale * pr.flux_scale;
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d;
     const double dt = pr.dt;
-    const std::vector<bool> confined = confinement(s, o, L);
     const bool einstein = o.route == GreenKuboOptions::Route::einstein;
-    // Per part: C_ij(t), the running integral, and the periodogram of each diagonal component.
-    std::vector<std::vector<double>> I(P);
-    std::vector<double> Cmean((L + 1) * dd, 0.0);
-    std::vector<std::vector<double>> C0part(P);
-    std::vector<std::vector<double>> pgram(d), pg_sq(d);
-    std::size_t npg = 0;
-    for (std::size_t p = 0; p < P; ++p) {
-        const std::size_t n = pr.length(p), members = pr.members(p);
-        CorrelationSums total(n, d, L);
-#pragma omp parallel if (members >= 16)
-        {
-            CorrelationSums mine(n, d, L);
-#pragma omp for schedule(static)
-            for (std::size_t r = 0; r < members; ++r)
-                mine.add(pr.series(p, r), pr.R * d, pr.mean_flux.data());
-#pragma omp critical
-            total.merge(mine);
-        }
-        auto C = total.covariances();
-        for (std::size_t q = 0; q < C.size(); ++q)
-            Cmean[q] += C[q] / static_cast<double>(P);
-        C0part[p].assign(C.begin(), C.begin() + static_cast<std::ptrdiff_t>(dd));
-        I[p] = running_integral(C, dd, dt);
-        for (std::size_t c = 0; c < d; ++c) {
-            auto pg = total.periodogram(c, dt);
-            if (pgram[c].empty()) pgram[c].assign(pg.size(), 0.0), pg_sq[c].assign(pg.size(), 0.0);
-            for (std::size_t k = 0; k < pg.size() && k < pgram[c].size(); ++k)
-                pgram[c][k] += pg[k], pg_sq[c][k] += pg[k] * pg[k];
-        }
-        npg = n;
-    }
-    // With time blocks the mean correlation is over all time origins of the whole run: the
-    // blocks' own correlations miss the pairs across their edges, and the mean would change with
-    // --max-lag and --blocks. The blocks give the errors (the spread of their integrals).
-    std::vector<double> Iall;
-    if (!pr.by_replica && P >= 2) {
-        const std::size_t members = pr.R;
-        CorrelationSums total(pr.T, d, L);
-#pragma omp parallel if (members >= 16)
-        {
-            CorrelationSums mine(pr.T, d, L);
-#pragma omp for schedule(static)
-            for (std::size_t r = 0; r < members; ++r)
-                mine.add(pr.J + r * d, pr.R * d, pr.mean_flux.data());
-#pragma omp critical
-            total.merge(mine);
-        }
-        Cmean = total.covariances();
-        Iall = running_integral(Cmean, dd, dt);
-    }
+    auto& [I, C0part, Cmean, Iall, pgram, pg_sq, npg] = sums;
     // The averaged periodogram's noise: var(P_k) = S_k^2 / M_eff, with M_eff measured from the
     // spread of the parts over the lower half of the frequencies (one part: M = 1, a single
     // periodogram).
@@ -890,14 +1214,14 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
             const std::string name = element_name(s, i, j);
             std::vector<double> mean(L + 1, 0.0), err(L + 1, 0.0), corr(L + 1);
             for (std::size_t t = 0; t <= L; ++t) {
+                // Two passes: the spread is a small difference of values near the mean.
                 double m = 0, m2 = 0;
                 for (std::size_t p = 0; p < P; ++p)
-                    m += I[p][t * dd + q], m2 += I[p][t * dd + q] * I[p][t * dd + q];
+                    m += I[p][t * dd + q];
                 m /= static_cast<double>(P);
-                double var =
-                    P > 1 ? std::max(0.0, (m2 / static_cast<double>(P) - m * m) *
-                                              static_cast<double>(P) / static_cast<double>(P - 1))
-                          : nan;
+                for (std::size_t p = 0; p < P; ++p)
+                    m2 += (I[p][t * dd + q] - m) * (I[p][t * dd + q] - m);
+                const double var = P > 1 ? m2 / static_cast<double>(P - 1) : nan;
                 mean[t] = o.prefactor * (Iall.empty() ? m : Iall[t * dd + q]);
                 err[t] = o.prefactor * std::sqrt(var / static_cast<double>(P));
                 corr[t] = o.prefactor * Cmean[t * dd + q];
@@ -914,8 +1238,8 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
                     double v = static_cast<double>(m) * corr[0];
                     for (std::size_t t = 1; t < m; ++t)
                         v += 2 * static_cast<double>(m - t) * corr[t];
-                    msd[m] = dt * dt * v / o.prefactor;
-                    ratio[m] = o.prefactor * msd[m] / (2 * tau[m]);
+                    msd[m] = dt * dt * v / options.prefactor; // corr: the flux's own, unscaled
+                    ratio[m] = options.prefactor * msd[m] / (2 * tau[m]);
                 }
                 r.add_column(d == 1 ? "MSD" : "MSD_" + name.substr(2), msd);
                 r.add_column(d == 1 ? "D_msd_ratio" : name + "_msd_ratio", ratio);
@@ -1025,6 +1349,16 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
                       : fmt::format("spread of {} time blocks of the average over {} replica{}", P,
                                     pr.R, pr.R == 1 ? "" : "s"));
     r.info.emplace_back("flux", pr.flux);
+    std::vector<std::string> bounded;
+    for (std::size_t c = 0; c < d; ++c)
+        if (confined[c]) bounded.push_back(s.components.size() == d ? s.components[c] : "X");
+    if (!bounded.empty())
+        r.info.emplace_back("confined",
+                            fmt::format("{}: the mean squared displacement over the longest lag "
+                                        "exceeds the variance (X bounded at these lags: a fall of "
+                                        "the running integral after its peak is the plateau "
+                                        "problem)",
+                                        fmt::join(bounded, ", ")));
     if (!s.dt) r.warnings.push_back("the series has no time step: times are in frames");
     for (const auto& n : pr.notes)
         r.warnings.push_back(n);
@@ -1033,6 +1367,110 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
     else if (P < 8)
         r.warnings.push_back(few_pieces(P));
     return r;
+}
+
+} // namespace
+
+results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options) {
+    check_invariants(s, options);
+    const Prepared pr = prepare(s, options);
+    return conclude(s, options, pr, pr.by_replica ? replica_sums(pr) : block_sums(pr),
+                    confinement(s, options, pr.L));
+}
+
+GreenKuboStream::GreenKuboStream(const mapping::Series& header, std::size_t frames,
+                                 const GreenKuboOptions& options)
+    : plan_(std::make_unique<detail::Prepared>()), options_(options),
+      einstein_(options.route == GreenKuboOptions::Route::einstein) {
+    if (!applies(header, options))
+        throw std::logic_error("GreenKuboStream: the errors come from replicas: use green_kubo on "
+                               "the whole series");
+    check_invariants(header, options);
+    plan_->d = header.dim, plan_->R = header.replicas;
+    // The Einstein route's flux is the rate of X over each interval: one frame fewer.
+    plan_->T = einstein_ && frames > 0 ? frames - 1 : frames;
+    plan_parts(*plan_, options);
+    sums_ = std::make_unique<detail::TimeBlockSums>(
+        plan_->T, plan_->R, plan_->d, plan_->L, plan_->parts.size(), plan_->parts.front().length);
+    if (!options.use_x_as_flux)
+        confinement_ = std::make_unique<detail::ConfinementSums>(plan_->R, plan_->d, plan_->L);
+}
+
+GreenKuboStream::~GreenKuboStream() = default;
+
+bool GreenKuboStream::applies(const mapping::Series& header, const GreenKuboOptions& options) {
+    return !(options.independent_replicas && header.replicas >= 8);
+}
+
+std::size_t GreenKuboStream::frames() const {
+    return sums_->frames();
+}
+
+void GreenKuboStream::add(const mapping::Series& chunk) {
+    if (chunk.dim != plan_->d || chunk.replicas != plan_->R)
+        throw std::logic_error("GreenKuboStream: a chunk of another shape");
+    const std::size_t n = chunk.frames * plan_->R * plan_->d;
+    if (!options_.use_x_as_flux && chunk.x.size() == n) {
+        if (einstein_) return add_positions(chunk.x.data(), chunk.frames);
+        confinement_->add(chunk.x.data(), chunk.frames);
+    }
+    if (einstein_ && chunk.frames > 0) throw InputError(chunk.name + ": no positions");
+    const std::vector<double>& J = options_.use_x_as_flux ? chunk.x : chunk.xdot;
+    if (J.size() != n) throw InputError(no_flux(chunk));
+    add(J.data(), chunk.frames);
+}
+
+void GreenKuboStream::add_positions(const double* x, std::size_t frames) {
+    const std::size_t w = plan_->R * plan_->d;
+    confinement_->add(x, frames);
+    if (frames == 0) return;
+    // The displacement over each interval, the first from the last frame of the chunk before.
+    std::vector<double> J;
+    J.reserve(frames * w);
+    const bool first = last_x_.empty();
+    if (!first)
+        for (std::size_t k = 0; k < w; ++k)
+            J.push_back(x[k] - last_x_[k]);
+    for (std::size_t k = w; k < frames * w; ++k)
+        J.push_back(x[k] - x[k - w]);
+    last_x_.assign(x + (frames - 1) * w, x + frames * w);
+    add(J.data(), J.size() / w);
+}
+
+void GreenKuboStream::add(const double* J, std::size_t frames) {
+    if (sums_->frames() + frames > plan_->T)
+        throw StreamPlanChanged(
+            fmt::format("more than the {} frames planned came to the Green-Kubo sums", plan_->T));
+    const std::size_t n = frames * plan_->R * plan_->d;
+    // The scale of an extreme flux from the first chunk (the whole series is not there).
+    if (sums_->frames() == 0) plan_->flux_scale = flux_scale(J, n);
+    if (plan_->flux_scale == 1) return sums_->add(J, frames);
+    std::vector<double> scaled(J, J + n);
+    for (auto& v : scaled)
+        v /= plan_->flux_scale;
+    sums_->add(scaled.data(), frames);
+}
+
+std::size_t GreenKuboStream::block_frames() const {
+    return plan_->parts.front().length;
+}
+
+results::Result GreenKuboStream::finish(const mapping::Series& header) {
+    if (sums_->frames() != plan_->T)
+        throw StreamPlanChanged(fmt::format("{}: {} frames planned, {} came", header.source,
+                                            plan_->T, sums_->frames()));
+    plan_->dt = mapping::time_step(header);
+    if (einstein_) {
+        plan_->flux = "finite differences of X (Einstein/Helfand route: D(tau) = (1/2) dMSD/dtau)";
+        plan_->flux_scale /= plan_->dt; // the sums are of displacements, not rates
+    } else {
+        check_flux_time(header, options_);
+        plan_->flux = options_.use_x_as_flux ? "the variable itself" : header.xdot_route;
+    }
+    const std::vector<double> mean = sums_->mean();
+    plan_->mean_flux = mean;
+    return conclude(header, options_, *plan_, sums_->finish(mean, plan_->dt),
+                    confinement_ ? confinement_->confined() : std::vector<bool>(plan_->d, false));
 }
 
 std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,

@@ -26,6 +26,8 @@
 #include "results/result.hpp"
 
 #include <limits>
+#include <memory>
+#include <stdexcept>
 
 namespace cg::estimators {
 
@@ -51,6 +53,58 @@ struct GreenKuboOptions {
 };
 
 results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& options);
+
+namespace detail {
+struct Prepared;
+class TimeBlockSums;
+class ConfinementSums;
+} // namespace detail
+
+/// Thrown by GreenKuboStream when the frames that came are not the number planned (the mapping
+/// left out a repeated frame): the caller maps the series whole instead.
+struct StreamPlanChanged : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// Green-Kubo over a series that comes in chunks of frames, in order: a run too large to hold.
+/// It holds one time block of the flux (and the chunk given), whatever the number of frames, and
+/// gives green_kubo's result on the whole series, to rounding. It applies where time blocks give
+/// the errors (replicas coupled to one another, such as the atoms of one liquid, or fewer than 8),
+/// by either route: the chunks carry the flux (Ẋ, or X as the flux) and X where there is one (for
+/// the test of confinement), or X alone (Einstein).
+class GreenKuboStream {
+  public:
+    /// `header`: the series' name, components, dim and replicas; `frames`: how many will come.
+    /// Throws InputError for the requests green_kubo refuses (too few frames for the lags).
+    GreenKuboStream(const mapping::Series& header, std::size_t frames,
+                    const GreenKuboOptions& options);
+    ~GreenKuboStream();
+    GreenKuboStream(const GreenKuboStream&) = delete;
+    GreenKuboStream& operator=(const GreenKuboStream&) = delete;
+    /// Whether a series of this shape streams with these options.
+    static bool applies(const mapping::Series& header, const GreenKuboOptions& options);
+    /// The next chunk.frames frames of the flux.
+    void add(const mapping::Series& chunk);
+    /// The same from the flux itself: `frames` frames of replicas x dim values.
+    void add(const double* flux, std::size_t frames);
+    /// The Einstein route: the next frames of X (replicas x dim values each), whose
+    /// displacements are the flux.
+    void add_positions(const double* x, std::size_t frames);
+    std::size_t frames() const;
+    /// The length of a time block: the frames held at a time.
+    std::size_t block_frames() const;
+    /// The result for the whole series; `header`: the series as mapped (its times, dt, route of
+    /// Ẋ), without its frames' values.
+    results::Result finish(const mapping::Series& header);
+
+  private:
+    std::unique_ptr<detail::Prepared> plan_;
+    std::unique_ptr<detail::TimeBlockSums> sums_;
+    std::unique_ptr<detail::ConfinementSums> confinement_; // of X, where the chunks carry it
+    GreenKuboOptions options_;
+    bool einstein_ = false;
+    std::vector<double> last_x_; // Einstein: the last frame of X so far
+};
 
 struct ConditionalGreenKuboOptions {
     std::vector<std::size_t> bins{20};

@@ -50,33 +50,31 @@ mapping::Series stress_copies(mapping::Series s) {
     return s;
 }
 
-// The components along which nothing moves (the z of a 2-D run): every replica's X, or Ẋ, the same
-// in every frame. Self-diffusion is the mean over the components that move; a frozen one would
-// pull it down by a factor (d - 1) / d without a word.
-mapping::Series drop_frozen_components(mapping::Series s, std::vector<std::string>& dropped) {
-    const std::size_t d = s.dim, R = s.replicas, T = s.frames;
-    if (d < 2 || T < 2) return s;
-    const std::vector<double>& v = s.xdot.empty() ? s.x : s.xdot;
-    if (v.size() < T * R * d) return s; // no flux at all: the estimator says what is missing
-    std::vector<std::size_t> keep;
+// The components along which nothing moves (the z of a 2-D run): every replica's X, or Ẋ, the
+// same in every frame as in `first` (the first frame's R x d values). Self-diffusion is the mean
+// over the components that move; a frozen one would pull it down by a factor (d - 1) / d without
+// a word. Returns the frozen ones' indices.
+std::vector<std::size_t> frozen_components(const std::vector<double>& v, std::size_t frames,
+                                           std::size_t R, std::size_t d, const double* first) {
+    std::vector<std::size_t> out;
     for (std::size_t c = 0; c < d; ++c) {
         bool frozen = true;
-        for (std::size_t k = 0; k < T * R && frozen; ++k)
-            frozen = v[k * d + c] == v[(k % R) * d + c];
-        if (frozen)
-            dropped.push_back(s.components[c]);
-        else
-            keep.push_back(c);
+        for (std::size_t k = 0; k < frames * R && frozen; ++k)
+            frozen = v[k * d + c] == first[(k % R) * d + c];
+        if (frozen) out.push_back(c);
     }
-    if (dropped.empty() || keep.empty()) {
-        dropped.clear();
-        return s;
-    }
+    return out;
+}
+
+// X and Ẋ of the components `keep` only (all of them: s as it is).
+mapping::Series keep_components(mapping::Series s, const std::vector<std::size_t>& keep) {
+    const std::size_t d = s.dim, n = s.frames * s.replicas;
+    if (keep.size() == d) return s;
     auto select = [&](std::vector<double>& a) {
         if (a.empty()) return;
         std::vector<double> out;
-        out.reserve(T * R * keep.size());
-        for (std::size_t k = 0; k < T * R; ++k)
+        out.reserve(n * keep.size());
+        for (std::size_t k = 0; k < n; ++k)
             for (auto c : keep)
                 out.push_back(a[k * d + c]);
         a = std::move(out);
@@ -91,6 +89,97 @@ mapping::Series drop_frozen_components(mapping::Series s, std::vector<std::strin
     return s;
 }
 
+// The components that move, given the frozen ones (none move: all are kept, and the estimator
+// says what is missing).
+std::vector<std::size_t> moving(std::size_t d, const std::vector<std::size_t>& frozen) {
+    std::vector<std::size_t> keep;
+    for (std::size_t c = 0; c < d; ++c)
+        if (std::find(frozen.begin(), frozen.end(), c) == frozen.end()) keep.push_back(c);
+    if (keep.empty() || d < 2) {
+        keep.clear();
+        for (std::size_t c = 0; c < d; ++c)
+            keep.push_back(c);
+    }
+    return keep;
+}
+
+// The Green-Kubo options a transport request asks for.
+GreenKuboOptions gk_options(const TransportOptions& o, bool table) {
+    GreenKuboOptions go;
+    go.max_lag = o.max_lag;
+    go.blocks = o.blocks;
+    go.prefactor = o.prefactor;
+    if (!o.window.empty()) {
+        go.window_start = o.window[0];
+        go.window_end = o.window[1];
+        go.window_source = o.window_source;
+    }
+    go.invariants = o.invariants;
+    go.use_x_as_flux =
+        table && (o.flux || o.preset == "viscosity" || o.preset == "thermal-conductivity");
+    if (o.route == "einstein") go.route = GreenKuboOptions::Route::einstein;
+    return go;
+}
+
+// Self-diffusion: D = (1/d) sum_a int <v_a v_a>, the pooled mean over the components that move.
+// The atoms of one fluid move together (hydrodynamics): their spread would miss that, time
+// blocks do not. `s` (its frames or only its header) becomes the pooled series; `what` and
+// `note` say what was computed.
+mapping::Series self_diffusion(mapping::Series s, const std::vector<std::size_t>& keep,
+                               bool einstein, GreenKuboOptions& go, std::string& what,
+                               std::string& note) {
+    std::vector<std::string> frozen;
+    for (std::size_t c = 0; c < s.dim; ++c)
+        if (std::find(keep.begin(), keep.end(), c) == keep.end()) frozen.push_back(s.components[c]);
+    s = keep_components(std::move(s), keep);
+    const std::string comps = fmt::format("{}", fmt::join(s.components, ""));
+    const std::size_t d = s.dim;
+    s = pool_components(std::move(s));
+    go.independent_replicas = false;
+    what = einstein ? fmt::format("self-diffusion coefficient D = (1/{}) dMSD/dtau (Einstein; "
+                                  "components {})",
+                                  2 * d, comps)
+                    : fmt::format("self-diffusion coefficient D = (1/{}) int <v(0).v(t)> dt "
+                                  "(components {})",
+                                  d, comps);
+    if (!frozen.empty())
+        note = fmt::format("{} constant in every frame (a {}-D run?): D from {} alone",
+                           fmt::join(frozen, ", "), d, comps);
+    return s;
+}
+
+// The coefficient under its own name, the quantity, the Yeh-Hummer term.
+void name_result(results::Result& r, const TransportOptions& o, const std::string& what,
+                 const std::string& note) {
+    r.info.emplace_back("quantity", what);
+    if (!note.empty()) r.warnings.push_back(note);
+    // The coefficient under its own name (the D_* scalars are the generic running integral's).
+    if (o.preset == "viscosity" || o.preset == "thermal-conductivity") {
+        const bool eta = o.preset == "viscosity";
+        const std::string c = eta ? "eta" : "kappa";
+        r.scalars.emplace_back(c, r.scalar("D_value"));
+        r.scalars.emplace_back(c + "_error", r.scalar("D_value_error"));
+        r.info.emplace_back(c + "_flag", r.note("D_flag"));
+        r.info.emplace_back(
+            c + "_unit",
+            eta ? "pressure x time, in the units of the columns, --volume and --kT (LAMMPS lj: "
+                  "epsilon tau sigma^-3; real and metal mix units: convert as LAMMPS's "
+                  "examples/VISCOSITY does)"
+                : "energy / (time length temperature) with k_B = 1 in the units of --kT, from the "
+                  "columns' units (LAMMPS lj: k_B tau^-1 sigma^-1)");
+    }
+    if (o.yeh_hummer_eta > 0) {
+        // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
+        const double xi = 2.837298;
+        const double shift = o.kT * xi / (6 * std::numbers::pi * o.yeh_hummer_eta * o.box_length);
+        for (const char* m : {"D_value", "D_plateau", "D_spectral"})
+            r.scalars.emplace_back(std::string(m) + "_infinite_box", r.scalar(m) + shift);
+        r.scalars.emplace_back("yeh_hummer_correction", shift);
+        r.info.emplace_back(
+            "finite_size",
+            "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
+    }
+}
 } // namespace
 
 void TransportOptions::prepare(mapping::VariableSpec& spec, bool table) const {
@@ -125,39 +214,16 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
     const auto& [preset, route, max_lag, blocks, window, prefactor, flux_columns, volume, kT,
                  heat_flux, yeh_hummer_eta, box_length, conditional, bins, range, invariants,
                  window_source] = o;
-    GreenKuboOptions go;
-    go.max_lag = max_lag;
-    go.blocks = blocks;
-    go.prefactor = prefactor;
-    if (!window.empty()) {
-        go.window_start = window[0];
-        go.window_end = window[1];
-        go.window_source = window_source;
-    }
-    go.invariants = invariants;
-    go.use_x_as_flux =
-        table && (flux_columns || preset == "viscosity" || preset == "thermal-conductivity");
+    GreenKuboOptions go = gk_options(o, table);
     const bool einstein = route == "einstein";
-    if (einstein) go.route = GreenKuboOptions::Route::einstein;
     std::string what = "diffusion tensor", note;
     if (preset == "self-diffusion") {
-        // D = (1/3) sum_a int <v_a v_a>: the pooled mean. The atoms of one fluid move together
-        // (hydrodynamics): their spread would miss that, time blocks do not.
-        std::vector<std::string> frozen;
-        s = drop_frozen_components(std::move(s), frozen);
-        const std::string comps = fmt::format("{}", fmt::join(s.components, ""));
-        const std::size_t d = s.dim;
-        s = pool_components(std::move(s));
-        go.independent_replicas = false;
-        what = einstein ? fmt::format("self-diffusion coefficient D = (1/{}) dMSD/dtau (Einstein; "
-                                      "components {})",
-                                      2 * d, comps)
-                        : fmt::format("self-diffusion coefficient D = (1/{}) int <v(0).v(t)> dt "
-                                      "(components {})",
-                                      d, comps);
-        if (!frozen.empty())
-            note = fmt::format("{} constant in every frame (a {}-D run?): D from {} alone",
-                               fmt::join(frozen, ", "), d, comps);
+        std::vector<std::size_t> frozen;
+        const std::vector<double>& v = s.xdot.empty() ? s.x : s.xdot;
+        if (s.dim >= 2 && s.frames >= 2 && v.size() >= s.frames * s.replicas * s.dim)
+            frozen = frozen_components(v, s.frames, s.replicas, s.dim, v.data());
+        const auto keep = moving(s.dim, frozen);
+        s = self_diffusion(std::move(s), keep, einstein, go, what, note);
     } else if (preset == "viscosity" || preset == "thermal-conductivity") {
         if (!s.dt && s.time_problem.empty())
             throw InputError(fmt::format(
@@ -197,35 +263,7 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
         go.independent_replicas = false;
     }
     std::vector<results::Result> out{green_kubo(s, go)};
-    auto& r = out.front();
-    r.info.emplace_back("quantity", what);
-    if (!note.empty()) r.warnings.push_back(note);
-    // The coefficient under its own name (the D_* scalars are the generic running integral's).
-    if (preset == "viscosity" || preset == "thermal-conductivity") {
-        const bool eta = preset == "viscosity";
-        const std::string c = eta ? "eta" : "kappa";
-        r.scalars.emplace_back(c, r.scalar("D_value"));
-        r.scalars.emplace_back(c + "_error", r.scalar("D_value_error"));
-        r.info.emplace_back(c + "_flag", r.note("D_flag"));
-        r.info.emplace_back(
-            c + "_unit",
-            eta ? "pressure x time, in the units of the columns, --volume and --kT (LAMMPS lj: "
-                  "epsilon tau sigma^-3; real and metal mix units: convert as LAMMPS's "
-                  "examples/VISCOSITY does)"
-                : "energy / (time length temperature) with k_B = 1 in the units of --kT, from the "
-                  "columns' units (LAMMPS lj: k_B tau^-1 sigma^-1)");
-    }
-    if (yeh_hummer_eta > 0) {
-        // Yeh & Hummer (2004): the periodic images slow diffusion by kT xi / (6 pi eta L).
-        const double xi = 2.837298;
-        const double shift = kT * xi / (6 * std::numbers::pi * yeh_hummer_eta * box_length);
-        for (const char* m : {"D_value", "D_plateau", "D_spectral"})
-            r.scalars.emplace_back(std::string(m) + "_infinite_box", r.scalar(m) + shift);
-        r.scalars.emplace_back("yeh_hummer_correction", shift);
-        r.info.emplace_back(
-            "finite_size",
-            "D_*_infinite_box = D + kT xi / (6 pi eta L), xi = 2.837298 (cubic box)");
-    }
+    name_result(out.front(), o, what, note);
     if (conditional) {
         ConditionalGreenKuboOptions co;
         co.bins = bins;
@@ -233,6 +271,75 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
         for (auto& c : green_kubo_conditional(s, go, co))
             out.push_back(std::move(c));
     }
+    return out;
+}
+
+bool TransportStream::applies(const TransportOptions& o, bool table) {
+    return !table && o.preset == "self-diffusion" && !o.conditional;
+}
+
+TransportStream::TransportStream(const TransportOptions& o) : o_(o), go_(gk_options(o, false)) {
+    if (!applies(o, false))
+        throw std::logic_error("TransportStream: the self-diffusion preset only");
+}
+
+TransportStream::~TransportStream() = default;
+
+void TransportStream::add(const mapping::Series& chunk) {
+    const std::size_t R = chunk.replicas, d = chunk.dim, n = chunk.frames * R * d;
+    const bool einstein = o_.route == "einstein";
+    // What says which components move: the velocities, else the positions (as transport()).
+    const std::vector<double>& v = chunk.xdot.size() == n ? chunk.xdot : chunk.x;
+    const bool have = v.size() == n && n > 0;
+    if (!gk_) {
+        // The components that move, judged on the first chunk (and checked on every later one).
+        if (have) first_.assign(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(R * d));
+        if (have && d >= 2 && chunk.frames >= 2)
+            frozen_ = frozen_components(v, chunk.frames, R, d, first_.data());
+        keep_ = moving(d, frozen_);
+        if (keep_.size() == d) frozen_.clear();
+        mapping::Series header = chunk;
+        header.x.clear(), header.xdot.clear(), header.a.clear(), header.frames = 0;
+        std::string what, note;
+        GreenKuboOptions go = go_;
+        header = self_diffusion(std::move(header), keep_, einstein, go, what, note);
+        gk_ = std::make_unique<GreenKuboStream>(header, frames_, go);
+        first_frames_ = chunk.frames;
+    }
+    if (have)
+        for (std::size_t c : frozen_)
+            for (std::size_t k = 0; k < chunk.frames * R; ++k)
+                if (v[k * d + c] != first_[(k % R) * d + c])
+                    throw InputError(fmt::format(
+                        "{}: {} {} was the same in each of the first {} frames and changes at "
+                        "frame {}: give the components that move (--components)",
+                        chunk.source, &v == &chunk.xdot ? "velocity" : "position",
+                        chunk.components[c], first_frames_, gk_->frames() + k / R));
+    if (frozen_.empty() && chunk.frames > 0) {
+        // Pooled, the layout frames x replicas x dim is frames x (replicas dim) x 1 already.
+        if (einstein && chunk.x.size() == n)
+            return gk_->add_positions(chunk.x.data(), chunk.frames);
+        if (!einstein && chunk.xdot.size() == n) return gk_->add(chunk.xdot.data(), chunk.frames);
+    }
+    // Components left out, or something missing (the stream says what).
+    mapping::Series pooled = chunk;
+    std::string what, note;
+    GreenKuboOptions go = go_;
+    pooled = self_diffusion(std::move(pooled), keep_, einstein, go, what, note);
+    gk_->add(pooled);
+}
+
+std::vector<results::Result> TransportStream::finish(mapping::Series header) {
+    if (!gk_) throw InputError(header.source + ": no frame came");
+    std::string what, note;
+    GreenKuboOptions go = go_;
+    header = self_diffusion(std::move(header), keep_, o_.route == "einstein", go, what, note);
+    std::vector<results::Result> out{gk_->finish(header)};
+    name_result(out.front(), o_, what, note);
+    out.front().info.emplace_back(
+        "memory", fmt::format("streamed: {} held {} frames at a time (one time block)",
+                              o_.route == "einstein" ? "the displacements" : "the velocities",
+                              gk_->block_frames()));
     return out;
 }
 

@@ -109,4 +109,33 @@ inline const Schema<TransportOptions>& transport_schema() {
 std::vector<results::Result> transport(mapping::Series series, const TransportOptions& options,
                                        bool table);
 
+/// The self-diffusion preset (either route) over a trajectory that comes in chunks (SeriesChunks),
+/// for runs too large to hold: memory is one time block of the velocities whatever the number of
+/// frames, and the result is transport()'s on the whole series, to rounding. The components
+/// that move are judged on the first chunk (a later change is an error that names the frame).
+class TransportStream {
+  public:
+    /// Whether a request streams: the self-diffusion preset, without D(x), from a
+    /// trajectory.
+    static bool applies(const TransportOptions& options, bool table);
+    explicit TransportStream(const TransportOptions& options);
+    ~TransportStream();
+    TransportStream(const TransportStream&) = delete;
+    TransportStream& operator=(const TransportStream&) = delete;
+    /// Before the first chunk: the number of frames that will come.
+    void start(std::size_t frames) { frames_ = frames; }
+    void add(const mapping::Series& chunk);
+    /// `header`: the series as mapped, without its frames' values (its times kept). Throws
+    /// StreamPlanChanged when fewer frames came than start() said.
+    std::vector<results::Result> finish(mapping::Series header);
+
+  private:
+    TransportOptions o_;
+    GreenKuboOptions go_;
+    std::size_t frames_ = 0, first_frames_ = 0;
+    std::vector<std::size_t> keep_, frozen_;
+    std::vector<double> first_; // the first frame's velocities, R x d
+    std::unique_ptr<GreenKuboStream> gk_;
+};
+
 } // namespace cg::estimators

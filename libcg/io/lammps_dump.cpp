@@ -151,6 +151,7 @@ class LammpsDumpReader final : public Reader {
         }
         last_step_ = h.step;
         ++position_;
+        src_.release_before(h.start); // a scan of a whole file (frame_count) holds no more
         return true;
     }
 

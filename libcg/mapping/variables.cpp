@@ -803,7 +803,8 @@ std::vector<io::IndexGroup> groups_in_subset(const std::vector<io::IndexGroup>& 
 
 Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                       const VariableSpec& spec, const io::Topology* topology,
-                      const WarningHandler& warn, const ProgressHandler& progress) {
+                      const WarningHandler& warn, const ProgressHandler& progress,
+                      const SeriesChunks* chunks) {
     check(spec);
     Series out;
     std::vector<io::IndexGroup> groups;
@@ -910,6 +911,9 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                 reader.path()));
         }
     }
+    if (chunks && (is_modes || is_cells || spec.also_wrapped))
+        throw std::logic_error("map_trajectory: cells, modes and x_wrapped are not handed over in "
+                               "chunks");
     if (is_modes) {
         Series modes = map_modes(frames, f, reader, spec, mass, members[0], warn);
         modes.source = reader.path();
@@ -1000,7 +1004,11 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     // Room for every frame at once (growing vectors of this size cost more in page faults and
     // copies than the mapping itself): the file's size over the first frame's, with a margin
     // (frames differ in size by a few digits; one frame too many would double the memory).
-    if (const auto p = reader.progress(); p.done > 0 && p.total > 0) {
+    if (chunks) {
+        const std::size_t per_frame = members.size() * out.dim;
+        if (positions) out.x.reserve(chunks->frames * per_frame);
+        if (velocities) out.xdot.reserve(chunks->frames * per_frame);
+    } else if (const auto p = reader.progress(); p.done > 0 && p.total > 0) {
         // The first selected frame is frame `first` of the file: the bytes read so far cover
         // first + 1 frames.
         const std::size_t first = frames.index();
@@ -1018,6 +1026,22 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     }
     std::size_t nframes = 0;
     bool overridden = false;
+    // The frames mapped since the last piece, handed over with the header, then let go (their
+    // times stay: the spacing is judged on all of them at the end).
+    std::size_t handed = 0;
+    Series piece;
+    auto hand_over = [&] {
+        const std::size_t n = nframes - handed;
+        piece.name = out.name, piece.source = reader.path(), piece.components = out.components;
+        piece.dim = out.dim, piece.replicas = out.replicas, piece.frames = n;
+        piece.xdot_route = out.xdot_route, piece.even = out.even, piece.a_names = out.a_names;
+        piece.time.assign(out.time.end() - static_cast<std::ptrdiff_t>(n), out.time.end());
+        piece.x.swap(out.x), piece.xdot.swap(out.xdot), piece.a.swap(out.a);
+        chunks->take(piece);
+        piece.x.swap(out.x), piece.xdot.swap(out.xdot), piece.a.swap(out.a);
+        out.x.clear(), out.xdot.clear(), out.a.clear();
+        handed = nframes;
+    };
     FrameSequence sequence(f, reader, warn,
                            !(is_com && !spec.per_molecule && io::trim(spec.select) == "all"));
     do {
@@ -1069,11 +1093,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             }
         }
         ++nframes;
+        if (chunks && nframes % chunks->frames == 0) hand_over();
         if (progress && nframes % 64 == 0) {
             const auto p = reader.progress();
             progress(nframes, p.done, p.total);
         }
     } while (frames.next(f));
+    if (chunks && nframes > handed) hand_over();
     out.frames = nframes;
     out.source = reader.path();
     out.unwrapping = !positions ? "not needed (no positions kept)"

@@ -8,6 +8,7 @@
 #include "mapping/series.hpp"
 
 #include <array>
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -88,6 +89,15 @@ struct VariableSpec {
 /// InputError naming the option; map_trajectory calls it before it reads a frame.
 void check(const VariableSpec& spec);
 
+/// The series handed over in pieces as it is mapped, for estimators that stream (a run too large
+/// to hold): `take` gets every `frames` frames (the last piece may be shorter) a Series with every
+/// field of the whole but only those frames' x, xdot and a (frames: their number; time: theirs).
+/// map_trajectory then returns the series without x, xdot and a, its times kept. Position,
+/// centre-of-mass and distance variables only (not cells or modes, nor x_wrapped).
+struct SeriesChunks {
+    std::size_t frames = 256;
+    std::function<void(const Series&)> take;
+};
 /// Maps the selected frames of a trajectory to the series of the variable (modes: per axis
 /// a of the box and wavenumber n, k = 2 pi n / L, the Fourier components sum_i m_i e^{i k r_ia},
 /// sum_i m_i v_ia e^{i k r_ia} and the two transverse sum_i m_i v_ib e^{i k r_ia}; replicas are
@@ -97,7 +107,8 @@ void check(const VariableSpec& spec);
 /// for an impossible request (naming what is missing), FormatError from the reader.
 Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                       const VariableSpec& spec, const io::Topology* topology = nullptr,
-                      const WarningHandler& warn = {}, const ProgressHandler& progress = {});
+                      const WarningHandler& warn = {}, const ProgressHandler& progress = {},
+                      const SeriesChunks* chunks = nullptr);
 
 /// The series of one or more table columns (X of dimension columns.size()); Ẋ by central finite
 /// differences of the rows when `finite_difference` (labelled so), else none. The time comes from

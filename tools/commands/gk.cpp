@@ -44,10 +44,34 @@ Command gk_command() {
                 gk.prepare(var.spec, table);
                 if (var.spec.components.empty()) var.spec.components = "x";
                 o->gk.check_bins(var.components_known());
+                auto units_of = [](const mapping::Series& s) {
+                    mapping::Series units;
+                    units.x_unit = s.x_unit, units.time_unit = s.time_unit;
+                    units.unwrapping = s.unwrapping;
+                    return units;
+                };
+                // Self-diffusion streams: the velocities of every atom are the largest series
+                // cg maps, and a long run's would not fit in memory.
+                if (estimators::TransportStream::applies(gk, table) && var.streams(o->files, in)) {
+                    estimators::TransportStream st(gk);
+                    VariableOptions::Stream stream{
+                        [&st](std::size_t n) { st.start(n); },
+                        {256, [&st](const mapping::Series& c) { st.add(c); }}};
+                    results::Provenance streamed = prov;
+                    try {
+                        auto s = var.series(o->files, in, common, streamed, &stream);
+                        const auto units = units_of(s);
+                        report(st.finish(std::move(s)), streamed, common, o->output, &units);
+                        return 0;
+                    } catch (const estimators::StreamPlanChanged& e) {
+                        warn(common, fmt::format("{}: the frames mapped were not those counted "
+                                                 "(a repeated frame left out?): read again, "
+                                                 "whole",
+                                                 e.what()));
+                    }
+                }
                 auto s = var.series(o->files, in, common, prov);
-                mapping::Series units;
-                units.x_unit = s.x_unit, units.time_unit = s.time_unit;
-                units.unwrapping = s.unwrapping;
+                const auto units = units_of(s);
                 report(estimators::transport(std::move(s), gk, table), prov, common, o->output,
                        &units);
                 return 0;

@@ -1,0 +1,126 @@
+"""The streamed Green-Kubo (issue 17, part 1): cg gk --preset self-diffusion on a trajectory maps
+it in chunks and holds one time block of the velocities, not the run. On LAMMPS runs (3-D and
+2-D, whose vz is 0 in every frame), by both routes, and on the GROMACS and H5MD files of
+data-small, the streamed
+result equals the one from the whole series in memory (a selection by time makes cg read it
+whole) to 1e-12; a frame repeated within a file (the count before reading is then off) is read
+again whole, with a warning; a file cut off mid-frame streams to its last complete frame.
+
+usage: streaming_test.py CG_BINARY DATA_DIR INPUTS_DIR SCRATCH_DIR
+"""
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
+binary, data, inputs, scratch = sys.argv[1:5]
+shutil.rmtree(scratch, ignore_errors=True)
+os.makedirs(scratch)
+p = lambda name: os.path.join(scratch, name)  # noqa: E731
+for dim in (2, 3):
+    subprocess.run(["lmp", "-var", "dim", str(dim), "-var", "out", p(f"lj{dim}.dump"), "-in",
+                    os.path.join(inputs, "streaming.lmp"), "-log", "none", "-screen", "none"],
+                   check=True)
+
+
+def gk(*args, expect=0):
+    r = subprocess.run([binary, "gk", *args, "--preset", "self-diffusion", "--json"],
+                       capture_output=True, text=True)
+    if r.returncode != expect:
+        raise SystemExit(f"cg gk {' '.join(args)} exited {r.returncode}: {r.stderr}")
+    return (json.loads(r.stdout)["results"][0] if expect == 0 else None), r.stderr
+
+
+def differ(a, b):
+    """The largest relative difference of two results' columns (of each column's largest value)
+    and scalars, and whether their flags and warnings are the same."""
+    worst = 0.0
+    for name, x in a["columns"].items():
+        y = b["columns"][name]
+        big = max((abs(v) for v in x if v is not None), default=0) or 1
+        for u, v in zip(x, y):
+            if (u is None) != (v is None):
+                return math.inf, False
+            if u is not None:
+                worst = max(worst, abs(u - v) / big)
+    for name, u in a["scalars"].items():
+        v = b["scalars"][name]
+        if (u is None) != (v is None):
+            return math.inf, False
+        if u is not None and u != v:
+            worst = max(worst, abs(u - v) / abs(u))
+    same = {k: v for k, v in a["info"].items() if k != "memory"} == \
+        {k: v for k, v in b["info"].items() if k != "memory"} and a["warnings"] == b["warnings"]
+    return worst, same
+
+
+def compare(label, *args):
+    s, _ = gk(*args)
+    w, _ = gk(*args, "--time-begin", "0")
+    worst, same = differ(w, s)
+    check("streamed" in s["info"].get("memory", "") and "memory" not in w["info"],
+          f"{label}: the first streams, the second is read whole")
+    check(worst < 1e-12 and same,
+          f"{label}: streamed = whole to {worst:.1e} (D = {s['scalars']['D_value']}, flag "
+          f"{s['info']['D_flag']}), flags and warnings the same: {same}")
+    return s
+
+
+lj3, lj2 = p("lj3.dump"), p("lj2.dump")
+s = compare("LAMMPS 3-D", lj3, "--timestep", "0.005", "--max-lag", "30")
+check(s["scalars"]["series_for_errors"] == 4, f"4 time blocks: {s['scalars']['series_for_errors']}")
+compare("--begin 7 --stride 3 --blocks 5", lj3, "--timestep", "0.005", "--max-lag", "10",
+        "--begin", "7", "--stride", "3", "--blocks", "5")
+compare("--end 500 --max-lag 24 --blocks 9", lj3, "--timestep", "0.005", "--end", "500",
+        "--max-lag", "24", "--blocks", "9")
+s = compare("LAMMPS 2-D (vz = 0)", lj2, "--timestep", "0.005", "--max-lag", "30")
+check("components xy" in s["info"]["quantity"] and any("z constant" in w for w in s["warnings"]),
+      f"2-D: D of x and y, z said to be constant: {s['info']['quantity']}, {s['warnings']}")
+s = compare("Einstein route", lj3, "--timestep", "0.005", "--max-lag", "30", "--route", "einstein")
+check("displacements" in s["info"]["memory"] and "MSD" in s["columns"],
+      f"the Einstein route streams the displacements: {s['info']['memory']}")
+compare("Einstein route, 2-D", lj2, "--timestep", "0.005", "--max-lag", "30", "--route", "einstein")
+compare("Einstein route, xtc (positions only)", os.path.join(data, "lj.xtc"), "--max-lag", "5",
+        "--route", "einstein")
+compare("GROMACS trr", os.path.join(data, "lj.trr"), "--max-lag", "5")
+compare("H5MD", os.path.join(data, "lj.h5md"), "--max-lag", "5")
+compare("gzip dump", os.path.join(data, "lj-unwrapped.dump.gz"), "--timestep", "0.005",
+        "--max-lag", "5")
+
+# A frame repeated within one file: the count before reading includes it, the mapping leaves
+# it out; cg says so and reads the run again, whole.
+with open(lj3) as f:
+    text = f.read()
+frames = text.split("ITEM: TIMESTEP\n")[1:]
+with open(p("repeat.dump"), "w") as f:
+    for k, fr in enumerate(frames):
+        f.write("ITEM: TIMESTEP\n" + fr)
+        if k == 300:
+            f.write("ITEM: TIMESTEP\n" + fr)
+s, err = gk(p("repeat.dump"), "--timestep", "0.005", "--max-lag", "30")
+w, _ = gk(lj3, "--timestep", "0.005", "--max-lag", "30", "--time-begin", "0")
+worst, _ = differ(w, s)
+check("read again, whole" in err and "repeats step" in err and worst < 1e-12,
+      f"a repeated frame: read again whole, the same D ({worst:.1e}): {err.strip()}")
+
+# Cut off in the middle of the last frame: streamed to the last complete one, with a warning.
+with open(p("cut.dump"), "w") as f:
+    f.write(text[: len(text) - len(frames[-1]) // 2])
+s, err = gk(p("cut.dump"), "--timestep", "0.005", "--max-lag", "30")
+w, _ = gk(p("cut.dump"), "--timestep", "0.005", "--max-lag", "30", "--time-begin", "0")
+worst, same = differ(w, s)
+check("cut off" in err and err.count("cut off") == 1 and worst < 1e-12 and
+      "streamed" in s["info"]["memory"],
+      f"a file cut mid-frame streams to its last complete frame ({worst:.1e}): {err.strip()}")
+
+# What cannot stream still says what is wrong.
+_, err = gk(os.path.join(data, "lj.xtc"), "--max-lag", "5", expect=1)
+check("no flux" in err and "velocities" in err, f"an xtc without velocities: {err.strip()}")
+_, err = gk(lj3, "--timestep", "0.005", "--max-lag", "400", expect=1)
+check("--max-lag 400" in err, f"too long a lag: {err.strip()}")
+finish()
