@@ -137,6 +137,11 @@ add_test(NAME streaming
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/streaming_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/streaming)
+if(CG_WITH_MPI)
+  add_test(NAME mpi
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.py $<TARGET_FILE:cg>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
+endif()
 add_test(NAME split_runs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/split_runs_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs

@@ -3,8 +3,12 @@
 add_library(cg_commands STATIC cli.cpp commands.cpp options.cpp commands/info.cpp
             commands/convert.cpp commands/estimate.cpp commands/analyze.cpp commands/gk.cpp
             commands/plot.cpp commands/simulate.cpp commands/model.cpp commands/fluid.cpp
-            commands/options_table.cpp)
+            commands/options_table.cpp parallel.cpp)
 target_include_directories(cg_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+if(CG_WITH_MPI)
+  target_compile_definitions(cg_commands PRIVATE CG_WITH_MPI)
+  target_link_libraries(cg_commands PUBLIC MPI::MPI_CXX)
+endif()
 target_link_libraries(cg_commands PUBLIC cg_lib CLI11::CLI11 nlohmann_json::nlohmann_json
                       PkgConfig::TOMLPP PRIVATE cg_warnings)
 

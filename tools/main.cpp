@@ -1,12 +1,29 @@
 #include "cli.hpp"
+#include "parallel.hpp"
 
 #include <gsl/gsl_errno.h>
 
+#include <iostream>
 #include <string>
 #include <vector>
 
 int main(int argc, char** argv) {
     // GSL's default handler aborts; cg checks the status of every GSL call it makes instead.
     gsl_set_error_handler_off();
-    return cg::cli::run(std::vector<std::string>(argv + 1, argv + argc), true);
+    cg::parallel::start(argc, argv); // under mpirun only
+    const std::vector<std::string> args(argv + 1, argv + argc);
+    if (const auto* ranks = cg::parallel::ranks();
+        ranks && ranks->parallel() && (args.empty() || args.front() != "gk")) {
+        if (ranks->rank == 0)
+            std::cerr << "cg: error: under mpirun only cg gk (--preset self-diffusion) shares "
+                         "out its frames; run cg "
+                      << (args.empty() ? std::string("COMMAND") : args.front())
+                      << " without mpirun\n";
+        cg::parallel::abort_all(1);
+    }
+    const int code = cg::cli::run(args, true);
+    // An error on one rank leaves the others waiting in a collective: end them all.
+    if (code != 0) cg::parallel::abort_all(code);
+    cg::parallel::stop();
+    return code;
 }

@@ -327,18 +327,27 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         provenance.add_input(topology);
     }
     auto reader = in.open(files, common);
+    io::FrameSelection selection = in.frames();
     if (stream) {
         // The frames [begin, end) with the stride, counted from the reader's index (a scan of
         // the file's frame headers, kept for the seeks).
-        const io::FrameSelection sel = in.frames();
-        const std::size_t n = reader->frame_count(), stride = std::max<std::size_t>(sel.stride, 1);
-        const std::size_t b = sel.begin.value_or(0), e = std::min(sel.end.value_or(n), n);
-        stream->start(e > b ? (e - b + stride - 1) / stride : 0);
+        const std::size_t n = reader->frame_count();
+        const std::size_t stride = std::max<std::size_t>(selection.stride, 1);
+        const std::size_t b = selection.begin.value_or(0),
+                          e = std::min(selection.end.value_or(n), n);
+        const std::size_t count = e > b ? (e - b + stride - 1) / stride : 0;
+        const auto [first, last] = stream->start(count);
+        if (first > 0 || last < count) {
+            // Selected frames [first, last): file frames b + first stride, ..., b + (last - 1)
+            // stride.
+            selection.begin = b + first * stride;
+            selection.end = last > first ? b + (last - 1) * stride + 1 : b + first * stride;
+        }
     }
     ProgressLine progress(common, files.size() > 1 ? fmt::format("reading {} parts", files.size())
                                                    : "reading " + file);
     auto s = mapping::map_trajectory(
-        *reader, in.frames(), spec2, top ? &*top : nullptr,
+        *reader, selection, spec2, top ? &*top : nullptr,
         [&common](const std::string& m) { warn(common, m); },
         [&progress](std::size_t n, std::uint64_t done, std::uint64_t total) {
             progress(n, done, total);

@@ -88,10 +88,11 @@ struct VariableOptions {
     /// Maps `files` (a table, or a trajectory in one or several parts) to the series of the
     /// variable.
     /// With `stream`: the frames go to stream->chunks as they are mapped, after stream->start
-    /// is told how many the selection holds, and the series comes back without their values
-    /// (for estimators that stream: a run too large to hold). Only where streams() says so.
+    /// is told how many the selection holds (it answers which of them [first, last) to map: all,
+    /// or a rank's part), and the series comes back without their values (for estimators that
+    /// stream: a run too large to hold). Only where streams() says so.
     struct Stream {
-        std::function<void(std::size_t)> start;
+        std::function<std::pair<std::size_t, std::size_t>(std::size_t)> start;
         mapping::SeriesChunks chunks;
     };
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,

@@ -368,36 +368,63 @@ struct PartSums {
 // and the spectral estimate takes k >= 1 only: it is used as it comes.
 class TimeBlockSums {
   public:
+    /// A run of T frames in `blocks` blocks of `block_length`. A part of it (one rank of a
+    /// parallel run): the blocks [first, first + count), then the frames after the last block
+    /// when `rest`; the `pre` frames before the first are given first, for the pairs across
+    /// the join before it.
     TimeBlockSums(std::size_t T, std::size_t R, std::size_t d, std::size_t L, std::size_t blocks,
-                  std::size_t block_length)
-        : T_(T), R_(R), d_(d), L_(L), B_(blocks), n_(block_length), A_((L + 1) * d * d, 0.0),
-          pgram_(d), pg_sq_(d) {
-        frame_sums_.reserve(T * d);
+                  std::size_t block_length, std::size_t first = 0,
+                  std::size_t count = std::size_t(-1), bool rest = true, std::size_t pre = 0)
+        : T_(T), R_(R), d_(d), L_(L), B_(blocks), n_(block_length), first_(first),
+          count_(std::min(count, blocks - std::min(first, blocks))), rest_(rest), pre_(pre),
+          A_((L + 1) * d * d, 0.0), pgram_(d, std::vector<double>(block_length / 2 + 1, 0.0)),
+          pg_sq_(pgram_) {
+        frame_sums_.reserve(local() * d);
     }
 
+    /// The shift removed from every value (else the first frame's mean over the replicas).
+    void set_shift(std::vector<double> shift) { shift_ = std::move(shift); }
+    const std::vector<double>& shift() const { return shift_; }
     /// The next `frames` frames of the run, R x d values each.
     void add(const double* J, std::size_t frames);
+    /// Frames of the part given so far (not counting the `pre` ones), and how many it has.
     std::size_t frames() const { return seen_; }
+    std::size_t local() const { return count_ * n_ + (rest_ ? T_ - B_ * n_ : 0); }
     /// The pooled mean <J> over every frame and replica, per component.
     std::vector<double> mean() const;
     PartSums finish(const std::vector<double>& mean, double dt);
 
+    // A part's sums, for the reduction over the ranks: those that add (the correlation over all
+    // origins, the periodograms), and those in the order of the frames (each block's
+    // correlation, each frame's replica sums); merged() takes the reduced ones at rank 0.
+    std::vector<double> summed();
+    std::vector<double> blocks_ordered() const;
+    const std::vector<double>& frames_ordered() const { return frame_sums_; }
+    void merged(const std::vector<double>& summed, const std::vector<double>& blocks,
+                std::vector<double> frames);
+
   private:
+    void close(); // the pairs of the frames after the last block
     void close_block(const double* block);
     // sum_r y_i(later) y_j(earlier) over the pairs with the earlier frame among the `nb` frames
     // before a join and the later among the `na` after it, lags 1..L, into A_.
     void pairs_across(const double* before, std::size_t nb, const double* after, std::size_t na);
     // The same for pairs within the `n` frames of `seg`, lags 0..L.
     void pairs_within(const double* seg, std::size_t n);
-    double pair_sum(const double* a, const double* b, std::size_t i, std::size_t j) const;
+    // sum over replicas r0 <= r < r1 of y_i(a) y_j(b).
+    double pair_sum(const double* a, const double* b, std::size_t i, std::size_t j, std::size_t r0,
+                    std::size_t r1) const;
     // The correction above, for a segment of `n` frames starting at frame `first`.
     std::vector<double> corrected(const std::vector<double>& W, std::size_t first, std::size_t n,
                                   const std::vector<double>& e) const;
 
-    std::size_t T_, R_, d_, L_, B_, n_;
+    std::size_t T_, R_, d_, L_, B_, n_, first_, count_;
+    bool rest_;
+    std::size_t pre_;
+    bool closed_ = false;
     std::vector<double> shift_;
     std::vector<double> buf_, prev_; // the block being filled; the last frames of the one before
-    std::size_t fill_ = 0, prev_frames_ = 0, seen_ = 0, done_ = 0;
+    std::size_t fill_ = 0, prev_frames_ = 0, seen_ = 0, done_ = 0, pre_seen_ = 0;
     std::vector<double> A_;              // all origins: sum_r sum_s y_i(s + t) y_j(s)
     std::vector<std::vector<double>> W_; // per block: the same within the block
     std::vector<double> frame_sums_;     // per frame: sum_r y_c
@@ -415,9 +442,21 @@ void TimeBlockSums::add(const double* J, std::size_t frames) {
         for (auto& v : shift_)
             v /= static_cast<double>(R_);
     }
-    if (seen_ + frames > T_)
+    // The frames before the part: the last L of them join the first block's pairs.
+    if (pre_seen_ < pre_) {
+        const std::size_t k = std::min(pre_ - pre_seen_, frames);
+        prev_.insert(prev_.end(), J, J + k * w);
+        pre_seen_ += k, prev_frames_ += k;
+        if (prev_frames_ > L_) {
+            prev_.erase(prev_.begin(),
+                        prev_.begin() + static_cast<std::ptrdiff_t>((prev_frames_ - L_) * w));
+            prev_frames_ = L_;
+        }
+        J += k * w, frames -= k;
+    }
+    if (seen_ + frames > local())
         throw std::logic_error(
-            fmt::format("TimeBlockSums: {} frames planned, {} given", T_, seen_ + frames));
+            fmt::format("TimeBlockSums: {} frames planned, {} given", local(), seen_ + frames));
     for (std::size_t f = 0; f < frames; ++f) {
         const double* y = J + f * w;
         for (std::size_t c = 0; c < d_; ++c) {
@@ -429,7 +468,7 @@ void TimeBlockSums::add(const double* J, std::size_t frames) {
     }
     std::size_t f = 0;
     while (f < frames) {
-        if (done_ < B_) {
+        if (done_ < count_) {
             // A whole block in the input is taken where it lies; else it is gathered.
             const std::size_t k = std::min(n_ - fill_, frames - f);
             if (fill_ == 0 && k == n_) {
@@ -456,7 +495,7 @@ void TimeBlockSums::add(const double* J, std::size_t frames) {
 
 void TimeBlockSums::close_block(const double* block) {
     const std::size_t w = R_ * d_;
-    if (done_ > 0) pairs_across(prev_.data(), prev_frames_, block, n_);
+    if (prev_frames_ > 0) pairs_across(prev_.data(), prev_frames_, block, n_);
     CorrelationSums total(n_, d_, L_);
 #pragma omp parallel if (R_ >= 16)
     {
@@ -472,7 +511,6 @@ void TimeBlockSums::close_block(const double* block) {
         A_[q] += W_.back()[q];
     for (std::size_t c = 0; c < d_; ++c) {
         auto pg = total.periodogram(c, 1.0);
-        if (pgram_[c].empty()) pgram_[c].assign(pg.size(), 0.0), pg_sq_[c].assign(pg.size(), 0.0);
         for (std::size_t k = 0; k < pg.size(); ++k)
             pgram_[c][k] += pg[k], pg_sq_[c][k] += pg[k] * pg[k];
     }
@@ -481,18 +519,18 @@ void TimeBlockSums::close_block(const double* block) {
     ++done_;
 }
 
-double TimeBlockSums::pair_sum(const double* a, const double* b, std::size_t i,
-                               std::size_t j) const {
+double TimeBlockSums::pair_sum(const double* a, const double* b, std::size_t i, std::size_t j,
+                               std::size_t r0, std::size_t r1) const {
     const double si = shift_[i], sj = shift_[j];
     double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-    std::size_t r = 0;
-    for (; r + 4 <= R_; r += 4) {
+    std::size_t r = r0;
+    for (; r + 4 <= r1; r += 4) {
         s0 += (a[r * d_ + i] - si) * (b[r * d_ + j] - sj);
         s1 += (a[(r + 1) * d_ + i] - si) * (b[(r + 1) * d_ + j] - sj);
         s2 += (a[(r + 2) * d_ + i] - si) * (b[(r + 2) * d_ + j] - sj);
         s3 += (a[(r + 3) * d_ + i] - si) * (b[(r + 3) * d_ + j] - sj);
     }
-    for (; r < R_; ++r)
+    for (; r < r1; ++r)
         s0 += (a[r * d_ + i] - si) * (b[r * d_ + j] - sj);
     return (s0 + s1) + (s2 + s3);
 }
@@ -500,18 +538,33 @@ double TimeBlockSums::pair_sum(const double* a, const double* b, std::size_t i,
 void TimeBlockSums::pairs_across(const double* before, std::size_t nb, const double* after,
                                  std::size_t na) {
     const std::size_t w = R_ * d_, dd = d_ * d_;
-    // Each lag's entries are its own: the lags share out over the threads (the longer lags
-    // have more pairs, hence dynamic).
-#pragma omp parallel for schedule(dynamic, 4) if (L_ * R_ >= 4096)
-    for (std::size_t t = 1; t <= L_; ++t)
-        for (std::size_t u = 1; u <= std::min(t, nb); ++u) {
-            if (t - u >= na) continue;
-            const double* late = after + (t - u) * w;
-            const double* early = before + (nb - u) * w;
-            for (std::size_t i = 0; i < d_; ++i)
-                for (std::size_t j = 0; j < d_; ++j)
-                    A_[t * dd + i * d_ + j] += pair_sum(late, early, i, j);
+    // The replicas in pieces whose rows (L frames either side) stay in the cache, shared out
+    // over the threads in a fixed order, and the threads' sums added in a fixed order.
+    const std::size_t piece = std::max<std::size_t>(1, 16384 / (d_ * (L_ + 1)));
+    const std::size_t pieces = (R_ + piece - 1) / piece;
+    const int threads = pieces >= 2 ? omp_get_max_threads() : 1;
+    std::vector<std::vector<double>> part(static_cast<std::size_t>(threads),
+                                          std::vector<double>(A_.size(), 0.0));
+#pragma omp parallel num_threads(threads)
+    {
+        auto& mine = part[static_cast<std::size_t>(omp_get_thread_num())];
+#pragma omp for schedule(static)
+        for (std::size_t c = 0; c < pieces; ++c) {
+            const std::size_t r0 = c * piece, r1 = std::min(R_, r0 + piece);
+            for (std::size_t t = 1; t <= L_; ++t)
+                for (std::size_t u = 1; u <= std::min(t, nb); ++u) {
+                    if (t - u >= na) continue;
+                    const double* late = after + (t - u) * w;
+                    const double* early = before + (nb - u) * w;
+                    for (std::size_t i = 0; i < d_; ++i)
+                        for (std::size_t j = 0; j < d_; ++j)
+                            mine[t * dd + i * d_ + j] += pair_sum(late, early, i, j, r0, r1);
+                }
         }
+    }
+    for (const auto& p : part)
+        for (std::size_t q = 0; q < A_.size(); ++q)
+            A_[q] += p[q];
 }
 
 void TimeBlockSums::pairs_within(const double* seg, std::size_t n) {
@@ -520,7 +573,8 @@ void TimeBlockSums::pairs_within(const double* seg, std::size_t n) {
         for (std::size_t s = 0; s + t < n; ++s)
             for (std::size_t i = 0; i < d_; ++i)
                 for (std::size_t j = 0; j < d_; ++j)
-                    A_[t * dd + i * d_ + j] += pair_sum(seg + (s + t) * w, seg + s * w, i, j);
+                    A_[t * dd + i * d_ + j] +=
+                        pair_sum(seg + (s + t) * w, seg + s * w, i, j, 0, R_);
 }
 
 std::vector<double> TimeBlockSums::mean() const {
@@ -555,15 +609,57 @@ std::vector<double> TimeBlockSums::corrected(const std::vector<double>& W, std::
     return out;
 }
 
-PartSums TimeBlockSums::finish(const std::vector<double>& mean, double dt) {
-    if (seen_ != T_)
-        throw std::logic_error(
-            fmt::format("TimeBlockSums: {} frames planned, {} given", T_, seen_));
-    const std::size_t dd = d_ * d_, rest = T_ - B_ * n_;
-    if (rest > 0) {
+void TimeBlockSums::close() {
+    if (closed_) return;
+    closed_ = true;
+    const std::size_t rest = T_ - B_ * n_;
+    if (rest_ && rest > 0) {
         pairs_across(prev_.data(), prev_frames_, buf_.data(), rest);
         pairs_within(buf_.data(), rest);
     }
+}
+
+std::vector<double> TimeBlockSums::summed() {
+    close();
+    std::vector<double> out(A_);
+    for (const auto* p : {&pgram_, &pg_sq_})
+        for (const auto& v : *p)
+            out.insert(out.end(), v.begin(), v.end());
+    return out;
+}
+
+std::vector<double> TimeBlockSums::blocks_ordered() const {
+    std::vector<double> out;
+    for (const auto& v : W_)
+        out.insert(out.end(), v.begin(), v.end());
+    return out;
+}
+
+void TimeBlockSums::merged(const std::vector<double>& summed, const std::vector<double>& blocks,
+                           std::vector<double> frames) {
+    const std::size_t h = n_ / 2 + 1, per = A_.size();
+    if (summed.size() != per + 2 * d_ * h || blocks.size() != B_ * per || frames.size() != T_ * d_)
+        throw std::logic_error("TimeBlockSums::merged: the parts do not make the run");
+    std::copy(summed.begin(), summed.begin() + static_cast<std::ptrdiff_t>(per), A_.begin());
+    for (std::size_t c = 0; c < d_; ++c)
+        for (std::size_t k = 0; k < h; ++k) {
+            pgram_[c][k] = summed[per + c * h + k];
+            pg_sq_[c][k] = summed[per + (d_ + c) * h + k];
+        }
+    W_.clear();
+    for (std::size_t p = 0; p < B_; ++p)
+        W_.emplace_back(blocks.begin() + static_cast<std::ptrdiff_t>(p * per),
+                        blocks.begin() + static_cast<std::ptrdiff_t>((p + 1) * per));
+    frame_sums_ = std::move(frames);
+    first_ = 0, count_ = B_, rest_ = true, seen_ = T_, closed_ = true;
+}
+
+PartSums TimeBlockSums::finish(const std::vector<double>& mean, double dt) {
+    if (seen_ != local() || count_ != B_ || !rest_)
+        throw std::logic_error(
+            fmt::format("TimeBlockSums: {} frames planned, {} given", T_, seen_));
+    close();
+    const std::size_t dd = d_ * d_;
     std::vector<double> e(d_);
     for (std::size_t c = 0; c < d_; ++c)
         e[c] = mean[c] - shift_[c];
@@ -1378,25 +1474,68 @@ results::Result green_kubo(const mapping::Series& s, const GreenKuboOptions& opt
                     confinement(s, options, pr.L));
 }
 
+namespace {
+
+// The blocks of rank k of K: [B k / K, B (k + 1) / K); the last also takes the frames after the
+// last block.
+struct RankPart {
+    std::size_t first, count, pre, begin, end;
+    bool rest;
+};
+RankPart rank_part(const detail::Prepared& plan, const Ranks* ranks) {
+    const std::size_t B = plan.parts.size(), n = plan.parts.front().length;
+    const std::size_t k = ranks ? ranks->rank : 0, K = ranks ? ranks->size : 1;
+    RankPart r;
+    r.first = B * k / K, r.count = B * (k + 1) / K - r.first, r.rest = k + 1 == K;
+    r.begin = r.first * n;
+    r.end = r.rest ? plan.T : (r.first + r.count) * n;
+    r.pre = std::min(plan.L, r.begin);
+    return r;
+}
+
+} // namespace
+
 GreenKuboStream::GreenKuboStream(const mapping::Series& header, std::size_t frames,
-                                 const GreenKuboOptions& options)
-    : plan_(std::make_unique<detail::Prepared>()), options_(options),
+                                 const GreenKuboOptions& options, const Ranks* ranks)
+    : plan_(std::make_unique<detail::Prepared>()), options_(options), ranks_(ranks),
       einstein_(options.route == GreenKuboOptions::Route::einstein) {
     if (!applies(header, options))
         throw std::logic_error("GreenKuboStream: the errors come from replicas: use green_kubo on "
                                "the whole series");
+    if (ranks && ranks->parallel() && einstein_)
+        throw std::logic_error("GreenKuboStream: the Einstein route runs on one rank");
     check_invariants(header, options);
     plan_->d = header.dim, plan_->R = header.replicas;
     // The Einstein route's flux is the rate of X over each interval: one frame fewer.
     plan_->T = einstein_ && frames > 0 ? frames - 1 : frames;
     plan_parts(*plan_, options);
+    const RankPart part = rank_part(*plan_, ranks);
+    pre_ = part.pre;
     sums_ = std::make_unique<detail::TimeBlockSums>(
-        plan_->T, plan_->R, plan_->d, plan_->L, plan_->parts.size(), plan_->parts.front().length);
+        plan_->T, plan_->R, plan_->d, plan_->L, plan_->parts.size(), plan_->parts.front().length,
+        part.first, part.count, part.rest, part.pre);
     if (!options.use_x_as_flux)
         confinement_ = std::make_unique<detail::ConfinementSums>(plan_->R, plan_->d, plan_->L);
 }
 
 GreenKuboStream::~GreenKuboStream() = default;
+
+std::pair<std::size_t, std::size_t> GreenKuboStream::frames_to_read(std::size_t frames,
+                                                                    const GreenKuboOptions& options,
+                                                                    const Ranks& ranks) {
+    detail::Prepared plan;
+    plan.T = frames, plan.R = 1, plan.d = 1;
+    GreenKuboOptions o = options;
+    o.independent_replicas = false;
+    plan_parts(plan, o);
+    if (ranks.size > plan.parts.size())
+        throw InputError(fmt::format(
+            "{} ranks share out {} time blocks: give at most {} ranks, or more blocks (--blocks; "
+            "each at least twice --max-lag, here {} frames)",
+            ranks.size, plan.parts.size(), plan.parts.size(), 2 * plan.L));
+    const RankPart part = rank_part(plan, &ranks);
+    return {part.begin - part.pre, part.end};
+}
 
 bool GreenKuboStream::applies(const mapping::Series& header, const GreenKuboOptions& options) {
     return !(options.independent_replicas && header.replicas >= 8);
@@ -1442,8 +1581,24 @@ void GreenKuboStream::add(const double* J, std::size_t frames) {
         throw StreamPlanChanged(
             fmt::format("more than the {} frames planned came to the Green-Kubo sums", plan_->T));
     const std::size_t n = frames * plan_->R * plan_->d;
-    // The scale of an extreme flux from the first chunk (the whole series is not there).
-    if (sums_->frames() == 0) plan_->flux_scale = flux_scale(J, n);
+    if (!started_ && frames > 0) {
+        // The scale of an extreme flux from the first chunk (the whole series is not there),
+        // and the shift from the first frame: rank 0's on every rank of a parallel run.
+        started_ = true;
+        std::vector<double> agreed{flux_scale(J, n)};
+        for (std::size_t c = 0; c < plan_->d; ++c) {
+            double a = 0;
+            for (std::size_t r = 0; r < plan_->R; ++r)
+                a += J[r * plan_->d + c];
+            agreed.push_back(a / static_cast<double>(plan_->R));
+        }
+        if (ranks_ && ranks_->parallel()) ranks_->broadcast(agreed);
+        plan_->flux_scale = agreed[0];
+        std::vector<double> shift(agreed.begin() + 1, agreed.end());
+        for (auto& v : shift)
+            v /= plan_->flux_scale;
+        sums_->set_shift(shift);
+    }
     if (plan_->flux_scale == 1) return sums_->add(J, frames);
     std::vector<double> scaled(J, J + n);
     for (auto& v : scaled)
@@ -1455,10 +1610,29 @@ std::size_t GreenKuboStream::block_frames() const {
     return plan_->parts.front().length;
 }
 
-results::Result GreenKuboStream::finish(const mapping::Series& header) {
-    if (sums_->frames() != plan_->T)
-        throw StreamPlanChanged(fmt::format("{}: {} frames planned, {} came", header.source,
-                                            plan_->T, sums_->frames()));
+results::Result GreenKuboStream::finish(const mapping::Series& mapped) {
+    if (sums_->frames() != sums_->local())
+        throw StreamPlanChanged(fmt::format("{}: {} frames planned, {} came", mapped.source,
+                                            sums_->local(), sums_->frames()));
+    mapping::Series header = mapped;
+    if (ranks_ && ranks_->parallel()) {
+        // Every rank's sums to rank 0, and its frames' times (without those before its part).
+        std::vector<double> summed = sums_->summed();
+        ranks_->sum(summed);
+        const auto blocks = ranks_->gather(sums_->blocks_ordered());
+        auto frames = ranks_->gather(sums_->frames_ordered());
+        std::vector<double> times;
+        if (header.time.size() == pre_ + sums_->local())
+            times.assign(header.time.begin() + static_cast<std::ptrdiff_t>(pre_),
+                         header.time.end());
+        times = ranks_->gather(times);
+        if (ranks_->rank != 0) return {};
+        sums_->merged(summed, blocks, std::move(frames));
+        header.frames = plan_->T;
+        header.time = times.size() == plan_->T ? times : std::vector<double>{};
+        const auto sp = mapping::time_spacing(header.time);
+        header.dt = sp.dt, header.time_problem = sp.problem;
+    }
     plan_->dt = mapping::time_step(header);
     if (einstein_) {
         plan_->flux = "finite differences of X (Einstein/Helfand route: D(tau) = (1/2) dMSD/dtau)";
@@ -1469,8 +1643,13 @@ results::Result GreenKuboStream::finish(const mapping::Series& header) {
     }
     const std::vector<double> mean = sums_->mean();
     plan_->mean_flux = mean;
-    return conclude(header, options_, *plan_, sums_->finish(mean, plan_->dt),
-                    confinement_ ? confinement_->confined() : std::vector<bool>(plan_->d, false));
+    auto r = conclude(header, options_, *plan_, sums_->finish(mean, plan_->dt),
+                      confinement_ ? confinement_->confined() : std::vector<bool>(plan_->d, false));
+    if (ranks_ && ranks_->parallel())
+        r.info.emplace_back("ranks", fmt::format("{} (MPI): each summed its time blocks, rank 0 "
+                                                 "reduced them",
+                                                 ranks_->size));
+    return r;
 }
 
 std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,

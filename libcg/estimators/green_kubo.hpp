@@ -22,6 +22,7 @@
 
 #include "estimators/binning.hpp"
 #include "estimators/descriptor.hpp"
+#include "estimators/ranks.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -76,8 +77,14 @@ class GreenKuboStream {
   public:
     /// `header`: the series' name, components, dim and replicas; `frames`: how many will come.
     /// Throws InputError for the requests green_kubo refuses (too few frames for the lags).
+    /// `ranks`: a parallel run (Green-Kubo route, a flux without X), this rank taking the frames
+    /// frames_to_read() names; finish() then reduces the sums to rank 0.
     GreenKuboStream(const mapping::Series& header, std::size_t frames,
-                    const GreenKuboOptions& options);
+                    const GreenKuboOptions& options, const Ranks* ranks = nullptr);
+    /// The frames [first, last) of the series a rank reads: its time blocks, and the longest lag
+    /// before them (for the pairs across the join).
+    static std::pair<std::size_t, std::size_t>
+    frames_to_read(std::size_t frames, const GreenKuboOptions& options, const Ranks& ranks);
     ~GreenKuboStream();
     GreenKuboStream(const GreenKuboStream&) = delete;
     GreenKuboStream& operator=(const GreenKuboStream&) = delete;
@@ -94,7 +101,8 @@ class GreenKuboStream {
     /// The length of a time block: the frames held at a time.
     std::size_t block_frames() const;
     /// The result for the whole series; `header`: the series as mapped (its times, dt, route of
-    /// Ẋ), without its frames' values.
+    /// Ẋ), without its frames' values. In a parallel run, at rank 0 (the header's times are this
+    /// rank's; they are gathered): the other ranks get an empty result.
     results::Result finish(const mapping::Series& header);
 
   private:
@@ -102,6 +110,9 @@ class GreenKuboStream {
     std::unique_ptr<detail::TimeBlockSums> sums_;
     std::unique_ptr<detail::ConfinementSums> confinement_; // of X, where the chunks carry it
     GreenKuboOptions options_;
+    const Ranks* ranks_ = nullptr;
+    std::size_t pre_ = 0; // frames before this rank's part
+    bool started_ = false;
     bool einstein_ = false;
     std::vector<double> last_x_; // Einstein: the last frame of X so far
 };

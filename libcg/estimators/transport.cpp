@@ -278,9 +278,18 @@ bool TransportStream::applies(const TransportOptions& o, bool table) {
     return !table && o.preset == "self-diffusion" && !o.conditional;
 }
 
-TransportStream::TransportStream(const TransportOptions& o) : o_(o), go_(gk_options(o, false)) {
+TransportStream::TransportStream(const TransportOptions& o, const Ranks* ranks)
+    : o_(o), go_(gk_options(o, false)), ranks_(ranks) {
     if (!applies(o, false))
         throw std::logic_error("TransportStream: the self-diffusion preset only");
+    go_.independent_replicas = false; // as self_diffusion() sets it
+    if (ranks && ranks->parallel() && o.route != "green-kubo")
+        throw InputError("the Einstein route runs on one process: run it without mpirun");
+}
+
+std::pair<std::size_t, std::size_t> TransportStream::frames_to_read(std::size_t frames) const {
+    if (!ranks_ || !ranks_->parallel()) return {0, frames};
+    return GreenKuboStream::frames_to_read(frames, go_, *ranks_);
 }
 
 TransportStream::~TransportStream() = default;
@@ -296,6 +305,18 @@ void TransportStream::add(const mapping::Series& chunk) {
         if (have) first_.assign(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(R * d));
         if (have && d >= 2 && chunk.frames >= 2)
             frozen_ = frozen_components(v, chunk.frames, R, d, first_.data());
+        if (ranks_ && ranks_->parallel()) {
+            // Rank 0's first frame and judgement on every rank (each checks its own frames).
+            std::vector<double> agreed(first_);
+            agreed.resize(R * d + d, 0.0);
+            for (std::size_t c : frozen_)
+                agreed[R * d + c] = 1;
+            ranks_->broadcast(agreed);
+            first_.assign(agreed.begin(), agreed.begin() + static_cast<std::ptrdiff_t>(R * d));
+            frozen_.clear();
+            for (std::size_t c = 0; c < d; ++c)
+                if (agreed[R * d + c] != 0) frozen_.push_back(c);
+        }
         keep_ = moving(d, frozen_);
         if (keep_.size() == d) frozen_.clear();
         mapping::Series header = chunk;
@@ -303,7 +324,7 @@ void TransportStream::add(const mapping::Series& chunk) {
         std::string what, note;
         GreenKuboOptions go = go_;
         header = self_diffusion(std::move(header), keep_, einstein, go, what, note);
-        gk_ = std::make_unique<GreenKuboStream>(header, frames_, go);
+        gk_ = std::make_unique<GreenKuboStream>(header, frames_, go, ranks_);
         first_frames_ = chunk.frames;
     }
     if (have)
@@ -335,6 +356,7 @@ std::vector<results::Result> TransportStream::finish(mapping::Series header) {
     GreenKuboOptions go = go_;
     header = self_diffusion(std::move(header), keep_, o_.route == "einstein", go, what, note);
     std::vector<results::Result> out{gk_->finish(header)};
+    if (ranks_ && ranks_->parallel() && ranks_->rank != 0) return {};
     name_result(out.front(), o_, what, note);
     out.front().info.emplace_back(
         "memory", fmt::format("streamed: {} held {} frames at a time (one time block)",

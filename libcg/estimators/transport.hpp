@@ -118,7 +118,11 @@ class TransportStream {
     /// Whether a request streams: the self-diffusion preset, without D(x), from a
     /// trajectory.
     static bool applies(const TransportOptions& options, bool table);
-    explicit TransportStream(const TransportOptions& options);
+    /// `ranks`: a parallel run, this rank mapping the frames that frames_to_read() names (the
+    /// Green-Kubo route only); finish() gives the result at rank 0, nothing elsewhere.
+    explicit TransportStream(const TransportOptions& options, const Ranks* ranks = nullptr);
+    /// The selected frames [first, last) this rank maps, of `frames`.
+    std::pair<std::size_t, std::size_t> frames_to_read(std::size_t frames) const;
     ~TransportStream();
     TransportStream(const TransportStream&) = delete;
     TransportStream& operator=(const TransportStream&) = delete;
@@ -136,6 +140,7 @@ class TransportStream {
     std::vector<std::size_t> keep_, frozen_;
     std::vector<double> first_; // the first frame's velocities, R x d
     std::unique_ptr<GreenKuboStream> gk_;
+    const Ranks* ranks_ = nullptr;
 };
 
 } // namespace cg::estimators

@@ -3,6 +3,7 @@
 // (estimators/transport.hpp).
 #include "command.hpp"
 #include "options.hpp"
+#include "parallel.hpp"
 
 #include "estimators/transport.hpp"
 
@@ -51,19 +52,38 @@ Command gk_command() {
                     return units;
                 };
                 // Self-diffusion streams: the velocities of every atom are the largest series
-                // cg maps, and a long run's would not fit in memory.
-                if (estimators::TransportStream::applies(gk, table) && var.streams(o->files, in)) {
-                    estimators::TransportStream st(gk);
+                // cg maps, and a long run's would not fit in memory. Under mpirun the ranks
+                // share its time blocks.
+                const estimators::Ranks* ranks = parallel::ranks();
+                const bool streams =
+                    estimators::TransportStream::applies(gk, table) && var.streams(o->files, in);
+                if (ranks && ranks->parallel() && !(streams && gk.route == "green-kubo"))
+                    throw InputError(
+                        "under mpirun, cg gk shares out the frames of --preset self-diffusion "
+                        "by the Green-Kubo route (velocities, frames selected by index); run "
+                        "this analysis without mpirun");
+                if (streams) {
+                    estimators::TransportStream st(gk, ranks);
                     VariableOptions::Stream stream{
-                        [&st](std::size_t n) { st.start(n); },
+                        [&st](std::size_t n) {
+                            st.start(n);
+                            return st.frames_to_read(n);
+                        },
                         {256, [&st](const mapping::Series& c) { st.add(c); }}};
                     results::Provenance streamed = prov;
                     try {
                         auto s = var.series(o->files, in, common, streamed, &stream);
                         const auto units = units_of(s);
-                        report(st.finish(std::move(s)), streamed, common, o->output, &units);
+                        auto results = st.finish(std::move(s));
+                        if (ranks && ranks->rank != 0) return 0; // rank 0 reports
+                        report(std::move(results), streamed, common, o->output, &units);
                         return 0;
                     } catch (const estimators::StreamPlanChanged& e) {
+                        if (ranks && ranks->parallel())
+                            throw InputError(fmt::format(
+                                "{}: the frames mapped were not those counted (a repeated "
+                                "frame left out?): run without mpirun",
+                                e.what()));
                         warn(common, fmt::format("{}: the frames mapped were not those counted "
                                                  "(a repeated frame left out?): read again, "
                                                  "whole",

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Strong scaling of cg gk --preset self-diffusion over MPI ranks (issue 17, part 2) on the
+# 20 000-frame, 2.4 GB dump of bench/memory.sh (2048 LJ atoms): one process with 1 and with all
+# threads, then mpirun -n 1 .. nproc with one thread per rank. Medians of 3, warm page cache;
+# the last column is D(tau)'s largest difference from the one-process result, relative.
+# usage: bench/mpi.sh [DATA_DIR]     (default /tmp/cg-bench; bench/memory.sh makes the dump)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+dir=${1:-/tmp/cg-bench}
+source bench/common.sh
+dump=$dir/lj-mem-20000.dump
+[[ -s $dump ]] || { echo "make the dump first: bench/memory.sh $dir" >&2; exit 1; }
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+args=(gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 -q --json)
+cat "$dump" >/dev/null
+"$cg" "${args[@]}" >"$dir/one.json"
+diff_of() { /usr/bin/python3 -c '
+import json, sys
+a, b = (json.load(open(f))["results"][0]["columns"]["D"] for f in sys.argv[1:3])
+print("%.1e" % max(abs(x - y) / max(map(abs, a)) for x, y in zip(a, b)))' "$dir/one.json" "$1"; }
+t1=$(OMP_NUM_THREADS=1 time3 "$cg" "${args[@]}")
+tn=$(time3 "$cg" "${args[@]}")
+printf '%-28s %10s %10s %12s\n' run "wall (s)" speed-up "D(tau) to"
+printf '%-28s %10.2f %10s %12s\n' "1 process, 1 thread" "$t1" 1.00 ""
+printf '%-28s %10.2f %10.2f %12s\n' "1 process, $(nproc) threads" "$tn" "$(awk "BEGIN{print $t1 / $tn}")" ""
+for n in $(seq 1 "$(nproc)"); do
+  t=$(OMP_NUM_THREADS=1 time3 mpirun -n "$n" "$cg" "${args[@]}")
+  OMP_NUM_THREADS=1 mpirun -n "$n" "$cg" "${args[@]}" >"$dir/mpi.json"
+  printf '%-28s %10.2f %10.2f %12s\n' "mpirun -n $n, 1 thread each" "$t" \
+    "$(awk "BEGIN{print $t1 / $t}")" "$(diff_of "$dir/mpi.json")"
+done
+echo "$(date -u +%F), $(lscpu | sed -n 's/Model name: *//p'), $(nproc) cores"

@@ -1,0 +1,99 @@
+#include "parallel.hpp"
+
+#include <cstdlib>
+#include <optional>
+
+#ifdef CG_WITH_MPI
+#include <mpi.h>
+#endif
+
+namespace cg::parallel {
+
+#ifdef CG_WITH_MPI
+namespace {
+
+std::optional<estimators::Ranks> the_ranks;
+
+bool launched_by_mpirun() {
+    for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE"})
+        if (std::getenv(v)) return true;
+    return false;
+}
+
+int count(std::size_t n) {
+    return static_cast<int>(n);
+}
+
+} // namespace
+
+void start(int& argc, char**& argv) {
+    if (!launched_by_mpirun()) return;
+    MPI_Init(&argc, &argv);
+    int rank = 0, size = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+    estimators::Ranks r;
+    r.rank = static_cast<std::size_t>(rank), r.size = static_cast<std::size_t>(size);
+    r.broadcast = [](std::vector<double>& v) {
+        MPI_Bcast(v.data(), count(v.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    };
+    r.sum = [rank](std::vector<double>& v) {
+        if (rank == 0)
+            MPI_Reduce(MPI_IN_PLACE, v.data(), count(v.size()), MPI_DOUBLE, MPI_SUM, 0,
+                       MPI_COMM_WORLD);
+        else
+            MPI_Reduce(v.data(), nullptr, count(v.size()), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
+    };
+    r.gather = [rank, size](const std::vector<double>& v) {
+        int n = count(v.size());
+        std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(size) : 0),
+            offsets(counts.size(), 0);
+        MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+        std::vector<double> out;
+        if (rank == 0) {
+            std::size_t total = 0;
+            for (std::size_t k = 0; k < counts.size(); ++k)
+                offsets[k] = count(total), total += static_cast<std::size_t>(counts[k]);
+            out.resize(total);
+        }
+        MPI_Gatherv(v.data(), n, MPI_DOUBLE, out.data(), counts.data(), offsets.data(), MPI_DOUBLE,
+                    0, MPI_COMM_WORLD);
+        return out;
+    };
+    the_ranks = std::move(r);
+}
+
+void stop() {
+    if (the_ranks) MPI_Finalize(), the_ranks.reset();
+}
+
+const estimators::Ranks* ranks() {
+    return the_ranks ? &*the_ranks : nullptr;
+}
+
+void abort_all(int code) {
+    if (the_ranks && the_ranks->parallel()) MPI_Abort(MPI_COMM_WORLD, code);
+    std::exit(code);
+}
+
+bool available() {
+    return true;
+}
+
+#else
+
+void start(int&, char**&) {}
+void stop() {}
+const estimators::Ranks* ranks() {
+    return nullptr;
+}
+void abort_all(int code) {
+    std::exit(code);
+}
+bool available() {
+    return false;
+}
+
+#endif
+
+} // namespace cg::parallel
