@@ -8,14 +8,13 @@ a hang.
 usage: mpi_test.py CG_BINARY INPUTS_DIR SCRATCH_DIR
 """
 import json
-import math
 import os
 import shutil
 import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish  # noqa: E402
+from checks import check, difference, finish  # noqa: E402
 
 binary, inputs, scratch = sys.argv[1:4]
 shutil.rmtree(scratch, ignore_errors=True)
@@ -41,25 +40,6 @@ def gk(ranks, *args, expect=0):
     return (json.loads(r.stdout)["results"][0] if expect == 0 else None), r.stderr
 
 
-def differ(a, b):
-    worst = 0.0
-    for name, x in a["columns"].items():
-        y = b["columns"][name]
-        big = max((abs(v) for v in x if v is not None), default=0) or 1
-        for u, v in zip(x, y):
-            if (u is None) != (v is None):
-                return math.inf
-            if u is not None:
-                worst = max(worst, abs(u - v) / big)
-    for name, u in a["scalars"].items():
-        v = b["scalars"][name]
-        if (u is None) != (v is None):
-            return math.inf
-        if u is not None and u != v and not name.endswith("_rate"):
-            worst = max(worst, abs(u - v) / abs(u))
-    return worst
-
-
 cases = {
     "LAMMPS run": [p("lj.dump"), "--timestep", "0.005", "--max-lag", "20"],
     "--begin 11 --stride 2 --blocks 7": [p("lj.dump"), "--timestep", "0.005", "--max-lag", "10",
@@ -73,7 +53,7 @@ for label, args in cases.items():
     one, _ = gk(0, *args)
     for n in (1, 2, 3):
         r, _ = gk(n, *args)
-        worst = differ(one, r)
+        worst = difference(one, r)
         ranks = r["info"].get("ranks", "")
         check(worst < 1e-12 and r["info"]["D_flag"] == one["info"]["D_flag"] and
               r["warnings"] == one["warnings"] and (ranks.startswith(f"{n} (MPI)") or n == 1),

@@ -9,14 +9,13 @@ again whole, with a warning; a file cut off mid-frame streams to its last comple
 usage: streaming_test.py CG_BINARY DATA_DIR INPUTS_DIR SCRATCH_DIR
 """
 import json
-import math
 import os
 import shutil
 import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish  # noqa: E402
+from checks import check, difference, finish  # noqa: E402
 
 binary, data, inputs, scratch = sys.argv[1:5]
 shutil.rmtree(scratch, ignore_errors=True)
@@ -37,26 +36,10 @@ def gk(*args, expect=0):
 
 
 def differ(a, b):
-    """The largest relative difference of two results' columns (of each column's largest value)
-    and scalars, and whether their flags and warnings are the same."""
-    worst = 0.0
-    for name, x in a["columns"].items():
-        y = b["columns"][name]
-        big = max((abs(v) for v in x if v is not None), default=0) or 1
-        for u, v in zip(x, y):
-            if (u is None) != (v is None):
-                return math.inf, False
-            if u is not None:
-                worst = max(worst, abs(u - v) / big)
-    for name, u in a["scalars"].items():
-        v = b["scalars"][name]
-        if (u is None) != (v is None):
-            return math.inf, False
-        if u is not None and u != v:
-            worst = max(worst, abs(u - v) / abs(u))
+    """checks.difference, and whether the flags and warnings are the same."""
     same = {k: v for k, v in a["info"].items() if k != "memory"} == \
         {k: v for k, v in b["info"].items() if k != "memory"} and a["warnings"] == b["warnings"]
-    return worst, same
+    return difference(a, b), same
 
 
 def compare(label, *args):
