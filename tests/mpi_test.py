@@ -60,12 +60,26 @@ for label, args in cases.items():
               f"{label}, {n} rank(s): as one process to {worst:.1e} "
               f"(D = {r['scalars']['D_value']}, {ranks or 'one rank'})")
 
+# The warnings of every rank, said once: the joins of the parts (each rank opens them all), and
+# a last frame cut off (only the last rank reads it).
+_, err = gk(2, *cases["three parts"])
+check(err.count("repeats the last of") == 2, f"each join's warning once under 2 ranks: {err}")
+with open(p("lj.dump")) as f:
+    text = f.read()
+with open(p("cut.dump"), "w") as f:
+    f.write(text[: len(text) - 3000])
+one, _ = gk(0, p("cut.dump"), "--timestep", "0.005", "--max-lag", "20")
+r, err = gk(2, p("cut.dump"), "--timestep", "0.005", "--max-lag", "20")
+check(err.count("is cut off") == 1 and difference(one, r) < 1e-12,
+      f"a file cut off mid-frame under 2 ranks: warned once, as one process: {err.strip()}")
+
 _, err = gk(3, p("part1.dump"), "--timestep", "0.005", "--max-lag", "15", expect=1)
 check("3 ranks share out 2 time blocks: give at most 2 ranks" in err,
       f"more ranks than time blocks: {err[:300]}")
 _, err = gk(2, p("lj.dump"), "--timestep", "0.005", "--max-lag", "20", "--route", "einstein",
             expect=1)
-check("run this analysis without mpirun" in err, f"the Einstein route under mpirun: {err[:200]}")
+check("not --route einstein: run it without mpirun" in err,
+      f"the Einstein route under mpirun: {err[:200]}")
 r = subprocess.run(["mpirun", "-n", "2", binary, "omega", p("lj.dump"), "--var", "position"],
                    capture_output=True, text=True, env=env, timeout=120)
 check(r.returncode != 0 and "run cg omega without mpirun" in r.stderr,

@@ -101,9 +101,36 @@ check("cut off" in err and err.count("cut off") == 1 and worst < 1e-12 and
       "streamed" in s["info"]["memory"],
       f"a file cut mid-frame streams to its last complete frame ({worst:.1e}): {err.strip()}")
 
+# vz = 0 in the first 300 frames only (a review's case): the components are judged on the first
+# 256, so z changes later; cg says so and reads the run again, whole. By the Einstein route the
+# positions decide, and z moves from the start: nothing to say.
+with open(p("vz.dump"), "w") as f:
+    for k, fr in enumerate(frames):
+        lines = fr.split("\n")
+        if k < 300:
+            at = lines.index("ITEM: ATOMS id type x y z vx vy vz") + 1
+            for i in range(at, len(lines)):
+                if lines[i]:
+                    cols = lines[i].split()
+                    cols[7] = "0"
+                    lines[i] = " ".join(cols)
+        f.write("ITEM: TIMESTEP\n" + "\n".join(lines))
+s1, err = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30")
+w, _ = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30", "--time-begin", "0")
+check("velocity z was the same in each of the first 256 frames and changes at frame 300" in err
+      and "read again, whole" in err and difference(w, s1) < 1e-12 and
+      "components xyz" in s1["info"]["quantity"],
+      f"a component constant at first, moving later: read again whole: {err.strip()}")
+for args in ([], ["--time-begin", "0"]):
+    e, err = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30", "--route", "einstein",
+                *args)
+    check("components xyz" in e["info"]["quantity"] and "read again" not in err,
+          f"Einstein judges the positions {args}: {e['info']['quantity']}")
+
 # What cannot stream still says what is wrong.
 _, err = gk(os.path.join(data, "lj.xtc"), "--max-lag", "5", expect=1)
-check("no flux" in err and "velocities" in err, f"an xtc without velocities: {err.strip()}")
+check("no flux" in err and "velocities" in err and "lj.xtc" in err,
+      f"an xtc without velocities: {err.strip()}")
 _, err = gk(lj3, "--timestep", "0.005", "--max-lag", "400", expect=1)
 check("--max-lag 400" in err, f"too long a lag: {err.strip()}")
 finish()

@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <optional>
+#include <string>
 
 #ifdef CG_WITH_MPI
 #include <mpi.h>
@@ -58,6 +59,30 @@ void start(int& argc, char**& argv) {
         }
         MPI_Gatherv(v.data(), n, MPI_DOUBLE, out.data(), counts.data(), offsets.data(), MPI_DOUBLE,
                     0, MPI_COMM_WORLD);
+        return out;
+    };
+    r.gather_text = [rank, size](const std::vector<std::string>& lines) {
+        std::string joined;
+        for (const auto& l : lines)
+            joined += l, joined += '\0';
+        int n = count(joined.size());
+        std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(size) : 0),
+            offsets(counts.size(), 0);
+        MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+        std::string all;
+        if (rank == 0) {
+            std::size_t total = 0;
+            for (std::size_t k = 0; k < counts.size(); ++k)
+                offsets[k] = count(total), total += static_cast<std::size_t>(counts[k]);
+            all.resize(total);
+        }
+        MPI_Gatherv(joined.data(), n, MPI_CHAR, all.data(), counts.data(), offsets.data(), MPI_CHAR,
+                    0, MPI_COMM_WORLD);
+        std::vector<std::string> out;
+        for (std::size_t a = 0, e; a < all.size(); a = e + 1) {
+            e = all.find('\0', a);
+            out.push_back(all.substr(a, e - a));
+        }
         return out;
     };
     the_ranks = std::move(r);

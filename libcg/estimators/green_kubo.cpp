@@ -265,8 +265,9 @@ double flux_scale(const double* J, std::size_t n) {
 }
 
 std::string no_flux(const mapping::Series& s) {
-    return s.name + ": no flux (Ẋ needs velocities; use --route einstein for positions only, or "
-                    "the column itself as the flux)";
+    return (s.source.empty() ? "" : s.source + ": ") + s.name +
+           ": no flux (Ẋ needs velocities; use --route einstein for positions only, or "
+           "the column itself as the flux)";
 }
 
 // Velocities are per unit of time: integrated over lags counted in frames they would give
@@ -1579,7 +1580,7 @@ void GreenKuboStream::add_positions(const double* x, std::size_t frames) {
 void GreenKuboStream::add(const double* J, std::size_t frames) {
     if (sums_->frames() + frames > plan_->T)
         throw StreamPlanChanged(
-            fmt::format("more than the {} frames planned came to the Green-Kubo sums", plan_->T));
+            fmt::format("more frames came than the {} counted before reading", plan_->T));
     const std::size_t n = frames * plan_->R * plan_->d;
     if (!started_ && frames > 0) {
         // The scale of an extreme flux from the first chunk (the whole series is not there),
@@ -1612,8 +1613,9 @@ std::size_t GreenKuboStream::block_frames() const {
 
 results::Result GreenKuboStream::finish(const mapping::Series& mapped) {
     if (sums_->frames() != sums_->local())
-        throw StreamPlanChanged(fmt::format("{}: {} frames planned, {} came", mapped.source,
-                                            sums_->local(), sums_->frames()));
+        throw StreamPlanChanged(fmt::format("{}: {} frames were counted before reading and {} "
+                                            "mapped (a repeated frame left out)",
+                                            mapped.source, sums_->local(), sums_->frames()));
     mapping::Series header = mapped;
     if (ranks_ && ranks_->parallel()) {
         // Every rank's sums to rank 0, and its frames' times (without those before its part).

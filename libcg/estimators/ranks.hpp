@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace cg::estimators {
@@ -17,6 +18,8 @@ struct Ranks {
     std::function<void(std::vector<double>&)> sum;
     /// At rank 0: every rank's values, concatenated in rank order (any lengths); elsewhere empty.
     std::function<std::vector<double>(const std::vector<double>&)> gather;
+    /// The same for lines of text (warnings), on every rank called.
+    std::function<std::vector<std::string>(const std::vector<std::string>&)> gather_text;
     bool parallel() const { return size > 1; }
 };
 

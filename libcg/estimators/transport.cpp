@@ -219,7 +219,8 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
     std::string what = "diffusion tensor", note;
     if (preset == "self-diffusion") {
         std::vector<std::size_t> frozen;
-        const std::vector<double>& v = s.xdot.empty() ? s.x : s.xdot;
+        // Judged on what is integrated: the positions (Einstein), else the velocities.
+        const std::vector<double>& v = einstein || s.xdot.empty() ? s.x : s.xdot;
         if (s.dim >= 2 && s.frames >= 2 && v.size() >= s.frames * s.replicas * s.dim)
             frozen = frozen_components(v, s.frames, s.replicas, s.dim, v.data());
         const auto keep = moving(s.dim, frozen);
@@ -287,9 +288,11 @@ TransportStream::TransportStream(const TransportOptions& o, const Ranks* ranks)
         throw InputError("the Einstein route runs on one process: run it without mpirun");
 }
 
-std::pair<std::size_t, std::size_t> TransportStream::frames_to_read(std::size_t frames) const {
+std::pair<std::size_t, std::size_t> TransportStream::frames_to_read(std::size_t frames) {
     if (!ranks_ || !ranks_->parallel()) return {0, frames};
-    return GreenKuboStream::frames_to_read(frames, go_, *ranks_);
+    const auto range = GreenKuboStream::frames_to_read(frames, go_, *ranks_);
+    offset_ = range.first;
+    return range;
 }
 
 TransportStream::~TransportStream() = default;
@@ -297,8 +300,8 @@ TransportStream::~TransportStream() = default;
 void TransportStream::add(const mapping::Series& chunk) {
     const std::size_t R = chunk.replicas, d = chunk.dim, n = chunk.frames * R * d;
     const bool einstein = o_.route == "einstein";
-    // What says which components move: the velocities, else the positions (as transport()).
-    const std::vector<double>& v = chunk.xdot.size() == n ? chunk.xdot : chunk.x;
+    // What says which components move: what is integrated, as in transport().
+    const std::vector<double>& v = !einstein && chunk.xdot.size() == n ? chunk.xdot : chunk.x;
     const bool have = v.size() == n && n > 0;
     if (!gk_) {
         // The components that move, judged on the first chunk (and checked on every later one).
@@ -331,11 +334,12 @@ void TransportStream::add(const mapping::Series& chunk) {
         for (std::size_t c : frozen_)
             for (std::size_t k = 0; k < chunk.frames * R; ++k)
                 if (v[k * d + c] != first_[(k % R) * d + c])
-                    throw InputError(fmt::format(
+                    throw StreamPlanChanged(fmt::format(
                         "{}: {} {} was the same in each of the first {} frames and changes at "
-                        "frame {}: give the components that move (--components)",
+                        "frame {}",
                         chunk.source, &v == &chunk.xdot ? "velocity" : "position",
-                        chunk.components[c], first_frames_, gk_->frames() + k / R));
+                        chunk.components[c], first_frames_, offset_ + seen_ + k / R));
+    seen_ += chunk.frames;
     if (frozen_.empty() && chunk.frames > 0) {
         // Pooled, the layout frames x replicas x dim is frames x (replicas dim) x 1 already.
         if (einstein && chunk.x.size() == n)

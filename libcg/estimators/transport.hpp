@@ -112,7 +112,8 @@ std::vector<results::Result> transport(mapping::Series series, const TransportOp
 /// The self-diffusion preset (either route) over a trajectory that comes in chunks (SeriesChunks),
 /// for runs too large to hold: memory is one time block of the velocities whatever the number of
 /// frames, and the result is transport()'s on the whole series, to rounding. The components
-/// that move are judged on the first chunk (a later change is an error that names the frame).
+/// that move are judged on the first chunk: one that moves later throws StreamPlanChanged
+/// (the series is then to be mapped whole), naming the frame.
 class TransportStream {
   public:
     /// Whether a request streams: the self-diffusion preset, without D(x), from a
@@ -122,7 +123,7 @@ class TransportStream {
     /// Green-Kubo route only); finish() gives the result at rank 0, nothing elsewhere.
     explicit TransportStream(const TransportOptions& options, const Ranks* ranks = nullptr);
     /// The selected frames [first, last) this rank maps, of `frames`.
-    std::pair<std::size_t, std::size_t> frames_to_read(std::size_t frames) const;
+    std::pair<std::size_t, std::size_t> frames_to_read(std::size_t frames);
     ~TransportStream();
     TransportStream(const TransportStream&) = delete;
     TransportStream& operator=(const TransportStream&) = delete;
@@ -137,6 +138,7 @@ class TransportStream {
     TransportOptions o_;
     GreenKuboOptions go_;
     std::size_t frames_ = 0, first_frames_ = 0;
+    std::size_t offset_ = 0, seen_ = 0; // this rank's first frame in the run; frames so far
     std::vector<std::size_t> keep_, frozen_;
     std::vector<double> first_; // the first frame's velocities, R x d
     std::unique_ptr<GreenKuboStream> gk_;

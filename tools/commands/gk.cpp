@@ -1,6 +1,7 @@
 // cg gk: Green-Kubo running integrals with automatic plateau detection, for a CG variable's Ẋ or
 // a flux column, and the transport-coefficient presets of docs/physics.md §4
 // (estimators/transport.hpp).
+#include "cli.hpp"
 #include "command.hpp"
 #include "options.hpp"
 #include "parallel.hpp"
@@ -8,6 +9,8 @@
 #include "estimators/transport.hpp"
 
 #include <fmt/format.h>
+
+#include <algorithm>
 
 namespace cg::cli {
 
@@ -55,13 +58,24 @@ Command gk_command() {
                 // cg maps, and a long run's would not fit in memory. Under mpirun the ranks
                 // share its time blocks.
                 const estimators::Ranks* ranks = parallel::ranks();
+                const bool parallel = ranks && ranks->parallel();
                 const bool streams =
                     estimators::TransportStream::applies(gk, table) && var.streams(o->files, in);
-                if (ranks && ranks->parallel() && !(streams && gk.route == "green-kubo"))
-                    throw InputError(
-                        "under mpirun, cg gk shares out the frames of --preset self-diffusion "
-                        "by the Green-Kubo route (velocities, frames selected by index); run "
-                        "this analysis without mpirun");
+                if (parallel && !(streams && gk.route == "green-kubo")) {
+                    const io::FrameSelection sel = in.frames();
+                    const std::string why = gk.preset != "self-diffusion" ? "--preset " + gk.preset
+                                            : gk.route != "green-kubo"    ? "--route " + gk.route
+                                            : gk.conditional              ? "--conditional"
+                                            : table                       ? "a table"
+                                            : sel.time_begin || sel.time_end
+                                                ? "a selection by time (--time-begin/--time-end)"
+                                                : "this input";
+                    throw InputError(fmt::format(
+                        "under mpirun, cg gk shares out the frames of --preset self-diffusion by "
+                        "the Green-Kubo route (velocities, frames selected by index), not {}: "
+                        "run it without mpirun",
+                        why));
+                }
                 if (streams) {
                     estimators::TransportStream st(gk, ranks);
                     VariableOptions::Stream stream{
@@ -71,23 +85,36 @@ Command gk_command() {
                         },
                         {256, [&st](const mapping::Series& c) { st.add(c); }}};
                     results::Provenance streamed = prov;
+                    // Under mpirun each rank's warnings go to rank 0, which says each once.
+                    std::vector<std::string> held;
+                    struct Restore {
+                        bool on;
+                        WarningSink before;
+                        ~Restore() {
+                            if (on) set_warning_sink(before);
+                        }
+                    } restore{parallel, parallel ? set_warning_sink([&held](const std::string& m) {
+                                  held.push_back(m);
+                              })
+                                                 : WarningSink{}};
                     try {
                         auto s = var.series(o->files, in, common, streamed, &stream);
                         const auto units = units_of(s);
                         auto results = st.finish(std::move(s));
-                        if (ranks && ranks->rank != 0) return 0; // rank 0 reports
+                        if (parallel) {
+                            set_warning_sink(restore.before), restore.on = false;
+                            std::vector<std::string> said;
+                            for (const auto& m : ranks->gather_text(held))
+                                if (std::find(said.begin(), said.end(), m) == said.end())
+                                    said.push_back(m), warn(common, m);
+                            if (ranks->rank != 0) return 0; // rank 0 reports
+                        }
                         report(std::move(results), streamed, common, o->output, &units);
                         return 0;
                     } catch (const estimators::StreamPlanChanged& e) {
-                        if (ranks && ranks->parallel())
-                            throw InputError(fmt::format(
-                                "{}: the frames mapped were not those counted (a repeated "
-                                "frame left out?): run without mpirun",
-                                e.what()));
-                        warn(common, fmt::format("{}: the frames mapped were not those counted "
-                                                 "(a repeated frame left out?): read again, "
-                                                 "whole",
-                                                 e.what()));
+                        if (parallel)
+                            throw InputError(fmt::format("{}: run without mpirun", e.what()));
+                        warn(common, fmt::format("{}: read again, whole", e.what()));
                     }
                 }
                 auto s = var.series(o->files, in, common, prov);
