@@ -7,10 +7,12 @@
 
 #include "core/error.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <complex>
+#include <memory>
 #include <random>
 
 using namespace cg;
@@ -685,4 +687,88 @@ TEST(GreenKuboStream, RefusesWhatItCannotDoAndCountsTheFrames) {
     chunk.xdot.clear();
     estimators::GreenKuboStream st2(header, 1500, o);
     EXPECT_THROW(st2.add(chunk), InputError); // no velocities
+}
+
+// Issue 17: the ranks of a parallel run, played one after another in one process (fake
+// collectives with the same semantics as MPI's: rank 0's values broadcast, sums and gathers in
+// rank order at rank 0). Each rank reads only the frames frames_to_read() names; rank 0's result
+// is the one process's, whatever the number of ranks against the number of blocks.
+TEST(GreenKuboStream, RanksShareTheBlocksAndGiveOneProcessResult) {
+    auto s = ou_flux(9013, 12, std::exp(-0.05), 1.0, 27);
+    for (std::size_t t = 0; t < s.frames; ++t)
+        s.time.push_back(0.1 * static_cast<double>(t));
+    for (auto& v : s.xdot)
+        v += 2.5;
+    estimators::GreenKuboOptions o;
+    o.independent_replicas = false;
+    o.max_lag = 40;
+    o.blocks = 7;
+    const auto whole = estimators::green_kubo(s, o);
+    for (std::size_t K : {2u, 3u, 7u}) {
+        SCOPED_TRACE(K);
+        std::vector<double> agreed;                            // rank 0's broadcast
+        std::vector<std::vector<double>> sums;                 // each rank's, in order
+        std::vector<std::vector<std::vector<double>>> gathers; // per gather call, per rank
+        std::vector<estimators::Ranks> ranks(K);
+        for (std::size_t k = 0; k < K; ++k) {
+            auto& r = ranks[k];
+            r.rank = k, r.size = K;
+            r.broadcast = [&agreed, k](std::vector<double>& v) {
+                if (k == 0)
+                    agreed = v;
+                else
+                    v = agreed;
+            };
+            r.sum = [&sums, k](std::vector<double>& v) {
+                if (k != 0) return sums.push_back(v);
+                for (const auto& other : sums)
+                    for (std::size_t q = 0; q < v.size(); ++q)
+                        v[q] += other[q];
+            };
+            auto calls = std::make_shared<std::size_t>(0);
+            r.gather = [&gathers, k, calls](const std::vector<double>& v) {
+                const std::size_t call = (*calls)++;
+                if (gathers.size() <= call) gathers.resize(call + 1);
+                if (k != 0) {
+                    gathers[call].push_back(v);
+                    return std::vector<double>{};
+                }
+                std::vector<double> out(v);
+                for (const auto& other : gathers[call])
+                    out.insert(out.end(), other.begin(), other.end());
+                return out;
+            };
+        }
+        // A rank's frames as the mapping would give them, in chunks of 100.
+        mapping::Series header = s;
+        header.x.clear(), header.xdot.clear();
+        auto play = [&](std::size_t k) {
+            auto st = std::make_unique<estimators::GreenKuboStream>(header, s.frames, o, &ranks[k]);
+            const auto [first, last] =
+                estimators::GreenKuboStream::frames_to_read(s.frames, o, ranks[k]);
+            for (std::size_t t = first; t < last; t += 100) {
+                const std::size_t n = std::min<std::size_t>(100, last - t);
+                st->add(s.xdot.data() + t * 12, n);
+            }
+            mapping::Series mine = header;
+            mine.time.assign(s.time.begin() + static_cast<std::ptrdiff_t>(first),
+                             s.time.begin() + static_cast<std::ptrdiff_t>(last));
+            return std::make_pair(std::move(st), mine);
+        };
+        // Rank 0 reads first (its shift is broadcast), the others read and finish, then rank 0.
+        auto [zero, zero_header] = play(0);
+        for (std::size_t k = 1; k < K; ++k) {
+            auto [st, mine] = play(k);
+            EXPECT_TRUE(st->finish(mine).columns.empty());
+        }
+        const auto r = zero->finish(zero_header);
+        auto expected = whole;
+        expected.info.emplace_back("ranks", fmt::format("{} (MPI): each summed its time blocks, "
+                                                        "rank 0 reduced them",
+                                                        K));
+        expect_same(expected, r, 1e-12);
+    }
+    estimators::Ranks eight;
+    eight.size = 8;
+    EXPECT_THROW(estimators::GreenKuboStream::frames_to_read(s.frames, o, eight), InputError);
 }
