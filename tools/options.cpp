@@ -338,10 +338,9 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         const std::size_t count = e > b ? (e - b + stride - 1) / stride : 0;
         const auto [first, last] = stream->start(count);
         if (first > 0 || last < count) {
-            // The last part reads on to the end, as one process does: a frame cut off there is
-            // warned of.
             // Selected frames [first, last): file frames b + first stride, ..., b + (last - 1)
-            // stride.
+            // stride. The last part reads on to the end, as one process does (a frame cut off
+            // there is warned of).
             selection.begin = b + first * stride;
             if (last < count)
                 selection.end = last > first ? b + (last - 1) * stride + 1 : b + first * stride;

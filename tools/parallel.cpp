@@ -25,6 +25,28 @@ int count(std::size_t n) {
     return static_cast<int>(n);
 }
 
+// Every rank's values concatenated in rank order at rank 0 (empty elsewhere): a vector or a
+// string of any length per rank.
+template <class C> C gather_all(const C& mine, MPI_Datatype type) {
+    int rank = 0, size = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+    int n = count(mine.size());
+    std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(size) : 0),
+        offsets(counts.size(), 0);
+    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+    C out;
+    if (rank == 0) {
+        std::size_t total = 0;
+        for (std::size_t k = 0; k < counts.size(); ++k)
+            offsets[k] = count(total), total += static_cast<std::size_t>(counts[k]);
+        out.resize(total);
+    }
+    MPI_Gatherv(mine.data(), n, type, out.data(), counts.data(), offsets.data(), type, 0,
+                MPI_COMM_WORLD);
+    return out;
+}
+
 } // namespace
 
 void start(int& argc, char**& argv) {
@@ -45,39 +67,12 @@ void start(int& argc, char**& argv) {
         else
             MPI_Reduce(v.data(), nullptr, count(v.size()), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
     };
-    r.gather = [rank, size](const std::vector<double>& v) {
-        int n = count(v.size());
-        std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(size) : 0),
-            offsets(counts.size(), 0);
-        MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-        std::vector<double> out;
-        if (rank == 0) {
-            std::size_t total = 0;
-            for (std::size_t k = 0; k < counts.size(); ++k)
-                offsets[k] = count(total), total += static_cast<std::size_t>(counts[k]);
-            out.resize(total);
-        }
-        MPI_Gatherv(v.data(), n, MPI_DOUBLE, out.data(), counts.data(), offsets.data(), MPI_DOUBLE,
-                    0, MPI_COMM_WORLD);
-        return out;
-    };
-    r.gather_text = [rank, size](const std::vector<std::string>& lines) {
+    r.gather = [](const std::vector<double>& v) { return gather_all(v, MPI_DOUBLE); };
+    r.gather_text = [](const std::vector<std::string>& lines) {
         std::string joined;
         for (const auto& l : lines)
             joined += l, joined += '\0';
-        int n = count(joined.size());
-        std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(size) : 0),
-            offsets(counts.size(), 0);
-        MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-        std::string all;
-        if (rank == 0) {
-            std::size_t total = 0;
-            for (std::size_t k = 0; k < counts.size(); ++k)
-                offsets[k] = count(total), total += static_cast<std::size_t>(counts[k]);
-            all.resize(total);
-        }
-        MPI_Gatherv(joined.data(), n, MPI_CHAR, all.data(), counts.data(), offsets.data(), MPI_CHAR,
-                    0, MPI_COMM_WORLD);
+        const std::string all = gather_all(joined, MPI_CHAR);
         std::vector<std::string> out;
         for (std::size_t a = 0, e; a < all.size(); a = e + 1) {
             e = all.find('\0', a);
