@@ -1033,10 +1033,11 @@ namespace detail {
 class ConfinementSums {
   public:
     ConfinementSums(std::size_t R, std::size_t d, std::size_t L)
-        : R_(R), d_(d), L_(L), ring_(L * R * d), x0_(d, 0.0), s1_(d, 0.0), s2_(d, 0.0),
-          msd_(d, 0.0) {}
+        : R_(R), d_(d), L_(L), x0_(d, 0.0), s1_(d, 0.0), s2_(d, 0.0), msd_(d, 0.0) {}
     void add(const double* x, std::size_t frames) {
         const std::size_t w = R_ * d_;
+        // The ring only once X comes: a flux without its X (velocities alone) needs none.
+        if (ring_.empty() && frames > 0) ring_.resize(L_ * w);
         for (std::size_t f = 0; f < frames; ++f, ++n_) {
             const double* y = x + f * w;
             if (n_ == 0)
