@@ -27,11 +27,12 @@ import collections, json, sys
 dU, gamma, lag, work, seeds = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3], sys.argv[4], int(sys.argv[5])
 D = 1 / gamma
 flags, rows = collections.Counter(), {"value": [], "plateau": []}
-model = 0
+model = short = 0
 for s in range(1, seeds + 1):
     r = json.load(open(f"{work}/r.{s}.json"))["results"][0]
     flags[r["info"]["D_flag"]] += 1
     model += r["info"]["D_headline"].startswith("model")
+    short += r["info"]["D_headline"].startswith("short-time")
     for k in rows:
         v, e = r["scalars"][f"D_{k}"], r["scalars"][f"D_{k}_error"]
         if v is not None and e:
@@ -45,7 +46,7 @@ def stats(xs):
     return f"{100 * bias:+6.1f}% {100 * c1:5.0f}% {100 * c2:5.0f}%"
 f = " ".join(f"{k} {n}" for k, n in sorted(flags.items()))
 print(f"{dU:4g} {gamma:6g} {gamma * gamma / (8 * dU):8.1f} {lag:>6} | {f:34s} | {stats(rows['value'])} | "
-      f"{stats(rows['plateau'])} | model headline in {model} of {seeds}", flush=True)
+      f"{stats(rows['plateau'])} | headline: short-time {short}, model {model}, of {seeds}", flush=True)
 PY
   done
 done

@@ -19,6 +19,8 @@ add_executable(cg_tests
   test_descriptor.cpp
 )
 target_link_libraries(cg_tests PRIVATE cg_lib cg_warnings GTest::gtest_main)
+# The Langevin double well the plateau-problem matrix runs (bench/langevin_well.hpp).
+target_include_directories(cg_tests PRIVATE ${PROJECT_SOURCE_DIR}/bench)
 target_compile_definitions(cg_tests PRIVATE CG_DATA_DIR="${PROJECT_SOURCE_DIR}/data-small"
                                             CG_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
                                             CG_TEST_INPUTS="${CMAKE_CURRENT_SOURCE_DIR}/inputs")

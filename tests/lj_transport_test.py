@@ -60,4 +60,27 @@ if r:
           f"flag {r['info']['D_flag']}")
     check(e is not None and e > 0 and abs(lam - 6.94) < 2 * e, f"lambda* = {lam} +- {e}, reference 6.94")
     check(r["info"]["D_flag"] == "ok", f"thermal conductivity flag {r['info']['D_flag']}")
+
+# Issue 14: an LJ liquid under a strong Langevin thermostat (gamma = 10, 256 atoms). Its velocity
+# correlation starts as a cusp at gamma, but its atoms are caged by their neighbours: C(0+) / g
+# would give the bare kT / (m gamma) = 0.10 for a D of about 0.016 (the level the Einstein route's
+# running D reaches after the cage; its early peak is 0.042). The short-time estimate must not be
+# made, by the preset or from an atom's position, and the value must cover that D.
+subprocess.run(["lmp", "-var", "dir", scratch, "-in", os.path.join(inputs, "lj_langevin.lmp"), "-log", "none",
+                "-screen", "none"], check=True)
+dump = os.path.join(scratch, "langevin.dump")
+einstein = gk(dump, "--preset", "self-diffusion", "--route", "einstein", "--timestep", "0.005", "--max-lag", "300")
+for args in (["--preset", "self-diffusion"], ["--var", "position", "--components", "x"]):
+    r = gk(dump, *args, "--timestep", "0.005", "--max-lag", "400")
+    if r and einstein:
+        De = einstein["columns"]["D"][-1]
+        v, e = r["scalars"]["D_value"], r["scalars"]["D_value_error"]
+        head = r["info"]["D_headline"]
+        print(f"LJ under Langevin, {' '.join(args)}: D_value {v} +- {e} ({r['info']['D_flag']}; {head}), Einstein {De}")
+        check(not head.startswith("short-time") and r["scalars"].get("D_short_time") is None,
+              f"{' '.join(args)}: no short-time estimate for a caged atom: {head}")
+        check(v is not None and abs(v - De) <= 3 * e, f"{' '.join(args)}: D_value {v} +- {e} covers Einstein's {De}")
+    if r and args[0] == "--var":
+        check("curves more than X's own potential explains" in r["info"]["D_headline"],
+              f"the reason is given: {r['info']['D_headline']}")
 finish()

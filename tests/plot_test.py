@@ -57,9 +57,10 @@ check(report != "" and report in p.stdout, "the report is written and printed")
 for text in ("zero_drift_check: passed", "D_flag: plateau-problem", "D_plateau = ", "WARNING: ",
              "canonical", "files:", "well.0_omega.png"):
     check(text in report, f"report mentions {text!r}")
-# Plateau diagnosis: band, running integral, statistical and spectral lines; C linear (+ zero
-# line); |C| on a log axis.
-check_plot(prefix, "5_green-kubo", 8, (1000, 800))  # with the two-rate model line
+# Plateau diagnosis: band, running integral, statistical, spectral, two-rate model and
+# short-time lines; C linear (+ zero line); |C| on a log axis with the start the short-time
+# estimate read.
+check_plot(prefix, "5_green-kubo", 10, (1000, 800))
 # Omega: histogram band + line, canonical band + line; F(x) band + line.
 check_plot(prefix, "0_omega", 6, (1000, 800))
 check_plot(prefix, "2_drift", 2, (1000, 700))
@@ -73,7 +74,7 @@ check_plot(prefix, "7_green-kubo-conditional-running", 8, (1000, 700))
 # cg plot redraws the same plots from the HDF5 file alone.
 p = run("plot", prefix + ".h5", "-o", os.path.join(scratch, "again"))
 again = os.path.join(scratch, "again")
-check_plot(again, "5_green-kubo", 8, (1000, 800))
+check_plot(again, "5_green-kubo", 10, (1000, 800))
 check_plot(again, "0_omega", 6, (1000, 800))
 run("plot", prefix + ".h5", "-o", os.path.join(scratch, "svgonly"), "--format", "svg")
 check(os.path.exists(os.path.join(scratch, "svgonly.0_omega.svg")) and

@@ -4,6 +4,7 @@
 #include "estimators/correlation.hpp"
 #include "estimators/green_kubo.hpp"
 #include "estimators/kramers_moyal.hpp"
+#include "langevin_well.hpp"
 
 #include "core/error.hpp"
 
@@ -13,6 +14,7 @@
 #include <cmath>
 #include <complex>
 #include <memory>
+#include <numeric>
 #include <random>
 
 using namespace cg;
@@ -52,30 +54,7 @@ double exact_D(double a, double sigma, double dt) {
 // Langevin particles (m = kT = 1, gamma = 20) in the double well U = 2 (x^2 - 1)^2, by BAOAB at
 // step 0.005, a frame every 5 steps: X the positions, Ẋ the exact velocities; D = 0.05.
 mapping::Series double_well(std::size_t T, std::size_t R) {
-    const std::size_t every = 5;
-    const double step = 0.005, gamma = 20, h = 2;
-    std::mt19937_64 rng(31);
-    std::normal_distribution<double> n(0, 1);
-    mapping::Series s;
-    s.name = "x";
-    s.components = {"x"};
-    s.frames = T, s.replicas = R, s.dt = step * every;
-    s.x.resize(T * R), s.xdot.resize(T * R);
-    s.xdot_route = "exact (velocities)";
-    const double c = std::exp(-gamma * step), q = std::sqrt(1 - c * c);
-    auto force = [&](double x) { return -4 * h * x * (x * x - 1); };
-    for (std::size_t r = 0; r < R; ++r) {
-        double x = r % 2 ? 1.0 : -1.0, v = n(rng);
-        for (std::size_t t = 0; t < T; ++t) {
-            s.x[t * R + r] = x, s.xdot[t * R + r] = v;
-            for (std::size_t m = 0; m < every; ++m) {
-                v += 0.5 * step * force(x), x += 0.5 * step * v;
-                v = c * v + q * n(rng);
-                x += 0.5 * step * v, v += 0.5 * step * force(x);
-            }
-        }
-    }
-    return s;
+    return bench::langevin_double_well(2, 20, 31, T, R, bench::Integrator::baoab);
 }
 
 } // namespace
@@ -386,11 +365,102 @@ TEST(GreenKubo, TurnoverWithoutAFlatWindowIsThePlateauProblem) {
     for (const auto& w : r.warnings)
         said = said || w.find("plateau problem") != std::string::npos;
     EXPECT_TRUE(said);
-    // The headline is the two-rate model, exact in form here: D = C(0) / (l1 + l2) = 1/gamma.
-    EXPECT_EQ(r.note("D_headline").rfind("model", 0), 0u) << r.note("D_headline");
+    // The headline is the short-time estimate C(0+) / g, g the correlation's initial decay rate
+    // (gamma, whatever the potential); the two-rate model, exact in form here (D = C(0+) /
+    // (l1 + l2) = 1/gamma), agrees.
+    EXPECT_EQ(r.note("D_headline").rfind("short-time", 0), 0u) << r.note("D_headline");
     EXPECT_NEAR(r.scalar("D_value"), D, 3 * r.scalar("D_value_error"));
     EXPECT_LT(r.scalar("D_value_error"), 0.05 * D);
+    EXPECT_NEAR(r.scalar("D_short_time_rate"), 20, 1.0);
+    EXPECT_NEAR(r.scalar("D_model"), D, 3 * r.scalar("D_model_error"));
+    EXPECT_LT(r.scalar("D_model_error"), 0.05 * D);
     EXPECT_NEAR(r.scalar("D_fast_rate") + r.scalar("D_slow_rate"), 20, 1.0);
+}
+
+// Issue 14: LAMMPS's Langevin velocities at lag 0 are off the later lags' curve (by 1.125 at
+// g dt = 0.2). The two-rate model with the measured C(0) came out 5-10 % low on them; with its
+// own C(0+), lag 0 left out of its fit, and the short-time estimate, both cover D = 1/gamma.
+TEST(GreenKubo, LammpsLangevinVelocitiesAtLagZero) {
+    for (double gamma : {20.0, 40.0}) {
+        auto s = bench::langevin_double_well(2, gamma, 7, 8000, 32, bench::Integrator::lammps);
+        estimators::GreenKuboOptions o;
+        o.max_lag = gamma > 30 ? 200 : 100;
+        auto r = estimators::green_kubo(s, o);
+        const double D = 1 / gamma;
+        const auto& C = r.column("C");
+        // The data do have the jump: C(1)^2 / C(2), the start the later lags point to, is above
+        // C(0) by more than 5 %.
+        EXPECT_GT(C[1] * C[1] / C[2], 1.05 * C[0]) << "gamma " << gamma;
+        EXPECT_EQ(r.note("D_flag"), "plateau-problem") << "gamma " << gamma;
+        EXPECT_NEAR(r.scalar("D_model"), D, 2.5 * r.scalar("D_model_error")) << "gamma " << gamma;
+        EXPECT_NEAR(r.scalar("D_model"), D, 0.03 * D) << "gamma " << gamma;
+        EXPECT_NEAR(r.scalar("D_value"), D, 2.5 * r.scalar("D_value_error")) << "gamma " << gamma;
+        EXPECT_NEAR(r.scalar("D_value"), D, 0.05 * D) << "gamma " << gamma;
+        // gamma = 20 falls by e^0.5 per frame: the short-time estimate is the headline; gamma =
+        // 40 by e^1, beyond what three frames resolve: the model is.
+        EXPECT_EQ(r.note("D_headline").rfind(gamma < 30 ? "short-time" : "model", 0), 0u)
+            << r.note("D_headline");
+    }
+}
+
+// Issue 14: where the particle oscillates in its well (gamma x the in-well relaxation time 0.8:
+// h = 4, gamma = 5) the running integral's maximum is half of D and the two-rate model does not
+// apply; the start of the correlation still gives D, globally and per bin.
+TEST(GreenKubo, ShortTimeEstimateWhereTheParticleOscillates) {
+    auto s = bench::langevin_double_well(4, 5, 11, 8000, 32, bench::Integrator::lammps);
+    estimators::GreenKuboOptions o;
+    o.max_lag = 40;
+    auto r = estimators::green_kubo(s, o);
+    const double D = 0.2;
+    EXPECT_EQ(r.note("D_flag"), "plateau-problem");
+    EXPECT_LT(r.scalar("D_plateau"), 0.7 * D);
+    EXPECT_EQ(r.note("D_headline").rfind("short-time", 0), 0u) << r.note("D_headline");
+    EXPECT_NEAR(r.scalar("D_value"), D, 2.5 * r.scalar("D_value_error"));
+    EXPECT_LT(r.scalar("D_value_error"), 0.06 * D);
+    EXPECT_NEAR(r.scalar("D_short_time_rate"), 5, 0.5);
+    estimators::ConditionalGreenKuboOptions co;
+    co.axes = {{-1.5, 1.5, 6}};
+    auto dx = estimators::green_kubo_conditional(s, o, co).front();
+    for (std::size_t b = 0; b < dx.rows(); ++b) {
+        EXPECT_EQ(dx.label("D_flag")[b], "plateau-problem") << "bin " << b;
+        EXPECT_TRUE(std::isfinite(dx.column("D_short_time")[b])) << "bin " << b;
+        EXPECT_NEAR(dx.column("D_value")[b], D, 3 * dx.column("D_value_error")[b]) << "bin " << b;
+    }
+}
+
+// Issue 14: a flux whose correlation starts flat (smoothed over a few frames, as a Hamiltonian
+// flux sampled finely) has no white friction to read off its start: no short-time estimate,
+// whatever the plateau problem; the Einstein route (finite differences of X) has none either.
+TEST(GreenKubo, NoShortTimeEstimateWithoutACusp) {
+    auto s = double_well(8000, 16);
+    // Gaussian smoothing of each replica's velocity over +-8 frames (width 2.5 frames).
+    std::vector<double> w;
+    for (int k = -8; k <= 8; ++k)
+        w.push_back(std::exp(-0.5 * k * k / 6.25));
+    const double norm = std::accumulate(w.begin(), w.end(), 0.0);
+    auto smooth = s.xdot;
+    const std::size_t R = s.replicas;
+    for (std::size_t r = 0; r < R; ++r)
+        for (std::size_t t = 8; t + 8 < s.frames; ++t) {
+            double v = 0;
+            for (int k = -8; k <= 8; ++k)
+                v += w[static_cast<std::size_t>(k + 8)] * s.xdot[(t + k) * R + r];
+            smooth[t * R + r] = v / norm;
+        }
+    s.xdot = smooth;
+    estimators::GreenKuboOptions o;
+    o.max_lag = 100;
+    auto r = estimators::green_kubo(s, o);
+    ASSERT_EQ(r.note("D_flag"), "plateau-problem");
+    EXPECT_FALSE(std::isfinite(r.scalar("D_short_time")));
+    EXPECT_NE(r.note("D_headline").find("does not start as a cusp"), std::string::npos)
+        << r.note("D_headline");
+    estimators::GreenKuboOptions e;
+    e.max_lag = 100;
+    e.route = estimators::GreenKuboOptions::Route::einstein;
+    auto re = estimators::green_kubo(double_well(8000, 16), e);
+    ASSERT_EQ(re.note("D_flag"), "plateau-problem");
+    EXPECT_FALSE(std::isfinite(re.scalar("D_short_time")));
 }
 
 // Issue 14: Kramers-Moyal on underdamped positions is flagged, from the velocities when the file

@@ -645,14 +645,25 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
             names.push_back(c.first);
         for (const auto& l : r.labels)
             names.push_back(l.first);
-        // At most the first 8 numeric columns, each as wide as its name, and of a long table
-        // (a running integral) its first and last rows: the files and --json have them all.
-        std::size_t shown = std::min<std::size_t>(r.columns.size(), 8);
+        // At most 8 numeric columns, each as wide as its name: the coordinates, then the headline's
+        // (D_value and its error of D(x)), then the others in order; and of a long table (a
+        // running integral) its first and last rows: the files and --json have them all.
+        std::vector<std::size_t> order;
+        auto headline = [&](std::size_t c) {
+            const auto& n = r.columns[c].first;
+            return n.ends_with("_value") || n.ends_with("_value_error");
+        };
+        const std::size_t coordinates = std::max<std::size_t>(1, results::coordinate_columns(r));
+        for (std::size_t c = 0; c < r.columns.size(); ++c)
+            if (c < coordinates || headline(c)) order.push_back(c);
+        for (std::size_t c = coordinates; c < r.columns.size(); ++c)
+            if (!headline(c)) order.push_back(c);
+        const std::size_t shown = std::min<std::size_t>(order.size(), 8);
         std::vector<std::size_t> width(shown);
         std::string head;
         for (std::size_t c = 0; c < shown; ++c) {
-            width[c] = std::max<std::size_t>(14, r.columns[c].first.size());
-            head += fmt::format("{:>{}} ", r.columns[c].first, width[c]);
+            width[c] = std::max<std::size_t>(14, r.columns[order[c]].first.size());
+            head += fmt::format("{:>{}} ", r.columns[order[c]].first, width[c]);
         }
         for (const auto& l : r.labels)
             head += l.first;
@@ -669,7 +680,7 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
             }
             std::string line;
             for (std::size_t c = 0; c < shown; ++c) {
-                double v = r.columns[c].second[k];
+                double v = r.columns[order[c]].second[k];
                 line += std::isfinite(v) ? fmt::format("{:>{}.6g} ", v, width[c])
                                          : fmt::format("{:>{}} ", "-", width[c]);
             }

@@ -12,6 +12,7 @@
 #include <gsl/gsl_multimin.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -847,10 +848,15 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
 // correlation, divided by 1 + its coupling to X's relaxation, has its poles there: for Langevin
 // particles in a harmonic well g is the friction). A constant c absorbs slower processes (hops
 // between wells):
-//   I(t) = A (e^{-l_s t} - e^{-l_f t}) + c (1 - e^{-l_f t}),   D = C(0) / (l_f + l_s).
-// Fitted by weighted least squares (A, c linear for given rates; the rates on a log grid, then
-// refined by the simplex of GSL), over the first half, three quarters and all of the lags: the
-// spread of those values is the model's own uncertainty and goes into the error.
+//   I(t) = A (e^{-l_s t} - e^{-l_f t}) + c (1 - e^{-l_f t}),   D = C(0+) / (l_f + l_s),
+// with C(0+) = A (l_f - l_s) + c l_f the model's own start. Fitted by weighted least squares (A,
+// c linear for given rates; the rates on a log grid, then refined by the simplex of GSL) to the
+// running integral without its lag-0 term, over the first half, three quarters and all of the
+// lags: the spread of those values is the model's own uncertainty and goes into the error.
+// Lag 0 is left out because an integrator's velocities can sit off the curve the later lags
+// follow: LAMMPS's velocity Verlet with fix langevin (the friction on the half-step velocity)
+// gives C(0) = kT / m but C(t > 0) = kT / m (1 - g dt / 2) / (1 - g dt) (1 - g dt)^(t / dt), and
+// C(0) / rate was then 5-10 % low at g dt = 0.1-0.2 (C(0+) / rate is right to O((g dt)^2)).
 struct RateFit {
     double rate = nan; // l_f + l_s
     double fast = nan, slow = nan, chi2 = nan;
@@ -865,7 +871,9 @@ double rates_chi2(const std::vector<double>& I, const std::vector<double>& w,
                   const std::vector<double>& tau, std::size_t end, double ls, double lf,
                   std::vector<double>& f1, std::vector<double>& f2, double* C0 = nullptr) {
     f1.assign(end + 1, 0.0), f2.assign(end + 1, 0.0);
-    double gA0 = lf - ls, gc0 = lf;
+    // Lag 0 is left out (the data's integral comes without it): the first interval holds only
+    // its upper end.
+    double gA0 = 0, gc0 = 0;
     for (std::size_t t = 1; t <= end; ++t) {
         const double ef = lf * std::exp(-lf * tau[t]);
         const double gA = ef - ls * std::exp(-ls * tau[t]), gc = ef;
@@ -955,31 +963,60 @@ struct ModelEstimate {
     std::string why; // when not ok
 };
 
-// The model estimate from the mean running integral and its error band, with C(0) of the mean
-// and, for the jackknife, the leave-one-out integrals and C(0)s.
-ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<double>& sig,
-                             const std::vector<double>& tau, double C0,
-                             const std::vector<std::vector<double>>& loo_I,
-                             const std::vector<double>& loo_C0, double C1) {
+// The model estimate from the mean running integral and its error band, with C(0), C(1), C(2)
+// of the mean and, for the jackknife, the leave-one-out integrals and C(0)s (each integral's
+// lag-0 term is taken out with its own C(0)).
+ModelEstimate model_estimate(const std::vector<double>& I_in, const std::vector<double>& sig_in,
+                             const std::vector<double>& tau, double C0_in,
+                             const std::vector<std::vector<double>>& loo_I_in,
+                             const std::vector<double>& loo_C0_in, double C1_in, double C2_in) {
     ModelEstimate e;
-    const std::size_t L = I.size() - 1;
+    const std::size_t L = I_in.size() - 1;
+    // In units of C(0): the fit's weights 1 / sigma^2 and its sums of squares neither overflow
+    // nor underflow for fluxes of extreme scale.
+    if (!(C0_in > 0) || !std::isfinite(C0_in)) {
+        e.why = "C(0) is not positive";
+        return e;
+    }
+    const double u = C0_in, C0 = 1, C1 = C1_in / u, C2 = C2_in / u;
+    auto scaled = [u](std::vector<double> v) {
+        for (auto& x : v)
+            x /= u;
+        return v;
+    };
+    const std::vector<double> sig = scaled(sig_in);
+    // The running integral without its lag-0 term.
+    auto blind = [&](const std::vector<double>& J, double c0) {
+        std::vector<double> out = scaled(J);
+        for (std::size_t t = 1; t <= L; ++t)
+            out[t] -= 0.5 * tau[1] * c0 / u;
+        return out;
+    };
+    if (!(C1 >= std::exp(-2.0))) {
+        e.why = fmt::format("the correlation falls to {:.2g} of C(0) within one frame: the fast "
+                            "decay is not resolved by the sampling (at most e^-2)",
+                            C1);
+        return e;
+    }
+    const std::vector<double> Ib = blind(I_in, C0_in);
     std::vector<double> values;
     RateFit full;
     for (std::size_t end : {L / 2, (3 * L) / 4, L}) {
-        RateFit f = fit_rates(I, sig, tau, end);
+        RateFit f = fit_rates(Ib, sig, tau, end);
         if (!f.ok) continue;
         if (end == L) full = f;
-        values.push_back(C0 / f.rate);
-        // The model's own C(0) against the measured one: where the model does not describe
-        // the slow processes it bends its rates, and the two part.
         values.push_back(f.C0 / f.rate);
     }
-    // The decay rate over the first frame: for Langevin dynamics (white noise, friction g)
-    // -C'(0+) / C(0) = g whatever the potential, so C(0) / g is exact there when the frame
-    // resolves the decay; where the two-rate fit bends its rates to slow processes it does not
+    // The decay over the second frame, extrapolated to 0+: C(0+) / g if the start were one
+    // exponential; where the two-rate fit bends its rates to slow processes it does not
     // describe, the two part, and the spread counts in the error.
-    if (C0 > 0 && C1 > 0 && C1 < C0) values.push_back(C0 * tau[1] / -std::log(C1 / C0));
-    if (!full.ok || values.size() < 6) {
+    if (C1 > 0 && C2 > 0 && C2 < C1) values.push_back(C1 * C1 / C2 * tau[1] / std::log(C1 / C2));
+    // And over the first frame from the measured C(0): exact for Langevin dynamics when the
+    // frame resolves the decay (-C'(0+) / C(0) = g whatever the potential). A flux whose start
+    // is flat (Hamiltonian, no white friction) puts this far from the fit: the model's premise
+    // fails there, and the spread says so.
+    if (C1 > 0 && C1 < C0) values.push_back(C0 * tau[1] / -std::log(C1 / C0));
+    if (!full.ok || values.size() < 3) {
         e.why = "the two-rate model did not fit";
         return e;
     }
@@ -989,20 +1026,25 @@ ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<dou
         return e;
     }
     if (!(full.fast * tau[1] <= 2)) {
-        e.why = "the fast decay is not resolved by the sampling (it falls by more than e^2 per "
-                "frame)";
+        e.why = fmt::format("the fitted fast rate falls by e^{:.2g} per frame, beyond what the "
+                            "frames resolve (at most e^2)",
+                            full.fast * tau[1]);
         return e;
     }
-    e.value = C0 / full.rate;
+    if (!(full.C0 > 0)) {
+        e.why = "the fit's own C(0+) is not positive";
+        return e;
+    }
+    e.value = full.C0 / full.rate;
     const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
     // The whole range of the variants: the two-rate value may sit at either end of it.
     const double model_spread = *hi - *lo;
     double jk = nan;
-    if (loo_I.size() >= 2) {
+    if (loo_I_in.size() >= 2) {
         std::vector<double> v;
-        for (std::size_t p = 0; p < loo_I.size(); ++p) {
-            RateFit f = fit_rates(loo_I[p], sig, tau, L);
-            if (f.ok) v.push_back(loo_C0[p] / f.rate);
+        for (std::size_t p = 0; p < loo_I_in.size(); ++p) {
+            RateFit f = fit_rates(blind(loo_I_in[p], loo_C0_in[p]), sig, tau, L);
+            if (f.ok) v.push_back(f.C0 / f.rate);
         }
         if (v.size() >= 2) {
             const double n = static_cast<double>(v.size());
@@ -1013,10 +1055,151 @@ ModelEstimate model_estimate(const std::vector<double>& I, const std::vector<dou
             jk = jackknife_ss(ss, n);
         }
     }
-    e.error = std::hypot(jk, model_spread);
-    e.ok = std::isfinite(e.error);
+    e.value *= u;
+    e.error = u * std::hypot(jk, model_spread);
+    e.ok = std::isfinite(e.error) && std::isfinite(e.value);
     if (!e.ok) e.why = "no error bar (fewer than 2 independent series)";
     return e;
+}
+
+// (d) The same physics read from the start of the correlation. If the flux's friction is white
+// at the frame scale (Langevin dynamics; the fast, exponential decay the two-rate model assumes)
+// the correlation of the full flux starts as
+//   ln C(t) = ln C(0+) - g t - w t^2 / 2 - g w t^3 / 6 + O(t^4),
+// whatever the potential: g is the friction, w the mean curvature of the potential over the
+// mass (for the two-rate model g = l_f + l_s, w = l_f l_s; for Langevin dynamics g = gamma,
+// w = <U''> / m), and D = C(0+) / g exactly, with no slow decay to model. Fitted through frames
+// 1 to 3 (lag 0 left out: an integrator's velocities at lag 0 can sit off the curve the later
+// lags follow, as LAMMPS's velocity Verlet with fix langevin leaves them, by a factor
+// (1 - g dt / 2) / (1 - g dt)). It applies when those frames resolve the decay (g <= 0.6 / frame)
+// and the decay starts as a cusp (the linear term dominates the quadratic one over the three
+// frames: a Hamiltonian flux starts flat), and when its premise holds: the force on X beyond the
+// friction is X's own potential, so that w = <U''> / m = <Xdot^2> I, I the Fisher information of
+// X's density (<U''> / kT = <(d ln P / dx)^2>). An atom of a liquid under a Langevin thermostat
+// fails it: its neighbours curve the start (w of 340 for LJ at density 0.8442, kT = 1) where its
+// spread-out density explains nearly none, and C(0+) / g is the bare kT / (m gamma) (0.10 at
+// gamma = 10) where its caged D is 0.016. The start may curve up to 3 times what the density
+// explains (a histogram's Fisher information is noisy, biased up by its noise). Its model
+// dependence is the shift from the same fit without the cubic term.
+struct ShortTime {
+    double value = nan, error = nan, rate = nan;
+    bool ok = false;
+    std::string why;
+};
+
+// ln C at frames 1, 2, 3 (in units of the frame): a, g, w of the form above, with or without the
+// cubic term c3 = -g w / 6. The quadratic through the three points moves linearly with c3 (g by
+// -11 c3, w by +12 c3 from the plain quadratic's g0, w0), so c3 solves
+//   132 c3^2 - (6 + 12 g0 - 11 w0) c3 - g0 w0 = 0,
+// the root that goes to 0 with g0 w0. False if it has none.
+bool short_time_fit(const double* y, bool cubic, double& a, double& g, double& w) {
+    auto quadratic = [&](double c3) {
+        const double z1 = y[0] - c3, z2 = y[1] - 8 * c3, z3 = y[2] - 27 * c3;
+        const double p2 = 0.5 * (z1 - 2 * z2 + z3), p1 = z2 - z1 - 3 * p2, p0 = z1 - p1 - p2;
+        a = p0, g = -p1, w = -2 * p2;
+    };
+    quadratic(0);
+    if (!cubic) return std::isfinite(a);
+    const double B = 6 + 12 * g - 11 * w, disc = B * B + 528 * g * w;
+    if (!(B > 0) || !(disc >= 0)) return false;
+    quadratic(-2 * g * w / (B + std::sqrt(disc)));
+    return std::isfinite(a);
+}
+
+// From C(1..3) of the mean and of the leave-one-out correlations.
+// The premise is judged against `curvature`, X's own (infinite: judged by the caller).
+ShortTime short_time_estimate(const double* C, const std::vector<std::array<double, 3>>& loo,
+                              double dt, double curvature) {
+    ShortTime e;
+    if (!(C[0] > C[1] && C[1] > C[2] && C[2] > 0)) {
+        e.why = "the correlation's first three frames are not positive and falling";
+        return e;
+    }
+    const double y[3] = {std::log(C[0]), std::log(C[1]), std::log(C[2])};
+    double a, g, w, a2, g2, w2;
+    if (!short_time_fit(y, true, a, g, w) || !short_time_fit(y, false, a2, g2, w2) || !(g > 0) ||
+        !(g2 > 0)) {
+        e.why = "the start of the correlation does not fit";
+        return e;
+    }
+    if (!(g <= 0.6)) {
+        e.why = fmt::format("the frames do not resolve the start of the decay (it falls by "
+                            "e^{:.2f} per frame; at most e^0.6)",
+                            g);
+        return e;
+    }
+    if (!(g > 1.5 * std::abs(w))) {
+        e.why = "the correlation does not start as a cusp (no white friction at the frame scale)";
+        return e;
+    }
+    if (!(w / (dt * dt) <= 3 * curvature)) {
+        e.why = fmt::format("the correlation's start curves more than X's own potential explains "
+                            "(w = {:.3g} against {:.3g} from X's density, at most 3 times): "
+                            "forces beyond it may act (a liquid's neighbours), and C(0+) / g "
+                            "would then be the bare friction's",
+                            w / (dt * dt), curvature);
+        return e;
+    }
+    e.rate = g / dt;
+    e.value = std::exp(a) * dt / g;
+    const double model = std::abs(e.value - std::exp(a2) * dt / g2);
+    std::vector<double> v;
+    for (const auto& c : loo) {
+        if (!(c[0] > 0 && c[1] > 0 && c[2] > 0)) continue;
+        const double yl[3] = {std::log(c[0]), std::log(c[1]), std::log(c[2])};
+        double al, gl, wl;
+        if (short_time_fit(yl, true, al, gl, wl) && gl > 0) v.push_back(std::exp(al) * dt / gl);
+    }
+    if (v.size() < 2) {
+        e.why = "no error bar (fewer than 2 independent series)";
+        return e;
+    }
+    // Relative to the value: squares of the values of a flux of extreme scale overflow.
+    const double n = static_cast<double>(v.size());
+    double m = 0, ss = 0;
+    for (double x : v)
+        m += x / e.value / n;
+    for (double x : v)
+        ss += (x / e.value - m) * (x / e.value - m);
+    e.error = std::hypot(e.value * jackknife_ss(ss, n), model);
+    e.ok = std::isfinite(e.value) && std::isfinite(e.error);
+    if (!e.ok) e.why = "no finite value";
+    return e;
+}
+
+// Per component of X: the curvature w = <U''> / m the start of its rate's correlation has if the
+// only force on X beyond the friction is X's own potential U: <Xdot^2> times the Fisher
+// information of X's density, <(d ln P / dx)^2>, from a 64-bin histogram over X's range (central
+// differences, the end bins left out). 0 without X or its rate.
+std::vector<double> own_curvature(const mapping::Series& s, const GreenKuboOptions& o) {
+    std::vector<double> out(s.dim, 0.0);
+    const std::size_t d = s.dim, n = s.frames * s.replicas;
+    if (o.use_x_as_flux || n < 2 || s.x.size() < n * d || s.xdot.size() < n * d) return out;
+    constexpr std::size_t B = 64;
+    for (std::size_t c = 0; c < d; ++c) {
+        double lo = s.x[c], hi = s.x[c], m = 0, m2 = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+            lo = std::min(lo, s.x[k * d + c]), hi = std::max(hi, s.x[k * d + c]);
+            m += s.xdot[k * d + c];
+        }
+        m /= static_cast<double>(n);
+        for (std::size_t k = 0; k < n; ++k)
+            m2 += (s.xdot[k * d + c] - m) * (s.xdot[k * d + c] - m);
+        if (!(hi > lo) || !std::isfinite(hi - lo)) continue;
+        const double width = (hi - lo) / static_cast<double>(B);
+        std::vector<double> count(B, 0.0);
+        for (std::size_t k = 0; k < n; ++k)
+            count[std::min(B - 1, static_cast<std::size_t>((s.x[k * d + c] - lo) / width))] += 1;
+        double info = 0;
+        for (std::size_t b = 1; b + 1 < B; ++b)
+            if (count[b] > 0) {
+                const double diff = count[b + 1] - count[b - 1];
+                info += diff * diff / (4 * count[b]);
+            }
+        info /= static_cast<double>(n) * width * width;
+        out[c] = m2 / static_cast<double>(n) * info;
+    }
+    return out;
 }
 
 // Per component of X: is X confined at these lags, i.e. has its mean squared displacement at
@@ -1259,6 +1442,8 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
     const double dt = pr.dt;
     const bool einstein = o.route == GreenKuboOptions::Route::einstein;
     auto& [I, C0part, Cmean, Iall, pgram, pg_sq, npg] = sums;
+    const bool exact_flux = !einstein && (o.use_x_as_flux || pr.flux.rfind("exact", 0) == 0);
+    const std::vector<double> curvature = own_curvature(s, o);
     // The averaged periodogram's noise: var(P_k) = S_k^2 / M_eff, with M_eff measured from the
     // spread of the parts over the lower half of the frequencies (one part: M = 1, a single
     // periodogram).
@@ -1388,17 +1573,19 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                     if (flag == "ok") flag = "methods-disagree";
                 }
             }
-            // The headline: the plateau, or in the plateau-problem regime the two-rate model
-            // when it fits and its rates are resolved (the plateau is biased low there).
+            // The headline: the plateau, or in the plateau-problem regime (the plateau is
+            // biased low there) the short-time estimate where the start of the correlation
+            // resolves a white friction, else the two-rate model when it fits and its rates are
+            // resolved.
             double value = none ? nan : pl.value, value_error = none ? nan : pl.error;
             std::string headline = none          ? "none (no plateau)"
                                    : user_window ? "the window given (--window)"
                                                  : "plateau";
-            if (i == j && pl.flag == "plateau-problem" && !user_window) {
-                std::vector<std::vector<double>> loo_I;
-                std::vector<double> loo_C0;
-                // Delete-a-group jackknife over at most 32 groups of parts (each refit costs a
-                // grid of rates).
+            // Delete-a-group jackknife inputs over at most 32 groups of parts (each refit of
+            // the model costs a grid of rates): the leave-out running integrals and C(0)s.
+            std::vector<std::vector<double>> loo_I;
+            std::vector<double> loo_C0;
+            auto jackknife_inputs = [&] {
                 const std::size_t G = std::min<std::size_t>(P, 32);
                 for (std::size_t g = 0; g < G && P >= 2; ++g) {
                     const std::size_t first = g * P / G, last = (g + 1) * P / G;
@@ -1417,18 +1604,60 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                     loo_C0.push_back((static_cast<double>(P) * corr[0] - out0) /
                                      static_cast<double>(P - (last - first)));
                 }
-                ModelEstimate me = model_estimate(mean, err, tau, corr[0], loo_I, loo_C0, corr[1]);
+            };
+            // The start of the correlation, where the flux is exact (finite differences of X
+            // smear it over a frame): the leave-one-out C(1..3) from their integrals.
+            auto short_time = [&] {
+                ShortTime st;
+                st.why = !exact_flux           ? "the flux is not exact (finite differences of X)"
+                         : !o.short_time       ? "not for the self-diffusion preset"
+                         : !(curvature[i] > 0) ? "no X to judge its premise by"
+                                               : "fewer than 4 lags";
+                if (exact_flux && o.short_time && curvature[i] > 0 && L >= 3) {
+                    std::vector<std::array<double, 3>> loo_C;
+                    for (std::size_t g = 0; g < loo_I.size(); ++g) {
+                        double prev = loo_C0[g];
+                        std::array<double, 3> c{};
+                        for (std::size_t t = 1; t <= 3; ++t)
+                            prev = c[t - 1] = 2 * (loo_I[g][t] - loo_I[g][t - 1]) / dt - prev;
+                        loo_C.push_back(c);
+                    }
+                    st = short_time_estimate(&corr[1], loo_C, dt, curvature[i]);
+                }
+                r.scalars.emplace_back(name + "_short_time", st.ok ? st.value : nan);
+                r.scalars.emplace_back(name + "_short_time_error", st.ok ? st.error : nan);
+                r.scalars.emplace_back(name + "_short_time_rate", st.ok ? st.rate : nan);
+                return st;
+            };
+            if (i == j && pl.flag == "plateau-problem" && !user_window) {
+                jackknife_inputs();
+                ModelEstimate me = model_estimate(mean, err, tau, corr[0], loo_I, loo_C0, corr[1],
+                                                  L >= 2 ? corr[2] : nan);
                 r.scalars.emplace_back(name + "_model", me.ok ? me.value : nan);
                 r.scalars.emplace_back(name + "_model_error", me.ok ? me.error : nan);
                 r.scalars.emplace_back(name + "_fast_rate", me.fast);
                 r.scalars.emplace_back(name + "_slow_rate", me.slow);
-                if (me.ok) {
+                const ShortTime st = short_time();
+                if (st.ok) {
+                    value = st.value, value_error = st.error;
+                    headline = "short-time (plateau problem: C(0+) / g from the correlation's "
+                               "first three frames, g its initial decay rate, for Langevin "
+                               "dynamics of X in its own potential; the plateau is biased low)";
+                    if (me.ok && std::abs(st.value - me.value) > 3 * std::hypot(st.error, me.error))
+                        r.warnings.push_back(fmt::format(
+                            "{}: the short-time estimate ({:.4g} +- {:.2g}) and the two-rate "
+                            "model ({:.4g} +- {:.2g}) disagree: the friction may not be white "
+                            "at the frame scale, or X may not relax as one rate",
+                            name, st.value, st.error, me.value, me.error));
+                } else if (me.ok) {
                     value = me.value, value_error = me.error;
-                    headline = "model (plateau problem: C(0) / (fast + slow rate) of the "
-                               "running integral's two-rate fit; the plateau is biased low)";
+                    headline = "model (plateau problem: C(0+) / (fast + slow rate) of the "
+                               "running integral's two-rate fit; the plateau is biased low; no "
+                               "short-time estimate: " +
+                               st.why + ")";
                 } else {
-                    headline =
-                        "plateau (biased low; the two-rate model was not used: " + me.why + ")";
+                    headline = "plateau (biased low; the two-rate model was not used: " + me.why +
+                               "; no short-time estimate: " + st.why + ")";
                 }
             }
             r.scalars.emplace_back(name + "_value", value);
@@ -1667,6 +1896,9 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     Binning bins(bin_axes(s.x, s.dim, co.bins, co.range, co.axes));
     if (!bins.dense()) throw InputError("D(x) needs a grid of at most 2^22 bins");
     const std::size_t B = bins.size();
+    const bool exact_flux = o.route != GreenKuboOptions::Route::einstein &&
+                            (o.use_x_as_flux || pr.flux.rfind("exact", 0) == 0);
+    const std::vector<double> curvature = own_curvature(s, o);
     // The bin of every origin (frames of the flux x replicas), and the drift v_b of each bin
     // (the mean flux of the origins in it), removed from both factors (docs/physics.md §4).
     std::vector<std::size_t> label(pr.T * R);
@@ -1732,16 +1964,35 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     for (std::size_t q = 0; q < dd; ++q) {
         const std::string name = element_name(s, q / d, q % d);
         value_col[q] = r.columns.size();
-        for (const char* suffix : {"", "_error", "_window_start", "_window_end", "_model",
-                                   "_model_error", "_value", "_value_error"})
+        for (const char* suffix :
+             {"", "_error", "_window_start", "_window_end", "_model", "_model_error", "_short_time",
+              "_short_time_error", "_value", "_value_error"})
             r.add_column(name + suffix);
     }
-    std::size_t missing = 0, modelled = 0;
+    std::size_t missing = 0, modelled = 0, from_short_time = 0;
     // The bins' common diagnosis: their pooled running integral (all bins' numerators over all
     // their origins, per part for the errors). Where it shows the plateau problem, so does
     // every bin: a bin at a barrier top may not turn over itself (X leaves it before its
     // relaxation shows), yet its integral is shaped by the same slow relaxation.
     std::vector<bool> pooled_problem(dd, false);
+    // The short-time estimate's premise (the force beyond the friction is X's own potential) is
+    // the dynamics', not a bin's: judged once, on the start of the bins' pooled correlation
+    // against X's whole density (a bin's own curvature, U''(x) / m, varies across X).
+    std::vector<bool> premise(dd, false);
+    for (std::size_t q = 0; q < dd && exact_flux && o.short_time && L >= 3; q += d + 1) {
+        double y[3];
+        bool positive = true;
+        for (std::size_t t = 1; t <= 3; ++t) {
+            double num = 0, org = 0;
+            for (std::size_t b = 0; b < B; ++b)
+                num += num_all[(b * (L + 1) + t) * dd + q], org += org_all[b * (L + 1) + t];
+            positive = positive && org > 0 && num > 0;
+            y[t - 1] = positive ? std::log(num / org) : 0.0;
+        }
+        double a, g, w;
+        premise[q] =
+            positive && short_time_fit(y, true, a, g, w) && w / (dt * dt) <= 3 * curvature[q / d];
+    }
     if (P >= 2) {
         auto pooled = [&](const std::vector<double>& nums, const std::vector<double>& orgs) {
             std::vector<double> C((L + 1) * dd, 0.0);
@@ -1823,10 +2074,11 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             r.columns[value_col[q] + 1].second.push_back(has ? pl.error : nan);
             r.columns[value_col[q] + 2].second.push_back(has ? tau[pl.a] : nan);
             r.columns[value_col[q] + 3].second.push_back(has ? tau[pl.b] : nan);
-            // The headline per bin as for the global D: the two-rate model in the
-            // plateau-problem regime when it fits, else the plateau.
-            double model = nan, model_error = nan, value = has ? pl.value : nan,
-                   value_error = has ? pl.error : nan;
+            // The headline per bin as for the global D: in the plateau-problem regime the
+            // short-time estimate where it applies, else the two-rate model where it fits, else
+            // the plateau.
+            double model = nan, model_error = nan, short_time = nan, short_time_error = nan,
+                   value = has ? pl.value : nan, value_error = has ? pl.error : nan;
             if (pl.flag == "plateau-problem" && q / d == q % d) {
                 std::vector<std::vector<double>> li;
                 std::vector<double> lc;
@@ -1837,17 +2089,36 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                     li.push_back(std::move(v));
                     lc.push_back(loo_C[p][q]);
                 }
-                ModelEstimate me = model_estimate(mean, err, tau, Cb[q], li, lc, Cb[dd + q]);
-                if (me.ok) {
-                    model = me.value, model_error = me.error;
+                ModelEstimate me = model_estimate(mean, err, tau, Cb[q], li, lc, Cb[dd + q],
+                                                  L >= 2 ? Cb[2 * dd + q] : nan);
+                // The start of the bin's correlation, as for the global D (the identity
+                // -C'(0+) / C(0) = g holds per bin; w is U''(x) / m there, negative at a
+                // barrier top).
+                ShortTime st;
+                if (premise[q]) {
+                    std::vector<std::array<double, 3>> lt;
+                    for (const auto& c : loo_C)
+                        lt.push_back({c[dd + q], c[2 * dd + q], c[3 * dd + q]});
+                    const double start[3] = {Cb[dd + q], Cb[2 * dd + q], Cb[3 * dd + q]};
+                    st =
+                        short_time_estimate(start, lt, dt, std::numeric_limits<double>::infinity());
+                }
+                if (st.ok) short_time = st.value, short_time_error = st.error;
+                if (me.ok) model = me.value, model_error = me.error;
+                if (st.ok) {
+                    value = short_time, value_error = short_time_error;
+                    ++from_short_time;
+                } else if (me.ok) {
                     value = model, value_error = model_error;
                     ++modelled;
                 }
             }
             r.columns[value_col[q] + 4].second.push_back(model);
             r.columns[value_col[q] + 5].second.push_back(model_error);
-            r.columns[value_col[q] + 6].second.push_back(value);
-            r.columns[value_col[q] + 7].second.push_back(value_error);
+            r.columns[value_col[q] + 6].second.push_back(short_time);
+            r.columns[value_col[q] + 7].second.push_back(short_time_error);
+            r.columns[value_col[q] + 8].second.push_back(value);
+            r.columns[value_col[q] + 9].second.push_back(value_error);
             flags[q].push_back(pl.flag == "ok" && P < 8 ? "few-error-blocks" : pl.flag);
             if (!has) ++missing;
             if (q / d == q % d) {
@@ -1874,9 +2145,11 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     if (P >= 2 && P < 8) r.warnings.push_back(few_pieces(P));
     r.info.emplace_back("headline",
                         fmt::format("D_value per bin: the plateau, or in the plateau-problem "
-                                    "regime the two-rate model of the running integral where it "
-                                    "fits (here {} bin values)",
-                                    modelled));
+                                    "regime the short-time estimate C(0+) / g of the bin's "
+                                    "correlation where its start resolves a white friction (here "
+                                    "{} bin values), else the two-rate model of the running "
+                                    "integral where it fits (here {})",
+                                    from_short_time, modelled));
     return {r, run};
 }
 

@@ -37,7 +37,10 @@ struct GreenKuboOptions {
                              ///< with replicas for errors, frames / 50 with time blocks
     double prefactor = 1.0;  ///< multiplies the integrals (V / kT for a viscosity, 1/d for D, ...)
     bool use_x_as_flux = false; ///< the series' X is the flux (a table column), else its Ẋ
-    std::size_t blocks = 0;     ///< time blocks for sigma when they are used; 0: automatic
+    /// Under the plateau problem, the short-time estimate C(0+) / g where its premise holds (off
+    /// for the self-diffusion preset: atoms of a liquid, caged by their neighbours).
+    bool short_time = true;
+    std::size_t blocks = 0; ///< time blocks for sigma when they are used; 0: automatic
     /// Replicas are independent copies (separate runs, non-interacting particles): with 8 or more
     /// their spread gives sigma. False for coupled ones (atoms of one liquid): time blocks of
     /// their average then give it.

@@ -102,7 +102,8 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
                  se = scalar_or_nan(r, name + "_spectral_error");
     std::string flag = r.note(name + "_flag");
     std::string quantity = r.note("quantity");
-    // The headline (the plateau, or the two-rate model under the plateau problem) in the title.
+    // The headline (the plateau, or under the plateau problem the short-time estimate or the
+    // two-rate model) in the title.
     const double hv = finite(scalar_or_nan(r, name + "_value")) ? scalar_or_nan(r, name + "_value")
                                                                 : v,
                  he = finite(scalar_or_nan(r, name + "_value"))
@@ -110,6 +111,13 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
                           : e;
     const double mv = scalar_or_nan(r, name + "_model"),
                  me = scalar_or_nan(r, name + "_model_error");
+    const double stv = scalar_or_nan(r, name + "_short_time"),
+                 ste = scalar_or_nan(r, name + "_short_time_error"),
+                 str = scalar_or_nan(r, name + "_short_time_rate");
+    const std::string headline = r.note(name + "_headline");
+    auto tag = [&](const char* kind) {
+        return headline.rfind(kind, 0) == 0 ? " (the headline)" : "";
+    };
     std::string title =
         finite(hv) ? fmt::format("{}: {:.5g} ± {:.2g}   flag: {}", name, hv, he, flag)
                    : fmt::format("{}: no plateau   flag: {}", name, flag.empty() ? "-" : flag);
@@ -136,7 +144,11 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
     if (finite(mv))
         s += fmt::format(
             ", \\\n     {:.10g} with lines lw 2 lc rgb '#9467bd' title {}", mv,
-            quote(fmt::format("two-rate model {:.4g} ± {:.2g} (the headline)", mv, me)));
+            quote(fmt::format("two-rate model {:.4g} ± {:.2g}{}", mv, me, tag("model"))));
+    if (finite(stv))
+        s += fmt::format(", \\\n     {:.10g} with lines lw 2 lc rgb '#ff7f0e' title {}", stv,
+                         quote(fmt::format("short-time C(0+)/g {:.4g} ± {:.2g}{}", stv, ste,
+                                           tag("short-time"))));
     if (finite(sv))
         s += fmt::format(", \\\n     {:.10g} with lines lw 2 dt 2 lc rgb '#2ca02c' title {}", sv,
                          quote(fmt::format("spectral {:.4g} ± {:.2g}", sv, se)));
@@ -149,8 +161,14 @@ std::string green_kubo_body(const Result& r, const std::string& name, const Unit
     s += "set origin 0.5,0\nset size 0.5,0.42\nset logscale y\n";
     s += fmt::format("set ylabel {}\n", quote("|C(τ)|"));
     s += fmt::format("plot ${} using 1:(abs($2) > 0 ? abs($2) : NaN) with lines lw 2 lc rgb "
-                     "'#08519c' title '|C(τ)| (log scale)'\n",
+                     "'#08519c' title '|C(τ)| (log scale)'",
                      block);
+    // The start the short-time estimate read: C(0+) e^{-g τ} over its first frames.
+    if (finite(stv) && finite(str) && str > 0)
+        s += fmt::format(", \\\n     (x <= {0:.10g} ? {1:.10g} * exp(-{2:.10g} * x) : NaN) with "
+                         "lines lw 2 dt 2 lc rgb '#ff7f0e' title 'C(0+) exp(-gτ) (short-time)'",
+                         4 / str, stv * str, str);
+    s += "\n";
     s += "unset logscale y\nunset multiplot\n";
     return s;
 }
@@ -450,8 +468,13 @@ std::vector<Plot> plots_of(const std::vector<Result>& results, std::size_t index
     for (std::size_t c = ncoord; c < r.columns.size(); ++c) {
         const auto& n = r.columns[c].first;
         if (n.find("_lag") != std::string::npos) continue;
-        // D(x): the plateau and the headline (the model, where used, is the headline).
-        if (n.size() > 6 && n.compare(n.size() - 6, 6, "_model") == 0) continue;
+        // D(x): the plateau and the headline (the short-time estimate or the model, where used,
+        // is the headline).
+        auto ends = [&](const std::string& tail) {
+            return n.size() > tail.size() &&
+                   n.compare(n.size() - tail.size(), tail.size(), tail) == 0;
+        };
+        if (ends("_model") || ends("_short_time")) continue;
         if (r.has_column(n + "_error")) values.push_back(n);
     }
     if (values.empty()) return out;

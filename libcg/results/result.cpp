@@ -50,11 +50,14 @@ RowUse row_use(const Result& r, const std::string& value, const std::string& fla
     std::string f = "ok";
     for (const auto& [n, rows] : r.labels)
         if (n == flag_column && rows.size() == r.rows() && i < rows.size()) f = rows[i];
-    // A plateau-problem bin with no two-rate model has its plateau as the value, biased by the
-    // slow decay beyond its error (a distance in a liquid: 0.152 +- 0.003 at the barrier for a
-    // D of about 0.09).
+    // A plateau-problem bin with neither a short-time estimate nor a two-rate model has its
+    // plateau as the value, biased by the slow decay beyond its error (a distance in a liquid:
+    // 0.152 +- 0.003 at the barrier for a D of about 0.09).
+    auto missing = [&](const char* c) {
+        return !r.has_column(c) || !std::isfinite(r.column(c)[i]);
+    };
     if (r.kind == "green-kubo-conditional" && f == "plateau-problem" && r.has_column("D_model") &&
-        !std::isfinite(r.column("D_model")[i]))
+        missing("D_model") && missing("D_short_time"))
         return RowUse::biased;
     const bool flag_ok = f == "ok" || f == "plateau-problem" || f == "lag-nonlinear" ||
                          f == "large-extrapolation" || f == "few-error-blocks" ||

@@ -403,9 +403,10 @@ std::string report_text(const std::vector<Result>& results, const Provenance& p,
                                 "series_for_errors", "zero_drift_chi2", "zero_drift_dof"})
             for (const auto& [name, v] : r.scalars)
                 if (name == key) s += fmt::format("  {} = {}\n", name, fmt_value(v));
-        // The two-rate model's rates, next to the value they give.
+        // The two-rate model's rates and the short-time estimate's, next to the values they give.
         for (const auto& [name, v] : r.scalars)
-            if (ends_with(name, "_fast_rate") || ends_with(name, "_slow_rate"))
+            if (ends_with(name, "_fast_rate") || ends_with(name, "_slow_rate") ||
+                ends_with(name, "_short_time_rate"))
                 s += fmt::format("  {} = {}\n", name, fmt_value(v));
         // Window of each plateau, next to its value.
         for (const auto& [name, v] : r.scalars)
