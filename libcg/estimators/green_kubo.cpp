@@ -1443,7 +1443,8 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
     const bool einstein = o.route == GreenKuboOptions::Route::einstein;
     auto& [I, C0part, Cmean, Iall, pgram, pg_sq, npg] = sums;
     const bool exact_flux = !einstein && (o.use_x_as_flux || pr.flux.rfind("exact", 0) == 0);
-    const std::vector<double> curvature = own_curvature(s, o);
+    const std::vector<double> curvature =
+        o.short_time ? own_curvature(s, o) : std::vector<double>(s.dim, 0.0);
     // The averaged periodogram's noise: var(P_k) = S_k^2 / M_eff, with M_eff measured from the
     // spread of the parts over the lower half of the frequencies (one part: M = 1, a single
     // periodogram).
@@ -1898,7 +1899,8 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
     const std::size_t B = bins.size();
     const bool exact_flux = o.route != GreenKuboOptions::Route::einstein &&
                             (o.use_x_as_flux || pr.flux.rfind("exact", 0) == 0);
-    const std::vector<double> curvature = own_curvature(s, o);
+    const std::vector<double> curvature =
+        o.short_time ? own_curvature(s, o) : std::vector<double>(s.dim, 0.0);
     // The bin of every origin (frames of the flux x replicas), and the drift v_b of each bin
     // (the mean flux of the origins in it), removed from both factors (docs/physics.md §4).
     std::vector<std::size_t> label(pr.T * R);
