@@ -1188,8 +1188,10 @@ std::vector<double> own_curvature(const mapping::Series& s, const GreenKuboOptio
         if (!(hi > lo) || !std::isfinite(hi - lo)) continue;
         const double width = (hi - lo) / static_cast<double>(B);
         std::vector<double> count(B, 0.0);
-        for (std::size_t k = 0; k < n; ++k)
-            count[std::min(B - 1, static_cast<std::size_t>((s.x[k * d + c] - lo) / width))] += 1;
+        for (std::size_t k = 0; k < n; ++k) {
+            const double at = (s.x[k * d + c] - lo) / width;
+            if (at >= 0) count[std::min(B - 1, static_cast<std::size_t>(at))] += 1; // NaN: no
+        }
         double info = 0;
         for (std::size_t b = 1; b + 1 < B; ++b)
             if (count[b] > 0) {
