@@ -1568,7 +1568,10 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                 r.scalars.emplace_back(name + "_spectral_error", e);
                 r.scalars.emplace_back(name + "_spectral_cutoff",
                                        sp.ok ? static_cast<double>(sp.cutoff) * dw : nan);
-                if (sp.ok && !none && std::abs(v - pl.value) > 3 * std::hypot(e, pl.error)) {
+                // Under the plateau problem the zero frequency holds the long-time level (none
+                // for a bounded X): that it differs from the plateau is expected, not news.
+                if (sp.ok && !none && pl.flag != "plateau-problem" &&
+                    std::abs(v - pl.value) > 3 * std::hypot(e, pl.error)) {
                     r.warnings.push_back(fmt::format(
                         "{}: the statistical plateau ({:.4g} +- {:.2g}) and the spectral "
                         "estimate ({:.4g} +- {:.2g}) disagree",
