@@ -1443,7 +1443,15 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
     const std::size_t d = pr.d, L = pr.L, P = pr.count(), dd = d * d;
     const double dt = pr.dt;
     const bool einstein = o.route == GreenKuboOptions::Route::einstein;
-    auto& [I, C0part, Cmean, Iall, pgram, pg_sq, npg] = sums;
+    // Named references, not a structured binding: lambdas below capture them (clang rejects
+    // capturing a structured binding before C++20).
+    auto& I = sums.I;
+    auto& C0part = sums.C0;
+    auto& Cmean = sums.Cmean;
+    auto& Iall = sums.Iall;
+    auto& pgram = sums.pgram;
+    auto& pg_sq = sums.pg_sq;
+    const std::size_t npg = sums.npg;
     const bool exact_flux = !einstein && (o.use_x_as_flux || pr.flux.rfind("exact", 0) == 0);
     const std::vector<double> curvature =
         o.short_time ? own_curvature(s, o) : std::vector<double>(s.dim, 0.0);
@@ -1990,11 +1998,13 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
         double y[3];
         bool positive = true;
         for (std::size_t t = 1; t <= 3; ++t) {
-            double num = 0, org = 0;
-            for (std::size_t b = 0; b < B; ++b)
-                num += num_all[(b * (L + 1) + t) * dd + q], org += org_all[b * (L + 1) + t];
-            positive = positive && org > 0 && num > 0;
-            y[t - 1] = positive ? std::log(num / org) : 0.0;
+            double pooled_num = 0, pooled_org = 0;
+            for (std::size_t b = 0; b < B; ++b) {
+                pooled_num += num_all[(b * (L + 1) + t) * dd + q];
+                pooled_org += org_all[b * (L + 1) + t];
+            }
+            positive = positive && pooled_org > 0 && pooled_num > 0;
+            y[t - 1] = positive ? std::log(pooled_num / pooled_org) : 0.0;
         }
         double a, g, w;
         premise[q] =
