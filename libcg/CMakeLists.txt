@@ -7,6 +7,7 @@ add_library(cg_lib STATIC
   core/staged_file.cpp
   io/text_source.cpp
   io/lammps_dump.cpp
+  io/lammps_run.cpp
   io/registry.cpp
   io/mapped_file.cpp
   io/binary_reader.cpp
@@ -58,6 +59,11 @@ set_source_files_properties(sim/simulator.cpp sim/neighbours.cpp sim/pair_passes
 target_include_directories(cg_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg_lib PUBLIC fmt::fmt nlohmann_json::nlohmann_json cg_sanitize PRIVATE cg_warnings ZLIB::ZLIB hdf5::hdf5 OpenMP::OpenMP_CXX PkgConfig::FFTW GSL::gsl Eigen3::Eigen)
 target_compile_definitions(cg_lib PUBLIC CG_VERSION="${PROJECT_VERSION}")
+# In-situ analysis runs LAMMPS inside cg through its library (Debian's liblammps-dev).
+if(CG_WITH_LAMMPS)
+  target_link_libraries(cg_lib PRIVATE PkgConfig::LAMMPS MPI::MPI_C)
+  target_compile_definitions(cg_lib PRIVATE CG_WITH_LAMMPS)
+endif()
 
 # .tpr topologies are read by a helper process linked with libgromacs (libgromacs ends the process
 # on a bad file); cg finds it next to its own executable.

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 build_pkgs=(cmake g++ make pkg-config zlib1g-dev libhdf5-dev libfftw3-dev libgsl-dev libeigen3-dev
             librandom123-dev libcli11-dev libtomlplusplus-dev libfmt-dev nlohmann-json3-dev
             libgtest-dev libgmock-dev libbenchmark-dev libgromacs-dev python3-dev python3-pybind11
-            libopenmpi-dev)
+            libopenmpi-dev liblammps-dev)
 # cg draws its plots with gnuplot (the cairo PNG and SVG terminals); the Python module needs numpy.
 run_pkgs=(gnuplot-nox python3-numpy)
 # The tests make data with LAMMPS, check files with gmx, cross-check readers with MDAnalysis and

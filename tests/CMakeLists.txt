@@ -175,3 +175,12 @@ if(TARGET _cg)
                          "PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG=$<TARGET_FILE:cg>")
   endforeach()
 endif()
+
+# In-situ analysis: a LAMMPS input run inside cg gives the dump route's numbers.
+if(CG_WITH_LAMMPS)
+  add_test(NAME insitu
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/insitu_test.py $<TARGET_FILE:cg>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/insitu)
+  # liblammps starts MPI, whose allocations last to the end (see the mpi test).
+  set_tests_properties(insitu PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+endif()

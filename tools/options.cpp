@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace cg::cli {
@@ -67,6 +68,16 @@ const estimators::Schema<InputOptions>& input_schema() {
         s.add(&O::particles, opt("particles", OptionType::text, "H5MD: the particles group to read")
                                  .otherwise("the first, with a warning when there are several"));
         s.add_at(
+            [](O & o) -> auto& { return o.every; },
+            opt("every", OptionType::count,
+                "lammps-run (in-situ): MD steps between the frames taken, a dump's N")
+                .at_least(1)
+                .otherwise("required with --format lammps-run"));
+        s.add(&O::lammps_args,
+              opt("lammps_args", OptionType::text,
+                  "lammps-run: LAMMPS command-line arguments, e.g. \"-var T 1.5 -log run.log\"")
+                  .otherwise("none (LAMMPS logs to log.lammps, nothing on the screen)"));
+        s.add_at(
             [](O & o) -> auto& { return o.selection.begin; },
             opt("begin", OptionType::count, "First frame (0-based index)").otherwise("the first"));
         s.add_at(
@@ -93,6 +104,14 @@ void InputOptions::add_to(CLI::App& app) {
     cli->add_to(app);
 }
 
+std::vector<std::string> InputOptions::lammps_arguments() const {
+    std::vector<std::string> out;
+    std::istringstream in(lammps_args);
+    for (std::string w; in >> w;)
+        out.push_back(w);
+    return out;
+}
+
 InputOptions InputOptions::given() const {
     InputOptions o = input_schema().make(cli->values());
     o.cli = cli;
@@ -115,16 +134,37 @@ void InputOptions::check(const std::string& begin, const std::string& end,
 
 std::unique_ptr<io::Reader> InputOptions::open(const std::vector<std::string>& paths,
                                                const Common& common) const {
+    if (format == "lammps-run" && paths.size() > 1)
+        throw InputError(fmt::format("{} and {}: --format lammps-run runs one LAMMPS input",
+                                     paths[0], paths[1]));
+    return io::open_parts(paths, format, open_options(common));
+}
+
+io::ReadOptions InputOptions::open_options(const Common& common) const {
     if (cli && !resolved) throw std::logic_error("InputOptions::open before given()");
     io::ReadOptions ro;
     if (timestep > 0) ro.timestep = timestep;
     ro.particle_group = particles;
     ro.warn = [&common](const std::string& m) { warn(common, m); };
-    return io::open_parts(paths, format, ro);
+    if (format == "lammps-run") {
+        const auto& sel = selection;
+        if (sel.begin || sel.end || sel.stride > 1 || sel.time_begin || sel.time_end)
+            throw InputError("--format lammps-run: every frame LAMMPS makes is used, in order "
+                             "(no --begin, --end, --stride or times): choose them with --every "
+                             "and the input's own runs");
+        ro.lammps_every = every.value_or(0);
+        ro.lammps_args = lammps_arguments();
+    } else if (every || !lammps_args.empty()) {
+        throw InputError(std::string(every ? "--every" : "--lammps-args") +
+                         " is for a LAMMPS input run in-situ (--format lammps-run); a file's "
+                         "frames are chosen with --stride");
+    }
+    return ro;
 }
 
 } // namespace cg::cli
 
+#include "io/lammps_run.hpp"
 #include "io/table.hpp"
 #include "io/text_parse.hpp"
 #include "io/topology.hpp"
@@ -262,6 +302,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     if (stream && !streams(files, in))
         throw std::logic_error("VariableOptions::series: this input does not stream");
     if (files.empty()) throw InputError("no input file");
+    (void)in.open_options(common); // --every and --lammps-args only with lammps-run
     for (const auto& f : files) {
         io::require_regular_file(f); // before any sniffing opens it
         provenance.add_input(f);
@@ -270,6 +311,24 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     // A trajectory format named with --format wins over a table's name (a dump called x.csv).
     const bool trajectory_format = !in.format.empty() && in.format != "xvg" &&
                                    in.format != "lammps-ave-time" && in.format != "csv";
+    if (in.format == "lammps-run" && !columns.empty()) {
+        // In-situ global values (a pressure tensor, a heat flux): the rows a fix ave/time file of
+        // the same run would hold.
+        if (files.size() > 1)
+            throw InputError(fmt::format("{} and {}: --format lammps-run runs one LAMMPS input",
+                                         files[0], files[1]));
+        std::vector<std::string> wanted = columns;
+        for (const auto& a : averaged)
+            if (std::find(wanted.begin(), wanted.end(), a) == wanted.end()) wanted.push_back(a);
+        const auto ro = in.open_options(common);
+        io::LammpsRunOptions lo;
+        lo.every = ro.lammps_every;
+        lo.args = ro.lammps_args;
+        lo.global_values = wanted;
+        lo.warn = [&common](const std::string& m) { warn(common, m); };
+        const auto table = io::run_lammps_table(file, lo);
+        return mapping::map_columns(table, columns, finite_difference, std::nullopt, averaged);
+    }
     if (!columns.empty() || (!trajectory_format && io::is_table(file))) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
         if (files.size() > 1)
@@ -368,6 +427,8 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
 
 bool VariableOptions::streams(const std::vector<std::string>& files, const InputOptions& in) const {
     if (files.empty() || !columns.empty() || !averaged.empty()) return false;
+    // A LAMMPS run in-situ has no frame count to share out (one process; held in memory).
+    if (in.format == "lammps-run") return false;
     // Not a FIFO or a folder (series() says what is wrong; sniffing a FIFO would block).
     for (const auto& f : files) {
         std::error_code ec;

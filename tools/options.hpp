@@ -29,6 +29,10 @@ struct InputOptions {
     std::string particles; ///< H5MD particle group
     double timestep = 0;   ///< 0: the file's times
     io::FrameSelection selection;
+    std::optional<std::size_t> every; ///< lammps-run: MD steps between frames
+    std::string lammps_args;          ///< lammps-run: LAMMPS's command-line arguments
+    /// lammps_args split at white space.
+    std::vector<std::string> lammps_arguments() const;
 
     /// Declares the options on `app` (from input_schema()).
     void add_to(CLI::App& app);
@@ -41,6 +45,9 @@ struct InputOptions {
     /// options, warnings going to the CLI.
     std::unique_ptr<io::Reader> open(const std::vector<std::string>& paths,
                                      const Common& common) const;
+    /// The reader options these make (checked: --every and --lammps-args only for lammps-run,
+    /// which takes every frame in order).
+    io::ReadOptions open_options(const Common& common) const;
     io::FrameSelection frames() const { return selection; }
 
     std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to

@@ -19,6 +19,9 @@ struct ReadOptions {
     std::optional<double> timestep;
     std::string particle_group; ///< H5MD: the particles group to read (empty: the first)
     WarningHandler warn;        ///< receives warnings (truncated file, ...); may be empty
+    /// lammps-run (in-situ): the MD steps between frames, and LAMMPS's command-line arguments.
+    std::size_t lammps_every = 0;
+    std::vector<std::string> lammps_args;
 };
 
 /// What a format stores, known once the first frame is read.

@@ -4,6 +4,7 @@
 #include "io/gro.hpp"
 #include "io/h5md.hpp"
 #include "io/lammps_dump.hpp"
+#include "io/lammps_run.hpp"
 #include "io/text_source.hpp"
 #include "io/trr.hpp"
 #include "io/xtc.hpp"
@@ -66,6 +67,12 @@ FormatRegistry make_registry() {
            open_trr});
     r.add({"h5md", {"h5md", "h5"}, "H5MD 1.1 (HDF5) trajectory", sniff_h5md, open_h5md});
     r.add({"gro", {"gro"}, "GROMACS structure/trajectory text file", sniff_gro, open_gro});
+    // Never guessed: running a file is asked for by name (--format lammps-run).
+    r.add({"lammps-run",
+           {},
+           "a LAMMPS input, run inside cg and read every --every steps (in-situ, no dump)",
+           [](std::string_view) { return false; },
+           open_lammps_run});
     return r;
 }
 

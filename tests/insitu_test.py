@@ -1,0 +1,134 @@
+"""In-situ analysis (--format lammps-run): cg runs a LAMMPS input inside its own process and takes
+the state every N steps, no dump written. The same numbers as the dump route: lmp runs the input
+once writing a full-precision dump and a fix ave/time file of the stress; cg reads those, and
+runs the same input in-situ; self-diffusion, the shear viscosity and a scene's estimators must
+agree to 1e-10. Then the input's own mistakes and cg's refusals, each naming the file and line.
+
+usage: insitu_test.py CG_BINARY INPUTS_DIR SCRATCH_DIR
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
+cg, inputs, scratch = sys.argv[1:4]
+os.makedirs(scratch, exist_ok=True)
+os.chdir(scratch)  # LAMMPS writes log.lammps where it runs
+lmp_in = os.path.join(inputs, "insitu.lmp")
+subprocess.run(["lmp", "-var", "write", "1", "-var", "dir", scratch, "-in", lmp_in, "-log", "none", "-screen", "none"],
+               check=True)
+insitu = ["--format", "lammps-run", "--every", "5", "--lammps-args", "-var write 0 -var dir ."]
+volume = str(6.7183847655300291 ** 3)  # 4^3 fcc cells at rho* = 0.8442
+stress = [a for c in (4, 5, 6) for a in ("--column", f"c_press[{c}]")]
+
+
+def run(*args):
+    return subprocess.run([cg, *args], capture_output=True, text=True)
+
+
+def results(*args):
+    p = run(*args, "--json", "-q")
+    check(p.returncode == 0, f"cg {' '.join(args)}: {p.stderr.strip()}")
+    return json.loads(p.stdout)["results"] if p.returncode == 0 else []
+
+
+def worst_difference(a, b, what):
+    """The largest relative difference between two results' scalars and columns."""
+    worst = 0.0
+    for key in ("scalars", "columns"):
+        for name, x in a[key].items():
+            y = b[key].get(name)
+            xs, ys = (x, y) if key == "columns" else ([x], [y])
+            check(ys is not None and len(xs) == len(ys), f"{what}: {key} {name} in both")
+            for u, v in zip(xs, ys or []):
+                if isinstance(u, str) or isinstance(v, str):
+                    check(u == v, f"{what}: {name} {u} and {v}")
+                    continue
+                if u is None or v is None or (isinstance(u, float) and math.isnan(u)):
+                    check(u == v or (u is not None and v is not None and math.isnan(v)),
+                          f"{what}: {name} {u} and {v}")
+                    continue
+                worst = max(worst, abs(u - v) / max(abs(u), 1e-300))
+    return worst
+
+
+# Self-diffusion (velocities of every atom) and the shear viscosity (the stress, as fix ave/time
+# would write it), the dump route against in-situ.
+for what, ref_args, own_args in (
+        ("self-diffusion", ["insitu.dump", "--preset", "self-diffusion", "--timestep", "0.005", "--max-lag", "40"],
+         [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40"]),
+        ("viscosity", ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1",
+                       "--timestep", "0.005"],
+         [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1"])):
+    ref, own = results("gk", *ref_args), results("gk", *own_args)
+    if ref and own:
+        w = worst_difference(ref[0], own[0], what)
+        print(f"{what}: D_value {own[0]['scalars'].get('D_value')} ({own[0]['info']['D_flag']}), "
+              f"largest relative difference from the dump route {w:.1e}")
+        check(w < 1e-10, f"{what}: in-situ differs from the dump route by {w:.2e}")
+        check(own[0]["scalars"]["D_value"] is not None, f"{what}: a value")
+
+# A scene: the same estimators on one atom's x, from the dump and in-situ.
+for name, inp in (("dump", 'file = "insitu.dump"\ntimestep = 0.005'),
+                  ("lammps-run", f'file = "{lmp_in}"\nformat = "lammps-run"\nevery = 5\n'
+                                 'lammps_args = "-var write 0 -var dir ."')):
+    with open(f"scene-{name}.toml", "w") as f:
+        f.write(f'[input]\n{inp}\n[variable]\nkind = "position"\ncomponents = "x"\nselect = "id 7"\n'
+                '[histogram]\nbins = 10\n[kramers_moyal]\nbins = 4\nlags = [1, 2, 3]\n'
+                f'[output]\nprefix = "out-{name}"\n')
+scene = [results("analyze", f"scene-{n}.toml") for n in ("dump", "lammps-run")]
+if all(scene):
+    check(len(scene[0]) == len(scene[1]) == 2, "the scene gives a histogram and Kramers-Moyal")
+    for a, b in zip(*scene):
+        w = worst_difference(a, b, f"scene {a['kind']}")
+        print(f"scene, {a['kind']}: largest relative difference {w:.1e}")
+        check(w < 1e-10, f"scene {a['kind']}: in-situ differs by {w:.2e}")
+
+# The input through an include, with LAMMPS's own arguments: the same frames.
+with open("wrapper.lmp", "w") as f:
+    f.write(f"# the real input\ninclude {lmp_in}\n")
+a = results("gk", "wrapper.lmp", *insitu, "--preset", "self-diffusion")
+b = results("gk", lmp_in, *insitu, "--preset", "self-diffusion")
+if a and b:
+    check(worst_difference(a[0], b[0], "include") == 0, "an included input runs as the input itself")
+
+# Mistakes: each a clear error naming the file (and the line), exit code not 0, nothing written.
+with open("loop.lmp", "w") as f:
+    f.write("units lj\nlabel again\nrun 10\njump SELF again\n")
+with open("norun.lmp", "w") as f:
+    f.write("units lj\n")
+with open("bad.lmp", "w") as f:
+    f.write(open(lmp_in).read().replace("pair_coeff      1 1 1.0 1.0 2.5", "pair_coeff      1 1 1.0 oops"))
+with open("every.lmp", "w") as f:
+    f.write("units lj\nrun 10 every 5 \"print hello\"\n")
+cases = [
+    ([lmp_in, "--format", "lammps-run", "--preset", "self-diffusion"], "needs --every"),
+    (["loop.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "loop.lmp:4"),
+    (["norun.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "no `run`"),
+    (["every.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "every.lmp:2"),
+    (["bad.lmp", *insitu, "--preset", "self-diffusion"], "bad.lmp:15"),
+    # LAMMPS's Error::one (MPI_Abort): a variable the input needs and was not given
+    ([lmp_in, "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "insitu.lmp:22"),
+    (["insitu.dump", "--every", "5", "--preset", "self-diffusion"], "--every is for"),
+    ([lmp_in, *insitu, "--begin", "10", "--preset", "self-diffusion"], "in order"),
+    (["insitu.ave", "--lammps-args", "-var x 1", "--column", "c_press[4]", "--preset", "viscosity", "--volume", "1",
+      "--kT", "1", "--timestep", "0.005"], "--lammps-args is for"),
+    ([lmp_in, *insitu, *stress, "--stride", "2", "--preset", "viscosity", "--volume", "1", "--kT", "1"], "--every"),
+    (["missing.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "missing.lmp"),
+]
+# The case whose variable is missing must not see the one given above.
+cases[5] = ([lmp_in, "--format", "lammps-run", "--every", "5", "--lammps-args", "-var dir .", "--preset",
+             "self-diffusion"], "insitu.lmp:22")
+for args, says in cases:
+    out = f"refused-{len(os.listdir('.'))}"
+    p = run("gk", *args, "-o", out, "-q")
+    print(f"cg gk {' '.join(args[:1] + args[1:4])} ...: exit {p.returncode}: {p.stderr.strip().splitlines()[:1]}")
+    check(p.returncode != 0, f"{args}: refused")
+    check(says in p.stderr, f"{args}: the message says '{says}': {p.stderr.strip()}")
+    check(not any(n.startswith(out) for n in os.listdir(".")), f"{args}: nothing written")
+
+finish()
