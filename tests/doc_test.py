@@ -39,7 +39,7 @@ for doc, args in commands:
     if any(re.fullmatch(r"[A-Z][A-Z_]*(\.\.\.|\.[a-z0-9]+)?", w) or "$" in w for w in words):
         skipped += 1
         continue
-    files = [w for w in words if re.search(r"\.(dump|xtc|trr|gro|h5md|h5|toml|ave|xvg|data|tpr|ndx|gz|ckpt|csv)$", w)]
+    files = [w for w in words if re.search(r"\.(dump|xtc|trr|gro|h5md|h5|toml|ave|xvg|data|tpr|ndx|gz|ckpt|csv|lmp)$", w)]
     # Files the command writes (after -o, convert's output) are not needed beforehand; files under
     # out/ that an earlier documented command wrote are.
     written = {words[i + 1] for i, w in enumerate(words[:-1]) if w in ("-o", "--output")}

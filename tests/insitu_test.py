@@ -63,7 +63,20 @@ for what, ref_args, own_args in (
          [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40"]),
         ("viscosity", ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1",
                        "--timestep", "0.005"],
-         [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1"])):
+         [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1"]),
+        # Frames selected as from a file: the equilibration left out by time, every 2nd row.
+        ("self-diffusion from t = 5", ["insitu.dump", "--preset", "self-diffusion", "--timestep", "0.005",
+                                       "--max-lag", "40", "--time-begin", "5"],
+         [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40", "--time-begin", "5"]),
+        ("self-diffusion from frame 100", ["insitu.dump", "--preset", "self-diffusion", "--timestep", "0.005",
+                                           "--max-lag", "40", "--begin", "100", "--end", "900"],
+         [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40", "--begin", "100", "--end", "900"]),
+        ("self-diffusion of the second run", ["insitu.dump", "--preset", "self-diffusion", "--timestep", "0.005",
+                                              "--max-lag", "40", "--begin", "200"],
+         [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40", "--from-run", "2"]),
+        ("viscosity, every 2nd row", ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume,
+                                      "--kT", "1", "--timestep", "0.005", "--stride", "2"],
+         [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1", "--stride", "2"])):
     ref, own = results("gk", *ref_args), results("gk", *own_args)
     if ref and own:
         w = worst_difference(ref[0], own[0], what)
@@ -112,17 +125,15 @@ cases = [
     (["every.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "every.lmp:2"),
     (["bad.lmp", *insitu, "--preset", "self-diffusion"], "bad.lmp:15"),
     # LAMMPS's Error::one (MPI_Abort): a variable the input needs and was not given
-    ([lmp_in, "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "insitu.lmp:22"),
+    ([lmp_in, "--format", "lammps-run", "--every", "5", "--lammps-args", "-var dir .", "--preset", "self-diffusion"],
+     "insitu.lmp:22"),
     (["insitu.dump", "--every", "5", "--preset", "self-diffusion"], "--every is for"),
-    ([lmp_in, *insitu, "--begin", "10", "--preset", "self-diffusion"], "in order"),
     (["insitu.ave", "--lammps-args", "-var x 1", "--column", "c_press[4]", "--preset", "viscosity", "--volume", "1",
       "--kT", "1", "--timestep", "0.005"], "--lammps-args is for"),
-    ([lmp_in, *insitu, *stress, "--stride", "2", "--preset", "viscosity", "--volume", "1", "--kT", "1"], "--every"),
+    ([lmp_in, *insitu, "--from-run", "3", "--preset", "self-diffusion"], "has 2 run commands"),
+    (["insitu.dump", "--from-run", "2", "--preset", "self-diffusion"], "--from-run is for"),
     (["missing.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "missing.lmp"),
 ]
-# The case whose variable is missing must not see the one given above.
-cases[5] = ([lmp_in, "--format", "lammps-run", "--every", "5", "--lammps-args", "-var dir .", "--preset",
-             "self-diffusion"], "insitu.lmp:22")
 for args, says in cases:
     out = f"refused-{len(os.listdir('.'))}"
     p = run("gk", *args, "-o", out, "-q")

@@ -73,6 +73,13 @@ const estimators::Schema<InputOptions>& input_schema() {
                 "lammps-run (in-situ): MD steps between the frames taken, a dump's N")
                 .at_least(1)
                 .otherwise("required with --format lammps-run"));
+        s.add_at(
+            [](O & o) -> auto& { return o.from_run; },
+            opt("from_run", OptionType::count,
+                "lammps-run: the first of the input's run commands to sample (those before, "
+                "an equilibration, run unsampled)")
+                .at_least(1)
+                .otherwise("1, every run"));
         s.add(&O::lammps_args,
               opt("lammps_args", OptionType::text,
                   "lammps-run: LAMMPS command-line arguments, e.g. \"-var T 1.5 -log run.log\"")
@@ -147,15 +154,13 @@ io::ReadOptions InputOptions::open_options(const Common& common) const {
     ro.particle_group = particles;
     ro.warn = [&common](const std::string& m) { warn(common, m); };
     if (format == "lammps-run") {
-        const auto& sel = selection;
-        if (sel.begin || sel.end || sel.stride > 1 || sel.time_begin || sel.time_end)
-            throw InputError("--format lammps-run: every frame LAMMPS makes is used, in order "
-                             "(no --begin, --end, --stride or times): choose them with --every "
-                             "and the input's own runs");
         ro.lammps_every = every.value_or(0);
+        ro.lammps_from_run = from_run.value_or(1);
         ro.lammps_args = lammps_arguments();
-    } else if (every || !lammps_args.empty()) {
-        throw InputError(std::string(every ? "--every" : "--lammps-args") +
+    } else if (every || from_run || !lammps_args.empty()) {
+        throw InputError(std::string(every      ? "--every"
+                                     : from_run ? "--from-run"
+                                                : "--lammps-args") +
                          " is for a LAMMPS input run in-situ (--format lammps-run); a file's "
                          "frames are chosen with --stride");
     }
@@ -323,10 +328,12 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         const auto ro = in.open_options(common);
         io::LammpsRunOptions lo;
         lo.every = ro.lammps_every;
+        lo.from_run = ro.lammps_from_run;
         lo.args = ro.lammps_args;
         lo.global_values = wanted;
         lo.warn = [&common](const std::string& m) { warn(common, m); };
-        const auto table = io::run_lammps_table(file, lo);
+        auto table = io::run_lammps_table(file, lo);
+        io::select_rows(table, in.frames());
         return mapping::map_columns(table, columns, finite_difference, std::nullopt, averaged);
     }
     if (!columns.empty() || (!trajectory_format && io::is_table(file))) {

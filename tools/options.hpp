@@ -29,8 +29,9 @@ struct InputOptions {
     std::string particles; ///< H5MD particle group
     double timestep = 0;   ///< 0: the file's times
     io::FrameSelection selection;
-    std::optional<std::size_t> every; ///< lammps-run: MD steps between frames
-    std::string lammps_args;          ///< lammps-run: LAMMPS's command-line arguments
+    std::optional<std::size_t> every;    ///< lammps-run: MD steps between frames
+    std::optional<std::size_t> from_run; ///< lammps-run: the first run command sampled
+    std::string lammps_args;             ///< lammps-run: LAMMPS's command-line arguments
     /// lammps_args split at white space.
     std::vector<std::string> lammps_arguments() const;
 

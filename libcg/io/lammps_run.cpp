@@ -233,17 +233,21 @@ constexpr int image_bits = 10, image_mask = (1 << image_bits) - 1,
 class LammpsRun {
   public:
     LammpsRun(const std::string& path, const LammpsRunOptions& o)
-        : path_(path), every_(static_cast<std::int64_t>(o.every)), script_(read_lammps_input(path)),
-          globals_(o.global_values) {
+        : path_(path), every_(static_cast<std::int64_t>(o.every)), from_run_(o.from_run),
+          script_(read_lammps_input(path)), globals_(o.global_values) {
         running().log.clear();
         if (o.every == 0)
             throw InputError(path + ": a LAMMPS input read in-situ needs --every N (the MD steps "
                                     "between the frames cg takes)");
-        bool has_run = false;
+        std::size_t runs = 0;
         for (const auto& c : script_)
-            has_run = has_run || c.word == "run";
-        if (!has_run)
+            runs += c.word == "run" ? 1 : 0;
+        if (runs == 0)
             throw InputError(path + ": the LAMMPS input has no `run` command: nothing to sample");
+        if (from_run_ == 0 || from_run_ > runs)
+            throw InputError(fmt::format("{}: --from-run {}: the input has {} run command{} (at "
+                                         "the top level, includes expanded)",
+                                         path, from_run_, runs, runs == 1 ? "" : "s"));
         // LAMMPS writes its log (log.lammps unless -log says) and, unless -screen says, nothing
         // to the terminal: cg's own progress line and results stay readable.
         std::vector<std::string> args = {"cg"};
@@ -302,7 +306,8 @@ class LammpsRun {
             if (next_ == script_.size()) return false;
             const LammpsCommand& c = script_[next_++];
             if (c.word == "quit") return false;
-            if (c.word != "run") {
+            // The runs before --from-run (an equilibration) are run as the input has them.
+            if (c.word != "run" || ++runs_seen_ < from_run_) {
                 execute(c.text, c);
                 continue;
             }
@@ -490,6 +495,7 @@ class LammpsRun {
 
     std::string path_, log_;
     std::int64_t every_;
+    std::size_t from_run_, runs_seen_ = 0;
     std::vector<LammpsCommand> script_;
     std::vector<std::string> globals_;
     void* lmp_ = nullptr;
@@ -506,11 +512,13 @@ class LammpsRunReader final : public Reader {
     LammpsRunReader(const std::string& path, ReadOptions o) : Reader(path, o) {
         LammpsRunOptions ro;
         ro.every = o.lammps_every;
+        ro.from_run = o.lammps_from_run;
         ro.args = o.lammps_args;
         ro.warn = o.warn;
         run_ = std::make_unique<LammpsRun>(path, ro);
     }
     std::string format() const override { return "lammps-run"; }
+    bool in_order_only() const override { return true; }
     bool next(Frame& frame) override {
         if (!run_->advance()) return false;
         run_->fill(frame);
@@ -525,13 +533,12 @@ class LammpsRunReader final : public Reader {
     }
     std::size_t frame_count() override {
         throw InputError(path_ + ": in-situ, the frames are known only as LAMMPS makes them (no "
-                                 "frame count: --begin, --end and splitting among ranks are for "
-                                 "files)");
+                                 "frame count ahead)");
     }
     void seek(std::size_t index) override {
         if (index == position_) return;
         throw InputError(fmt::format("{}: in-situ, frames come in order (frame {} asked, frame {} "
-                                     "next): select frames with --every",
+                                     "next)",
                                      path_, index, position_));
     }
 

@@ -38,7 +38,9 @@ std::vector<LammpsCommand> read_lammps_input(const std::string& path);
 bool lammps_available();
 
 struct LammpsRunOptions {
-    std::size_t every = 0;                  ///< MD steps between samples (required, >= 1)
+    std::size_t every = 0; ///< MD steps between samples (required, >= 1)
+    std::size_t from_run =
+        1; ///< the input's runs before this one (1-based) are run whole, unsampled
     std::vector<std::string> args;          ///< LAMMPS command-line arguments ("-var T 1.5")
     std::vector<std::string> global_values; ///< table rows: c_ID[i], v_name, f_ID[i] or thermo
                                             ///< keywords (pxy, temp, ...)
@@ -51,9 +53,9 @@ struct LammpsRunOptions {
 /// LAMMPS has no exceptions), cg adding which command of the input it was.
 Table run_lammps_table(const std::string& path, const LammpsRunOptions& options);
 
-/// The reader of format "lammps-run": `path` is a LAMMPS input; ReadOptions::lammps_every and
-/// lammps_args say how to run it. Frames come as LAMMPS makes them: frame_count() and seek()
-/// throw InputError (a run is read once, in order).
+/// The reader of format "lammps-run": `path` is a LAMMPS input; ReadOptions::lammps_every,
+/// lammps_from_run and lammps_args say how to run it. Frames come as LAMMPS makes them:
+/// frame_count() and seek() throw InputError (a run is read once, in order).
 std::unique_ptr<Reader> open_lammps_run(const std::string& path, ReadOptions options);
 
 } // namespace cg::io

@@ -21,6 +21,7 @@ struct ReadOptions {
     WarningHandler warn;        ///< receives warnings (truncated file, ...); may be empty
     /// lammps-run (in-situ): the MD steps between frames, and LAMMPS's command-line arguments.
     std::size_t lammps_every = 0;
+    std::size_t lammps_from_run = 1; ///< the first of the input's run commands to sample (1-based)
     std::vector<std::string> lammps_args;
 };
 
@@ -66,6 +67,10 @@ class Reader {
 
     /// Index of the frame the next call of next() returns.
     std::size_t position() const { return position_; }
+
+    /// True when frames come only in order and are not counted ahead (a LAMMPS run in-situ):
+    /// a selection then skips to its first frame instead of seeking.
+    virtual bool in_order_only() const { return false; }
 
     /// Bytes of the file read so far and the file's size, for progress lines and size estimates;
     /// {0, 0} where unknown (compressed streams).

@@ -243,8 +243,13 @@ bool SelectedFrames::next_one(Frame& frame) {
     if (!started_) {
         started_ = true;
         if (sel_.begin && *sel_.begin > 0) {
-            if (*sel_.begin >= reader_.frame_count()) return false;
-            reader_.seek(*sel_.begin);
+            if (reader_.in_order_only()) {
+                while (reader_.position() < *sel_.begin)
+                    if (!reader_.skip()) return false;
+            } else {
+                if (*sel_.begin >= reader_.frame_count()) return false;
+                reader_.seek(*sel_.begin);
+            }
         }
         // The first frame alone: it tells how large a batch may be.
         if (sel_.end && reader_.position() >= *sel_.end) return false;
