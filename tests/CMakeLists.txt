@@ -182,5 +182,10 @@ if(CG_WITH_LAMMPS)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/insitu_test.py $<TARGET_FILE:cg>
                    ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/insitu)
   # liblammps starts MPI, whose allocations last to the end (see the mpi test).
-  set_tests_properties(insitu PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  if(TARGET _cg)
+    set_tests_properties(insitu PROPERTIES ENVIRONMENT
+                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+  else()
+    set_tests_properties(insitu PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  endif()
 endif()

@@ -64,6 +64,11 @@ for what, ref_args, own_args in (
         ("viscosity", ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1",
                        "--timestep", "0.005"],
          [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1"]),
+        # Thermo keywords as global values: LAMMPS's thermo_press is the input's compute press.
+        ("viscosity from thermo keywords", ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume,
+                                            "--kT", "1", "--timestep", "0.005"],
+         [lmp_in, *insitu, "--column", "pxy", "--column", "pxz", "--column", "pyz", "--preset", "viscosity",
+          "--volume", volume, "--kT", "1"]),
         # Frames selected as from a file: the equilibration left out by time, every 2nd row.
         ("self-diffusion from t = 5", ["insitu.dump", "--preset", "self-diffusion", "--timestep", "0.005",
                                        "--max-lag", "40", "--time-begin", "5"],
@@ -84,6 +89,24 @@ for what, ref_args, own_args in (
               f"largest relative difference from the dump route {w:.1e}")
         check(w < 1e-10, f"{what}: in-situ differs from the dump route by {w:.2e}")
         check(own[0]["scalars"]["D_value"] is not None, f"{what}: a value")
+
+# From Python, the same options by the same names.
+try:
+    import cg as cg_module
+except ImportError:
+    cg_module = None
+if cg_module:
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = cg_module.gk(lmp_in, format="lammps-run", every=5, lammps_args="-var write 0 -var dir .",
+                         preset="self-diffusion", max_lag=40)[0]
+    own = results("gk", lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40")
+    if own:
+        print(f"Python: D_value {r.scalars['D_value']}")
+        check(r.scalars["D_value"] == own[0]["scalars"]["D_value"], "Python gives the command line's D")
+else:
+    print("the Python module is not built: its in-situ check is skipped")
 
 # A scene: the same estimators on one atom's x, from the dump and in-situ.
 for name, inp in (("dump", 'file = "insitu.dump"\ntimestep = 0.005'),

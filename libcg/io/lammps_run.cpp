@@ -309,6 +309,8 @@ class LammpsRun {
             // The runs before --from-run (an equilibration) are run as the input has them.
             if (c.word != "run" || ++runs_seen_ < from_run_) {
                 execute(c.text, c);
+                // `clear` deletes cg's fix with everything else: it is defined again.
+                if (c.word == "clear") globals_defined_ = false;
                 continue;
             }
             begin_run(c);
