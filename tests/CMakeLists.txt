@@ -184,7 +184,7 @@ if(CG_WITH_LAMMPS)
   # liblammps starts MPI, whose allocations last to the end (see the mpi test).
   if(TARGET _cg)
     set_tests_properties(insitu PROPERTIES ENVIRONMENT
-                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG_TEST_PYTHON=1")
   else()
     set_tests_properties(insitu PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
   endif()

@@ -90,11 +90,11 @@ for what, ref_args, own_args in (
         check(w < 1e-10, f"{what}: in-situ differs from the dump route by {w:.2e}")
         check(own[0]["scalars"]["D_value"] is not None, f"{what}: a value")
 
-# From Python, the same options by the same names.
-try:
+# From Python, the same options by the same names (the module built with this binary: CMake
+# says so; an installed one may be another build's).
+cg_module = None
+if os.environ.get("CG_TEST_PYTHON") == "1":
     import cg as cg_module
-except ImportError:
-    cg_module = None
 if cg_module:
     import warnings
     with warnings.catch_warnings():

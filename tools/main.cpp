@@ -14,11 +14,11 @@ int main(int argc, char** argv) {
     const std::vector<std::string> args(argv + 1, argv + argc);
     if (const auto* ranks = cg::parallel::ranks();
         ranks && ranks->parallel() && (args.empty() || args.front() != "gk")) {
-        if (ranks->rank == 0)
-            std::cerr << "cg: error: under mpirun only cg gk (--preset self-diffusion) shares "
-                         "out its frames; run cg "
-                      << (args.empty() ? std::string("COMMAND") : args.front())
-                      << " without mpirun\n";
+        if (ranks->rank != 0) cg::parallel::await_abort(1);
+        std::cerr << ("cg: error: under mpirun only cg gk (--preset self-diffusion) shares out "
+                      "its frames; run cg " +
+                      (args.empty() ? std::string("COMMAND") : args.front()) + " without mpirun\n")
+                  << std::flush;
         cg::parallel::abort_all(1);
     }
     const int code = cg::cli::run(args, true);

@@ -96,6 +96,11 @@ void abort_all(int code) {
     std::exit(code);
 }
 
+void await_abort(int code) {
+    if (the_ranks && the_ranks->parallel()) MPI_Barrier(MPI_COMM_WORLD); // rank 0 never comes
+    std::exit(code);
+}
+
 bool available() {
     return true;
 }
@@ -108,6 +113,9 @@ const estimators::Ranks* ranks() {
     return nullptr;
 }
 void abort_all(int code) {
+    std::exit(code);
+}
+void await_abort(int code) {
     std::exit(code);
 }
 bool available() {

@@ -17,6 +17,9 @@ void stop();
 const estimators::Ranks* ranks();
 /// After an error on any rank: ends every rank (the others may wait in a collective).
 [[noreturn]] void abort_all(int code);
+/// The ranks but 0 when rank 0 reports an error and ends them all: they wait for its abort
+/// (ending first, they could end rank 0 before its message is out).
+[[noreturn]] void await_abort(int code);
 /// Whether this build can run under mpirun.
 bool available();
 
