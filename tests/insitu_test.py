@@ -141,15 +141,18 @@ with open("bad.lmp", "w") as f:
     f.write(open(lmp_in).read().replace("pair_coeff      1 1 1.0 1.0 2.5", "pair_coeff      1 1 1.0 oops"))
 with open("every.lmp", "w") as f:
     f.write("units lj\nrun 10 every 5 \"print hello\"\n")
+lines = open(lmp_in).read().splitlines()
+pair_line = 1 + next(i for i, l in enumerate(lines) if l.startswith("pair_coeff"))
+if_line = 1 + next(i for i, l in enumerate(lines) if l.startswith('if "${write}'))
 cases = [
     ([lmp_in, "--format", "lammps-run", "--preset", "self-diffusion"], "needs --every"),
     (["loop.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "loop.lmp:4"),
     (["norun.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "no `run`"),
     (["every.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "every.lmp:2"),
-    (["bad.lmp", *insitu, "--preset", "self-diffusion"], "bad.lmp:15"),
+    (["bad.lmp", *insitu, "--preset", "self-diffusion"], f"bad.lmp:{pair_line}"),
     # LAMMPS's Error::one (MPI_Abort): a variable the input needs and was not given
     ([lmp_in, "--format", "lammps-run", "--every", "5", "--lammps-args", "-var dir .", "--preset", "self-diffusion"],
-     "insitu.lmp:22"),
+     f"insitu.lmp:{if_line}"),
     (["insitu.dump", "--every", "5", "--preset", "self-diffusion"], "--every is for"),
     (["insitu.ave", "--lammps-args", "-var x 1", "--column", "c_press[4]", "--preset", "viscosity", "--volume", "1",
       "--kT", "1", "--timestep", "0.005"], "--lammps-args is for"),

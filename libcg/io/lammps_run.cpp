@@ -3,16 +3,19 @@
 #include "io/text_parse.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <regex>
 #include <sstream>
 
 #ifdef CG_WITH_LAMMPS
@@ -194,8 +197,9 @@ namespace {
 // own (this build of LAMMPS has no exceptions: Error::all closes its log and calls exit(),
 // Error::one calls MPI_Abort). Never destroyed: it is read at exit.
 struct Running {
-    bool active = false;
+    bool active = false, starting = false;
     std::string where, command, log;
+    std::filesystem::file_time_type since; ///< when LAMMPS was started (a log older is not its)
 };
 Running& running() {
     static auto* r = new Running;
@@ -208,10 +212,22 @@ void report_lammps_error() {
     Running& r = running();
     if (!r.active) return;
     std::string error;
-    if (!r.log.empty() && r.log != "none") {
+    std::error_code ec;
+    const bool fresh = !r.log.empty() && r.log != "none" &&
+                       std::filesystem::last_write_time(r.log, ec) >= r.since && !ec;
+    if (fresh) {
         std::ifstream in(r.log);
         for (std::string line; std::getline(in, line);)
             if (line.rfind("ERROR", 0) == 0) error = line;
+    }
+    if (r.starting) {
+        std::fprintf(stderr, "cg: LAMMPS did not start with %s%s%s\n", r.command.c_str(),
+                     error.empty() ? " (an argument it does not take? Debian's LAMMPS has no "
+                                     "OPENMP or KOKKOS package: no -sf omp, -k on)"
+                                   : ": ",
+                     error.c_str());
+        r.active = false;
+        return;
     }
     std::fprintf(stderr, "cg: LAMMPS stopped with an error at %s (`%s`)%s%s\n", r.where.c_str(),
                  r.command.c_str(), error.empty() ? "" : ": ", error.c_str());
@@ -272,13 +288,20 @@ class LammpsRun {
             return true;
         }();
         (void)registered;
+        // LAMMPS checks its arguments as it starts and ends the process on a bad one.
+        running().active = running().starting = true;
+        running().where = "the start of LAMMPS";
+        running().command = "--lammps-args \"" + fmt::format("{}", fmt::join(o.args, " ")) + "\"";
+        running().log = log_;
+        running().since = std::filesystem::file_time_type::clock::now();
         lmp_ = lammps_open_no_mpi(static_cast<int>(argv.size()), argv.data(), nullptr);
+        running().active = running().starting = false;
         if (!lmp_) throw InputError(path + ": LAMMPS could not be started");
         running().log = log_;
         if (lammps_extract_setting(lmp_, "world_size") > 1) {
             lammps_close(lmp_);
             throw InputError(path + ": in-situ, LAMMPS runs in cg's one process: run cg without "
-                                    "mpirun (LAMMPS's own threads: -sf omp -pk omp N)");
+                                    "mpirun");
         }
     }
     ~LammpsRun() {
@@ -293,7 +316,7 @@ class LammpsRun {
             if (in_run_) {
                 const std::int64_t now = step();
                 if (now >= run_end_) {
-                    in_run_ = false;
+                    end_run();
                     continue;
                 }
                 const std::int64_t target = std::min(run_end_, (now / every_ + 1) * every_);
@@ -309,6 +332,8 @@ class LammpsRun {
             // The runs before --from-run (an equilibration) are run as the input has them.
             if (c.word != "run" || ++runs_seen_ < from_run_) {
                 execute(c.text, c);
+                if (c.word == "thermo_style") thermo_style_ = c.text, thermo_modify_.clear();
+                if (c.word == "thermo_modify") thermo_modify_.push_back(c.text);
                 // `clear` deletes cg's fix with everything else: it is defined again.
                 if (c.word == "clear") globals_defined_ = false;
                 continue;
@@ -409,9 +434,10 @@ class LammpsRun {
     const std::string& path() const { return path_; }
 
   private:
-    void execute(const std::string& text, const LammpsCommand& from) {
+    void execute(const std::string& text, const LammpsCommand& from, const std::string& why = {}) {
         running().active = true;
-        running().where = fmt::format("{}:{}", from.file, from.line);
+        running().where = why.empty() ? fmt::format("{}:{}", from.file, from.line)
+                                      : fmt::format("{}:{}, {}", from.file, from.line, why);
         // The command as the message shows it: on one line, white space collapsed, clipped.
         std::string shown;
         for (const auto& w : words_of(text))
@@ -463,11 +489,13 @@ class LammpsRun {
                 if (g.rfind("c_", 0) == 0 || g.rfind("v_", 0) == 0 || g.rfind("f_", 0) == 0) {
                     values += " " + g;
                 } else {
-                    execute(fmt::format("variable cg_insitu_{} equal {}", k, g), c);
+                    execute(fmt::format("variable cg_insitu_{} equal {}", k, g), c,
+                            "cg's variable for --column " + g);
                     values += fmt::format(" v_cg_insitu_{}", k);
                 }
             }
-            execute(fmt::format("fix cg_insitu all ave/time {} 1 {}{}", every_, every_, values), c);
+            execute(fmt::format("fix cg_insitu all ave/time {} 1 {}{}", every_, every_, values), c,
+                    "cg's fix ave/time for the --column values");
             globals_defined_ = true;
         }
         const std::int64_t now = step(), n = evaluate(w[1], c);
@@ -480,10 +508,50 @@ class LammpsRun {
         run_command_ = &c;
         run_atime_ = *static_cast<double*>(lammps_extract_global(lmp_, "atime"));
         run_atimestep_ = *static_cast<std::int64_t*>(lammps_extract_global(lmp_, "atimestep"));
+        // Each piece writes thermo output at its first and last steps, off the input's thermo
+        // interval: a thermo_style of the input's with a variable of a fix (v_x = f_ID, valid
+        // only every Nfreq steps) would then stop LAMMPS. During the pieces thermo prints
+        // LAMMPS's default style; the input's own is given back when the run ends.
+        if (!thermo_style_.empty()) {
+            execute("thermo_style one", c, "cg's default thermo output during the pieces");
+            for (const auto& m : thermo_modify_)
+                if (const auto safe = behaviour_of(m); !safe.empty())
+                    execute("thermo_modify " + safe, c, "the input's thermo_modify, again");
+        }
         // The setup (forces, the first thermo line, the fixes' setup) at the step the run starts.
-        execute(fmt::format("run 0 start {} stop {} pre {} post no", run_start_, run_stop_, pre),
-                c);
+        execute(fmt::format("run 0 start {} stop {} pre {} post no", run_start_, run_stop_, pre), c,
+                globals_.empty() ? "cg's setup of this run"
+                                 : "cg's setup of this run, where the --column values are first "
+                                   "evaluated");
         in_run_ = true;
+    }
+
+    // The input's thermo output again, after the pieces of a run.
+    void end_run() {
+        in_run_ = false;
+        if (thermo_style_.empty()) return;
+        execute(thermo_style_, *run_command_, "the input's thermo_style, given back");
+        for (const auto& m : thermo_modify_)
+            execute(m, *run_command_, "the input's thermo_modify, given back");
+    }
+
+    // The options of a thermo_modify that change what LAMMPS does or the values of thermo
+    // keywords (lost atoms, normalisation, the temperature and pressure computes), not the
+    // columns of a style: they hold under `thermo_style one` too.
+    static std::string behaviour_of(const std::string& command) {
+        const auto w = words_of(command);
+        std::string out;
+        for (std::size_t k = 1; k + 1 < w.size(); ++k) {
+            const std::string& key = w[k];
+            if (key == "lost" || key == "lost/bond" || key == "norm" || key == "flush" ||
+                key == "temp" || key == "press" || key == "warn")
+                out += (out.empty() ? "" : " ") + key + " " + w[++k];
+            else if (key == "format")
+                k += w[k + 1] == "none" ? 1 : 2;
+            else
+                ++k;
+        }
+        return out;
     }
 
     // A step to sample: a multiple of N, once (a run that starts where the last ended gives its
@@ -498,6 +566,8 @@ class LammpsRun {
     std::string path_, log_;
     std::int64_t every_;
     std::size_t from_run_, runs_seen_ = 0;
+    std::string thermo_style_;               ///< the input's last thermo_style, if any
+    std::vector<std::string> thermo_modify_; ///< and the input's thermo_modify after it
     std::vector<LammpsCommand> script_;
     std::vector<std::string> globals_;
     void* lmp_ = nullptr;
@@ -524,6 +594,8 @@ class LammpsRunReader final : public Reader {
     bool next(Frame& frame) override {
         if (!run_->advance()) return false;
         run_->fill(frame);
+        // --timestep: step x dt, as the mapping takes it, already for a selection by time.
+        if (options_.timestep) frame.time = static_cast<double>(frame.step) * *options_.timestep;
         if (position_ == 0) info_.set_lammps_units(run_->units());
         ++position_;
         return true;
@@ -554,6 +626,15 @@ Table run_lammps_table(const std::string& path, const LammpsRunOptions& options)
     if (options.global_values.empty())
         throw InputError(path + ": no global value named (--column c_ID[i], v_name or a thermo "
                                 "keyword)");
+    // A name, not a table's column number or a formula (which LAMMPS would evaluate as one).
+    static const std::regex name(R"(([cvf]_[A-Za-z0-9_]+(\[[0-9]+\])?)|[A-Za-z][A-Za-z0-9_/]*)");
+    for (const auto& g : options.global_values)
+        if (!std::regex_match(g, name))
+            throw InputError(fmt::format(
+                "--column {}: in-situ, a column is a global value of the run: c_ID, c_ID[i], "
+                "v_name, f_ID, f_ID[i] or a thermo keyword such as pxy (not a number or a "
+                "formula: define a variable in the input and give v_name)",
+                g));
     LammpsRun run(path, options);
     Table t;
     t.path = path;
@@ -586,8 +667,15 @@ std::unique_ptr<Reader> open_lammps_run(const std::string& path, ReadOptions opt
 // LAMMPS's Error::one ends the process through MPI_Abort, which runs no exit handler: this
 // definition (MPI's profiling interface: the program's MPI_Abort is the one liblammps calls)
 // says where in the input LAMMPS stopped, then aborts as MPI would.
+// In a world of one process (cg without mpirun) it ends the process as LAMMPS's exit() would,
+// without Open MPI's banner about aborting a parallel job.
 extern "C" int MPI_Abort(MPI_Comm comm, int errorcode) {
     cg::io::report_lammps_error();
+    int size = 0;
+    if (PMPI_Comm_size(MPI_COMM_WORLD, &size) == MPI_SUCCESS && size == 1) {
+        std::fflush(nullptr);
+        std::_Exit(errorcode);
+    }
     return PMPI_Abort(comm, errorcode);
 }
 #endif
