@@ -253,16 +253,16 @@ class LammpsRun {
           script_(read_lammps_input(path)), globals_(o.global_values) {
         running().log.clear();
         if (o.every == 0)
-            throw InputError(path + ": a LAMMPS input read in-situ needs --every N (the MD steps "
-                                    "between the frames cg takes)");
+            throw InputError(path + ": a LAMMPS input read in-situ needs --every N (a scene's "
+                                    "[input] every: the MD steps between the frames cg takes)");
         std::size_t runs = 0;
         for (const auto& c : script_)
             runs += c.word == "run" ? 1 : 0;
         if (runs == 0)
             throw InputError(path + ": the LAMMPS input has no `run` command: nothing to sample");
         if (from_run_ == 0 || from_run_ > runs)
-            throw InputError(fmt::format("{}: --from-run {}: the input has {} run command{} (at "
-                                         "the top level, includes expanded)",
+            throw InputError(fmt::format("{}: --from-run ([input] from_run) {}: the input has {} "
+                                         "run command{} (at the top level, includes expanded)",
                                          path, from_run_, runs, runs == 1 ? "" : "s"));
         // LAMMPS writes its log (log.lammps unless -log says) and, unless -screen says, nothing
         // to the terminal: cg's own progress line and results stay readable.
