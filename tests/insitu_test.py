@@ -79,6 +79,11 @@ for what, ref_args, own_args in (
         ("self-diffusion of the second run", ["insitu.dump", "--preset", "self-diffusion", "--timestep", "0.005",
                                               "--max-lag", "40", "--begin", "200"],
          [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40", "--from-run", "2"]),
+        ("viscosity from t = 5, times step x --timestep",
+         ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1", "--timestep", "0.005",
+          "--time-begin", "5"],
+         [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1", "--timestep", "0.005",
+          "--time-begin", "5"]),
         ("viscosity, every 2nd row", ["insitu.ave", *stress, "--preset", "viscosity", "--volume", volume,
                                       "--kT", "1", "--timestep", "0.005", "--stride", "2"],
          [lmp_in, *insitu, *stress, "--preset", "viscosity", "--volume", volume, "--kT", "1", "--stride", "2"])):

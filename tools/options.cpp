@@ -333,8 +333,11 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         lo.global_values = wanted;
         lo.warn = [&common](const std::string& m) { warn(common, m); };
         auto table = io::run_lammps_table(file, lo);
-        io::select_rows(table, in.frames());
-        return mapping::map_columns(table, columns, finite_difference, std::nullopt, averaged);
+        // --timestep: times are step x dt (as for the frames), for the selection too.
+        const auto dt = in.timestep > 0 ? std::optional<double>(in.timestep) : std::nullopt;
+        if (dt) table.time_column.reset();
+        io::select_rows(table, in.frames(), dt);
+        return mapping::map_columns(table, columns, finite_difference, dt, averaged);
     }
     if (!columns.empty() || (!trajectory_format && io::is_table(file))) {
         if (columns.empty()) throw InputError(file + " is a table: give --column NAME");
