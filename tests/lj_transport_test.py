@@ -80,6 +80,12 @@ for args in (["--preset", "self-diffusion"], ["--var", "position", "--components
         check(not head.startswith("short-time") and r["scalars"].get("D_short_time") is None,
               f"{' '.join(args)}: no short-time estimate for a caged atom: {head}")
         check(v is not None and abs(v - De) <= 3 * e, f"{' '.join(args)}: D_value {v} +- {e} covers Einstein's {De}")
+    if r and einstein and args[0] == "--preset":
+        # Self-diffusion is the integral's long-time limit: the level after the cage (60 % below
+        # the early peak) is D, with an error that claims a value.
+        check(r["info"]["D_flag"] in ("ok", "few-error-blocks") and e < 0.1 * v,
+              f"the caged level is the self-diffusion coefficient: {r['info']['D_flag']}, {v} +- {e}")
+        check(any("levels off" in w for w in r["warnings"]), f"the early peak is said: {r['warnings']}")
     if r and args[0] == "--var":
         check("curves more than X's own potential explains" in r["info"]["D_headline"],
               f"the reason is given: {r['info']['D_headline']}")

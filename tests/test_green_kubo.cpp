@@ -428,6 +428,31 @@ TEST(GreenKubo, ShortTimeEstimateWhereTheParticleOscillates) {
     }
 }
 
+// Issue 14: short runs (50 time units) with a 1 kT barrier. The running integral's turnover can
+// stay within its errors, and the first flat window is then a plateau 13-27 % low flagged ok
+// (5 of the bench's 50 runs at gamma = 5, 3-4 at gamma = 10). The short-time estimate, whose
+// premise holds here, lies beyond their joint error from it: plateau-problem, with the
+// short-time headline, globally and for every bin of D(x) (their pooled integral judged so).
+TEST(GreenKubo, NoTurnoverWithinTheErrorsOfAShortRun) {
+    // Seeds whose plateau was flagged ok or methods-disagree before the check.
+    for (auto [gamma, seed] : {std::pair{5.0, 111u}, {5.0, 117u}, {5.0, 126u}, {10.0, 129u}}) {
+        auto s = bench::langevin_double_well(1, gamma, seed, 2000, 16, bench::Integrator::baoab);
+        estimators::GreenKuboOptions o;
+        o.max_lag = gamma == 5 ? 50 : 100; // 2 in-well relaxation times, as the bench
+        auto r = estimators::green_kubo(s, o);
+        const double D = 1 / gamma;
+        EXPECT_EQ(r.note("D_flag"), "plateau-problem") << "seed " << seed;
+        EXPECT_LT(r.scalar("D_plateau"), 0.92 * D) << "seed " << seed;
+        EXPECT_EQ(r.note("D_headline").rfind("short-time", 0), 0u) << r.note("D_headline");
+        EXPECT_NEAR(r.scalar("D_value"), D, 3 * r.scalar("D_value_error")) << "seed " << seed;
+        estimators::ConditionalGreenKuboOptions co;
+        co.axes = {{-1.5, 1.5, 6}};
+        auto dx = estimators::green_kubo_conditional(s, o, co).front();
+        for (std::size_t b = 0; b < dx.rows(); ++b)
+            EXPECT_EQ(dx.label("D_flag")[b], "plateau-problem") << "seed " << seed << " bin " << b;
+    }
+}
+
 // Issue 14: a flux whose correlation starts flat (smoothed over a few frames, as a Hamiltonian
 // flux sampled finely) has no white friction to read off its start: no short-time estimate,
 // whatever the plateau problem; the Einstein route (finite differences of X) has none either.

@@ -18,6 +18,7 @@
 #include <numbers>
 #include <numeric>
 #include <omp.h>
+#include <optional>
 
 namespace cg::estimators {
 
@@ -744,7 +745,7 @@ struct Shape {
 };
 
 Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig, bool confined,
-               double k = 3) {
+               double k = 3, bool long_time = false) {
     Shape sh;
     const std::size_t L = I.size() - 1;
     if (L < 2) return sh;
@@ -764,8 +765,10 @@ Shape shape_of(const std::vector<double>& I, const std::vector<double>& sig, boo
     // excuse: any fall after the peak is its relaxation eating the integral, even when the
     // integral levels off later at the slower hopping between wells.
     // A liquid's fall is a fraction (LJ: a third); one that loses more than half the peak is
-    // the slow variables' doing even where it levels off (hops between wells).
-    if (sh.turns && !confined && !(std::abs(I[L]) < 0.5 * std::abs(I[sh.peak]))) {
+    // the slow variables' doing even where it levels off (hops between wells), unless the
+    // coefficient is the long-time limit (self-diffusion: a strongly thermostatted liquid's
+    // cage takes 60 % of the peak).
+    if (sh.turns && !confined && (long_time || !(std::abs(I[L]) < 0.5 * std::abs(I[sh.peak])))) {
         const std::size_t m = (sh.fall + L) / 2;
         sh.turns = m < L && sig[L] > 0 && sign * (I[m] - I[L]) > k * sig[L];
     }
@@ -786,14 +789,41 @@ double shape_threshold(std::size_t pieces) {
 
 Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err,
                  const std::vector<double>& tau, const std::string& name,
-                 std::vector<std::string>* warnings, bool confined = false,
-                 std::size_t pieces = 0) {
+                 std::vector<std::string>* warnings, bool confined = false, std::size_t pieces = 0,
+                 bool long_time = false) {
     Plateau pl = statistical_plateau(mean, err);
     const double k = shape_threshold(pieces);
-    const Shape sh = shape_of(mean, err, confined, k);
+    const Shape sh = shape_of(mean, err, confined, k, long_time);
     auto warn = [&](std::string w) {
         if (warnings) warnings->push_back(std::move(w));
     };
+    if (long_time && !confined && sh.fall > 0 && !sh.turns) {
+        // The long-time limit of an integral that fell from an early peak and levelled off: the
+        // first flat window after the fall (a window at the peak is the cage's, not D).
+        const std::size_t f = sh.fall;
+        if (!(pl.flag == "ok" && pl.a >= f)) {
+            const std::vector<double> tail(mean.begin() + static_cast<std::ptrdiff_t>(f),
+                                           mean.end()),
+                tail_err(err.begin() + static_cast<std::ptrdiff_t>(f), err.end());
+            pl = tail.size() > 2 ? statistical_plateau(tail, tail_err) : Plateau{};
+            pl.a += f, pl.b += f;
+        }
+        if (pl.flag != "ok") {
+            warn(fmt::format("{}: no plateau: the running integral falls from its peak at tau = "
+                             "{:g} and does not level off within its errors by the longest lag "
+                             "(tau = {:g}): raise --max-lag, or the run is too short for it",
+                             name, tau[sh.peak], tau.back()));
+            return Plateau{};
+        }
+        // Said where the fall takes more than half the peak (a liquid's usual third is not news).
+        if (std::abs(pl.value) < 0.5 * std::abs(mean[sh.peak]))
+            warn(fmt::format("{}: the running integral peaks at {:.4g} at tau = {:g}, falls beyond "
+                             "its errors and levels off at {:.4g} +- {:.2g} (tau in [{:g}, {:g}]): "
+                             "that long-time level is the coefficient (the cage of neighbours "
+                             "backscatters the velocity; the peak is not D)",
+                             name, mean[sh.peak], tau[sh.peak], pl.value, pl.error, tau[pl.a],
+                             tau[pl.b]));
+    }
     if (sh.turns && (pl.flag != "ok" || pl.a > sh.peak)) {
         // No flat window before the turn (a thin error band, a short plateau): the value is the
         // peak of the running integral, which the slow decay has already lowered.
@@ -1106,6 +1136,14 @@ bool short_time_fit(const double* y, bool cubic, double& a, double& g, double& w
     return std::isfinite(a);
 }
 
+// How far (in joint sigmas) a plateau without a turnover may lie from the short-time estimate
+// before the plateau problem is named. Low on purpose: a false alarm only makes the short-time
+// estimate, right where its premise holds, the headline; a miss reports a biased plateau as ok
+// (50 tau runs with a 1 kT barrier: 2 sigma covered 76-84 % of them at 3 sigma, 92 % at 2).
+constexpr double short_time_threshold() {
+    return 2.0;
+}
+
 // From C(1..3) of the mean and of the leave-one-out correlations.
 // The premise is judged against `curvature`, X's own (infinite: judged by the caller).
 ShortTime short_time_estimate(const double* C, const std::vector<std::array<double, 3>>& loo,
@@ -1316,7 +1354,7 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
                 v[p] += o.prefactor * I[p][t * dd + i * d + i];
         tr_err[t] = spread(v, tr[t]);
     }
-    Plateau pl = diagnose(tr, tr_err, tau, "trace", nullptr, false, P);
+    Plateau pl = diagnose(tr, tr_err, tau, "trace", nullptr, false, P, o.long_time);
     if (pl.flag == "no-plateau") {
         r.info.emplace_back("tensor", "not analysed: the trace of the running integral has no "
                                       "plateau, so there is no common window");
@@ -1546,7 +1584,8 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                     "the sampling is too coarse to resolve it and the integral is biased "
                     "(sample the flux more often, or use the Einstein route from positions)",
                     name, corr[1] / corr[0]));
-            Plateau pl = diagnose(mean, err, tau, name, &r.warnings, confined[i] || confined[j], P);
+            Plateau pl = diagnose(mean, err, tau, name, &r.warnings, confined[i] || confined[j], P,
+                                  o.long_time);
             const bool user_window = std::isfinite(o.window_start);
             if (user_window) {
                 // The user's window: its mean and mean sigma, as for a found plateau. The
@@ -1643,15 +1682,36 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                 r.scalars.emplace_back(name + "_short_time_rate", st.ok ? st.rate : nan);
                 return st;
             };
-            if (i == j && pl.flag == "plateau-problem" && !user_window) {
+            // A bounded X whose running integral shows no turnover beyond its errors (a short
+            // run, a low barrier) may still be under the plateau problem: where the short-time
+            // estimate's premise holds, a plateau beyond its joint error from it is the biased
+            // plateau, and the run is flagged so (the short-time estimate is then the headline).
+            std::optional<ShortTime> checked;
+            if (i == j && !none && !user_window && pl.flag != "plateau-problem" && exact_flux &&
+                o.short_time) {
                 jackknife_inputs();
+                checked = short_time();
+                const double k = short_time_threshold();
+                if (checked->ok && std::abs(checked->value - pl.value) >
+                                       k * std::hypot(checked->error, pl.error)) {
+                    r.warnings.push_back(fmt::format(
+                        "{}: the running integral shows no turnover beyond its errors, but its "
+                        "plateau ({:.4g} +- {:.2g}) and the short-time estimate ({:.4g} +- "
+                        "{:.2g}) disagree: X is bounded, and a plateau so far from it is the "
+                        "plateau problem's (a longer run would show the turnover)",
+                        name, pl.value, pl.error, checked->value, checked->error));
+                    pl.flag = flag = "plateau-problem";
+                }
+            }
+            if (i == j && pl.flag == "plateau-problem" && !user_window) {
+                if (!checked) jackknife_inputs();
                 ModelEstimate me = model_estimate(mean, err, tau, corr[0], loo_I, loo_C0, corr[1],
                                                   L >= 2 ? corr[2] : nan);
                 r.scalars.emplace_back(name + "_model", me.ok ? me.value : nan);
                 r.scalars.emplace_back(name + "_model_error", me.ok ? me.error : nan);
                 r.scalars.emplace_back(name + "_fast_rate", me.fast);
                 r.scalars.emplace_back(name + "_slow_rate", me.slow);
-                const ShortTime st = short_time();
+                const ShortTime st = checked ? *checked : short_time();
                 if (st.ok) {
                     value = st.value, value_error = st.error;
                     headline = "short-time (plateau problem: C(0+) / g from the correlation's "
@@ -2041,9 +2101,41 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                 mean[t] = Iall[t * dd + q];
                 err[t] = block_mean_error(ss, static_cast<double>(P));
             }
-            pooled_problem[q] =
-                diagnose(mean, err, tau, "pooled", nullptr, confined[q / d] || confined[q % d], P)
-                    .flag == "plateau-problem";
+            const Plateau pl = diagnose(mean, err, tau, "pooled", nullptr,
+                                        confined[q / d] || confined[q % d], P, o.long_time);
+            pooled_problem[q] = pl.flag == "plateau-problem";
+            // No turnover beyond the errors, but a plateau beyond its joint error from the
+            // short-time estimate: the plateau problem, as for the global D.
+            if (pooled_problem[q] || pl.flag == "no-plateau" || !premise[q]) continue;
+            auto start = [&](std::size_t skip) {
+                std::array<double, 3> c{};
+                for (std::size_t t = 1; t <= 3; ++t) {
+                    double v = 0, n = 0;
+                    for (std::size_t b = 0; b < B; ++b) {
+                        v += num_all[(b * (L + 1) + t) * dd + q] -
+                             (skip < P ? num[skip][(b * (L + 1) + t) * dd + q] : 0.0);
+                        n += org_all[b * (L + 1) + t] -
+                             (skip < P ? org[skip][b * (L + 1) + t] : 0.0);
+                    }
+                    c[t - 1] = n > 0 ? o.prefactor * v / n : nan;
+                }
+                return c;
+            };
+            std::vector<std::array<double, 3>> loo_start;
+            for (std::size_t p = 0; p < P; ++p)
+                loo_start.push_back(start(p));
+            const auto all = start(P);
+            const ShortTime st = short_time_estimate(all.data(), loo_start, dt,
+                                                     std::numeric_limits<double>::infinity());
+            if (st.ok && std::abs(st.value - pl.value) >
+                             short_time_threshold() * std::hypot(st.error, pl.error)) {
+                pooled_problem[q] = true;
+                r.warnings.push_back(fmt::format(
+                    "{}: the bins' pooled running integral shows no turnover beyond its errors, "
+                    "but its plateau ({:.4g} +- {:.2g}) and the short-time estimate ({:.4g} +- "
+                    "{:.2g}) disagree: every bin is taken as under the plateau problem",
+                    element_name(s, q / d, q % d), pl.value, pl.error, st.value, st.error));
+            }
         }
     }
     for (std::size_t b = 0; b < B; ++b) {
@@ -2080,7 +2172,8 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                             ss += (v[t * dd + q] - m) * (v[t * dd + q] - m);
                     err[t] = jackknife_ss(ss, static_cast<double>(used));
                 }
-                pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d], P);
+                pl = diagnose(mean, err, tau, name, nullptr, confined[q / d] || confined[q % d], P,
+                              o.long_time);
                 if (pooled_problem[q] && (pl.flag == "ok" || pl.flag == "too-short"))
                     pl.flag = "plateau-problem";
             } else {

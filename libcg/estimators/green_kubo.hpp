@@ -40,6 +40,10 @@ struct GreenKuboOptions {
     /// Under the plateau problem, the short-time estimate C(0+) / g where its premise holds (off
     /// for the self-diffusion preset: atoms of a liquid, caged by their neighbours).
     bool short_time = true;
+    /// The coefficient is the integral's long-time limit (self-diffusion: an atom's position is
+    /// unbounded and the level after its cage is D): a fall from an early peak that levels off
+    /// is the cage's backscattering, not the plateau problem, and the plateau is the later level.
+    bool long_time = false;
     std::size_t blocks = 0; ///< time blocks for sigma when they are used; 0: automatic
     /// Replicas are independent copies (separate runs, non-interacting particles): with 8 or more
     /// their spread gives sigma. False for coupled ones (atoms of one liquid): time blocks of

@@ -119,6 +119,7 @@ GreenKuboOptions gk_options(const TransportOptions& o, bool table) {
         table && (o.flux || o.preset == "viscosity" || o.preset == "thermal-conductivity");
     if (o.route == "einstein") go.route = GreenKuboOptions::Route::einstein;
     go.short_time = o.preset != "self-diffusion";
+    go.long_time = o.preset == "self-diffusion";
     return go;
 }
 
