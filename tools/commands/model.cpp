@@ -289,14 +289,14 @@ Command sde_command() {
                                 continue;
                             std::vector<std::size_t> cells(d);
                             std::size_t all = 1;
-                            for (std::size_t a = 0; a < d; ++a)
-                                cells[a] = m.nodes[a] - 1, all *= cells[a];
+                            for (std::size_t ax = 0; ax < d; ++ax)
+                                cells[ax] = m.nodes[ax] - 1, all *= cells[ax];
                             bool touches = false;
                             for (std::size_t c = 0; c < all && !touches; ++c) {
                                 std::size_t rest = c, ik = 0;
-                                for (std::size_t a = d; a-- > 0;) {
-                                    if (a == k) ik = rest % cells[a];
-                                    rest /= cells[a];
+                                for (std::size_t ax = d; ax-- > 0;) {
+                                    if (ax == k) ik = rest % cells[ax];
+                                    rest /= cells[ax];
                                 }
                                 touches = m.domain[c] && ik == (upper ? cells[k] - 1 : 0);
                             }
