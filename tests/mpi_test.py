@@ -80,8 +80,98 @@ _, err = gk(2, p("lj.dump"), "--timestep", "0.005", "--max-lag", "20", "--route"
             expect=1)
 check("not --route einstein: run it without mpirun" in err,
       f"the Einstein route under mpirun: {err[:200]}")
-r = subprocess.run(["mpirun", "-n", "2", binary, "omega", p("lj.dump"), "--var", "position"],
+
+
+# The other analyses (issue 17, part 2): each rank maps its share of the frames, rank 0 joins the
+# coarse-grained series in rank order and runs the estimator, so the result is the one
+# process's (to rounding, in general: a centre of several atoms folded into the box after
+# unwrapping by continuity carries the rounding of the unwrapping since the reader's first frame).
+def same(a, b):
+    """The largest relative difference of two results (numbers), or inf where their texts,
+    flags or shapes differ."""
+    info = {k: v for k, v in b["info"].items() if k != "ranks"}
+    if a.keys() != b.keys() or a["info"] != info or a["warnings"] != b["warnings"]:
+        return float("inf")
+    numeric = {"columns": {}, "scalars": a["scalars"]}
+    for name, x in a["columns"].items():
+        if any(isinstance(v, str) for v in x):
+            if x != b["columns"][name]:
+                return float("inf")
+        else:
+            numeric["columns"][name] = x
+    return difference(numeric, {"columns": b["columns"], "scalars": b["scalars"]})
+
+
+def run(ranks, command, *args, expect=0):
+    cmd = [binary, command, *args, "--json"]
+    if ranks:
+        cmd = ["mpirun", "-n", str(ranks), *cmd]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+    if r.returncode != expect:
+        raise SystemExit(f"{' '.join(cmd)} exited {r.returncode}: {r.stderr}")
+    return (json.loads(r.stdout)["results"] if expect == 0 else None), r.stderr
+
+
+with open(p("scene.toml"), "w") as f:
+    f.write(f"""[input]
+file = ["{p('part1.dump')}", "{p('part2.dump')}", "{p('part3.dump')}"]
+timestep = 0.005
+[variable]
+kind = "position"
+components = "x"
+select = "id 1-40"
+[histogram]
+bins = 12
+[kramers_moyal]
+bins = 6
+lags = [1, 2, 3]
+""")
+shared = {
+    "omega of folded positions": ["omega", p("lj.dump"), "--var", "position", "--components", "z",
+                                  "--bins", "16"],
+    "km of a distance (continuity)": ["km", p("lj.dump"), "--var", "distance", "--select", "id 1",
+                                      "--select-b", "id 2", "--timestep", "0.005", "--bins", "8"],
+    "km of positions by image flags, --begin 3 --stride 2": [
+        "km", p("whole.dump"), "--var", "position", "--components", "x", "--timestep", "0.005",
+        "--begin", "3", "--stride", "2", "--bins", "8"],
+    "gk of a centre of mass (image flags)": ["gk", p("whole.dump"), "--var", "com", "--select",
+                                            "id 1-64", "--mass", "*=1", "--components", "xyz", "--timestep",
+                                            "0.005", "--max-lag", "20"],
+    "analyze, a run in three parts": ["analyze", p("scene.toml")],
+}
+for label, (command, *args) in shared.items():
+    one, _ = run(0, command, *args)
+    for n in (2, 3):
+        rs, err = run(n, command, *args)
+        worst = max(same(a, b) for a, b in zip(one, rs))
+        check(len(rs) == len(one) and worst < 1e-12 and
+              all(r["info"].get("ranks", "").startswith(f"{n} (MPI)") for r in rs),
+              f"{label}, {n} ranks: every result as one process's to {worst:.1e}, and says so")
+_, err = run(2, "analyze", p("scene.toml"))
+check(err.count("repeats the last of") == 2, f"the joins' warnings once under 2 ranks: {err}")
+
+# A table is read by rank 0 alone, with a warning; so is a selection by time.
+with open(p("flux.csv"), "w") as f:
+    f.write("t,J\n" + "".join(f"{0.01 * k:.2f},{((k * 7919) % 101) / 50 - 1:.3f}\n"
+                               for k in range(4000)))
+one, _ = run(0, "gk", p("flux.csv"), "--column", "J", "--flux", "--max-lag", "20")
+rs, err = run(2, "gk", p("flux.csv"), "--column", "J", "--flux", "--max-lag", "20")
+check(one == rs and "rank 0 reads it alone" in err and "is a table" in err,
+      f"a table under mpirun: rank 0 alone, said: {err.strip()[:300]}")
+one, _ = run(0, "omega", p("lj.dump"), "--var", "position", "--timestep", "0.005", "--time-begin", "1")
+rs, err = run(2, "omega", p("lj.dump"), "--var", "position", "--timestep", "0.005", "--time-begin", "1")
+check(one == rs and "a selection by time" in err,
+      f"a selection by time under mpirun: rank 0 alone: {err.strip()[:300]}")
+
+# What the ranks cannot share stops with a message, not a hang.
+_, err = run(2, "km", p("lj.dump"), "--var", "position", "--components", "x", "--timestep",
+             "0.005", expect=1)
+check("unwrapping by continuity needs every frame before" in err,
+      f"positions unwrapped by continuity under mpirun: {err[:300]}")
+_, err = run(3, "omega", p("lj.dump"), "--var", "position", "--end", "5", expect=1)
+check("5 frames selected for 3 ranks" in err, f"too few frames for the ranks: {err[:300]}")
+r = subprocess.run(["mpirun", "-n", "2", binary, "convert", p("lj.dump"), p("out.h5md")],
                    capture_output=True, text=True, env=env, timeout=120)
-check(r.returncode != 0 and "run cg omega without mpirun" in r.stderr,
-      f"another command under mpirun: {r.stderr[:200]}")
+check(r.returncode != 0 and "run cg convert without mpirun" in r.stderr,
+      f"a command that does not share its frames under mpirun: {r.stderr[:200]}")
 finish()

@@ -3,6 +3,7 @@
 #include "command.hpp"
 #include "core/error.hpp"
 #include "options.hpp"
+#include "parallel.hpp"
 
 #include "estimators/descriptor.hpp"
 
@@ -111,6 +112,8 @@ int run(const std::vector<std::string>& args, bool print) {
     if (!print) return a.run ? a.run() : 0;
     try {
         return a.run ? a.run() : 0;
+    } catch (const parallel::RankDone&) {
+        return 0; // under mpirun: this rank's share is with rank 0
     } catch (const cg::Error& e) {
         fmt::print(stderr, "cg: error: {}\n", e.what());
         return 1;

@@ -3,6 +3,7 @@
 
 #include <gsl/gsl_errno.h>
 
+#include <algorithm>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -12,11 +13,16 @@ int main(int argc, char** argv) {
     gsl_set_error_handler_off();
     cg::parallel::start(argc, argv); // under mpirun only
     const std::vector<std::string> args(argv + 1, argv + argc);
+    // The commands that read a trajectory share out its frames under mpirun; the others would
+    // run once per rank (and write the same files): refused.
+    const std::vector<std::string> shared{"gk", "omega", "drift",    "average",
+                                          "km", "modes", "kinetics", "analyze"};
     if (const auto* ranks = cg::parallel::ranks();
-        ranks && ranks->parallel() && (args.empty() || args.front() != "gk")) {
+        ranks && ranks->parallel() &&
+        (args.empty() || std::find(shared.begin(), shared.end(), args.front()) == shared.end())) {
         if (ranks->rank != 0) cg::parallel::await_abort(1);
-        std::cerr << ("cg: error: under mpirun only cg gk (--preset self-diffusion) shares out "
-                      "its frames; run cg " +
+        std::cerr << ("cg: error: under mpirun only cg gk, omega, drift, average, km, modes, "
+                      "kinetics and analyze share out their frames; run cg " +
                       (args.empty() ? std::string("COMMAND") : args.front()) + " without mpirun\n")
                   << std::flush;
         cg::parallel::abort_all(1);

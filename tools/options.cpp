@@ -5,6 +5,7 @@
 #include "core/staged_file.hpp"
 #include "io/parts.hpp"
 #include "io/text_parse.hpp"
+#include "parallel.hpp"
 #include "progress.hpp"
 #include "results/plot.hpp"
 #include "scene.hpp"
@@ -299,6 +300,104 @@ std::optional<std::size_t> VariableOptions::components_known() const {
     return std::nullopt;
 }
 
+namespace {
+
+// Under mpirun (a command other than the streamed self-diffusion), each rank maps its share of
+// the selected frames and rank 0 joins the parts in rank order: a rank's part as numbers, its
+// header first (frames, replicas, dim, then the sizes of x, xdot, x_wrapped, a and time).
+std::vector<double> pack(const mapping::Series& s) {
+    std::vector<double> out{
+        static_cast<double>(s.frames),      static_cast<double>(s.replicas),
+        static_cast<double>(s.dim),         static_cast<double>(s.x.size()),
+        static_cast<double>(s.xdot.size()), static_cast<double>(s.x_wrapped.size()),
+        static_cast<double>(s.a.size()),    static_cast<double>(s.time.size())};
+    for (const auto* v : {&s.x, &s.xdot, &s.x_wrapped, &s.a, &s.time})
+        out.insert(out.end(), v->begin(), v->end());
+    return out;
+}
+
+// Rank 0's series with every rank's part after it, in rank order. A part whose first frame
+// repeats the time of the part before (a restart's repeated frame at a rank's first frame, which
+// one process would have left out with the step it repeats) loses that frame.
+void join_parts(mapping::Series& s, const std::vector<double>& all, std::size_t ranks,
+                const Common& common) {
+    mapping::Series joined = s;
+    for (auto* v : {&joined.x, &joined.xdot, &joined.x_wrapped, &joined.a, &joined.time})
+        v->clear();
+    joined.frames = 0;
+    bool velocities = true, times = true, wrapped = true;
+    std::size_t at = 0;
+    struct Part {
+        std::size_t frames;
+        std::array<std::pair<std::size_t, std::size_t>, 5> spans; // offset, size
+    };
+    std::vector<Part> parts;
+    for (std::size_t r = 0; r < ranks; ++r) {
+        if (at + 8 > all.size()) throw std::logic_error("join_parts: a part without its header");
+        Part part{};
+        part.frames = static_cast<std::size_t>(all[at]);
+        const auto replicas = static_cast<std::size_t>(all[at + 1]),
+                   dim = static_cast<std::size_t>(all[at + 2]);
+        if (replicas != s.replicas || dim != s.dim)
+            throw InputError(fmt::format(
+                "{}: the frames rank {} read map to {} replicas of {} components, rank 0's to {} "
+                "of {}: the atoms of the run change between its parts",
+                s.source, r, replicas, dim, s.replicas, s.dim));
+        std::size_t offset = at + 8;
+        for (std::size_t v = 0; v < 5; ++v) {
+            const auto n = static_cast<std::size_t>(all[at + 3 + v]);
+            part.spans[v] = {offset, n};
+            offset += n;
+        }
+        at = offset;
+        const std::size_t values = part.frames * s.replicas * s.dim;
+        velocities = velocities && part.spans[1].second == values;
+        wrapped = wrapped && part.spans[2].second == values;
+        times = times && part.spans[4].second == part.frames;
+        parts.push_back(part);
+    }
+    if (!velocities) joined.xdot_route.clear();
+    double last_time = std::numeric_limits<double>::quiet_NaN();
+    for (std::size_t r = 0; r < parts.size(); ++r) {
+        const Part& part = parts[r];
+        std::size_t skip = 0;
+        if (times && part.frames > 0 && all[part.spans[4].first] == last_time) {
+            skip = 1;
+            warn(common, fmt::format("{}: the first frame rank {} read repeats the time {} of the "
+                                     "frame before (a restarted run's repeated frame): the repeat "
+                                     "is left out",
+                                     s.source, r, last_time));
+        }
+        const std::size_t per_frame = s.replicas * s.dim;
+        auto append = [&](std::vector<double>& to, std::size_t v, std::size_t per) {
+            const auto [offset, n] = part.spans[v];
+            const std::size_t from = std::min(n, skip * per);
+            to.insert(to.end(), all.begin() + static_cast<std::ptrdiff_t>(offset + from),
+                      all.begin() + static_cast<std::ptrdiff_t>(offset + n));
+        };
+        append(joined.x, 0, per_frame);
+        if (velocities) append(joined.xdot, 1, per_frame);
+        if (wrapped) append(joined.x_wrapped, 2, per_frame);
+        const std::size_t per_a = part.frames > 0 ? part.spans[3].second / part.frames : 0;
+        append(joined.a, 3, per_a);
+        if (times) append(joined.time, 4, 1);
+        joined.frames += part.frames - skip;
+        if (times && part.frames > 0) last_time = joined.time.back();
+    }
+    if (!velocities) joined.xdot.clear();
+    if (!wrapped) joined.x_wrapped.clear();
+    if (!times) joined.time.clear();
+    const auto spacing = mapping::time_spacing(joined.time);
+    joined.dt = spacing.dt;
+    joined.time_problem = spacing.problem;
+    if (!spacing.problem.empty())
+        warn(common, spacing.problem + ": time-correlation estimators (gk, km) refuse this series");
+    joined.ranks = ranks;
+    s = std::move(joined);
+}
+
+} // namespace
+
 mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                         const InputOptions& in, const Common& common,
                                         results::Provenance& provenance,
@@ -316,6 +415,35 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     // A trajectory format named with --format wins over a table's name (a dump called x.csv).
     const bool trajectory_format = !in.format.empty() && in.format != "xvg" &&
                                    in.format != "lammps-ave-time" && in.format != "csv";
+    // Under mpirun (not the streamed self-diffusion, which shares its own work): the ranks
+    // share the frames of a trajectory; what they cannot share, rank 0 reads alone.
+    const estimators::Ranks* ranks = stream ? nullptr : parallel::ranks();
+    const bool shared = ranks && ranks->parallel();
+    bool split = shared; // the frames shared out among the ranks
+    auto alone = [&](const std::string& why) {
+        if (!shared) return;
+        if (ranks->rank != 0) throw parallel::RankDone{};
+        split = false;
+        warn(common, fmt::format("under mpirun, {}: rank 0 reads it alone (the frames are shared "
+                                 "out among the ranks for a position, centre of mass or distance "
+                                 "of a trajectory, its frames selected by index)",
+                                 why));
+    };
+    using Kind = mapping::VariableKind;
+    if (shared) {
+        const io::FrameSelection sel = in.frames();
+        if (in.format == "lammps-run")
+            alone("a LAMMPS run in-situ");
+        else if (!columns.empty() || (!trajectory_format && io::is_table(file)))
+            alone(file + " is a table");
+        else if (spec.kind != Kind::Position && spec.kind != Kind::Com &&
+                 spec.kind != Kind::Distance)
+            alone("--var " + mapping::to_string(spec.kind));
+        else if (sel.time_begin || sel.time_end)
+            alone("a selection by time (--time-begin, --time-end: the frames are not counted "
+                  "before they are read)");
+    }
+
     if (in.format == "lammps-run" && !columns.empty()) {
         // In-situ global values (a pressure tensor, a heat flux): the rows a fix ave/time file of
         // the same run would hold.
@@ -388,6 +516,17 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         warn(common, fmt::format("--select-b / [variable] select_b '{}' is for --var distance "
                                  "(ignored for {})",
                                  spec2.select_b, mapping::to_string(spec2.kind)));
+    // Each rank's warnings are held, and rank 0 says each once (the spacing of the times is
+    // judged again on the joined series: a rank's own names its frames from its first).
+    std::vector<std::string> held;
+    struct Restore {
+        bool on;
+        WarningSink before;
+        ~Restore() {
+            if (on) set_warning_sink(before);
+        }
+    } restore{split, split ? set_warning_sink([&held](const std::string& m) { held.push_back(m); })
+                           : WarningSink{}};
     std::optional<io::Topology> top;
     if (!topology.empty()) {
         io::TopologyOptions to;
@@ -397,7 +536,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     }
     auto reader = in.open(files, common);
     io::FrameSelection selection = in.frames();
-    if (stream) {
+    if (stream || split) {
         // The frames [begin, end) with the stride, counted from the reader's index (a scan of
         // the file's frame headers, kept for the seeks).
         const std::size_t n = reader->frame_count();
@@ -405,7 +544,14 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         const std::size_t b = selection.begin.value_or(0),
                           e = std::min(selection.end.value_or(n), n);
         const std::size_t count = e > b ? (e - b + stride - 1) / stride : 0;
-        const auto [first, last] = stream->start(count);
+        if (split && count < 2 * ranks->size)
+            throw InputError(fmt::format("{}: {} frames selected for {} ranks: each rank needs "
+                                         "at least 2 (run with fewer ranks)",
+                                         file, count, ranks->size));
+        // A rank's share: the selected frames [count k / K, count (k + 1) / K).
+        const auto [first, last] = stream ? stream->start(count)
+                                          : std::pair{count * ranks->rank / ranks->size,
+                                                      count * (ranks->rank + 1) / ranks->size};
         if (first > 0 || last < count) {
             // Selected frames [first, last): file frames b + first stride, ..., b + (last - 1)
             // stride. The last part reads on to the end, as one process does (a frame cut off
@@ -431,6 +577,30 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         const bool lj = info.units == "lj";
         s.x_unit = lj ? "σ" : info.length_unit;
         s.time_unit = lj ? "τ" : info.time_unit;
+    }
+    if (split) {
+        // Positions unwrapped by continuity start from a rank's first frame: they would differ
+        // from one process's by whole boxes, and jump at the joins (distances and centres folded
+        // into the box do not depend on the frames before).
+        if (spec2.kind != Kind::Distance && s.unwrapping.rfind("continuity", 0) == 0)
+            throw InputError(fmt::format(
+                "{}: under mpirun each rank unwraps the positions of its own frames, and "
+                "unwrapping by continuity needs every frame before: write image flags (LAMMPS: "
+                "dump ... ix iy iz), fold X into the box (--unwrap wrap), or run without mpirun",
+                file));
+        set_warning_sink(restore.before), restore.on = false;
+        std::vector<std::string> said;
+        const std::string spacing = ": time-correlation estimators (gk, km) refuse this series";
+        for (const auto& m : ranks->gather_text(held)) {
+            const bool judged_again =
+                m.size() >= spacing.size() &&
+                m.compare(m.size() - spacing.size(), spacing.size(), spacing) == 0;
+            if (!judged_again && std::find(said.begin(), said.end(), m) == said.end())
+                said.push_back(m), warn(common, m);
+        }
+        const std::vector<double> all = ranks->gather(pack(s));
+        if (ranks->rank != 0) throw parallel::RankDone{};
+        join_parts(s, all, ranks->size, common);
     }
     return s;
 }
@@ -634,6 +804,11 @@ void report(std::vector<results::Result> results, const results::Provenance& pro
                 r.info.emplace_back("unwrapping", series->unwrapping);
             if (!series->x_unit.empty()) r.info.emplace_back("x_unit", series->x_unit);
             if (!series->time_unit.empty()) r.info.emplace_back("time_unit", series->time_unit);
+            if (series->ranks > 1)
+                r.info.emplace_back("ranks", fmt::format("{} (MPI): each read and mapped its "
+                                                         "share of the frames, rank 0 ran the "
+                                                         "estimators",
+                                                         series->ranks));
         }
     std::vector<std::string> files;
     if (common.plot && output_prefix.empty())

@@ -9,6 +9,10 @@
 
 namespace cg::parallel {
 
+/// Thrown on a rank whose share of a command is done (its frames read and sent to rank 0, which
+/// reports): the command ends there with exit status 0.
+struct RankDone {};
+
 /// Starts MPI when the process was launched by mpirun (its environment says so); call first.
 void start(int& argc, char**& argv);
 /// Ends MPI normally (at the end of main).

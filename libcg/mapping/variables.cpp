@@ -978,7 +978,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     auto centre = [&](const std::vector<std::size_t>& g, const Frame& fr, Vec3& r, Vec3& v) {
         if (g.size() == 1) { // one atom: its own position and velocity
             const std::size_t i = g.front();
-            if (positions) r = unwrap.position(slot[i]);
+            // Folded into the box, or in a distance (its minimum image), an atom's stored
+            // position gives the same as its unwrapped one without the rounding that unwrapping
+            // by continuity accumulates: the value does not depend on the frames read before.
+            if (positions && (fold || is_distance))
+                r = {fr.positions[3 * i], fr.positions[3 * i + 1], fr.positions[3 * i + 2]};
+            else if (positions)
+                r = unwrap.position(slot[i]);
             if (velocities)
                 v = {fr.velocities[3 * i], fr.velocities[3 * i + 1], fr.velocities[3 * i + 2]};
             return;

@@ -52,6 +52,7 @@ Command gk_command() {
                     mapping::Series units;
                     units.x_unit = s.x_unit, units.time_unit = s.time_unit;
                     units.unwrapping = s.unwrapping;
+                    units.ranks = s.ranks;
                     return units;
                 };
                 // Self-diffusion streams: the velocities of every atom are the largest series
@@ -61,12 +62,15 @@ Command gk_command() {
                 const bool parallel = ranks && ranks->parallel();
                 const bool streams =
                     estimators::TransportStream::applies(gk, table) && var.streams(o->files, in);
-                if (parallel && !(streams && gk.route == "green-kubo")) {
+                // Other analyses under mpirun share out their frames when they are mapped
+                // (VariableOptions::series) and run on rank 0; the self-diffusion preset's series
+                // is per atom, too large to gather, and shares only its streamed route.
+                if (parallel && gk.preset == "self-diffusion" &&
+                    !(streams && gk.route == "green-kubo")) {
                     const io::FrameSelection sel = in.frames();
-                    const std::string why = gk.preset != "self-diffusion" ? "--preset " + gk.preset
-                                            : gk.route != "green-kubo"    ? "--route " + gk.route
-                                            : gk.conditional              ? "--conditional"
-                                            : table                       ? "a table"
+                    const std::string why = gk.route != "green-kubo" ? "--route " + gk.route
+                                            : gk.conditional         ? "--conditional"
+                                            : table                  ? "a table"
                                             : sel.time_begin || sel.time_end
                                                 ? "a selection by time (--time-begin/--time-end)"
                                                 : "this input";
