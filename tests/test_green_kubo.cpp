@@ -377,6 +377,34 @@ TEST(GreenKubo, TurnoverWithoutAFlatWindowIsThePlateauProblem) {
     EXPECT_NEAR(r.scalar("D_fast_rate") + r.scalar("D_slow_rate"), 20, 1.0);
 }
 
+// Issue 14: the tensor's parts are read at the trace's window; under the plateau problem that
+// window is biased, and the result says so (the elements' headlines are the estimates).
+TEST(GreenKubo, TensorPartsUnderThePlateauProblemAreFlagged) {
+    auto a = harmonic_langevin(4000, 64, 20, 16, 0.001, 5, 3),
+         b = harmonic_langevin(4000, 64, 20, 16, 0.001, 5, 4);
+    mapping::Series s = a;
+    s.dim = 2;
+    s.components = {"x", "y"};
+    s.x.resize(2 * a.x.size()), s.xdot.resize(2 * a.x.size());
+    for (std::size_t k = 0; k < a.x.size(); ++k) {
+        s.x[2 * k] = a.x[k], s.x[2 * k + 1] = b.x[k];
+        s.xdot[2 * k] = a.xdot[k], s.xdot[2 * k + 1] = b.xdot[k];
+    }
+    estimators::GreenKuboOptions o;
+    o.max_lag = 400;
+    auto r = estimators::green_kubo(s, o);
+    const double D = 1 / 20.0;
+    EXPECT_EQ(r.note("D_xx_flag"), "plateau-problem");
+    EXPECT_EQ(r.note("tensor_flag"), "plateau-problem");
+    EXPECT_LT(r.scalar("sym_xx"), 0.95 * D);
+    EXPECT_NEAR(r.scalar("D_xx_value"), D, 3 * r.scalar("D_xx_value_error"));
+    bool said = false;
+    for (const auto& w : r.warnings)
+        said = said || w.find("the elements' headlines (D_ij_value) are the estimates") !=
+                           std::string::npos;
+    EXPECT_TRUE(said);
+}
+
 // Issue 14: LAMMPS's Langevin velocities at lag 0 are off the later lags' curve (by 1.125 at
 // g dt = 0.2). The two-rate model with the measured C(0) came out 5-10 % low on them; with its
 // own C(0+), lag 0 left out of its fit, and the short-time estimate, both cover D = 1/gamma.

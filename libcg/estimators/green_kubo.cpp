@@ -1364,6 +1364,13 @@ void tensor_properties(const mapping::Series& s, const std::vector<std::vector<d
     r.scalars.emplace_back("trace_plateau_error", pl.error);
     r.scalars.emplace_back("tensor_window_start", tau[pl.a]);
     r.scalars.emplace_back("tensor_window_end", tau[pl.b]);
+    r.info.emplace_back("tensor_flag", pl.flag);
+    if (pl.flag == "plateau-problem")
+        r.warnings.push_back(fmt::format(
+            "the tensor's parts and eigenvalues (sym_, anti_, eigenvalue_) are read at the trace's "
+            "window, tau in [{:g}, {:g}], where the plateau problem biases them low: the "
+            "elements' headlines (D_ij_value) are the estimates",
+            tau[pl.a], tau[pl.b]));
     // Per part: the tensor averaged over the window.
     std::vector<Eigen::MatrixXd> Dp(
         P, Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d)));
