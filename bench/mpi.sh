@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Strong scaling of cg gk --preset self-diffusion over MPI ranks (issue 17, part 2) on the
-# 20 000-frame, 2.4 GB dump of bench/memory.sh (2048 LJ atoms): one process with 1 and with all
-# threads, then mpirun -n 1 .. nproc with one thread per rank. Medians of 3, warm page cache;
-# the last column is D(tau)'s largest difference from the one-process result, relative.
+# Strong scaling of cg gk --preset self-diffusion, cg omega and cg km over MPI ranks (issue 17,
+# part 2) on the 20 000-frame, 2.4 GB dump of bench/memory.sh (2048 LJ atoms): one process with
+# 1 and with all threads, then mpirun -n 1 .. nproc with one thread per rank. Medians of 3, warm
+# page cache; the last column is the largest difference from the one-process result, relative.
 # usage: bench/mpi.sh [DATA_DIR]     (default /tmp/cg-bench; bench/memory.sh makes the dump)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,5 +28,40 @@ for n in $(seq 1 "$(nproc)"); do
   OMP_NUM_THREADS=1 mpirun -n "$n" "$cg" "${args[@]}" >"$dir/mpi.json"
   printf '%-28s %10.2f %10.2f %12s\n' "mpirun -n $n, 1 thread each" "$t" \
     "$(awk "BEGIN{print $t1 / $t}")" "$(diff_of "$dir/mpi.json")"
+done
+# The other analyses share the reading: each rank maps its share of the frames, rank 0 joins
+# the coarse-grained series and runs the estimator. The z of every atom folded into the box
+# (omega: the series is per atom, 330 MB gathered) and the distance between two atoms (km: one
+# number a frame). The last column: the largest relative difference of any numeric column from
+# the one-process result.
+diff_all() { /usr/bin/python3 -c '
+import json, sys
+a, b = (json.load(open(f))["results"][0]["columns"] for f in sys.argv[1:3])
+w = 0.0
+for k, x in a.items():
+    if any(isinstance(v, str) for v in x): continue
+    big = max((abs(v) for v in x if v is not None), default=0) or 1
+    w = max([w] + [abs(u - v) / big for u, v in zip(x, b[k]) if u is not None and v is not None])
+print("%.1e" % w)' "$dir/one.json" "$1"; }
+for job in omega km; do
+  if [[ $job == omega ]]; then
+    args=(omega "$dump" --var position --components z --bins 50 -q --json)
+  else
+    args=(km "$dump" --var distance --select "id 1" --select-b "id 2" --timestep 0.005
+          --bins 10 -q --json)
+  fi
+  "$cg" "${args[@]}" >"$dir/one.json"
+  t1=$(OMP_NUM_THREADS=1 time3 "$cg" "${args[@]}")
+  tn=$(time3 "$cg" "${args[@]}")
+  echo
+  printf '%-28s %10s %10s %12s\n' "cg $job" "wall (s)" speed-up "same to"
+  printf '%-28s %10.2f %10s %12s\n' "1 process, 1 thread" "$t1" 1.00 ""
+  printf '%-28s %10.2f %10.2f %12s\n' "1 process, $(nproc) threads" "$tn" "$(awk "BEGIN{print $t1 / $tn}")" ""
+  for n in $(seq 1 "$(nproc)"); do
+    t=$(OMP_NUM_THREADS=1 time3 mpirun -n "$n" "$cg" "${args[@]}")
+    OMP_NUM_THREADS=1 mpirun -n "$n" "$cg" "${args[@]}" >"$dir/mpi.json"
+    printf '%-28s %10.2f %10.2f %12s\n' "mpirun -n $n, 1 thread each" "$t" \
+      "$(awk "BEGIN{print $t1 / $t}")" "$(diff_all "$dir/mpi.json")"
+  done
 done
 echo "$(date -u +%F), $(lscpu | sed -n 's/Model name: *//p'), $(nproc) cores"

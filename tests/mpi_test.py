@@ -131,6 +131,9 @@ shared = {
                                   "--bins", "16"],
     "km of a distance (continuity)": ["km", p("lj.dump"), "--var", "distance", "--select", "id 1",
                                       "--select-b", "id 2", "--timestep", "0.005", "--bins", "8"],
+    "km of a distance of groups (image flags)": [
+        "km", p("whole.dump"), "--var", "distance", "--select", "id 1-128", "--select-b",
+        "id 129-256", "--mass", "*=1", "--timestep", "0.005", "--bins", "8"],
     "km of positions by image flags, --begin 3 --stride 2": [
         "km", p("whole.dump"), "--var", "position", "--components", "x", "--timestep", "0.005",
         "--begin", "3", "--stride", "2", "--bins", "8"],
@@ -168,6 +171,13 @@ _, err = run(2, "km", p("lj.dump"), "--var", "position", "--components", "x", "-
              "0.005", expect=1)
 check("unwrapping by continuity needs every frame before" in err,
       f"positions unwrapped by continuity under mpirun: {err[:300]}")
+# Groups of atoms are made whole at the first frame and followed from there: a rank's first frame
+# would make them whole elsewhere (the centres of mass of two halves of the liquid: their
+# distance came out 1e6 times off before this was refused).
+_, err = run(2, "km", p("lj.dump"), "--var", "distance", "--select", "id 1-128", "--select-b",
+             "id 129-256", "--mass", "*=1", "--timestep", "0.005", expect=1)
+check("unwrapping by continuity needs every frame before" in err,
+      f"a distance of groups unwrapped by continuity under mpirun: {err[:300]}")
 _, err = run(3, "omega", p("lj.dump"), "--var", "position", "--end", "5", expect=1)
 check("5 frames selected for 3 ranks" in err, f"too few frames for the ranks: {err[:300]}")
 r = subprocess.run(["mpirun", "-n", "2", binary, "convert", p("lj.dump"), p("out.h5md")],

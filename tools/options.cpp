@@ -304,40 +304,44 @@ namespace {
 
 // Under mpirun (a command other than the streamed self-diffusion), each rank maps its share of
 // the selected frames and rank 0 joins the parts in rank order: a rank's part as numbers, its
-// header first (frames, replicas, dim, then the sizes of x, xdot, x_wrapped, a and time).
+// header first (frames, replicas, dim, then the sizes of x, xdot, x_wrapped, a and time). Rank 0
+// sends nothing: its part is its own series.
 std::vector<double> pack(const mapping::Series& s) {
     std::vector<double> out{
         static_cast<double>(s.frames),      static_cast<double>(s.replicas),
         static_cast<double>(s.dim),         static_cast<double>(s.x.size()),
         static_cast<double>(s.xdot.size()), static_cast<double>(s.x_wrapped.size()),
         static_cast<double>(s.a.size()),    static_cast<double>(s.time.size())};
+    std::size_t n = out.size();
+    for (const auto* v : {&s.x, &s.xdot, &s.x_wrapped, &s.a, &s.time})
+        n += v->size();
+    out.reserve(n);
     for (const auto* v : {&s.x, &s.xdot, &s.x_wrapped, &s.a, &s.time})
         out.insert(out.end(), v->begin(), v->end());
     return out;
 }
 
-// Rank 0's series with every rank's part after it, in rank order. A part whose first frame
-// repeats the time of the part before (a restart's repeated frame at a rank's first frame, which
-// one process would have left out with the step it repeats) loses that frame.
-void join_parts(mapping::Series& s, const std::vector<double>& all, std::size_t ranks,
+// Rank 0's series `s` with the other ranks' parts (`others`, packed, in rank order) after it. A
+// part whose first frame repeats the time of the frame before (a restart's repeated frame at a
+// rank's first frame, which one process would have left out with the step it repeats) loses it.
+void join_parts(mapping::Series& s, const std::vector<double>& others, std::size_t ranks,
                 const Common& common) {
-    mapping::Series joined = s;
-    for (auto* v : {&joined.x, &joined.xdot, &joined.x_wrapped, &joined.a, &joined.time})
-        v->clear();
-    joined.frames = 0;
-    bool velocities = true, times = true, wrapped = true;
-    std::size_t at = 0;
     struct Part {
         std::size_t frames;
-        std::array<std::pair<std::size_t, std::size_t>, 5> spans; // offset, size
+        std::array<std::pair<std::size_t, std::size_t>, 5> spans; // offset, size in `others`
     };
+    const std::size_t per_frame = s.replicas * s.dim;
+    const std::size_t per_a = s.frames > 0 ? s.a.size() / s.frames : 0;
+    bool velocities = s.xdot.size() == s.frames * per_frame,
+         wrapped = s.x_wrapped.size() == s.frames * per_frame, times = s.time.size() == s.frames;
     std::vector<Part> parts;
-    for (std::size_t r = 0; r < ranks; ++r) {
-        if (at + 8 > all.size()) throw std::logic_error("join_parts: a part without its header");
+    std::size_t at = 0, total = s.frames;
+    for (std::size_t r = 1; r < ranks; ++r) {
+        if (at + 8 > others.size()) throw std::logic_error("join_parts: a part without its header");
         Part part{};
-        part.frames = static_cast<std::size_t>(all[at]);
-        const auto replicas = static_cast<std::size_t>(all[at + 1]),
-                   dim = static_cast<std::size_t>(all[at + 2]);
+        part.frames = static_cast<std::size_t>(others[at]);
+        const auto replicas = static_cast<std::size_t>(others[at + 1]),
+                   dim = static_cast<std::size_t>(others[at + 2]);
         if (replicas != s.replicas || dim != s.dim)
             throw InputError(fmt::format(
                 "{}: the frames rank {} read map to {} replicas of {} components, rank 0's to {} "
@@ -345,55 +349,55 @@ void join_parts(mapping::Series& s, const std::vector<double>& all, std::size_t 
                 s.source, r, replicas, dim, s.replicas, s.dim));
         std::size_t offset = at + 8;
         for (std::size_t v = 0; v < 5; ++v) {
-            const auto n = static_cast<std::size_t>(all[at + 3 + v]);
+            const auto n = static_cast<std::size_t>(others[at + 3 + v]);
             part.spans[v] = {offset, n};
             offset += n;
         }
         at = offset;
-        const std::size_t values = part.frames * s.replicas * s.dim;
+        const std::size_t values = part.frames * per_frame;
         velocities = velocities && part.spans[1].second == values;
         wrapped = wrapped && part.spans[2].second == values;
         times = times && part.spans[4].second == part.frames;
+        total += part.frames;
         parts.push_back(part);
     }
-    if (!velocities) joined.xdot_route.clear();
-    double last_time = std::numeric_limits<double>::quiet_NaN();
+    if (!velocities) s.xdot.clear(), s.xdot_route.clear();
+    if (!wrapped) s.x_wrapped.clear();
+    if (!times) s.time.clear();
+    s.x.reserve(total * per_frame), s.a.reserve(total * per_a);
+    if (velocities) s.xdot.reserve(total * per_frame);
+    if (wrapped) s.x_wrapped.reserve(total * per_frame);
+    if (times) s.time.reserve(total);
     for (std::size_t r = 0; r < parts.size(); ++r) {
         const Part& part = parts[r];
         std::size_t skip = 0;
-        if (times && part.frames > 0 && all[part.spans[4].first] == last_time) {
+        if (times && part.frames > 0 && !s.time.empty() &&
+            others[part.spans[4].first] == s.time.back()) {
             skip = 1;
             warn(common, fmt::format("{}: the first frame rank {} read repeats the time {} of the "
                                      "frame before (a restarted run's repeated frame): the repeat "
                                      "is left out",
-                                     s.source, r, last_time));
+                                     s.source, r + 1, s.time.back()));
         }
-        const std::size_t per_frame = s.replicas * s.dim;
         auto append = [&](std::vector<double>& to, std::size_t v, std::size_t per) {
             const auto [offset, n] = part.spans[v];
             const std::size_t from = std::min(n, skip * per);
-            to.insert(to.end(), all.begin() + static_cast<std::ptrdiff_t>(offset + from),
-                      all.begin() + static_cast<std::ptrdiff_t>(offset + n));
+            to.insert(to.end(), others.begin() + static_cast<std::ptrdiff_t>(offset + from),
+                      others.begin() + static_cast<std::ptrdiff_t>(offset + n));
         };
-        append(joined.x, 0, per_frame);
-        if (velocities) append(joined.xdot, 1, per_frame);
-        if (wrapped) append(joined.x_wrapped, 2, per_frame);
-        const std::size_t per_a = part.frames > 0 ? part.spans[3].second / part.frames : 0;
-        append(joined.a, 3, per_a);
-        if (times) append(joined.time, 4, 1);
-        joined.frames += part.frames - skip;
-        if (times && part.frames > 0) last_time = joined.time.back();
+        append(s.x, 0, per_frame);
+        if (velocities) append(s.xdot, 1, per_frame);
+        if (wrapped) append(s.x_wrapped, 2, per_frame);
+        append(s.a, 3, per_a);
+        if (times) append(s.time, 4, 1);
+        s.frames += part.frames - skip;
     }
-    if (!velocities) joined.xdot.clear();
-    if (!wrapped) joined.x_wrapped.clear();
-    if (!times) joined.time.clear();
-    const auto spacing = mapping::time_spacing(joined.time);
-    joined.dt = spacing.dt;
-    joined.time_problem = spacing.problem;
+    const auto spacing = mapping::time_spacing(s.time);
+    s.dt = spacing.dt;
+    s.time_problem = spacing.problem;
     if (!spacing.problem.empty())
         warn(common, spacing.problem + ": time-correlation estimators (gk, km) refuse this series");
-    joined.ranks = ranks;
-    s = std::move(joined);
+    s.ranks = ranks;
 }
 
 } // namespace
@@ -580,13 +584,14 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     }
     if (split) {
         // Positions unwrapped by continuity start from a rank's first frame: they would differ
-        // from one process's by whole boxes, and jump at the joins (distances and centres folded
-        // into the box do not depend on the frames before).
-        if (spec2.kind != Kind::Distance && s.unwrapping.rfind("continuity", 0) == 0)
+        // from one process's by whole boxes and jump at the joins, and a group would be made
+        // whole at another frame (a single atom folded into the box, or in a distance, does
+        // not depend on the frames before).
+        if (s.follows_frames)
             throw InputError(fmt::format(
                 "{}: under mpirun each rank unwraps the positions of its own frames, and "
                 "unwrapping by continuity needs every frame before: write image flags (LAMMPS: "
-                "dump ... ix iy iz), fold X into the box (--unwrap wrap), or run without mpirun",
+                "dump ... ix iy iz), or run without mpirun",
                 file));
         set_warning_sink(restore.before), restore.on = false;
         std::vector<std::string> said;
@@ -598,9 +603,10 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
             if (!judged_again && std::find(said.begin(), said.end(), m) == said.end())
                 said.push_back(m), warn(common, m);
         }
-        const std::vector<double> all = ranks->gather(pack(s));
+        const std::vector<double> others =
+            ranks->gather(ranks->rank == 0 ? std::vector<double>{} : pack(s));
         if (ranks->rank != 0) throw parallel::RankDone{};
-        join_parts(s, all, ranks->size, common);
+        join_parts(s, others, ranks->size, common);
     }
     return s;
 }

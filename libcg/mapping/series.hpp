@@ -29,8 +29,11 @@ struct Series {
     std::string time_problem;
     /// True for variables even under time reversal (positions, distances): their drift must vanish.
     bool even = true;
-    std::string unwrapping;        ///< "image flags", "continuity", "none" (what was used)
-    std::size_t ranks = 1;         ///< the processes that shared the reading of the frames (mpirun)
+    std::string unwrapping; ///< "image flags", "continuity", "none" (what was used)
+    std::size_t ranks = 1;  ///< the processes that shared the reading of the frames (mpirun)
+    /// X at a frame depends on the frames read before it: a group's positions unwrapped by
+    /// continuity (a reading that starts mid-run would give other values).
+    bool follows_frames = false;
     std::string x_unit, time_unit; ///< where the input says (for labels); empty if unknown
     /// A quantity mapped on the same samples, for constrained averages <A>^x: frames x replicas
     /// x a_names.size() values, or empty.

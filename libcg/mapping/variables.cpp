@@ -1112,6 +1112,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                      : fold ? "wrapped into the box (each centre folded after its group is made "
                               "whole)"
                             : describe_unwrap(unwrap.used());
+    // Unwrapped by continuity, the positions follow the frames before; a single atom's folded
+    // position or minimum image does not (it is taken as stored).
+    const auto single = [](const std::vector<std::vector<std::size_t>>& of) {
+        return std::all_of(of.begin(), of.end(), [](const auto& g) { return g.size() == 1; });
+    };
+    out.follows_frames = positions && unwrap.used() == "continuity" &&
+                         !((fold || is_distance) && single(members) && single(members_b));
     set_spacing(out, warn);
     if (!velocities)
         out.notes.push_back(
