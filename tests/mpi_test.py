@@ -179,7 +179,8 @@ _, err = run(2, "km", p("lj.dump"), "--var", "distance", "--select", "id 1-128",
 check("unwrapping by continuity needs every frame before" in err,
       f"a distance of groups unwrapped by continuity under mpirun: {err[:300]}")
 _, err = run(3, "omega", p("lj.dump"), "--var", "position", "--end", "5", expect=1)
-check("5 frames selected for 3 ranks" in err, f"too few frames for the ranks: {err[:300]}")
+check("5 frames selected for 3 ranks" in err and err.count("cg: error") == 1,
+      f"too few frames for the ranks, said once (every rank meets it): {err[:300]}")
 r = subprocess.run(["mpirun", "-n", "2", binary, "convert", p("lj.dump"), p("out.h5md")],
                    capture_output=True, text=True, env=env, timeout=120)
 check(r.returncode != 0 and "run cg convert without mpirun" in r.stderr,

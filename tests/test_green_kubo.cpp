@@ -481,6 +481,25 @@ TEST(GreenKubo, NoTurnoverWithinTheErrorsOfAShortRun) {
     }
 }
 
+// Issue 14 (a new user's review): a running integral that falls from its peak and levels off at
+// the hopping level, with no flat window before the fall, was no-plateau, no value (a liquid's
+// backscattering has that shape): at one --max-lag and not another. Where the short-time
+// estimate's premise holds, X relaxes in its own potential: plateau-problem, the short-time
+// headline, the same at every --max-lag.
+TEST(GreenKubo, AFallThatLevelsOffInAWellIsThePlateauProblem) {
+    for (unsigned seed : {4u, 10u, 11u})
+        for (std::size_t max_lag : {60u, 100u}) {
+            auto s = bench::langevin_double_well(1, 5, seed, 8000, 16, bench::Integrator::baoab);
+            estimators::GreenKuboOptions o;
+            o.max_lag = max_lag;
+            auto r = estimators::green_kubo(s, o);
+            EXPECT_EQ(r.note("D_flag"), "plateau-problem") << seed << " " << max_lag;
+            EXPECT_EQ(r.note("D_headline").rfind("short-time", 0), 0u) << r.note("D_headline");
+            EXPECT_NEAR(r.scalar("D_value"), 0.2, 3 * r.scalar("D_value_error")) << seed;
+            EXPECT_LT(r.scalar("D_plateau"), 0.8 * 0.2) << seed; // the peak, biased low
+        }
+}
+
 // Issue 14: a flux whose correlation starts flat (smoothed over a few frames, as a Hamiltonian
 // flux sampled finely) has no white friction to read off its start: no short-time estimate,
 // whatever the plateau problem; the Einstein route (finite differences of X) has none either.

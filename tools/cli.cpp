@@ -10,7 +10,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <exception>
+#include <thread>
 
 namespace cg::cli {
 
@@ -75,6 +77,18 @@ struct Application {
 
 } // namespace
 
+namespace {
+double error_delay = 0;
+void say_error(const std::string& message) {
+    if (error_delay > 0) std::this_thread::sleep_for(std::chrono::duration<double>(error_delay));
+    fmt::print(stderr, "cg: error: {}\n", message);
+}
+} // namespace
+
+void set_error_delay(double seconds) {
+    error_delay = seconds;
+}
+
 int run(const std::vector<std::string>& args, bool print) {
     Application a;
     // An unknown first word is a wrong subcommand (CLI11 would say one is required).
@@ -106,7 +120,7 @@ int run(const std::vector<std::string>& args, bool print) {
         const std::string message =
             fmt::format("{} ({} --help lists the options)", e.what(), a.subcommand());
         if (!print) throw InputError(message);
-        fmt::print(stderr, "cg: error: {}\n", message);
+        say_error(message);
         return 1;
     }
     if (!print) return a.run ? a.run() : 0;
@@ -115,10 +129,10 @@ int run(const std::vector<std::string>& args, bool print) {
     } catch (const parallel::RankDone&) {
         return 0; // under mpirun: this rank's share is with rank 0
     } catch (const cg::Error& e) {
-        fmt::print(stderr, "cg: error: {}\n", e.what());
+        say_error(e.what());
         return 1;
     } catch (const std::exception& e) {
-        fmt::print(stderr, "cg: error: {}\n", e.what());
+        say_error(e.what());
         return 2;
     }
 }

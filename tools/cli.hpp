@@ -27,6 +27,10 @@ std::vector<results::Result>* set_result_sink(std::vector<results::Result>* sink
 using WarningSink = std::function<void(const std::string&)>;
 WarningSink set_warning_sink(WarningSink sink);
 
+/// Under mpirun, the ranks but 0 wait this long before they say an error (and end every rank):
+/// when rank 0 meets the same error it ends them first, and the error is said once.
+void set_error_delay(double seconds);
+
 /// While set, progress goes here instead of the terminal's progress line (the Python module's
 /// progress= callback): what is running ("reading FILE", "simulate"), how much is done and of
 /// how much (bytes of the file read, or frames when the size is not known, or steps; total 0

@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
                   << std::flush;
         cg::parallel::abort_all(1);
     }
+    // An error met by every rank (a bad option, a damaged first frame) is said by rank 0 alone.
+    if (const auto* ranks = cg::parallel::ranks(); ranks && ranks->rank != 0)
+        cg::cli::set_error_delay(3);
     const int code = cg::cli::run(args, true);
     // An error on one rank leaves the others waiting in a collective: end them all.
     if (code != 0) cg::parallel::abort_all(code);

@@ -300,6 +300,24 @@ std::optional<std::size_t> VariableOptions::components_known() const {
     return std::nullopt;
 }
 
+RankWarnings::RankWarnings(bool on) : on_(on) {
+    if (on_) before_ = set_warning_sink([this](const std::string& m) { held_.push_back(m); });
+}
+
+RankWarnings::~RankWarnings() {
+    if (on_) set_warning_sink(before_);
+}
+
+void RankWarnings::say(const estimators::Ranks& ranks, const Common& common,
+                       const std::function<bool(const std::string&)>& drop) {
+    if (!on_) return;
+    set_warning_sink(before_), on_ = false;
+    std::vector<std::string> said;
+    for (const auto& m : ranks.gather_text(held_))
+        if (!(drop && drop(m)) && std::find(said.begin(), said.end(), m) == said.end())
+            said.push_back(m), warn(common, m);
+}
+
 namespace {
 
 // Under mpirun (a command other than the streamed self-diffusion), each rank maps its share of
@@ -522,15 +540,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                  spec2.select_b, mapping::to_string(spec2.kind)));
     // Each rank's warnings are held, and rank 0 says each once (the spacing of the times is
     // judged again on the joined series: a rank's own names its frames from its first).
-    std::vector<std::string> held;
-    struct Restore {
-        bool on;
-        WarningSink before;
-        ~Restore() {
-            if (on) set_warning_sink(before);
-        }
-    } restore{split, split ? set_warning_sink([&held](const std::string& m) { held.push_back(m); })
-                           : WarningSink{}};
+    RankWarnings held(split);
     std::optional<io::Topology> top;
     if (!topology.empty()) {
         io::TopologyOptions to;
@@ -593,16 +603,11 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                 "unwrapping by continuity needs every frame before: write image flags (LAMMPS: "
                 "dump ... ix iy iz), or run without mpirun",
                 file));
-        set_warning_sink(restore.before), restore.on = false;
-        std::vector<std::string> said;
         const std::string spacing = ": time-correlation estimators (gk, km) refuse this series";
-        for (const auto& m : ranks->gather_text(held)) {
-            const bool judged_again =
-                m.size() >= spacing.size() &&
-                m.compare(m.size() - spacing.size(), spacing.size(), spacing) == 0;
-            if (!judged_again && std::find(said.begin(), said.end(), m) == said.end())
-                said.push_back(m), warn(common, m);
-        }
+        held.say(*ranks, common, [&spacing](const std::string& m) {
+            return m.size() >= spacing.size() &&
+                   m.compare(m.size() - spacing.size(), spacing.size(), spacing) == 0;
+        });
         const std::vector<double> others =
             ranks->gather(ranks->rank == 0 ? std::vector<double>{} : pack(s));
         if (ranks->rank != 0) throw parallel::RankDone{};

@@ -4,6 +4,7 @@
 #include "command.hpp"
 
 #include "estimators/descriptor.hpp"
+#include "estimators/ranks.hpp"
 #include "io/reader.hpp"
 
 #include <functional>
@@ -157,6 +158,25 @@ nlohmann::json scene_values(const Scene& scene, const estimators::Descriptor& de
 /// `range` say how the messages name them.
 void check_bin_counts(const nlohmann::json& values, std::optional<std::size_t> dim,
                       const std::string& bins, const std::string& range);
+
+/// Under mpirun: every rank's warnings (cg's `warn`) are held while `on`, then gathered and said
+/// once by rank 0 with say(). Lives on the stack of the command that shares its frames.
+class RankWarnings {
+  public:
+    explicit RankWarnings(bool on);
+    ~RankWarnings();
+    RankWarnings(const RankWarnings&) = delete;
+    RankWarnings& operator=(const RankWarnings&) = delete;
+    /// Gathers every rank's held warnings (a collective: every rank calls it) and says each once
+    /// at rank 0, but those `drop` names; warnings after it are said as usual.
+    void say(const estimators::Ranks& ranks, const Common& common,
+             const std::function<bool(const std::string&)>& drop = {});
+
+  private:
+    bool on_;
+    std::function<void(const std::string&)> before_;
+    std::vector<std::string> held_;
+};
 
 /// The options the user gave on the command line, as {name: value or [values]} for the
 /// provenance of the results (so that --volume, --kT, --max-lag of a result are kept).

@@ -31,6 +31,10 @@ struct Plateau {
     std::size_t a = 0, b = 0; // window [a, b] in lags
     std::string flag = "no-plateau";
     double tolerance = 1; // in sigma, of the flatness test that found the window
+    /// The running integral's largest value, and whether it fell beyond its errors after it
+    /// (whatever the flag: a fall that levels off is not the plateau problem by its shape alone).
+    std::size_t peak = 0;
+    bool fell = false;
 };
 
 // (a) The first plateau: the earliest start a for which some window [a, b] (b >= 2a, on a log
@@ -797,6 +801,16 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
     auto warn = [&](std::string w) {
         if (warnings) warnings->push_back(std::move(w));
     };
+    if (long_time && !confined && sh.turns) {
+        // The long-time limit of an integral still falling at the longest lag is not known (the
+        // peak is no estimate of it: a caged atom's is its velocity's early memory, above D).
+        warn(fmt::format("{}: no plateau: the running integral falls from its peak at tau = {:g} "
+                         "and is still falling at the longest lag (tau = {:g}): raise --max-lag",
+                         name, tau[sh.peak], tau.back()));
+        Plateau none;
+        none.peak = sh.peak, none.fell = true;
+        return none;
+    }
     if (long_time && !confined && sh.fall > 0 && !sh.turns) {
         // The long-time limit of an integral that fell from an early peak and levelled off: the
         // first flat window after the fall (a window at the peak is the cage's, not D).
@@ -813,7 +827,9 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
                              "{:g} and does not level off within its errors by the longest lag "
                              "(tau = {:g}): raise --max-lag, or the run is too short for it",
                              name, tau[sh.peak], tau.back()));
-            return Plateau{};
+            Plateau none;
+            none.peak = sh.peak, none.fell = true;
+            return none;
         }
         // Said where the fall takes more than half the peak (a liquid's usual third is not news).
         if (std::abs(pl.value) < 0.5 * std::abs(mean[sh.peak]))
@@ -868,6 +884,7 @@ Plateau diagnose(const std::vector<double>& mean, const std::vector<double>& err
                          "within its errors, and no turnover beyond them): reported as no value",
                          name));
     }
+    pl.peak = sh.peak, pl.fell = sh.fall > 0;
     return pl;
 }
 
@@ -1607,6 +1624,7 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                 if (pl.flag != "plateau-problem") pl.flag = "user-window";
             }
             const bool none = pl.flag == "no-plateau";
+            const std::size_t plateau_at = r.scalars.size();
             r.scalars.emplace_back(name + "_plateau", none ? nan : pl.value);
             r.scalars.emplace_back(name + "_plateau_error", none ? nan : pl.error);
             r.scalars.emplace_back(name + "_window_start", none ? nan : tau[pl.a]);
@@ -1694,19 +1712,41 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
             // estimate's premise holds, a plateau beyond its joint error from it is the biased
             // plateau, and the run is flagged so (the short-time estimate is then the headline).
             std::optional<ShortTime> checked;
-            if (i == j && !none && !user_window && pl.flag != "plateau-problem" && exact_flux &&
-                o.short_time) {
+            // The same where the integral fell from its peak beyond its errors and levelled off
+            // with no flat window before the fall (no-plateau: a liquid's backscattering has that
+            // shape too, but no short-time estimate, its premise failing): against the peak.
+            const bool fell_only = none && pl.fell && !o.long_time;
+            if (i == j && (!none || fell_only) && !user_window && pl.flag != "plateau-problem" &&
+                exact_flux && o.short_time) {
                 jackknife_inputs();
                 checked = short_time();
                 const double k = short_time_threshold();
-                if (checked->ok && std::abs(checked->value - pl.value) >
-                                       k * std::hypot(checked->error, pl.error)) {
-                    r.warnings.push_back(fmt::format(
-                        "{}: the running integral shows no turnover beyond its errors, but its "
-                        "plateau ({:.4g} +- {:.2g}) and the short-time estimate ({:.4g} +- "
-                        "{:.2g}) disagree: X is bounded, and a plateau so far from it is the "
-                        "plateau problem's (a longer run would show the turnover)",
-                        name, pl.value, pl.error, checked->value, checked->error));
+                const double v = fell_only ? mean[pl.peak] : pl.value,
+                             e = fell_only ? err[pl.peak] : pl.error;
+                if (checked->ok &&
+                    std::abs(checked->value - v) > k * std::hypot(checked->error, e)) {
+                    r.warnings.push_back(
+                        fell_only
+                            ? fmt::format("{}: the running integral falls from its peak ({:.4g} "
+                                          "+- {:.2g}) and levels off, and the short-time estimate "
+                                          "({:.4g} +- {:.2g}) is far from the peak: X relaxes in "
+                                          "its own potential, and the fall is the plateau "
+                                          "problem's",
+                                          name, v, e, checked->value, checked->error)
+                            : fmt::format("{}: the running integral shows no turnover beyond its "
+                                          "errors, but its plateau ({:.4g} +- {:.2g}) and the "
+                                          "short-time estimate ({:.4g} +- {:.2g}) disagree: a "
+                                          "plateau so far from it is the plateau problem's (a "
+                                          "longer run would show the turnover)",
+                                          name, v, e, checked->value, checked->error));
+                    if (fell_only) {
+                        pl.value = v, pl.error = e, pl.a = pl.b = pl.peak;
+                        pl.tolerance = nan;
+                        r.scalars[plateau_at].second = v;
+                        r.scalars[plateau_at + 1].second = e;
+                        r.scalars[plateau_at + 2].second = tau[pl.peak];
+                        r.scalars[plateau_at + 3].second = tau[pl.peak];
+                    }
                     pl.flag = flag = "plateau-problem";
                 }
             }
@@ -2113,7 +2153,11 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             pooled_problem[q] = pl.flag == "plateau-problem";
             // No turnover beyond the errors, but a plateau beyond its joint error from the
             // short-time estimate: the plateau problem, as for the global D.
-            if (pooled_problem[q] || pl.flag == "no-plateau" || !premise[q]) continue;
+            const bool fell_only = pl.flag == "no-plateau" && pl.fell && !o.long_time;
+            if (pooled_problem[q] || (pl.flag == "no-plateau" && !fell_only) || !premise[q])
+                continue;
+            const double pv = fell_only ? mean[pl.peak] : pl.value,
+                         pe = fell_only ? err[pl.peak] : pl.error;
             auto start = [&](std::size_t skip) {
                 std::array<double, 3> c{};
                 for (std::size_t t = 1; t <= 3; ++t) {
@@ -2134,14 +2178,15 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
             const auto all = start(P);
             const ShortTime st = short_time_estimate(all.data(), loo_start, dt,
                                                      std::numeric_limits<double>::infinity());
-            if (st.ok && std::abs(st.value - pl.value) >
-                             short_time_threshold() * std::hypot(st.error, pl.error)) {
+            if (st.ok &&
+                std::abs(st.value - pv) > short_time_threshold() * std::hypot(st.error, pe)) {
                 pooled_problem[q] = true;
                 r.warnings.push_back(fmt::format(
                     "{}: the bins' pooled running integral shows no turnover beyond its errors, "
-                    "but its plateau ({:.4g} +- {:.2g}) and the short-time estimate ({:.4g} +- "
+                    "but its {} ({:.4g} +- {:.2g}) and the short-time estimate ({:.4g} +- "
                     "{:.2g}) disagree: every bin is taken as under the plateau problem",
-                    element_name(s, q / d, q % d), pl.value, pl.error, st.value, st.error));
+                    element_name(s, q / d, q % d), fell_only ? "peak" : "plateau", pv, pe, st.value,
+                    st.error));
             }
         }
     }
@@ -2183,6 +2228,11 @@ std::vector<results::Result> green_kubo_conditional(const mapping::Series& s,
                               o.long_time);
                 if (pooled_problem[q] && (pl.flag == "ok" || pl.flag == "too-short"))
                     pl.flag = "plateau-problem";
+                if (pooled_problem[q] && pl.flag == "no-plateau" && pl.fell && !o.long_time) {
+                    // A bin whose integral fell from its peak and levelled off: its peak.
+                    pl.value = mean[pl.peak], pl.error = err[pl.peak], pl.a = pl.b = pl.peak;
+                    pl.flag = "plateau-problem";
+                }
             } else {
                 pl.flag = "under-sampled";
             }

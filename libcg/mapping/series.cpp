@@ -112,8 +112,8 @@ double time_step(const Series& s) {
         throw InputError(fmt::format(
             "{}{}: {}; time correlations need evenly spaced samples (select "
             "an evenly spaced part with "
-            "--begin/--end, or give --timestep DT to use step x DT; in a scene, [input] "
-            "begin, end and timestep)",
+            "--begin/--end; where the steps are even but the times are not, give --timestep DT "
+            "to use step x DT; in a scene, [input] begin, end and timestep)",
             s.source.empty() || s.name.find(s.source) != std::string::npos ? "" : s.source + ": ",
             s.name, s.time_problem));
     return 1.0;

@@ -967,9 +967,13 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     auto extra_column = [&](const Frame& fr,
                             const std::string& name) -> const std::vector<double>& {
         if (const auto* e = fr.extra(name)) return *e;
-        throw InputError(fmt::format("{}: frame {} has no per-atom column '{}' (columns: {})",
-                                     reader.path(), frames.index(), name,
-                                     fmt::join(fr.extra_names, ", ")));
+        throw InputError(fmt::format(
+            "{}: frame {} has no per-atom column '{}' ({})", reader.path(), frames.index(), name,
+            fr.extra_names.empty()
+                ? "it has none beyond the ids, types, positions, images, velocities and forces, "
+                  "which are not averaged: --of takes the other columns of a dump (c_ID, v_name, "
+                  "q, ...)"
+                : fmt::format("columns: {}", fmt::join(fr.extra_names, ", "))));
     };
     out.even = true;
 

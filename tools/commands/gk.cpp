@@ -90,27 +90,13 @@ Command gk_command() {
                         {256, [&st](const mapping::Series& c) { st.add(c); }}};
                     results::Provenance streamed = prov;
                     // Under mpirun each rank's warnings go to rank 0, which says each once.
-                    std::vector<std::string> held;
-                    struct Restore {
-                        bool on;
-                        WarningSink before;
-                        ~Restore() {
-                            if (on) set_warning_sink(before);
-                        }
-                    } restore{parallel, parallel ? set_warning_sink([&held](const std::string& m) {
-                                  held.push_back(m);
-                              })
-                                                 : WarningSink{}};
+                    RankWarnings held(parallel);
                     try {
                         auto s = var.series(o->files, in, common, streamed, &stream);
                         const auto units = units_of(s);
                         auto results = st.finish(std::move(s));
                         if (parallel) {
-                            set_warning_sink(restore.before), restore.on = false;
-                            std::vector<std::string> said;
-                            for (const auto& m : ranks->gather_text(held))
-                                if (std::find(said.begin(), said.end(), m) == said.end())
-                                    said.push_back(m), warn(common, m);
+                            held.say(*ranks, common);
                             if (ranks->rank != 0) return 0; // rank 0 reports
                         }
                         report(std::move(results), streamed, common, o->output, &units);
