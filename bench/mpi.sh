@@ -11,29 +11,8 @@ source bench/common.sh
 dump=$dir/lj-mem-20000.dump
 [[ -s $dump ]] || { echo "make the dump first: bench/memory.sh $dir" >&2; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-args=(gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 -q --json)
 cat "$dump" >/dev/null
-"$cg" "${args[@]}" >"$dir/one.json"
-diff_of() { /usr/bin/python3 -c '
-import json, sys
-a, b = (json.load(open(f))["results"][0]["columns"]["D"] for f in sys.argv[1:3])
-print("%.1e" % max(abs(x - y) / max(map(abs, a)) for x, y in zip(a, b)))' "$dir/one.json" "$1"; }
-t1=$(OMP_NUM_THREADS=1 time3 "$cg" "${args[@]}")
-tn=$(time3 "$cg" "${args[@]}")
-printf '%-28s %10s %10s %12s\n' run "wall (s)" speed-up "D(tau) to"
-printf '%-28s %10.2f %10s %12s\n' "1 process, 1 thread" "$t1" 1.00 ""
-printf '%-28s %10.2f %10.2f %12s\n' "1 process, $(nproc) threads" "$tn" "$(awk "BEGIN{print $t1 / $tn}")" ""
-for n in $(seq 1 "$(nproc)"); do
-  t=$(OMP_NUM_THREADS=1 time3 mpirun -n "$n" "$cg" "${args[@]}")
-  OMP_NUM_THREADS=1 mpirun -n "$n" "$cg" "${args[@]}" >"$dir/mpi.json"
-  printf '%-28s %10.2f %10.2f %12s\n' "mpirun -n $n, 1 thread each" "$t" \
-    "$(awk "BEGIN{print $t1 / $t}")" "$(diff_of "$dir/mpi.json")"
-done
-# The other analyses share the reading: each rank maps its share of the frames, rank 0 joins
-# the coarse-grained series and runs the estimator. The z of every atom folded into the box
-# (omega: the series is per atom, 330 MB gathered) and the distance between two atoms (km: one
-# number a frame). The last column: the largest relative difference of any numeric column from
-# the one-process result.
+# The largest relative difference of any numeric column from the one-process result.
 diff_all() { /usr/bin/python3 -c '
 import json, sys
 a, b = (json.load(open(f))["results"][0]["columns"] for f in sys.argv[1:3])
@@ -43,25 +22,29 @@ for k, x in a.items():
     big = max((abs(v) for v in x if v is not None), default=0) or 1
     w = max([w] + [abs(u - v) / big for u, v in zip(x, b[k]) if u is not None and v is not None])
 print("%.1e" % w)' "$dir/one.json" "$1"; }
-for job in omega km; do
-  if [[ $job == omega ]]; then
-    args=(omega "$dump" --var position --components z --bins 50 -q --json)
-  else
-    args=(km "$dump" --var distance --select "id 1" --select-b "id 2" --timestep 0.005
-          --bins 10 -q --json)
-  fi
-  "$cg" "${args[@]}" >"$dir/one.json"
-  t1=$(OMP_NUM_THREADS=1 time3 "$cg" "${args[@]}")
-  tn=$(time3 "$cg" "${args[@]}")
+# One table: cg ARGS... by one process on 1 and on all threads, then by 1 .. nproc ranks.
+scaling() {
+  "$cg" "$@" >"$dir/one.json"
+  local t1 tn t n
+  t1=$(OMP_NUM_THREADS=1 time3 "$cg" "$@")
+  tn=$(time3 "$cg" "$@")
   echo
-  printf '%-28s %10s %10s %12s\n' "cg $job" "wall (s)" speed-up "same to"
+  printf '%-28s %10s %10s %12s\n' "cg $1" "wall (s)" speed-up "same to"
   printf '%-28s %10.2f %10s %12s\n' "1 process, 1 thread" "$t1" 1.00 ""
   printf '%-28s %10.2f %10.2f %12s\n' "1 process, $(nproc) threads" "$tn" "$(awk "BEGIN{print $t1 / $tn}")" ""
   for n in $(seq 1 "$(nproc)"); do
-    t=$(OMP_NUM_THREADS=1 time3 mpirun -n "$n" "$cg" "${args[@]}")
-    OMP_NUM_THREADS=1 mpirun -n "$n" "$cg" "${args[@]}" >"$dir/mpi.json"
+    t=$(OMP_NUM_THREADS=1 time3 mpirun -n "$n" "$cg" "$@")
+    OMP_NUM_THREADS=1 mpirun -n "$n" "$cg" "$@" >"$dir/mpi.json"
     printf '%-28s %10.2f %10.2f %12s\n' "mpirun -n $n, 1 thread each" "$t" \
       "$(awk "BEGIN{print $t1 / $t}")" "$(diff_all "$dir/mpi.json")"
   done
-done
+}
+# The self-diffusion shares its time blocks. The other analyses share the reading: each rank
+# maps its share of the frames, rank 0 joins the coarse-grained series and runs the estimator:
+# the z of every atom folded into the box (omega: the series is per atom, 330 MB gathered) and
+# the distance between two atoms (km: one number a frame).
+scaling gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 -q --json
+scaling omega "$dump" --var position --components z --bins 50 -q --json
+scaling km "$dump" --var distance --select "id 1" --select-b "id 2" --timestep 0.005 --bins 10 \
+  -q --json
 echo "$(date -u +%F), $(lscpu | sed -n 's/Model name: *//p'), $(nproc) cores"
