@@ -185,4 +185,8 @@ r = subprocess.run(["mpirun", "-n", "2", binary, "convert", p("lj.dump"), p("out
                    capture_output=True, text=True, env=env, timeout=120)
 check(r.returncode != 0 and "run cg convert without mpirun" in r.stderr,
       f"a command that does not share its frames under mpirun: {r.stderr[:200]}")
+r = subprocess.run(["mpirun", "-n", "2", binary, "--version"], capture_output=True, text=True,
+                   env=env, timeout=120)
+check(r.returncode == 0 and len(r.stdout.strip().splitlines()) == 1,
+      f"cg --version under mpirun: answered once: {r.stdout!r} {r.stderr[:200]}")
 finish()

@@ -17,9 +17,17 @@ int main(int argc, char** argv) {
     // run once per rank (and write the same files): refused.
     const std::vector<std::string> shared{"gk", "omega", "drift",    "average",
                                           "km", "modes", "kinetics", "analyze"};
-    if (const auto* ranks = cg::parallel::ranks();
-        ranks && ranks->parallel() &&
-        (args.empty() || std::find(shared.begin(), shared.end(), args.front()) == shared.end())) {
+    // cg --version, cg --help: rank 0 answers, once.
+    const bool asks = args.size() == 1 && (args[0] == "--version" || args[0] == "--help" ||
+                                           args[0] == "-h" || args[0] == "--help-all");
+    if (const auto* ranks = cg::parallel::ranks(); ranks && ranks->parallel() && asks) {
+        if (ranks->rank != 0) {
+            cg::parallel::stop();
+            return 0;
+        }
+    } else if (ranks && ranks->parallel() &&
+               (args.empty() ||
+                std::find(shared.begin(), shared.end(), args.front()) == shared.end())) {
         if (ranks->rank != 0) cg::parallel::await_abort(1);
         std::cerr << ("cg: error: under mpirun only cg gk, omega, drift, average, km, modes, "
                       "kinetics and analyze share out their frames; run cg " +
