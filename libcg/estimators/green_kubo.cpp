@@ -1156,7 +1156,8 @@ bool short_time_fit(const double* y, bool cubic, double& a, double& g, double& w
 // How far (in joint sigmas) a plateau without a turnover may lie from the short-time estimate
 // before the plateau problem is named. Low on purpose: a false alarm only makes the short-time
 // estimate, right where its premise holds, the headline; a miss reports a biased plateau as ok
-// (50 tau runs with a 1 kT barrier: 2 sigma covered 76-84 % of them at 3 sigma, 92 % at 2).
+// (50 tau runs with a 1 kT barrier, gamma = 5 and 10: the headline's 2 sigma covered 92 and
+// 84 % of them at a threshold of 3 sigma, 92 and 92 % at 2; bench/plateau_matrix.cpp).
 constexpr double short_time_threshold() {
     return 2.0;
 }
@@ -1707,8 +1708,8 @@ results::Result conclude(const mapping::Series& s, const GreenKuboOptions& optio
                 r.scalars.emplace_back(name + "_short_time_rate", st.ok ? st.rate : nan);
                 return st;
             };
-            // A bounded X whose running integral shows no turnover beyond its errors (a short
-            // run, a low barrier) may still be under the plateau problem: where the short-time
+            // An X whose running integral shows no turnover beyond its errors (a short run, a
+            // low barrier) may still be under the plateau problem: where the short-time
             // estimate's premise holds, a plateau beyond its joint error from it is the biased
             // plateau, and the run is flagged so (the short-time estimate is then the headline).
             std::optional<ShortTime> checked;
