@@ -25,9 +25,11 @@ lmp_alone=$(time3 lmp -var dump 0 "${vars[@]}" -in "$in" -log none -screen none)
 sed 's/^run \( *\)\([^ ]*\)$/run \1\2 every 10 NULL/' "$in" >in.pieces
 lmp_pieces=$(time3 lmp -var dump 0 "${vars[@]}" -in in.pieces -log none -screen none)
 lmp_dump=$(time3 lmp -var dump 1 "${vars[@]}" -in "$in" -log none -screen none)
-gk=(--preset self-diffusion --max-lag 100 --time-begin 25.02)
+gk=(--preset self-diffusion --max-lag 100)
 cg_dump=$(time3 "$cg" gk "$dump" --timestep 0.005 "${gk[@]}")
-own=(--format lammps-run --every 10 --lammps-args "-var dump 0 -var every 10 -var steps $steps -var out none -log none")
+# In-situ from the second run: the frames the dump holds (steps 5000 to the end, every 10),
+# counted before the run, so both routes stream the velocities.
+own=(--format lammps-run --every 10 --from-run 2 --lammps-args "-var dump 0 -var every 10 -var steps $steps -var out none -log none")
 cg_insitu=$(time3 "$cg" gk "$in" "${own[@]}" "${gk[@]}")
 cg_pieces=$(time3 "$cg" omega "$in" "${own[@]}" --var position --select "id 1" --components x)
 "$cg" gk "$dump" --timestep 0.005 "${gk[@]}" --json -q >dump.json

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Peak resident memory and wall time of cg gk --preset self-diffusion, streamed (the default for
-# a trajectory) against the same analysis with the series held whole (--time-begin 0 makes cg
-# read it whole: a selection by time is not counted before reading), on the 2048-atom LJ dump of
+# a trajectory) against the same analysis with the series held whole (--in-memory), on the
+# 2048-atom LJ dump of
 # bench/vacf.sh at 2 000 and 20 000 frames (x and v every 10 steps; 240 MB and 2.4 GB), by both
 # routes: the largest difference of the running integrals D(tau) of the two, relative to its
 # largest value, is the last column. Warm page cache; times are medians of 3 runs.
@@ -24,9 +24,9 @@ for n in 2000 20000; do
   for route in green-kubo einstein; do
     args=(gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 --route "$route" -q --json)
     /usr/bin/time -f "%M" -o "$dir/t.s" "$cg" "${args[@]}" >"$dir/s.json"
-    /usr/bin/time -f "%M" -o "$dir/t.w" "$cg" "${args[@]}" --time-begin 0 >"$dir/w.json"
+    /usr/bin/time -f "%M" -o "$dir/t.w" "$cg" "${args[@]}" --in-memory >"$dir/w.json"
     ts=$(time3 "$cg" "${args[@]}")
-    tw=$(time3 "$cg" "${args[@]}" --time-begin 0)
+    tw=$(time3 "$cg" "${args[@]}" --in-memory)
     same=$(/usr/bin/python3 -c '
 import json, sys
 a, b = (json.load(open(f))["results"][0]["columns"]["D"] for f in sys.argv[1:3])

@@ -95,6 +95,70 @@ for what, ref_args, own_args in (
         check(w < 1e-10, f"{what}: in-situ differs from the dump route by {w:.2e}")
         check(own[0]["scalars"]["D_value"] is not None, f"{what}: a value")
 
+# The velocities of every atom stream in-situ (memory flat in the run's length) where the
+# frames can be counted before the run: here every run's steps are a number. A later run whose
+# steps come from a variable is known only when it comes: the series is then held whole, said
+# in a warning, and the numbers are the same.
+lines = open(lmp_in).read().splitlines()
+last_run = max(i for i, l in enumerate(lines) if l.startswith("run"))
+variants = {
+    "steps-variable.lmp": lines[:last_run] + ["variable nsteps equal 5003", "run ${nsteps}"],
+    "first-steps-variable.lmp": [("variable nsteps equal 1000\nrun ${nsteps}" if l.startswith("run             1000")
+                                  else l) for l in lines],
+    "reset.lmp": lines[:last_run] + ["unfix avp", "reset_timestep 0", lines[last_run]],
+}
+for name, text in variants.items():
+    with open(name, "w") as f:
+        f.write("\n".join(text) + "\n")
+plain = [lmp_in, *insitu, "--preset", "self-diffusion", "--max-lag", "40"]
+streamed = results("gk", *plain)
+if streamed:
+    check(streamed[0]["info"].get("memory", "").startswith("streamed"),
+          f"in-situ self-diffusion streams: {streamed[0]['info'].get('memory')}")
+for name, args, streams, says in (
+        ("steps-variable.lmp", [], False, "steps-variable.lmp:%d" % (last_run + 2)),
+        ("first-steps-variable.lmp", [], True, None),
+        ("steps-variable.lmp", ["--from-run", "2"], True, None),
+        ("reset.lmp", ["--from-run", "2"], True, None),
+        ("reset.lmp", [], False, "reset.lmp:%d (`reset_timestep`)" % (last_run + 2))):
+    p = run("gk", name, *insitu, "--preset", "self-diffusion", "--max-lag", "40", *args, "--json")
+    if says:
+        check(says in p.stderr and "held in memory, not streamed" in p.stderr,
+              f"{name}: the warning names {says}: {p.stderr.strip()}")
+    if name == "reset.lmp" and not args:
+        continue  # the steps repeat, which gk refuses; what is checked is the warning
+    check(p.returncode == 0, f"{name} {args}: {p.stderr.strip()}")
+    if p.returncode != 0:
+        continue
+    r = json.loads(p.stdout)["results"][0]
+    memory = r["info"].get("memory", "")
+    print(f"{name} {' '.join(args)}: memory '{memory}'; {p.stderr.strip().splitlines()[:1]}")
+    check(memory.startswith("streamed") == streams, f"{name} {args}: streamed {streams}: '{memory}'")
+    if streamed and not args and name != "reset.lmp":
+        w = worst_difference(streamed[0], r, name)
+        check(w < 1e-12, f"{name}: differs from the plain input's by {w:.2e}")
+
+# Many runs, one of 0 steps, one `upto`, ends off the multiples of --every 7: the count before
+# the run must be the frames that come (else cg would run LAMMPS again, and say so).
+with open("runs.lmp", "w") as f:
+    first_run = min(i for i, l in enumerate(lines) if l.startswith("run"))
+    f.write("\n".join(lines[:first_run] + ["thermo_style custom step temp press", "run 103",
+                                             "run 0", "run 997", "run 1300 upto", "run 2",
+                                             "run 600"]) + "\n")
+for args in ([], ["--from-run", "3"], ["--from-run", "5", "--begin", "3", "--stride", "2"]):
+    every = ["--format", "lammps-run", "--every", "7", "--lammps-args", "-var write 0 -var dir ."]
+    p = run("gk", "runs.lmp", *every, "--preset", "self-diffusion", "--max-lag", "5", *args,
+            "--json")
+    q = run("gk", "runs.lmp", *every, "--preset", "self-diffusion", "--max-lag", "5", *args,
+            "--json", "--in-memory")
+    check(p.returncode == 0 and q.returncode == 0, f"runs.lmp {args}: {p.stderr.strip()}")
+    if p.returncode == 0 and q.returncode == 0:
+        a, b = json.loads(p.stdout)["results"][0], json.loads(q.stdout)["results"][0]
+        w = worst_difference(a, b, f"runs.lmp {args}")
+        check(a["info"].get("memory", "").startswith("streamed") and "again" not in p.stderr and
+              w < 1e-12, f"runs.lmp {args}: streamed, counted right, as held whole ({w:.1e}): "
+              f"{p.stderr.strip()[:300]}")
+
 # From Python, the same options by the same names (the module built with this binary: CMake
 # says so; an installed one may be another build's).
 cg_module = None

@@ -48,6 +48,9 @@ cases = {
                              "577", "--blocks", "5"],
     "three parts": [p("part1.dump"), p("part2.dump"), p("part3.dump"), "--timestep", "0.005",
                     "--max-lag", "15", "--blocks", "5"],
+    "--time-begin 0.5 --time-end 12 --stride 2": [p("lj.dump"), "--timestep", "0.005", "--max-lag",
+                                                  "10", "--time-begin", "0.5", "--time-end", "12",
+                                                  "--stride", "2"],
 }
 for label, args in cases.items():
     one, _ = gk(0, *args)
@@ -141,6 +144,12 @@ shared = {
                                             "id 1-64", "--mass", "*=1", "--components", "xyz", "--timestep",
                                             "0.005", "--max-lag", "20"],
     "analyze, a run in three parts": ["analyze", p("scene.toml")],
+    "omega by time, --time-begin 1 --time-end 12 --stride 3": [
+        "omega", p("lj.dump"), "--var", "position", "--timestep", "0.005", "--time-begin", "1",
+        "--time-end", "12", "--stride", "3"],
+    "km by time across three parts": [
+        "km", p("part1.dump"), p("part2.dump"), p("part3.dump"), "--var", "distance", "--select",
+        "id 1", "--select-b", "id 2", "--timestep", "0.005", "--time-begin", "2", "--bins", "6"],
 }
 for label, (command, *args) in shared.items():
     one, _ = run(0, command, *args)
@@ -153,7 +162,9 @@ for label, (command, *args) in shared.items():
 _, err = run(2, "analyze", p("scene.toml"))
 check(err.count("repeats the last of") == 2, f"the joins' warnings once under 2 ranks: {err}")
 
-# A table is read by rank 0 alone, with a warning; so is a selection by time.
+# A table is read by rank 0 alone, with a warning; so is a selection by time whose times go
+# back (a made-up ITEM: TIME that jumps ahead at frame 100, then back): its frames are found
+# only by reading them.
 with open(p("flux.csv"), "w") as f:
     f.write("t,J\n" + "".join(f"{0.01 * k:.2f},{((k * 7919) % 101) / 50 - 1:.3f}\n"
                                for k in range(4000)))
@@ -161,10 +172,15 @@ one, _ = run(0, "gk", p("flux.csv"), "--column", "J", "--flux", "--max-lag", "20
 rs, err = run(2, "gk", p("flux.csv"), "--column", "J", "--flux", "--max-lag", "20")
 check(one == rs and "rank 0 reads it alone" in err and "is a table" in err,
       f"a table under mpirun: rank 0 alone, said: {err.strip()[:300]}")
-one, _ = run(0, "omega", p("lj.dump"), "--var", "position", "--timestep", "0.005", "--time-begin", "1")
-rs, err = run(2, "omega", p("lj.dump"), "--var", "position", "--timestep", "0.005", "--time-begin", "1")
-check(one == rs and "a selection by time" in err,
-      f"a selection by time under mpirun: rank 0 alone: {err.strip()[:300]}")
+with open(p("lj.dump")) as f:
+    frames = f.read().split("ITEM: TIMESTEP\n")[1:]
+with open(p("back.dump"), "w") as f:
+    for k, fr in enumerate(frames):
+        f.write(f"ITEM: TIME\n{(0.025 * k if k != 100 else 1000.0)!r}\nITEM: TIMESTEP\n" + fr)
+one, _ = run(0, "omega", p("back.dump"), "--var", "position", "--time-end", "5")
+rs, err = run(2, "omega", p("back.dump"), "--var", "position", "--time-end", "5")
+check(one == rs and "or they decrease" in err and "rank 0 reads it alone" in err,
+      f"a selection by time of times that go back, under mpirun: rank 0 alone: {err.strip()[:300]}")
 
 # What the ranks cannot share stops with a message, not a hang.
 _, err = run(2, "km", p("lj.dump"), "--var", "position", "--components", "x", "--timestep",
@@ -189,4 +205,5 @@ r = subprocess.run(["mpirun", "-n", "2", binary, "--version"], capture_output=Tr
                    env=env, timeout=120)
 check(r.returncode == 0 and len(r.stdout.strip().splitlines()) == 1,
       f"cg --version under mpirun: answered once: {r.stdout!r} {r.stderr[:200]}")
+
 finish()

@@ -2,8 +2,8 @@
 it in chunks and holds one time block of the velocities, not the run. On LAMMPS runs (3-D and
 2-D, whose vz is 0 in every frame), by both routes, and on the GROMACS and H5MD files of
 data-small, the streamed
-result equals the one from the whole series in memory (a selection by time makes cg read it
-whole) to 1e-12; a frame repeated within a file (the count before reading is then off) is read
+result equals the one from the whole series in memory (--in-memory) to 1e-12, with frames
+selected by index or by time; a frame repeated within a file (the count before reading is then off) is read
 again whole, with a warning; a file cut off mid-frame streams to its last complete frame.
 
 usage: streaming_test.py CG_BINARY DATA_DIR INPUTS_DIR SCRATCH_DIR
@@ -44,7 +44,7 @@ def differ(a, b):
 
 def compare(label, *args):
     s, _ = gk(*args)
-    w, _ = gk(*args, "--time-begin", "0")
+    w, _ = gk(*args, "--in-memory")
     worst, same = differ(w, s)
     check("streamed" in s["info"].get("memory", "") and "memory" not in w["info"],
           f"{label}: the first streams, the second is read whole")
@@ -86,16 +86,45 @@ with open(p("repeat.dump"), "w") as f:
         if k == 300:
             f.write("ITEM: TIMESTEP\n" + fr)
 s, err = gk(p("repeat.dump"), "--timestep", "0.005", "--max-lag", "30")
-w, _ = gk(lj3, "--timestep", "0.005", "--max-lag", "30", "--time-begin", "0")
+w, _ = gk(lj3, "--timestep", "0.005", "--max-lag", "30", "--in-memory")
 worst, _ = differ(w, s)
 check("read again, whole" in err and "repeats step" in err and worst < 1e-12,
       f"a repeated frame: read again whole, the same D ({worst:.1e}): {err.strip()}")
+
+# A selection by time streams too: its frames are found from the times of the frame headers
+# (step x --timestep for a dump without ITEM: TIME; the stored times of trr, xtc and H5MD).
+compare("--time-begin 0.5 --time-end 9 --stride 2", lj3, "--timestep", "0.005", "--max-lag",
+        "10", "--time-begin", "0.5", "--time-end", "9", "--stride", "2")
+compare("--begin 20 --time-begin 0.2", lj3, "--timestep", "0.005", "--max-lag", "10", "--begin",
+        "20", "--time-begin", "0.2")
+compare("trr, --time-begin 10.5", os.path.join(data, "lj.trr"), "--max-lag", "4",
+        "--time-begin", "10.5")
+compare("H5MD, --time-end 40", os.path.join(data, "lj.h5md"), "--max-lag", "4", "--time-end", "40")
+compare("xtc by the Einstein route, --time-begin 5 --time-end 45", os.path.join(data, "lj.xtc"),
+        "--max-lag", "4", "--route", "einstein", "--time-begin", "5", "--time-end", "45")
+s, _ = gk(lj3, "--timestep", "0.005", "--max-lag", "10", "--time-begin", "0.5", "--time-end", "9",
+          "--stride", "2")
+first = round(0.5 / 0.025)  # frames every 5 steps of 0.005
+i, _ = gk(lj3, "--timestep", "0.005", "--max-lag", "10", "--begin", str(first), "--end",
+          str(first + 2 * ((round(9 / 0.025) - first) // 2) + 1), "--stride", "2")
+check(difference(s, i) == 0, f"--time-begin/--time-end: the frames of --begin/--end: "
+      f"{difference(s, i):.1e}")
+# Times that go back (a made-up ITEM: TIME that jumps ahead at frame 400, then back): the
+# frames are then taken as they are read (to frame 400, past --time-end), the series held
+# whole, with a warning.
+with open(p("back.dump"), "w") as f:
+    for k, fr in enumerate(frames):
+        f.write(f"ITEM: TIME\n{(0.025 * k if k != 400 else 1000.0)!r}\nITEM: TIMESTEP\n" + fr)
+s, err = gk(p("back.dump"), "--max-lag", "10", "--time-end", "20")
+w, _ = gk(p("back.dump"), "--max-lag", "10", "--time-end", "20", "--in-memory")
+check("memory" not in s["info"] and "or they decrease" in err and "back.dump" in err and
+      difference(s, w) == 0, f"times that go back: held whole, said: {err.strip()}")
 
 # Cut off in the middle of the last frame: streamed to the last complete one, with a warning.
 with open(p("cut.dump"), "w") as f:
     f.write(text[: len(text) - len(frames[-1]) // 2])
 s, err = gk(p("cut.dump"), "--timestep", "0.005", "--max-lag", "30")
-w, _ = gk(p("cut.dump"), "--timestep", "0.005", "--max-lag", "30", "--time-begin", "0")
+w, _ = gk(p("cut.dump"), "--timestep", "0.005", "--max-lag", "30", "--in-memory")
 worst, same = differ(w, s)
 check("cut off" in err and err.count("cut off") == 1 and worst < 1e-12 and
       "streamed" in s["info"]["memory"],
@@ -116,12 +145,12 @@ with open(p("vz.dump"), "w") as f:
                     lines[i] = " ".join(cols)
         f.write("ITEM: TIMESTEP\n" + "\n".join(lines))
 s1, err = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30")
-w, _ = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30", "--time-begin", "0")
+w, _ = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30", "--in-memory")
 check("velocity z was the same in each of the first 256 frames and changes at frame 300" in err
       and "read again, whole" in err and difference(w, s1) < 1e-12 and
       "components xyz" in s1["info"]["quantity"],
       f"a component constant at first, moving later: read again whole: {err.strip()}")
-for args in ([], ["--time-begin", "0"]):
+for args in ([], ["--in-memory"]):
     e, err = gk(p("vz.dump"), "--timestep", "0.005", "--max-lag", "30", "--route", "einstein",
                 *args)
     check("components xyz" in e["info"]["quantity"] and "read again" not in err,

@@ -308,6 +308,13 @@ RankWarnings::~RankWarnings() {
     if (on_) set_warning_sink(before_);
 }
 
+void RankWarnings::release(const Common& common) {
+    if (!on_) return;
+    set_warning_sink(before_), on_ = false;
+    for (const auto& m : held_)
+        warn(common, m);
+}
+
 void RankWarnings::say(const estimators::Ranks& ranks, const Common& common,
                        const std::function<bool(const std::string&)>& drop) {
     if (!on_) return;
@@ -422,8 +429,7 @@ void join_parts(mapping::Series& s, const std::vector<double>& others, std::size
 
 mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                         const InputOptions& in, const Common& common,
-                                        results::Provenance& provenance,
-                                        const Stream* stream) const {
+                                        results::Provenance& provenance, Stream* stream) const {
     if (cli && !resolved) throw std::logic_error("VariableOptions::series before given()");
     if (stream && !streams(files, in))
         throw std::logic_error("VariableOptions::series: this input does not stream");
@@ -453,7 +459,6 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     };
     using Kind = mapping::VariableKind;
     if (shared) {
-        const io::FrameSelection sel = in.frames();
         if (in.format == "lammps-run")
             alone("a LAMMPS run in-situ");
         else if (!columns.empty() || (!trajectory_format && io::is_table(file)))
@@ -461,9 +466,6 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         else if (spec.kind != Kind::Position && spec.kind != Kind::Com &&
                  spec.kind != Kind::Distance)
             alone("--var " + mapping::to_string(spec.kind));
-        else if (sel.time_begin || sel.time_end)
-            alone("a selection by time (--time-begin, --time-end: the frames are not counted "
-                  "before they are read)");
     }
 
     if (in.format == "lammps-run" && !columns.empty()) {
@@ -550,6 +552,43 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     }
     auto reader = in.open(files, common);
     io::FrameSelection selection = in.frames();
+    if ((stream || split) && (selection.time_begin || selection.time_end) &&
+        in.format != "lammps-run") {
+        // A selection by time, made one by index from the frame times in the reader's index
+        // (the frame headers it scans to count them): where those are not known or decrease, the
+        // frames are not counted before they are read.
+        if (const auto by_index = io::by_index(*reader, selection)) {
+            selection = *by_index;
+        } else {
+            const std::string why =
+                fmt::format("{}: the times of the frames selected by time (--time-begin, "
+                            "--time-end) are not known before they are read, or they decrease",
+                            file);
+            if (stream) {
+                warn(common, why + ": the series is held in memory, not streamed");
+                stream->declined = true;
+                stream = nullptr;
+            } else {
+                if (ranks->rank != 0) throw parallel::RankDone{};
+                held.release(common);
+                split = false;
+                warn(common, fmt::format("under mpirun, {}: rank 0 reads it alone", why));
+            }
+        }
+    }
+    if (stream && in.format == "lammps-run") {
+        // In-situ, the frames are counted from the input's runs (after those before the first
+        // sampled one have run): where they cannot be, the series is held whole.
+        try {
+            (void)reader->frame_count();
+        } catch (const io::FramesNotKnownAhead& e) {
+            warn(common, fmt::format("{}; the series is held in memory, not streamed (write the "
+                                     "later runs' steps as numbers to stream it)",
+                                     e.what()));
+            stream->declined = true;
+            stream = nullptr;
+        }
+    }
     if (stream || split) {
         // The frames [begin, end) with the stride, counted from the reader's index (a scan of
         // the file's frame headers, kept for the seeks).
@@ -618,8 +657,6 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
 
 bool VariableOptions::streams(const std::vector<std::string>& files, const InputOptions& in) const {
     if (files.empty() || !columns.empty() || !averaged.empty()) return false;
-    // A LAMMPS run in-situ has no frame count to share out (one process; held in memory).
-    if (in.format == "lammps-run") return false;
     // Not a FIFO or a folder (series() says what is wrong; sniffing a FIFO would block).
     for (const auto& f : files) {
         std::error_code ec;
@@ -628,9 +665,8 @@ bool VariableOptions::streams(const std::vector<std::string>& files, const Input
     const bool trajectory_format = !in.format.empty() && in.format != "xvg" &&
                                    in.format != "lammps-ave-time" && in.format != "csv";
     if (!trajectory_format && io::is_table(files.front())) return false;
-    const io::FrameSelection sel = in.frames();
     using K = mapping::VariableKind;
-    return !sel.time_begin && !sel.time_end && !spec.also_wrapped &&
+    return !spec.also_wrapped &&
            (spec.kind == K::Position || spec.kind == K::Com || spec.kind == K::Distance);
 }
 

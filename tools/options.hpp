@@ -100,16 +100,20 @@ struct VariableOptions {
     /// is told how many the selection holds (it answers which of them [first, last) to map: all,
     /// or a rank's part), and the series comes back without their values (for estimators that
     /// stream: a run too large to hold). Only where streams() says so.
+    /// In-situ, where the number of frames is not known before the run, series() sets
+    /// `declined` (with a warning) and gives the series whole.
     struct Stream {
         std::function<std::pair<std::size_t, std::size_t>(std::size_t)> start;
         mapping::SeriesChunks chunks;
+        bool declined = false;
     };
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
                            const Common& common, results::Provenance& provenance,
-                           const Stream* stream = nullptr) const;
-    /// Whether `files` can be mapped in chunks: a trajectory (not a table), its frames selected
-    /// by index (a selection by time is counted only by reading), a variable of atoms (position,
-    /// centre of mass, distance), no per-atom columns carried along.
+                           Stream* stream = nullptr) const;
+    /// Whether `files` can be mapped in chunks: a trajectory (not a table), a variable of atoms
+    /// (position, centre of mass, distance), no per-atom columns carried along. A selection by
+    /// time whose frames cannot be counted before reading, or an in-situ run's, makes series()
+    /// decline the stream.
     bool streams(const std::vector<std::string>& files, const InputOptions& in) const;
 
     std::shared_ptr<EstimatorArgs> cli; ///< the declared options, after add_to
@@ -171,6 +175,8 @@ class RankWarnings {
     /// at rank 0, but those `drop` names; warnings after it are said as usual.
     void say(const estimators::Ranks& ranks, const Common& common,
              const std::function<bool(const std::string&)>& drop = {});
+    /// Says this rank's held warnings (a rank that goes on alone) and holds no more.
+    void release(const Common& common);
 
   private:
     bool on_;

@@ -214,8 +214,9 @@ void TransportOptions::prepare(mapping::VariableSpec& spec, bool table) const {
 
 std::vector<results::Result> transport(mapping::Series s, const TransportOptions& o, bool table) {
     const auto& [preset, route, max_lag, blocks, window, prefactor, flux_columns, volume, kT,
-                 heat_flux, yeh_hummer_eta, box_length, conditional, bins, range, invariants,
-                 window_source] = o;
+                 heat_flux, yeh_hummer_eta, box_length, conditional, in_memory, bins, range,
+                 invariants, window_source] = o;
+    (void)in_memory; // here the series is whole: in_memory chose this over TransportStream
     GreenKuboOptions go = gk_options(o, table);
     const bool einstein = route == "einstein";
     std::string what = "diffusion tensor", note;
@@ -278,7 +279,7 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
 }
 
 bool TransportStream::applies(const TransportOptions& o, bool table) {
-    return !table && o.preset == "self-diffusion" && !o.conditional;
+    return !table && o.preset == "self-diffusion" && !o.conditional && !o.in_memory;
 }
 
 TransportStream::TransportStream(const TransportOptions& o, const Ranks* ranks)

@@ -21,6 +21,7 @@ struct TransportOptions {
     std::string heat_flux = "JV";              ///< thermal conductivity: the columns hold J*V or J
     double yeh_hummer_eta = 0, box_length = 0; ///< self-diffusion: the finite-size term
     bool conditional = false;                  ///< also D(x; tau) on bins
+    bool in_memory = false; ///< self-diffusion: the series held whole, not streamed
     std::vector<std::size_t> bins{20};
     std::vector<double> range;
     std::vector<std::vector<double>> invariants;
@@ -95,6 +96,10 @@ inline const Schema<TransportOptions>& transport_schema() {
                                   .otherwise("none"));
         s.add(&T::conditional, opt("conditional", OptionType::flag,
                                    "Also D(x; tau) conditioned on X(0) in bins of x"));
+        s.add(&T::in_memory,
+              opt("in_memory", OptionType::flag,
+                  "self-diffusion: hold the series of every atom in memory instead of streaming "
+                  "it in time blocks (the same numbers, to rounding: for comparisons)"));
         add_bin_options(s, " of D(x)");
         s.add(&T::invariants, opt("invariants", OptionType::vectors,
                                   "Gradients of invariants, one number per component "

@@ -67,6 +67,11 @@ std::size_t BinaryFrameReader::frame_count() {
     return index_.size();
 }
 
+std::optional<double> BinaryFrameReader::indexed_time(std::size_t index) {
+    if (!index_complete_ || index >= index_.size()) return std::nullopt;
+    return header_time(index_[index]);
+}
+
 void BinaryFrameReader::seek(std::size_t index) {
     if (index >= index_.size() && index >= frame_count())
         throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_, index,

@@ -14,6 +14,7 @@ class BinaryFrameReader : public Reader {
     bool next(Frame& frame) override;
     bool skip() override;
     std::size_t frame_count() override;
+    std::optional<double> indexed_time(std::size_t index) override;
     void seek(std::size_t index) override;
     Progress progress() const override { return {src_.offset(), src_.size()}; }
 
@@ -26,6 +27,9 @@ class BinaryFrameReader : public Reader {
     virtual std::optional<std::uint64_t> frame_size(std::uint64_t start) = 0;
     /// Decodes the whole frame that starts at `start` (its size is known to fit in the file).
     virtual void decode(std::uint64_t start, Frame& frame) = 0;
+    /// The time in the header of the frame that starts at `start`, as decode() gives it; the
+    /// source's position is left where it was.
+    virtual std::optional<double> header_time(std::uint64_t) { return std::nullopt; }
 
     Place place(std::uint64_t byte) const {
         return Place{path_, static_cast<std::int64_t>(position_), -1,

@@ -233,6 +233,10 @@ class H5mdReader final : public Reader {
         return true;
     }
     std::size_t frame_count() override { return nframes_; }
+    std::optional<double> indexed_time(std::size_t index) override {
+        if (index >= nframes_ || times_.empty()) return std::nullopt;
+        return times_[index];
+    }
     void seek(std::size_t index) override {
         if (index >= nframes_)
             throw InputError(fmt::format("{}: frame {} requested, the file has {} frames", path_,

@@ -238,6 +238,11 @@ class LammpsDumpReader final : public Reader {
         return n_complete_;
     }
 
+    std::optional<double> indexed_time(std::size_t index) override {
+        if (!index_complete_ || index >= n_complete_) return std::nullopt;
+        return index_[index].time;
+    }
+
     void seek(std::size_t index) override {
         if (index >= index_.size() || (index_complete_ && index >= n_complete_)) {
             if (index >= frame_count())
@@ -262,6 +267,7 @@ class LammpsDumpReader final : public Reader {
     struct Mark {
         std::uint64_t offset;
         std::int64_t line;
+        std::optional<double> time; // as the frame gives it (from its header)
     };
 
     Place here() const {
@@ -293,7 +299,7 @@ class LammpsDumpReader final : public Reader {
         src_.check_intact();
         h.time.reset(); // headers are reused from batch to batch
         h.start = src_.offset();
-        if (position_ == index_.size()) index_.push_back({h.start, src_.line_number() + 1});
+        if (position_ == index_.size()) index_.push_back({h.start, src_.line_number() + 1, {}});
         std::string_view line;
         // Blank lines between frames are tolerated.
         do {
@@ -305,7 +311,7 @@ class LammpsDumpReader final : public Reader {
             }
         } while (trim(line).empty());
         h.start = src_.line_offset();
-        index_[position_] = {h.start, src_.line_number()};
+        index_[position_] = {h.start, src_.line_number(), {}};
         if (!src_.last_line_complete()) return end_truncated(h);
         if (h.start == 0 && starts_with(line, "\xEF\xBB\xBF")) line.remove_prefix(3); // BOM
         if (!starts_with(line, "ITEM:"))
@@ -359,6 +365,7 @@ class LammpsDumpReader final : public Reader {
                 fail(fmt::format("expected an 'ITEM:' line, found '{}'", clip(line)));
         }
         if (!h.time && options_.timestep) h.time = static_cast<double>(h.step) * *options_.timestep;
+        index_[position_].time = h.time;
         if (natoms0_ == std::numeric_limits<std::size_t>::max())
             natoms0_ = h.natoms;
         else if (h.natoms != natoms0_)

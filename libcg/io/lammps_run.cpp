@@ -330,16 +330,82 @@ class LammpsRun {
             if (c.word == "quit") return false;
             // The runs before --from-run (an equilibration) are run as the input has them.
             if (c.word != "run" || ++runs_seen_ < from_run_) {
-                execute(c.text, c);
-                if (c.word == "thermo_style") thermo_style_ = c.text, thermo_modify_.clear();
-                if (c.word == "thermo_modify") thermo_modify_.push_back(c.text);
-                // `clear` deletes cg's fix with everything else: it is defined again.
-                if (c.word == "clear") globals_defined_ = false;
+                unsampled(c);
                 continue;
             }
             begin_run(c);
             if (sample_here()) return true;
         }
+    }
+
+    /// The number of frames the input will give, before the first: the commands before the
+    /// first sampled run are run (an equilibration), then the steps of the runs to come are
+    /// counted. Known where each run after the first sampled one has a number of steps written
+    /// out, and nothing between them moves the step (reset_timestep, minimize, a restart, a
+    /// dump read, clear); else nullopt, with `why` naming the command.
+    std::optional<std::size_t> frames_ahead(std::string& why) {
+        if (counted_) return *counted_;
+        if (in_run_ || last_sample_ >= 0)
+            throw std::logic_error("LammpsRun::frames_ahead after the first frame");
+        while (next_ < script_.size()) {
+            const LammpsCommand& c = script_[next_];
+            if (c.word == "quit" || (c.word == "run" && runs_seen_ + 1 >= from_run_)) break;
+            ++next_;
+            if (c.word == "run") ++runs_seen_;
+            unsampled(c);
+        }
+        static const std::vector<std::string> moves_step = {
+            "reset_timestep", "minimize", "read_restart", "read_data",
+            "read_dump",      "clear",    "rerun"};
+        auto moves = [&](const LammpsCommand& c) {
+            const auto w = words_of(c.text);
+            for (const auto& m : moves_step)
+                if (c.word == m || (c.word == "if" && std::find(w.begin(), w.end(), m) != w.end()))
+                    return m;
+            return std::string{};
+        };
+        std::int64_t now = step(), last = last_sample_;
+        std::size_t frames = 0;
+        std::string moved; // a command that moves the step, before a run to come
+        for (std::size_t k = next_; k < script_.size(); ++k) {
+            const LammpsCommand& c = script_[k];
+            if (c.word == "quit") break;
+            if (c.word != "run") {
+                if (const auto m = moves(c); !m.empty() && moved.empty())
+                    moved = fmt::format("{}:{} (`{}`)", c.file, c.line, m);
+                continue;
+            }
+            const auto w = words_of(c.text);
+            if (!moved.empty()) {
+                why = fmt::format("{} comes before the run at {}:{}", moved, c.file, c.line);
+                return std::nullopt;
+            }
+            std::int64_t n = 0;
+            if (k == next_) {
+                n = evaluate(w[1], c); // as begin_run will, at the same point of the input
+            } else if (!parse_number(w[1], n) || n < 0) {
+                why = fmt::format("the run at {}:{} (`{}`) has its number of steps from a "
+                                  "variable, known only when it comes",
+                                  c.file, c.line, shown(c.text));
+                return std::nullopt;
+            }
+            const bool upto = std::find(w.begin() + 2, w.end(), "upto") != w.end();
+            const std::int64_t end = upto ? n : now + n;
+            if (end < now) {
+                why = fmt::format("the run at {}:{} ends before it starts", c.file, c.line);
+                return std::nullopt;
+            }
+            // The multiples of N in [now, end], the first once (as sample_here takes them).
+            const std::int64_t first = (now + every_ - 1) / every_ * every_;
+            if (first <= end) {
+                frames += static_cast<std::size_t>((end - first) / every_ + 1);
+                if (first == last) --frames;
+                last = end / every_ * every_;
+            }
+            now = end;
+        }
+        counted_ = frames;
+        return frames;
     }
 
     std::int64_t step() const {
@@ -437,17 +503,30 @@ class LammpsRun {
         running().active = true;
         running().where = why.empty() ? fmt::format("{}:{}", from.file, from.line)
                                       : fmt::format("{}:{}, {}", from.file, from.line, why);
-        // The command as the message shows it: on one line, white space collapsed, clipped.
-        std::string shown;
-        for (const auto& w : words_of(text))
-            shown += (shown.empty() ? "" : " ") + w;
-        if (shown.size() > 100) shown = shown.substr(0, 97) + "...";
-        running().command = shown;
+        running().command = shown(text);
         if (text.find('\n') != std::string::npos)
             lammps_commands_string(lmp_, text.c_str());
         else
             lammps_command(lmp_, text.c_str());
         running().active = false;
+    }
+
+    // A command as a message shows it: on one line, white space collapsed, clipped.
+    static std::string shown(const std::string& text) {
+        std::string out;
+        for (const auto& w : words_of(text))
+            out += (out.empty() ? "" : " ") + w;
+        if (out.size() > 100) out = out.substr(0, 97) + "...";
+        return out;
+    }
+
+    // A command of the input run as it is, unsampled.
+    void unsampled(const LammpsCommand& c) {
+        execute(c.text, c);
+        if (c.word == "thermo_style") thermo_style_ = c.text, thermo_modify_.clear();
+        if (c.word == "thermo_modify") thermo_modify_.push_back(c.text);
+        // `clear` deletes cg's fix with everything else: it is defined again.
+        if (c.word == "clear") globals_defined_ = false;
     }
 
     // The value of a run's argument (a number or a $-expression) as LAMMPS evaluates it.
@@ -576,6 +655,7 @@ class LammpsRun {
     double run_atime_ = 0;
     std::int64_t run_atimestep_ = 0;
     const LammpsCommand* run_command_ = nullptr;
+    std::optional<std::size_t> counted_;
 };
 
 class LammpsRunReader final : public Reader {
@@ -605,8 +685,12 @@ class LammpsRunReader final : public Reader {
         return true;
     }
     std::size_t frame_count() override {
-        throw InputError(path_ + ": in-situ, the frames are known only as LAMMPS makes them (no "
-                                 "frame count ahead)");
+        if (position_ > 0)
+            throw InputError(path_ + ": in-situ, the frames are counted before the first only");
+        std::string why;
+        if (const auto n = run_->frames_ahead(why)) return *n;
+        throw FramesNotKnownAhead(fmt::format(
+            "{}: in-situ, the number of frames is not known before the run: {}", path_, why));
     }
     void seek(std::size_t index) override {
         if (index == position_) return;

@@ -53,9 +53,17 @@ struct LammpsRunOptions {
 /// LAMMPS has no exceptions), cg adding which command of the input it was.
 Table run_lammps_table(const std::string& path, const LammpsRunOptions& options);
 
+/// Thrown by the in-situ reader's frame_count() where the number of frames cannot be known
+/// before the run (a later run's steps from a variable, a reset_timestep between runs).
+struct FramesNotKnownAhead : InputError {
+    using InputError::InputError;
+};
+
 /// The reader of format "lammps-run": `path` is a LAMMPS input; ReadOptions::lammps_every,
-/// lammps_from_run and lammps_args say how to run it. Frames come as LAMMPS makes them:
-/// frame_count() and seek() throw InputError (a run is read once, in order).
+/// lammps_from_run and lammps_args say how to run it. Frames come as LAMMPS makes them, in
+/// order (seek() throws InputError). frame_count(), before the first frame, runs the input to
+/// its first sampled run and counts the frames to come where they can be known (else throws
+/// FramesNotKnownAhead, and the frames can still be read).
 std::unique_ptr<Reader> open_lammps_run(const std::string& path, ReadOptions options);
 
 } // namespace cg::io

@@ -71,6 +71,17 @@ class PartsReader final : public Reader {
         return n;
     }
 
+    std::optional<double> indexed_time(std::size_t index) override {
+        std::size_t first = 0;
+        for (std::size_t k = 0; k < parts_.size(); ++k) {
+            const std::size_t n = visible(k);
+            if (index < first + n)
+                return parts_[k]->indexed_time(index - first + (drop_first_[k] ? 1 : 0));
+            first += n;
+        }
+        return std::nullopt;
+    }
+
     void seek(std::size_t index) override {
         std::size_t first = 0;
         for (std::size_t k = 0; k < parts_.size(); ++k) {

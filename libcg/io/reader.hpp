@@ -61,6 +61,10 @@ class Reader {
     /// Number of complete frames; may scan the file once (the offsets are kept for seek).
     virtual std::size_t frame_count() = 0;
 
+    /// The time frame `index` has as next() gives it, from the index frame_count() made (the
+    /// frame headers), without reading the frame; nullopt where the reader cannot tell so.
+    virtual std::optional<double> indexed_time(std::size_t) { return std::nullopt; }
+
     /// Makes the next call of next() return frame `index` (0-based). Throws InputError when
     /// index >= frame_count(). Compressed streams seek by reading from the start.
     virtual void seek(std::size_t index) = 0;
@@ -112,6 +116,12 @@ struct FrameSelection {
     std::size_t stride = 1;
     std::optional<double> time_begin, time_end;
 };
+
+/// A selection by time made one by index (begin, end, stride): the frames SelectedFrames takes,
+/// found from the reader's index of frame times (Reader::indexed_time) without reading them.
+/// nullopt where a time of the frames from `begin` to `end` is not known that way, or where the
+/// times decrease; the selection as it is when it has no time.
+std::optional<FrameSelection> by_index(Reader& reader, const FrameSelection& selection);
 
 /// Visits the selected frames of `reader` in order; returns false when there are no more.
 /// Uses seek and skip, so unselected frames are not decoded. Without a stride, frames are read

@@ -15,6 +15,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace cg::io {
@@ -205,6 +206,38 @@ std::size_t Reader::next_batch(std::vector<Frame>& frames, std::size_t max) {
     while (n < max && next(frames[n]))
         ++n;
     return n;
+}
+
+std::optional<FrameSelection> by_index(Reader& reader, const FrameSelection& sel) {
+    if (!sel.time_begin && !sel.time_end) return sel;
+    if (sel.stride == 0) throw InputError("frame stride must be at least 1");
+    const std::size_t n = reader.frame_count();
+    const std::size_t b = std::min(sel.begin.value_or(0), n), e = std::min(sel.end.value_or(n), n);
+    std::vector<double> t;
+    t.reserve(e - b);
+    for (std::size_t i = b; i < e; ++i) {
+        const auto ti = reader.indexed_time(i);
+        if (!ti || !std::isfinite(*ti) || (!t.empty() && *ti < t.back())) return std::nullopt;
+        t.push_back(*ti);
+    }
+    // As SelectedFrames takes them: from the first frame at or after time_begin, every stride-th,
+    // up to the first of those after time_end (the times do not decrease).
+    std::size_t first = 0;
+    if (sel.time_begin)
+        first = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), *sel.time_begin) -
+                                         t.begin());
+    std::size_t last = t.size();
+    if (sel.time_end)
+        for (std::size_t i = first; i < t.size(); i += sel.stride)
+            if (t[i] > *sel.time_end) {
+                last = i;
+                break;
+            }
+    FrameSelection out;
+    out.begin = b + first;
+    out.end = b + std::max(first, last);
+    out.stride = sel.stride;
+    return out;
 }
 
 SelectedFrames::SelectedFrames(Reader& reader, FrameSelection selection)

@@ -71,6 +71,15 @@ class TrrReader final : public BinaryFrameReader {
         vec(h.f, f.forces, "force");
     }
 
+    std::optional<double> header_time(std::uint64_t start) override {
+        const std::uint64_t saved = src_.offset();
+        TrrHeader h;
+        read_header(start, h);
+        const double t = h.real == 8 ? src_.f64() : src_.f32();
+        src_.seek(saved);
+        return t;
+    }
+
   private:
     bool read_header(std::uint64_t start, TrrHeader& h) {
         src_.seek(start);

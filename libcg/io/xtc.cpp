@@ -251,6 +251,14 @@ class XtcReader final : public BinaryFrameReader {
         return header_bytes + fixed + ((nbytes + 3) & ~std::uint64_t{3});
     }
 
+    std::optional<double> header_time(std::uint64_t start) override {
+        const std::uint64_t saved = src_.offset();
+        src_.seek(start + 12); // magic, natoms, step
+        const float t = src_.f32();
+        src_.seek(saved);
+        return t;
+    }
+
     void decode(std::uint64_t start, Frame& f) override {
         src_.seek(start);
         const std::int32_t magic = src_.i32();

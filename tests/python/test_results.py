@@ -92,10 +92,10 @@ def test_format_error_reads_as_its_message(scratch):
 
 def test_self_diffusion_streams_from_python_as_from_the_shell(data):
     """cg.gk runs the command line's own code: the self-diffusion preset streams (issue 17), with
-    the numbers of the series held whole (a selection by time)."""
+    the numbers of the series held whole (in_memory), and with a selection by time too."""
     args = dict(preset="self-diffusion", timestep=0.005, max_lag=5, quiet=True)
-    streamed = cg.gk(data("lj.dump"), **args)[0]
-    whole = cg.gk(data("lj.dump"), time_begin=0, **args)[0]
+    streamed = cg.gk(data("lj.dump"), time_begin=0.01, **args)[0]
+    whole = cg.gk(data("lj.dump"), time_begin=0.01, in_memory=True, **args)[0]
     assert streamed.to_dict()["info"]["memory"].startswith("streamed")
     assert "memory" not in whole.to_dict()["info"]
     assert streamed["D"] == pytest.approx(whole["D"], rel=1e-12, abs=1e-15)

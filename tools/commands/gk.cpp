@@ -67,13 +67,11 @@ Command gk_command() {
                 // is per atom, too large to gather, and shares only its streamed route.
                 if (parallel && gk.preset == "self-diffusion" &&
                     !(streams && gk.route == "green-kubo")) {
-                    const io::FrameSelection sel = in.frames();
                     const std::string why = gk.route != "green-kubo" ? "--route " + gk.route
                                             : gk.conditional         ? "--conditional"
+                                            : gk.in_memory           ? "--in-memory"
                                             : table                  ? "a table"
-                                            : sel.time_begin || sel.time_end
-                                                ? "a selection by time (--time-begin/--time-end)"
-                                                : "this input";
+                                                                     : "this input";
                     throw InputError(fmt::format(
                         "under mpirun, cg gk shares out the frames of --preset self-diffusion by "
                         "the Green-Kubo route (velocities, frames selected by index), not {}: "
@@ -94,6 +92,14 @@ Command gk_command() {
                     try {
                         auto s = var.series(o->files, in, common, streamed, &stream);
                         const auto units = units_of(s);
+                        if (stream.declined) { // the frames not counted before reading: held
+                            if (parallel)
+                                throw InputError("under mpirun, the frames must be counted before "
+                                                 "they are read: run without mpirun");
+                            report(estimators::transport(std::move(s), gk, table), streamed, common,
+                                   o->output, &units);
+                            return 0;
+                        }
                         auto results = st.finish(std::move(s));
                         if (parallel) {
                             held.say(*ranks, common);
@@ -104,7 +110,11 @@ Command gk_command() {
                     } catch (const estimators::StreamPlanChanged& e) {
                         if (parallel)
                             throw InputError(fmt::format("{}: run without mpirun", e.what()));
-                        warn(common, fmt::format("{}: read again, whole", e.what()));
+                        warn(common, fmt::format("{}: {}", e.what(),
+                                                 in.format == "lammps-run"
+                                                     ? "the LAMMPS input is run again, its "
+                                                       "series held whole"
+                                                     : "read again, whole"));
                     }
                 }
                 auto s = var.series(o->files, in, common, prov);
