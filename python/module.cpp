@@ -4,6 +4,7 @@
 // the same name with its default, check and error message: nothing is declared twice.
 #include "cli.hpp"
 #include "command.hpp"
+#include "parallel.hpp"
 #include "simulation.hpp"
 
 #include "core/error.hpp"
@@ -19,9 +20,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -131,6 +135,12 @@ PYBIND11_MODULE(_cg, m) {
         }
     });
     m.attr("__version__") = CG_VERSION;
+    // Under mpirun (python3 script.py as N processes) the ranks share out the frames of the
+    // commands that read a trajectory, as `mpirun cg ...` does; MPI ends with the interpreter.
+    cg::parallel::start_embedded();
+    if (const auto* ranks = cg::parallel::ranks(); ranks && ranks->parallel())
+        py::module_::import("atexit").attr("register")(
+            py::cpp_function([] { cg::parallel::stop(); }));
     m.attr("Warning") = py::reinterpret_steal<py::object>(
         PyErr_NewException("cg._cg.Warning", PyExc_UserWarning, nullptr));
 
@@ -423,8 +433,27 @@ PYBIND11_MODULE(_cg, m) {
                     cg::cli::set_warning_sink(warn_before);
                     cg::cli::set_progress_sink(progress_before);
                 };
+                // Under mpirun, a command that shares out its frames runs on every rank together
+                // (rank 0 gets the results); any other runs on the rank that calls it, alone.
+                const auto* ranks = cg::parallel::ranks();
+                const bool shared = ranks && ranks->parallel() && !args.empty() &&
+                                    cg::parallel::shares_frames(args.front());
+                std::optional<cg::parallel::Alone> alone;
+                if (!shared) alone.emplace();
                 try {
                     code = cg::cli::run(args, false);
+                } catch (const cg::parallel::RankDone&) {
+                    code = 0; // this rank's share is with rank 0, which has the results
+                } catch (const std::exception& e) {
+                    restore();
+                    if (!shared) throw;
+                    // Another rank may be waiting for this one: an error ends every rank, as
+                    // `mpirun cg ...` does; rank 0 says it, the others after 3 s (one that
+                    // every rank meets is said once, rank 0 ending them first).
+                    if (ranks->rank != 0) std::this_thread::sleep_for(std::chrono::seconds(3));
+                    std::fprintf(stderr, "cg: error: %s\n", e.what());
+                    std::fflush(stderr);
+                    cg::parallel::abort_all(1);
                 } catch (...) {
                     restore();
                     throw;

@@ -145,7 +145,12 @@ if(CG_WITH_MPI)
                    ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
   # OpenMPI keeps its own allocations to the end: LeakSanitizer (asan preset) would report them
   # as cg's. Leaks of cg's own code are found by every other test.
-  set_tests_properties(mpi PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  if(TARGET _cg)
+    set_tests_properties(mpi PROPERTIES ENVIRONMENT
+                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG_TEST_PYTHON=1")
+  else()
+    set_tests_properties(mpi PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  endif()
 endif()
 add_test(NAME split_runs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/split_runs_test.py $<TARGET_FILE:cg>

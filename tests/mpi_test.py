@@ -206,4 +206,59 @@ r = subprocess.run(["mpirun", "-n", "2", binary, "--version"], capture_output=Tr
 check(r.returncode == 0 and len(r.stdout.strip().splitlines()) == 1,
       f"cg --version under mpirun: answered once: {r.stdout!r} {r.stderr[:200]}")
 
+# From Python under mpirun (python3 script.py as N processes): the same sharing, rank 0 given
+# the results, the other ranks an empty list; a command that shares no frames runs on the rank
+# that calls it; an error ends every rank, said once.
+if os.environ.get("CG_TEST_PYTHON") == "1":
+    with open(p("script.py"), "w") as f:
+        f.write(f"""import json, os, sys, warnings
+import cg
+warnings.simplefilter("ignore")
+rank = int(os.environ.get("OMPI_COMM_WORLD_RANK", "0"))
+out = {{"rank": rank}}
+if sys.argv[1] == "run":
+    out["gk"] = [r.to_dict() for r in cg.gk({p("lj.dump")!r}, preset="self-diffusion",
+                                             timestep=0.005, max_lag=20)]
+    out["omega"] = [r.to_dict() for r in cg.omega({p("lj.dump")!r}, var="position",
+                                                  components="z", bins=16, timestep=0.005,
+                                                  time_begin=1)]
+    if rank == 0:
+        cg.convert({p("lj.dump")!r}, {p("py.h5md")!r}, timestep=0.005)
+    out["info"] = cg.info({p("lj.dump")!r}, json=True) if rank == 1 else None
+else:
+    cg.omega({p("lj.dump")!r}, var="position", bins=0)
+print(json.dumps(out))
+""")
+    py_env = dict(env, PYTHONPATH=os.environ.get("PYTHONPATH", ""))
+
+    def python(ranks, *args, expect=0):
+        cmd = ["/usr/bin/python3", p("script.py"), *args]
+        if ranks:
+            cmd = ["mpirun", "-n", str(ranks), *cmd]
+        r = subprocess.run(cmd, capture_output=True, text=True, env=py_env, timeout=120)
+        check(r.returncode == expect if expect == 0 else r.returncode != 0,
+              f"{' '.join(cmd)} exited {r.returncode}: {r.stderr[-500:]}")
+        return [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")], r.stderr
+
+    one, _ = python(0, "run")
+    outs, _ = python(2, "run")
+    by_rank = {o["rank"]: o for o in outs}
+    if one and sorted(by_rank) == [0, 1]:
+        for what in ("gk", "omega"):
+            a, b = one[0][what], by_rank[0][what]
+            worst = max((same(x, y) for x, y in zip(a, b)), default=1)
+            check(len(a) == len(b) > 0 and worst < 1e-12 and
+                  all(r["info"].get("ranks", "").startswith("2 (MPI)") for r in b) and
+                  by_rank[1][what] == [],
+                  f"Python under mpirun, {what}: rank 0 has one process's results to {worst:.1e}, "
+                  f"rank 1 none")
+        check(os.path.exists(p("py.h5md")) and by_rank[1]["info"],
+              "Python under mpirun: cg.convert on rank 0 alone and cg.info on rank 1 alone run")
+    else:
+        check(False, f"Python under mpirun: a line from each rank: {outs}")
+    outs, err = python(2, "error", expect=1)
+    check(err.count("cg: error") == 1 and "--bins 0" in err,
+          f"Python under mpirun: an error every rank meets, said once: {err[-400:]}")
+else:
+    print("the Python module is not built: its mpirun check is skipped")
 finish()

@@ -15,8 +15,6 @@ int main(int argc, char** argv) {
     const std::vector<std::string> args(argv + 1, argv + argc);
     // The commands that read a trajectory share out its frames under mpirun; the others would
     // run once per rank (and write the same files): refused.
-    const std::vector<std::string> shared{"gk", "omega", "drift",    "average",
-                                          "km", "modes", "kinetics", "analyze"};
     // cg --version, cg --help: rank 0 answers, once.
     const bool asks = args.size() == 1 && (args[0] == "--version" || args[0] == "--help" ||
                                            args[0] == "-h" || args[0] == "--help-all");
@@ -26,8 +24,7 @@ int main(int argc, char** argv) {
             return 0;
         }
     } else if (ranks && ranks->parallel() &&
-               (args.empty() ||
-                std::find(shared.begin(), shared.end(), args.front()) == shared.end())) {
+               (args.empty() || !cg::parallel::shares_frames(args.front()))) {
         if (ranks->rank != 0) cg::parallel::await_abort(1);
         std::cerr << ("cg: error: under mpirun only cg gk, omega, drift, average, km, modes, "
                       "kinetics and analyze share out their frames; run cg " +

@@ -1,8 +1,10 @@
 #include "parallel.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <optional>
 #include <string>
+#include <vector>
 
 #ifdef CG_WITH_MPI
 #include <mpi.h>
@@ -14,6 +16,8 @@ namespace cg::parallel {
 namespace {
 
 std::optional<estimators::Ranks> the_ranks;
+bool owned = false; // MPI started here (not by mpi4py before the Python module)
+int hidden = 0;     // Alone scopes open
 
 bool launched_by_mpirun() {
     for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE"})
@@ -47,11 +51,7 @@ template <class C> C gather_all(const C& mine, MPI_Datatype type) {
     return out;
 }
 
-} // namespace
-
-void start(int& argc, char**& argv) {
-    if (!launched_by_mpirun()) return;
-    MPI_Init(&argc, &argv);
+void take_ranks() {
     int rank = 0, size = 1;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     MPI_Comm_size(MPI_COMM_WORLD, &size);
@@ -83,12 +83,39 @@ void start(int& argc, char**& argv) {
     the_ranks = std::move(r);
 }
 
+} // namespace
+
+void start(int& argc, char**& argv) {
+    if (!launched_by_mpirun()) return;
+    MPI_Init(&argc, &argv);
+    owned = true;
+    take_ranks();
+}
+
+void start_embedded() {
+    if (!launched_by_mpirun() || the_ranks) return;
+    int started = 0;
+    MPI_Initialized(&started);
+    if (!started) MPI_Init(nullptr, nullptr), owned = true;
+    take_ranks();
+}
+
 void stop() {
-    if (the_ranks) MPI_Finalize(), the_ranks.reset();
+    int ended = 0;
+    MPI_Finalized(&ended);
+    if (the_ranks && owned && !ended) MPI_Finalize();
+    the_ranks.reset();
 }
 
 const estimators::Ranks* ranks() {
-    return the_ranks ? &*the_ranks : nullptr;
+    return the_ranks && hidden == 0 ? &*the_ranks : nullptr;
+}
+
+Alone::Alone() {
+    ++hidden;
+}
+Alone::~Alone() {
+    --hidden;
 }
 
 void abort_all(int code) {
@@ -108,6 +135,9 @@ bool available() {
 #else
 
 void start(int&, char**&) {}
+void start_embedded() {}
+Alone::Alone() = default;
+Alone::~Alone() = default;
 void stop() {}
 const estimators::Ranks* ranks() {
     return nullptr;
@@ -123,5 +153,11 @@ bool available() {
 }
 
 #endif
+
+bool shares_frames(const std::string& command) {
+    static const std::vector<std::string> shared{"gk", "omega", "drift",    "average",
+                                                 "km", "modes", "kinetics", "analyze"};
+    return std::find(shared.begin(), shared.end(), command) != shared.end();
+}
 
 } // namespace cg::parallel
