@@ -138,6 +138,11 @@ for name, args, streams, says in (
         w = worst_difference(streamed[0], r, name)
         check(w < 1e-12, f"{name}: differs from the plain input's by {w:.2e}")
 
+# A selection by time in-situ is not counted before the run: held whole, said, LAMMPS run once.
+p = run("gk", *plain, "--time-begin", "5", "--json")
+check(p.returncode == 0 and "not counted before the run" in p.stderr and "again" not in p.stderr,
+      f"in-situ --time-begin: held whole, LAMMPS run once: {p.stderr.strip()[:300]}")
+
 # Many runs, one of 0 steps, one `upto`, ends off the multiples of --every 7: the count before
 # the run must be the frames that come (else cg would run LAMMPS again, and say so).
 with open("runs.lmp", "w") as f:

@@ -552,8 +552,16 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     }
     auto reader = in.open(files, common);
     io::FrameSelection selection = in.frames();
-    if ((stream || split) && (selection.time_begin || selection.time_end) &&
-        in.format != "lammps-run") {
+    if (stream && (selection.time_begin || selection.time_end) && in.format == "lammps-run") {
+        // In-situ, the times of the frames are LAMMPS's as it runs: not counted before.
+        warn(common, file + ": in-situ, the frames of a selection by time (--time-begin, "
+                            "--time-end) are not counted before the run: the series is held in "
+                            "memory, not streamed (leave out an equilibration with --from-run "
+                            "and --begin to stream it)");
+        stream->declined = true;
+        stream = nullptr;
+    }
+    if ((stream || split) && (selection.time_begin || selection.time_end)) {
         // A selection by time, made one by index from the frame times in the reader's index
         // (the frame headers it scans to count them): where those are not known or decrease, the
         // frames are not counted before they are read.
