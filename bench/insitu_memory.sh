@@ -24,7 +24,7 @@ for n in "$steps" $((10 * steps)); do
   same=$(/usr/bin/python3 -c '
 import json, sys
 a, b = (json.load(open(f))["results"][0] for f in sys.argv[1:3])
-assert a["info"]["memory"].startswith("streamed") and "memory" not in b["info"]
+assert a["info"]["memory"].startswith("streamed") and b["info"]["memory"].startswith("held")
 a, b = a["columns"]["D"], b["columns"]["D"]
 print("%.1e" % max(abs(x - y) / max(map(abs, b)) for x, y in zip(a, b)))' s.json w.json)
   read -r ts ms <t.s

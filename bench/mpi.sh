@@ -3,12 +3,14 @@
 # part 2) on the 20 000-frame, 2.4 GB dump of bench/memory.sh (2048 LJ atoms): one process with
 # 1 and with all threads, then mpirun -n 1 .. nproc with one thread per rank. Medians of 3, warm
 # page cache; the last column is the largest difference from the one-process result, relative.
-# usage: bench/mpi.sh [DATA_DIR]     (default /tmp/cg-bench; bench/memory.sh makes the dump)
+# usage: bench/mpi.sh [DATA_DIR [DUMP [ANALYSES]]]   (default /tmp/cg-bench, its lj-mem-20000.dump
+# that bench/memory.sh makes, and "gk omega km"; a shorter DUMP fits the page cache)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=${1:-/tmp/cg-bench}
 source bench/common.sh
-dump=$dir/lj-mem-20000.dump
+dump=${2:-$dir/lj-mem-20000.dump}
+analyses=${3:-gk omega km}
 [[ -s $dump ]] || { echo "make the dump first: bench/memory.sh $dir" >&2; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 cat "$dump" >/dev/null
@@ -43,8 +45,13 @@ scaling() {
 # maps its share of the frames, rank 0 joins the coarse-grained series and runs the estimator:
 # the z of every atom folded into the box (omega: the series is per atom, 330 MB gathered) and
 # the distance between two atoms (km: one number a frame).
-scaling gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 -q --json
-scaling omega "$dump" --var position --components z --bins 50 -q --json
-scaling km "$dump" --var distance --select "id 1" --select-b "id 2" --timestep 0.005 --bins 10 \
-  -q --json
+for a in $analyses; do
+  case $a in
+    gk) scaling gk "$dump" --preset self-diffusion --timestep 0.005 --max-lag 100 -q --json ;;
+    omega) scaling omega "$dump" --var position --components z --bins 50 -q --json ;;
+    km) scaling km "$dump" --var distance --select "id 1" --select-b "id 2" --timestep 0.005 \
+      --bins 10 -q --json ;;
+    *) echo "unknown analysis $a (gk, omega, km)" >&2; exit 1 ;;
+  esac
+done
 echo "$(date -u +%F), $(lscpu | sed -n 's/Model name: *//p'), $(nproc) cores"

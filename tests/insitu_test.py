@@ -106,6 +106,7 @@ variants = {
     "first-steps-variable.lmp": [("variable nsteps equal 1000\nrun ${nsteps}" if l.startswith("run             1000")
                                   else l) for l in lines],
     "reset.lmp": lines[:last_run] + ["unfix avp", "reset_timestep 0", lines[last_run]],
+    "quoted.lmp": lines[:last_run] + ['run "5003"'],
 }
 for name, text in variants.items():
     with open(name, "w") as f:
@@ -118,6 +119,7 @@ if streamed:
 for name, args, streams, says in (
         ("steps-variable.lmp", [], False, "steps-variable.lmp:%d" % (last_run + 2)),
         ("first-steps-variable.lmp", [], True, None),
+        ("quoted.lmp", [], True, None),
         ("steps-variable.lmp", ["--from-run", "2"], True, None),
         ("reset.lmp", ["--from-run", "2"], True, None),
         ("reset.lmp", [], False, "reset.lmp:%d (`reset_timestep`)" % (last_run + 2))):
@@ -215,6 +217,13 @@ with open("bad.lmp", "w") as f:
     f.write(open(lmp_in).read().replace("pair_coeff      1 1 1.0 1.0 2.5", "pair_coeff      1 1 1.0 oops"))
 with open("every.lmp", "w") as f:
     f.write("units lj\nrun 10 every 5 \"print hello\"\n")
+# What would end a run early ends only one of cg's pieces: refused before LAMMPS starts.
+with open("halt.lmp", "w") as f:
+    f.write("units lj\nvariable s equal step\nfix h all halt 10 v_s >= 1200 error continue\nrun 10\n")
+with open("timeout.lmp", "w") as f:
+    f.write("units lj\ntimer timeout 0:00:01 every 10\nrun 10\n")
+with open("partition.lmp", "w") as f:
+    f.write("units lj\nrun 10\npartition yes 1 run 1500\n")
 lines = open(lmp_in).read().splitlines()
 pair_line = 1 + next(i for i, l in enumerate(lines) if l.startswith("pair_coeff"))
 if_line = 1 + next(i for i, l in enumerate(lines) if l.startswith('if "${write}'))
@@ -223,6 +232,10 @@ cases = [
     (["loop.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "loop.lmp:4"),
     (["norun.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "no `run`"),
     (["every.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "every.lmp:2"),
+    (["halt.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "halt.lmp:3"),
+    (["timeout.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "timeout.lmp:2"),
+    (["partition.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"],
+     "partition.lmp:3"),
     (["bad.lmp", *insitu, "--preset", "self-diffusion"], f"bad.lmp:{pair_line}"),
     # LAMMPS's Error::one (MPI_Abort): a variable the input needs and was not given
     ([lmp_in, "--format", "lammps-run", "--every", "5", "--lammps-args", "-var dir .", "--preset", "self-diffusion"],

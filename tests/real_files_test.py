@@ -58,6 +58,21 @@ r1 = result("gk", d("lj.xtc"), "--preset", "self-diffusion", "--route", "einstei
 r2 = result("gk", s("ps.xtc"), "--preset", "self-diffusion", "--route", "einstein", "--max-lag", "5")
 c1, c2 = r1["columns"]["D"][-1], r2["columns"]["D"][-1]
 check(abs(c2 / c1 - 10) < 1e-4, f"running D at lag 5: {c1} per frame of 1, {c2} per 0.1 ps: ratio {c2 / c1}")
+# A selection by time takes a frame whose float32 time is the bound as stored (2.3 is stored as
+# 2.29999995, 4.3 as 4.30000019): --time-begin 2.3 --time-end 4.3 are frames 23 to 43, streamed
+# (Einstein) as held whole, and the frames of --begin 23 --end 44.
+for ext in ("xtc", "trr"):
+    by_time = ["--time-begin", "2.3", "--time-end", "4.3"]
+    a = result("omega", s(f"ps.{ext}"), "--var", "position", "--components", "z", *by_time)
+    b = result("omega", s(f"ps.{ext}"), "--var", "position", "--components", "z", "--begin", "23", "--end", "44")
+    check(a and b and a["scalars"]["samples"] == b["scalars"]["samples"] == 21 * 256,
+          f"{ext}: --time-begin 2.3 --time-end 4.3 take frames 23-43: {a and a['scalars']['samples']} samples")
+    g = [result("gk", s(f"ps.{ext}"), "--preset", "self-diffusion", "--route", "einstein", "--max-lag", "2", *x)
+         for x in (by_time, by_time + ["--in-memory"], ["--begin", "23", "--end", "44"])]
+    check(all(g) and g[0]["info"]["memory"].startswith("streamed") and
+          g[0]["columns"]["D"] == g[2]["columns"]["D"] and
+          max(abs(u - v) for u, v in zip(g[0]["columns"]["D"], g[1]["columns"]["D"])) < 1e-12 * max(g[1]["columns"]["D"]),
+          f"{ext}: the streamed selection by time as held whole and by index")
 # --timestep puts step x dt in place of the stored times (trjconv keeps the steps: every 40).
 r = result("km", s("ps.xtc"), "--lags", "1", "--timestep", "0.002")
 check(r and abs(r["scalars"]["dt"] - 0.08) < 1e-12, f"--timestep 0.002 with steps every 40: dt {r and r['scalars']['dt']}")

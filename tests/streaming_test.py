@@ -46,7 +46,7 @@ def compare(label, *args):
     s, _ = gk(*args)
     w, _ = gk(*args, "--in-memory")
     worst, same = differ(w, s)
-    check("streamed" in s["info"].get("memory", "") and "memory" not in w["info"],
+    check("streamed" in s["info"].get("memory", "") and w["info"]["memory"].startswith("held whole"),
           f"{label}: the first streams, the second is read whole")
     check(worst < 1e-12 and same,
           f"{label}: streamed = whole to {worst:.1e} (D = {s['scalars']['D_value']}, flag "
@@ -117,7 +117,7 @@ with open(p("back.dump"), "w") as f:
         f.write(f"ITEM: TIME\n{(0.025 * k if k != 400 else 1000.0)!r}\nITEM: TIMESTEP\n" + fr)
 s, err = gk(p("back.dump"), "--max-lag", "10", "--time-end", "20")
 w, _ = gk(p("back.dump"), "--max-lag", "10", "--time-end", "20", "--in-memory")
-check("memory" not in s["info"] and "or they decrease" in err and "back.dump" in err and
+check(s["info"]["memory"].startswith("held whole") and "or they decrease" in err and "back.dump" in err and
       difference(s, w) == 0, f"times that go back: held whole, said: {err.strip()}")
 
 # Cut off in the middle of the last frame: streamed to the last complete one, with a warning.

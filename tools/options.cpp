@@ -559,6 +559,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                             "memory, not streamed (leave out an equilibration with --from-run "
                             "and --begin to stream it)");
         stream->declined = true;
+        stream->why = file + ": in-situ, a selection by time is not counted before the run";
         stream = nullptr;
     }
     if ((stream || split) && (selection.time_begin || selection.time_end)) {
@@ -575,6 +576,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
             if (stream) {
                 warn(common, why + ": the series is held in memory, not streamed");
                 stream->declined = true;
+                stream->why = why;
                 stream = nullptr;
             } else {
                 if (ranks->rank != 0) throw parallel::RankDone{};
@@ -594,6 +596,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                      "later runs' steps as numbers to stream it)",
                                      e.what()));
             stream->declined = true;
+            stream->why = e.what();
             stream = nullptr;
         }
     }
@@ -605,6 +608,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         const std::size_t b = selection.begin.value_or(0),
                           e = std::min(selection.end.value_or(n), n);
         const std::size_t count = e > b ? (e - b + stride - 1) / stride : 0;
+        if (count == 0) throw InputError(file + ": no frame selected");
         if (split && count < 2 * ranks->size)
             throw InputError(fmt::format("{}: {} frames selected for {} ranks: each rank needs "
                                          "at least 2 (run with fewer ranks)",

@@ -106,6 +106,7 @@ struct VariableOptions {
         std::function<std::pair<std::size_t, std::size_t>(std::size_t)> start;
         mapping::SeriesChunks chunks;
         bool declined = false;
+        std::string why; ///< why, when declined
     };
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
                            const Common& common, results::Provenance& provenance,

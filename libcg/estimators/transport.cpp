@@ -219,8 +219,15 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
     (void)in_memory; // here the series is whole: in_memory chose this over TransportStream
     GreenKuboOptions go = gk_options(o, table);
     const bool einstein = route == "einstein";
-    std::string what = "diffusion tensor", note;
+    std::string what = "diffusion tensor", note, memory;
     if (preset == "self-diffusion") {
+        // Said as the streamed route says "streamed: ..." (1 MB = 1e6 bytes).
+        const char* held = !s.x.empty() && !s.xdot.empty() ? "positions and velocities"
+                           : s.xdot.empty()                ? "positions"
+                                                           : "velocities";
+        memory = fmt::format(
+            "held whole: {} frames x {} atoms, {:.3g} MB of {}", s.frames, s.replicas,
+            8e-6 * static_cast<double>(s.x.size() + s.xdot.size() + s.x_wrapped.size()), held);
         std::vector<std::size_t> frozen;
         // Judged on what is integrated: the positions (Einstein), else the velocities.
         const std::vector<double>& v = einstein || s.xdot.empty() ? s.x : s.xdot;
@@ -268,6 +275,7 @@ std::vector<results::Result> transport(mapping::Series s, const TransportOptions
     }
     std::vector<results::Result> out{green_kubo(s, go)};
     name_result(out.front(), o, what, note);
+    if (!memory.empty()) out.front().info.emplace_back("memory", memory);
     if (conditional) {
         ConditionalGreenKuboOptions co;
         co.bins = bins;

@@ -59,6 +59,13 @@ std::string strip_comment(const std::string& s) {
     return s;
 }
 
+// A word without the quotes around it ("1500" is 1500).
+std::string_view unquoted(std::string_view w) {
+    if (w.size() >= 2 && (w.front() == '"' || w.front() == '\'') && w.back() == w.front())
+        w = w.substr(1, w.size() - 2);
+    return w;
+}
+
 // An `if` whose commands include a run ("run 100" among its quoted commands).
 bool runs_inside(const std::string& text) {
     std::string spaced = text;
@@ -144,11 +151,30 @@ void read_into(const std::string& path, std::vector<LammpsCommand>& out, int dep
                     where, kw));
             }
         }
-        if (c.word == "if" && runs_inside(text))
+        if ((c.word == "if" || c.word == "partition") && runs_inside(text))
             throw InputError(fmt::format(
-                "{}: `{}`: a run inside an `if` would not be sampled: write it as a run of its "
+                "{}: `{}`: a run inside an `{}` would not be sampled: write it as a run of its "
                 "own",
-                where, trim(text)));
+                where, trim(text), c.word));
+        // What ends a run early acts on one of cg's pieces at a time, each a run of its own:
+        // the run would go on to its end.
+        if (c.word == "fix" && w.size() > 3 && w[3] == "halt")
+            for (std::size_t k = 4; k + 1 < w.size(); ++k)
+                if (w[k] == "error" && (w[k + 1] == "soft" || w[k + 1] == "continue"))
+                    throw InputError(fmt::format(
+                        "{}: `{}`: in-situ, cg runs each run in pieces of --every steps, and a "
+                        "fix halt that ends the run (error {}) would end only a piece: give it "
+                        "`error hard` (LAMMPS then stops, and cg with it), or write a dump and "
+                        "read that",
+                        where, trim(text), w[k + 1]));
+        if (c.word == "timer")
+            for (std::size_t k = 1; k + 1 < w.size(); ++k)
+                if (w[k] == "timeout" && w[k + 1] != "off")
+                    throw InputError(fmt::format(
+                        "{}: `{}`: in-situ, cg runs each run in pieces of --every steps, which "
+                        "LAMMPS's timeout does not stop: leave it out (the batch system's limit "
+                        "still ends the job), or write a dump and read that",
+                        where, trim(text)));
         const bool quit = c.word == "quit";
         out.push_back(std::move(c));
         if (quit) break;
@@ -383,7 +409,7 @@ class LammpsRun {
             std::int64_t n = 0;
             if (k == next_) {
                 n = evaluate(w[1], c); // as begin_run will, at the same point of the input
-            } else if (!parse_number(w[1], n) || n < 0) {
+            } else if (std::string_view a = unquoted(w[1]); !parse_number(a, n) || n < 0) {
                 why = fmt::format("the run at {}:{} (`{}`) has its number of steps from a "
                                   "variable, known only when it comes",
                                   c.file, c.line, shown(c.text));

@@ -117,6 +117,21 @@ struct FrameSelection {
     std::optional<double> time_begin, time_end;
 };
 
+/// Whether a frame's time t is before the bound of a selection by time, or after it, to the
+/// precision t was stored with: a time that is a float32 (xtc, trr, most H5MD files) is compared
+/// with the bound rounded to a float32, so that --time-begin 1.05 takes the frame stored as
+/// 1.0499999523 (what `cg info` shows as 1.05).
+inline double time_bound_as_stored(double t, double bound) {
+    const bool single = static_cast<double>(static_cast<float>(t)) == t;
+    return single ? static_cast<double>(static_cast<float>(bound)) : bound;
+}
+inline bool before_time(double t, double bound) {
+    return t < time_bound_as_stored(t, bound);
+}
+inline bool after_time(double t, double bound) {
+    return t > time_bound_as_stored(t, bound);
+}
+
 /// A selection by time made one by index (begin, end, stride): the frames SelectedFrames takes,
 /// found from the reader's index of frame times (Reader::indexed_time) without reading them.
 /// nullopt where a time of the frames from `begin` to `end` is not known that way, or where the

@@ -224,12 +224,12 @@ std::optional<FrameSelection> by_index(Reader& reader, const FrameSelection& sel
     // up to the first of those after time_end (the times do not decrease).
     std::size_t first = 0;
     if (sel.time_begin)
-        first = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), *sel.time_begin) -
-                                         t.begin());
+        while (first < t.size() && before_time(t[first], *sel.time_begin))
+            ++first;
     std::size_t last = t.size();
     if (sel.time_end)
         for (std::size_t i = first; i < t.size(); i += sel.stride)
-            if (t[i] > *sel.time_end) {
+            if (after_time(t[i], *sel.time_end)) {
                 last = i;
                 break;
             }
@@ -249,13 +249,13 @@ SelectedFrames::SelectedFrames(Reader& reader, FrameSelection selection)
 bool SelectedFrames::next(Frame& frame) {
     for (;;) {
         if (!next_one(frame)) return false;
-        if (sel_.time_begin && (!frame.time || *frame.time < *sel_.time_begin)) {
+        if (sel_.time_begin && (!frame.time || before_time(*frame.time, *sel_.time_begin))) {
             if (!frame.time)
                 throw InputError(reader_.path() +
                                  ": selection by time, but the frames have no time");
             continue;
         }
-        if (sel_.time_end && frame.time && *frame.time > *sel_.time_end) return false;
+        if (sel_.time_end && frame.time && after_time(*frame.time, *sel_.time_end)) return false;
         if (sel_.time_end && !frame.time)
             throw InputError(reader_.path() + ": selection by time, but the frames have no time");
         searching_ = false; // the stride counts from here

@@ -68,10 +68,14 @@ TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
                      sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
     const double typical = sorted[sorted.size() / 2];
     auto uneven = [&](std::size_t bad) {
-        out.problem =
-            fmt::format("the {} times are not evenly spaced: {} {} (t = {:.9g}) comes "
-                        "{:.9g} after {} {}, where most {}s are {:.9g} apart",
-                        row, row, bad, t[bad], t[bad] - t[bad - 1], row, bad - 1, row, typical);
+        const double gap = t[bad] - t[bad - 1];
+        const std::string how =
+            gap == 0  ? fmt::format("repeats the time of {} {}", row, bad - 1)
+            : gap < 0 ? fmt::format("goes back by {:.9g} from {} {}", -gap, row, bad - 1)
+                      : fmt::format("comes {:.9g} after {} {}", gap, row, bad - 1);
+        out.problem = fmt::format("the {} times are not evenly spaced: {} {} (t = {:.9g}) {}, "
+                                  "where most {}s are {:.9g} apart",
+                                  row, row, bad, t[bad], how, row, typical);
         return out;
     };
     // A gap (frames missing, a time repeated) off the typical spacing by half of it is uneven

@@ -97,5 +97,5 @@ def test_self_diffusion_streams_from_python_as_from_the_shell(data):
     streamed = cg.gk(data("lj.dump"), time_begin=0.01, **args)[0]
     whole = cg.gk(data("lj.dump"), time_begin=0.01, in_memory=True, **args)[0]
     assert streamed.to_dict()["info"]["memory"].startswith("streamed")
-    assert "memory" not in whole.to_dict()["info"]
+    assert whole.to_dict()["info"]["memory"].startswith("held whole")
     assert streamed["D"] == pytest.approx(whole["D"], rel=1e-12, abs=1e-15)

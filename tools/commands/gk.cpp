@@ -85,7 +85,9 @@ Command gk_command() {
                             st.start(n);
                             return st.frames_to_read(n);
                         },
-                        {256, [&st](const mapping::Series& c) { st.add(c); }}};
+                        {256, [&st](const mapping::Series& c) { st.add(c); }},
+                        false,
+                        {}};
                     results::Provenance streamed = prov;
                     // Under mpirun each rank's warnings go to rank 0, which says each once.
                     RankWarnings held(parallel);
@@ -94,8 +96,11 @@ Command gk_command() {
                         const auto units = units_of(s);
                         if (stream.declined) { // the frames not counted before reading: held
                             if (parallel)
-                                throw InputError("under mpirun, the frames must be counted before "
-                                                 "they are read: run without mpirun");
+                                throw InputError(fmt::format(
+                                    "{}: under mpirun the ranks share out time blocks, which "
+                                    "needs the frames counted before they are read: run "
+                                    "without mpirun",
+                                    stream.why));
                             report(estimators::transport(std::move(s), gk, table), streamed, common,
                                    o->output, &units);
                             return 0;
