@@ -7,13 +7,9 @@
 # usage: bench/insitu_memory.sh [STEPS [DATA_DIR]]     (default 20000, /tmp/cg-bench: ~12 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-steps=${1:-20000}
-dir=${2:-/tmp/cg-bench}
-mkdir -p "$dir"
 source bench/common.sh
-cg=$(readlink -f "$cg")
-in=$PWD/bench/in.insitu-lj
-cd "$dir"
+steps=${1:-20000} dir=${2:-/tmp/cg-bench} in=$PWD/bench/in.insitu-lj cg=$(readlink -f "$cg")
+mkdir -p "$dir" && cd "$dir"
 printf '%-8s %-8s %12s %12s %12s %12s %10s\n' steps frames "stream (s)" "stream MB" "whole (s)" \
   "whole MB" "D(tau) same to"
 for n in "$steps" $((10 * steps)); do

@@ -139,18 +139,23 @@ add_test(NAME streaming
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/streaming_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/streaming)
+# A test whose processes start MPI (mpirun, or liblammps): without LeakSanitizer's leak check
+# (asan preset), and with the Python module when it is built (the test then runs its Python part).
+function(mpi_test_environment test)
+  if(TARGET _cg)
+    set_tests_properties(${test} PROPERTIES ENVIRONMENT
+                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG_TEST_PYTHON=1")
+  else()
+    set_tests_properties(${test} PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  endif()
+endfunction()
 if(CG_WITH_MPI)
   add_test(NAME mpi
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.py $<TARGET_FILE:cg>
                    ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
   # OpenMPI keeps its own allocations to the end: LeakSanitizer (asan preset) would report them
   # as cg's. Leaks of cg's own code are found by every other test.
-  if(TARGET _cg)
-    set_tests_properties(mpi PROPERTIES ENVIRONMENT
-                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG_TEST_PYTHON=1")
-  else()
-    set_tests_properties(mpi PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
-  endif()
+  mpi_test_environment(mpi)
 endif()
 add_test(NAME split_runs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/split_runs_test.py $<TARGET_FILE:cg>
@@ -187,10 +192,5 @@ if(CG_WITH_LAMMPS)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/insitu_test.py $<TARGET_FILE:cg>
                    ${CMAKE_CURRENT_SOURCE_DIR}/inputs ${CMAKE_CURRENT_BINARY_DIR}/tmp/insitu)
   # liblammps starts MPI, whose allocations last to the end (see the mpi test).
-  if(TARGET _cg)
-    set_tests_properties(insitu PROPERTIES ENVIRONMENT
-                         "ASAN_OPTIONS=detect_leaks=0;PYTHONPATH=${PROJECT_BINARY_DIR}/python;CG_TEST_PYTHON=1")
-  else()
-    set_tests_properties(insitu PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
-  endif()
+  mpi_test_environment(insitu)
 endif()
