@@ -140,6 +140,25 @@ for name, args, streams, says in (
         w = worst_difference(streamed[0], r, name)
         check(w < 1e-12, f"{name}: differs from the plain input's by {w:.2e}")
 
+# A halt cg cannot see in the input (a command from a variable) stops LAMMPS's runs: cg says at
+# which step, and the frames end there (LAMMPS skips the pieces after it; cg must not wait). A
+# timer timeout that is off is not refused.
+first_run = min(i for i, l in enumerate(lines) if l.startswith("run"))
+with open("hidden-halt.lmp", "w") as f:
+    f.write("\n".join(lines[:first_run] + [
+        "timer timeout unlimited", "variable s equal step",
+        'variable h string "fix h all halt 10 v_s >= 50 error soft"', "${h}",
+        "thermo_style custom step temp press", "run 300", "run 100"]) + "\n")
+try:
+    p = subprocess.run([cg, "omega", "hidden-halt.lmp", *insitu, "--var", "position", "--select", "id 1",
+                        "--json"], capture_output=True, text=True, timeout=120)
+    r = json.loads(p.stdout)["results"][0] if p.returncode == 0 else None
+    check(r is not None and r["scalars"]["samples"] == 11 and "stopped the run at step 50" in p.stderr,
+          f"a halt from a variable: frames to step 50 (11), said: "
+          f"{r and r['scalars']['samples']} {p.stderr.strip()[:300]}")
+except subprocess.TimeoutExpired:
+    check(False, "a halt from a variable: cg did not end")
+
 # A selection by time in-situ is not counted before the run: held whole, said, LAMMPS run once.
 p = run("gk", *plain, "--time-begin", "5", "--json")
 check(p.returncode == 0 and "not counted before the run" in p.stderr and "again" not in p.stderr,
@@ -224,6 +243,14 @@ with open("timeout.lmp", "w") as f:
     f.write("units lj\ntimer timeout 0:00:01 every 10\nrun 10\n")
 with open("partition.lmp", "w") as f:
     f.write("units lj\nrun 10\npartition yes 1 run 1500\n")
+with open("halt-if.lmp", "w") as f:
+    f.write("units lj\nvariable s equal step\nvariable e string soft\n"
+            "if \"1 > 0\" then \"fix h all halt 10 v_s >= 50 error soft\"\nrun 10\n")
+with open("halt-var.lmp", "w") as f:
+    f.write("units lj\nvariable s equal step\nvariable e string soft\n"
+            "fix h all halt 10 v_s >= 50 error ${e}\nrun 10\n")
+with open("include-if.lmp", "w") as f:
+    f.write("units lj\nif \"1 > 0\" then \"include more.lmp\"\nrun 10\n")
 lines = open(lmp_in).read().splitlines()
 pair_line = 1 + next(i for i, l in enumerate(lines) if l.startswith("pair_coeff"))
 if_line = 1 + next(i for i, l in enumerate(lines) if l.startswith('if "${write}'))
@@ -236,6 +263,10 @@ cases = [
     (["timeout.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "timeout.lmp:2"),
     (["partition.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"],
      "partition.lmp:3"),
+    (["halt-if.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "halt-if.lmp:4"),
+    (["halt-var.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"], "halt-var.lmp:4"),
+    (["include-if.lmp", "--format", "lammps-run", "--every", "5", "--preset", "self-diffusion"],
+     "include-if.lmp:2"),
     (["bad.lmp", *insitu, "--preset", "self-diffusion"], f"bad.lmp:{pair_line}"),
     # LAMMPS's Error::one (MPI_Abort): a variable the input needs and was not given
     ([lmp_in, "--format", "lammps-run", "--every", "5", "--lammps-args", "-var dir .", "--preset", "self-diffusion"],

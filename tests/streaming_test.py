@@ -109,6 +109,16 @@ i, _ = gk(lj3, "--timestep", "0.005", "--max-lag", "10", "--begin", str(first), 
           str(first + 2 * ((round(9 / 0.025) - first) // 2) + 1), "--stride", "2")
 check(difference(s, i) == 0, f"--time-begin/--time-end: the frames of --begin/--end: "
       f"{difference(s, i):.1e}")
+# Times computed as step x --timestep are at a bound within their rounding: step 115 x 0.005 is
+# 0.5750000000000001, which --time-end 0.575 takes (frames every 5 steps: 7 to 23).
+r = [subprocess.run([binary, "omega", lj3, "--var", "position", "--timestep", "0.005", *x, "--json"],
+                    capture_output=True, text=True) for x in
+     (["--time-begin", "0.175", "--time-end", "0.575"], ["--begin", "7", "--end", "24"])]
+samples = [json.loads(x.stdout)["results"][0]["scalars"]["samples"] if x.returncode == 0 else None
+           for x in r]
+check(samples[0] is not None and samples[0] == samples[1],
+      f"--time-begin 0.175 --time-end 0.575 with --timestep 0.005: frames 7 to 23: {samples}")
+
 # Times that go back (a made-up ITEM: TIME that jumps ahead at frame 400, then back): the
 # frames are then taken as they are read (to frame 400, past --time-end), the series held
 # whole, with a warning.

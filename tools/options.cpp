@@ -460,7 +460,8 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     using Kind = mapping::VariableKind;
     if (shared) {
         if (in.format == "lammps-run")
-            alone("a LAMMPS run in-situ");
+            throw InputError(file + ": in-situ, LAMMPS runs in cg's one process: run cg without "
+                                    "mpirun");
         else if (!columns.empty() || (!trajectory_format && io::is_table(file)))
             alone(file + " is a table");
         else if (spec.kind != Kind::Position && spec.kind != Kind::Com &&

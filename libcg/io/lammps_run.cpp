@@ -6,6 +6,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -66,13 +67,45 @@ std::string_view unquoted(std::string_view w) {
     return w;
 }
 
-// An `if` whose commands include a run ("run 100" among its quoted commands).
-bool runs_inside(const std::string& text) {
+// The words of a command with its quotes taken as spaces: the commands an `if` or a
+// `partition` gives LAMMPS, word by word.
+std::vector<std::string> unquoted_words(const std::string& text) {
     std::string spaced = text;
     for (char& ch : spaced)
         if (ch == '"' || ch == '\'') ch = ' ';
-    const auto w = words_of(spaced);
-    return std::find(w.begin() + 1, w.end(), "run") != w.end();
+    return words_of(spaced);
+}
+
+// An `if` or `partition` whose commands include a run or an include ("run 100" among its
+// quoted commands): LAMMPS would run it whole, unsampled.
+std::string runs_inside(const std::vector<std::string>& w) {
+    for (const char* word : {"run", "include"})
+        if (std::find(w.begin() + 1, w.end(), word) != w.end()) return word;
+    return {};
+}
+
+// What would end a run early, which acts on one of cg's pieces at a time (each a run of its
+// own): a fix halt whose error is soft or continue (or a variable), a timer timeout that is not
+// off. Found in a command's words, those of an `if` included. Empty where there is none.
+std::string ends_runs_early(const std::vector<std::string>& w) {
+    auto lower = [](std::string v) {
+        for (char& ch : v)
+            ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+        return v;
+    };
+    for (std::size_t k = 0; k < w.size(); ++k) {
+        if (w[k] == "halt")
+            for (std::size_t e = k + 1; e + 1 < w.size(); ++e)
+                if (w[e] == "error" &&
+                    (w[e + 1] == "soft" || w[e + 1] == "continue" ||
+                     w[e + 1].find('$') != std::string::npos || w[e + 1].rfind("v_", 0) == 0))
+                    return fmt::format("a fix halt with `error {}`", w[e + 1]);
+        if (w[k] == "timer")
+            for (std::size_t e = k + 1; e + 1 < w.size(); ++e)
+                if (w[e] == "timeout" && lower(w[e + 1]) != "off" && lower(w[e + 1]) != "unlimited")
+                    return fmt::format("a timer timeout of {}", w[e + 1]);
+    }
+    return {};
 }
 
 std::size_t count_triple_quotes(const std::string& s) {
@@ -151,30 +184,23 @@ void read_into(const std::string& path, std::vector<LammpsCommand>& out, int dep
                     where, kw));
             }
         }
-        if ((c.word == "if" || c.word == "partition") && runs_inside(text))
-            throw InputError(fmt::format(
-                "{}: `{}`: a run inside an `{}` would not be sampled: write it as a run of its "
-                "own",
-                where, trim(text), c.word));
+        const auto uw = unquoted_words(text);
+        if (c.word == "if" || c.word == "partition")
+            if (const auto inside = runs_inside(uw); !inside.empty())
+                throw InputError(fmt::format(
+                    "{}: `{}`: {} inside `{}` would not be sampled: write it as a command of "
+                    "its own",
+                    where, trim(text), inside == "run" ? "a run" : "an include", c.word));
         // What ends a run early acts on one of cg's pieces at a time, each a run of its own:
-        // the run would go on to its end.
-        if (c.word == "fix" && w.size() > 3 && w[3] == "halt")
-            for (std::size_t k = 4; k + 1 < w.size(); ++k)
-                if (w[k] == "error" && (w[k + 1] == "soft" || w[k + 1] == "continue"))
-                    throw InputError(fmt::format(
-                        "{}: `{}`: in-situ, cg runs each run in pieces of --every steps, and a "
-                        "fix halt that ends the run (error {}) would end only a piece: give it "
-                        "`error hard` (LAMMPS then stops, and cg with it), or write a dump and "
-                        "read that",
-                        where, trim(text), w[k + 1]));
-        if (c.word == "timer")
-            for (std::size_t k = 1; k + 1 < w.size(); ++k)
-                if (w[k] == "timeout" && w[k + 1] != "off")
-                    throw InputError(fmt::format(
-                        "{}: `{}`: in-situ, cg runs each run in pieces of --every steps, which "
-                        "LAMMPS's timeout does not stop: leave it out (the batch system's limit "
-                        "still ends the job), or write a dump and read that",
-                        where, trim(text)));
+        // the run would go on to its end, or never end.
+        if (c.word == "fix" || c.word == "timer" || c.word == "if")
+            if (const auto early = ends_runs_early(uw); !early.empty())
+                throw InputError(fmt::format(
+                    "{}: `{}`: in-situ, cg runs each run in pieces of --every steps, and {} "
+                    "would end or skip only the pieces: leave it out, or give a fix halt "
+                    "`error hard` (LAMMPS then stops, and cg with it), or write a dump and read "
+                    "that",
+                    where, trim(text), early));
         const bool quit = c.word == "quit";
         out.push_back(std::move(c));
         if (quit) break;
@@ -275,7 +301,7 @@ class LammpsRun {
   public:
     LammpsRun(const std::string& path, const LammpsRunOptions& o)
         : path_(path), every_(static_cast<std::int64_t>(o.every)), from_run_(o.from_run),
-          script_(read_lammps_input(path)), globals_(o.global_values) {
+          script_(read_lammps_input(path)), globals_(o.global_values), warn_(o.warn) {
         running().log.clear();
         if (o.every == 0)
             throw InputError(path + ": a LAMMPS input read in-situ needs --every N (a scene's "
@@ -338,6 +364,12 @@ class LammpsRun {
     /// Runs on to the next step to sample; false at the end of the input.
     bool advance() {
         for (;;) {
+            if (stopped_) {
+                // The rest of the input as LAMMPS runs it after a timeout: its runs skipped.
+                while (next_ < script_.size() && script_[next_].word != "quit")
+                    execute(script_[next_].text, script_[next_]), ++next_;
+                return false;
+            }
             if (in_run_) {
                 const std::int64_t now = step();
                 if (now >= run_end_) {
@@ -348,6 +380,18 @@ class LammpsRun {
                 execute(fmt::format("run {} start {} stop {} pre no post no", target - now,
                                     run_start_, run_stop_),
                         *run_command_);
+                if (step() == now) {
+                    // LAMMPS skipped the piece: a fix halt or a timeout (one cg did not see in
+                    // the input) ended the run, and LAMMPS skips every run after it.
+                    if (warn_)
+                        warn_(fmt::format(
+                            "{}:{}: LAMMPS stopped the run at step {} (a fix halt or a timer "
+                            "timeout): the frames end there",
+                            run_command_->file, run_command_->line, now));
+                    end_run();
+                    stopped_ = true;
+                    continue;
+                }
                 if (sample_here()) return true;
                 continue;
             }
@@ -682,6 +726,8 @@ class LammpsRun {
     std::int64_t run_atimestep_ = 0;
     const LammpsCommand* run_command_ = nullptr;
     std::optional<std::size_t> counted_;
+    WarningHandler warn_;
+    bool stopped_ = false; ///< LAMMPS ended the runs early (a halt or a timeout)
 };
 
 class LammpsRunReader final : public Reader {
