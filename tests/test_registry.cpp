@@ -56,6 +56,13 @@ TEST(LammpsInput, JoinsContinuationsDropsCommentsAndExpandsIncludes) {
     EXPECT_EQ(c[7].word, "quit"); // nothing after quit
 }
 
+TEST(LammpsInput, TakesHaltsThatStopLammpsAndTimeoutsThatAreOff) {
+    const std::string path = test::scratch("lmp-taken.lmp");
+    test::write_file(path, "fix a all halt 10 bondmax > 1.5\nfix b all halt 10 v_s > 1 error hard\n"
+                           "timer timeout off\ntimer timeout UNLIMITED\ntimer full\nrun 10\n");
+    EXPECT_EQ(io::read_lammps_input(path).size(), 6u);
+}
+
 TEST(LammpsInput, RefusesWhatCannotRunPieceByPiece) {
     auto refused = [](const std::string& text, const std::string& says) {
         const std::string path = test::scratch("lmp-refused.lmp");
@@ -73,7 +80,12 @@ TEST(LammpsInput, RefusesWhatCannotRunPieceByPiece) {
     refused("run 10 start\n", "needs a value");
     refused("include ${file}\n", "no variable in it");
     refused("include /nonexistent/part.lmp\n", "lmp-refused.lmp:1");
-    refused("if \"${a} > 1\" then \"run 10\"\n", "inside an `if`");
+    refused("if \"${a} > 1\" then \"run 10\"\n", "a run inside `if`");
+    refused("if \"${a} > 1\" then \"include more.lmp\"\n", "an include inside `if`");
+    refused("fix h all halt 10 v_s >= 5 message no error continue\n", "error continue");
+    refused("if \"1 > 0\" then 'fix h all halt 10 v_s >= 5 error soft'\n", "error soft");
+    refused("fix h all halt 10 v_s >= 5 error ${e}\n", "error ${e}");
+    refused("timer full timeout 0:10:00\n", "timer timeout of 0:10:00");
     refused("print \"\"\"\nnever closed\n", "not closed");
     EXPECT_THROW(io::read_lammps_input(test::scratch("no-such-input.lmp")), FileError);
 }
