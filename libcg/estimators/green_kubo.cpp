@@ -1965,9 +1965,10 @@ std::size_t GreenKuboStream::block_frames() const {
 
 results::Result GreenKuboStream::finish(const mapping::Series& mapped) {
     if (sums_->frames() != sums_->local())
-        throw StreamPlanChanged(fmt::format("{}: {} frames were counted before reading and {} "
-                                            "mapped (a repeated frame left out)",
-                                            mapped.source, sums_->local(), sums_->frames()));
+        throw StreamPlanChanged(fmt::format(
+            "{}: {} frames were counted before reading and {} mapped (a frame repeated within "
+            "the file left out, or an in-situ run stopped early)",
+            mapped.source, sums_->local(), sums_->frames()));
     mapping::Series header = mapped;
     if (ranks_ && ranks_->parallel()) {
         // Every rank's sums to rank 0, and its frames' times (without those before its part).
