@@ -193,8 +193,10 @@ void TransportOptions::prepare(mapping::VariableSpec& spec, bool table) const {
                              "not table columns");
         spec.kind = mapping::VariableKind::Position;
         if (spec.components.empty()) spec.components = "xyz";
-        // The velocity route needs no positions: they are neither unwrapped nor kept.
+        // The velocity route needs no positions: they are neither unwrapped nor kept; the
+        // Einstein route no velocities.
         spec.positions = route == "einstein";
+        spec.velocities = route != "einstein";
     }
     if (preset == "viscosity" || preset == "thermal-conductivity") {
         if (!table) throw InputError(fmt::format("{} needs flux columns (--column ...)", preset));

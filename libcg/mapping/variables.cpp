@@ -957,7 +957,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                : is_com ? fmt::format("centre of mass {} of '{}'{}", spec.components, spec.select,
                                       spec.per_molecule ? " (each molecule)" : "")
                         : fmt::format("position {} of '{}'", spec.components, spec.select);
-    bool velocities = f.has_velocities();
+    bool velocities = f.has_velocities() && spec.velocities;
     const std::size_t first_frame = frames.index();
     out.xdot_route = velocities ? "exact (velocities)" : "";
     if (!spec.averaged.empty() && !is_position)
@@ -1124,7 +1124,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     out.follows_frames = positions && unwrap.used() == "continuity" &&
                          !((fold || is_distance) && single(members) && single(members_b));
     set_spacing(out, warn);
-    if (!velocities)
+    if (!velocities && spec.velocities)
         out.notes.push_back(
             "no velocities in the trajectory: no exact Ẋ (use the position-only routes)");
     return out;

@@ -72,6 +72,9 @@ struct VariableSpec {
     /// False when only Ẋ is wanted (a Green-Kubo integral of velocities): X is then neither
     /// unwrapped nor stored (Series::x stays empty). Position and com variables only.
     bool positions = true;
+    /// False when Ẋ is not wanted (the Einstein route: positions only): velocities in the file
+    /// are then not stored (Series::xdot stays empty).
+    bool velocities = true;
 
     // Cells: fields of a grid of smooth cells (eq. 93), one replica per cell.
     std::array<std::size_t, 3> cells{4, 4, 4}; ///< cells per box edge
