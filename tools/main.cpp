@@ -3,7 +3,6 @@
 
 #include <gsl/gsl_errno.h>
 
-#include <algorithm>
 #include <iostream>
 #include <string>
 #include <vector>

@@ -553,17 +553,21 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     }
     auto reader = in.open(files, common);
     io::FrameSelection selection = in.frames();
-    if (stream && (selection.time_begin || selection.time_end) && in.format == "lammps-run") {
-        // In-situ, the times of the frames are LAMMPS's as it runs: not counted before.
-        warn(common, file + ": in-situ, the frames of a selection by time (--time-begin, "
-                            "--time-end) are not counted before the run: the series is held in "
-                            "memory, not streamed (leave out an equilibration with --from-run "
-                            "and --begin to stream it)");
+    // Where the frames cannot be counted before they are read, the stream is declined: the
+    // series is mapped whole, said in a warning (`advice`: how to make it stream).
+    auto decline = [&](const std::string& why, const std::string& advice) {
+        warn(common, why + ": the series is held in memory, not streamed" + advice);
         stream->declined = true;
-        stream->why = file + ": in-situ, a selection by time is not counted before the run";
+        stream->why = why;
         stream = nullptr;
-    }
-    if ((stream || split) && (selection.time_begin || selection.time_end)) {
+    };
+    const bool by_time = selection.time_begin || selection.time_end;
+    if (stream && by_time && in.format == "lammps-run")
+        // In-situ, the times of the frames are LAMMPS's as it runs.
+        decline(file + ": in-situ, the frames of a selection by time (--time-begin, --time-end) "
+                       "are not counted before the run",
+                " (leave out an equilibration with --from-run and --begin to stream it)");
+    if ((stream || split) && by_time) {
         // A selection by time, made one by index from the frame times in the reader's index
         // (the frame headers it scans to count them): where those are not known or decrease, the
         // frames are not counted before they are read.
@@ -575,10 +579,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                             "--time-end) are not known before they are read, or they decrease",
                             file);
             if (stream) {
-                warn(common, why + ": the series is held in memory, not streamed");
-                stream->declined = true;
-                stream->why = why;
-                stream = nullptr;
+                decline(why, "");
             } else {
                 if (ranks->rank != 0) throw parallel::RankDone{};
                 held.release(common);
@@ -589,16 +590,11 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     }
     if (stream && in.format == "lammps-run") {
         // In-situ, the frames are counted from the input's runs (after those before the first
-        // sampled one have run): where they cannot be, the series is held whole.
+        // sampled one have run).
         try {
             (void)reader->frame_count();
         } catch (const io::FramesNotKnownAhead& e) {
-            warn(common, fmt::format("{}; the series is held in memory, not streamed (write the "
-                                     "later runs' steps as numbers to stream it)",
-                                     e.what()));
-            stream->declined = true;
-            stream->why = e.what();
-            stream = nullptr;
+            decline(e.what(), " (write the later runs' steps as numbers to stream it)");
         }
     }
     if (stream || split) {

@@ -125,19 +125,14 @@ struct FrameSelection {
 /// with the bound rounded to a float32, so that --time-begin 1.05 takes the frame stored as
 /// 1.0499999523 (what `cg info` shows as 1.05); a double within 4 roundings of the bound is at
 /// it (step 115 x 0.005 is 0.5750000000000001, at --time-end 0.575).
-inline double time_slack(double t, double bound) {
-    if (static_cast<double>(static_cast<float>(t)) == t) return 0;
-    return 4 * std::numeric_limits<double>::epsilon() * std::max(std::abs(t), std::abs(bound));
-}
-inline double time_bound_as_stored(double t, double bound) {
-    const bool single = static_cast<double>(static_cast<float>(t)) == t;
-    return single ? static_cast<double>(static_cast<float>(bound)) : bound;
-}
 inline bool before_time(double t, double bound) {
-    return t < time_bound_as_stored(t, bound) - time_slack(t, bound);
+    if (static_cast<double>(static_cast<float>(t)) == t)
+        return t < static_cast<double>(static_cast<float>(bound));
+    return t < bound - 4 * std::numeric_limits<double>::epsilon() *
+                           std::max(std::abs(t), std::abs(bound));
 }
 inline bool after_time(double t, double bound) {
-    return t > time_bound_as_stored(t, bound) + time_slack(t, bound);
+    return before_time(-t, -bound); // the rounding to a float32 is symmetric
 }
 
 /// A selection by time made one by index (begin, end, stride): the frames SelectedFrames takes,
