@@ -9,6 +9,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 using namespace cg;
 using cg::test::data;
@@ -293,4 +294,119 @@ TEST(LammpsDump, SelectionByTime) {
     auto plain = io::open(data("lj.dump"));
     io::SelectedFrames bad(*plain, sel);
     EXPECT_THROW(bad.next(f), InputError);
+}
+
+// The count in parts (threads, ranks under mpirun) gives the index of one scan from the start:
+// the same frames, times and places, for any number of parts (more parts than frames too), on
+// LAMMPS's own files and on the shapes scripts make (blank lines between frames, CRLF, a run cut
+// off); where it cannot (an item spelt another way, a frame short of an atom) it says so, and
+// the count from the start is what the reader gives.
+TEST(LammpsDump, CountInPartsGivesTheIndexOfOneScan) {
+    const std::string lj = slurp(data("lj.dump"));
+    auto with_crlf = [](const std::string& t) {
+        std::string out;
+        for (char c : t) {
+            if (c == '\n') out += '\r';
+            out += c;
+        }
+        return out;
+    };
+    std::string blank_lines = lj;
+    for (std::size_t p = frame_start(blank_lines, 1); p != std::string::npos;
+         p = blank_lines.find("ITEM: TIMESTEP", p + 20))
+        blank_lines.insert(p, "\n  \n");
+    // A bad atom line late in the file: the index is not disturbed (the count skips atom lines),
+    // and the error, when the frame is read, names the same line.
+    std::string bad_atom = lj;
+    const std::size_t bad_line = bad_atom.find('\n', frame_start(bad_atom, 44) + 300) + 1;
+    bad_atom.replace(bad_line, bad_atom.find('\n', bad_line) - bad_line, "4 1 0.1 zz 0.2");
+    const std::vector<std::pair<std::string, std::string>> files{
+        {"lj", lj},
+        {"atom", slurp(data("lj-atom.dump"))}, // ITEM: UNITS and ITEM: TIME before the step
+        {"triclinic", slurp(data("triclinic.dump"))},
+        {"crlf", with_crlf(lj)},
+        {"blank", blank_lines},
+        {"cut", lj.substr(0, frame_start(lj, 30) + 777)},
+        {"cut-header", lj.substr(0, frame_start(lj, 50) + 20)},
+        {"bad-atom", bad_atom},
+    };
+    for (const auto& [name, text] : files) {
+        const std::string path = scratch(name + ".dump");
+        write_file(path, text);
+        auto one = io::open(path);
+        const std::size_t n = one->frame_count();
+        for (std::size_t parts : {2u, 3u, 5u, 8u, 13u, 64u}) {
+            io::ReadOptions o;
+            auto r = io::open(path, "", o);
+            ASSERT_TRUE(io::count_in_parts(*r, parts)) << name << ", " << parts << " parts";
+            ASSERT_EQ(r->frame_count(), n) << name << ", " << parts << " parts";
+            for (std::size_t k = 0; k < n; ++k)
+                ASSERT_EQ(r->indexed_time(k), one->indexed_time(k)) << name << " frame " << k;
+            for (std::size_t k : {std::size_t{0}, n / 3, std::size_t{44}, n - 2, n - 1}) {
+                if (k >= n) continue;
+                Frame a, b;
+                std::string ea, eb;
+                try {
+                    one->seek(k);
+                    one->next(a);
+                } catch (const Error& e) {
+                    ea = e.what();
+                }
+                try {
+                    r->seek(k);
+                    r->next(b);
+                } catch (const Error& e) {
+                    eb = e.what();
+                }
+                ASSERT_EQ(ea, eb) << name << " frame " << k;
+                EXPECT_EQ(a.step, b.step) << name << " frame " << k;
+                EXPECT_EQ(a.positions, b.positions) << name << " frame " << k;
+            }
+        }
+        if (name == "bad-atom") {
+            one->seek(44);
+            Frame f;
+            try {
+                one->next(f);
+                ADD_FAILURE() << "the bad atom line was read";
+            } catch (const FormatError& e) {
+                EXPECT_NE(std::string(e.what()).find("zz"), std::string::npos) << e.what();
+            }
+        }
+    }
+    // Where the parts do not meet as one scan's frames would, the count is not taken from them,
+    // and frame_count() scans from the start (and says what is wrong).
+    std::string short_frame = lj; // frame 40 lacks an atom line: the scan stops with an error
+    short_frame.erase(frame_start(short_frame, 40) + 400,
+                      short_frame.find('\n', frame_start(short_frame, 40) + 400) -
+                          (frame_start(short_frame, 40) + 400) + 1);
+    for (std::size_t parts : {2u, 3u, 4u, 7u}) {
+        const std::string path = scratch("short.dump");
+        write_file(path, short_frame);
+        auto r = io::open(path);
+        EXPECT_FALSE(io::count_in_parts(*r, parts)) << parts << " parts";
+        EXPECT_THROW(r->frame_count(), FormatError);
+    }
+    // An atom line that reads ITEM: TIMESTEP (the count skips atom lines unread; the frame is
+    // refused when read), just after the middle byte: the second part's search takes it for a
+    // frame, and the first part, reading on, does not meet it. A frame's item spelt another way
+    // ("ITEM:  TIMESTEP") is passed by the search, and the part before reads it as one scan would.
+    std::size_t odd = 0;
+    while (frame_start(lj, static_cast<int>(odd) + 1) <= lj.size() / 2)
+        ++odd;
+    std::string odd_line = lj;
+    const std::size_t at = odd_line.find('\n', lj.size() / 2) + 1;
+    ASSERT_GT(at, frame_start(lj, static_cast<int>(odd)) + 400);
+    ASSERT_LT(at + 200, frame_start(lj, static_cast<int>(odd) + 1));
+    odd_line.replace(at, odd_line.find('\n', at) - at, "ITEM: TIMESTEP");
+    std::string odd_item = lj;
+    odd_item.replace(frame_start(odd_item, static_cast<int>(odd) + 1), 14, "ITEM:  TIMESTEP");
+    for (const auto& [name, text, joins] : std::vector<std::tuple<std::string, std::string, bool>>{
+             {"odd-line", odd_line, false}, {"odd-item", odd_item, true}}) {
+        const std::string path = scratch(name + ".dump");
+        write_file(path, text);
+        auto r = io::open(path);
+        EXPECT_EQ(io::count_in_parts(*r, 2), joins) << name;
+        EXPECT_EQ(r->frame_count(), 51u) << name;
+    }
 }

@@ -327,6 +327,81 @@ void RankWarnings::say(const estimators::Ranks& ranks, const Common& common,
 
 namespace {
 
+// Under mpirun the ranks count the frames of a file at once: each scans its own part of the
+// bytes (io::IndexPart), and every rank takes the parts joined as its index. Where the reader
+// does not count in parts (gzip, binary formats, whose count is cheap) or the parts do not meet,
+// frame_count() scans the whole file on each rank, as without mpirun.
+void share_count(io::Reader& reader, const estimators::Ranks& ranks) {
+    // Every rank's values, concatenated in rank order, on every rank.
+    auto everyone = [&ranks](const std::vector<double>& mine) {
+        auto all = ranks.gather(mine);
+        std::vector<double> n{static_cast<double>(all.size())};
+        ranks.broadcast(n);
+        all.resize(static_cast<std::size_t>(n[0]));
+        ranks.broadcast(all);
+        return all;
+    };
+    const std::uint64_t size = reader.progress().total;
+    const auto start = size ? reader.part_start(size * ranks.rank / ranks.size) : std::nullopt;
+    std::vector<std::uint64_t> starts;
+    for (double v : everyone({start ? static_cast<double>(*start) : -1.0})) {
+        if (v < 0) return;
+        starts.push_back(static_cast<std::uint64_t>(v));
+    }
+    const io::PartRanges ranges = io::part_ranges(starts, size);
+    // A part as numbers: ok, from, end, lines, natoms, first and last step, complete, the number
+    // of marks, then their offsets, line numbers and times. Doubles hold all of them exactly
+    // below 2^53 (a step beyond makes the part not ok).
+    std::vector<double> mine;
+    if (ranges.from[ranks.rank] < ranges.to[ranks.rank]) {
+        const auto p = reader.index_part(ranges.from[ranks.rank], ranges.to[ranks.rank]);
+        constexpr double exact = 9007199254740992.0;
+        const bool ok = p.ok && std::abs(static_cast<double>(p.first_step)) < exact &&
+                        std::abs(static_cast<double>(p.last_step)) < exact;
+        mine = {ok ? 1.0 : 0.0,
+                static_cast<double>(p.from),
+                static_cast<double>(p.end),
+                static_cast<double>(p.lines),
+                static_cast<double>(p.natoms),
+                static_cast<double>(p.first_step),
+                static_cast<double>(p.last_step),
+                static_cast<double>(p.complete),
+                static_cast<double>(p.offsets.size())};
+        for (auto v : p.offsets)
+            mine.push_back(static_cast<double>(v));
+        for (auto v : p.line_numbers)
+            mine.push_back(static_cast<double>(v));
+        mine.insert(mine.end(), p.times.begin(), p.times.end());
+    }
+    const auto all = everyone(mine);
+    std::vector<io::IndexPart> parts;
+    std::size_t at = 0;
+    for (std::size_t k = 0; k < ranks.size; ++k) {
+        if (ranges.from[k] >= ranges.to[k]) continue;
+        if (at + 9 > all.size()) return;
+        io::IndexPart p;
+        const double* v = all.data() + at;
+        p.ok = v[0] == 1.0;
+        p.from = static_cast<std::uint64_t>(v[1]);
+        p.end = static_cast<std::uint64_t>(v[2]);
+        p.lines = static_cast<std::int64_t>(v[3]);
+        p.natoms = static_cast<std::size_t>(v[4]);
+        p.first_step = static_cast<std::int64_t>(v[5]);
+        p.last_step = static_cast<std::int64_t>(v[6]);
+        p.complete = static_cast<std::size_t>(v[7]);
+        const auto n = static_cast<std::size_t>(v[8]);
+        if (at + 9 + 3 * n > all.size()) return;
+        for (std::size_t i = 0; i < n; ++i) {
+            p.offsets.push_back(static_cast<std::uint64_t>(v[9 + i]));
+            p.line_numbers.push_back(static_cast<std::int64_t>(v[9 + n + i]));
+            p.times.push_back(v[9 + 2 * n + i]);
+        }
+        at += 9 + 3 * n;
+        parts.push_back(std::move(p));
+    }
+    (void)reader.join_index(parts); // false: frame_count() scans the whole file
+}
+
 // Under mpirun (a command other than the streamed self-diffusion), each rank maps its share of
 // the selected frames and rank 0 joins the parts in rank order: a rank's part as numbers, its
 // header first (frames, replicas, dim, then the sizes of x, xdot, x_wrapped, a and time). Rank 0
@@ -552,6 +627,9 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         provenance.add_input(topology);
     }
     auto reader = in.open(files, common);
+    if (const auto* all = parallel::ranks();
+        all && all->parallel() && (stream || split) && in.format != "lammps-run")
+        share_count(*reader, *all);
     io::FrameSelection selection = in.frames();
     // Where the frames cannot be counted before they are read, the stream is declined: the
     // series is mapped whole, said in a warning (`advice`: how to make it stream).

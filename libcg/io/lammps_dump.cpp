@@ -7,6 +7,7 @@
 #include "io/text_source.hpp"
 
 #include <fmt/format.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <charconv>
@@ -209,6 +210,11 @@ class LammpsDumpReader final : public Reader {
     }
 
     std::size_t frame_count() override {
+        // A large file is counted by the threads at once, each scanning its part of the bytes.
+        if (!index_complete_ && src_.mapped_data() && src_.max_text_size() >= (32u << 20) &&
+            !omp_in_parallel() && omp_get_max_threads() > 1 &&
+            count_in_parts(*this, static_cast<std::size_t>(omp_get_max_threads())))
+            return n_complete_;
         if (!index_complete_) {
             auto saved_offset = src_.offset();
             auto saved_line = src_.line_number() + 1;
@@ -236,6 +242,115 @@ class LammpsDumpReader final : public Reader {
             truncated_ = false; // reported when reached by next()
         }
         return n_complete_;
+    }
+
+    std::optional<std::uint64_t> part_start(std::uint64_t byte) override {
+        const char* base = src_.mapped_data();
+        if (!base) return std::nullopt; // gzip: counted by one scan from the start
+        const std::string_view text(base, src_.max_text_size());
+        if (byte == 0) return 0;
+        // The first line at or after `byte` that reads ITEM: TIMESTEP, back over the pairs of
+        // lines LAMMPS may write before it (ITEM: TIME, ITEM: UNITS). A frame the search misses
+        // (its item spelt another way) makes the parts not meet, and the file is counted whole.
+        const std::size_t p = text.find("\nITEM: TIMESTEP", byte - 1);
+        if (p == std::string_view::npos) return text.size();
+        std::size_t start = p + 1;
+        auto line_before = [&text](std::size_t at) {
+            if (at < 2) return std::string_view::npos;
+            const std::size_t nl = text.rfind('\n', at - 2);
+            return nl == std::string_view::npos ? 0 : nl + 1;
+        };
+        for (int pair = 0; pair < 2; ++pair) {
+            const std::size_t value = line_before(start);
+            const std::size_t item = value == std::string_view::npos ? value : line_before(value);
+            if (item == std::string_view::npos) break;
+            const auto line = text.substr(item, value - 1 - item); // without its '\n'
+            if (!starts_with(line, "ITEM:")) break;
+            const std::string name = item_name(line.substr(5));
+            if (name != "TIME" && name != "UNITS") break;
+            start = item;
+        }
+        return start;
+    }
+
+    IndexPart index_part(std::uint64_t from, std::uint64_t to) override {
+        IndexPart part;
+        if (!src_.mapped_data()) return part;
+        ReadOptions o = options_;
+        o.warn = nullptr;
+        try {
+            // A reader of its own (a thread's): the frames from `from` up to the first that
+            // starts at or after `to`, which is read and left to the next part.
+            LammpsDumpReader scan(path_, std::move(o));
+            scan.src_.seek(from, 1);
+            std::vector<std::int64_t> steps;
+            while (scan.skip()) {
+                if (scan.index_[scan.position_ - 1].offset >= to) break;
+                steps.push_back(scan.last_step_);
+            }
+            std::size_t n = 0;
+            while (n < scan.index_.size() && scan.index_[n].offset < to)
+                ++n;
+            part.from = from;
+            if (n < scan.index_.size()) { // another frame follows
+                part.end = scan.index_[n].offset;
+                part.lines = scan.index_[n].line - 1;
+                part.complete = n;
+            } else {
+                part.end = src_.max_text_size();
+                part.complete = std::min(n, scan.n_complete_);
+            }
+            // No complete frame: a run cut off in the part's one frame (the part before checked
+            // its header against its own frames when it read it past its end).
+            if (steps.size() < part.complete || (part.complete == 0 && n != 1)) return IndexPart{};
+            part.natoms = part.complete ? scan.natoms0_ : 0;
+            part.first_step = part.complete ? steps.front() : 0;
+            part.last_step = part.complete ? steps[part.complete - 1] : 0;
+            for (std::size_t k = 0; k < n; ++k) {
+                part.offsets.push_back(scan.index_[k].offset);
+                part.line_numbers.push_back(scan.index_[k].line);
+                part.times.push_back(
+                    scan.index_[k].time.value_or(std::numeric_limits<double>::quiet_NaN()));
+            }
+            part.ok = true;
+        } catch (const std::exception&) {
+            return IndexPart{}; // the scan from the start says what is wrong
+        }
+        return part;
+    }
+
+    bool join_index(const std::vector<IndexPart>& parts) override {
+        std::vector<Mark> index;
+        std::uint64_t at = 0;
+        std::int64_t lines_before = 0;
+        std::int64_t step = std::numeric_limits<std::int64_t>::min();
+        std::size_t complete = 0;
+        for (std::size_t k = 0; k < parts.size(); ++k) {
+            const IndexPart& p = parts[k];
+            const bool last = k + 1 == parts.size();
+            // Each part starts where the one before stopped, with its atom count and a step not
+            // below; only the last ends in a frame cut off, or is that frame alone.
+            const bool cut_alone = last && p.complete == 0;
+            if (!p.ok || p.from != at || (p.complete == 0 && !cut_alone) ||
+                (!cut_alone && (p.natoms != parts[0].natoms || p.first_step < step)) ||
+                p.offsets.size() != p.line_numbers.size() || p.offsets.size() != p.times.size() ||
+                p.offsets.size() < p.complete || (!last && p.offsets.size() != p.complete))
+                return false;
+            for (std::size_t i = 0; i < p.offsets.size(); ++i)
+                index.push_back(
+                    {p.offsets[i], p.line_numbers[i] + lines_before,
+                     std::isnan(p.times[i]) ? std::nullopt : std::optional<double>(p.times[i])});
+            step = p.last_step;
+            complete += p.complete;
+            lines_before += p.lines;
+            at = p.end;
+        }
+        if (parts.empty() || at != src_.max_text_size()) return false;
+        index_ = std::move(index);
+        n_complete_ = complete;
+        index_complete_ = true;
+        truncated_ = false; // reported when reached by next()
+        return true;
     }
 
     std::optional<double> indexed_time(std::size_t index) override {

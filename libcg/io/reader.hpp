@@ -40,6 +40,22 @@ struct FileInfo {
     void set_lammps_units(const std::string& style);
 };
 
+/// Part of the index of a file's frames, made by a scan of its own bytes: the frames that start
+/// in [from, to) (Reader::index_part), so that several threads or ranks count the frames of one
+/// file at once. Joined in order they give the index one scan from the start makes; where they
+/// do not meet as that scan's frames would, the count is made again by one scan.
+struct IndexPart {
+    bool ok = false;                 ///< false: the part could not be scanned alone
+    std::uint64_t from = 0, end = 0; ///< the first frame's start; the next frame's (or the end)
+    std::int64_t lines = 0;          ///< lines in [from, end)
+    std::size_t natoms = 0;          ///< of its frames (every frame has as many)
+    std::int64_t first_step = 0, last_step = 0;
+    std::size_t complete = 0; ///< complete frames; the marks hold one more when the last is cut off
+    std::vector<std::uint64_t> offsets;     ///< of each frame's first line
+    std::vector<std::int64_t> line_numbers; ///< of each frame's first line, 1 at `from`
+    std::vector<double> times;              ///< each frame's, as its header gives it (NaN: none)
+};
+
 class Reader {
   public:
     virtual ~Reader() = default;
@@ -67,6 +83,17 @@ class Reader {
     /// The time frame `index` has as next() gives it, from the index frame_count() made (the
     /// frame headers), without reading the frame; nullopt where the reader cannot tell so.
     virtual std::optional<double> indexed_time(std::size_t) { return std::nullopt; }
+
+    /// The count in parts (io::count_in_parts; ranks under mpirun): the start of the first frame
+    /// at or after byte `byte` (0 for 0), found by searching the bytes for a frame's first line,
+    /// or the file's size where none follows; nullopt where the format is not counted in parts.
+    virtual std::optional<std::uint64_t> part_start(std::uint64_t) { return std::nullopt; }
+    /// Scans the frames from `from` (a part_start) on while they start before `to`; safe to call
+    /// from several threads at once.
+    virtual IndexPart index_part(std::uint64_t, std::uint64_t) { return {}; }
+    /// Takes the parts (in file order, from byte 0) as the index frame_count() would make; false
+    /// where they do not meet as one scan's frames would (nothing is taken).
+    virtual bool join_index(const std::vector<IndexPart>&) { return false; }
 
     /// Makes the next call of next() return frame `index` (0-based). Throws InputError when
     /// index >= frame_count(). Compressed streams seek by reading from the start.
@@ -140,6 +167,18 @@ inline bool after_time(double t, double bound) {
 /// nullopt where a time of the frames from `begin` to `end` is not known that way, or where the
 /// times decrease; the selection as it is when it has no time.
 std::optional<FrameSelection> by_index(Reader& reader, const FrameSelection& selection);
+
+/// Counts the frames of `reader` in `parts` parts of its bytes, scanned at once on the threads
+/// (OpenMP): Reader::part_start, index_part, join_index. False where the reader is not counted in
+/// parts or the parts did not join (frame_count() then scans the file whole).
+bool count_in_parts(Reader& reader, std::size_t parts);
+/// The bytes each part scans, from the first frames `starts` of the parts (part k's: the first
+/// frame at or after byte size k / parts): part k scans [from[k], to[k]); a part whose first
+/// frame is the part before's, or none, is empty (from == to).
+struct PartRanges {
+    std::vector<std::uint64_t> from, to;
+};
+PartRanges part_ranges(const std::vector<std::uint64_t>& starts, std::uint64_t size);
 
 /// Visits the selected frames of `reader` in order; returns false when there are no more.
 /// Uses seek and skip, so unselected frames are not decoded. Without a stride, frames are read

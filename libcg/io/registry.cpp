@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace cg::io {
@@ -206,6 +207,44 @@ std::size_t Reader::next_batch(std::vector<Frame>& frames, std::size_t max) {
     while (n < max && next(frames[n]))
         ++n;
     return n;
+}
+
+PartRanges part_ranges(const std::vector<std::uint64_t>& starts, std::uint64_t size) {
+    PartRanges r;
+    r.from = starts;
+    r.to.resize(starts.size());
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+        const bool empty = starts[k] >= size || (k > 0 && starts[k] == starts[k - 1]);
+        // To the next part's first frame that is not this one's (the last part: to the end).
+        r.to[k] = empty ? starts[k] : std::numeric_limits<std::uint64_t>::max();
+        for (std::size_t j = k + 1; !empty && j < starts.size(); ++j)
+            if (starts[j] > starts[k]) {
+                r.to[k] = starts[j];
+                break;
+            }
+    }
+    return r;
+}
+
+bool count_in_parts(Reader& reader, std::size_t parts) {
+    const std::uint64_t size = reader.progress().total;
+    if (parts < 2 || size == 0) return false;
+    std::vector<std::uint64_t> starts(parts);
+    for (std::size_t k = 0; k < parts; ++k) {
+        const auto s = reader.part_start(size * k / parts);
+        if (!s) return false;
+        starts[k] = *s;
+    }
+    const PartRanges ranges = part_ranges(starts, size);
+    std::vector<IndexPart> found(parts);
+#pragma omp parallel for schedule(static, 1)
+    for (std::size_t k = 0; k < parts; ++k)
+        if (ranges.from[k] < ranges.to[k])
+            found[k] = reader.index_part(ranges.from[k], ranges.to[k]);
+    std::vector<IndexPart> scanned;
+    for (std::size_t k = 0; k < parts; ++k)
+        if (ranges.from[k] < ranges.to[k]) scanned.push_back(std::move(found[k]));
+    return reader.join_index(scanned);
 }
 
 std::optional<FrameSelection> by_index(Reader& reader, const FrameSelection& sel) {
