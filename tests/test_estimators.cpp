@@ -565,3 +565,46 @@ TEST(ConstrainedAverage, BinnedAndCanonical) {
     for (std::size_t k = 0; k < A.size(); ++k)
         EXPECT_NEAR(A[k], 2 * mx[k], 4 * Ae[k]) << "bin " << k;
 }
+
+// tau_int of a series given in chunks: the same as of the series whole (to rounding) for any
+// chunking, wherever Sokal's window falls within the lags summed; beyond, not converged at that
+// many lags. Three replicas of two components of AR(1) series (tau ~ 10 frames, window ~ 50),
+// one of them far from zero (the sums of products would lose the digits of the spread).
+TEST(IntegratedTimeStream, EqualsTheWholeSeriesForAnyChunks) {
+    using estimators::IntegratedTimeStream;
+    const std::size_t F = 3001, R = 3, d = 2;
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> g;
+    std::vector<double> x(F * R * d);
+    std::vector<double> state(R * d, 0.0);
+    for (std::size_t t = 0; t < F; ++t)
+        for (std::size_t k = 0; k < R * d; ++k) {
+            state[k] = (k % d == 0 ? 0.9 : 0.6) * state[k] + g(rng);
+            x[t * R * d + k] = state[k] + (k == 3 ? 1e6 : 0.0);
+        }
+    const auto whole = estimators::integrated_time(x, F, R, d);
+    ASSERT_TRUE(whole.converged);
+    ASSERT_GT(whole.window, 30u);
+    for (std::size_t lags : {std::size_t{5000}, std::size_t{200}, whole.window})
+        for (std::size_t chunk : {std::size_t{1}, std::size_t{7}, std::size_t{256}, F}) {
+            IntegratedTimeStream s(R, d, F, lags);
+            for (std::size_t t = 0; t < F; t += chunk)
+                s.add(&x[t * R * d], std::min(chunk, F - t));
+            const auto it = s.finish();
+            EXPECT_NEAR(it.tau, whole.tau, 1e-12 * whole.tau)
+                << lags << " lags, chunks of " << chunk;
+            EXPECT_EQ(it.window, whole.window) << lags << " lags, chunks of " << chunk;
+            EXPECT_TRUE(it.converged);
+        }
+    // Fewer lags than the window: not converged, tau summed to them.
+    IntegratedTimeStream short_lags(R, d, F, 20);
+    short_lags.add(x.data(), F);
+    const auto it = short_lags.finish();
+    EXPECT_FALSE(it.converged);
+    EXPECT_EQ(it.window, 20u);
+    EXPECT_GT(it.tau, 5.0);
+    // Fewer than 4 frames: no tau.
+    IntegratedTimeStream few(R, d, 3, 10);
+    few.add(x.data(), 3);
+    EXPECT_FALSE(few.finish().converged);
+}

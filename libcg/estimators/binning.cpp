@@ -83,23 +83,30 @@ double Binning::volume() const {
 
 std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
                             const std::vector<std::size_t>& bins) {
+    std::vector<double> lo(dim, std::numeric_limits<double>::infinity()),
+        hi(dim, -std::numeric_limits<double>::infinity());
+    for (std::size_t k = 0; k < x.size(); ++k) {
+        lo[k % dim] = std::min(lo[k % dim], x[k]);
+        hi[k % dim] = std::max(hi[k % dim], x[k]);
+    }
+    return auto_axes(lo, hi, bins);
+}
+
+std::vector<Axis> auto_axes(const std::vector<double>& lo, const std::vector<double>& hi,
+                            const std::vector<std::size_t>& bins) {
+    const std::size_t dim = lo.size();
     std::vector<Axis> axes(dim);
     for (std::size_t d = 0; d < dim; ++d) {
-        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-        for (std::size_t k = d; k < x.size(); k += dim) {
-            lo = std::min(lo, x[k]);
-            hi = std::max(hi, x[k]);
-        }
-        if (!(hi >= lo)) throw InputError("no samples to bin");
+        if (!(hi[d] >= lo[d])) throw InputError("no samples to bin");
         std::size_t nb = bins.size() == dim ? bins[d] : (bins.empty() ? 50 : bins[0]);
-        if (hi == lo) { // constant variable: one bin of unit width around it
-            axes[d] = {lo - 0.5, lo + 0.5, 1};
+        if (hi[d] == lo[d]) { // constant variable: one bin of unit width around it
+            axes[d] = {lo[d] - 0.5, lo[d] + 0.5, 1};
             continue;
         }
         // The data's range, as numpy.histogram and gmx density take it: the edges at the extremes
         // (the largest sample inside the last bin), so that a uniform density reads uniform in
         // the edge bins too.
-        axes[d] = {lo, hi + 1e-9 * (hi - lo), nb};
+        axes[d] = {lo[d], hi[d] + 1e-9 * (hi[d] - lo[d]), nb};
     }
     return axes;
 }
@@ -107,12 +114,18 @@ std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
 std::vector<Axis> bin_axes(const std::vector<double>& x, std::size_t dim,
                            const std::vector<std::size_t>& bins, const std::vector<double>& range,
                            const std::vector<Axis>& axes) {
+    return bin_axes(dim, bins, range, axes, [&] { return auto_axes(x, dim, bins); });
+}
+
+std::vector<Axis> bin_axes(std::size_t dim, const std::vector<std::size_t>& bins,
+                           const std::vector<double>& range, const std::vector<Axis>& axes,
+                           const std::function<std::vector<Axis>()>& data_range) {
     if (!axes.empty()) return axes;
     if (bins.size() != 1 && bins.size() != dim)
         throw InputError(fmt::format("bins: {} values for a {}-component variable (one for all, "
                                      "or one per component)",
                                      bins.size(), dim));
-    if (range.empty()) return auto_axes(x, dim, bins);
+    if (range.empty()) return data_range();
     if (range.size() != 2 * dim)
         throw InputError(fmt::format("range: {} LO:HI given for a {}-component variable (one "
                                      "per component)",

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -55,6 +56,9 @@ class Binning {
 /// lo/hi are not given.
 std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
                             const std::vector<std::size_t>& bins);
+/// The same from the smallest and largest value of each component.
+std::vector<Axis> auto_axes(const std::vector<double>& lo, const std::vector<double>& hi,
+                            const std::vector<std::size_t>& bins);
 
 /// The axes an estimator bins on: `axes` when given, else `range` (lo, hi per component, the
 /// options' form) with `bins`, else the data's range. Throws InputError when `range` or `bins`
@@ -62,5 +66,9 @@ std::vector<Axis> auto_axes(const std::vector<double>& x, std::size_t dim,
 std::vector<Axis> bin_axes(const std::vector<double>& x, std::size_t dim,
                            const std::vector<std::size_t>& bins, const std::vector<double>& range,
                            const std::vector<Axis>& axes);
+/// The same with the data's axes made by `data_range` (auto_axes), called only when needed.
+std::vector<Axis> bin_axes(std::size_t dim, const std::vector<std::size_t>& bins,
+                           const std::vector<double>& range, const std::vector<Axis>& axes,
+                           const std::function<std::vector<Axis>()>& data_range);
 
 } // namespace cg::estimators

@@ -3,6 +3,7 @@
 #include "estimators/scaling.hpp"
 
 #include <fftw3.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -351,6 +352,139 @@ IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames,
             for (std::size_t t = 0; t <= max_lag; ++t)
                 cov[t] += one[t];
         }
+        const double c0 = cov[0];
+        if (!(c0 > 0)) continue; // constant: no correlation to speak of
+        for (auto& v : cov)
+            v /= c0;
+        auto it = integrated_time(cov);
+        if (it.tau > worst.tau || (!it.converged && worst.converged)) worst = it;
+    }
+    return worst;
+}
+
+} // namespace cg::estimators
+
+namespace cg::estimators {
+
+IntegratedTimeStream::IntegratedTimeStream(std::size_t replicas, std::size_t dim,
+                                           std::size_t frames, std::size_t max_lag)
+    : R_(std::max<std::size_t>(replicas, 1)), d_(dim), L_(std::min(max_lag, frames / 2)),
+      m_(padded_size(std::max<std::size_t>(L_, 1))),
+      threads_(static_cast<std::size_t>(std::max(1, omp_get_max_threads()))) {
+    const std::size_t copies = R_ * d_;
+    shift_.assign(copies, 0.0);
+    head_.assign(copies * L_, 0.0);
+    ring_.assign(copies * 2 * L_, 0.0);
+    total_.assign(copies, 0.0);
+    spectra_.assign(threads_ * d_ * (m_ / 2 + 1), {0.0, 0.0});
+}
+
+void IntegratedTimeStream::add(const double* x, std::size_t frames) {
+    const std::size_t copies = R_ * d_, L = L_;
+    // Shifted by each copy's first value, the products keep their digits where the mean is far
+    // from zero compared with the spread.
+    if (n_ == 0 && frames > 0) std::copy(x, x + copies, shift_.begin());
+    for (std::size_t t = 0; t < frames; ++t) {
+        const double* row = x + t * copies;
+        for (std::size_t k = 0; k < copies; ++k) {
+            const double y = row[k] - shift_[k];
+            total_[k] += y;
+            if (n_ < L) head_[k * L + n_] = y;
+            if (L > 0) ring_[k * 2 * L + L + fill_] = y;
+        }
+        ++n_;
+        if (L > 0 && ++fill_ == L) close_block();
+    }
+}
+
+// The products of the block's values with those up to L frames before, for every copy: the
+// correlation of the block with [the block before, the block], by FFT (padded to m >= 2L: no lag
+// up to L wraps), its spectrum summed per component (the sums of products are transformed back
+// once, at the end).
+void IntegratedTimeStream::close_block() {
+    const std::size_t copies = R_ * d_, L = L_, m = m_, h = m / 2 + 1;
+    const std::size_t q = fill_;
+    fftw_plan forward = cached_plan(true, m);
+#pragma omp parallel num_threads(static_cast <int>(threads_))
+    {
+        double* z = fftw_alloc_real(m);
+        double* b = fftw_alloc_real(m);
+        std::complex<double>* fz = alloc_complex(h);
+        std::complex<double>* fb = alloc_complex(h);
+        const auto thread = static_cast<std::size_t>(omp_get_thread_num());
+#pragma omp for schedule(static)
+        for (std::size_t k = 0; k < copies; ++k) {
+            double* ring = &ring_[k * 2 * L];
+            std::copy(ring, ring + L + q, z);
+            std::fill(z + L + q, z + m, 0.0);
+            std::copy(ring + L, ring + L + q, b);
+            std::fill(b + q, b + m, 0.0);
+            r2c(forward, z, fz);
+            r2c(forward, b, fb);
+            add_product(&spectra_[(thread * d_ + k % d_) * h], fz, fb, h);
+            if (q == L) std::copy(ring + L, ring + 2 * L, ring); // the one before the next
+        }
+        fftw_free(z);
+        fftw_free(b);
+        fftw_free(reinterpret_cast<fftw_complex*>(fz));
+        fftw_free(reinterpret_cast<fftw_complex*>(fb));
+    }
+    if (q == L) fill_ = 0; // a shorter block is the last
+}
+
+double IntegratedTimeStream::last(std::size_t k, std::size_t j) const {
+    const double* ring = &ring_[k * 2 * L_];
+    return j < fill_ ? ring[L_ + fill_ - 1 - j] : ring[L_ - 1 - (j - fill_)];
+}
+
+IntegratedTime IntegratedTimeStream::finish() {
+    IntegratedTime worst;
+    const std::size_t n = n_;
+    if (n < 4) {
+        worst.converged = false;
+        return worst;
+    }
+    if (fill_ > 0 && !flushed_) close_block(); // the last block, shorter
+    flushed_ = true;
+    // The sums of products: the spectra of every thread, in thread order, transformed back.
+    const std::size_t L = L_, fft = m_, h = fft / 2 + 1;
+    std::vector<double> P(d_ * (L + 1), 0.0);
+    {
+        Inverse inverse(fft);
+        for (std::size_t c = 0; c < d_; ++c) {
+            std::fill(inverse.in, inverse.in + h, std::complex<double>(0.0, 0.0));
+            for (std::size_t t = 0; t < threads_; ++t)
+                for (std::size_t j = 0; j < h; ++j)
+                    inverse.in[j] += spectra_[(t * d_ + c) * h + j];
+            const double* out = inverse();
+            for (std::size_t lag = 0; lag <= L; ++lag)
+                P[c * (L + 1) + lag] = out[L - lag] / static_cast<double>(fft);
+        }
+    }
+    // The lags integrated_time takes for n frames (n / 2), up to those summed.
+    const std::size_t lags = std::min(L, n / 2);
+    const auto nd = static_cast<double>(n);
+    for (std::size_t c = 0; c < d_; ++c) {
+        // (n - m) C(m), summed over the copies, with each copy's mean mu taken out:
+        // P(m) - mu (2 T - head(m) - tail(m)) + (n - m) mu^2, head(m) and tail(m) the sums of
+        // its first and last m values.
+        std::vector<double> cov(lags + 1, 0.0);
+        for (std::size_t m = 0; m <= lags; ++m)
+            cov[m] = P[c * (L + 1) + m];
+        for (std::size_t r = 0; r < R_; ++r) {
+            const std::size_t k = r * d_ + c;
+            const double T = total_[k], mu = T / nd;
+            double head = 0, tail = 0;
+            for (std::size_t m = 0; m <= lags; ++m) {
+                cov[m] -= mu * (2 * T - head - tail) - (nd - static_cast<double>(m)) * mu * mu;
+                if (m < L) {
+                    head += head_[k * L + m];
+                    tail += last(k, m);
+                }
+            }
+        }
+        for (std::size_t m = 0; m <= lags; ++m)
+            cov[m] /= nd - static_cast<double>(m);
         const double c0 = cov[0];
         if (!(c0 > 0)) continue; // constant: no correlation to speak of
         for (auto& v : cov)

@@ -31,6 +31,34 @@ IntegratedTime integrated_time(const std::vector<double>& rho, double c = 5.0);
 IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames,
                                std::size_t replicas, std::size_t dim);
 
+/// The same for a series that comes in chunks (frames x replicas x dim values each), in memory
+/// independent of its length: the autocovariance of each copy to `max_lag` lags, from sums of
+/// products (by FFT over blocks of max_lag frames) and of its first and last max_lag values
+/// (each copy's mean is known only at the end). Equal to integrated_time of the whole series, to
+/// rounding, where Sokal's window falls within min(max_lag, frames / 2) lags; beyond, tau summed
+/// to max_lag and not converged (a lower bound). Memory: 3 max_lag values per copy and component.
+class IntegratedTimeStream {
+  public:
+    /// `frames`: how many will come.
+    IntegratedTimeStream(std::size_t replicas, std::size_t dim, std::size_t frames,
+                         std::size_t max_lag);
+    void add(const double* x, std::size_t frames);
+    /// Once, after the last add().
+    IntegratedTime finish();
+    std::size_t max_lag() const { return L_; }
+
+  private:
+    void close_block();
+    double last(std::size_t copy, std::size_t j) const; // its j-th value from the end
+    std::size_t R_, d_, L_, m_, threads_, n_ = 0, fill_ = 0;
+    bool flushed_ = false;
+    std::vector<double> shift_; // per copy (replica, component): its first value
+    std::vector<double> head_;  // per copy: its first L values, shifted
+    std::vector<double> ring_;  // per copy: the block before, then the block being filled
+    std::vector<double> total_; // per copy: the sum of its values, shifted
+    std::vector<std::complex<double>> spectra_; // per thread and component: the products' sums
+};
+
 } // namespace cg::estimators
 
 namespace cg::estimators {

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace cg::estimators {
 
@@ -28,58 +29,72 @@ std::size_t count_1d(const double* x, std::size_t n, std::size_t stride, double 
     return inside;
 }
 
-results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
-    if (s.samples() == 0) throw InputError("histogram of an empty series");
-    for (double v : s.x)
-        if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
-    Binning bins(bin_axes(s.x, s.dim, o.bins, o.range, o.axes));
-    if (bins.dim() != s.dim)
-        throw InputError(
-            fmt::format("{} histogram axes for a {}-component variable", bins.dim(), s.dim));
-    BlockPlan plan = plan_blocks(s);
+namespace detail {
 
-    // Counts per bin, and per block for the errors.
-    const std::size_t B = plan.blocks();
-    std::vector<std::vector<std::uint64_t>> block_counts(B);
-    std::vector<double> samples_in_block(B, 0.0);
+// Counts per bin, and per block of the plan for the errors.
+struct HistogramCounts {
+    std::vector<std::vector<std::uint64_t>> block;
+    std::vector<double> in_block;
     std::vector<std::uint64_t> total;
     std::size_t outside = 0;
-    for (std::size_t t = 0; t < s.frames; ++t) {
-        for (std::size_t r = 0; r < s.replicas; ++r) {
-            const std::size_t b = plan.block(t, r);
-            samples_in_block[b] += 1;
-            std::size_t k = bins.index(&s.x[(t * s.replicas + r) * s.dim]);
-            if (k == Binning::npos) {
-                ++outside;
-                continue;
+    explicit HistogramCounts(std::size_t blocks) : block(blocks), in_block(blocks, 0.0) {}
+
+    // Frames first, first + 1, ... of the series: x holds `frames` x replicas x dim values.
+    void add(const double* x, std::size_t first, std::size_t frames, std::size_t replicas,
+             std::size_t dim, Binning& bins, const BlockPlan& plan) {
+        for (std::size_t t = 0; t < frames; ++t) {
+            for (std::size_t r = 0; r < replicas; ++r) {
+                const std::size_t b = plan.block(first + t, r);
+                in_block[b] += 1;
+                std::size_t k = bins.index(&x[(t * replicas + r) * dim]);
+                if (k == Binning::npos) {
+                    ++outside;
+                    continue;
+                }
+                if (k >= total.size()) {
+                    total.resize(std::max(k + 1, bins.dense() ? bins.size() : k + 1), 0);
+                }
+                ++total[k];
+                auto& bc = block[b];
+                if (k >= bc.size()) bc.resize(total.size(), 0);
+                ++bc[k];
             }
-            if (k >= total.size()) {
-                total.resize(std::max(k + 1, bins.dense() ? bins.size() : k + 1), 0);
-            }
-            ++total[k];
-            auto& bc = block_counts[b];
-            if (k >= bc.size()) bc.resize(total.size(), 0);
-            ++bc[k];
         }
     }
+};
+
+} // namespace detail
+
+namespace {
+
+void check_finite(const std::vector<double>& x) {
+    for (double v : x)
+        if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
+}
+
+results::Result histogram_result(const std::string& name,
+                                 const std::vector<std::string>& components, std::size_t dim,
+                                 double N, Binning& bins, const BlockPlan& plan,
+                                 detail::HistogramCounts& c, const HistogramOptions& o) {
+    const std::size_t B = plan.blocks();
+    auto& total = c.total;
     const std::size_t nbins = bins.size();
     total.resize(nbins, 0);
-    const double N = static_cast<double>(s.samples());
     const double vol = bins.volume();
 
     results::Result r;
     r.kind = "histogram";
-    r.variable = s.name;
-    for (std::size_t d = 0; d < s.dim; ++d)
-        r.add_column(s.components[d]);
+    r.variable = name;
+    for (std::size_t d = 0; d < dim; ++d)
+        r.add_column(components[d]);
     auto& density = r.add_column("density");
     auto& error = r.add_column("density_error");
     auto& count = r.add_column("count");
     std::vector<std::string> flags;
     for (std::size_t k = 0; k < nbins; ++k) {
-        auto c = bins.centre(k);
-        for (std::size_t d = 0; d < s.dim; ++d)
-            r.columns[d].second.push_back(c[d]);
+        auto centre = bins.centre(k);
+        for (std::size_t d = 0; d < dim; ++d)
+            r.columns[d].second.push_back(centre[d]);
         double rho = static_cast<double>(total[k]) / (N * vol);
         density.push_back(rho);
         count.push_back(static_cast<double>(total[k]));
@@ -89,9 +104,8 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
             // same relative error for any scale of x (squares of densities of 1e-300 vanish).
             double m = 0, m2 = 0;
             for (std::size_t b = 0; b < B; ++b) {
-                double v =
-                    (k < block_counts[b].size() ? static_cast<double>(block_counts[b][k]) : 0.0) /
-                    samples_in_block[b];
+                double v = (k < c.block[b].size() ? static_cast<double>(c.block[b][k]) : 0.0) /
+                           c.in_block[b];
                 m += v;
                 m2 += v * v;
             }
@@ -118,12 +132,99 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
     r.labels.emplace_back("flag", std::move(flags));
     describe_blocks(plan, r);
     r.scalars.emplace_back("samples", N);
-    r.scalars.emplace_back("outside", static_cast<double>(outside));
+    r.scalars.emplace_back("outside", static_cast<double>(c.outside));
     r.scalars.emplace_back("bin_volume", vol);
-    if (outside)
+    if (c.outside)
         r.warnings.push_back(fmt::format(
-            "{} samples fall outside the histogram range and are not counted", outside));
+            "{} samples fall outside the histogram range and are not counted", c.outside));
     r.info.emplace_back("binning", bins.dense() ? "dense" : "sparse (occupied bins only)");
+    return r;
+}
+
+} // namespace
+
+results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
+    if (s.samples() == 0) throw InputError("histogram of an empty series");
+    check_finite(s.x);
+    Binning bins(bin_axes(s.x, s.dim, o.bins, o.range, o.axes));
+    if (bins.dim() != s.dim)
+        throw InputError(
+            fmt::format("{} histogram axes for a {}-component variable", bins.dim(), s.dim));
+    BlockPlan plan = plan_blocks(s);
+    detail::HistogramCounts counts(plan.blocks());
+    counts.add(s.x.data(), 0, s.frames, s.replicas, s.dim, bins, plan);
+    return histogram_result(s.name, s.components, s.dim, static_cast<double>(s.samples()), bins,
+                            plan, counts, o);
+}
+
+HistogramStream::HistogramStream(const HistogramOptions& o, std::size_t frames,
+                                 std::size_t tau_megabytes)
+    : o_(o), frames_(frames), tau_megabytes_(tau_megabytes) {}
+
+HistogramStream::~HistogramStream() = default;
+
+void HistogramStream::survey(const mapping::Series& chunk) {
+    if (counts_) throw std::logic_error("HistogramStream::survey after count");
+    if (!tau_) {
+        name_ = chunk.name;
+        components_ = chunk.components;
+        dim_ = chunk.dim;
+        replicas_ = chunk.replicas;
+        lo_.assign(dim_, std::numeric_limits<double>::infinity());
+        hi_.assign(dim_, -std::numeric_limits<double>::infinity());
+        // As many lags as 3 values a lag of each copy in tau_megabytes allow, at least 64.
+        const std::size_t copies =
+            std::max<std::size_t>(replicas_, 1) * std::max<std::size_t>(dim_, 1);
+        const std::size_t lags =
+            std::max<std::size_t>(64, tau_megabytes_ * 1000000 / (24 * copies));
+        tau_ = std::make_unique<IntegratedTimeStream>(replicas_, dim_, frames_, lags);
+    }
+    if (chunk.dim != dim_ || chunk.replicas != replicas_ ||
+        chunk.x.size() != chunk.frames * replicas_ * dim_)
+        throw std::logic_error("HistogramStream: chunks of another shape");
+    check_finite(chunk.x);
+    for (std::size_t k = 0; k < chunk.x.size(); ++k) {
+        lo_[k % dim_] = std::min(lo_[k % dim_], chunk.x[k]);
+        hi_[k % dim_] = std::max(hi_[k % dim_], chunk.x[k]);
+    }
+    tau_->add(chunk.x.data(), chunk.frames);
+    surveyed_ += chunk.frames;
+}
+
+void HistogramStream::count(const mapping::Series& chunk) {
+    if (!counts_) {
+        if (surveyed_ == 0 || replicas_ == 0) throw InputError("histogram of an empty series");
+        bins_ = std::make_unique<Binning>(bin_axes(dim_, o_.bins, o_.range, o_.axes,
+                                                   [&] { return auto_axes(lo_, hi_, o_.bins); }));
+        if (bins_->dim() != dim_)
+            throw InputError(
+                fmt::format("{} histogram axes for a {}-component variable", bins_->dim(), dim_));
+        plan_ = plan_blocks(tau_->finish(), surveyed_, replicas_);
+        counts_ = std::make_unique<detail::HistogramCounts>(plan_.blocks());
+    }
+    if (chunk.dim != dim_ || chunk.replicas != replicas_ ||
+        chunk.x.size() != chunk.frames * replicas_ * dim_)
+        throw std::logic_error("HistogramStream: chunks of another shape");
+    if (counted_ + chunk.frames > surveyed_)
+        throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
+                                     "the first (the file changed in between?)",
+                                     chunk.source, surveyed_));
+    counts_->add(chunk.x.data(), counted_, chunk.frames, replicas_, dim_, *bins_, plan_);
+    counted_ += chunk.frames;
+}
+
+results::Result HistogramStream::finish() {
+    if (!counts_ || counted_ != surveyed_)
+        throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
+                                     "{} (the file changed in between?)",
+                                     counted_, surveyed_));
+    auto r = histogram_result(name_, components_, dim_, static_cast<double>(surveyed_ * replicas_),
+                              *bins_, plan_, *counts_, o_);
+    if (tau_->max_lag() < surveyed_ / 2)
+        r.info.emplace_back("tau_int",
+                            fmt::format("summed to at most {} lags (streamed), not to the {} of "
+                                        "the series held whole",
+                                        tau_->max_lag(), surveyed_ / 2));
     return r;
 }
 

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <memory>
 #include <optional>
 
 namespace cg::estimators {
@@ -22,6 +23,9 @@ struct HistogramOptions {
     std::vector<Axis> axes;            ///< explicit axes (before `range`)
     std::optional<double> kT;          ///< gives F(x) = -kT ln Omega
     std::size_t min_count = 10;        ///< fewer samples in a bin: flagged under-sampled
+    /// cg omega of a trajectory: the megabytes the series may take held whole; a larger one is
+    /// read twice in chunks (HistogramStream).
+    std::size_t stream_above = 1000;
 };
 /// The options of the estimator as the command line, scenes and Python take them.
 inline const Schema<HistogramOptions>& histogram_schema() {
@@ -35,12 +39,51 @@ inline const Schema<HistogramOptions>& histogram_schema() {
         s.add(&HistogramOptions::min_count,
               opt("min_count", OptionType::count,
                   "Samples below which a bin is flagged under-sampled"));
+        s.add(&HistogramOptions::stream_above,
+              opt("stream_above", OptionType::count,
+                  "cg omega of a trajectory: the megabytes the series of X may take held whole "
+                  "(frames x copies x components x 8 bytes); a larger one is read twice in "
+                  "chunks, in memory flat in its length (0: always)"));
         return s;
     }();
     return schema;
 }
 
 results::Result histogram(const mapping::Series& s, const HistogramOptions& options);
+
+namespace detail {
+struct HistogramCounts;
+}
+/// histogram() of a series that comes in chunks, read twice, in memory independent of its
+/// length: survey() takes every chunk first (each component's range, tau_int by
+/// IntegratedTimeStream to as many lags as `tau_megabytes` hold: 5208 for 2048 copies), count()
+/// takes them again in the same order, finish() gives histogram()'s result for the whole series
+/// (the same to rounding where Sokal's window falls within those lags; the result's info says
+/// where tau_int was summed to fewer lags than the series held whole would be).
+class HistogramStream {
+  public:
+    /// `frames`: how many will come.
+    HistogramStream(const HistogramOptions& options, std::size_t frames,
+                    std::size_t tau_megabytes = 256);
+    ~HistogramStream();
+    HistogramStream(const HistogramStream&) = delete;
+    HistogramStream& operator=(const HistogramStream&) = delete;
+    void survey(const mapping::Series& chunk);
+    void count(const mapping::Series& chunk);
+    results::Result finish();
+
+  private:
+    HistogramOptions o_;
+    std::size_t frames_, tau_megabytes_;
+    std::string name_;
+    std::vector<std::string> components_;
+    std::size_t dim_ = 0, replicas_ = 0, surveyed_ = 0, counted_ = 0;
+    std::vector<double> lo_, hi_;
+    std::unique_ptr<IntegratedTimeStream> tau_;
+    std::unique_ptr<Binning> bins_;
+    BlockPlan plan_;
+    std::unique_ptr<detail::HistogramCounts> counts_;
+};
 
 /// The kernel: counts of n values x[0], x[stride], ... in `bins` equal bins over [lo, hi)
 /// (hi itself counts in the last bin); values outside are not counted. Returns how many were.

@@ -7,23 +7,26 @@
 namespace cg::estimators {
 
 BlockPlan plan_blocks(const mapping::Series& s) {
+    return plan_blocks(integrated_time(s.x, s.frames, s.replicas, s.dim), s.frames, s.replicas);
+}
+
+BlockPlan plan_blocks(const IntegratedTime& it, std::size_t frames, std::size_t replicas) {
     BlockPlan p;
-    auto it = integrated_time(s.x, s.frames, s.replicas, s.dim);
     p.tau = it.tau;
     p.tau_converged = it.converged;
     // Blocks of at least 10 tau_int frames, and at most 100 blocks: more add little to the
     // error estimate and cost memory (the canonical route keeps sums per block).
     p.length = std::max<std::size_t>(
-        {1, static_cast<std::size_t>(std::ceil(10 * p.tau)), (s.frames + 99) / 100});
-    p.time_blocks = s.frames / p.length;
-    p.replicas = std::max<std::size_t>(s.replicas, 1);
+        {1, static_cast<std::size_t>(std::ceil(10 * p.tau)), (frames + 99) / 100});
+    p.time_blocks = frames / p.length;
+    p.replicas = std::max<std::size_t>(replicas, 1);
     // Replicas are independent copies: groups of them add independent blocks, up to ~100 in all.
     p.replica_groups = std::min(
         p.replicas, std::max<std::size_t>(1, 100 / std::max<std::size_t>(p.time_blocks, 1)));
     if (p.time_blocks == 0 && p.replica_groups < 2) p.replica_groups = 1;
     p.count = std::max<std::size_t>(p.time_blocks, 1) * p.replica_groups;
     if (p.time_blocks == 0 && p.replica_groups == 1) p.count = 0;
-    p.effective_samples = static_cast<double>(s.frames * s.replicas) / (2 * p.tau);
+    p.effective_samples = static_cast<double>(frames * replicas) / (2 * p.tau);
     return p;
 }
 

@@ -2,6 +2,7 @@
 // the errors from blocks' spread or a jackknife's leave-one-out values (docs/physics.md §1).
 #pragma once
 
+#include "estimators/correlation.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -33,6 +34,8 @@ struct BlockPlan {
     std::size_t blocks() const { return std::max<std::size_t>(count, 1); }
 };
 BlockPlan plan_blocks(const mapping::Series& s);
+/// The same from tau_int (found for the series, whole or streamed) and its shape.
+BlockPlan plan_blocks(const IntegratedTime& tau, std::size_t frames, std::size_t replicas);
 /// Adds tau, blocks and effective samples to a result, with warnings for short series.
 void describe_blocks(const BlockPlan& plan, results::Result& r);
 

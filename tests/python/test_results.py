@@ -90,6 +90,18 @@ def test_format_error_reads_as_its_message(scratch):
     assert str(e.value).startswith(str(bad)) and "'zz'" in str(e.value) and e.value.line == 10
 
 
+def test_omega_of_every_atom_streams_from_python(data):
+    """cg.omega(stream_above=0) reads the series twice in chunks (issue 17): the numbers of the
+    series held whole (the default for a small one)."""
+    args = dict(var="position", components="z", bins=10, quiet=True)
+    streamed = cg.omega(data("lj.dump"), stream_above=0, **args)[0]
+    held = cg.omega(data("lj.dump"), **args)[0]
+    assert streamed.to_dict()["info"]["memory"].startswith("streamed: read twice")
+    assert "memory" not in held.to_dict()["info"]
+    assert streamed["density"] == pytest.approx(held["density"], rel=1e-12)
+    assert streamed["density_error"] == pytest.approx(held["density_error"], rel=1e-12)
+
+
 def test_self_diffusion_streams_from_python_as_from_the_shell(data):
     """cg.gk runs the command line's own code: the self-diffusion preset streams (issue 17), with
     the numbers of the series held whole (in_memory), and with a selection by time too."""

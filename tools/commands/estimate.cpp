@@ -1,6 +1,7 @@
 // cg omega / cg drift / cg km: the equilibrium estimators on one variable, from the command line.
 #include "command.hpp"
 #include "options.hpp"
+#include "parallel.hpp"
 
 #include <fmt/format.h>
 
@@ -35,6 +36,65 @@ void add_common(CLI::App& app, EstimateOptions& o) {
     o.var.add_to(app);
 }
 
+// Omega(x) of a trajectory's variable mapped in chunks: held whole where it takes at most
+// stream_above MB (one reading, histogram()), else read twice (HistogramStream), the second
+// reading quiet (its warnings were said by the first). Returns the result and the series' header.
+std::pair<std::vector<results::Result>, mapping::Series>
+streamed_histogram(const VariableOptions& var, const std::vector<std::string>& files,
+                   const InputOptions& in, const Common& common, results::Provenance& prov,
+                   const estimators::HistogramOptions& ho) {
+    std::size_t expected = 0;
+    bool decided = false, holding = true;
+    std::vector<double> held;
+    std::unique_ptr<estimators::HistogramStream> stream;
+    double mb = 0;
+    VariableOptions::Stream first{
+        [&expected](std::size_t n) {
+            expected = n;
+            return std::pair<std::size_t, std::size_t>{0, n};
+        },
+        {256,
+         [&](const mapping::Series& c) {
+             if (!decided) { // the first chunk gives the shape
+                 decided = true;
+                 mb = 8e-6 * static_cast<double>(expected * c.replicas * c.dim);
+                 holding = mb <= static_cast<double>(ho.stream_above);
+                 if (!holding) stream = std::make_unique<estimators::HistogramStream>(ho, expected);
+             }
+             if (holding)
+                 held.insert(held.end(), c.x.begin(), c.x.end());
+             else
+                 stream->survey(c);
+         }},
+        false,
+        {}};
+    auto s = var.series(files, in, common, prov, &first);
+    if (first.declined) return {{estimators::histogram(s, ho)}, std::move(s)};
+    if (holding) {
+        s.x = std::move(held);
+        return {{estimators::histogram(s, ho)}, std::move(s)};
+    }
+    VariableOptions::Stream second{[](std::size_t n) {
+                                       return std::pair<std::size_t, std::size_t>{0, n};
+                                   },
+                                   {256, [&stream](const mapping::Series& c) { stream->count(c); }},
+                                   false,
+                                   {}};
+    Common quiet = common;
+    quiet.quiet = true;
+    results::Provenance again;
+    (void)var.series(files, in, quiet, again, &second);
+    if (second.declined)
+        throw InputError(files.front() +
+                         ": the second reading could not be streamed: " + second.why);
+    auto r = stream->finish();
+    r.info.emplace_back("memory",
+                        fmt::format("streamed: read twice in chunks of 256 frames (held whole, "
+                                    "{} frames x {} copies x {} components would take {:.3g} MB)",
+                                    s.frames, s.replicas, s.dim, mb));
+    return {{std::move(r)}, std::move(s)};
+}
+
 } // namespace
 
 Command omega_command() {
@@ -61,7 +121,16 @@ Command omega_command() {
                     VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
                     o->histogram.check_bins(var.components_known());
-                    auto s = var.series(o->files, o->in.given(), common, prov);
+                    const InputOptions in = o->in.given();
+                    const auto* ranks = parallel::ranks();
+                    // Not in-situ: a second reading would run LAMMPS again.
+                    if (!o->canonical && !(ranks && ranks->parallel()) &&
+                        in.format != "lammps-run" && var.streams(o->files, in)) {
+                        auto [out, s] = streamed_histogram(var, o->files, in, common, prov, ho);
+                        report(out, prov, common, o->output, &s);
+                        return 0;
+                    }
+                    auto s = var.series(o->files, in, common, prov);
                     std::vector<results::Result> out{estimators::histogram(s, ho)};
                     if (o->canonical) out.push_back(estimators::canonical(s, co, &out.front()));
                     report(out, prov, common, o->output, &s);
