@@ -139,10 +139,10 @@ add_test(NAME streaming
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/streaming_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/streaming)
-add_test(NAME omega_stream
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/omega_stream_test.py $<TARGET_FILE:cg>
+add_test(NAME read_twice
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/read_twice_test.py $<TARGET_FILE:cg>
                  ${PROJECT_SOURCE_DIR}/data-small ${CMAKE_CURRENT_SOURCE_DIR}/inputs
-                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/omega_stream)
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/read_twice)
 # A test whose processes start MPI (mpirun, or liblammps): without LeakSanitizer's leak check
 # (asan preset), and with the Python module when it is built (the test then runs its Python part).
 function(mpi_test_environment test)

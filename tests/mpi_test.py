@@ -91,9 +91,11 @@ check("not --route einstein: run it without mpirun" in err,
 # unwrapping by continuity carries the rounding of the unwrapping since the reader's first frame).
 def same(a, b):
     """The largest relative difference of two results (numbers), or inf where their texts,
-    flags or shapes differ."""
-    info = {k: v for k, v in b["info"].items() if k != "ranks"}
-    if a.keys() != b.keys() or a["info"] != info or a["warnings"] != b["warnings"]:
+    flags or shapes differ (but the ranks that shared b, and how b's series was read: under
+    mpirun omega, drift and average of a trajectory read it twice)."""
+    info = {k: v for k, v in b["info"].items() if k not in ("ranks", "memory")}
+    info_a = {k: v for k, v in a["info"].items() if k != "memory"}
+    if a.keys() != b.keys() or info_a != info or a["warnings"] != b["warnings"]:
         return float("inf")
     numeric = {"columns": {}, "scalars": a["scalars"]}
     for name, x in a["columns"].items():
@@ -159,6 +161,41 @@ for label, (command, *args) in shared.items():
         check(len(rs) == len(one) and worst < 1e-12 and
               all(r["info"].get("ranks", "").startswith(f"{n} (MPI)") for r in rs),
               f"{label}, {n} ranks: every result as one process's to {worst:.1e}, and says so")
+# Read twice under mpirun (omega, drift and average of a trajectory): each rank surveys and then
+# counts its own frames, tau_int summed over the ranks (each given the previous rank's last
+# frames), rank 0 reduces the counts. Particles on springs: many error blocks across the ranks.
+subprocess.run(["lmp", "-var", "out", p("tethered.dump"), "-in", os.path.join(inputs, "tethered.lmp"),
+                "-log", "none", "-screen", "none"], check=True)
+twice = {
+    "omega, tethered x": ["omega", p("tethered.dump"), "--components", "x"],
+    "omega, tethered xyz, 5 bins an axis, --begin 5 --stride 2": [
+        "omega", p("tethered.dump"), "--components", "xyz", "--bins", "5", "--begin", "5",
+        "--stride", "2"],
+    "drift, tethered x": ["drift", p("tethered.dump"), "--components", "x", "--bins", "12"],
+    "average of c_ke, tethered y": ["average", p("tethered.dump"), "--components", "y", "--of",
+                                    "c_ke"],
+    "omega, every atom's z in three parts": ["omega", p("part1.dump"), p("part2.dump"),
+                                             p("part3.dump"), "--components", "z"],
+}
+for label, (command, *args) in twice.items():
+    one, _ = run(0, command, *args, "--stream-above", "0")
+    held, _ = run(0, command, *args)
+    for n in (2, 3):
+        rs, err = run(n, command, *args)
+        worst = max(same(a, b) for a, b in zip(one, rs))
+        check(len(rs) == len(one) == 1 and worst < 1e-12 and same(held[0], rs[0]) < 1e-12 and
+              rs[0]["info"]["ranks"].startswith(f"{n} (MPI): each read its share of the frames "
+                                                "twice") and
+              rs[0]["scalars"]["blocks"] == one[0]["scalars"]["blocks"] and
+              rs[0]["info"]["memory"] == one[0]["info"]["memory"],
+              f"{label}, {n} ranks: read twice, as one process to {worst:.1e} "
+              f"({rs[0]['scalars']['blocks']} blocks)")
+_, err = run(2, "omega", p("tethered.dump"), "--components", "xyz", "--bins", "200", expect=1)
+check("sparse) is not shared by the ranks" in err and err.count("cg: error") == 1,
+      f"sparse bins under mpirun: refused, said once: {err[:300]}")
+_, err = run(2, "drift", p("tethered.dump"), "--components", "x", expect=0)
+check(err == "", f"drift under mpirun: no warning: {err[:300]}")
+
 _, err = run(2, "analyze", p("scene.toml"))
 check(err.count("repeats the last of") == 2, f"the joins' warnings once under 2 ranks: {err}")
 

@@ -607,4 +607,23 @@ TEST(IntegratedTimeStream, EqualsTheWholeSeriesForAnyChunks) {
     IntegratedTimeStream few(R, d, 3, 10);
     few.add(x.data(), 3);
     EXPECT_FALSE(few.finish().converged);
+    // The autocovariance summed over copies and components: each copy's, summed (to rounding
+    // that grows with the lag here, from the copy 1e6 off zero).
+    for (std::size_t lags : {std::size_t{20}, std::size_t{2000}}) {
+        std::vector<double> sum(std::min(lags, F / 2) + 1, 0.0), one(F);
+        for (std::size_t k = 0; k < R * d; ++k) {
+            for (std::size_t t = 0; t < F; ++t)
+                one[t] = x[t * R * d + k];
+            const auto a = estimators::autocovariance(one.data(), F, sum.size() - 1);
+            for (std::size_t m = 0; m < sum.size(); ++m)
+                sum[m] += a[m];
+        }
+        IntegratedTimeStream s(R, d, F, lags);
+        for (std::size_t t = 0; t < F; t += 256)
+            s.add(&x[t * R * d], std::min<std::size_t>(256, F - t));
+        const auto streamed = s.summed_autocovariance();
+        ASSERT_EQ(streamed.size(), sum.size());
+        for (std::size_t m = 0; m < sum.size(); ++m)
+            EXPECT_NEAR(streamed[m], sum[m], 1e-11 * sum[0]) << lags << " lags, lag " << m;
+    }
 }

@@ -634,7 +634,13 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     // Where the frames cannot be counted before they are read, the stream is declined: the
     // series is mapped whole, said in a warning (`advice`: how to make it stream).
     auto decline = [&](const std::string& why, const std::string& advice) {
-        warn(common, why + ": the series is held in memory, not streamed" + advice);
+        if (stream->own_decline) {
+            if (const auto* all = parallel::ranks();
+                all && all->parallel() && all->rank != 0)
+                throw parallel::RankDone{};
+        } else {
+            warn(common, why + ": the series is held in memory, not streamed" + advice);
+        }
         stream->declined = true;
         stream->why = why;
         stream = nullptr;
@@ -743,7 +749,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
 }
 
 bool VariableOptions::streams(const std::vector<std::string>& files, const InputOptions& in) const {
-    if (files.empty() || !columns.empty() || !averaged.empty()) return false;
+    if (files.empty() || !columns.empty()) return false;
     // Not a FIFO or a folder (series() says what is wrong; sniffing a FIFO would block).
     for (const auto& f : files) {
         std::error_code ec;

@@ -107,12 +107,15 @@ struct VariableOptions {
         mapping::SeriesChunks chunks;
         bool declined = false;
         std::string why; ///< why, when declined
+        /// The caller says what declining means: series() warns of nothing, and under mpirun
+        /// the ranks but 0 end there (parallel::RankDone) and rank 0 maps the series alone.
+        bool own_decline = false;
     };
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
                            const Common& common, results::Provenance& provenance,
                            Stream* stream = nullptr) const;
     /// Whether `files` can be mapped in chunks: a trajectory (not a table), a variable of atoms
-    /// (position, centre of mass, distance), no per-atom columns carried along. A selection by
+    /// (position, centre of mass, distance; with the averaged columns). A selection by
     /// time whose frames cannot be counted before reading, or an in-situ run's, makes series()
     /// decline the stream.
     bool streams(const std::vector<std::string>& files, const InputOptions& in) const;

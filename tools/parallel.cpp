@@ -68,6 +68,18 @@ void take_ranks() {
             MPI_Reduce(v.data(), nullptr, count(v.size()), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
     };
     r.gather = [](const std::vector<double>& v) { return gather_all(v, MPI_DOUBLE); };
+    r.pass_on = [rank, size](const std::vector<double>& v) {
+        const int next = rank + 1 < size ? rank + 1 : MPI_PROC_NULL,
+                  previous = rank > 0 ? rank - 1 : MPI_PROC_NULL;
+        // The length first; from MPI_PROC_NULL nothing comes (n stays 0).
+        long long mine = static_cast<long long>(v.size()), n = 0;
+        MPI_Sendrecv(&mine, 1, MPI_LONG_LONG, next, 0, &n, 1, MPI_LONG_LONG, previous, 0,
+                     MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        std::vector<double> in(static_cast<std::size_t>(n));
+        MPI_Sendrecv(v.data(), count(v.size()), MPI_DOUBLE, next, 1, in.data(), count(in.size()),
+                     MPI_DOUBLE, previous, 1, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+        return in;
+    };
     r.gather_text = [](const std::vector<std::string>& lines) {
         std::string joined;
         for (const auto& l : lines)

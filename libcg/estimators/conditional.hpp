@@ -6,8 +6,11 @@
 
 #include "estimators/binning.hpp"
 #include "estimators/descriptor.hpp"
+#include "estimators/statistics.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
+
+#include <memory>
 
 namespace cg::estimators {
 
@@ -16,6 +19,9 @@ struct ConditionalOptions {
     std::vector<double> range;  ///< lo, hi per component; empty: the data's range
     std::vector<Axis> axes;     ///< explicit axes (before `range`)
     std::size_t min_count = 10; ///< fewer: flagged, left out of the zero-drift check
+    /// cg drift and average of a trajectory: the megabytes the series may take held whole; a
+    /// larger one is read twice in chunks (ConditionalStream).
+    std::size_t stream_above = 1000;
 };
 /// The options of the estimator as the command line, scenes and Python take them.
 inline const Schema<ConditionalOptions>& drift_schema() {
@@ -26,6 +32,7 @@ inline const Schema<ConditionalOptions>& drift_schema() {
         s.add(&ConditionalOptions::min_count,
               opt("min_count", OptionType::count,
                   "Samples below which a bin is flagged and left out of the zero-drift check"));
+        add_stream_option(s);
         return s;
     }();
     return schema;
@@ -49,6 +56,7 @@ inline const Schema<AverageOptions>& average_schema() {
         add_bin_options(s);
         s.add(&AverageOptions::min_count,
               opt("min_count", OptionType::count, "Samples below which a bin is flagged"));
+        add_stream_option(s);
         s.add(&AverageOptions::canonical,
               opt("canonical", OptionType::flag,
                   "Also <A>^lambda(x) by canonical reweighting (1-D X)"));
@@ -65,5 +73,40 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
 
 /// The drift v(x) = <Ẋ>^x; needs s.xdot. For an even variable adds the zero-drift check.
 results::Result drift(const mapping::Series& s, const ConditionalOptions& options);
+
+namespace detail {
+struct ConditionalSums;
+}
+/// conditional_average() or drift() of a series that comes in chunks, read twice, in memory
+/// independent of its length (as HistogramStream): survey() takes every chunk first (the range
+/// and tau_int of X), count() takes them again in the same order, finish() gives the result for
+/// the whole series. `drift`: A is the chunks' Ẋ (with drift()'s zero-drift check), else their
+/// `a` (the columns a_names). Under mpirun (`ranks`) each rank takes its own range of the
+/// frames, and finish() (a collective) gives the result at rank 0 (an empty one elsewhere);
+/// dense bins only.
+class ConditionalStream {
+  public:
+    /// `frames`: how many will come (on all ranks together).
+    ConditionalStream(const ConditionalOptions& options, std::size_t frames, bool drift,
+                      std::size_t tau_megabytes = 256, const Ranks* ranks = nullptr);
+    ~ConditionalStream();
+    ConditionalStream(const ConditionalStream&) = delete;
+    ConditionalStream& operator=(const ConditionalStream&) = delete;
+    void survey(const mapping::Series& chunk);
+    void count(const mapping::Series& chunk);
+    results::Result finish();
+
+  private:
+    const std::vector<double>& averaged(const mapping::Series& chunk) const;
+    ConditionalOptions o_;
+    bool drift_, even_ = false;
+    SeriesSurvey survey_;
+    std::vector<std::string> a_names_;
+    std::string xdot_route_;
+    std::size_t counted_ = 0;
+    std::unique_ptr<Binning> bins_;
+    BlockPlan plan_;
+    std::unique_ptr<detail::ConditionalSums> sums_;
+};
 
 } // namespace cg::estimators

@@ -10,6 +10,7 @@
 #include <complex>
 #include <map>
 #include <mutex>
+#include <stdexcept>
 
 namespace cg::estimators {
 
@@ -383,7 +384,7 @@ void IntegratedTimeStream::add(const double* x, std::size_t frames) {
     const std::size_t copies = R_ * d_, L = L_;
     // Shifted by each copy's first value, the products keep their digits where the mean is far
     // from zero compared with the spread.
-    if (n_ == 0 && frames > 0) std::copy(x, x + copies, shift_.begin());
+    if (n_ == 0 && frames > 0 && !shifted_) std::copy(x, x + copies, shift_.begin());
     for (std::size_t t = 0; t < frames; ++t) {
         const double* row = x + t * copies;
         for (std::size_t k = 0; k < copies; ++k) {
@@ -433,17 +434,13 @@ void IntegratedTimeStream::close_block() {
 }
 
 double IntegratedTimeStream::last(std::size_t k, std::size_t j) const {
+    if (!tail_.empty()) return tail_[k * L_ + (L_ - 1 - j)];
     const double* ring = &ring_[k * 2 * L_];
     return j < fill_ ? ring[L_ + fill_ - 1 - j] : ring[L_ - 1 - (j - fill_)];
 }
 
-IntegratedTime IntegratedTimeStream::finish() {
-    IntegratedTime worst;
+std::vector<std::vector<double>> IntegratedTimeStream::covariances() {
     const std::size_t n = n_;
-    if (n < 4) {
-        worst.converged = false;
-        return worst;
-    }
     if (fill_ > 0 && !flushed_) close_block(); // the last block, shorter
     flushed_ = true;
     // The sums of products: the spectra of every thread, in thread order, transformed back.
@@ -464,11 +461,13 @@ IntegratedTime IntegratedTimeStream::finish() {
     // The lags integrated_time takes for n frames (n / 2), up to those summed.
     const std::size_t lags = std::min(L, n / 2);
     const auto nd = static_cast<double>(n);
+    std::vector<std::vector<double>> all(d_);
     for (std::size_t c = 0; c < d_; ++c) {
         // (n - m) C(m), summed over the copies, with each copy's mean mu taken out:
         // P(m) - mu (2 T - head(m) - tail(m)) + (n - m) mu^2, head(m) and tail(m) the sums of
         // its first and last m values.
-        std::vector<double> cov(lags + 1, 0.0);
+        auto& cov = all[c];
+        cov.assign(lags + 1, 0.0);
         for (std::size_t m = 0; m <= lags; ++m)
             cov[m] = P[c * (L + 1) + m];
         for (std::size_t r = 0; r < R_; ++r) {
@@ -485,6 +484,17 @@ IntegratedTime IntegratedTimeStream::finish() {
         }
         for (std::size_t m = 0; m <= lags; ++m)
             cov[m] /= nd - static_cast<double>(m);
+    }
+    return all;
+}
+
+IntegratedTime IntegratedTimeStream::finish() {
+    IntegratedTime worst;
+    if (n_ < 4) {
+        worst.converged = false;
+        return worst;
+    }
+    for (auto& cov : covariances()) {
         const double c0 = cov[0];
         if (!(c0 > 0)) continue; // constant: no correlation to speak of
         for (auto& v : cov)
@@ -493,6 +503,91 @@ IntegratedTime IntegratedTimeStream::finish() {
         if (it.tau > worst.tau || (!it.converged && worst.converged)) worst = it;
     }
     return worst;
+}
+
+void IntegratedTimeStream::shift_by(const double* first) {
+    if (n_ > 0) throw std::logic_error("IntegratedTimeStream::shift_by after add");
+    std::copy(first, first + R_ * d_, shift_.begin());
+    shifted_ = true;
+}
+
+IntegratedTime IntegratedTimeStream::finish(const Ranks& ranks) {
+    if (!ranks.parallel()) return finish();
+    const std::size_t copies = R_ * d_, L = L_, h = m_ / 2 + 1;
+    if (n_ < L) throw std::logic_error("IntegratedTimeStream: a rank with fewer frames than lags");
+    if (fill_ > 0 && !flushed_) close_block(); // the last block, shorter
+    flushed_ = true;
+    // This rank's last L values of each copy, in time order, to the next rank; the previous
+    // rank's give the products of this rank's first L frames with the L before them, which its
+    // first block took as zeros.
+    std::vector<double> tail(copies * L);
+    for (std::size_t k = 0; k < copies; ++k)
+        for (std::size_t i = 0; i < L; ++i)
+            tail[k * L + i] = last(k, L - 1 - i);
+    const std::vector<double> before = ranks.pass_on(tail);
+    if (!before.empty() && L > 0) {
+        fftw_plan forward = cached_plan(true, m_);
+        double* z = fftw_alloc_real(m_);
+        double* b = fftw_alloc_real(m_);
+        std::complex<double>* fz = alloc_complex(h);
+        std::complex<double>* fb = alloc_complex(h);
+        for (std::size_t k = 0; k < copies; ++k) {
+            // As close_block: [the block before, this block] against this block, here with
+            // this block's own values zero in the first (their products are counted).
+            std::copy(&before[k * L], &before[k * L] + L, z);
+            std::fill(z + L, z + m_, 0.0);
+            std::copy(&head_[k * L], &head_[k * L] + L, b);
+            std::fill(b + L, b + m_, 0.0);
+            r2c(forward, z, fz);
+            r2c(forward, b, fb);
+            add_product(&spectra_[(k % d_) * h], fz, fb, h);
+        }
+        fftw_free(z);
+        fftw_free(b);
+        fftw_free(reinterpret_cast<fftw_complex*>(fz));
+        fftw_free(reinterpret_cast<fftw_complex*>(fb));
+    }
+    // The sums: the spectra (each thread's added first: ranks may run different threads), the
+    // copies' totals and the frames, summed at rank 0.
+    std::vector<double> sums(2 * d_ * h + copies + 1, 0.0);
+    for (std::size_t t = 0; t < threads_; ++t)
+        for (std::size_t q = 0; q < d_ * h; ++q) {
+            sums[2 * q] += spectra_[t * d_ * h + q].real();
+            sums[2 * q + 1] += spectra_[t * d_ * h + q].imag();
+        }
+    std::copy(total_.begin(), total_.end(), sums.begin() + static_cast<std::ptrdiff_t>(2 * d_ * h));
+    sums.back() = static_cast<double>(n_);
+    ranks.sum(sums);
+    auto last_tail = ranks.gather(ranks.rank + 1 == ranks.size ? tail : std::vector<double>{});
+    std::vector<double> out(3, 0.0);
+    if (ranks.rank == 0) {
+        std::fill(spectra_.begin(), spectra_.end(), std::complex<double>(0.0, 0.0));
+        for (std::size_t q = 0; q < d_ * h; ++q)
+            spectra_[q] = {sums[2 * q], sums[2 * q + 1]};
+        std::copy(sums.begin() + static_cast<std::ptrdiff_t>(2 * d_ * h), sums.end() - 1,
+                  total_.begin());
+        n_ = static_cast<std::size_t>(sums.back());
+        tail_ = std::move(last_tail);
+        const auto it = finish();
+        out = {it.tau, static_cast<double>(it.window), it.converged ? 1.0 : 0.0};
+    }
+    ranks.broadcast(out);
+    IntegratedTime it;
+    it.tau = out[0];
+    it.window = static_cast<std::size_t>(out[1]);
+    it.converged = out[2] != 0;
+    return it;
+}
+
+std::vector<double> IntegratedTimeStream::summed_autocovariance() {
+    if (n_ == 0) return {};
+    std::vector<double> sum;
+    for (const auto& cov : covariances()) {
+        sum.resize(cov.size(), 0.0);
+        for (std::size_t m = 0; m < cov.size(); ++m)
+            sum[m] += cov[m];
+    }
+    return sum;
 }
 
 } // namespace cg::estimators

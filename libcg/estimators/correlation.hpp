@@ -9,6 +9,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "estimators/ranks.hpp"
+
 namespace cg::estimators {
 
 /// Autocovariance C(t) = <δa(s) δa(s+t)>_s for t = 0..max_lag (δa: mean removed) of the series
@@ -45,9 +47,24 @@ class IntegratedTimeStream {
     void add(const double* x, std::size_t frames);
     /// Once, after the last add().
     IntegratedTime finish();
+    /// Under mpirun each rank adds its own range of the frames, the ranks in frame order. Before
+    /// any add(), each copy's shift is set to rank 0's first frame (copies values), the same on
+    /// every rank, so that the ranks' sums of products add up.
+    void shift_by(const double* first);
+    /// Once, after every rank's last add(), instead of finish(): a collective that reduces the
+    /// ranks' sums at rank 0 (with the products across each boundary between two ranks, from
+    /// the previous rank's last max_lag frames) and gives every rank tau_int of the whole
+    /// series, as finish() of it in one process would, to rounding. Every rank must have added
+    /// at least max_lag frames.
+    IntegratedTime finish(const Ranks& ranks);
+    /// Once, after the last add(), instead of finish(): the autocovariance C(m) of every copy
+    /// (its own mean taken out), m = 0..min(max_lag, frames / 2), summed over the copies and
+    /// components; autocovariance()'s of each copy, summed, to rounding.
+    std::vector<double> summed_autocovariance();
     std::size_t max_lag() const { return L_; }
 
   private:
+    std::vector<std::vector<double>> covariances(); // per component, summed over the copies
     void close_block();
     double last(std::size_t copy, std::size_t j) const; // its j-th value from the end
     std::size_t R_, d_, L_, m_, threads_, n_ = 0, fill_ = 0;
@@ -57,6 +74,8 @@ class IntegratedTimeStream {
     std::vector<double> ring_;  // per copy: the block before, then the block being filled
     std::vector<double> total_; // per copy: the sum of its values, shifted
     std::vector<std::complex<double>> spectra_; // per thread and component: the products' sums
+    bool shifted_ = false;                      // shift_ given by shift_by()
+    std::vector<double> tail_; // under mpirun, at rank 0: the last rank's last L values per copy
 };
 
 } // namespace cg::estimators

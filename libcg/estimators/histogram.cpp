@@ -158,73 +158,83 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
 }
 
 HistogramStream::HistogramStream(const HistogramOptions& o, std::size_t frames,
-                                 std::size_t tau_megabytes)
-    : o_(o), frames_(frames), tau_megabytes_(tau_megabytes) {}
+                                 std::size_t tau_megabytes, const Ranks* ranks)
+    : o_(o), survey_(frames, tau_megabytes, ranks) {}
 
 HistogramStream::~HistogramStream() = default;
 
 void HistogramStream::survey(const mapping::Series& chunk) {
     if (counts_) throw std::logic_error("HistogramStream::survey after count");
-    if (!tau_) {
-        name_ = chunk.name;
-        components_ = chunk.components;
-        dim_ = chunk.dim;
-        replicas_ = chunk.replicas;
-        lo_.assign(dim_, std::numeric_limits<double>::infinity());
-        hi_.assign(dim_, -std::numeric_limits<double>::infinity());
-        // As many lags as 3 values a lag of each copy in tau_megabytes allow, at least 64.
-        const std::size_t copies =
-            std::max<std::size_t>(replicas_, 1) * std::max<std::size_t>(dim_, 1);
-        const std::size_t lags =
-            std::max<std::size_t>(64, tau_megabytes_ * 1000000 / (24 * copies));
-        tau_ = std::make_unique<IntegratedTimeStream>(replicas_, dim_, frames_, lags);
-    }
-    if (chunk.dim != dim_ || chunk.replicas != replicas_ ||
-        chunk.x.size() != chunk.frames * replicas_ * dim_)
-        throw std::logic_error("HistogramStream: chunks of another shape");
-    check_finite(chunk.x);
-    for (std::size_t k = 0; k < chunk.x.size(); ++k) {
-        lo_[k % dim_] = std::min(lo_[k % dim_], chunk.x[k]);
-        hi_[k % dim_] = std::max(hi_[k % dim_], chunk.x[k]);
-    }
-    tau_->add(chunk.x.data(), chunk.frames);
-    surveyed_ += chunk.frames;
+    survey_.add(chunk);
 }
 
 void HistogramStream::count(const mapping::Series& chunk) {
+    const std::size_t dim = survey_.dim(), replicas = survey_.replicas();
     if (!counts_) {
-        if (surveyed_ == 0 || replicas_ == 0) throw InputError("histogram of an empty series");
-        bins_ = std::make_unique<Binning>(bin_axes(dim_, o_.bins, o_.range, o_.axes,
-                                                   [&] { return auto_axes(lo_, hi_, o_.bins); }));
-        if (bins_->dim() != dim_)
+        if (survey_.frames() == 0 || replicas == 0)
+            throw InputError("histogram of an empty series");
+        plan_ = survey_.plan(); // under mpirun it also gives the range of every rank's frames
+        bins_ = std::make_unique<Binning>(bin_axes(dim, o_.bins, o_.range, o_.axes, [&] {
+            return auto_axes(survey_.lo(), survey_.hi(), o_.bins);
+        }));
+        if (bins_->dim() != dim)
             throw InputError(
-                fmt::format("{} histogram axes for a {}-component variable", bins_->dim(), dim_));
-        plan_ = plan_blocks(tau_->finish(), surveyed_, replicas_);
+                fmt::format("{} histogram axes for a {}-component variable", bins_->dim(), dim));
+        if (survey_.parallel() && !bins_->dense())
+            throw InputError(fmt::format("under mpirun, a histogram of more than {} bins (kept "
+                                         "sparse) is not shared by the ranks: use fewer bins, or "
+                                         "run without mpirun",
+                                         std::size_t{1} << 22));
         counts_ = std::make_unique<detail::HistogramCounts>(plan_.blocks());
     }
-    if (chunk.dim != dim_ || chunk.replicas != replicas_ ||
-        chunk.x.size() != chunk.frames * replicas_ * dim_)
+    if (chunk.dim != dim || chunk.replicas != replicas ||
+        chunk.x.size() != chunk.frames * replicas * dim)
         throw std::logic_error("HistogramStream: chunks of another shape");
-    if (counted_ + chunk.frames > surveyed_)
+    if (counted_ + chunk.frames > survey_.frames())
         throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
                                      "the first (the file changed in between?)",
-                                     chunk.source, surveyed_));
-    counts_->add(chunk.x.data(), counted_, chunk.frames, replicas_, dim_, *bins_, plan_);
+                                     chunk.source, survey_.frames()));
+    counts_->add(chunk.x.data(), survey_.first_frame() + counted_, chunk.frames, replicas, dim,
+                 *bins_, plan_);
     counted_ += chunk.frames;
 }
 
 results::Result HistogramStream::finish() {
-    if (!counts_ || counted_ != surveyed_)
+    if (!counts_ || counted_ != survey_.frames())
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
-                                     counted_, surveyed_));
-    auto r = histogram_result(name_, components_, dim_, static_cast<double>(surveyed_ * replicas_),
+                                     counted_, survey_.frames()));
+    if (survey_.parallel()) {
+        // Every rank's counts summed at rank 0 (dense bins: the same on every rank; counts are
+        // whole numbers, exact as doubles to 2^53).
+        const std::size_t B = plan_.blocks(), nb = bins_->size();
+        auto& c = *counts_;
+        std::vector<double> all(B * nb + B + nb + 1, 0.0);
+        for (std::size_t b = 0; b < B; ++b) {
+            for (std::size_t k = 0; k < c.block[b].size(); ++k)
+                all[b * nb + k] = static_cast<double>(c.block[b][k]);
+            all[B * nb + b] = c.in_block[b];
+        }
+        for (std::size_t k = 0; k < c.total.size(); ++k)
+            all[B * nb + B + k] = static_cast<double>(c.total[k]);
+        all.back() = static_cast<double>(c.outside);
+        survey_.ranks()->sum(all);
+        if (survey_.ranks()->rank != 0) return {};
+        for (std::size_t b = 0; b < B; ++b) {
+            c.block[b].resize(nb);
+            for (std::size_t k = 0; k < nb; ++k)
+                c.block[b][k] = static_cast<std::uint64_t>(all[b * nb + k]);
+            c.in_block[b] = all[B * nb + b];
+        }
+        c.total.resize(nb);
+        for (std::size_t k = 0; k < nb; ++k)
+            c.total[k] = static_cast<std::uint64_t>(all[B * nb + B + k]);
+        c.outside = static_cast<std::size_t>(all.back());
+    }
+    auto r = histogram_result(survey_.name(), survey_.components(), survey_.dim(),
+                              static_cast<double>(survey_.total_frames() * survey_.replicas()),
                               *bins_, plan_, *counts_, o_);
-    if (tau_->max_lag() < surveyed_ / 2)
-        r.info.emplace_back("tau_int",
-                            fmt::format("summed to at most {} lags (streamed), not to the {} of "
-                                        "the series held whole",
-                                        tau_->max_lag(), surveyed_ / 2));
+    if (auto note = survey_.tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
     return r;
 }
 

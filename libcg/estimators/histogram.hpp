@@ -39,11 +39,7 @@ inline const Schema<HistogramOptions>& histogram_schema() {
         s.add(&HistogramOptions::min_count,
               opt("min_count", OptionType::count,
                   "Samples below which a bin is flagged under-sampled"));
-        s.add(&HistogramOptions::stream_above,
-              opt("stream_above", OptionType::count,
-                  "cg omega of a trajectory: the megabytes the series of X may take held whole "
-                  "(frames x copies x components x 8 bytes); a larger one is read twice in "
-                  "chunks, in memory flat in its length (0: always)"));
+        add_stream_option(s);
         return s;
     }();
     return schema;
@@ -55,16 +51,17 @@ namespace detail {
 struct HistogramCounts;
 }
 /// histogram() of a series that comes in chunks, read twice, in memory independent of its
-/// length: survey() takes every chunk first (each component's range, tau_int by
-/// IntegratedTimeStream to as many lags as `tau_megabytes` hold: 5208 for 2048 copies), count()
-/// takes them again in the same order, finish() gives histogram()'s result for the whole series
-/// (the same to rounding where Sokal's window falls within those lags; the result's info says
-/// where tau_int was summed to fewer lags than the series held whole would be).
+/// length: survey() takes every chunk first (SeriesSurvey: each component's range, tau_int),
+/// count() takes them again in the same order, finish() gives histogram()'s result for the whole
+/// series (the same to rounding where Sokal's window falls within the survey's lags; the result's
+/// info says where tau_int was summed to fewer lags than the series held whole would be). Under
+/// mpirun (`ranks`) each rank takes its own range of the frames, and finish() (a collective)
+/// gives the result at rank 0 (an empty one elsewhere); dense bins only.
 class HistogramStream {
   public:
-    /// `frames`: how many will come.
+    /// `frames`: how many will come (on all ranks together).
     HistogramStream(const HistogramOptions& options, std::size_t frames,
-                    std::size_t tau_megabytes = 256);
+                    std::size_t tau_megabytes = 256, const Ranks* ranks = nullptr);
     ~HistogramStream();
     HistogramStream(const HistogramStream&) = delete;
     HistogramStream& operator=(const HistogramStream&) = delete;
@@ -74,12 +71,8 @@ class HistogramStream {
 
   private:
     HistogramOptions o_;
-    std::size_t frames_, tau_megabytes_;
-    std::string name_;
-    std::vector<std::string> components_;
-    std::size_t dim_ = 0, replicas_ = 0, surveyed_ = 0, counted_ = 0;
-    std::vector<double> lo_, hi_;
-    std::unique_ptr<IntegratedTimeStream> tau_;
+    SeriesSurvey survey_;
+    std::size_t counted_ = 0;
     std::unique_ptr<Binning> bins_;
     BlockPlan plan_;
     std::unique_ptr<detail::HistogramCounts> counts_;

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace cg::estimators {
 
@@ -57,6 +58,16 @@ void parabola(const std::vector<double>& t, const std::vector<double>& y, double
     c0 = det3(b[0], S[1], S[2], b[1], S[2], S[3], b[2], S[3], S[4]) / det;
     c2 = det3(S[0], S[1], b[0], S[1], S[2], b[1], S[2], S[3], b[2]) / det / (scale * scale);
 }
+// The integral of rho(t) = C(t) / C(0) (trapezoid) up to its first zero, from the autocovariance
+// summed over copies; NaN when C(0) is not positive.
+double correlation_time(const std::vector<double>& cov) {
+    if (cov.empty() || !(cov[0] > 0)) return nan;
+    double tau = 0.5;
+    for (std::size_t t = 1; t < cov.size() && cov[t] > 0; ++t)
+        tau += cov[t] / cov[0];
+    return tau;
+}
+
 // The correlation time of exact velocities Ẋ, integral of rho(t) = C(t) / C(0) (trapezoid) up
 // to its first zero, in frames; NaN without velocities. Positions are diffusive, and their
 // increments' moments give D, only at lags well beyond it: for Langevin dynamics the naive D2
@@ -74,69 +85,123 @@ double velocity_time(const mapping::Series& s) {
             for (std::size_t t = 0; t <= max_lag; ++t)
                 cov[t] += a[t];
         }
-    if (!(cov[0] > 0)) return nan;
-    double tau = 0.5;
-    for (std::size_t t = 1; t <= max_lag && cov[t] > 0; ++t)
-        tau += cov[t] / cov[0];
-    return tau;
+    return correlation_time(cov);
+}
+
+// Whether the displacement over the shortest lag l0 already spreads as X itself does: the mean
+// square of X(t + l0) - X(t) past the variance of X. Both come from sums over the series in its
+// order (frames, replicas, components), held whole or streamed: the same to the last bit.
+struct Spread {
+    double n = 0, m = 0; // the values, the displacements
+    double sum = 0, var = 0, msd = 0;
+    double mean() const { return sum / n; }
+    bool beyond() const { return var > 0 && msd > var; }
+};
+
+bool lags_beyond_relaxation(const mapping::Series& s, std::size_t l0) {
+    Spread sp;
+    const std::size_t D = s.dim;
+    sp.n = static_cast<double>(s.samples() * D);
+    sp.m = static_cast<double>((s.frames - l0) * s.replicas * D);
+    for (double v : s.x)
+        sp.sum += v;
+    const double mean = sp.mean();
+    for (double v : s.x)
+        sp.var += (v - mean) * (v - mean) / sp.n;
+    for (std::size_t t = 0; t + l0 < s.frames; ++t)
+        for (std::size_t rep = 0; rep < s.replicas; ++rep)
+            for (std::size_t c = 0; c < D; ++c) {
+                const double dx = s.at(t + l0, rep, c) - s.at(t, rep, c);
+                sp.msd += dx * dx / sp.m;
+            }
+    return sp.beyond();
 }
 
 } // namespace
 
-std::vector<std::size_t> checked_lags(std::vector<std::size_t> lags, const mapping::Series& s) {
+namespace {
+std::vector<std::size_t> checked_lags(std::vector<std::size_t> lags, std::size_t frames,
+                                      const std::string& source, const std::string& name) {
     std::sort(lags.begin(), lags.end());
     lags.erase(std::unique(lags.begin(), lags.end()), lags.end());
     if (lags.empty()) throw InputError("give at least one lag");
     if (lags.front() == 0) throw InputError("lags are in frames and start at 1");
-    if (lags.back() >= s.frames)
+    if (lags.back() >= frames)
         throw InputError(fmt::format("{}{}: lag {} frames, the series has {}",
-                                     s.source.empty() ? "" : s.source + ": ", s.name, lags.back(),
-                                     s.frames));
+                                     source.empty() ? "" : source + ": ", name, lags.back(),
+                                     frames));
     return lags;
 }
+} // namespace
 
-results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& o) {
-    if (o.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
-    const auto lags = checked_lags(o.lags, s);
-    const double dt = mapping::time_step(s);
-    const std::size_t D = s.dim, L = lags.size();
-    const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
-    Binning bins(bin_axes(s.x, s.dim, o.bins, o.range, o.axes));
-    BlockPlan plan = plan_blocks(s);
-    const std::size_t B = plan.blocks();
-    // acc[b][(k * L + l) * stride]: count, sum dX (D), sum dX dX (npair)
-    const std::size_t stride = 1 + D + npair;
-    std::size_t nb = bins.dense() ? bins.size() : 0;
-    std::vector<std::vector<double>> acc(B, std::vector<double>(nb * L * stride, 0.0));
-    for (std::size_t t = 0; t < s.frames; ++t) {
-        for (std::size_t r = 0; r < s.replicas; ++r) {
-            const std::size_t b = plan.block(t, r);
-            const double* x0 = &s.x[(t * s.replicas + r) * D];
-            std::size_t k = bins.index(x0);
-            if (k == Binning::npos) continue;
-            if (k >= nb) {
-                nb = k + 1;
-                for (auto& a : acc)
-                    a.resize(nb * L * stride, 0.0);
-            }
-            for (std::size_t l = 0; l < L; ++l) {
-                if (t + lags[l] >= s.frames) break;
-                const double* x1 = &s.x[((t + lags[l]) * s.replicas + r) * D];
-                double* a = &acc[b][(k * L + l) * stride];
-                a[0] += 1;
-                std::size_t p = 0;
-                for (std::size_t i = 0; i < D; ++i) {
-                    double di = x1[i] - x0[i];
-                    a[1 + i] += di;
-                    for (std::size_t j = i; j < D; ++j)
-                        a[1 + D + p++] += di * (x1[j] - x0[j]);
-                }
+std::vector<std::size_t> checked_lags(std::vector<std::size_t> lags, const mapping::Series& s) {
+    return checked_lags(std::move(lags), s.frames, s.source, s.name);
+}
+
+namespace detail {
+
+// Per block of the plan, bin and lag: the count of origins, the sums of dX (D) and of dX dX
+// (the npair of the upper triangle).
+struct MomentSums {
+    std::size_t D, L, stride, nb;
+    std::vector<std::vector<double>> acc;
+    MomentSums(std::size_t blocks, std::size_t dim, std::size_t lags, const Binning& bins)
+        : D(dim), L(lags), stride(1 + dim + dim * (dim + 1) / 2),
+          nb(bins.dense() ? bins.size() : 0), acc(blocks, std::vector<double>(nb * L * stride)) {}
+    void grow(std::size_t need) {
+        if (need <= nb) return;
+        nb = need;
+        for (auto& a : acc)
+            a.resize(nb * L * stride, 0.0);
+    }
+    // The origin x0 (D values) of a replica, in block b; at(l) gives its values l lags later,
+    // for the first `within` lags (those that fall inside the series).
+    template <class At>
+    void add(Binning& bins, std::size_t b, const double* x0, std::size_t within, At at) {
+        std::size_t k = bins.index(x0);
+        if (k == Binning::npos) return;
+        grow(k + 1);
+        for (std::size_t l = 0; l < within; ++l) {
+            const double* x1 = at(l);
+            double* a = &acc[b][(k * L + l) * stride];
+            a[0] += 1;
+            std::size_t p = 0;
+            for (std::size_t i = 0; i < D; ++i) {
+                double di = x1[i] - x0[i];
+                a[1 + i] += di;
+                for (std::size_t j = i; j < D; ++j)
+                    a[1 + D + p++] += di * (x1[j] - x0[j]);
             }
         }
     }
-    nb = bins.size();
-    for (auto& a : acc)
-        a.resize(nb * L * stride, 0.0);
+};
+
+} // namespace detail
+
+namespace {
+
+// What the result takes of the series besides the sums.
+struct MomentsOf {
+    std::string name, unwrapping;
+    std::vector<std::string> components;
+    double dt = 1;
+    bool has_dt = false;
+    double tau_v = nan;    // the velocities' correlation time, frames (NaN: none)
+    bool too_long = false; // lags_beyond_relaxation
+};
+
+results::Result moments_result(const MomentsOf& s, const std::vector<std::size_t>& lags,
+                               Binning& bins, const BlockPlan& plan, detail::MomentSums& moments,
+                               const KramersMoyalOptions& o) {
+    const double dt = s.dt;
+    const std::size_t D = s.components.size(), L = lags.size();
+    const std::size_t npair = D * (D + 1) / 2; // upper triangle of M2
+    const std::size_t B = plan.blocks();
+    const std::size_t stride = moments.stride;
+    std::size_t nb = bins.size();
+    moments.grow(nb);
+    const auto& acc = moments.acc;
+
     std::vector<double> total(nb * L * stride, 0.0);
     for (const auto& a : acc)
         for (std::size_t q = 0; q < total.size(); ++q)
@@ -212,7 +277,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     // of each lag: two lags of 40 and 60 tau_v give an intercept about 4 % low); else D2
     // growing with the lag beyond errors in most bins (positions of overdamped motion give a D2
     // that falls with the lag, never one that rises).
-    const double tau_v = velocity_time(s);
+    const double tau_v = s.tau_v;
     const std::size_t safe_lag =
         std::isfinite(tau_v) ? static_cast<std::size_t>(std::ceil(40 * tau_v)) : 0;
     const bool inertial_by_velocity = std::isfinite(tau_v) && lags.front() < safe_lag;
@@ -220,24 +285,7 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
     // Lags beyond the relaxation of X: the displacement over the shortest lag already spreads
     // as X itself does (its mean square past the variance of X), and D2 is then a property of
     // the equilibrium spread, not of the diffusion.
-    bool too_long = false;
-    {
-        double mean = 0, var = 0, msd = 0;
-        const double nall = static_cast<double>(s.samples() * D);
-        for (double v : s.x)
-            mean += v / nall;
-        for (double v : s.x)
-            var += (v - mean) * (v - mean) / nall;
-        const std::size_t l0 = lags.front();
-        const double m = static_cast<double>((s.frames - l0) * s.replicas * D);
-        for (std::size_t t = 0; t + l0 < s.frames; ++t)
-            for (std::size_t rep = 0; rep < s.replicas; ++rep)
-                for (std::size_t c = 0; c < D; ++c) {
-                    const double dx = s.at(t + l0, rep, c) - s.at(t, rep, c);
-                    msd += dx * dx / m;
-                }
-        too_long = var > 0 && msd > var;
-    }
+    const bool too_long = s.too_long;
     std::vector<double> naive, corr, jn, jc;
     std::vector<double> part(L * stride);
     for (std::size_t k = 0; k < nb; ++k) {
@@ -452,7 +500,154 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
                                              fmt::join(lags, ", "))
                                : "none (one lag: naive values only)");
     r.info.emplace_back("unwrapping", s.unwrapping);
-    if (!s.dt) r.warnings.push_back("the series has no time step: lags and rates are per frame");
+    if (!s.has_dt)
+        r.warnings.push_back("the series has no time step: lags and rates are per frame");
+    return r;
+}
+
+} // namespace
+
+results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& o) {
+    if (o.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
+    const auto lags = checked_lags(o.lags, s);
+    MomentsOf of{s.name,
+                 s.unwrapping,
+                 s.components,
+                 mapping::time_step(s),
+                 s.dt.has_value(),
+                 velocity_time(s),
+                 lags_beyond_relaxation(s, lags.front())};
+    const std::size_t D = s.dim, L = lags.size();
+    Binning bins(bin_axes(s.x, s.dim, o.bins, o.range, o.axes));
+    BlockPlan plan = plan_blocks(s);
+    detail::MomentSums sums(plan.blocks(), D, L, bins);
+    for (std::size_t t = 0; t < s.frames; ++t) {
+        std::size_t within = 0;
+        while (within < L && t + lags[within] < s.frames)
+            ++within;
+        for (std::size_t r = 0; r < s.replicas; ++r)
+            sums.add(bins, plan.block(t, r), &s.x[(t * s.replicas + r) * D], within,
+                     [&](std::size_t l) { return &s.x[((t + lags[l]) * s.replicas + r) * D]; });
+    }
+    return moments_result(of, lags, bins, plan, sums, o);
+}
+
+KramersMoyalStream::KramersMoyalStream(const KramersMoyalOptions& o, std::size_t frames,
+                                       std::size_t tau_megabytes)
+    : o_(o), expected_(frames), tau_megabytes_(tau_megabytes), survey_(frames, tau_megabytes) {
+    if (o_.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
+}
+
+KramersMoyalStream::~KramersMoyalStream() = default;
+
+void KramersMoyalStream::survey(const mapping::Series& chunk) {
+    if (sums_) throw std::logic_error("KramersMoyalStream::survey after count");
+    const bool first = survey_.frames() == 0;
+    survey_.add(chunk);
+    for (double v : chunk.x)
+        sum_ += v;
+    // velocity_time's series: exact velocities, of every frame.
+    const bool exact = chunk.xdot.size() == chunk.x.size() &&
+                       chunk.xdot_route.find("velocities") != std::string::npos;
+    if (first && exact) {
+        const std::size_t copies = std::max<std::size_t>(chunk.replicas * chunk.dim, 1);
+        const std::size_t lags = std::min<std::size_t>(
+            2000, std::max<std::size_t>(64, tau_megabytes_ * 250000 / (24 * copies)));
+        vel_ = std::make_unique<IntegratedTimeStream>(chunk.replicas, chunk.dim, expected_, lags);
+    }
+    if (vel_ && !vel_lost_) {
+        if (exact)
+            vel_->add(chunk.xdot.data(), chunk.frames);
+        else
+            vel_lost_ = true;
+    }
+}
+
+const double* KramersMoyalStream::kept(std::size_t t) const {
+    const std::size_t per = survey_.replicas() * survey_.dim();
+    return &ring_[(t % (lags_.back() + 1)) * per];
+}
+
+void KramersMoyalStream::origin(std::size_t t, std::size_t within) {
+    const std::size_t R = survey_.replicas(), D = survey_.dim();
+    for (std::size_t r = 0; r < R; ++r)
+        sums_->add(*bins_, plan_.block(t, r), kept(t) + r * D, within,
+                   [&](std::size_t l) { return kept(t + lags_[l]) + r * D; });
+}
+
+void KramersMoyalStream::count(const mapping::Series& chunk) {
+    const std::size_t dim = survey_.dim(), replicas = survey_.replicas(), n = survey_.frames();
+    const std::size_t per = replicas * dim;
+    if (!sums_) {
+        if (n == 0 || replicas == 0) throw InputError("Kramers-Moyal moments of an empty series");
+        lags_ = checked_lags(o_.lags, n, chunk.source, survey_.name());
+        bins_ = std::make_unique<Binning>(bin_axes(dim, o_.bins, o_.range, o_.axes, [&] {
+            return auto_axes(survey_.lo(), survey_.hi(), o_.bins);
+        }));
+        plan_ = survey_.plan();
+        sums_ = std::make_unique<detail::MomentSums>(plan_.blocks(), dim, lags_.size(), *bins_);
+        ring_.assign((lags_.back() + 1) * per, 0.0);
+    }
+    if (chunk.dim != dim || chunk.replicas != replicas || chunk.x.size() != chunk.frames * per)
+        throw std::logic_error("KramersMoyalStream: chunks of another shape");
+    if (counted_ + chunk.frames > n)
+        throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
+                                     "the first (the file changed in between?)",
+                                     chunk.source, n));
+    const double nall = static_cast<double>(n * per), mean = sum_ / nall;
+    const std::size_t l0 = lags_.front(), longest = lags_.back(), L = lags_.size();
+    const double m = static_cast<double>((n - l0) * per);
+    for (std::size_t f = 0; f < chunk.frames; ++f) {
+        const std::size_t u = counted_ + f;
+        const double* x = &chunk.x[f * per];
+        std::copy(x, x + per,
+                  ring_.begin() + static_cast<std::ptrdiff_t>((u % (longest + 1)) * per));
+        for (std::size_t q = 0; q < per; ++q)
+            var_ += (x[q] - mean) * (x[q] - mean) / nall;
+        if (u >= l0) {
+            const double* x0 = kept(u - l0);
+            for (std::size_t q = 0; q < per; ++q) {
+                const double dx = x[q] - x0[q];
+                msd_ += dx * dx / m;
+            }
+        }
+        if (u >= longest) origin(u - longest, L); // every lag of it has come
+    }
+    counted_ += chunk.frames;
+}
+
+results::Result KramersMoyalStream::finish(const mapping::Series& header) {
+    const std::size_t n = survey_.frames();
+    if (!sums_ || counted_ != n)
+        throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
+                                     "{} (the file changed in between?)",
+                                     counted_, n));
+    // The origins whose longest lag falls beyond the end: the lags that do not.
+    for (std::size_t t = n > lags_.back() ? n - lags_.back() : 0; t < n; ++t) {
+        std::size_t within = 0;
+        while (within < lags_.size() && t + lags_[within] < n)
+            ++within;
+        origin(t, within);
+    }
+    MomentsOf of{survey_.name(), header.unwrapping, survey_.components(),
+                 mapping::time_step(header), header.dt.has_value()};
+    // Summed to its first zero: fewer lags than the series held whole would take matter only
+    // where it has none within them.
+    bool short_of_zero = false;
+    if (vel_ && !vel_lost_ && n >= 8) {
+        const auto cov = vel_->summed_autocovariance();
+        of.tau_v = correlation_time(cov);
+        short_of_zero = std::all_of(cov.begin(), cov.end(), [](double c) { return c > 0; }) &&
+                        vel_->max_lag() < std::min<std::size_t>(n / 2, 2000);
+    }
+    of.too_long = var_ > 0 && msd_ > var_;
+    auto r = moments_result(of, lags_, *bins_, plan_, *sums_, o_);
+    if (auto note = survey_.tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
+    if (short_of_zero)
+        r.info.emplace_back("velocity_correlation",
+                            fmt::format("summed to at most {} lags (streamed), not to the {} of "
+                                        "the series held whole",
+                                        vel_->max_lag(), std::min<std::size_t>(n / 2, 2000)));
     return r;
 }
 

@@ -9,8 +9,11 @@
 
 #include "estimators/binning.hpp"
 #include "estimators/descriptor.hpp"
+#include "estimators/statistics.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
+
+#include <memory>
 
 namespace cg::estimators {
 
@@ -20,6 +23,9 @@ struct KramersMoyalOptions {
     std::vector<double> range; ///< lo, hi per component; empty: the data's range
     std::vector<Axis> axes;    ///< explicit axes (before `range`)
     std::size_t min_count = 10;
+    /// cg km of a trajectory: the megabytes the series may take held whole; a larger one is read
+    /// twice in chunks (KramersMoyalStream).
+    std::size_t stream_above = 1000;
 };
 /// The options of the estimator as the command line, scenes and Python take them.
 inline const Schema<KramersMoyalOptions>& kramers_moyal_schema() {
@@ -36,12 +42,51 @@ inline const Schema<KramersMoyalOptions>& kramers_moyal_schema() {
         s.add(&KramersMoyalOptions::min_count,
               opt("min_count", OptionType::count,
                   "Samples below which a bin is flagged under-sampled"));
+        add_stream_option(s);
         return s;
     }();
     return schema;
 }
 
 results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOptions& options);
+
+namespace detail {
+struct MomentSums;
+}
+/// kramers_moyal() of a series that comes in chunks, read twice, in memory independent of its
+/// length (as HistogramStream): survey() takes every chunk first (the range, tau_int and mean of
+/// X, and the autocovariance of exact velocities to as many lags as a quarter of
+/// `tau_megabytes` hold, at most 2000), count() takes them again in the same order (the last
+/// `longest lag` frames kept for the displacements), finish() gives the result for the whole
+/// series, whose header (its times and unwrapping, from the reading) it takes.
+class KramersMoyalStream {
+  public:
+    /// `frames`: how many will come.
+    KramersMoyalStream(const KramersMoyalOptions& options, std::size_t frames,
+                       std::size_t tau_megabytes = 256);
+    ~KramersMoyalStream();
+    KramersMoyalStream(const KramersMoyalStream&) = delete;
+    KramersMoyalStream& operator=(const KramersMoyalStream&) = delete;
+    void survey(const mapping::Series& chunk);
+    void count(const mapping::Series& chunk);
+    results::Result finish(const mapping::Series& header);
+
+  private:
+    void origin(std::size_t t, std::size_t within); // the displacements from frame t
+    const double* kept(std::size_t t) const;        // frame t's X, from the ring
+    KramersMoyalOptions o_;
+    std::size_t expected_, tau_megabytes_;
+    SeriesSurvey survey_;
+    double sum_ = 0, var_ = 0, msd_ = 0;        // of X: lags_beyond_relaxation's sums
+    std::unique_ptr<IntegratedTimeStream> vel_; // of Ẋ from velocities, else none
+    bool vel_lost_ = false;                     // a chunk without them after one with
+    std::vector<std::size_t> lags_;
+    std::size_t counted_ = 0;
+    std::vector<double> ring_; // the last lags_.back() + 1 frames of X
+    std::unique_ptr<Binning> bins_;
+    BlockPlan plan_;
+    std::unique_ptr<detail::MomentSums> sums_;
+};
 
 /// Lags in frames sorted, without repeats, each from 1 to below the series' frames; throws
 /// InputError naming the series.

@@ -18,6 +18,9 @@ struct Ranks {
     std::function<void(std::vector<double>&)> sum;
     /// At rank 0: every rank's values, concatenated in rank order (any lengths); elsewhere empty.
     std::function<std::vector<double>(const std::vector<double>&)> gather;
+    /// Each rank's values go to the next rank (any lengths): returns the previous rank's, empty
+    /// on rank 0.
+    std::function<std::vector<double>(const std::vector<double>&)> pass_on;
     /// The same for lines of text (warnings), on every rank called.
     std::function<std::vector<std::string>(const std::vector<std::string>&)> gather_text;
     bool parallel() const { return size > 1; }

@@ -2,7 +2,11 @@
 
 #include "estimators/correlation.hpp"
 
+#include "core/error.hpp"
+
 #include <fmt/format.h>
+
+#include <stdexcept>
 
 namespace cg::estimators {
 
@@ -28,6 +32,97 @@ BlockPlan plan_blocks(const IntegratedTime& it, std::size_t frames, std::size_t 
     if (p.time_blocks == 0 && p.replica_groups == 1) p.count = 0;
     p.effective_samples = static_cast<double>(frames * replicas) / (2 * p.tau);
     return p;
+}
+
+SeriesSurvey::SeriesSurvey(std::size_t frames, std::size_t tau_megabytes, const Ranks* ranks)
+    : expected_(frames), tau_megabytes_(tau_megabytes), ranks_(ranks) {}
+
+void SeriesSurvey::add(const mapping::Series& chunk) {
+    if (!tau_) {
+        name_ = chunk.name;
+        components_ = chunk.components;
+        dim_ = chunk.dim;
+        replicas_ = chunk.replicas;
+        lo_.assign(dim_, std::numeric_limits<double>::infinity());
+        hi_.assign(dim_, -std::numeric_limits<double>::infinity());
+        // As many lags as 3 values a lag of each copy in tau_megabytes allow, at least 64; under
+        // mpirun at most the frames of the shortest rank's range ([n k / K, n (k + 1) / K)).
+        const std::size_t copies =
+            std::max<std::size_t>(replicas_, 1) * std::max<std::size_t>(dim_, 1);
+        std::size_t lags = std::max<std::size_t>(64, tau_megabytes_ * 1000000 / (24 * copies));
+        if (parallel()) lags = std::min(lags, expected_ / ranks_->size);
+        tau_ = std::make_unique<IntegratedTimeStream>(replicas_, dim_, expected_, lags);
+        if (parallel()) {
+            // Every rank's shift is rank 0's first frame (a collective on the first chunk).
+            std::vector<double> first(copies, 0.0);
+            if (chunk.x.size() >= copies)
+                std::copy(chunk.x.begin(), chunk.x.begin() + static_cast<std::ptrdiff_t>(copies),
+                          first.begin());
+            ranks_->broadcast(first);
+            tau_->shift_by(first.data());
+        }
+    }
+    if (chunk.dim != dim_ || chunk.replicas != replicas_ ||
+        chunk.x.size() != chunk.frames * replicas_ * dim_)
+        throw std::logic_error("SeriesSurvey: chunks of another shape");
+    for (std::size_t k = 0; k < chunk.x.size(); ++k) {
+        const double v = chunk.x[k];
+        if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
+        lo_[k % dim_] = std::min(lo_[k % dim_], v);
+        hi_[k % dim_] = std::max(hi_[k % dim_], v);
+    }
+    tau_->add(chunk.x.data(), chunk.frames);
+    frames_ += chunk.frames;
+}
+
+BlockPlan SeriesSurvey::plan() {
+    if (!tau_) throw std::logic_error("SeriesSurvey::plan before any chunk");
+    total_ = frames_;
+    first_ = 0;
+    if (!parallel()) {
+        const auto it = tau_->finish();
+        tau_converged_ = it.converged;
+        return plan_blocks(it, frames_, replicas_);
+    }
+    const auto it = tau_->finish(*ranks_);
+    tau_converged_ = it.converged;
+    // Every rank's frames and range at rank 0; the first frames, the total and the range back.
+    std::vector<double> mine{static_cast<double>(frames_)};
+    mine.insert(mine.end(), lo_.begin(), lo_.end());
+    mine.insert(mine.end(), hi_.begin(), hi_.end());
+    const std::size_t per = mine.size(), K = ranks_->size;
+    const auto all = ranks_->gather(mine);
+    std::vector<double> agreed(K + 1 + 2 * dim_, 0.0);
+    if (ranks_->rank == 0) {
+        double first = 0;
+        std::vector<double> lo(dim_, std::numeric_limits<double>::infinity()),
+            hi(dim_, -std::numeric_limits<double>::infinity());
+        for (std::size_t k = 0; k < K; ++k) {
+            agreed[k] = first;
+            first += all[k * per];
+            for (std::size_t c = 0; c < dim_; ++c) {
+                lo[c] = std::min(lo[c], all[k * per + 1 + c]);
+                hi[c] = std::max(hi[c], all[k * per + 1 + dim_ + c]);
+            }
+        }
+        agreed[K] = first;
+        std::copy(lo.begin(), lo.end(), agreed.begin() + static_cast<std::ptrdiff_t>(K + 1));
+        std::copy(hi.begin(), hi.end(), agreed.begin() + static_cast<std::ptrdiff_t>(K + 1 + dim_));
+    }
+    ranks_->broadcast(agreed);
+    first_ = static_cast<std::size_t>(agreed[ranks_->rank]);
+    total_ = static_cast<std::size_t>(agreed[K]);
+    lo_.assign(agreed.begin() + static_cast<std::ptrdiff_t>(K + 1),
+               agreed.begin() + static_cast<std::ptrdiff_t>(K + 1 + dim_));
+    hi_.assign(agreed.begin() + static_cast<std::ptrdiff_t>(K + 1 + dim_), agreed.end());
+    return plan_blocks(it, total_, replicas_);
+}
+
+std::string SeriesSurvey::tau_note() const {
+    if (!tau_ || tau_converged_ || tau_->max_lag() >= total_ / 2) return {};
+    return fmt::format("summed to at most {} lags (streamed{}), not to the {} of the series held "
+                       "whole",
+                       tau_->max_lag(), parallel() ? ", by the ranks" : "", total_ / 2);
 }
 
 void describe_blocks(const BlockPlan& plan, results::Result& r) {

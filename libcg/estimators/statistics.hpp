@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <memory>
+#include <string>
 #include <vector>
 
 namespace cg::estimators {
@@ -38,6 +40,51 @@ BlockPlan plan_blocks(const mapping::Series& s);
 BlockPlan plan_blocks(const IntegratedTime& tau, std::size_t frames, std::size_t replicas);
 /// Adds tau, blocks and effective samples to a result, with warnings for short series.
 void describe_blocks(const BlockPlan& plan, results::Result& r);
+
+/// The first reading of a series that comes in chunks and is read twice (cg omega, drift,
+/// average and km of a run too large to hold): each component's smallest and largest value, and
+/// tau_int by IntegratedTimeStream to as many lags as `tau_megabytes` hold (5208 for 2048 copies
+/// of one component at 256 MB). add() takes every chunk in order; plan() and tau_note(), after
+/// the last. Under mpirun (`ranks`) each rank surveys its own range of the frames, the ranks in
+/// frame order, and plan() (a collective) gives every rank the plan of the whole series; tau_int
+/// is then summed to at most as many lags as the shortest range has frames.
+class SeriesSurvey {
+  public:
+    /// `frames`: how many will come (on all ranks together).
+    explicit SeriesSurvey(std::size_t frames, std::size_t tau_megabytes = 256,
+                          const Ranks* ranks = nullptr);
+    /// Throws NumericalError for a value that is not finite, logic_error for a chunk of another
+    /// shape than the first.
+    void add(const mapping::Series& chunk);
+    std::size_t frames() const { return frames_; } ///< surveyed so far (by this rank)
+    std::size_t dim() const { return dim_; }
+    std::size_t replicas() const { return replicas_; }
+    const std::string& name() const { return name_; }
+    const std::vector<std::string>& components() const { return components_; }
+    /// After plan(): each component's range, over every rank's frames.
+    const std::vector<double>& lo() const { return lo_; }
+    const std::vector<double>& hi() const { return hi_; }
+    /// The blocks of plan_blocks() for the whole series (once: it finishes tau_int).
+    BlockPlan plan();
+    /// After plan(): the frames of every rank, and the first of this rank's in the series.
+    std::size_t total_frames() const { return total_; }
+    std::size_t first_frame() const { return first_; }
+    /// Where tau_int did not converge within fewer lags than the series held whole would sum
+    /// (which might converge): the result's info line for it, else empty.
+    std::string tau_note() const;
+    const Ranks* ranks() const { return ranks_; }
+    bool parallel() const { return ranks_ && ranks_->parallel(); }
+
+  private:
+    std::size_t expected_, tau_megabytes_, frames_ = 0, dim_ = 0, replicas_ = 0;
+    std::size_t total_ = 0, first_ = 0;
+    bool tau_converged_ = true;
+    const Ranks* ranks_;
+    std::string name_;
+    std::vector<std::string> components_;
+    std::vector<double> lo_, hi_;
+    std::unique_ptr<IntegratedTimeStream> tau_;
+};
 
 /// The jackknife error sqrt((u - 1)/u sum (v - mean)^2) of a statistic from its u leave-one-out
 /// values given as their sum s1 and sum of squares s2 (0 when rounding makes it negative).

@@ -102,6 +102,18 @@ def test_omega_of_every_atom_streams_from_python(data):
     assert streamed["density_error"] == pytest.approx(held["density_error"], rel=1e-12)
 
 
+def test_drift_and_average_stream_from_python(data):
+    """cg.drift and cg.average take stream_above as cg omega does: read twice, the same numbers."""
+    args = dict(components="z", bins=10, quiet=True)
+    for call, extra, column in ((cg.drift, {}, "drift_z"), (cg.average, {"of": "c_pe"}, "c_pe")):
+        streamed = call(data("lj.dump"), stream_above=0, **args, **extra)[0]
+        held = call(data("lj.dump"), **args, **extra)[0]
+        assert streamed.to_dict()["info"]["memory"].startswith("streamed: read twice")
+        assert "memory" not in held.to_dict()["info"]
+        assert streamed[column] == pytest.approx(held[column], rel=1e-12, abs=1e-15)
+        assert streamed[column + "_error"] == pytest.approx(held[column + "_error"], rel=1e-12)
+
+
 def test_self_diffusion_streams_from_python_as_from_the_shell(data):
     """cg.gk runs the command line's own code: the self-diffusion preset streams (issue 17), with
     the numbers of the series held whole (in_memory), and with a selection by time too."""

@@ -6,6 +6,8 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <functional>
+#include <memory>
 
 #include "estimators/canonical.hpp"
 #include "estimators/conditional.hpp"
@@ -36,47 +38,88 @@ void add_common(CLI::App& app, EstimateOptions& o) {
     o.var.add_to(app);
 }
 
-// Omega(x) of a trajectory's variable mapped in chunks: held whole where it takes at most
-// stream_above MB (one reading, histogram()), else read twice (HistogramStream), the second
-// reading quiet (its warnings were said by the first). Returns the result and the series' header.
-std::pair<std::vector<results::Result>, mapping::Series>
-streamed_histogram(const VariableOptions& var, const std::vector<std::string>& files,
-                   const InputOptions& in, const Common& common, results::Provenance& prov,
-                   const estimators::HistogramOptions& ho) {
+// An estimator on a trajectory's variable mapped in chunks: held whole where the series takes
+// at most stream_above MB (one reading, `held`), else read twice by the stream that `make` gives
+// for the number of frames (survey() of every chunk, then count(), then finish()), the second
+// reading quiet (its warnings were said by the first). Ẋ is held (and counted in the megabytes)
+// only `with_xdot`. Under mpirun it is always read twice, each rank its own range of the frames
+// (the stream shares its work among them), and rank 0 reports: the results are empty on the
+// others. Returns the results and the series' header.
+template <class Stream>
+std::pair<std::vector<results::Result>, mapping::Series> read_twice(
+    const VariableOptions& var, const std::vector<std::string>& files, const InputOptions& in,
+    const Common& common, results::Provenance& prov, std::size_t stream_above, bool with_xdot,
+    const std::function<std::unique_ptr<Stream>(std::size_t, const estimators::Ranks*)>& make,
+    const std::function<results::Result(const mapping::Series&)>& held) {
+    const estimators::Ranks* ranks = parallel::ranks();
+    const bool parallel = ranks && ranks->parallel();
+    // A rank's share: the frames [n k / K, n (k + 1) / K), at least 2 each.
+    auto share = [ranks, parallel, &files](std::size_t n) {
+        if (!parallel) return std::pair<std::size_t, std::size_t>{0, n};
+        if (n < 2 * ranks->size)
+            throw InputError(fmt::format("{}: {} frames selected for {} ranks: each rank needs "
+                                         "at least 2 (run with fewer ranks)",
+                                         files.front(), n, ranks->size));
+        return std::pair<std::size_t, std::size_t>{n * ranks->rank / ranks->size,
+                                                   n * (ranks->rank + 1) / ranks->size};
+    };
     std::size_t expected = 0;
-    bool decided = false, holding = true;
-    std::vector<double> held;
-    std::unique_ptr<estimators::HistogramStream> stream;
+    bool decided = false, holding = true, every_xdot = true;
+    std::vector<double> x, xdot, a;
+    std::unique_ptr<Stream> stream;
     double mb = 0;
     VariableOptions::Stream first{
-        [&expected](std::size_t n) {
+        [&expected, &share](std::size_t n) {
             expected = n;
-            return std::pair<std::size_t, std::size_t>{0, n};
+            return share(n);
         },
         {256,
          [&](const mapping::Series& c) {
              if (!decided) { // the first chunk gives the shape
                  decided = true;
-                 mb = 8e-6 * static_cast<double>(expected * c.replicas * c.dim);
-                 holding = mb <= static_cast<double>(ho.stream_above);
-                 if (!holding) stream = std::make_unique<estimators::HistogramStream>(ho, expected);
+                 const auto per_frame =
+                     static_cast<double>(c.x.size() + (with_xdot ? c.xdot.size() : 0) +
+                                         c.a.size()) /
+                     static_cast<double>(std::max<std::size_t>(c.frames, 1));
+                 mb = 8e-6 * static_cast<double>(expected) * per_frame;
+                 holding = !parallel && mb <= static_cast<double>(stream_above);
+                 if (!holding) stream = make(expected, ranks);
              }
-             if (holding)
-                 held.insert(held.end(), c.x.begin(), c.x.end());
-             else
-                 stream->survey(c);
+             if (!holding) return stream->survey(c);
+             x.insert(x.end(), c.x.begin(), c.x.end());
+             every_xdot = every_xdot && c.xdot.size() == c.x.size();
+             if (with_xdot) xdot.insert(xdot.end(), c.xdot.begin(), c.xdot.end());
+             a.insert(a.end(), c.a.begin(), c.a.end());
          }},
         false,
-        {}};
+        {},
+        true};
+    // Under mpirun each rank's warnings go to rank 0, which says each once.
+    RankWarnings warnings(parallel);
     auto s = var.series(files, in, common, prov, &first);
-    if (first.declined) return {{estimators::histogram(s, ho)}, std::move(s)};
-    if (holding) {
-        s.x = std::move(held);
-        return {{estimators::histogram(s, ho)}, std::move(s)};
+    if (first.declined) {
+        // The frames not counted before reading: read once, whole (under mpirun by rank 0
+        // alone, the other ranks ended), said where it matters.
+        warnings.release(common);
+        const double whole =
+            8e-6 * static_cast<double>(s.x.size() + (with_xdot ? s.xdot.size() : 0) + s.a.size());
+        if (parallel)
+            warn(common, fmt::format("under mpirun, {}: rank 0 reads it alone", first.why));
+        else if (whole > static_cast<double>(stream_above))
+            warn(common, fmt::format("{}: the series ({:.3g} MB) is held in memory, not streamed",
+                                     first.why, whole));
+        return {{held(s)}, std::move(s)};
     }
-    VariableOptions::Stream second{[](std::size_t n) {
-                                       return std::pair<std::size_t, std::size_t>{0, n};
-                                   },
+    if (holding) {
+        s.x = std::move(x);
+        // Velocities that stop part way (H5MD) leave no Ẋ, as the series mapped whole.
+        if (with_xdot && every_xdot) s.xdot = std::move(xdot);
+        s.a = std::move(a);
+    }
+    if (holding) return {{held(s)}, std::move(s)};
+    // The frames of the first reading: a file that has grown since (a run still writing it) is
+    // read to there again.
+    VariableOptions::Stream second{[&share, expected](std::size_t) { return share(expected); },
                                    {256, [&stream](const mapping::Series& c) { stream->count(c); }},
                                    false,
                                    {}};
@@ -87,12 +130,37 @@ streamed_histogram(const VariableOptions& var, const std::vector<std::string>& f
     if (second.declined)
         throw InputError(files.front() +
                          ": the second reading could not be streamed: " + second.why);
-    auto r = stream->finish();
+    // The stream's own result, with the header of the reading where it takes one (its times).
+    results::Result r = [&] {
+        if constexpr (requires { stream->finish(s); })
+            return stream->finish(s);
+        else
+            return stream->finish();
+    }();
+    if (parallel) {
+        warnings.say(*ranks, common);
+        if (ranks->rank != 0) return {{}, std::move(s)};
+        s.frames = expected;
+        r.info.emplace_back("ranks", fmt::format("{} (MPI): each read its share of the frames "
+                                                 "twice and summed its counts, rank 0 reduced "
+                                                 "them",
+                                                 ranks->size));
+    }
     r.info.emplace_back("memory",
                         fmt::format("streamed: read twice in chunks of 256 frames (held whole, "
-                                    "{} frames x {} copies x {} components would take {:.3g} MB)",
-                                    s.frames, s.replicas, s.dim, mb));
+                                    "the series of {} frames x {} copies would take {:.3g} MB)",
+                                    expected, s.replicas, mb));
     return {{std::move(r)}, std::move(s)};
+}
+
+// Whether a command reads its trajectory twice where the series is large: not in-situ (a second
+// reading would run LAMMPS again), and under mpirun only where its stream shares the work among
+// the ranks (`shared`); else the ranks share one reading (VariableOptions::series).
+bool may_read_twice(const VariableOptions& var, const std::vector<std::string>& files,
+                    const InputOptions& in, bool shared) {
+    const auto* ranks = parallel::ranks();
+    return (shared || !(ranks && ranks->parallel())) && in.format != "lammps-run" &&
+           var.streams(files, in);
 }
 
 } // namespace
@@ -122,12 +190,17 @@ Command omega_command() {
                     var.wrap_by_default = true;
                     o->histogram.check_bins(var.components_known());
                     const InputOptions in = o->in.given();
-                    const auto* ranks = parallel::ranks();
-                    // Not in-situ: a second reading would run LAMMPS again.
-                    if (!o->canonical && !(ranks && ranks->parallel()) &&
-                        in.format != "lammps-run" && var.streams(o->files, in)) {
-                        auto [out, s] = streamed_histogram(var, o->files, in, common, prov, ho);
-                        report(out, prov, common, o->output, &s);
+                    if (!o->canonical && may_read_twice(var, o->files, in, true)) {
+                        using estimators::HistogramStream;
+                        auto [out, s] = read_twice<HistogramStream>(
+                            var, o->files, in, common, prov, ho.stream_above, false,
+                            [&ho](std::size_t n, const estimators::Ranks* ranks) {
+                                return std::make_unique<HistogramStream>(ho, n, 256, ranks);
+                            },
+                            [&ho](const mapping::Series& whole) {
+                                return estimators::histogram(whole, ho);
+                            });
+                        if (!out.empty()) report(out, prov, common, o->output, &s);
                         return 0;
                     }
                     auto s = var.series(o->files, in, common, prov);
@@ -158,7 +231,21 @@ Command drift_command() {
                     VariableOptions var = o->var.given();
                     var.wrap_by_default = true;
                     o->drift.check_bins(var.components_known());
-                    auto s = var.series(o->files, o->in.given(), common, prov);
+                    const InputOptions in = o->in.given();
+                    if (may_read_twice(var, o->files, in, true)) {
+                        using estimators::ConditionalStream;
+                        auto [out, s] = read_twice<ConditionalStream>(
+                            var, o->files, in, common, prov, co.stream_above, true,
+                            [&co](std::size_t n, const estimators::Ranks* ranks) {
+                                return std::make_unique<ConditionalStream>(co, n, true, 256, ranks);
+                            },
+                            [&co](const mapping::Series& whole) {
+                                return estimators::drift(whole, co);
+                            });
+                        if (!out.empty()) report(out, prov, common, o->output, &s);
+                        return 0;
+                    }
+                    auto s = var.series(o->files, in, common, prov);
                     report({estimators::drift(s, co)}, prov, common, o->output, &s);
                     return 0;
                 };
@@ -185,7 +272,22 @@ Command average_command() {
                 var.averaged = co.of;
                 var.wrap_by_default = true;
                 o->average.check_bins(var.components_known());
-                auto s = var.series(o->files, o->in.given(), common, prov);
+                const InputOptions in = o->in.given();
+                if (!co.canonical && may_read_twice(var, o->files, in, true)) {
+                    using estimators::ConditionalStream;
+                    auto [out, s] = read_twice<ConditionalStream>(
+                        var, o->files, in, common, prov, co.stream_above, false,
+                        [&co](std::size_t n, const estimators::Ranks* ranks) {
+                            return std::make_unique<ConditionalStream>(co, n, false, 256, ranks);
+                        },
+                        [&co](const mapping::Series& whole) {
+                            return estimators::conditional_average(
+                                whole, whole.a, whole.a_names.size(), whole.a_names, co);
+                        });
+                    if (!out.empty()) report(out, prov, common, o->output, &s);
+                    return 0;
+                }
+                auto s = var.series(o->files, in, common, prov);
                 std::vector<results::Result> out{
                     estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
                 if (co.canonical) {
@@ -224,7 +326,21 @@ Command km_command() {
                 const auto po = estimators::propagator_schema().make(pv);
                 const VariableOptions var = o->var.given();
                 o->km.check_bins(var.components_known());
-                auto s = var.series(o->files, o->in.given(), common, prov);
+                const InputOptions in = o->in.given();
+                if (!o->propagator.given("lags") && may_read_twice(var, o->files, in, false)) {
+                    using estimators::KramersMoyalStream;
+                    auto [out, s] = read_twice<KramersMoyalStream>(
+                        var, o->files, in, common, prov, ko.stream_above, true,
+                        [&ko](std::size_t n, const estimators::Ranks*) {
+                            return std::make_unique<KramersMoyalStream>(ko, n);
+                        },
+                        [&ko](const mapping::Series& whole) {
+                            return estimators::kramers_moyal(whole, ko);
+                        });
+                    if (!out.empty()) report(out, prov, common, o->output, &s);
+                    return 0;
+                }
+                auto s = var.series(o->files, in, common, prov);
                 std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
                 if (o->propagator.given("lags")) out.push_back(estimators::propagator(s, po));
                 report(out, prov, common, o->output, &s);

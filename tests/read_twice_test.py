@@ -1,0 +1,213 @@
+"""Read twice (issue 17, part 1): cg omega, drift, average and km of a trajectory whose series
+would take more than --stream-above megabytes held whole read it twice in chunks (the range and
+tau_int first, the counts and sums then), in memory flat in the number of frames. On LAMMPS runs (3-D and
+2-D; dense and sparse bins; every atom, a group's centre of mass, a distance), on the GROMACS and
+H5MD files of data-small, with frames selected by index or by time, on a run split in two files
+and on a file cut off mid-frame, the streamed result (--stream-above 0) equals the one held whole
+to 1e-12, with the same flags and warnings, each warning said once; and a drift without
+velocities fails the same way.
+
+usage: read_twice_test.py CG_BINARY DATA_DIR INPUTS_DIR SCRATCH_DIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from checks import check, finish  # noqa: E402
+
+binary, data, inputs, scratch = sys.argv[1:5]
+shutil.rmtree(scratch, ignore_errors=True)
+os.makedirs(scratch)
+p = lambda name: os.path.join(scratch, name)  # noqa: E731
+subprocess.run(["lmp", "-var", "out", p("tethered.dump"), "-in", os.path.join(inputs, "tethered.lmp"),
+                "-log", "none", "-screen", "none"], check=True)
+for dim in (2, 3):
+    subprocess.run(["lmp", "-var", "dim", str(dim), "-var", "out", p(f"lj{dim}.dump"), "-in",
+                    os.path.join(inputs, "streaming.lmp"), "-log", "none", "-screen", "none"],
+                   check=True)
+
+
+def run(command, *args, expect=0):
+    r = subprocess.run([binary, command, *args, "--json"], capture_output=True, text=True)
+    if r.returncode != expect:
+        raise SystemExit(f"cg {command} {' '.join(args)} exited {r.returncode}: {r.stderr}")
+    return (json.loads(r.stdout)["results"][0] if expect == 0 else None), r.stderr
+
+
+def omega(*args, expect=0):
+    return run("omega", *args, expect=expect)
+
+
+def difference(a, b):
+    """The largest relative difference of two results: each numeric column of its largest value,
+    each scalar of itself; inf where a label column or a scalar's presence differs."""
+    worst = 0.0
+    for name, x in a["columns"].items():
+        y = b["columns"].get(name)
+        if y is None or len(x) != len(y):
+            return float("inf")
+        if any(isinstance(v, str) for v in x):
+            if x != y:
+                return float("inf")
+            continue
+        big = max((abs(v) for v in x if v is not None), default=0) or 1
+        for u, v in zip(x, y):
+            if (u is None) != (v is None):
+                return float("inf")
+            if u is not None:
+                worst = max(worst, abs(u - v) / big)
+    if a["scalars"].keys() != b["scalars"].keys():
+        return float("inf")
+    for name, u in a["scalars"].items():
+        worst = max(worst, abs(u - b["scalars"][name]) / (abs(u) or 1))
+    return worst
+
+
+def compare(label, *args, command="omega"):
+    s, s_err = run(command, *args, "--stream-above", "0")
+    w, w_err = run(command, *args)
+    worst = difference(w, s)
+    info = lambda r: {k: v for k, v in r["info"].items() if k not in ("memory", "tau_int")}  # noqa
+    same = info(s) == info(w) and s["warnings"] == w["warnings"] and s_err == w_err
+    check("streamed: read twice" in s["info"].get("memory", "") and "memory" not in w["info"],
+          f"{command}, {label}: the first streams, the second is held whole")
+    check(worst < 1e-12 and same,
+          f"{command}, {label}: streamed = held to {worst:.1e} (tau_int {s['scalars']['tau_int_frames']} "
+          f"and {w['scalars']['tau_int_frames']}), flags, warnings and messages the same: {same}")
+    return s, s_err
+
+
+lj, lj3, lj2 = os.path.join(data, "lj.dump"), p("lj3.dump"), p("lj2.dump")
+compare("every atom's z", lj, "--var", "position", "--components", "z")
+s, _ = compare("every atom, xyz, 6 bins an axis", lj3, "--components", "xyz", "--bins", "6")
+check(s["info"]["binning"] == "dense", f"dense bins: {s['info']['binning']}")
+s, _ = compare("every atom, xyz, 200 bins an axis", lj3, "--components", "xyz", "--bins", "200")
+check(s["info"]["binning"].startswith("sparse"), f"sparse bins: {s['info']['binning']}")
+compare("2-D, x y, 8 by 9 bins, kT", lj2, "--components", "xy", "--bins", "8,9", "--kT",
+        "0.72")
+compare("--range and samples outside it", lj3, "--components", "x", "--range", "1:4")
+compare("--begin 7 --end 400 --stride 3", lj3, "--components", "z", "--begin", "7", "--end",
+        "400", "--stride", "3")
+compare("--time-begin 0.5 --time-end 9", lj3, "--components", "z", "--timestep", "0.005",
+        "--time-begin", "0.5", "--time-end", "9")
+compare("a group's centre of mass", lj3, "--var", "com", "--select", "id 1-40", "--mass", "*=1")
+compare("a distance", lj3, "--var", "distance", "--select", "id 1", "--select-b", "id 2")
+compare("trr", os.path.join(data, "lj.trr"), "--components", "y")
+compare("xtc, --time-begin 10.5", os.path.join(data, "lj.xtc"), "--time-begin", "10.5")
+compare("H5MD", os.path.join(data, "lj.h5md"), "--components", "xz")
+
+# A run split in two files at a frame: the same as the file whole, streamed or held.
+with open(lj) as f:
+    text = f.read()
+frames = ["ITEM: TIMESTEP" + x for x in text.split("ITEM: TIMESTEP")[1:]]
+with open(p("part1.dump"), "w") as f:
+    f.write("".join(frames[:20]))
+with open(p("part2.dump"), "w") as f:
+    f.write("".join(frames[20:]))
+s, _ = compare("a run in two parts", p("part1.dump"), p("part2.dump"), "--components", "z")
+whole, _ = omega(lj, "--components", "z")
+check(difference(whole, s) < 1e-12, f"two parts = the file whole: {difference(whole, s):.1e}")
+
+# Cut off in the middle of the last frame: both readings stop at the last complete frame, and
+# the warning is said once.
+with open(p("cut.dump"), "w") as f:
+    f.write(text[: len(text) - len(frames[-1]) // 2])
+s, err = compare("a file cut mid-frame", p("cut.dump"), "--components", "z")
+check(err.count("cut off") == 1 and s["scalars"]["samples"] == 50 * 256,
+      f"cut mid-frame: 50 frames, said once: {err.strip()}")
+
+# The drift <Ẋ>^x (exact Ẋ from the velocities) and <A>^x of a per-atom column: the same cases.
+for command, extra in (("drift", []), ("average", ["--of", "c_pe"])):
+    compare("every atom's z", lj, "--components", "z", *extra, command=command)
+    compare("--begin 7 --end 40 --stride 3", lj, "--components", "x", "--begin", "7", "--end",
+            "40", "--stride", "3", *extra, command=command)
+    compare("a run in two parts", p("part1.dump"), p("part2.dump"), "--components", "y", *extra,
+            command=command)
+    s, err = compare("a file cut mid-frame", p("cut.dump"), "--components", "z", *extra,
+                     command=command)
+    check(err.count("cut off") == 1 and sum(s["columns"]["count"]) == 50 * 256,
+          f"{command}, cut mid-frame: 50 frames, said once: {err.strip()}")
+for name, args in (("every atom, xyz, 6 bins an axis", [lj3, "--components", "xyz", "--bins",
+                                                         "6"]),
+                   ("every atom, xy, 60 bins an axis (sparse)", [lj3, "--components", "xy",
+                                                                 "--bins", "60"]),
+                   ("2-D, x y, 8 by 9 bins", [lj2, "--components", "xy", "--bins", "8,9"]),
+                   ("--range and samples outside it", [lj3, "--components", "x", "--range",
+                                                       "1:4"]),
+                   ("--time-begin 0.5 --time-end 9", [lj3, "--components", "z", "--timestep",
+                                                      "0.005", "--time-begin", "0.5",
+                                                      "--time-end", "9"]),
+                   ("a group's centre of mass", [lj3, "--var", "com", "--select", "id 1-40",
+                                                 "--mass", "*=1"]),
+                   ("a distance", [lj3, "--var", "distance", "--select", "id 1", "--select-b",
+                                   "id 2"]),
+                   ("trr", [os.path.join(data, "lj.trr"), "--components", "y"]),
+                   ("H5MD", [os.path.join(data, "lj.h5md"), "--components", "xz"])):
+    s, _ = compare(name, *args, command="drift")
+check("zero_drift_check" in s["info"] and s["info"]["xdot_route"] == "exact (velocities)",
+      f"drift of H5MD streamed: the zero-drift check and the route: {s['info']}")
+# Particles on springs under Langevin: tau_int of x is 4 frames, so the blocks of the errors are
+# many time blocks (78 of 38 frames), which the chunks of 256 frames cross.
+tethered = p("tethered.dump")
+for command, extra in (("omega", []), ("drift", []), ("average", ["--of", "c_ke"])):
+    s, _ = compare("tethered, x", tethered, "--components", "x", *extra, command=command)
+    check(s["scalars"]["blocks"] > 50 and s["scalars"]["replica_groups"] == 1,
+          f"{command}, tethered: time blocks, {s['scalars']['blocks']}")
+    compare("tethered, xyz, 5 bins an axis, --stride 2", tethered, "--components", "xyz",
+            "--bins", "5", "--stride", "2", *extra, command=command)
+
+# Kramers-Moyal moments: the displacements over each lag from the frames kept of the second
+# reading; the velocities' correlation time (the inertia flag) from the first.
+for name, args in (("tethered, x, lags 1 2 5 40", [tethered, "--components", "x", "--lags",
+                                                   "1,2,5,40"]),
+                   ("tethered, xyz, 4 bins an axis", [tethered, "--components", "xyz", "--bins",
+                                                      "4"]),
+                   ("tethered, x, lags 300 600 (past a chunk)", [tethered, "--components", "x",
+                                                                 "--lags", "300,600"]),
+                   ("every atom's z, unwrapped", [lj, "--components", "z"]),
+                   ("--begin 7 --end 40 --stride 3", [lj, "--components", "x", "--begin", "7",
+                                                      "--end", "40", "--stride", "3",
+                                                      "--lags", "1,2"]),
+                   ("a run in two parts", [p("part1.dump"), p("part2.dump"), "--components",
+                                           "y"]),
+                   ("a group's centre of mass", [lj3, "--var", "com", "--select", "id 1-40",
+                                                 "--mass", "*=1"]),
+                   ("a distance", [lj3, "--var", "distance", "--select", "id 1", "--select-b",
+                                   "id 2"]),
+                   ("2-D, x y", [lj2, "--components", "xy", "--bins", "8,9"]),
+                   ("trr", [os.path.join(data, "lj.trr"), "--components", "y"]),
+                   ("xtc (no velocities)", [os.path.join(data, "lj.xtc"), "--components", "z"]),
+                   ("H5MD", [os.path.join(data, "lj.h5md"), "--components", "xz"])):
+    s, _ = compare(name, *args, command="km")
+    if name == "H5MD" or name.startswith("tethered, x,"):
+        check(s["scalars"].get("velocity_correlation_frames", 0) > 0,
+              f"km, {name}: the velocities' correlation time, {s['scalars']}")
+s, err = compare("a file cut mid-frame", p("cut.dump"), "--components", "z", command="km")
+check(err.count("cut off") == 1, f"km, cut mid-frame: said once: {err.strip()}")
+_, e1 = run("km", lj, "--lags", "60", "--stream-above", "0", expect=1)
+_, e2 = run("km", lj, "--lags", "60", expect=1)
+check(e1 == e2 and "lag 60 frames" in e1, f"km, a lag past the run: one error: {e1.strip()}")
+s, _ = run("km", lj, "--components", "z", "--propagator", "1,2", "--stream-above", "0")
+check("memory" not in s["info"], "km --propagator: held whole")
+
+# No velocities in an xtc: the same error, streamed or not.
+xtc = os.path.join(data, "lj.xtc")
+_, e1 = run("drift", xtc, "--stream-above", "0", expect=1)
+_, e2 = run("drift", xtc, expect=1)
+check(e1 == e2 and "no Ẋ" in e1, f"drift of an xtc, streamed and held: one error: {e1.strip()}")
+# A column the dump has not: the same error, naming it.
+_, e1 = run("average", lj, "--of", "c_ke", "--stream-above", "0", expect=1)
+_, e2 = run("average", lj, "--of", "c_ke", expect=1)
+check(e1 == e2 and "c_ke" in e1, f"average of a missing column: one error: {e1.strip()}")
+# The canonical route holds the series whole.
+s, _ = run("average", lj, "--of", "c_pe", "--components", "z", "--canonical", "--stream-above",
+           "0")
+check("memory" not in s["info"], "average --canonical: held whole")
+
+# Under the threshold the series is held (0.1 MB under --stream-above 1).
+s, _ = omega(lj, "--components", "z", "--stream-above", "1")
+check("memory" not in s["info"], f"0.1 MB under --stream-above 1: held: {s['info']}")
+finish()
