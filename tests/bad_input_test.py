@@ -93,6 +93,20 @@ for name, size in (("lj.dump", 300000), ("lj.xtc", 40000), ("lj.trr", 150000)):
         open(s("cut-" + name), "wb").write(f.read(size))
     p = run("info", s("cut-" + name), expect=0)
     check("is cut off" in p.stderr, f"info on a cut-off {name} warns: {p.stderr[:200]}")
+# Cut within a frame's header before its step is whole: the warning names no step (it gave the
+# step of an earlier frame whose header the reader had read into the same place).
+text = open(d("lj.dump")).read()
+second = text.index("ITEM: TIMESTEP", 10)
+open(s("cut-step.dump"), "w").write(text[:second] + "ITEM: TIMESTEP\n2")
+p = run("info", s("cut-step.dump"), expect=0)
+check("frame 1 is cut off" in p.stderr and "(step" not in p.stderr,
+      f"cut within the step line: no step named: {p.stderr[:300]}")
+# Frames without times whose steps are uneven (a frame left out): not taken for equal times.
+frames = ["ITEM: TIMESTEP" + x for x in text.split("ITEM: TIMESTEP")[1:]]
+open(s("gap.dump"), "w").write("".join(frames[:7] + frames[8:]))
+error(["km", s("gap.dump"), "--lags", "1,2"], "gap.dump", "unevenly spaced", "frame 7 (step 320)")
+p = run("omega", s("gap.dump"), expect=0)
+check("unevenly spaced" in p.stderr, f"omega of uneven steps warns: {p.stderr[:300]}")
 with open(d("lj.gro"), "rb") as f:
     open(s("cut.gro"), "wb").write(f.read(9000))
 error(["info", s("cut.gro")], "cut.gro", "frame 0", "no complete frame")

@@ -193,6 +193,13 @@ check(e1 == e2 and "lag 60 frames" in e1, f"km, a lag past the run: one error: {
 s, _ = run("km", lj, "--components", "z", "--propagator", "1,2", "--stream-above", "0")
 check("memory" not in s["info"], "km --propagator: held whole")
 
+# <vz>^z, velocities averaged as a column (--of vz), is the drift of z, streamed or held.
+s, _ = compare("<vz>^z", lj, "--components", "z", "--of", "vz", command="average")
+dr, _ = run("drift", lj, "--components", "z")
+check(s["columns"]["vz"] == dr["columns"]["drift_z"] and
+      s["columns"]["vz_error"] == dr["columns"]["drift_z_error"],
+      "average --of vz = the drift of z, value and error")
+
 # No velocities in an xtc: the same error, streamed or not.
 xtc = os.path.join(data, "lj.xtc")
 _, e1 = run("drift", xtc, "--stream-above", "0", expect=1)

@@ -92,4 +92,16 @@ ave = os.path.join(data, "lj-pressure.ave")
 r = run("omega", ave, ave, "--column", "c_press[4]", expect=1)
 check("several tables" in r.stderr, f"two tables: {r.stderr.strip()}")
 
+# A part without velocities: the warning names that part and its frame, not the first part.
+with open(parts[1]) as f:
+    plain = f.read().replace("ITEM: ATOMS id type x y z vx vy vz ix iy iz",
+                             "ITEM: ATOMS id type x y z ix iy iz")
+    plain = "\n".join(" ".join(w.split()[:5] + w.split()[8:]) if len(w.split()) == 11 else w
+                       for w in plain.split("\n"))
+with open(p("part2-plain.dump"), "w") as f:
+    f.write(plain)
+r = run("drift", parts[0], p("part2-plain.dump"), "--components", "z", expect=1)
+check("part2-plain.dump: frame 1 has no velocities" in r.stderr,
+      f"a part without velocities named: {r.stderr.strip()[:300]}")
+
 finish()

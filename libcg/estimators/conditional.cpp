@@ -169,9 +169,10 @@ void check_zero_drift(results::Result& r, const std::string& name,
             name, chi2, dof));
 }
 
-std::string no_xdot(const std::string& name) {
-    return name + ": no Ẋ (the trajectory has no velocities); use the Kramers-Moyal route from "
-                  "positions";
+std::string no_xdot(const mapping::Series& s) {
+    return (s.source.empty() ? "" : s.source + ": ") + s.name +
+           ": no Ẋ (the trajectory has no velocities); use the Kramers-Moyal route from "
+           "positions";
 }
 
 } // namespace
@@ -189,7 +190,7 @@ results::Result conditional_average(const mapping::Series& s, const std::vector<
 }
 
 results::Result drift(const mapping::Series& s, const ConditionalOptions& o) {
-    if (s.xdot.empty()) throw InputError(no_xdot(s.name));
+    if (s.xdot.empty()) throw InputError(no_xdot(s));
     const auto names = drift_names(s.components);
     auto r = conditional_average(s, s.xdot, s.dim, names, o, "drift");
     r.info.emplace_back("xdot_route", s.xdot_route);
@@ -206,7 +207,7 @@ ConditionalStream::~ConditionalStream() = default;
 const std::vector<double>& ConditionalStream::averaged(const mapping::Series& chunk) const {
     const auto& a = drift_ ? chunk.xdot : chunk.a;
     const std::size_t a_dim = drift_ ? chunk.dim : chunk.a_names.size();
-    if (drift_ && a.size() != chunk.x.size()) throw InputError(no_xdot(chunk.name));
+    if (drift_ && a.size() != chunk.x.size()) throw InputError(no_xdot(chunk));
     if (a.size() != chunk.frames * chunk.replicas * a_dim)
         throw InputError("the averaged quantity does not match the series");
     return a;

@@ -51,7 +51,8 @@ inline const Schema<AverageOptions>& average_schema() {
                                  "Constrained averages <A>^x of other columns on bins of X");
         s.add(&AverageOptions::of,
               opt("of", OptionType::texts,
-                  "Quantity A: a table column, or a per-atom dump column with positions")
+                  "Quantity A: a table column, or with positions a per-atom dump column or "
+                  "a velocity or force component (vx ... fz)")
                   .needed());
         add_bin_options(s);
         s.add(&AverageOptions::min_count,

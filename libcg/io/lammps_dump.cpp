@@ -373,6 +373,7 @@ class LammpsDumpReader final : public Reader {
   private:
     struct Header {
         std::int64_t step = -1;
+        bool has_step = false; // this frame's step read (a header cut off may lack it)
         std::optional<double> time;
         std::size_t natoms = 0;
         Box box;
@@ -395,10 +396,11 @@ class LammpsDumpReader final : public Reader {
 
     bool end_truncated(const Header& h) {
         if (!truncated_)
-            warn(fmt::format(
-                "{}: frame {} (step {}) is cut off; it starts at byte {} — read {} complete "
-                "frames",
-                path_, position_, h.step, h.start, position_));
+            warn(fmt::format("{}: frame {}{} is cut off; it starts at byte {} — read {} complete "
+                             "frames",
+                             path_, position_,
+                             h.has_step ? fmt::format(" (step {})", h.step) : std::string(),
+                             h.start, position_));
         truncated_ = true;
         n_complete_ = position_;
         index_.resize(std::min(index_.size(), position_ + 1));
@@ -413,6 +415,7 @@ class LammpsDumpReader final : public Reader {
         if (truncated_) return false;
         src_.check_intact();
         h.time.reset(); // headers are reused from batch to batch
+        h.has_step = false;
         h.start = src_.offset();
         if (position_ == index_.size()) index_.push_back({h.start, src_.line_number() + 1, {}});
         std::string_view line;
@@ -455,7 +458,7 @@ class LammpsDumpReader final : public Reader {
                 if (!value_line(line)) return end_truncated(h);
                 if (!parse_number(trim(line), h.step))
                     fail(fmt::format("bad timestep '{}'", clip(line)));
-                have_step = true;
+                have_step = h.has_step = true;
             } else if (item == "NUMBER OF ATOMS") {
                 if (!value_line(line)) return end_truncated(h);
                 long long n;

@@ -82,6 +82,17 @@ class PartsReader final : public Reader {
         return std::nullopt;
     }
 
+    std::pair<std::string, std::size_t> locate(std::size_t index) override {
+        std::size_t first = 0;
+        for (std::size_t k = 0; k < parts_.size(); ++k) {
+            const std::size_t n = visible(k);
+            if (index < first + n)
+                return {parts_[k]->path(), index - first + (drop_first_[k] ? 1 : 0)};
+            first += n;
+        }
+        return {path(), index};
+    }
+
     void seek(std::size_t index) override {
         std::size_t first = 0;
         for (std::size_t k = 0; k < parts_.size(); ++k) {

@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cg::io {
@@ -63,6 +64,9 @@ class Reader {
     /// Canonical name of the format ("lammps-dump", "xtc", ...).
     virtual std::string format() const = 0;
     const std::string& path() const { return path_; }
+    /// The file that holds frame `index` of the trajectory and its index there, for messages (a
+    /// run in parts: the part's; else this file and `index`).
+    virtual std::pair<std::string, std::size_t> locate(std::size_t index) { return {path_, index}; }
 
     /// Reads the next frame into `frame` (reusing its storage). Returns false at the end of the
     /// trajectory, also when the last frame is cut off (a warning names the frame and byte).

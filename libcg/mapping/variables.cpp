@@ -50,6 +50,27 @@ void set_spacing(Series& s, const WarningHandler& warn, const std::string& row =
         warn(sp.problem + ": time-correlation estimators (gk, km) refuse this series");
 }
 
+// Frames without times are spaced by their steps: where those are uneven (frames left out, parts
+// of a run with a gap), the series has a time problem as uneven times would give it, and the
+// time-correlation estimators refuse it rather than take frames for equal times.
+void check_steps(Series& s, const std::vector<std::int64_t>& steps, const WarningHandler& warn) {
+    if (!s.time.empty() || !s.time_problem.empty() || steps.size() != s.frames || steps.size() < 3)
+        return;
+    if (std::any_of(steps.begin(), steps.end(), [](std::int64_t v) { return v < 0; })) return;
+    const std::int64_t d = steps[1] - steps[0];
+    for (std::size_t k = 2; k < steps.size(); ++k)
+        if (steps[k] - steps[k - 1] != d) {
+            s.time_problem = fmt::format(
+                "the frames have no times and their steps are unevenly spaced: frame {} (step "
+                "{}) comes {} steps after the one before, the frames before it {} apart",
+                k, steps[k], steps[k] - steps[k - 1], d);
+            if (warn)
+                warn(s.source + ": " + s.time_problem +
+                     ": time-correlation estimators (gk, km) refuse this series");
+            return;
+        }
+}
+
 using Vec3 = std::array<double, 3>;
 
 // d in the cell whose rows are a, b, c (lower triangular) with each periodic fractional
@@ -964,16 +985,27 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         throw InputError(
             "per-atom columns to average go with a position variable (one atom per replica)");
     out.a_names = spec.averaged;
-    auto extra_column = [&](const Frame& fr,
-                            const std::string& name) -> const std::vector<double>& {
-        if (const auto* e = fr.extra(name)) return *e;
+    // A quantity A of atom i: a velocity or force component (vx ... fz, where the frame has
+    // them), else a per-atom column of the dump.
+    auto averaged_value = [&](const Frame& fr, const std::string& name, std::size_t i) -> double {
+        if (name.size() == 2 && (name[0] == 'v' || name[0] == 'f') && name[1] >= 'x' &&
+            name[1] <= 'z') {
+            const auto& from = name[0] == 'v' ? fr.velocities : fr.forces;
+            if (from.size() == 3 * fr.natoms)
+                return from[3 * i + static_cast<std::size_t>(name[1] - 'x')];
+        }
+        if (const auto* e = fr.extra(name)) return (*e)[i];
+        const auto [file, local] = reader.locate(frames.index());
+        std::vector<std::string> can = fr.extra_names;
+        for (const char* c : {"vx", "vy", "vz"})
+            if (fr.has_velocities()) can.emplace_back(c);
+        for (const char* c : {"fx", "fy", "fz"})
+            if (fr.has_forces()) can.emplace_back(c);
         throw InputError(fmt::format(
-            "{}: frame {} has no per-atom column '{}' ({})", reader.path(), frames.index(), name,
-            fr.extra_names.empty()
-                ? "it has none beyond the ids, types, positions, images, velocities and forces, "
-                  "which are not averaged: --of takes the other columns of a dump (c_ID, v_name, "
-                  "q, ...)"
-                : fmt::format("columns: {}", fmt::join(fr.extra_names, ", "))));
+            "{}: frame {} has no per-atom column '{}' ({})", file, local, name,
+            can.empty() ? "it has only ids, types, positions and images: --of takes the other "
+                          "columns of a dump (c_ID, v_name, q, ...), velocities and forces"
+                        : fmt::format("--of takes {}", fmt::join(can, ", "))));
     };
     out.even = true;
 
@@ -1036,6 +1068,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     }
     std::size_t nframes = 0;
     bool overridden = false;
+    std::vector<std::int64_t> steps; // each frame's, for frames without times
     // The frames mapped since the last piece, handed over with the header, then let go (their
     // times stay: the spacing is judged on all of them at the end).
     std::size_t handed = 0;
@@ -1063,14 +1096,18 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             velocities = false;
             out.xdot.clear();
             out.xdot_route.clear();
-            if (warn)
-                warn(fmt::format("{}: frame {} has no velocities and frame {} has: no exact Ẋ "
-                                 "(velocities saved at other steps than positions? select the "
-                                 "frames that have them with --begin and --stride)",
-                                 reader.path(), frames.index(), first_frame));
+            if (warn) {
+                const auto [file, local] = reader.locate(frames.index());
+                warn(fmt::format("{}: frame {} has no velocities and frame {} of the run has: no "
+                                 "exact Ẋ (velocities saved at other steps than positions, or "
+                                 "a part of the run without them? select the frames that have "
+                                 "them with --begin and --stride)",
+                                 file, local, first_frame));
+            }
         }
         unwrap.update(f);
         out.time.push_back(frame_time(f, reader, frames.index(), overridden));
+        steps.push_back(f.step);
         for (std::size_t g = 0; g < members.size(); ++g) {
             Vec3 r{}, v{};
             centre(members[g], f, r, v);
@@ -1099,7 +1136,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                     if (velocities) out.xdot.push_back(v[static_cast<std::size_t>(c)]);
                 }
                 for (const auto& name : spec.averaged)
-                    out.a.push_back(extra_column(f, name)[members[g][0]]);
+                    out.a.push_back(averaged_value(f, name, members[g][0]));
             }
         }
         ++nframes;
@@ -1124,6 +1161,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     out.follows_frames = positions && unwrap.used() == "continuity" &&
                          !((fold || is_distance) && single(members) && single(members_b));
     set_spacing(out, warn);
+    check_steps(out, steps, warn);
     if (!velocities && spec.velocities)
         out.notes.push_back(
             "no velocities in the trajectory: no exact Ẋ (use the position-only routes)");

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <memory>
 
@@ -36,6 +37,35 @@ void add_common(CLI::App& app, EstimateOptions& o) {
     app.add_option("-o,--output", o.output, "Write PREFIX.<kind>.csv files and PREFIX.h5");
     o.in.add_to(app);
     o.var.add_to(app);
+}
+
+// The files' sizes and modification times, to tell whether they changed between two readings.
+std::vector<std::pair<std::uintmax_t, std::filesystem::file_time_type>>
+file_states(const std::vector<std::string>& files) {
+    std::vector<std::pair<std::uintmax_t, std::filesystem::file_time_type>> out;
+    for (const auto& f : files) {
+        std::error_code e1, e2;
+        out.emplace_back(std::filesystem::file_size(f, e1),
+                         std::filesystem::last_write_time(f, e2));
+    }
+    return out;
+}
+
+// A file rewritten or cut since `before` (a file that only grew, a run still writing it, is read
+// to its first reading's frames): an InputError naming it.
+void check_unchanged(
+    const std::vector<std::string>& files,
+    const std::vector<std::pair<std::uintmax_t, std::filesystem::file_time_type>>& before) {
+    const auto now = file_states(files);
+    for (std::size_t k = 0; k < files.size(); ++k) {
+        const bool shorter = now[k].first < before[k].first,
+                   rewritten = now[k].first == before[k].first && now[k].second != before[k].second;
+        if (shorter || rewritten)
+            throw InputError(fmt::format(
+                "{}: the file {} between cg's two readings of it (a large series is read twice): "
+                "run cg again on the file as it is now, or on a copy that stays",
+                files[k], shorter ? "became shorter" : "was written again"));
+    }
 }
 
 // An estimator on a trajectory's variable mapped in chunks: held whole where the series takes
@@ -96,6 +126,7 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
         true};
     // Under mpirun each rank's warnings go to rank 0, which says each once.
     RankWarnings warnings(parallel);
+    const auto states = file_states(files);
     auto s = var.series(files, in, common, prov, &first);
     if (first.declined) {
         // The frames not counted before reading: read once, whole (under mpirun by rank 0
@@ -126,7 +157,9 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
     Common quiet = common;
     quiet.quiet = true;
     results::Provenance again;
+    check_unchanged(files, states);
     (void)var.series(files, in, quiet, again, &second);
+    check_unchanged(files, states);
     if (second.declined)
         throw InputError(files.front() +
                          ": the second reading could not be streamed: " + second.why);
