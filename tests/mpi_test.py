@@ -191,7 +191,7 @@ for label, (command, *args) in twice.items():
               f"{label}, {n} ranks: read twice, as one process to {worst:.1e} "
               f"({rs[0]['scalars']['blocks']} blocks)")
 _, err = run(2, "omega", p("tethered.dump"), "--components", "xyz", "--bins", "200", expect=1)
-check("sparse) is not shared by the ranks" in err and err.count("cg: error") == 1,
+check("sparse) are not shared by the ranks" in err and err.count("cg: error") == 1,
       f"sparse bins under mpirun: refused, said once: {err[:300]}")
 _, err = run(2, "drift", p("tethered.dump"), "--components", "x", expect=0)
 check(err == "", f"drift under mpirun: no warning: {err[:300]}")

@@ -230,14 +230,7 @@ void ConditionalStream::count(const mapping::Series& chunk) {
         if (survey_.frames() == 0 || replicas == 0)
             throw InputError("conditional average of an empty series");
         plan_ = survey_.plan(); // under mpirun it also gives the range of every rank's frames
-        bins_ = std::make_unique<Binning>(bin_axes(dim, o_.bins, o_.range, o_.axes, [&] {
-            return auto_axes(survey_.lo(), survey_.hi(), o_.bins);
-        }));
-        if (survey_.parallel() && !bins_->dense())
-            throw InputError(fmt::format("under mpirun, more than {} bins (kept sparse) are not "
-                                         "shared by the ranks: use fewer bins, or run without "
-                                         "mpirun",
-                                         std::size_t{1} << 22));
+        bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
         sums_ = std::make_unique<detail::ConditionalSums>(plan_.blocks(), a_names_.size(), *bins_);
     }
     const auto& a = averaged(chunk);

@@ -174,17 +174,7 @@ void HistogramStream::count(const mapping::Series& chunk) {
         if (survey_.frames() == 0 || replicas == 0)
             throw InputError("histogram of an empty series");
         plan_ = survey_.plan(); // under mpirun it also gives the range of every rank's frames
-        bins_ = std::make_unique<Binning>(bin_axes(dim, o_.bins, o_.range, o_.axes, [&] {
-            return auto_axes(survey_.lo(), survey_.hi(), o_.bins);
-        }));
-        if (bins_->dim() != dim)
-            throw InputError(
-                fmt::format("{} histogram axes for a {}-component variable", bins_->dim(), dim));
-        if (survey_.parallel() && !bins_->dense())
-            throw InputError(fmt::format("under mpirun, a histogram of more than {} bins (kept "
-                                         "sparse) is not shared by the ranks: use fewer bins, or "
-                                         "run without mpirun",
-                                         std::size_t{1} << 22));
+        bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
         counts_ = std::make_unique<detail::HistogramCounts>(plan_.blocks());
     }
     if (chunk.dim != dim || chunk.replicas != replicas ||

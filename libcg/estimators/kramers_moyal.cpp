@@ -581,10 +581,8 @@ void KramersMoyalStream::count(const mapping::Series& chunk) {
     if (!sums_) {
         if (n == 0 || replicas == 0) throw InputError("Kramers-Moyal moments of an empty series");
         lags_ = checked_lags(o_.lags, n, chunk.source, survey_.name());
-        bins_ = std::make_unique<Binning>(bin_axes(dim, o_.bins, o_.range, o_.axes, [&] {
-            return auto_axes(survey_.lo(), survey_.hi(), o_.bins);
-        }));
         plan_ = survey_.plan();
+        bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
         sums_ = std::make_unique<detail::MomentSums>(plan_.blocks(), dim, lags_.size(), *bins_);
         ring_.assign((lags_.back() + 1) * per, 0.0);
     }

@@ -118,6 +118,20 @@ BlockPlan SeriesSurvey::plan() {
     return plan_blocks(it, total_, replicas_);
 }
 
+std::unique_ptr<Binning> SeriesSurvey::bins(const std::vector<std::size_t>& bins,
+                                            const std::vector<double>& range,
+                                            const std::vector<Axis>& axes) const {
+    auto b = std::make_unique<Binning>(
+        bin_axes(dim_, bins, range, axes, [&] { return auto_axes(lo_, hi_, bins); }));
+    if (b->dim() != dim_)
+        throw InputError(fmt::format("{} axes for a {}-component variable", b->dim(), dim_));
+    if (parallel() && !b->dense())
+        throw InputError(fmt::format("under mpirun, more than {} bins (kept sparse) are not "
+                                     "shared by the ranks: use fewer bins, or run without mpirun",
+                                     std::size_t{1} << 22));
+    return b;
+}
+
 std::string SeriesSurvey::tau_note() const {
     if (!tau_ || tau_converged_ || tau_->max_lag() >= total_ / 2) return {};
     return fmt::format("summed to at most {} lags (streamed{}), not to the {} of the series held "

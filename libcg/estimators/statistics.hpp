@@ -2,6 +2,7 @@
 // the errors from blocks' spread or a jackknife's leave-one-out values (docs/physics.md §1).
 #pragma once
 
+#include "estimators/binning.hpp"
 #include "estimators/correlation.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
@@ -66,6 +67,11 @@ class SeriesSurvey {
     const std::vector<double>& hi() const { return hi_; }
     /// The blocks of plan_blocks() for the whole series (once: it finishes tau_int).
     BlockPlan plan();
+    /// After plan(): the bins an estimator's options give on the series' range (bin_axes), the
+    /// same on every rank; under mpirun only dense ones (an InputError for more than 2^22).
+    std::unique_ptr<Binning> bins(const std::vector<std::size_t>& bins,
+                                  const std::vector<double>& range,
+                                  const std::vector<Axis>& axes) const;
     /// After plan(): the frames of every rank, and the first of this rank's in the series.
     std::size_t total_frames() const { return total_; }
     std::size_t first_frame() const { return first_; }
