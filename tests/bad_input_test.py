@@ -101,6 +101,8 @@ open(s("cut-step.dump"), "w").write(text[:second] + "ITEM: TIMESTEP\n2")
 p = run("info", s("cut-step.dump"), expect=0)
 check("frame 1 is cut off" in p.stderr and "(step" not in p.stderr,
       f"cut within the step line: no step named: {p.stderr[:300]}")
+# A quantity to average given twice: refused before reading (it made two columns of one name).
+error(["average", d("lj.dump"), "--of", "c_pe", "--of", "c_pe"], "--of c_pe", "twice")
 # Frames without times whose steps are uneven (a frame left out): not taken for equal times.
 frames = ["ITEM: TIMESTEP" + x for x in text.split("ITEM: TIMESTEP")[1:]]
 open(s("gap.dump"), "w").write("".join(frames[:7] + frames[8:]))

@@ -196,6 +196,20 @@ check("sparse) are not shared by the ranks" in err and err.count("cg: error") ==
 _, err = run(2, "drift", p("tethered.dump"), "--components", "x", expect=0)
 check(err == "", f"drift under mpirun: no warning: {err[:300]}")
 
+# Frames without times whose steps are uneven (one left out): judged on the joined steps, and
+# refused by km as one process refuses them.
+with open(p("lj.dump")) as f:
+    kept = ["ITEM: TIMESTEP" + x for x in f.read().split("ITEM: TIMESTEP")[1:]]
+with open(p("gap.dump"), "w") as f:
+    f.write("".join(kept[:400] + kept[401:]))
+gap = ["km", p("gap.dump"), "--var", "distance", "--select", "id 1", "--select-b", "id 2"]
+_, one_err = run(0, *gap, expect=1)
+for n in (2, 3):
+    _, err = run(n, *gap, expect=1)
+    check("steps are unevenly spaced" in err and "(step 2005)" in err and
+          err.count("cg: error") == 1,
+          f"uneven steps under {n} ranks: refused once, naming the frame: {err[-400:]}")
+
 _, err = run(2, "analyze", p("scene.toml"))
 check(err.count("repeats the last of") == 2, f"the joins' warnings once under 2 ranks: {err}")
 

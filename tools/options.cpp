@@ -411,13 +411,16 @@ std::vector<double> pack(const mapping::Series& s) {
         static_cast<double>(s.frames),      static_cast<double>(s.replicas),
         static_cast<double>(s.dim),         static_cast<double>(s.x.size()),
         static_cast<double>(s.xdot.size()), static_cast<double>(s.x_wrapped.size()),
-        static_cast<double>(s.a.size()),    static_cast<double>(s.time.size())};
-    std::size_t n = out.size();
+        static_cast<double>(s.a.size()),    static_cast<double>(s.time.size()),
+        static_cast<double>(s.steps.size())};
+    std::size_t n = out.size() + s.steps.size();
     for (const auto* v : {&s.x, &s.xdot, &s.x_wrapped, &s.a, &s.time})
         n += v->size();
     out.reserve(n);
     for (const auto* v : {&s.x, &s.xdot, &s.x_wrapped, &s.a, &s.time})
         out.insert(out.end(), v->begin(), v->end());
+    for (auto step : s.steps) // exact as doubles to 2^53
+        out.push_back(static_cast<double>(step));
     return out;
 }
 
@@ -428,16 +431,17 @@ void join_parts(mapping::Series& s, const std::vector<double>& others, std::size
                 const Common& common) {
     struct Part {
         std::size_t frames;
-        std::array<std::pair<std::size_t, std::size_t>, 5> spans; // offset, size in `others`
+        std::array<std::pair<std::size_t, std::size_t>, 6> spans; // offset, size in `others`
     };
     const std::size_t per_frame = s.replicas * s.dim;
     const std::size_t per_a = s.frames > 0 ? s.a.size() / s.frames : 0;
     bool velocities = s.xdot.size() == s.frames * per_frame,
-         wrapped = s.x_wrapped.size() == s.frames * per_frame, times = s.time.size() == s.frames;
+         wrapped = s.x_wrapped.size() == s.frames * per_frame, times = s.time.size() == s.frames,
+         steps = !times && s.steps.size() == s.frames;
     std::vector<Part> parts;
     std::size_t at = 0, total = s.frames;
     for (std::size_t r = 1; r < ranks; ++r) {
-        if (at + 8 > others.size()) throw std::logic_error("join_parts: a part without its header");
+        if (at + 9 > others.size()) throw std::logic_error("join_parts: a part without its header");
         Part part{};
         part.frames = static_cast<std::size_t>(others[at]);
         const auto replicas = static_cast<std::size_t>(others[at + 1]),
@@ -447,8 +451,8 @@ void join_parts(mapping::Series& s, const std::vector<double>& others, std::size
                 "{}: the frames rank {} read map to {} replicas of {} components, rank 0's to {} "
                 "of {}: the atoms of the run change between its parts",
                 s.source, r, replicas, dim, s.replicas, s.dim));
-        std::size_t offset = at + 8;
-        for (std::size_t v = 0; v < 5; ++v) {
+        std::size_t offset = at + 9;
+        for (std::size_t v = 0; v < 6; ++v) {
             const auto n = static_cast<std::size_t>(others[at + 3 + v]);
             part.spans[v] = {offset, n};
             offset += n;
@@ -458,12 +462,14 @@ void join_parts(mapping::Series& s, const std::vector<double>& others, std::size
         velocities = velocities && part.spans[1].second == values;
         wrapped = wrapped && part.spans[2].second == values;
         times = times && part.spans[4].second == part.frames;
+        steps = steps && part.spans[5].second == part.frames;
         total += part.frames;
         parts.push_back(part);
     }
     if (!velocities) s.xdot.clear(), s.xdot_route.clear();
     if (!wrapped) s.x_wrapped.clear();
     if (!times) s.time.clear();
+    if (!steps) s.steps.clear();
     s.x.reserve(total * per_frame), s.a.reserve(total * per_a);
     if (velocities) s.xdot.reserve(total * per_frame);
     if (wrapped) s.x_wrapped.reserve(total * per_frame);
@@ -490,13 +496,23 @@ void join_parts(mapping::Series& s, const std::vector<double>& others, std::size
         if (wrapped) append(s.x_wrapped, 2, per_frame);
         append(s.a, 3, per_a);
         if (times) append(s.time, 4, 1);
+        if (steps)
+            for (std::size_t k = skip; k < part.frames; ++k)
+                s.steps.push_back(static_cast<std::int64_t>(others[part.spans[5].first + k]));
         s.frames += part.frames - skip;
     }
-    const auto spacing = mapping::time_spacing(s.time);
+    auto spacing = mapping::time_spacing(s.time);
+    if (const auto k = steps ? mapping::uneven_step(s.steps) : std::nullopt)
+        spacing.problem = fmt::format(
+            "{}: the frames have no times and their steps are unevenly spaced: frame {} of the "
+            "selected frames (step {}) comes {} steps after the frame before, the frames before "
+            "it {} apart",
+            s.source, *k, s.steps[*k], s.steps[*k] - s.steps[*k - 1], s.steps[1] - s.steps[0]);
     s.dt = spacing.dt;
     s.time_problem = spacing.problem;
     if (!spacing.problem.empty())
-        warn(common, spacing.problem + ": time-correlation estimators (gk, km) refuse this series");
+        warn(common,
+             spacing.problem + ": the time correlations (gk, km, kinetics) refuse this series");
     s.ranks = ranks;
 }
 
@@ -635,8 +651,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
     // series is mapped whole, said in a warning (`advice`: how to make it stream).
     auto decline = [&](const std::string& why, const std::string& advice) {
         if (stream->own_decline) {
-            if (const auto* all = parallel::ranks();
-                all && all->parallel() && all->rank != 0)
+            if (const auto* all = parallel::ranks(); all && all->parallel() && all->rank != 0)
                 throw parallel::RankDone{};
         } else {
             warn(common, why + ": the series is held in memory, not streamed" + advice);
@@ -735,7 +750,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                 "unwrapping by continuity needs every frame before: write image flags (LAMMPS: "
                 "dump ... ix iy iz), or run without mpirun",
                 file));
-        const std::string spacing = ": time-correlation estimators (gk, km) refuse this series";
+        const std::string spacing = ": the time correlations (gk, km, kinetics) refuse this series";
         held.say(*ranks, common, [&spacing](const std::string& m) {
             return m.size() >= spacing.size() &&
                    m.compare(m.size() - spacing.size(), spacing.size(), spacing) == 0;

@@ -110,6 +110,16 @@ TimeSpacing time_spacing(const std::vector<double>& t, const std::string& row) {
     return uneven(bad);
 }
 
+std::optional<std::size_t> uneven_step(const std::vector<std::int64_t>& steps) {
+    if (steps.size() < 3 ||
+        std::any_of(steps.begin(), steps.end(), [](std::int64_t v) { return v < 0; }))
+        return std::nullopt;
+    const std::int64_t d = steps[1] - steps[0];
+    for (std::size_t k = 2; k < steps.size(); ++k)
+        if (steps[k] - steps[k - 1] != d) return k;
+    return std::nullopt;
+}
+
 double time_step(const Series& s) {
     if (s.dt) return *s.dt;
     if (!s.time_problem.empty())

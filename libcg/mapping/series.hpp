@@ -24,6 +24,8 @@ struct Series {
     /// How Ẋ was obtained: "exact (velocities)", "finite difference (central)", or empty.
     std::string xdot_route;
     std::vector<double> time; ///< per frame, empty when the input has no time
+    /// Per frame its MD step where the frames have no times (to judge their spacing), else empty.
+    std::vector<std::int64_t> steps;
     std::optional<double> dt; ///< time between frames, when uniform and known
     /// Why there is no dt although there are times (uneven, or unresolved), else empty.
     std::string time_problem;
@@ -66,6 +68,10 @@ struct TimeSpacing {
 };
 /// `row` names a sample in messages ("frame", or "row" for tables; 0-based).
 TimeSpacing time_spacing(const std::vector<double>& time, const std::string& row = "frame");
+
+/// The first frame k whose step breaks the spacing of the steps before it (frames without times
+/// judged by their steps), or none where they are even (or fewer than 3, or any negative).
+std::optional<std::size_t> uneven_step(const std::vector<std::int64_t>& steps);
 
 /// The series' time step, for the estimators of time correlations: dt when the times are even,
 /// 1 (frames) when the input has no times. Throws InputError (naming the first uneven frame) when

@@ -47,28 +47,29 @@ void set_spacing(Series& s, const WarningHandler& warn, const std::string& row =
     s.dt = sp.dt;
     s.time_problem = sp.problem;
     if (!sp.problem.empty() && warn)
-        warn(sp.problem + ": time-correlation estimators (gk, km) refuse this series");
+        warn(sp.problem + ": the time correlations (gk, km, kinetics) refuse this series");
 }
 
 // Frames without times are spaced by their steps: where those are uneven (frames left out, parts
 // of a run with a gap), the series has a time problem as uneven times would give it, and the
-// time-correlation estimators refuse it rather than take frames for equal times.
-void check_steps(Series& s, const std::vector<std::int64_t>& steps, const WarningHandler& warn) {
-    if (!s.time.empty() || !s.time_problem.empty() || steps.size() != s.frames || steps.size() < 3)
-        return;
-    if (std::any_of(steps.begin(), steps.end(), [](std::int64_t v) { return v < 0; })) return;
-    const std::int64_t d = steps[1] - steps[0];
-    for (std::size_t k = 2; k < steps.size(); ++k)
-        if (steps[k] - steps[k - 1] != d) {
-            s.time_problem = fmt::format(
-                "the frames have no times and their steps are unevenly spaced: frame {} (step "
-                "{}) comes {} steps after the one before, the frames before it {} apart",
-                k, steps[k], steps[k] - steps[k - 1], d);
-            if (warn)
-                warn(s.source + ": " + s.time_problem +
-                     ": time-correlation estimators (gk, km) refuse this series");
-            return;
-        }
+// time-correlation estimators refuse it rather than take frames for equal times. The steps stay
+// in the series (a rank's part under mpirun is judged again when the parts are joined).
+// `index`: each frame's in the trajectory (for the message: the file that holds it, and its
+// frame there).
+void check_steps(Series& s, std::vector<std::int64_t> steps, const std::vector<std::size_t>& index,
+                 io::Reader& reader, const WarningHandler& warn) {
+    if (!s.time.empty() || steps.size() != s.frames) return;
+    s.steps = std::move(steps);
+    if (!s.time_problem.empty()) return;
+    if (const auto k = uneven_step(s.steps)) {
+        const auto [file, local] = reader.locate(index[*k]);
+        s.time_problem = fmt::format(
+            "the frames have no times and their steps are unevenly spaced: {} frame {} (step {}) "
+            "comes {} steps after the frame before, the frames before it {} apart",
+            file, local, s.steps[*k], s.steps[*k] - s.steps[*k - 1], s.steps[1] - s.steps[0]);
+        if (warn)
+            warn(s.time_problem + ": the time correlations (gk, km, kinetics) refuse this series");
+    }
 }
 
 using Vec3 = std::array<double, 3>;
@@ -1003,8 +1004,9 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
             if (fr.has_forces()) can.emplace_back(c);
         throw InputError(fmt::format(
             "{}: frame {} has no per-atom column '{}' ({})", file, local, name,
-            can.empty() ? "it has only ids, types, positions and images: --of takes the other "
-                          "columns of a dump (c_ID, v_name, q, ...), velocities and forces"
+            can.empty() ? "it has no per-atom quantity but its positions: --of takes a dump's "
+                          "other columns (c_ID, v_name, q, ...), and velocities and forces "
+                          "(vx ... fz) where the file has them"
                         : fmt::format("--of takes {}", fmt::join(can, ", "))));
     };
     out.even = true;
@@ -1068,7 +1070,8 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     }
     std::size_t nframes = 0;
     bool overridden = false;
-    std::vector<std::int64_t> steps; // each frame's, for frames without times
+    std::vector<std::int64_t> steps;      // each frame's, for frames without times
+    std::vector<std::size_t> step_frames; // and its index in the trajectory
     // The frames mapped since the last piece, handed over with the header, then let go (their
     // times stay: the spacing is judged on all of them at the end).
     std::size_t handed = 0;
@@ -1108,6 +1111,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         unwrap.update(f);
         out.time.push_back(frame_time(f, reader, frames.index(), overridden));
         steps.push_back(f.step);
+        step_frames.push_back(frames.index());
         for (std::size_t g = 0; g < members.size(); ++g) {
             Vec3 r{}, v{};
             centre(members[g], f, r, v);
@@ -1161,7 +1165,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     out.follows_frames = positions && unwrap.used() == "continuity" &&
                          !((fold || is_distance) && single(members) && single(members_b));
     set_spacing(out, warn);
-    check_steps(out, steps, warn);
+    check_steps(out, std::move(steps), step_frames, reader, warn);
     if (!velocities && spec.velocities)
         out.notes.push_back(
             "no velocities in the trajectory: no exact Ẋ (use the position-only routes)");

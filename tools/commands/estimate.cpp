@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -301,6 +302,10 @@ Command average_command() {
                 prov.command = "average";
                 prov.options = given_options(app);
                 const auto co = estimators::average_schema().make(o->average.values());
+                for (std::size_t k = 0; k < co.of.size(); ++k)
+                    if (std::find(co.of.begin(), co.of.begin() + static_cast<std::ptrdiff_t>(k),
+                                  co.of[k]) != co.of.begin() + static_cast<std::ptrdiff_t>(k))
+                        throw InputError(fmt::format("--of {} is given twice", co.of[k]));
                 VariableOptions var = o->var.given();
                 var.averaged = co.of;
                 var.wrap_by_default = true;
