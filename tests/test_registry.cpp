@@ -1,9 +1,13 @@
 #include "helpers.hpp"
 
 #include "io/lammps_run.hpp"
+#include "io/mapped_file.hpp"
 #include "io/registry.hpp"
 
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
 
 using namespace cg;
 
@@ -88,4 +92,23 @@ TEST(LammpsInput, RefusesWhatCannotRunPieceByPiece) {
     refused("timer full timeout 0:10:00\n", "timer timeout of 0:10:00");
     refused("print \"\"\"\nnever closed\n", "not closed");
     EXPECT_THROW(io::read_lammps_input(test::scratch("no-such-input.lmp")), FileError);
+}
+
+// A mapped file cut shorter between two checks: reading a page past its new end raises SIGBUS,
+// which cg turns into an error that names the file and exit status 1 (it died without a word).
+TEST(MappedFileDeathTest, ACutFileIsNamedNotABusError) {
+    const std::string path = test::scratch("cut-while-read.bin");
+    {
+        std::ofstream f(path, std::ios::binary);
+        f << std::string(1 << 20, 'x');
+    }
+    EXPECT_EXIT(
+        {
+            io::MappedFile m(path);
+            std::filesystem::resize_file(path, 4096);
+            volatile char c = m.data()[(1 << 20) - 1];
+            (void)c;
+        },
+        ::testing::ExitedWithCode(1),
+        "cut-while-read.bin: the file became shorter while cg read it");
 }

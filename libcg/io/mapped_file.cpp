@@ -3,14 +3,86 @@
 #include "core/error.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstring>
 #include <fcntl.h>
+#include <mutex>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 namespace cg::io {
+
+namespace {
+
+// The live mappings, for the SIGBUS handler: a file cut shorter between two checks (check_intact)
+// kills the process on its next page past the new end. The handler names the file and exits
+// with status 1, as cg's other errors do, instead of dying without a word. Slots are claimed by
+// compare-and-swap (readers open files on several threads when they count in parts).
+struct Slot {
+    std::atomic<const void*> begin{nullptr};
+    std::uint64_t size = 0;
+    char path[512] = {};
+};
+constexpr std::size_t slots = 64;
+Slot live[slots];
+const char claiming = 0; // a slot's begin while its size and name are written
+
+void say(const char* text) {
+    for (std::size_t n = std::strlen(text); n > 0;) {
+        const ssize_t w = ::write(STDERR_FILENO, text, n);
+        if (w <= 0) return;
+        text += w, n -= static_cast<std::size_t>(w);
+    }
+}
+
+void on_sigbus(int, siginfo_t* info, void*) {
+    const auto* at = static_cast<const char*>(info ? info->si_addr : nullptr);
+    const char* path = nullptr;
+    for (auto& s : live) {
+        const auto* b = static_cast<const char*>(s.begin.load());
+        if (b && b != &claiming && at >= b && at < b + s.size) path = s.path;
+    }
+    say("cg: error: ");
+    say(path ? path : "a file cg was reading");
+    say(": the file became shorter while cg read it (another program rewrote or truncated it): "
+        "run cg again on the file as it is now\n");
+    _exit(1);
+}
+
+void watch(const void* begin, std::uint64_t size, const std::string& path) {
+    static std::once_flag installed;
+    std::call_once(installed, [] {
+        struct sigaction sa {};
+        sa.sa_sigaction = on_sigbus;
+        sa.sa_flags = SA_SIGINFO;
+        sigemptyset(&sa.sa_mask);
+        sigaction(SIGBUS, &sa, nullptr);
+    });
+    for (auto& s : live) {
+        const void* none = nullptr;
+        if (s.begin.compare_exchange_strong(none, &claiming)) {
+            // Claimed: its size and name, then the address that makes it live.
+            s.size = size;
+            const std::size_t n = std::min(path.size(), sizeof(s.path) - 1);
+            std::memcpy(s.path, path.data(), n);
+            s.path[n] = '\0';
+            s.begin.store(begin);
+            return;
+        }
+    }
+}
+
+void unwatch(const void* begin) {
+    for (auto& s : live) {
+        const void* b = begin;
+        if (s.begin.compare_exchange_strong(b, nullptr)) return;
+    }
+}
+
+} // namespace
 
 MappedFile::MappedFile(const std::string& path) : path_(path) {
     int fd = ::open(path.c_str(), O_RDONLY);
@@ -29,12 +101,13 @@ MappedFile::MappedFile(const std::string& path) : path_(path) {
             throw FileError(path, std::string("cannot map: ") + std::strerror(errno));
         }
         madvise(map_, size_, MADV_SEQUENTIAL);
+        watch(map_, size_, path_);
     }
     fd_ = fd; // kept open: check_intact asks it for the file's size now
 }
 
 MappedFile::~MappedFile() {
-    if (map_) munmap(map_, size_);
+    if (map_) unwatch(map_), munmap(map_, size_);
     if (fd_ >= 0) ::close(fd_);
 }
 
