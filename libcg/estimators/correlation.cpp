@@ -332,6 +332,19 @@ IntegratedTime integrated_time(const std::vector<double>& rho, double c) {
     return r;
 }
 
+namespace {
+// tau_int of one component's autocovariance `cov` (normalised here), kept in `worst` where it is
+// the slowest so far (or the first that did not converge): the slowest decides the error bars.
+void take_slowest(std::vector<double>& cov, IntegratedTime& worst) {
+    const double c0 = cov[0];
+    if (!(c0 > 0)) return; // constant: no correlation to speak of
+    for (auto& v : cov)
+        v /= c0;
+    auto it = integrated_time(cov);
+    if (it.tau > worst.tau || (!it.converged && worst.converged)) worst = it;
+}
+} // namespace
+
 IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames,
                                std::size_t replicas, std::size_t dim) {
     IntegratedTime worst;
@@ -353,12 +366,7 @@ IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames,
             for (std::size_t t = 0; t <= max_lag; ++t)
                 cov[t] += one[t];
         }
-        const double c0 = cov[0];
-        if (!(c0 > 0)) continue; // constant: no correlation to speak of
-        for (auto& v : cov)
-            v /= c0;
-        auto it = integrated_time(cov);
-        if (it.tau > worst.tau || (!it.converged && worst.converged)) worst = it;
+        take_slowest(cov, worst);
     }
     return worst;
 }
@@ -495,12 +503,7 @@ IntegratedTime IntegratedTimeStream::finish() {
         return worst;
     }
     for (auto& cov : covariances()) {
-        const double c0 = cov[0];
-        if (!(c0 > 0)) continue; // constant: no correlation to speak of
-        for (auto& v : cov)
-            v /= c0;
-        auto it = integrated_time(cov);
-        if (it.tau > worst.tau || (!it.converged && worst.converged)) worst = it;
+        take_slowest(cov, worst);
     }
     return worst;
 }
