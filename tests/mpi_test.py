@@ -256,6 +256,18 @@ r = subprocess.run(["mpirun", "-n", "2", binary, "--version"], capture_output=Tr
                    env=env, timeout=120)
 check(r.returncode == 0 and len(r.stdout.strip().splitlines()) == 1,
       f"cg --version under mpirun: answered once: {r.stdout!r} {r.stderr[:200]}")
+# Every rank on one machine: Open MPI's shared-memory layer (ob1), the network layer (cm) not
+# opened; a layer the user names is the one tried.
+def selected(*mca):
+    r = subprocess.run(["mpirun", "-n", "2", "--mca", "pml_base_verbose", "10", *mca, binary,
+                        "--version"], capture_output=True, text=True, env=env, timeout=120)
+    return r.stdout + r.stderr
+out = selected()
+check(out.count("component ob1 selected") == 2 and "component cm" not in out,
+      f"2 ranks on one machine: ob1 selected, cm not opened: {out[-400:]}")
+out = selected("--mca", "pml", "cm")
+check("pml cm" in out.lower() and "component ob1 selected" not in out,
+      f"--mca pml cm: the user's layer is the one tried: {out[-400:]}")
 
 # From Python under mpirun (python3 script.py as N processes): the same sharing, rank 0 given
 # the results, the other ranks an empty list; a command that shares no frames runs on the rank

@@ -95,10 +95,23 @@ void take_ranks() {
     the_ranks = std::move(r);
 }
 
+// Every rank on this machine (Open MPI says how many share it): shared memory is the only
+// transport needed, and Open MPI's default choice of its point-to-point layer opens the network
+// ones too (cm with its psm, psm2 and ofi transports on Debian), 0.2 s of MPI_Init: 0.38 s
+// against 0.17 s for 2 ranks here. Its ob1 layer over shared memory is taken unless the user
+// chose a layer (--mca pml, OMPI_MCA_pml).
+void prefer_shared_memory() {
+    const char* world = std::getenv("OMPI_COMM_WORLD_SIZE");
+    const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
+    if (!world || !local || std::string(world) != local || std::getenv("OMPI_MCA_pml")) return;
+    setenv("OMPI_MCA_pml", "ob1", 0);
+}
+
 } // namespace
 
 void start(int& argc, char**& argv) {
     if (!launched_by_mpirun()) return;
+    prefer_shared_memory();
     MPI_Init(&argc, &argv);
     owned = true;
     take_ranks();
