@@ -11,9 +11,11 @@
 
 #include <gtest/gtest.h>
 
+#include <barrier>
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <thread>
 
 using namespace cg;
 using cg::mapping::Series;
@@ -564,6 +566,112 @@ TEST(ConstrainedAverage, BinnedAndCanonical) {
     const auto& mx = xm.column("mean_x");
     for (std::size_t k = 0; k < A.size(); ++k)
         EXPECT_NEAR(A[k], 2 * mx[k], 4 * Ae[k]) << "bin " << k;
+}
+
+// K ranks as K threads of one process, for the streams' collectives: each an exchange through
+// one slot a rank between two barriers.
+class ThreadRanks {
+  public:
+    explicit ThreadRanks(std::size_t K) : K_(K), sync_(static_cast<std::ptrdiff_t>(K)), slot_(K) {}
+    estimators::Ranks of(std::size_t k) {
+        estimators::Ranks r;
+        r.rank = k, r.size = K_;
+        r.broadcast = [this, k](std::vector<double>& v) {
+            if (k == 0) slot_[0] = v;
+            sync_.arrive_and_wait();
+            if (k != 0) v = slot_[0];
+            sync_.arrive_and_wait();
+        };
+        r.sum = [this, k](std::vector<double>& v) {
+            slot_[k] = v;
+            sync_.arrive_and_wait();
+            if (k == 0)
+                for (std::size_t j = 1; j < K_; ++j)
+                    for (std::size_t q = 0; q < v.size(); ++q)
+                        v[q] += slot_[j][q];
+            sync_.arrive_and_wait();
+        };
+        r.gather = [this, k](const std::vector<double>& v) {
+            slot_[k] = v;
+            sync_.arrive_and_wait();
+            std::vector<double> out;
+            if (k == 0)
+                for (const auto& w : slot_)
+                    out.insert(out.end(), w.begin(), w.end());
+            sync_.arrive_and_wait();
+            return out;
+        };
+        r.pass_on = [this, k](const std::vector<double>& v) {
+            slot_[k] = v;
+            sync_.arrive_and_wait();
+            std::vector<double> in = k > 0 ? slot_[k - 1] : std::vector<double>{};
+            sync_.arrive_and_wait();
+            return in;
+        };
+        return r;
+    }
+
+  private:
+    std::size_t K_;
+    std::barrier<> sync_;
+    std::vector<std::vector<double>> slot_;
+};
+
+// tau_int and the summed autocovariance of a series shared out over K ranks, each adding its
+// frames [F k / K, F (k + 1) / K): one process's to rounding, also where the shares are far
+// shorter than the lags (each rank then takes the frames before it from several ranks back).
+TEST(IntegratedTimeStream, RanksGiveOneProcesssSums) {
+    using estimators::IntegratedTimeStream;
+    const std::size_t F = 3001, R = 3, d = 2;
+    std::mt19937_64 rng(11);
+    std::normal_distribution<double> g;
+    std::vector<double> x(F * R * d), state(R * d, 0.0);
+    for (std::size_t t = 0; t < F; ++t)
+        for (std::size_t k = 0; k < R * d; ++k) {
+            state[k] = (k % d == 0 ? 0.97 : 0.6) * state[k] + g(rng);
+            x[t * R * d + k] = state[k] + (k == 3 ? 1e3 : 0.0);
+        }
+    for (std::size_t lags : {std::size_t{100}, std::size_t{1500}}) {
+        IntegratedTimeStream one(R, d, F, lags), one_cov(R, d, F, lags);
+        one.add(x.data(), F);
+        one_cov.add(x.data(), F);
+        const auto whole = one.finish();
+        const auto cov = one_cov.summed_autocovariance();
+        for (std::size_t K : {2, 3, 7, 40}) {
+            ThreadRanks ranks(K);
+            std::vector<estimators::IntegratedTime> got(K);
+            std::vector<double> got_cov;
+            std::vector<std::thread> threads;
+            for (std::size_t k = 0; k < K; ++k)
+                threads.emplace_back([&, k] {
+                    const auto r = ranks.of(k);
+                    const std::size_t a = F * k / K, b = F * (k + 1) / K;
+                    IntegratedTimeStream s(R, d, F, lags), c(R, d, F, lags);
+                    s.shift_by(x.data()); // rank 0's first frame
+                    c.shift_by(x.data());
+                    for (std::size_t t = a; t < b; t += 64) {
+                        s.add(&x[t * R * d], std::min<std::size_t>(64, b - t));
+                        c.add(&x[t * R * d], std::min<std::size_t>(64, b - t));
+                    }
+                    got[k] = s.finish(r);
+                    auto v = c.summed_autocovariance(r);
+                    if (k == 0)
+                        got_cov = std::move(v);
+                    else
+                        EXPECT_TRUE(v.empty());
+                });
+            for (auto& t : threads)
+                t.join();
+            for (std::size_t k = 0; k < K; ++k) {
+                EXPECT_NEAR(got[k].tau, whole.tau, 1e-12 * whole.tau) << K << " ranks, " << lags;
+                EXPECT_EQ(got[k].window, whole.window) << K << " ranks, rank " << k;
+                EXPECT_EQ(got[k].converged, whole.converged) << K << " ranks, rank " << k;
+            }
+            ASSERT_EQ(got_cov.size(), cov.size()) << K << " ranks";
+            for (std::size_t m = 0; m < cov.size(); ++m)
+                EXPECT_NEAR(got_cov[m], cov[m], 1e-11 * cov[0]) << K << " ranks, lag " << m;
+        }
+    }
 }
 
 // tau_int of a series given in chunks: the same as of the series whole (to rounding) for any

@@ -514,20 +514,44 @@ void IntegratedTimeStream::shift_by(const double* first) {
     shifted_ = true;
 }
 
-IntegratedTime IntegratedTimeStream::finish(const Ranks& ranks) {
-    if (!ranks.parallel()) return finish();
+bool IntegratedTimeStream::reduce(const Ranks& ranks) {
     const std::size_t copies = R_ * d_, L = L_, h = m_ / 2 + 1;
-    if (n_ < L) throw std::logic_error("IntegratedTimeStream: a rank with fewer frames than lags");
     if (fill_ > 0 && !flushed_) close_block(); // the last block, shorter
     flushed_ = true;
-    // This rank's last L values of each copy, in time order, to the next rank; the previous
-    // rank's give the products of this rank's first L frames with the L before them, which its
-    // first block took as zeros.
-    std::vector<double> tail(copies * L);
+    // The L values of each copy before this rank's first frame, in time order, give the
+    // products of its first L frames with them, which its first block took as zeros. Each rank
+    // passes on the last L of the series up to its own end: its own last L, or where it has
+    // fewer frames (zeros before them, as last() gives), the rest from what came to it. Every
+    // round takes them one rank further, as many rounds on every rank as the ranks whose shares
+    // are shorter than L need.
+    std::vector<double> own(copies * L);
     for (std::size_t k = 0; k < copies; ++k)
         for (std::size_t i = 0; i < L; ++i)
-            tail[k * L + i] = last(k, L - 1 - i);
-    const std::vector<double> before = ranks.pass_on(tail);
+            own[k * L + i] = last(k, L - 1 - i);
+    auto up_to_here = [&](const std::vector<double>& before) {
+        if (before.empty() || n_ >= L) return own;
+        std::vector<double> out(own);
+        for (std::size_t k = 0; k < copies; ++k)
+            for (std::size_t i = 0; i + n_ < L; ++i)
+                out[k * L + i] = before[k * L + i + n_];
+        return out;
+    };
+    // Every rank's frames, on every rank.
+    std::vector<double> shares = ranks.gather({static_cast<double>(n_)});
+    shares.resize(ranks.size);
+    ranks.broadcast(shares);
+    std::size_t rounds = 1;
+    for (std::size_t k = 1; k < shares.size(); ++k) {
+        double got = 0;
+        std::size_t r = 0;
+        while (r < k && got < static_cast<double>(L))
+            got += shares[k - 1 - r], ++r;
+        rounds = std::max(rounds, r);
+    }
+    std::vector<double> before;
+    for (std::size_t r = 0; r < rounds; ++r)
+        before = ranks.pass_on(up_to_here(before));
+    const std::vector<double> tail = up_to_here(before);
     if (!before.empty() && L > 0) {
         fftw_plan forward = cached_plan(true, m_);
         double* z = fftw_alloc_real(m_);
@@ -562,15 +586,38 @@ IntegratedTime IntegratedTimeStream::finish(const Ranks& ranks) {
     sums.back() = static_cast<double>(n_);
     ranks.sum(sums);
     auto last_tail = ranks.gather(ranks.rank + 1 == ranks.size ? tail : std::vector<double>{});
+    // The series' first L values of each copy (the head sums of covariances()): each rank's
+    // among them, gathered in rank order.
+    std::size_t start = 0;
+    for (std::size_t k = 0; k < ranks.rank; ++k)
+        start += static_cast<std::size_t>(shares[k]);
+    const std::size_t mine = start < L ? std::min(n_, L - start) : 0;
+    std::vector<double> first(copies * mine);
+    for (std::size_t k = 0; k < copies; ++k)
+        std::copy(&head_[k * L], &head_[k * L] + mine, &first[k * mine]);
+    const auto heads = ranks.gather(first);
+    if (ranks.rank != 0) return false;
+    std::fill(head_.begin(), head_.end(), 0.0);
+    for (std::size_t j = 0, at = 0, from = 0; j < shares.size() && at < L; ++j) {
+        const std::size_t cnt = std::min(static_cast<std::size_t>(shares[j]), L - at);
+        for (std::size_t k = 0; k < copies; ++k)
+            std::copy(&heads[from + k * cnt], &heads[from + k * cnt] + cnt, &head_[k * L + at]);
+        from += copies * cnt, at += cnt;
+    }
+    std::fill(spectra_.begin(), spectra_.end(), std::complex<double>(0.0, 0.0));
+    for (std::size_t q = 0; q < d_ * h; ++q)
+        spectra_[q] = {sums[2 * q], sums[2 * q + 1]};
+    std::copy(sums.begin() + static_cast<std::ptrdiff_t>(2 * d_ * h), sums.end() - 1,
+              total_.begin());
+    n_ = static_cast<std::size_t>(sums.back());
+    tail_ = std::move(last_tail);
+    return true;
+}
+
+IntegratedTime IntegratedTimeStream::finish(const Ranks& ranks) {
+    if (!ranks.parallel()) return finish();
     std::vector<double> out(3, 0.0);
-    if (ranks.rank == 0) {
-        std::fill(spectra_.begin(), spectra_.end(), std::complex<double>(0.0, 0.0));
-        for (std::size_t q = 0; q < d_ * h; ++q)
-            spectra_[q] = {sums[2 * q], sums[2 * q + 1]};
-        std::copy(sums.begin() + static_cast<std::ptrdiff_t>(2 * d_ * h), sums.end() - 1,
-                  total_.begin());
-        n_ = static_cast<std::size_t>(sums.back());
-        tail_ = std::move(last_tail);
+    if (reduce(ranks)) {
         const auto it = finish();
         out = {it.tau, static_cast<double>(it.window), it.converged ? 1.0 : 0.0};
     }
@@ -580,6 +627,11 @@ IntegratedTime IntegratedTimeStream::finish(const Ranks& ranks) {
     it.window = static_cast<std::size_t>(out[1]);
     it.converged = out[2] != 0;
     return it;
+}
+
+std::vector<double> IntegratedTimeStream::summed_autocovariance(const Ranks& ranks) {
+    if (ranks.parallel() && !reduce(ranks)) return {};
+    return summed_autocovariance();
 }
 
 std::vector<double> IntegratedTimeStream::summed_autocovariance() {

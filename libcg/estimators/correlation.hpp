@@ -54,16 +54,22 @@ class IntegratedTimeStream {
     /// Once, after every rank's last add(), instead of finish(): a collective that reduces the
     /// ranks' sums at rank 0 (with the products across each boundary between two ranks, from
     /// the previous rank's last max_lag frames) and gives every rank tau_int of the whole
-    /// series, as finish() of it in one process would, to rounding. Every rank must have added
-    /// at least max_lag frames.
+    /// series, as finish() of it in one process would, to rounding. A rank with fewer frames
+    /// than max_lag takes them on from the ranks before it (one more a round).
     IntegratedTime finish(const Ranks& ranks);
     /// Once, after the last add(), instead of finish(): the autocovariance C(m) of every copy
     /// (its own mean taken out), m = 0..min(max_lag, frames / 2), summed over the copies and
     /// components; autocovariance()'s of each copy, summed, to rounding.
     std::vector<double> summed_autocovariance();
+    /// Under mpirun, as finish(ranks): the whole series' summed_autocovariance() at rank 0,
+    /// empty on the other ranks.
+    std::vector<double> summed_autocovariance(const Ranks& ranks);
     std::size_t max_lag() const { return L_; }
 
   private:
+    // finish(ranks)'s collective: the ranks' sums at rank 0, which then holds the whole
+    // series' (true there).
+    bool reduce(const Ranks& ranks);
     std::vector<std::vector<double>> covariances(); // per component, summed over the copies
     void close_block();
     double last(std::size_t copy, std::size_t j) const; // its j-th value from the end

@@ -45,12 +45,11 @@ void SeriesSurvey::add(const mapping::Series& chunk) {
         replicas_ = chunk.replicas;
         lo_.assign(dim_, std::numeric_limits<double>::infinity());
         hi_.assign(dim_, -std::numeric_limits<double>::infinity());
-        // As many lags as 3 values a lag of each copy in tau_megabytes allow, at least 64; under
-        // mpirun at most the frames of the shortest rank's range ([n k / K, n (k + 1) / K)).
+        // As many lags as 3 values a lag of each copy in tau_megabytes allow, at least 64.
         const std::size_t copies =
             std::max<std::size_t>(replicas_, 1) * std::max<std::size_t>(dim_, 1);
-        std::size_t lags = std::max<std::size_t>(64, tau_megabytes_ * 1000000 / (24 * copies));
-        if (parallel()) lags = std::min(lags, expected_ / ranks_->size);
+        const std::size_t lags =
+            std::max<std::size_t>(64, tau_megabytes_ * 1000000 / (24 * copies));
         tau_ = std::make_unique<IntegratedTimeStream>(replicas_, dim_, expected_, lags);
         if (parallel()) {
             // Every rank's shift is rank 0's first frame (a collective on the first chunk).
@@ -134,9 +133,9 @@ std::unique_ptr<Binning> SeriesSurvey::bins(const std::vector<std::size_t>& bins
 
 std::string SeriesSurvey::tau_note() const {
     if (!tau_ || tau_converged_ || tau_->max_lag() >= total_ / 2) return {};
-    return fmt::format("summed to at most {} lags (streamed{}), not to the {} of the series held "
+    return fmt::format("summed to at most {} lags (streamed), not to the {} of the series held "
                        "whole",
-                       tau_->max_lag(), parallel() ? ", by the ranks" : "", total_ / 2);
+                       tau_->max_lag(), total_ / 2);
 }
 
 void describe_blocks(const BlockPlan& plan, results::Result& r) {
