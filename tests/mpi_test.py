@@ -176,6 +176,16 @@ twice = {
                                     "c_ke"],
     "omega, every atom's z in three parts": ["omega", p("part1.dump"), p("part2.dump"),
                                              p("part3.dump"), "--components", "z"],
+    # km: each rank's second reading runs a lag past its share (at 3 ranks the longest lag,
+    # 1200 frames, past the next rank's 1000: the displacements from rank 0's last origins end
+    # in rank 2's frames).
+    "km, tethered x, lags 1 2 5": ["km", p("tethered.dump"), "--components", "x", "--unwrap",
+                                   "none", "--lags", "1,2,5", "--bins", "8"],
+    "km, tethered x, lags 1 600 1200": ["km", p("tethered.dump"), "--components", "x",
+                                        "--unwrap", "none", "--lags", "1,600,1200", "--bins", "8"],
+    "km, tethered xy, --begin 7 --stride 3": ["km", p("tethered.dump"), "--components", "xy",
+                                              "--unwrap", "none", "--begin", "7", "--stride", "3",
+                                              "--bins", "4"],
 }
 for label, (command, *args) in twice.items():
     one, _ = run(0, command, *args, "--stream-above", "0")
@@ -209,6 +219,20 @@ for n in (2, 3):
     check("steps are unevenly spaced" in err and "(step 2005)" in err and
           err.count("cg: error") == 1,
           f"uneven steps under {n} ranks: refused once, naming the frame: {err[-400:]}")
+
+# The uneven step at the first frame of rank 1 (frames 200-599 of gap.dump, rank 1's from
+# frame 400): no rank's own frames show it, their joins do.
+_, err = run(2, *gap, "--begin", "200", expect=1)
+check("steps are unevenly spaced" in err and "(step 2005)" in err and
+      err.count("cg: error") == 1,
+      f"uneven steps at the join of 2 ranks: refused once, naming the frame: {err[-400:]}")
+# Positions unwrapped by continuity, read twice: refused as when the ranks share one reading
+# (each rank would unwrap from its own first frame: omega's density came out other than one
+# process's before).
+_, err = run(2, "omega", p("lj.dump"), "--components", "x", "--unwrap", "continuity", expect=1)
+check("unwrapping by continuity needs every frame before" in err and
+      err.count("cg: error") == 1,
+      f"omega of positions unwrapped by continuity under mpirun: refused once: {err[:300]}")
 
 _, err = run(2, "analyze", p("scene.toml"))
 check(err.count("repeats the last of") == 2, f"the joins' warnings once under 2 ranks: {err}")

@@ -634,7 +634,10 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
                                  spec2.select_b, mapping::to_string(spec2.kind)));
     // Each rank's warnings are held, and rank 0 says each once (the spacing of the times is
     // judged again on the joined series: a rank's own names its frames from its first).
-    RankWarnings held(split);
+    const auto* all_ranks = parallel::ranks();
+    const bool joined_spacing = stream && stream->joined_spacing && all_ranks &&
+                                all_ranks->parallel() && in.format != "lammps-run";
+    RankWarnings held(split || joined_spacing);
     std::optional<io::Topology> top;
     if (!topology.empty()) {
         io::TopologyOptions to;
@@ -659,6 +662,7 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         stream->declined = true;
         stream->why = why;
         stream = nullptr;
+        held.release(common); // rank 0 alone: its own warnings
     };
     const bool by_time = selection.time_begin || selection.time_end;
     if (stream && by_time && in.format == "lammps-run")
@@ -739,22 +743,66 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         s.x_unit = lj ? "σ" : info.length_unit;
         s.time_unit = lj ? "τ" : info.time_unit;
     }
+    // Positions unwrapped by continuity start from a rank's first frame: they would differ from
+    // one process's by whole boxes and jump at the joins, and a group would be made whole at
+    // another frame (a single atom folded into the box, or in a distance, does not depend on
+    // the frames before). Every rank meets it.
+    if ((split || joined_spacing) && s.follows_frames)
+        throw InputError(fmt::format(
+            "{}: under mpirun each rank unwraps the positions of its own frames, and "
+            "unwrapping by continuity needs every frame before: write image flags (LAMMPS: "
+            "dump ... ix iy iz), or run without mpirun",
+            file));
+    const std::string spacing = ": the time correlations (gk, km, kinetics) refuse this series";
+    auto about_spacing = [&spacing](const std::string& m) {
+        return m.size() >= spacing.size() &&
+               m.compare(m.size() - spacing.size(), spacing.size(), spacing) == 0;
+    };
+    if (joined_spacing && stream) {
+        // Each rank judged the spacing of its own frames, from its first, and none the joins:
+        // rank 0 judges every rank's times (else steps) joined, as one process would.
+        held.say(*all_ranks, common, about_spacing);
+        std::vector<double> mine;
+        if (all_ranks->rank != 0) {
+            mine = {static_cast<double>(s.frames), static_cast<double>(s.time.size()),
+                    static_cast<double>(s.steps.size())};
+            mine.insert(mine.end(), s.time.begin(), s.time.end());
+            for (std::size_t k = 0; k < s.steps.size(); ++k) // exact as doubles to 2^53
+                mine.push_back(static_cast<double>(s.steps[k])),
+                    mine.push_back(static_cast<double>(s.step_index[k]));
+        }
+        const auto others = all_ranks->gather(mine);
+        if (all_ranks->rank == 0) {
+            mapping::Series joined;
+            joined.frames = s.frames, joined.time = s.time, joined.steps = s.steps;
+            joined.step_index = s.step_index;
+            bool times = s.time.size() == s.frames, steps = s.steps.size() == s.frames;
+            for (std::size_t at = 0; at + 3 <= others.size();) {
+                const auto n = static_cast<std::size_t>(others[at]),
+                           nt = static_cast<std::size_t>(others[at + 1]),
+                           ns = static_cast<std::size_t>(others[at + 2]);
+                at += 3;
+                times = times && nt == n, steps = steps && ns == n;
+                joined.time.insert(joined.time.end(),
+                                   others.begin() + static_cast<std::ptrdiff_t>(at),
+                                   others.begin() + static_cast<std::ptrdiff_t>(at + nt));
+                at += nt;
+                for (std::size_t k = 0; k < ns; ++k, at += 2)
+                    joined.steps.push_back(static_cast<std::int64_t>(others[at])),
+                        joined.step_index.push_back(static_cast<std::size_t>(others[at + 1]));
+                joined.frames += n;
+            }
+            if (!times) joined.time.clear();
+            if (!steps) joined.steps.clear(), joined.step_index.clear();
+            mapping::judge_spacing(joined, *reader,
+                                   [&common](const std::string& m) { warn(common, m); });
+            s.time = std::move(joined.time), s.steps = std::move(joined.steps);
+            s.step_index = std::move(joined.step_index);
+            s.dt = joined.dt, s.time_problem = joined.time_problem;
+        }
+    }
     if (split) {
-        // Positions unwrapped by continuity start from a rank's first frame: they would differ
-        // from one process's by whole boxes and jump at the joins, and a group would be made
-        // whole at another frame (a single atom folded into the box, or in a distance, does
-        // not depend on the frames before).
-        if (s.follows_frames)
-            throw InputError(fmt::format(
-                "{}: under mpirun each rank unwraps the positions of its own frames, and "
-                "unwrapping by continuity needs every frame before: write image flags (LAMMPS: "
-                "dump ... ix iy iz), or run without mpirun",
-                file));
-        const std::string spacing = ": the time correlations (gk, km, kinetics) refuse this series";
-        held.say(*ranks, common, [&spacing](const std::string& m) {
-            return m.size() >= spacing.size() &&
-                   m.compare(m.size() - spacing.size(), spacing.size(), spacing) == 0;
-        });
+        held.say(*ranks, common, about_spacing);
         const std::vector<double> others =
             ranks->gather(ranks->rank == 0 ? std::vector<double>{} : pack(s));
         if (ranks->rank != 0) throw parallel::RankDone{};

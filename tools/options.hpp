@@ -110,6 +110,11 @@ struct VariableOptions {
         /// The caller says what declining means: series() warns of nothing, and under mpirun
         /// the ranks but 0 end there (parallel::RankDone) and rank 0 maps the series alone.
         bool own_decline = false;
+        /// Under mpirun, where each rank maps only the frames [start()) (no frames shared with
+        /// another rank): the spacing of every rank's frames is judged joined, and rank 0's
+        /// series has the joined times, dt and time problem (each rank's own judgement of its
+        /// frames is not said).
+        bool joined_spacing = false;
     };
     mapping::Series series(const std::vector<std::string>& files, const InputOptions& in,
                            const Common& common, results::Provenance& provenance,

@@ -298,7 +298,10 @@ results::Result moments_result(const MomentsOf& s, const std::vector<std::size_t
         // Jackknife over blocks for every quantity at once.
         // Slots: the linear intercept, each lag's naive value, the parabola's intercept and its
         // curvature, nq each.
-        std::vector<double> s1(nq * (L + 3), 0.0), s2(nq * (L + 3), 0.0);
+        // The sums are of each value less the slot's first: the leave-one-out values differ
+        // little, and s2 - s1^2 / u of the values themselves would lose the digits of their
+        // spread (errors to 1e-11 between sums added in another order, as under mpirun).
+        std::vector<double> s1(nq * (L + 3), 0.0), s2(nq * (L + 3), 0.0), first(nq * (L + 3));
         std::vector<std::size_t> used(nq * (L + 3), 0);
         // Blocks with samples in this bin: with fewer than two, every leave-one-out estimate
         // but one is the total, and the jackknife would report an error of 0.
@@ -314,6 +317,8 @@ results::Result moments_result(const MomentsOf& s, const std::vector<std::size_t
                 for (std::size_t q = 0; q < nq; ++q) {
                     auto add = [&](std::size_t slot, double v) {
                         if (!std::isfinite(v)) return;
+                        if (used[slot] == 0) first[slot] = v;
+                        v -= first[slot];
                         s1[slot] += v, s2[slot] += v * v, ++used[slot];
                     };
                     add(q, jc[q]);
@@ -533,9 +538,14 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
 }
 
 KramersMoyalStream::KramersMoyalStream(const KramersMoyalOptions& o, std::size_t frames,
-                                       std::size_t tau_megabytes)
-    : o_(o), expected_(frames), tau_megabytes_(tau_megabytes), survey_(frames, tau_megabytes) {
+                                       std::size_t tau_megabytes, const Ranks* ranks)
+    : o_(o), expected_(frames), tau_megabytes_(tau_megabytes),
+      survey_(frames, tau_megabytes, ranks) {
     if (o_.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
+}
+
+std::size_t KramersMoyalStream::reach() const {
+    return o_.lags.empty() ? 0 : *std::max_element(o_.lags.begin(), o_.lags.end());
 }
 
 KramersMoyalStream::~KramersMoyalStream() = default;
@@ -549,11 +559,24 @@ void KramersMoyalStream::survey(const mapping::Series& chunk) {
     // velocity_time's series: exact velocities, of every frame.
     const bool exact = chunk.xdot.size() == chunk.x.size() &&
                        chunk.xdot_route.find("velocities") != std::string::npos;
-    if (first && exact) {
-        const std::size_t copies = std::max<std::size_t>(chunk.replicas * chunk.dim, 1);
-        const std::size_t lags = std::min<std::size_t>(
-            2000, std::max<std::size_t>(64, tau_megabytes_ * 250000 / (24 * copies)));
-        vel_ = std::make_unique<IntegratedTimeStream>(chunk.replicas, chunk.dim, expected_, lags);
+    if (first && survey_.parallel()) {
+        // Under mpirun the ranks take velocities where rank 0 has them (each rank's first
+        // chunk, a collective), shifted by its first frame's, so that their sums add up.
+        const std::size_t copies = chunk.replicas * chunk.dim;
+        std::vector<double> shift(copies + 1, 0.0);
+        if (exact) {
+            shift[0] = 1;
+            std::copy(chunk.xdot.begin(), chunk.xdot.begin() + static_cast<std::ptrdiff_t>(copies),
+                      shift.begin() + 1);
+        }
+        survey_.ranks()->broadcast(shift);
+        if (shift[0] != 0) {
+            make_velocity_stream(chunk);
+            vel_->shift_by(shift.data() + 1);
+            vel_lost_ = !exact;
+        }
+    } else if (first && exact) {
+        make_velocity_stream(chunk);
     }
     if (vel_ && !vel_lost_) {
         if (exact)
@@ -561,6 +584,14 @@ void KramersMoyalStream::survey(const mapping::Series& chunk) {
         else
             vel_lost_ = true;
     }
+}
+
+void KramersMoyalStream::make_velocity_stream(const mapping::Series& chunk) {
+    // As many lags as a quarter of tau_megabytes holds, at least 64 and at most 2000.
+    const std::size_t copies = std::max<std::size_t>(chunk.replicas * chunk.dim, 1);
+    const std::size_t lags = std::min<std::size_t>(
+        2000, std::max<std::size_t>(64, tau_megabytes_ * 250000 / (24 * copies)));
+    vel_ = std::make_unique<IntegratedTimeStream>(chunk.replicas, chunk.dim, expected_, lags);
 }
 
 const double* KramersMoyalStream::kept(std::size_t t) const {
@@ -576,67 +607,111 @@ void KramersMoyalStream::origin(std::size_t t, std::size_t within) {
 }
 
 void KramersMoyalStream::count(const mapping::Series& chunk) {
-    const std::size_t dim = survey_.dim(), replicas = survey_.replicas(), n = survey_.frames();
+    const std::size_t dim = survey_.dim(), replicas = survey_.replicas();
     const std::size_t per = replicas * dim;
     if (!sums_) {
-        if (n == 0 || replicas == 0) throw InputError("Kramers-Moyal moments of an empty series");
+        if (survey_.frames() == 0 || replicas == 0)
+            throw InputError("Kramers-Moyal moments of an empty series");
+        plan_ = survey_.plan(); // under mpirun also every rank's frames
+        const std::size_t n = survey_.total_frames();
         lags_ = checked_lags(o_.lags, n, chunk.source, survey_.name());
-        plan_ = survey_.plan();
+        first_ = survey_.first_frame(), own_ = first_ + survey_.frames();
+        end_ = std::min(n, own_ + lags_.back());
+        if (survey_.parallel()) { // the mean of X over every rank's frames
+            std::vector<double> sum{sum_};
+            survey_.ranks()->sum(sum);
+            survey_.ranks()->broadcast(sum);
+            sum_ = sum[0];
+        }
         bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
         sums_ = std::make_unique<detail::MomentSums>(plan_.blocks(), dim, lags_.size(), *bins_);
         ring_.assign((lags_.back() + 1) * per, 0.0);
     }
     if (chunk.dim != dim || chunk.replicas != replicas || chunk.x.size() != chunk.frames * per)
         throw std::logic_error("KramersMoyalStream: chunks of another shape");
-    if (counted_ + chunk.frames > n)
+    if (first_ + counted_ + chunk.frames > end_)
         throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
                                      "the first (the file changed in between?)",
-                                     chunk.source, n));
+                                     chunk.source, end_ - first_));
+    const std::size_t n = survey_.total_frames();
     const double nall = static_cast<double>(n * per), mean = sum_ / nall;
     const std::size_t l0 = lags_.front(), longest = lags_.back(), L = lags_.size();
     const double m = static_cast<double>((n - l0) * per);
+    // Frame u of the series: the variance over this rank's own frames, the displacements from
+    // its own origins (the frames after them, to end_, only as their lags' ends).
     for (std::size_t f = 0; f < chunk.frames; ++f) {
-        const std::size_t u = counted_ + f;
+        const std::size_t u = first_ + counted_ + f;
         const double* x = &chunk.x[f * per];
         std::copy(x, x + per,
                   ring_.begin() + static_cast<std::ptrdiff_t>((u % (longest + 1)) * per));
-        for (std::size_t q = 0; q < per; ++q)
-            var_ += (x[q] - mean) * (x[q] - mean) / nall;
-        if (u >= l0) {
+        if (u < own_)
+            for (std::size_t q = 0; q < per; ++q)
+                var_ += (x[q] - mean) * (x[q] - mean) / nall;
+        if (u >= first_ + l0 && u - l0 < own_) {
             const double* x0 = kept(u - l0);
             for (std::size_t q = 0; q < per; ++q) {
                 const double dx = x[q] - x0[q];
                 msd_ += dx * dx / m;
             }
         }
-        if (u >= longest) origin(u - longest, L); // every lag of it has come
+        // Every lag of the origin has come.
+        if (u >= first_ + longest && u - longest < own_) origin(u - longest, L);
     }
     counted_ += chunk.frames;
 }
 
 results::Result KramersMoyalStream::finish(const mapping::Series& header) {
-    const std::size_t n = survey_.frames();
-    if (!sums_ || counted_ != n)
+    if (!sums_ || first_ + counted_ != end_)
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
-                                     counted_, n));
+                                     counted_, sums_ ? end_ - first_ : survey_.frames()));
+    const std::size_t n = survey_.total_frames();
     // The origins whose longest lag falls beyond the end: the lags that do not.
-    for (std::size_t t = n > lags_.back() ? n - lags_.back() : 0; t < n; ++t) {
+    for (std::size_t t = std::max(first_, n > lags_.back() ? n - lags_.back() : 0); t < own_; ++t) {
         std::size_t within = 0;
         while (within < lags_.size() && t + lags_[within] < n)
             ++within;
         origin(t, within);
+    }
+    std::vector<double> vel_cov;
+    bool with_vel = vel_ && !vel_lost_;
+    if (survey_.parallel()) {
+        // Every rank's sums added at rank 0 (dense bins: the same on every rank), with the
+        // velocities' where no rank lost them.
+        const Ranks& ranks = *survey_.ranks();
+        auto& c = *sums_;
+        c.grow(bins_->size());
+        const std::size_t per_block = c.nb * c.L * c.stride;
+        std::vector<double> all(c.acc.size() * per_block + 3);
+        for (std::size_t b = 0; b < c.acc.size(); ++b)
+            std::copy(c.acc[b].begin(), c.acc[b].end(),
+                      all.begin() + static_cast<std::ptrdiff_t>(b * per_block));
+        all[all.size() - 3] = var_, all[all.size() - 2] = msd_;
+        all.back() = vel_ && vel_lost_ ? 1 : 0;
+        ranks.sum(all);
+        std::vector<double> lost{all.back()};
+        ranks.broadcast(lost);
+        with_vel = vel_ && lost[0] == 0 && n >= 8;
+        if (with_vel) vel_cov = vel_->summed_autocovariance(ranks);
+        if (ranks.rank != 0) return {};
+        for (std::size_t b = 0; b < c.acc.size(); ++b) {
+            const auto at = all.begin() + static_cast<std::ptrdiff_t>(b * per_block);
+            std::copy(at, at + static_cast<std::ptrdiff_t>(per_block), c.acc[b].begin());
+        }
+        var_ = all[all.size() - 3], msd_ = all[all.size() - 2];
+    } else if (with_vel && n >= 8) {
+        vel_cov = vel_->summed_autocovariance();
     }
     MomentsOf of{survey_.name(), header.unwrapping, survey_.components(),
                  mapping::time_step(header), header.dt.has_value()};
     // Summed to its first zero: fewer lags than the series held whole would take matter only
     // where it has none within them.
     bool short_of_zero = false;
-    if (vel_ && !vel_lost_ && n >= 8) {
-        const auto cov = vel_->summed_autocovariance();
-        of.tau_v = correlation_time(cov);
-        short_of_zero = std::all_of(cov.begin(), cov.end(), [](double c) { return c > 0; }) &&
-                        vel_->max_lag() < std::min<std::size_t>(n / 2, 2000);
+    if (with_vel && n >= 8) {
+        of.tau_v = correlation_time(vel_cov);
+        short_of_zero =
+            std::all_of(vel_cov.begin(), vel_cov.end(), [](double c) { return c > 0; }) &&
+            vel_->max_lag() < std::min<std::size_t>(n / 2, 2000);
     }
     of.too_long = var_ > 0 && msd_ > var_;
     auto r = moments_result(of, lags_, *bins_, plan_, *sums_, o_);

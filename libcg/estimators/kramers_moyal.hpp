@@ -61,19 +61,25 @@ struct MomentSums;
 /// series, whose header (its times and unwrapping, from the reading) it takes.
 class KramersMoyalStream {
   public:
-    /// `frames`: how many will come.
+    /// `frames`: how many will come (on all ranks together). Under mpirun (`ranks`) each rank
+    /// surveys its own range of the frames, the ranks in frame order, and counts that range
+    /// and the reach() frames after it (the displacements from its last origins); finish()
+    /// adds the ranks' sums at rank 0, which alone has the result.
     KramersMoyalStream(const KramersMoyalOptions& options, std::size_t frames,
-                       std::size_t tau_megabytes = 256);
+                       std::size_t tau_megabytes = 256, const Ranks* ranks = nullptr);
     ~KramersMoyalStream();
     KramersMoyalStream(const KramersMoyalStream&) = delete;
     KramersMoyalStream& operator=(const KramersMoyalStream&) = delete;
     void survey(const mapping::Series& chunk);
     void count(const mapping::Series& chunk);
     results::Result finish(const mapping::Series& header);
+    /// The frames past its own that a rank's second reading takes: the longest lag.
+    std::size_t reach() const;
 
   private:
     void origin(std::size_t t, std::size_t within); // the displacements from frame t
     const double* kept(std::size_t t) const;        // frame t's X, from the ring
+    void make_velocity_stream(const mapping::Series& chunk);
     KramersMoyalOptions o_;
     std::size_t expected_, tau_megabytes_;
     SeriesSurvey survey_;
@@ -82,7 +88,8 @@ class KramersMoyalStream {
     bool vel_lost_ = false;                     // a chunk without them after one with
     std::vector<std::size_t> lags_;
     std::size_t counted_ = 0;
-    std::vector<double> ring_; // the last lags_.back() + 1 frames of X
+    std::size_t first_ = 0, own_ = 0, end_ = 0; // this rank's frames [first_, own_), read to end_
+    std::vector<double> ring_;                  // the last lags_.back() + 1 frames of X
     std::unique_ptr<Binning> bins_;
     BlockPlan plan_;
     std::unique_ptr<detail::MomentSums> sums_;

@@ -26,6 +26,8 @@ struct Series {
     std::vector<double> time; ///< per frame, empty when the input has no time
     /// Per frame its MD step where the frames have no times (to judge their spacing), else empty.
     std::vector<std::int64_t> steps;
+    /// With steps: each frame's index in the trajectory (to name a frame's file and place).
+    std::vector<std::size_t> step_index;
     std::optional<double> dt; ///< time between frames, when uniform and known
     /// Why there is no dt although there are times (uneven, or unresolved), else empty.
     std::string time_problem;

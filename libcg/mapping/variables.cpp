@@ -60,9 +60,10 @@ void check_steps(Series& s, std::vector<std::int64_t> steps, const std::vector<s
                  io::Reader& reader, const WarningHandler& warn) {
     if (!s.time.empty() || steps.size() != s.frames) return;
     s.steps = std::move(steps);
+    s.step_index = index;
     if (!s.time_problem.empty()) return;
     if (const auto k = uneven_step(s.steps)) {
-        const auto [file, local] = reader.locate(index[*k]);
+        const auto [file, local] = reader.locate(s.step_index[*k]);
         s.time_problem = fmt::format(
             "the frames have no times and their steps are unevenly spaced: {} frame {} (step {}) "
             "comes {} steps after the frame before, the frames before it {} apart",
@@ -221,6 +222,12 @@ std::string describe_unwrap(const std::string& used) {
 }
 
 } // namespace
+
+void judge_spacing(Series& s, io::Reader& reader, const WarningHandler& warn) {
+    set_spacing(s, warn);
+    if (!s.time.empty() || s.steps.size() != s.frames || s.step_index.size() != s.frames) return;
+    check_steps(s, s.steps, s.step_index, reader, warn);
+}
 
 Selection parse_selection(const std::string& text) {
     std::string_view s = io::trim(text);

@@ -113,6 +113,11 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                       const WarningHandler& warn = {}, const ProgressHandler& progress = {},
                       const SeriesChunks* chunks = nullptr);
 
+/// The spacing of a series' frames judged again, as map_trajectory judges it: its times (dt, or
+/// why not), else its steps (step_index naming the frame in `reader`); for a series joined from
+/// parts mapped apart (mpirun's ranks). Warns of a problem as map_trajectory does.
+void judge_spacing(Series& s, io::Reader& reader, const WarningHandler& warn = {});
+
 /// The series of one or more table columns (X of dimension columns.size()); Ẋ by central finite
 /// differences of the rows when `finite_difference` (labelled so), else none. The time comes from
 /// the table's time column, or its step column times `timestep` when given.

@@ -124,6 +124,7 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
          }},
         false,
         {},
+        true,
         true};
     // Under mpirun each rank's warnings go to rank 0, which says each once.
     RankWarnings warnings(parallel);
@@ -150,8 +151,14 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
     }
     if (holding) return {{held(s)}, std::move(s)};
     // The frames of the first reading: a file that has grown since (a run still writing it) is
-    // read to there again.
-    VariableOptions::Stream second{[&share, expected](std::size_t) { return share(expected); },
+    // read to there again. A stream that looks ahead (km's lags) reads past its rank's share.
+    VariableOptions::Stream second{[&share, &stream, expected](std::size_t) {
+                                       auto range = share(expected);
+                                       if constexpr (requires { stream->reach(); })
+                                           range.second =
+                                               std::min(expected, range.second + stream->reach());
+                                       return range;
+                                   },
                                    {256, [&stream](const mapping::Series& c) { stream->count(c); }},
                                    false,
                                    {}};
@@ -365,12 +372,12 @@ Command km_command() {
                 const VariableOptions var = o->var.given();
                 o->km.check_bins(var.components_known());
                 const InputOptions in = o->in.given();
-                if (!o->propagator.given("lags") && may_read_twice(var, o->files, in, false)) {
+                if (!o->propagator.given("lags") && may_read_twice(var, o->files, in, true)) {
                     using estimators::KramersMoyalStream;
                     auto [out, s] = read_twice<KramersMoyalStream>(
                         var, o->files, in, common, prov, ko.stream_above, true,
-                        [&ko](std::size_t n, const estimators::Ranks*) {
-                            return std::make_unique<KramersMoyalStream>(ko, n);
+                        [&ko](std::size_t n, const estimators::Ranks* ranks) {
+                            return std::make_unique<KramersMoyalStream>(ko, n, 256, ranks);
                         },
                         [&ko](const mapping::Series& whole) {
                             return estimators::kramers_moyal(whole, ko);
