@@ -528,10 +528,10 @@ bool IntegratedTimeStream::reduce(const Ranks& ranks) {
     for (std::size_t k = 0; k < copies; ++k)
         for (std::size_t i = 0; i < L; ++i)
             own[k * L + i] = last(k, L - 1 - i);
+    // Only where this rank has fewer frames than L (else its own last L are passed on).
     auto up_to_here = [&](const std::vector<double>& before) {
-        if (before.empty() || n_ >= L) return own;
         std::vector<double> out(own);
-        for (std::size_t k = 0; k < copies; ++k)
+        for (std::size_t k = 0; k < copies && !before.empty(); ++k)
             for (std::size_t i = 0; i + n_ < L; ++i)
                 out[k * L + i] = before[k * L + i + n_];
         return out;
@@ -550,8 +550,11 @@ bool IntegratedTimeStream::reduce(const Ranks& ranks) {
     }
     std::vector<double> before;
     for (std::size_t r = 0; r < rounds; ++r)
-        before = ranks.pass_on(up_to_here(before));
-    const std::vector<double> tail = up_to_here(before);
+        before = n_ >= L ? ranks.pass_on(own) : ranks.pass_on(up_to_here(before));
+    // The last rank's is the series' last L values (the tail sums of covariances()).
+    std::vector<double> tail;
+    if (ranks.rank + 1 == ranks.size) tail = n_ >= L ? std::move(own) : up_to_here(before);
+    own = {};
     if (!before.empty() && L > 0) {
         fftw_plan forward = cached_plan(true, m_);
         double* z = fftw_alloc_real(m_);
@@ -574,6 +577,7 @@ bool IntegratedTimeStream::reduce(const Ranks& ranks) {
         fftw_free(reinterpret_cast<fftw_complex*>(fz));
         fftw_free(reinterpret_cast<fftw_complex*>(fb));
     }
+    before = {};
     // The sums: the spectra (each thread's added first: ranks may run different threads), the
     // copies' totals and the frames, summed at rank 0.
     std::vector<double> sums(2 * d_ * h + copies + 1, 0.0);
@@ -585,25 +589,28 @@ bool IntegratedTimeStream::reduce(const Ranks& ranks) {
     std::copy(total_.begin(), total_.end(), sums.begin() + static_cast<std::ptrdiff_t>(2 * d_ * h));
     sums.back() = static_cast<double>(n_);
     ranks.sum(sums);
-    auto last_tail = ranks.gather(ranks.rank + 1 == ranks.size ? tail : std::vector<double>{});
-    // The series' first L values of each copy (the head sums of covariances()): each rank's
-    // among them, gathered in rank order.
-    std::size_t start = 0;
-    for (std::size_t k = 0; k < ranks.rank; ++k)
-        start += static_cast<std::size_t>(shares[k]);
-    const std::size_t mine = start < L ? std::min(n_, L - start) : 0;
-    std::vector<double> first(copies * mine);
-    for (std::size_t k = 0; k < copies; ++k)
-        std::copy(&head_[k * L], &head_[k * L] + mine, &first[k * mine]);
-    const auto heads = ranks.gather(first);
-    if (ranks.rank != 0) return false;
-    std::fill(head_.begin(), head_.end(), 0.0);
-    for (std::size_t j = 0, at = 0, from = 0; j < shares.size() && at < L; ++j) {
-        const std::size_t cnt = std::min(static_cast<std::size_t>(shares[j]), L - at);
+    auto last_tail = ranks.gather(tail);
+    tail = {};
+    // The series' first L values of each copy (the head sums of covariances()): rank 0's, and
+    // where it has fewer frames, the next ranks' among them, gathered in rank order.
+    if (shares[0] < static_cast<double>(L)) {
+        std::size_t start = 0;
+        for (std::size_t k = 0; k < ranks.rank; ++k)
+            start += static_cast<std::size_t>(shares[k]);
+        const std::size_t mine = ranks.rank > 0 && start < L ? std::min(n_, L - start) : 0;
+        std::vector<double> first(copies * mine);
         for (std::size_t k = 0; k < copies; ++k)
-            std::copy(&heads[from + k * cnt], &heads[from + k * cnt] + cnt, &head_[k * L + at]);
-        from += copies * cnt, at += cnt;
+            std::copy(&head_[k * L], &head_[k * L] + mine, &first[k * mine]);
+        const auto heads = ranks.gather(first);
+        for (std::size_t j = 1, at = n_, from = 0; ranks.rank == 0 && j < shares.size() && at < L;
+             ++j) {
+            const std::size_t cnt = std::min(static_cast<std::size_t>(shares[j]), L - at);
+            for (std::size_t k = 0; k < copies; ++k)
+                std::copy(&heads[from + k * cnt], &heads[from + k * cnt] + cnt, &head_[k * L + at]);
+            from += copies * cnt, at += cnt;
+        }
     }
+    if (ranks.rank != 0) return false;
     std::fill(spectra_.begin(), spectra_.end(), std::complex<double>(0.0, 0.0));
     for (std::size_t q = 0; q < d_ * h; ++q)
         spectra_[q] = {sums[2 * q], sums[2 * q + 1]};
