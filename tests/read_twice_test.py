@@ -1,4 +1,4 @@
-"""Read twice (issue 17, part 1): cg omega, drift, average and km of a trajectory whose series
+"""Read twice (issue 17, part 1): cg omega, drift, average, km and kinetics of a trajectory whose series
 would take more than --stream-above megabytes held whole read it twice in chunks (the range and
 tau_int first, the counts and sums then), in memory flat in the number of frames. On LAMMPS runs (3-D and
 2-D; dense and sparse bins; every atom, a group's centre of mass, a distance), on the GROMACS and
@@ -62,7 +62,12 @@ def difference(a, b):
     if a["scalars"].keys() != b["scalars"].keys():
         return float("inf")
     for name, u in a["scalars"].items():
-        worst = max(worst, abs(u - b["scalars"][name]) / (abs(u) or 1))
+        v = b["scalars"][name]
+        if u is None or v is None:  # NaN
+            if (u is None) != (v is None):
+                return float("inf")
+            continue
+        worst = max(worst, abs(u - v) / (abs(u) or 1))
     return worst
 
 
@@ -75,8 +80,9 @@ def compare(label, *args, command="omega"):
     check("streamed: read twice" in s["info"].get("memory", "") and "memory" not in w["info"],
           f"{command}, {label}: the first streams, the second is held whole")
     check(worst < 1e-12 and same,
-          f"{command}, {label}: streamed = held to {worst:.1e} (tau_int {s['scalars']['tau_int_frames']} "
-          f"and {w['scalars']['tau_int_frames']}), flags, warnings and messages the same: {same}")
+          f"{command}, {label}: streamed = held to {worst:.1e} (tau_int "
+          f"{s['scalars'].get('tau_int_frames')} and {w['scalars'].get('tau_int_frames')}), "
+          f"flags, warnings and messages the same: {same}")
     return s, s_err
 
 
@@ -192,6 +198,42 @@ _, e2 = run("km", lj, "--lags", "60", expect=1)
 check(e1 == e2 and "lag 60 frames" in e1, f"km, a lag past the run: one error: {e1.strip()}")
 s, _ = run("km", lj, "--components", "z", "--propagator", "1,2", "--stream-above", "0")
 check("memory" not in s["info"], "km --propagator: held whole")
+
+# Kinetics: rho(t) and the window from the first reading (with 8 replicas or more also the
+# groups of the errors), the transitions and the time blocks of fewer replicas from the second.
+for name, args in (("walkers in a double well, states", [os.path.join(data, "well.dump.gz"),
+                                                         "--components", "x", "--states",
+                                                         "-0.5,0.5"]),
+                   ("tethered, every atom's x, states", [tethered, "--components", "x",
+                                                         "--unwrap", "none", "--states",
+                                                         "-0.2,0.2"]),
+                   ("tethered, one atom (time blocks)", [tethered, "--select", "id 1",
+                                                         "--components", "y", "--unwrap",
+                                                         "none", "--states", "-0.2,0.2"]),
+                   ("tethered, 4 atoms, --max-lag 30", [tethered, "--select", "id 1-4",
+                                                        "--components", "z", "--unwrap", "none",
+                                                        "--max-lag", "30"]),
+                   ("tethered, 7 atoms, --window 20", [tethered, "--select", "id 1-7",
+                                                       "--components", "x", "--unwrap", "none",
+                                                       "--window", "20"]),
+                   ("every atom's z, --begin 3 --stride 2", [lj, "--components", "z", "--begin",
+                                                             "3", "--stride", "2"]),
+                   ("a run in two parts", [p("part1.dump"), p("part2.dump"), "--components",
+                                           "x"]),
+                   ("a distance", [lj3, "--var", "distance", "--select", "id 1", "--select-b",
+                                   "id 2", "--states", "1,1.5"]),
+                   ("trr", [os.path.join(data, "lj.trr"), "--components", "y"]),
+                   ("xtc, --time-begin 10.5", [os.path.join(data, "lj.xtc"), "--components", "z",
+                                               "--time-begin", "10.5"]),
+                   ("H5MD", [os.path.join(data, "lj.h5md"), "--components", "x"]),
+                   ("a file cut mid-frame", [p("cut.dump"), "--components", "z"])):
+    compare(name, *args, command="kinetics")
+for args, what in (([lj, "--components", "xy"], "2 components"),
+                   ([lj, "--components", "x", "--window", "1e9"], "longer than half the run"),
+                   ([lj, "--components", "x", "--end", "5"], "at least 8")):
+    _, e1 = run("kinetics", *args, "--stream-above", "0", expect=1)
+    _, e2 = run("kinetics", *args, expect=1)
+    check(e1 == e2 and what in e1, f"kinetics, {what}: one error either way: {e1.strip()}")
 
 # <vz>^z, velocities averaged as a column (--of vz), is the drift of z, streamed or held.
 s, _ = compare("<vz>^z", lj, "--components", "z", "--of", "vz", command="average")

@@ -158,5 +158,87 @@ TEST(Kinetics, FewOrNoTransitionsAreFlagged) {
     EXPECT_THROW(estimators::kinetics(telegraph(0.002, 0.002, 400, 8, 1), o), InputError);
 }
 
+// The series in chunks of `chunk` frames, read twice by KineticsStream (`tau_megabytes`: the
+// lags its first reading sums).
+results::Result streamed(const Series& s, const KineticsOptions& o, std::size_t tau_megabytes,
+                         std::size_t chunk = 256) {
+    estimators::KineticsStream stream(o, s.frames, tau_megabytes);
+    auto piece = [&](std::size_t t0, std::size_t k) {
+        Series c = s;
+        c.frames = k;
+        c.x.assign(s.x.begin() + static_cast<std::ptrdiff_t>(t0 * s.replicas),
+                   s.x.begin() + static_cast<std::ptrdiff_t>((t0 + k) * s.replicas));
+        return c;
+    };
+    for (std::size_t t = 0; t < s.frames; t += chunk)
+        stream.survey(piece(t, std::min(chunk, s.frames - t)));
+    Series header = s;
+    header.x.clear();
+    stream.between(header);
+    for (std::size_t t = 0; t < s.frames; t += chunk)
+        stream.count(piece(t, std::min(chunk, s.frames - t)));
+    return stream.finish(header);
+}
+
+double worst_difference(const results::Result& a, const results::Result& b) {
+    double w = 0;
+    for (const auto& [name, x] : a.columns) {
+        const auto& y = b.column(name);
+        EXPECT_EQ(x.size(), y.size()) << name;
+        double big = 0;
+        for (double v : x)
+            big = std::max(big, std::abs(v));
+        for (std::size_t k = 0; k < std::min(x.size(), y.size()); ++k)
+            if (std::isfinite(x[k]) || std::isfinite(y[k]))
+                w = std::max(w, std::abs(x[k] - y[k]) / (big > 0 ? big : 1));
+    }
+    for (const auto& [name, v] : a.scalars)
+        if (std::isfinite(v) || std::isfinite(b.scalar(name)))
+            w = std::max(w, std::abs(v - b.scalar(name)) / (v != 0 ? std::abs(v) : 1));
+    return w;
+}
+
+// Streamed, the kinetics are those of the series held whole: with many replicas (the groups of
+// the errors from the first reading) and with few (time blocks, from the second), with rates.
+// Summed to fewer lags than half the run (64 here), rho(t) and tau are the same where the
+// window falls within them; where it does not, the result says so, and does not give a tau
+// that the series held whole would have given otherwise.
+TEST(Kinetics, StreamedEqualsHeldWhole) {
+    KineticsOptions o;
+    o.states = std::make_pair(-0.5, 0.5);
+    for (std::size_t replicas : {1, 3, 16, 40}) {
+        const Series s = ar1(0.7, 6000, replicas, 5 + replicas);
+        const auto held = estimators::kinetics(s, o);
+        for (std::size_t mb : {0, 256}) {
+            const auto r = streamed(s, o, mb, 100);
+            EXPECT_LT(worst_difference(held, r), 1e-12) << replicas << " replicas, " << mb;
+            EXPECT_EQ(held.note("pieces"), r.note("pieces"));
+            EXPECT_EQ(held.note("tau_flag"), r.note("tau_flag"));
+            EXPECT_EQ(r.note("rho_lags"), "");
+        }
+    }
+    // tau about 200 frames: its window (about 1000) beyond 64 lags.
+    const Series slow = ar1(0.995, 20000, 8, 3);
+    const auto held = estimators::kinetics(slow, {});
+    ASSERT_EQ(held.note("tau_flag"), "ok");
+    const auto r = streamed(slow, {}, 0);
+    EXPECT_EQ(r.note("tau_flag"), "window-unconverged");
+    EXPECT_TRUE(std::isnan(r.scalar("tau")));
+    EXPECT_NE(r.note("rho_lags").find("summed to at most 64 lags (streamed)"), std::string::npos)
+        << r.note("rho_lags");
+    // A window given: the same as held where 3 windows (the lags of rho reported) fall within
+    // the lags summed; beyond, rho(t) ends there, and the result says so.
+    KineticsOptions given;
+    given.window = 10.0; // 20 frames of 0.5
+    EXPECT_LT(worst_difference(estimators::kinetics(slow, given), streamed(slow, given, 0)), 1e-12);
+    given.window = 20.0;
+    const auto cut = streamed(slow, given, 0);
+    EXPECT_EQ(cut.column("rho").size(), 65u);
+    EXPECT_NE(cut.note("rho_lags").find("summed to at most 64 lags"), std::string::npos);
+    EXPECT_NEAR(cut.scalar("tau"), estimators::kinetics(slow, given).scalar("tau"), 1e-12);
+    given.window = 100.0; // 200 frames: past them
+    EXPECT_THROW(streamed(slow, given, 0), InputError);
+}
+
 } // namespace
 } // namespace cg

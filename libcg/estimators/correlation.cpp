@@ -448,6 +448,21 @@ double IntegratedTimeStream::last(std::size_t k, std::size_t j) const {
 }
 
 std::vector<std::vector<double>> IntegratedTimeStream::covariances() {
+    auto all = products(nullptr);
+    const auto nd = static_cast<double>(n_);
+    for (auto& cov : all)
+        for (std::size_t m = 0; m < cov.size(); ++m)
+            cov[m] /= nd - static_cast<double>(m);
+    return all;
+}
+
+std::vector<std::vector<double>>
+IntegratedTimeStream::products_about(const std::vector<double>& means) {
+    if (means.size() != d_) throw std::logic_error("IntegratedTimeStream: a mean a component");
+    return products(means.data());
+}
+
+std::vector<std::vector<double>> IntegratedTimeStream::products(const double* means) {
     const std::size_t n = n_;
     if (fill_ > 0 && !flushed_) close_block(); // the last block, shorter
     flushed_ = true;
@@ -473,14 +488,14 @@ std::vector<std::vector<double>> IntegratedTimeStream::covariances() {
     for (std::size_t c = 0; c < d_; ++c) {
         // (n - m) C(m), summed over the copies, with each copy's mean mu taken out:
         // P(m) - mu (2 T - head(m) - tail(m)) + (n - m) mu^2, head(m) and tail(m) the sums of
-        // its first and last m values.
+        // its first and last m values (all of the copy's values less its shift).
         auto& cov = all[c];
         cov.assign(lags + 1, 0.0);
         for (std::size_t m = 0; m <= lags; ++m)
             cov[m] = P[c * (L + 1) + m];
         for (std::size_t r = 0; r < R_; ++r) {
             const std::size_t k = r * d_ + c;
-            const double T = total_[k], mu = T / nd;
+            const double T = total_[k], mu = means ? means[c] - shift_[k] : T / nd;
             double head = 0, tail = 0;
             for (std::size_t m = 0; m <= lags; ++m) {
                 cov[m] -= mu * (2 * T - head - tail) - (nd - static_cast<double>(m)) * mu * mu;
@@ -490,8 +505,6 @@ std::vector<std::vector<double>> IntegratedTimeStream::covariances() {
                 }
             }
         }
-        for (std::size_t m = 0; m <= lags; ++m)
-            cov[m] /= nd - static_cast<double>(m);
     }
     return all;
 }

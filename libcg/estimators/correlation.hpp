@@ -64,9 +64,16 @@ class IntegratedTimeStream {
     /// Under mpirun, as finish(ranks): the whole series' summed_autocovariance() at rank 0,
     /// empty on the other ranks.
     std::vector<double> summed_autocovariance(const Ranks& ranks);
+    /// Once, after the last add(), instead of finish(): per component c the sums over the copies
+    /// of sum_{s < n - m} (x(s + m) - means[c]) (x(s) - means[c]), m = 0..min(max_lag, n / 2)
+    /// (about one mean for every copy, not each copy's own).
+    std::vector<std::vector<double>> products_about(const std::vector<double>& means);
     std::size_t max_lag() const { return L_; }
 
   private:
+    // Per component, summed over the copies: sum_{s < n - m} (x(s + m) - mu)(x(s) - mu) with mu
+    // each copy's own mean (`means` null) or means[c].
+    std::vector<std::vector<double>> products(const double* means);
     // finish(ranks)'s collective: the ranks' sums at rank 0, which then holds the whole
     // series' (true there).
     bool reduce(const Ranks& ranks);

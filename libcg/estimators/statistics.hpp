@@ -112,11 +112,16 @@ inline double block_mean_error(double ss, double u) {
 /// The jackknife error from the leave-one-out values themselves, over the finite ones; NaN with
 /// fewer than two.
 inline double jackknife(const std::vector<double>& left_out) {
-    double s1 = 0, s2 = 0, u = 0;
+    // Two passes: the squares about the mean keep the digits of a spread far below the values.
+    double s1 = 0, u = 0;
     for (double v : left_out)
-        if (std::isfinite(v)) s1 += v, s2 += v * v, u += 1;
+        if (std::isfinite(v)) s1 += v, u += 1;
     if (u < 2) return std::numeric_limits<double>::quiet_NaN();
-    return jackknife_sums(s1, s2, u);
+    const double mean = s1 / u;
+    double ss = 0;
+    for (double v : left_out)
+        if (std::isfinite(v)) ss += (v - mean) * (v - mean);
+    return jackknife_ss(ss, u);
 }
 
 } // namespace cg::estimators

@@ -114,6 +114,19 @@ def test_drift_and_average_stream_from_python(data):
         assert streamed[column + "_error"] == pytest.approx(held[column + "_error"], rel=1e-12)
 
 
+def test_kinetics_streams_from_python(data):
+    """cg.kinetics takes stream_above too: every atom's x read twice, the same rho and rates."""
+    args = dict(components="x", states=[-0.5, 0.5], quiet=True)
+    streamed = cg.kinetics(data("well.dump.gz"), stream_above=0, **args)[0]
+    held = cg.kinetics(data("well.dump.gz"), **args)[0]
+    assert streamed.to_dict()["info"]["memory"].startswith("streamed: read twice")
+    assert "memory" not in held.to_dict()["info"]
+    assert streamed["rho"] == pytest.approx(held["rho"], rel=1e-12, abs=1e-15)
+    for k in ("variance", "tau", "rate_AB", "rate_AB_error", "hop_rate", "hop_rate_error"):
+        assert streamed.to_dict()["scalars"][k] == pytest.approx(held.to_dict()["scalars"][k],
+                                                                 rel=1e-12, nan_ok=True)
+
+
 def test_self_diffusion_streams_from_python_as_from_the_shell(data):
     """cg.gk runs the command line's own code: the self-diffusion preset streams (issue 17), with
     the numbers of the series held whole (in_memory), and with a selection by time too."""

@@ -162,6 +162,8 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
                                    {256, [&stream](const mapping::Series& c) { stream->count(c); }},
                                    false,
                                    {}};
+    // A stream that needs the first reading's header before it counts (kinetics: the spacing).
+    if constexpr (requires { stream->between(s); }) stream->between(s);
     Common quiet = common;
     quiet.quiet = true;
     results::Provenance again;
@@ -421,12 +423,34 @@ Command kinetics_command() {
                 prov.command = "kinetics";
                 prov.options = given_options(app);
                 const auto ko = estimators::kinetics_schema().make(o->kinetics.values());
-                auto s = o->var.given().series(o->files, o->in.given(), common, prov);
-                if (s.dim != 1)
-                    throw InputError(o->files.front() + ": " + s.name + " has " +
-                                     std::to_string(s.dim) +
-                                     " components; the kinetics take one (one --column, or "
-                                     "--components x)");
+                const VariableOptions var = o->var.given();
+                const InputOptions in = o->in.given();
+                auto one_component = [&o](std::size_t dim, const std::string& name) {
+                    if (dim != 1)
+                        throw InputError(o->files.front() + ": " + name + " has " +
+                                         std::to_string(dim) +
+                                         " components; the kinetics take one (one --column, or "
+                                         "--components x)");
+                };
+                if (const auto k = var.components_known();
+                    k && may_read_twice(var, o->files, in, false))
+                    one_component(*k, "X");
+                if (may_read_twice(var, o->files, in, false)) {
+                    using estimators::KineticsStream;
+                    auto [out, s] = read_twice<KineticsStream>(
+                        var, o->files, in, common, prov, ko.stream_above, false,
+                        [&ko](std::size_t n, const estimators::Ranks*) {
+                            return std::make_unique<KineticsStream>(ko, n);
+                        },
+                        [&ko](const mapping::Series& whole) {
+                            return estimators::kinetics(whole, ko);
+                        });
+                    one_component(s.dim, s.name);
+                    if (!out.empty()) report(out, prov, common, o->output, &s);
+                    return 0;
+                }
+                auto s = var.series(o->files, in, common, prov);
+                one_component(s.dim, s.name);
                 report({estimators::kinetics(s, ko)}, prov, common, o->output, &s);
                 return 0;
             };
