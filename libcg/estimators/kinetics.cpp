@@ -348,6 +348,28 @@ results::Result assemble(const KineticsOf& s, const KineticsOptions& o, const Ki
     return r;
 }
 
+// The pieces of time block b (its groups of replicas) from its frames: replica r's X at frame t
+// of the block is x[(t R + r) D]; `mean` is taken out of the products.
+void add_block(KineticsPieces& q, std::size_t b, const double* x, std::size_t R, std::size_t D,
+               double mean) {
+    for (std::size_t p = b * q.groups; p < (b + 1) * q.groups; ++p) {
+        CorrelationSums cs(q.span, 1, q.L);
+        for (std::size_t r = 0; r < R; ++r) {
+            if (q.piece(r, b, R) != p) continue;
+            cs.add(x + r * D, R * D, &mean);
+            for (std::size_t t = 0; t < q.span; ++t)
+                q.xsum[p] += x[(t * R + r) * D];
+            q.xcount[p] += static_cast<double>(q.span);
+        }
+        const auto raw = cs.sums();
+        const double k = static_cast<double>(cs.count());
+        for (std::size_t t = 0; t <= q.L; ++t) {
+            q.origins[p][t] = k * static_cast<double>(q.span - t);
+            q.sums[p][t] = raw[t];
+        }
+    }
+}
+
 void check_states(const KineticsOptions& o) {
     if (!o.states) return;
     const double a = o.states->first, b = o.states->second;
@@ -383,23 +405,8 @@ results::Result kinetics(const mapping::Series& s, const KineticsOptions& o) {
 
     auto accumulate = [&](std::size_t groups, std::size_t blocks) {
         KineticsPieces q(groups, blocks, n, n / blocks / 2);
-        for (std::size_t p = 0; p < q.P; ++p) {
-            const std::size_t b = p / groups;
-            CorrelationSums cs(q.span, 1, q.L);
-            for (std::size_t r = 0; r < R; ++r) {
-                if (q.piece(r, b, R) != p) continue;
-                cs.add(&s.x[(b * q.span * R + r) * D + c], R * D, &of.mean);
-                for (std::size_t t = 0; t < q.span; ++t)
-                    q.xsum[p] += s.at(b * q.span + t, r, c);
-                q.xcount[p] += static_cast<double>(q.span);
-            }
-            const auto raw = cs.sums();
-            const double k = static_cast<double>(cs.count());
-            for (std::size_t t = 0; t <= q.L; ++t) {
-                q.origins[p][t] = k * static_cast<double>(q.span - t);
-                q.sums[p][t] = raw[t];
-            }
-        }
+        for (std::size_t b = 0; b < blocks; ++b)
+            add_block(q, b, &s.x[b * q.span * R * D + c], R, D, of.mean);
         return q;
     };
     // First the whole run, every replica whole: rho(t) to half the run, and the window.
@@ -521,25 +528,8 @@ void KineticsStream::between(const mapping::Series& header) {
 
 void KineticsStream::close_block() {
     // As kinetics() does for the block held whole: a piece per replica.
-    auto& q = *pieces_;
-    const std::size_t b = block_index_, R = R_;
-    const double mean = sum_ / static_cast<double>(frames_ * R);
-    for (std::size_t p = b * q.groups; p < (b + 1) * q.groups; ++p) {
-        CorrelationSums cs(q.span, 1, q.L);
-        for (std::size_t r = 0; r < R; ++r) {
-            if (q.piece(r, b, R) != p) continue;
-            cs.add(&block_[r], R, &mean);
-            for (std::size_t t = 0; t < q.span; ++t)
-                q.xsum[p] += block_[t * R + r];
-            q.xcount[p] += static_cast<double>(q.span);
-        }
-        const auto raw = cs.sums();
-        const double k = static_cast<double>(cs.count());
-        for (std::size_t t = 0; t <= q.L; ++t) {
-            q.origins[p][t] = k * static_cast<double>(q.span - t);
-            q.sums[p][t] = raw[t];
-        }
-    }
+    add_block(*pieces_, block_index_, block_.data(), R_, 1,
+              sum_ / static_cast<double>(frames_ * R_));
     ++block_index_, block_fill_ = 0;
 }
 
