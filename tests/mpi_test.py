@@ -200,9 +200,18 @@ for label, (command, *args) in twice.items():
               rs[0]["info"]["memory"] == one[0]["info"]["memory"],
               f"{label}, {n} ranks: read twice, as one process to {worst:.1e} "
               f"({rs[0]['scalars']['blocks']} blocks)")
-_, err = run(2, "omega", p("tethered.dump"), "--components", "xyz", "--bins", "200", expect=1)
-check("sparse) are not shared by the ranks" in err and err.count("cg: error") == 1,
-      f"sparse bins under mpirun: refused, said once: {err[:300]}")
+# Sparse bins (200^3 cells, only those met kept): each rank numbers the cells it meets, and
+# rank 0 merges them in rank order, the order one process meets them in.
+for command, *args in (["omega", "--bins", "200"], ["drift", "--bins", "200"],
+                       ["average", "--bins", "200", "--of", "c_ke"],
+                       ["km", "--bins", "200", "--unwrap", "none", "--lags", "1,2"]):
+    sel = ["--select", "id 1-8", "--components", "xyz"]
+    one, _ = run(0, command, p("tethered.dump"), *sel, *args, "--stream-above", "0")
+    for n in (2, 3):
+        rs, err = run(n, command, p("tethered.dump"), *sel, *args)
+        check(one[0]["info"].get("binning", "sparse").startswith("sparse") and
+              same(one[0], rs[0]) < 1e-12,
+              f"{command}, sparse bins, {n} ranks: as one process to {same(one[0], rs[0]):.1e}")
 _, err = run(2, "drift", p("tethered.dump"), "--components", "x", expect=0)
 check(err == "", f"drift under mpirun: no warning: {err[:300]}")
 
@@ -226,6 +235,23 @@ _, err = run(2, *gap, "--begin", "200", expect=1)
 check("steps are unevenly spaced" in err and "(step 2005)" in err and
       err.count("cg: error") == 1,
       f"uneven steps at the join of 2 ranks: refused once, naming the frame: {err[-400:]}")
+# A frame that repeats the step before it (a run continued into the same dump) at the first
+# frame of rank 1 (frame 301 of 602): left out as one process leaves it out, said once; read
+# twice (omega, km, whose rank 0 reads on past it) or shared once (kinetics).
+with open(p("repeat.dump"), "w") as f:
+    f.write("".join(kept[:301] + [kept[300]] + kept[301:]))
+for command, *args in (["omega", "--components", "x"],
+                       ["km", "--var", "distance", "--select", "id 1", "--select-b", "id 2",
+                        "--lags", "1,2,4"],
+                       ["kinetics", "--var", "distance", "--select", "id 1", "--select-b",
+                        "id 2"]):
+    one, one_err = run(0, command, p("repeat.dump"), *args)
+    rs, err = run(2, command, p("repeat.dump"), *args)
+    check(same(one[0], rs[0]) < 1e-12 and err.count("repeats step") == 1 and
+          one_err.count("repeats step") == 1,
+          f"{command}, a repeated frame at rank 1's first: left out as by one process "
+          f"({same(one[0], rs[0]):.1e}), said once: {err[:300]}")
+
 # Positions unwrapped by continuity, read twice: refused as when the ranks share one reading
 # (each rank would unwrap from its own first frame: omega's density came out other than one
 # process's before).

@@ -725,6 +725,25 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
             if (last < count)
                 selection.end = last > first ? b + (last - 1) * stride + 1 : b + first * stride;
         }
+        if (((stream && all_ranks && all_ranks->parallel()) || split) && first > 0 &&
+            last > first + 1 && !reader->in_order_only()) {
+            // One process leaves out a frame that repeats the step of the selected frame before
+            // it (a run continued into the same dump): at a rank's first frame the rank reads
+            // the frame before to find it, and leaves it out too (the reading seeks to its
+            // first frame again). A file read only in order (gzip) keeps it, flagged by the
+            // times joined.
+            Frame before, at;
+            reader->seek(b + (first - 1) * stride);
+            const bool got = reader->next(before);
+            reader->seek(b + first * stride);
+            if (got && reader->next(at) && at.step >= 0 && at.step == before.step) {
+                warn(common, fmt::format("{}: frame {} repeats step {} of the frame before (a run "
+                                         "continued into the same file?): the repeat is left out",
+                                         reader->locate(b + first * stride).first,
+                                         reader->locate(b + first * stride).second, at.step));
+                selection.begin = b + (first + 1) * stride;
+            }
+        }
     }
     ProgressLine progress(common, files.size() > 1 ? fmt::format("reading {} parts", files.size())
                                                    : "reading " + file);

@@ -55,6 +55,12 @@ std::size_t Binning::index(const double* x) {
     return it->second;
 }
 
+std::size_t Binning::index_of_cell(std::uint64_t c) {
+    auto [it, fresh] = sparse_index_.emplace(c, sparse_cells_.size());
+    if (fresh) sparse_cells_.push_back(c);
+    return it->second;
+}
+
 std::size_t Binning::find(const double* x) const {
     bool inside;
     std::uint64_t c = cell(x, inside);

@@ -40,6 +40,10 @@ class Binning {
     std::vector<double> centre(std::size_t k) const;
     /// Volume of one bin (the product of the widths).
     double volume() const;
+    /// Sparse grids: the cells met, in the order of their indices.
+    const std::vector<std::uint64_t>& cells() const { return sparse_cells_; }
+    /// Sparse grids: the index of a cell (as cell() numbers them), a new one if not yet met.
+    std::size_t index_of_cell(std::uint64_t c);
     static constexpr std::size_t npos = static_cast<std::size_t>(-1);
 
   private:

@@ -252,7 +252,19 @@ results::Result ConditionalStream::finish() {
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
                                      counted_, survey_.frames()));
-    if (survey_.parallel()) {
+    if (survey_.parallel() && !bins_->dense()) {
+        // Sparse bins: each rank's cells merged at rank 0.
+        auto& c = *sums_;
+        c.grow(bins_->size());
+        std::vector<std::vector<double>*> arrays;
+        std::vector<std::size_t> strides;
+        for (std::size_t b = 0; b < c.cnt.size(); ++b)
+            arrays.push_back(&c.cnt[b]), arrays.push_back(&c.sum[b]), strides.push_back(1),
+                strides.push_back(c.a_dim);
+        merge_sparse(*survey_.ranks(), *bins_, arrays, strides);
+        if (survey_.ranks()->rank != 0) return {};
+        c.nb = bins_->size();
+    } else if (survey_.parallel()) {
         // Every rank's counts and sums added at rank 0 (dense bins: the same on every rank).
         auto& c = *sums_;
         c.grow(bins_->size());

@@ -194,7 +194,32 @@ results::Result HistogramStream::finish() {
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
                                      counted_, survey_.frames()));
-    if (survey_.parallel()) {
+    if (survey_.parallel() && !bins_->dense()) {
+        // Sparse bins: each rank's cells merged at rank 0 (counts exact as doubles to 2^53).
+        const std::size_t B = plan_.blocks();
+        auto& c = *counts_;
+        std::vector<double> scalars(c.in_block);
+        scalars.push_back(static_cast<double>(c.outside));
+        survey_.ranks()->sum(scalars);
+        std::vector<std::vector<double>> per_bin(B + 1);
+        for (std::size_t b = 0; b <= B; ++b) {
+            const auto& from = b < B ? c.block[b] : c.total;
+            per_bin[b].assign(from.begin(), from.end());
+        }
+        std::vector<std::vector<double>*> arrays;
+        for (auto& v : per_bin)
+            arrays.push_back(&v);
+        merge_sparse(*survey_.ranks(), *bins_, arrays, std::vector<std::size_t>(B + 1, 1));
+        if (survey_.ranks()->rank != 0) return {};
+        for (std::size_t b = 0; b <= B; ++b) {
+            auto& to = b < B ? c.block[b] : c.total;
+            to.assign(per_bin[b].size(), 0);
+            for (std::size_t k = 0; k < to.size(); ++k)
+                to[k] = static_cast<std::uint64_t>(per_bin[b][k]);
+        }
+        std::copy(scalars.begin(), scalars.end() - 1, c.in_block.begin());
+        c.outside = static_cast<std::size_t>(scalars.back());
+    } else if (survey_.parallel()) {
         // Every rank's counts summed at rank 0 (dense bins: the same on every rank; counts are
         // whole numbers, exact as doubles to 2^53).
         const std::size_t B = plan_.blocks(), nb = bins_->size();

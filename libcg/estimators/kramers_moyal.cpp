@@ -545,7 +545,9 @@ KramersMoyalStream::KramersMoyalStream(const KramersMoyalOptions& o, std::size_t
 }
 
 std::size_t KramersMoyalStream::reach() const {
-    return o_.lags.empty() ? 0 : *std::max_element(o_.lags.begin(), o_.lags.end());
+    // The longest lag, and a few frames more for repeats left out in them (a run continued
+    // into the same dump); count() takes only those it needs.
+    return o_.lags.empty() ? 0 : *std::max_element(o_.lags.begin(), o_.lags.end()) + 64;
 }
 
 KramersMoyalStream::~KramersMoyalStream() = default;
@@ -629,17 +631,22 @@ void KramersMoyalStream::count(const mapping::Series& chunk) {
     }
     if (chunk.dim != dim || chunk.replicas != replicas || chunk.x.size() != chunk.frames * per)
         throw std::logic_error("KramersMoyalStream: chunks of another shape");
-    if (first_ + counted_ + chunk.frames > end_)
+    source_ = chunk.source;
+    // Past end_ (a rank that reads into the next ranks' frames for its last origins' lags):
+    // frames it does not need.
+    const std::size_t needed = first_ + counted_ >= end_ ? 0 : end_ - first_ - counted_;
+    if (chunk.frames > needed && end_ == survey_.total_frames())
         throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
                                      "the first (the file changed in between?)",
                                      chunk.source, end_ - first_));
+    const std::size_t frames = std::min(chunk.frames, needed);
     const std::size_t n = survey_.total_frames();
     const double nall = static_cast<double>(n * per), mean = sum_ / nall;
     const std::size_t l0 = lags_.front(), longest = lags_.back(), L = lags_.size();
     const double m = static_cast<double>((n - l0) * per);
     // Frame u of the series: the variance over this rank's own frames, the displacements from
     // its own origins (the frames after them, to end_, only as their lags' ends).
-    for (std::size_t f = 0; f < chunk.frames; ++f) {
+    for (std::size_t f = 0; f < frames; ++f) {
         const std::size_t u = first_ + counted_ + f;
         const double* x = &chunk.x[f * per];
         std::copy(x, x + per,
@@ -657,14 +664,19 @@ void KramersMoyalStream::count(const mapping::Series& chunk) {
         // Every lag of the origin has come.
         if (u >= first_ + longest && u - longest < own_) origin(u - longest, L);
     }
-    counted_ += chunk.frames;
+    counted_ += frames;
 }
 
 results::Result KramersMoyalStream::finish(const mapping::Series& header) {
     if (!sums_ || first_ + counted_ != end_)
-        throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
-                                     "{} (the file changed in between?)",
-                                     counted_, sums_ ? end_ - first_ : survey_.frames()));
+        throw InputError(fmt::format("{}the second reading of the series gave {} frames, the "
+                                     "first {} (the file changed in between?{})",
+                                     source_.empty() ? "" : source_ + ": ", counted_,
+                                     sums_ ? end_ - first_ : survey_.frames(),
+                                     end_ < survey_.total_frames()
+                                         ? ", or more than 64 repeated steps left out after this "
+                                           "rank's frames"
+                                         : ""));
     const std::size_t n = survey_.total_frames();
     // The origins whose longest lag falls beyond the end: the lags that do not.
     for (std::size_t t = std::max(first_, n > lags_.back() ? n - lags_.back() : 0); t < own_; ++t) {
@@ -681,9 +693,18 @@ results::Result KramersMoyalStream::finish(const mapping::Series& header) {
         const Ranks& ranks = *survey_.ranks();
         auto& c = *sums_;
         c.grow(bins_->size());
-        const std::size_t per_block = c.nb * c.L * c.stride;
+        const bool sparse = !bins_->dense();
+        if (sparse) { // each rank's cells merged at rank 0; the rest summed below
+            std::vector<std::vector<double>*> arrays;
+            for (auto& a : c.acc)
+                arrays.push_back(&a);
+            merge_sparse(ranks, *bins_, arrays,
+                         std::vector<std::size_t>(c.acc.size(), c.L * c.stride));
+            c.nb = bins_->size();
+        }
+        const std::size_t per_block = sparse ? 0 : c.nb * c.L * c.stride;
         std::vector<double> all(c.acc.size() * per_block + 3);
-        for (std::size_t b = 0; b < c.acc.size(); ++b)
+        for (std::size_t b = 0; b < c.acc.size() && !sparse; ++b)
             std::copy(c.acc[b].begin(), c.acc[b].end(),
                       all.begin() + static_cast<std::ptrdiff_t>(b * per_block));
         all[all.size() - 3] = var_, all[all.size() - 2] = msd_;
@@ -694,7 +715,7 @@ results::Result KramersMoyalStream::finish(const mapping::Series& header) {
         with_vel = vel_ && lost[0] == 0 && n >= 8;
         if (with_vel) vel_cov = vel_->summed_autocovariance(ranks);
         if (ranks.rank != 0) return {};
-        for (std::size_t b = 0; b < c.acc.size(); ++b) {
+        for (std::size_t b = 0; b < c.acc.size() && !sparse; ++b) {
             const auto at = all.begin() + static_cast<std::ptrdiff_t>(b * per_block);
             std::copy(at, at + static_cast<std::ptrdiff_t>(per_block), c.acc[b].begin());
         }

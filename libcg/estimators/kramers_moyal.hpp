@@ -89,7 +89,8 @@ class KramersMoyalStream {
     std::vector<std::size_t> lags_;
     std::size_t counted_ = 0;
     std::size_t first_ = 0, own_ = 0, end_ = 0; // this rank's frames [first_, own_), read to end_
-    std::vector<double> ring_;                  // the last lags_.back() + 1 frames of X
+    std::string source_;
+    std::vector<double> ring_; // the last lags_.back() + 1 frames of X
     std::unique_ptr<Binning> bins_;
     BlockPlan plan_;
     std::unique_ptr<detail::MomentSums> sums_;

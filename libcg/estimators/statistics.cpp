@@ -124,11 +124,44 @@ std::unique_ptr<Binning> SeriesSurvey::bins(const std::vector<std::size_t>& bins
         bin_axes(dim_, bins, range, axes, [&] { return auto_axes(lo_, hi_, bins); }));
     if (b->dim() != dim_)
         throw InputError(fmt::format("{} axes for a {}-component variable", b->dim(), dim_));
-    if (parallel() && !b->dense())
-        throw InputError(fmt::format("under mpirun, more than {} bins (kept sparse) are not "
-                                     "shared by the ranks: use fewer bins, or run without mpirun",
-                                     std::size_t{1} << 22));
     return b;
+}
+
+void merge_sparse(const Ranks& ranks, Binning& bins,
+                  const std::vector<std::vector<double>*>& arrays,
+                  const std::vector<std::size_t>& strides) {
+    // Each cell as its two 32-bit halves (exact as doubles), then each array's values.
+    const auto& cells = bins.cells();
+    std::vector<double> mine;
+    if (ranks.rank != 0) {
+        mine.push_back(static_cast<double>(cells.size()));
+        for (auto c : cells)
+            mine.push_back(static_cast<double>(c >> 32)),
+                mine.push_back(static_cast<double>(c & 0xffffffffu));
+        for (std::size_t i = 0; i < arrays.size(); ++i) {
+            arrays[i]->resize(cells.size() * strides[i], 0.0);
+            mine.insert(mine.end(), arrays[i]->begin(), arrays[i]->end());
+        }
+    }
+    const auto all = ranks.gather(mine);
+    if (ranks.rank != 0) return;
+    for (std::size_t at = 0; at < all.size();) {
+        const auto n = static_cast<std::size_t>(all[at++]);
+        std::vector<std::size_t> to(n);
+        for (std::size_t k = 0; k < n; ++k, at += 2)
+            to[k] = bins.index_of_cell((static_cast<std::uint64_t>(all[at]) << 32) |
+                                       static_cast<std::uint64_t>(all[at + 1]));
+        for (std::size_t i = 0; i < arrays.size(); ++i) {
+            const std::size_t w = strides[i];
+            arrays[i]->resize(bins.size() * w, 0.0);
+            for (std::size_t k = 0; k < n; ++k)
+                for (std::size_t q = 0; q < w; ++q)
+                    (*arrays[i])[to[k] * w + q] += all[at + k * w + q];
+            at += n * w;
+        }
+    }
+    for (std::size_t i = 0; i < arrays.size(); ++i)
+        arrays[i]->resize(bins.size() * strides[i], 0.0);
 }
 
 std::string SeriesSurvey::tau_note() const {

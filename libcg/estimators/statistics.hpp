@@ -4,6 +4,7 @@
 
 #include "estimators/binning.hpp"
 #include "estimators/correlation.hpp"
+#include "estimators/ranks.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
@@ -41,6 +42,14 @@ BlockPlan plan_blocks(const mapping::Series& s);
 BlockPlan plan_blocks(const IntegratedTime& tau, std::size_t frames, std::size_t replicas);
 /// Adds tau, blocks and effective samples to a result, with warnings for short series.
 void describe_blocks(const BlockPlan& plan, results::Result& r);
+
+/// Under mpirun with sparse bins (each rank numbers the cells in the order it meets them): a
+/// collective that adds every rank's per-bin arrays into rank 0's, the other ranks' cells merged
+/// into rank 0's binning in rank order, the order one process meets them in. `arrays[i]` holds
+/// `strides[i]` values a bin, for the bins of this rank's binning (grown to them first).
+void merge_sparse(const Ranks& ranks, Binning& bins,
+                  const std::vector<std::vector<double>*>& arrays,
+                  const std::vector<std::size_t>& strides);
 
 /// The first reading of a series that comes in chunks and is read twice (cg omega, drift,
 /// average and km of a run too large to hold): each component's smallest and largest value, and
