@@ -200,9 +200,9 @@ double worst_difference(const results::Result& a, const results::Result& b) {
 
 // Streamed, the kinetics are those of the series held whole: with many replicas (the groups of
 // the errors from the first reading) and with few (time blocks, from the second), with rates.
-// Summed to fewer lags than half the run (64 here), rho(t) and tau are the same where the
-// window falls within them; where it does not, the result says so, and does not give a tau
-// that the series held whole would have given otherwise.
+// Summed to fewer lags than half the run (64 here, and 3 windows where a window is given),
+// rho(t) and tau are the same where Sokal's window falls within them; where it does not, the
+// result says so, and does not give a tau that the series held whole would have given otherwise.
 TEST(Kinetics, StreamedEqualsHeldWhole) {
     KineticsOptions o;
     o.states = std::make_pair(-0.5, 0.5);
@@ -226,18 +226,14 @@ TEST(Kinetics, StreamedEqualsHeldWhole) {
     EXPECT_TRUE(std::isnan(r.scalar("tau")));
     EXPECT_NE(r.note("rho_lags").find("summed to at most 64 lags (streamed)"), std::string::npos)
         << r.note("rho_lags");
-    // A window given: the same as held where 3 windows (the lags of rho reported) fall within
-    // the lags summed; beyond, rho(t) ends there, and the result says so.
+    // A window given: its 3 windows of rho(t) are summed, whatever the budget: the same as held.
     KineticsOptions given;
-    given.window = 10.0; // 20 frames of 0.5
-    EXPECT_LT(worst_difference(estimators::kinetics(slow, given), streamed(slow, given, 0)), 1e-12);
-    given.window = 20.0;
-    const auto cut = streamed(slow, given, 0);
-    EXPECT_EQ(cut.column("rho").size(), 65u);
-    EXPECT_NE(cut.note("rho_lags").find("summed to at most 64 lags"), std::string::npos);
-    EXPECT_NEAR(cut.scalar("tau"), estimators::kinetics(slow, given).scalar("tau"), 1e-12);
-    given.window = 100.0; // 200 frames: past them
-    EXPECT_THROW(streamed(slow, given, 0), InputError);
+    for (double w : {10.0, 20.0, 100.0}) { // 20, 40 and 200 frames of 0.5
+        given.window = w;
+        EXPECT_LT(worst_difference(estimators::kinetics(slow, given), streamed(slow, given, 0)),
+                  1e-12)
+            << "window " << w;
+    }
 }
 
 } // namespace

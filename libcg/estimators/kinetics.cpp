@@ -141,9 +141,10 @@ Window choose_window(const KineticsOf& s, const KineticsPieces& whole, const Kin
                                          s.dt));
         if (w.M > L)
             throw InputError(fmt::format(
-                "--window {:g}: longer than the {} lags of rho(t) summed streamed ({:g}); hold "
-                "the series whole (--stream-above more than its megabytes) for a longer window",
-                *o.window, L, static_cast<double>(L) * s.dt));
+                "--window {:g}: longer than the {} lags of rho(t) summed streamed ({:g}); give "
+                "--max-lag {} or more to sum that many, or hold the series whole (--stream-above "
+                "more than its megabytes)",
+                *o.window, L, static_cast<double>(L) * s.dt, 3 * w.M));
         w.from = "given";
     } else {
         auto it = integrated_time(rho_without(whole, 1), 5.0);
@@ -445,9 +446,21 @@ void KineticsStream::survey(const mapping::Series& chunk) {
             group_of_[r] = r * groups / R_, ++size[group_of_[r]];
         // As many lags as 3 values a lag of each replica in tau_megabytes allow (at least 64,
         // and those asked for), at most half the run.
-        const std::size_t lags =
+        std::size_t lags =
             std::max({std::size_t{64}, o_.max_lag,
                       tau_megabytes_ * 1000000 / (24 * std::max<std::size_t>(R_, 1))});
+        // A window given: its 3 windows of rho(t) too, in frames by the first chunk's spacing
+        // (frames without times: 1). The spacing judged at the end decides the window.
+        if (o_.window) {
+            double spacing = 1;
+            if (chunk.dt)
+                spacing = *chunk.dt;
+            else if (chunk.time.size() >= 2 && chunk.time[1] > chunk.time[0])
+                spacing = chunk.time[1] - chunk.time[0];
+            const double w = *o_.window / spacing;
+            if (std::isfinite(w) && w > 0 && w < 1e12)
+                lags = std::max(lags, static_cast<std::size_t>(std::ceil(3 * w)) + 2);
+        }
         for (std::size_t g = 0; g < groups; ++g)
             by_.push_back(std::make_unique<IntegratedTimeStream>(size[g], 1, expected_, lags));
         group_sum_.assign(groups, 0.0);
