@@ -252,6 +252,29 @@ for command, *args in (["omega", "--components", "x"],
           f"{command}, a repeated frame at rank 1's first: left out as by one process "
           f"({same(one[0], rs[0]):.1e}), said once: {err[:300]}")
 
+# Positions with no periodic direction (an H5MD box of boundary none, written with h5py) need
+# no unwrapping, so the ranks share them (they were taken as unwrapped by continuity, and
+# refused).
+import h5py  # noqa: E402
+import numpy as np  # noqa: E402
+rng = np.random.default_rng(3)
+walk = np.cumsum(rng.standard_normal((400, 12, 3)), axis=0).astype(np.float32)
+with h5py.File(p("open.h5md"), "w") as f:
+    f.create_group("h5md").attrs["version"] = np.array([1, 1])
+    f["h5md"].create_group("author").attrs["name"] = "mpi_test"
+    f["h5md"].create_group("creator").attrs["name"] = "h5py"
+    box = f.create_group("particles/all/box")
+    box.attrs["dimension"] = 3
+    box.attrs["boundary"] = np.array([b"none"] * 3, dtype="S4")
+    pos = f.create_group("particles/all/position")
+    pos["value"], pos["step"], pos["time"] = walk, np.arange(400), 0.5 * np.arange(400)
+one, _ = run(0, "km", p("open.h5md"), "--components", "x", "--lags", "1,2")
+rs, err = run(2, "km", p("open.h5md"), "--components", "x", "--lags", "1,2")
+check(one[0]["info"]["unwrapping"] == "none (no periodic direction)" and
+      same(one[0], rs[0]) < 1e-12,
+      f"km of an H5MD with no periodic direction, 2 ranks: {one[0]['info'].get('unwrapping')}, "
+      f"{same(one[0], rs[0]):.1e}: {err[:200]}")
+
 # Positions unwrapped by continuity, read twice: refused as when the ranks share one reading
 # (each rank would unwrap from its own first frame: omega's density came out other than one
 # process's before).

@@ -147,8 +147,15 @@ class Unwrapper {
     // Updates the unwrapped positions of the tracked atoms from frame f.
     void update(const Frame& f) {
         if (used_.empty()) {
+            // With no periodic direction (no box, or an H5MD box of boundary none) there is
+            // nothing to unwrap: the positions as stored.
+            const bool periodic =
+                f.box && (f.box->periodic[0] || f.box->periodic[1] || f.box->periodic[2]);
             if (mode_ == "auto")
-                mode_ = f.has_images() ? "images" : (!f.wrapped ? "stored" : "continuity");
+                mode_ = f.has_images() ? "images"
+                        : !periodic    ? "open"
+                        : !f.wrapped   ? "stored"
+                                       : "continuity";
             if (mode_ == "images" && !f.has_images()) {
                 if (!f.wrapped)
                     mode_ = "stored";
@@ -217,6 +224,7 @@ void advise_huge_pages(std::vector<double>& v) {
 std::string describe_unwrap(const std::string& used) {
     if (used == "images") return "image flags";
     if (used == "stored") return "none (the file stores unwrapped coordinates)";
+    if (used == "open") return "none (no periodic direction)";
     if (used == "continuity") return "continuity (minimum image between consecutive frames)";
     return "none (positions as stored)";
 }
