@@ -613,13 +613,15 @@ bool IntegratedTimeStream::reduce(const Ranks& ranks) {
         const std::size_t mine = ranks.rank > 0 && start < L ? std::min(n_, L - start) : 0;
         std::vector<double> first(copies * mine);
         for (std::size_t k = 0; k < copies; ++k)
-            std::copy(&head_[k * L], &head_[k * L] + mine, &first[k * mine]);
+            std::copy(head_.data() + k * L, head_.data() + k * L + mine,
+                      first.data() + k * mine); // none where mine is 0
         const auto heads = ranks.gather(first);
         for (std::size_t j = 1, at = n_, from = 0; ranks.rank == 0 && j < shares.size() && at < L;
              ++j) {
             const std::size_t cnt = std::min(static_cast<std::size_t>(shares[j]), L - at);
             for (std::size_t k = 0; k < copies; ++k)
-                std::copy(&heads[from + k * cnt], &heads[from + k * cnt] + cnt, &head_[k * L + at]);
+                std::copy(heads.data() + from + k * cnt, heads.data() + from + (k + 1) * cnt,
+                          head_.data() + k * L + at);
             from += copies * cnt, at += cnt;
         }
     }
