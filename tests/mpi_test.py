@@ -98,13 +98,29 @@ def same(a, b):
     if a.keys() != b.keys() or info_a != info or a["warnings"] != b["warnings"]:
         return float("inf")
     numeric = {"columns": {}, "scalars": a["scalars"]}
+    worst = 0.0
     for name, x in a["columns"].items():
         if any(isinstance(v, str) for v in x):
             if x != b["columns"][name]:
                 return float("inf")
-        else:
-            numeric["columns"][name] = x
-    return difference(numeric, {"columns": b["columns"], "scalars": b["scalars"]})
+            continue
+        # Kramers-Moyal's D corrected to lag 0 is a parabola's intercept through its values at
+        # the lags: where it nearly vanishes (a D2 of -0.001 from lag values of 0.02 to 0.04)
+        # it carries their rounding (a few 1e-16 apart when the ranks sum a time block in two
+        # parts) amplified some 200 times. It is judged on the scale of the lag values it is
+        # made from.
+        lagged = [c for c in a["columns"] if c.startswith(name + "_lag") and
+                  not c.endswith("_error")]
+        if lagged and name.startswith(("D1_", "D2_")) and not name.endswith("_error"):
+            y = b["columns"][name]
+            if len(x) != len(y) or [u is None for u in x] != [v is None for v in y]:
+                return float("inf")
+            scale = max([abs(v) for c in lagged + [name] for v in a["columns"][c]
+                         if v is not None] + [0]) or 1
+            worst = max([worst] + [abs(u - v) / scale for u, v in zip(x, y) if u is not None])
+            continue
+        numeric["columns"][name] = x
+    return max(worst, difference(numeric, {"columns": b["columns"], "scalars": b["scalars"]}))
 
 
 def run(ranks, command, *args, expect=0):
@@ -131,6 +147,22 @@ bins = 12
 bins = 6
 lags = [1, 2, 3]
 """)
+# A scene with Green-Kubo of a coarse-grained Ẋ: the ranks share one reading (the scenes whose
+# estimators all stream, without green_kubo, read twice: below).
+with open(p("scene-gk.toml"), "w") as f:
+    f.write(f"""[input]
+file = "{p('whole.dump')}"
+timestep = 0.005
+[variable]
+kind = "com"
+select = "id 1-64"
+masses = ["*=1"]
+components = "xyz"
+[histogram]
+bins = 4
+[green_kubo]
+max_lag = 20
+""")
 shared = {
     "omega of folded positions": ["omega", p("lj.dump"), "--var", "position", "--components", "z",
                                   "--bins", "16"],
@@ -145,7 +177,8 @@ shared = {
     "gk of a centre of mass (image flags)": ["gk", p("whole.dump"), "--var", "com", "--select",
                                             "id 1-64", "--mass", "*=1", "--components", "xyz", "--timestep",
                                             "0.005", "--max-lag", "20"],
-    "analyze, a run in three parts": ["analyze", p("scene.toml")],
+    "analyze, a run in three parts (read twice)": ["analyze", p("scene.toml")],
+    "analyze, Omega and Green-Kubo of a centre of mass": ["analyze", p("scene-gk.toml")],
     "omega by time, --time-begin 1 --time-end 12 --stride 3": [
         "omega", p("lj.dump"), "--var", "position", "--timestep", "0.005", "--time-begin", "1",
         "--time-end", "12", "--stride", "3"],
@@ -200,6 +233,45 @@ for label, (command, *args) in twice.items():
               rs[0]["info"]["memory"] == one[0]["info"]["memory"],
               f"{label}, {n} ranks: read twice, as one process to {worst:.1e} "
               f"({rs[0]['scalars']['blocks']} blocks)")
+# A scene of Omega, the drift, <A>^x and Kramers-Moyal, read twice under mpirun: the binned
+# estimators count each rank's share of X folded into the box, Kramers-Moyal reads past it
+# (lags 1 and 600) on X unwrapped; every result as one process's, streamed and held.
+with open(p("tethered-scene.toml"), "w") as f:
+    f.write(f"""[input]
+file = "{p('tethered.dump')}"
+[variable]
+components = "xy"
+select = "id 1-16"
+unwrap = "none"
+[histogram]
+bins = [6, 6]
+[drift]
+bins = [4, 4]
+[average]
+of = ["c_ke"]
+bins = [3, 3]
+[kramers_moyal]
+bins = [3, 3]
+lags = [1, 600]
+""")
+with open(p("tethered-scene.toml")) as f:
+    text = f.read()
+with open(p("tethered-scene-streamed.toml"), "w") as f:
+    f.write(text.replace("[histogram]\n", "[histogram]\nstream_above = 0\n"))
+one, _ = run(0, "analyze", p("tethered-scene-streamed.toml"))
+held, _ = run(0, "analyze", p("tethered-scene.toml"))
+check("read twice" in one[0]["info"]["memory"] and "memory" not in held[0]["info"],
+      "scene on one process: streamed, and held")
+for n in (2, 3):
+    rs, err = run(n, "analyze", p("tethered-scene.toml"))
+    worst = max(max(same(a, b), same(h, b)) for a, b, h in zip(one, rs, held))
+    check([r["kind"] for r in rs] == ["histogram", "drift", "conditional-average",
+                                      "kramers-moyal"] and worst < 1e-12 and
+          all(r["info"]["ranks"].startswith(f"{n} (MPI): each read its share of the frames "
+                                            "twice") and
+              r["info"]["memory"] == o["info"]["memory"] for r, o in zip(rs, one)),
+          f"scene of Omega, drift, <A>^x and km, {n} ranks: read twice, as one process to "
+          f"{worst:.1e}")
 # Sparse bins (200^3 cells, only those met kept): each rank numbers the cells it meets, and
 # rank 0 merges them in rank order, the order one process meets them in.
 for command, *args in (["omega", "--bins", "200"], ["drift", "--bins", "200"],

@@ -256,6 +256,84 @@ s, _ = run("average", lj, "--of", "c_pe", "--components", "z", "--canonical", "-
            "0")
 check("memory" not in s["info"], "average --canonical: held whole")
 
+# Scenes (cg analyze): every estimator named streams, so the scene is read twice where its
+# series is larger than the smallest stream_above of its sections; Omega, the drift and <A>^x bin
+# X folded into the box while Kramers-Moyal takes it unwrapped; the self-diffusion preset's
+# Green-Kubo takes the first reading (alone: one reading). Results, flags and warnings as the
+# scene held whole.
+def scene(label, files, variable, sections, stream_above):
+    names = ", ".join(f'"{os.path.abspath(f)}"' for f in files)
+    text = "[input]\nfile = [" + names + "]\ntimestep = 0.005\n"
+    text += "[variable]\n" + variable + "\n"
+    for name, body in sections.items():
+        text += f"[{name}]\n{body}\n"
+        if stream_above is not None and name in ("histogram", "drift", "average",
+                                                 "kramers_moyal"):
+            text += f"stream_above = {stream_above}\n"
+    path = p("".join(c if c.isalnum() else "_" for c in label) + f"-{stream_above}.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    r = subprocess.run([binary, "analyze", path, "--json"], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"cg analyze {path} exited {r.returncode}: {r.stderr}")
+    return json.loads(r.stdout)["results"], r.stderr
+
+
+def compare_scene(label, files, variable, sections, streamed=True):
+    s, s_err = scene(label, files, variable, sections, 0)
+    w, w_err = scene(label, files, variable, sections, None)
+    check([r["kind"] for r in s] == [r["kind"] for r in w] and len(s) >= len(sections),
+          f"scene, {label}: the same results: {[r['kind'] for r in s]}")
+    worst = max(difference(a, b) for a, b in zip(w, s))
+    info = lambda r: {k: v for k, v in r["info"].items() if k not in ("memory", "tau_int")}  # noqa
+    same = all(info(a) == info(b) and a["warnings"] == b["warnings"] for a, b in zip(s, w))
+    check(worst < 1e-12 and same and s_err == w_err,
+          f"scene, {label}: streamed = held to {worst:.1e}, flags, warnings and messages the "
+          f"same: {same and s_err == w_err}")
+    memory = [r["info"].get("memory", "") for r in s]
+    if streamed:
+        check(all("streamed" in m for m in memory) and
+              all(r["kind"] == "green-kubo" or "memory" not in r["info"] for r in w),
+              f"scene, {label}: streamed, then held: {memory}")
+    else:
+        check(not any("read twice" in m for m in memory), f"scene, {label}: held: {memory}")
+    return s, s_err
+
+
+equilibrium = {"histogram": "bins = [5, 5, 5]", "drift": "bins = [4, 4, 4]",
+               "average": 'of = ["vx"]\nbins = [3, 3, 3]',
+               "kramers_moyal": "bins = [2, 2, 2]\nlags = [1, 2, 4]"}
+s, _ = compare_scene("every atom xyz, Omega drift average km", [lj3], 'components = "xyz"',
+                     equilibrium)
+check(all(r["info"].get("unwrapping", "").startswith("wrapped into the box") for r in s[:3]) and
+      not s[3]["info"].get("unwrapping", "").startswith("wrapped"),
+      f"scene: Omega, drift, <A>^x folded into the box, km unwrapped: "
+      f"{[r['info'].get('unwrapping') for r in s]}")
+check("read twice" in s[0]["info"]["memory"], f"scene read twice: {s[0]['info']['memory']}")
+compare_scene("tethered x, Omega km, lags past a chunk", [tethered], 'components = "x"',
+              {"histogram": "bins = 20", "kramers_moyal": "lags = [1, 300, 600]"})
+compare_scene("a run in two parts, Omega drift", [p("part1.dump"), p("part2.dump")],
+              'components = "z"', {"histogram": "bins = 6", "drift": "bins = 6"})
+compare_scene("a group's centre of mass, km drift", [lj3],
+              'kind = "com"\nselect = "id 1-40"\nmasses = ["*=1"]',
+              {"kramers_moyal": "lags = [1, 2]", "drift": "bins = 4"})
+s, _ = compare_scene("self-diffusion with Omega and km", [lj3], "",
+                     {"histogram": "bins = [3, 3, 3]", "kramers_moyal": "bins = [1, 1, 1]",
+                      "green_kubo": 'preset = "self-diffusion"\nmax_lag = 20'})
+check(s[2]["kind"] == "green-kubo" and "velocities held" in s[2]["info"]["memory"],
+      f"scene: self-diffusion streamed in time blocks: {s[2]['info'].get('memory')}")
+gk, _ = run("gk", lj3, "--preset", "self-diffusion", "--max-lag", "20", "--timestep", "0.005")
+check(difference(gk, s[2]) == 0, f"scene's self-diffusion = cg gk's: {difference(gk, s[2]):.1e}")
+s, _ = scene("self-diffusion alone", [lj3], "",
+             {"green_kubo": 'preset = "self-diffusion"\nmax_lag = 20'}, None)
+check(len(s) == 1 and difference(gk, s[0]) == 0 and "velocities held" in s[0]["info"]["memory"],
+      f"scene of self-diffusion alone: streamed, one reading, cg gk's D: {s[0]['info']}")
+# What streams not: the canonical route and the propagator hold the scene whole.
+compare_scene("the canonical route", [lj], 'components = "z"',
+              {"histogram": "bins = 8", "canonical": ""}, streamed=False)
+compare_scene("the propagator", [lj], 'components = "z"',
+              {"kramers_moyal": "lags = [1, 2]", "propagator": "lags = [1, 2]"}, streamed=False)
+
 # Under the threshold the series is held (0.1 MB under --stream-above 1).
 s, _ = omega(lj, "--components", "z", "--stream-above", "1")
 check("memory" not in s["info"], f"0.1 MB under --stream-above 1: held: {s['info']}")

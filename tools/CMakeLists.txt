@@ -3,7 +3,7 @@
 add_library(cg_commands STATIC cli.cpp commands.cpp options.cpp commands/info.cpp
             commands/convert.cpp commands/estimate.cpp commands/analyze.cpp commands/gk.cpp
             commands/plot.cpp commands/simulate.cpp commands/model.cpp commands/fluid.cpp
-            commands/options_table.cpp parallel.cpp)
+            commands/options_table.cpp parallel.cpp read_twice.cpp)
 target_include_directories(cg_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(CG_WITH_MPI)
   target_compile_definitions(cg_commands PRIVATE CG_WITH_MPI)

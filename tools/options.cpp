@@ -841,8 +841,7 @@ bool VariableOptions::streams(const std::vector<std::string>& files, const Input
                                    in.format != "lammps-ave-time" && in.format != "csv";
     if (!trajectory_format && io::is_table(files.front())) return false;
     using K = mapping::VariableKind;
-    return !spec.also_wrapped &&
-           (spec.kind == K::Position || spec.kind == K::Com || spec.kind == K::Distance);
+    return (spec.kind == K::Position || spec.kind == K::Com || spec.kind == K::Distance);
 }
 
 namespace {

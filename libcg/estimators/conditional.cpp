@@ -200,7 +200,11 @@ results::Result drift(const mapping::Series& s, const ConditionalOptions& o) {
 
 ConditionalStream::ConditionalStream(const ConditionalOptions& o, std::size_t frames, bool drift,
                                      std::size_t tau_megabytes, const Ranks* ranks)
-    : o_(o), drift_(drift), survey_(frames, tau_megabytes, ranks) {}
+    : o_(o), drift_(drift), survey_(std::make_shared<SeriesSurvey>(frames, tau_megabytes, ranks)) {}
+
+ConditionalStream::ConditionalStream(const ConditionalOptions& o, bool drift,
+                                     std::shared_ptr<SeriesSurvey> shared)
+    : o_(o), drift_(drift), survey_(std::move(shared)), adds_(false) {}
 
 ConditionalStream::~ConditionalStream() = default;
 
@@ -216,21 +220,22 @@ const std::vector<double>& ConditionalStream::averaged(const mapping::Series& ch
 void ConditionalStream::survey(const mapping::Series& chunk) {
     if (sums_) throw std::logic_error("ConditionalStream::survey after count");
     (void)averaged(chunk);
-    if (survey_.frames() == 0) {
+    if (!surveyed_) {
+        surveyed_ = true;
         a_names_ = drift_ ? drift_names(chunk.components) : chunk.a_names;
         xdot_route_ = chunk.xdot_route;
         even_ = chunk.even;
     }
-    survey_.add(chunk);
+    if (adds_) survey_->add(chunk);
 }
 
 void ConditionalStream::count(const mapping::Series& chunk) {
-    const std::size_t dim = survey_.dim(), replicas = survey_.replicas();
+    const std::size_t dim = survey_->dim(), replicas = survey_->replicas();
     if (!sums_) {
-        if (survey_.frames() == 0 || replicas == 0)
+        if (survey_->frames() == 0 || replicas == 0)
             throw InputError("conditional average of an empty series");
-        plan_ = survey_.plan(); // under mpirun it also gives the range of every rank's frames
-        bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
+        plan_ = survey_->plan(); // under mpirun it also gives the range of every rank's frames
+        bins_ = survey_->bins(o_.bins, o_.range, o_.axes);
         sums_ = std::make_unique<detail::ConditionalSums>(plan_.blocks(), a_names_.size(), *bins_);
     }
     const auto& a = averaged(chunk);
@@ -238,21 +243,21 @@ void ConditionalStream::count(const mapping::Series& chunk) {
         chunk.x.size() != chunk.frames * replicas * dim ||
         a.size() / chunk.frames / replicas != a_names_.size())
         throw std::logic_error("ConditionalStream: chunks of another shape");
-    if (counted_ + chunk.frames > survey_.frames())
+    if (counted_ + chunk.frames > survey_->frames())
         throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
                                      "the first (the file changed in between?)",
-                                     chunk.source, survey_.frames()));
-    sums_->add(chunk.x.data(), a.data(), survey_.first_frame() + counted_, chunk.frames, replicas,
+                                     chunk.source, survey_->frames()));
+    sums_->add(chunk.x.data(), a.data(), survey_->first_frame() + counted_, chunk.frames, replicas,
                dim, *bins_, plan_);
     counted_ += chunk.frames;
 }
 
 results::Result ConditionalStream::finish() {
-    if (!sums_ || counted_ != survey_.frames())
+    if (!sums_ || counted_ != survey_->frames())
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
-                                     counted_, survey_.frames()));
-    if (survey_.parallel() && !bins_->dense()) {
+                                     counted_, survey_->frames()));
+    if (survey_->parallel() && !bins_->dense()) {
         // Sparse bins: each rank's cells merged at rank 0.
         auto& c = *sums_;
         c.grow(bins_->size());
@@ -261,10 +266,10 @@ results::Result ConditionalStream::finish() {
         for (std::size_t b = 0; b < c.cnt.size(); ++b)
             arrays.push_back(&c.cnt[b]), arrays.push_back(&c.sum[b]), strides.push_back(1),
                 strides.push_back(c.a_dim);
-        merge_sparse(*survey_.ranks(), *bins_, arrays, strides);
-        if (survey_.ranks()->rank != 0) return {};
+        merge_sparse(*survey_->ranks(), *bins_, arrays, strides);
+        if (survey_->ranks()->rank != 0) return {};
         c.nb = bins_->size();
-    } else if (survey_.parallel()) {
+    } else if (survey_->parallel()) {
         // Every rank's counts and sums added at rank 0 (dense bins: the same on every rank).
         auto& c = *sums_;
         c.grow(bins_->size());
@@ -276,8 +281,8 @@ results::Result ConditionalStream::finish() {
             std::copy(c.sum[b].begin(), c.sum[b].end(),
                       all.begin() + static_cast<std::ptrdiff_t>(b * (nc + ns) + nc));
         }
-        survey_.ranks()->sum(all);
-        if (survey_.ranks()->rank != 0) return {};
+        survey_->ranks()->sum(all);
+        if (survey_->ranks()->rank != 0) return {};
         for (std::size_t b = 0; b < B; ++b) {
             const auto at = all.begin() + static_cast<std::ptrdiff_t>(b * (nc + ns));
             std::copy(at, at + static_cast<std::ptrdiff_t>(nc), c.cnt[b].begin());
@@ -285,13 +290,13 @@ results::Result ConditionalStream::finish() {
                       at + static_cast<std::ptrdiff_t>(nc + ns), c.sum[b].begin());
         }
     }
-    auto r = conditional_result(survey_.name(), survey_.components(), *bins_, plan_, *sums_,
+    auto r = conditional_result(survey_->name(), survey_->components(), *bins_, plan_, *sums_,
                                 a_names_, o_, drift_ ? "drift" : "conditional-average");
     if (drift_) {
         r.info.emplace_back("xdot_route", xdot_route_);
-        if (even_) check_zero_drift(r, survey_.name(), a_names_);
+        if (even_) check_zero_drift(r, survey_->name(), a_names_);
     }
-    if (auto note = survey_.tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
+    if (auto note = survey_->tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
     return r;
 }
 

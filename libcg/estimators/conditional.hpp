@@ -90,6 +90,9 @@ class ConditionalStream {
     /// `frames`: how many will come (on all ranks together).
     ConditionalStream(const ConditionalOptions& options, std::size_t frames, bool drift,
                       std::size_t tau_megabytes = 256, const Ranks* ranks = nullptr);
+    /// With a survey shared by the streams of one series (as HistogramStream's).
+    ConditionalStream(const ConditionalOptions& options, bool drift,
+                      std::shared_ptr<SeriesSurvey> shared);
     ~ConditionalStream();
     ConditionalStream(const ConditionalStream&) = delete;
     ConditionalStream& operator=(const ConditionalStream&) = delete;
@@ -100,8 +103,9 @@ class ConditionalStream {
   private:
     const std::vector<double>& averaged(const mapping::Series& chunk) const;
     ConditionalOptions o_;
-    bool drift_, even_ = false;
-    SeriesSurvey survey_;
+    bool drift_, even_ = false, surveyed_ = false;
+    std::shared_ptr<SeriesSurvey> survey_;
+    bool adds_ = true; // survey() adds the chunks to survey_ (not where it is shared)
     std::vector<std::string> a_names_;
     std::string xdot_route_;
     std::size_t counted_ = 0;

@@ -187,15 +187,15 @@ template <class O> void add_bin_options(Schema<O>& s, const char* what = "") {
                          .otherwise("the data's range"));
 }
 
-/// stream_above: the megabytes above which cg omega, drift, average, km and kinetics read a
-/// trajectory twice in chunks rather than hold its series.
+/// stream_above: the megabytes above which cg omega, drift, average, km, kinetics and analyze
+/// read a trajectory twice in chunks rather than hold its series.
 template <class O> void add_stream_option(Schema<O>& s) {
     s.add(&O::stream_above,
           opt("stream_above", OptionType::count,
-              "cg omega, drift, average, km and kinetics of a trajectory (not scenes): the "
-              "megabytes its series may take held whole (X, with Ẋ for drift and km, the "
-              "columns for average; 8 bytes a value); a larger one is read twice in chunks, "
-              "in memory flat in its length (0: always)"));
+              "cg omega, drift, average, km and kinetics of a trajectory: the megabytes its "
+              "series may take held whole (X, with Ẋ for drift and km, the columns for "
+              "average; 8 bytes a value); a larger one is read twice in chunks, in memory flat "
+              "in its length (0: always). A scene streams above the smallest of its sections'"));
 }
 
 } // namespace cg::estimators

@@ -159,48 +159,51 @@ results::Result histogram(const mapping::Series& s, const HistogramOptions& o) {
 
 HistogramStream::HistogramStream(const HistogramOptions& o, std::size_t frames,
                                  std::size_t tau_megabytes, const Ranks* ranks)
-    : o_(o), survey_(frames, tau_megabytes, ranks) {}
+    : o_(o), survey_(std::make_shared<SeriesSurvey>(frames, tau_megabytes, ranks)) {}
+
+HistogramStream::HistogramStream(const HistogramOptions& o, std::shared_ptr<SeriesSurvey> shared)
+    : o_(o), survey_(std::move(shared)), adds_(false) {}
 
 HistogramStream::~HistogramStream() = default;
 
 void HistogramStream::survey(const mapping::Series& chunk) {
     if (counts_) throw std::logic_error("HistogramStream::survey after count");
-    survey_.add(chunk);
+    if (adds_) survey_->add(chunk);
 }
 
 void HistogramStream::count(const mapping::Series& chunk) {
-    const std::size_t dim = survey_.dim(), replicas = survey_.replicas();
+    const std::size_t dim = survey_->dim(), replicas = survey_->replicas();
     if (!counts_) {
-        if (survey_.frames() == 0 || replicas == 0)
+        if (survey_->frames() == 0 || replicas == 0)
             throw InputError("histogram of an empty series");
-        plan_ = survey_.plan(); // under mpirun it also gives the range of every rank's frames
-        bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
+        plan_ = survey_->plan(); // under mpirun it also gives the range of every rank's frames
+        bins_ = survey_->bins(o_.bins, o_.range, o_.axes);
         counts_ = std::make_unique<detail::HistogramCounts>(plan_.blocks());
     }
     if (chunk.dim != dim || chunk.replicas != replicas ||
         chunk.x.size() != chunk.frames * replicas * dim)
         throw std::logic_error("HistogramStream: chunks of another shape");
-    if (counted_ + chunk.frames > survey_.frames())
+    if (counted_ + chunk.frames > survey_->frames())
         throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
                                      "the first (the file changed in between?)",
-                                     chunk.source, survey_.frames()));
-    counts_->add(chunk.x.data(), survey_.first_frame() + counted_, chunk.frames, replicas, dim,
+                                     chunk.source, survey_->frames()));
+    counts_->add(chunk.x.data(), survey_->first_frame() + counted_, chunk.frames, replicas, dim,
                  *bins_, plan_);
     counted_ += chunk.frames;
 }
 
 results::Result HistogramStream::finish() {
-    if (!counts_ || counted_ != survey_.frames())
+    if (!counts_ || counted_ != survey_->frames())
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
-                                     counted_, survey_.frames()));
-    if (survey_.parallel() && !bins_->dense()) {
+                                     counted_, survey_->frames()));
+    if (survey_->parallel() && !bins_->dense()) {
         // Sparse bins: each rank's cells merged at rank 0 (counts exact as doubles to 2^53).
         const std::size_t B = plan_.blocks();
         auto& c = *counts_;
         std::vector<double> scalars(c.in_block);
         scalars.push_back(static_cast<double>(c.outside));
-        survey_.ranks()->sum(scalars);
+        survey_->ranks()->sum(scalars);
         std::vector<std::vector<double>> per_bin(B + 1);
         for (std::size_t b = 0; b <= B; ++b) {
             const auto& from = b < B ? c.block[b] : c.total;
@@ -209,8 +212,8 @@ results::Result HistogramStream::finish() {
         std::vector<std::vector<double>*> arrays;
         for (auto& v : per_bin)
             arrays.push_back(&v);
-        merge_sparse(*survey_.ranks(), *bins_, arrays, std::vector<std::size_t>(B + 1, 1));
-        if (survey_.ranks()->rank != 0) return {};
+        merge_sparse(*survey_->ranks(), *bins_, arrays, std::vector<std::size_t>(B + 1, 1));
+        if (survey_->ranks()->rank != 0) return {};
         for (std::size_t b = 0; b <= B; ++b) {
             auto& to = b < B ? c.block[b] : c.total;
             to.assign(per_bin[b].size(), 0);
@@ -219,7 +222,7 @@ results::Result HistogramStream::finish() {
         }
         std::copy(scalars.begin(), scalars.end() - 1, c.in_block.begin());
         c.outside = static_cast<std::size_t>(scalars.back());
-    } else if (survey_.parallel()) {
+    } else if (survey_->parallel()) {
         // Every rank's counts summed at rank 0 (dense bins: the same on every rank; counts are
         // whole numbers, exact as doubles to 2^53).
         const std::size_t B = plan_.blocks(), nb = bins_->size();
@@ -233,8 +236,8 @@ results::Result HistogramStream::finish() {
         for (std::size_t k = 0; k < c.total.size(); ++k)
             all[B * nb + B + k] = static_cast<double>(c.total[k]);
         all.back() = static_cast<double>(c.outside);
-        survey_.ranks()->sum(all);
-        if (survey_.ranks()->rank != 0) return {};
+        survey_->ranks()->sum(all);
+        if (survey_->ranks()->rank != 0) return {};
         for (std::size_t b = 0; b < B; ++b) {
             c.block[b].resize(nb);
             for (std::size_t k = 0; k < nb; ++k)
@@ -246,10 +249,10 @@ results::Result HistogramStream::finish() {
             c.total[k] = static_cast<std::uint64_t>(all[B * nb + B + k]);
         c.outside = static_cast<std::size_t>(all.back());
     }
-    auto r = histogram_result(survey_.name(), survey_.components(), survey_.dim(),
-                              static_cast<double>(survey_.total_frames() * survey_.replicas()),
+    auto r = histogram_result(survey_->name(), survey_->components(), survey_->dim(),
+                              static_cast<double>(survey_->total_frames() * survey_->replicas()),
                               *bins_, plan_, *counts_, o_);
-    if (auto note = survey_.tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
+    if (auto note = survey_->tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
     return r;
 }
 

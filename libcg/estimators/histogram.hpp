@@ -62,6 +62,9 @@ class HistogramStream {
     /// `frames`: how many will come (on all ranks together).
     HistogramStream(const HistogramOptions& options, std::size_t frames,
                     std::size_t tau_megabytes = 256, const Ranks* ranks = nullptr);
+    /// With a survey shared by the streams of one series (a scene's): the caller adds each
+    /// chunk of the first reading to it once, before survey().
+    HistogramStream(const HistogramOptions& options, std::shared_ptr<SeriesSurvey> shared);
     ~HistogramStream();
     HistogramStream(const HistogramStream&) = delete;
     HistogramStream& operator=(const HistogramStream&) = delete;
@@ -71,7 +74,8 @@ class HistogramStream {
 
   private:
     HistogramOptions o_;
-    SeriesSurvey survey_;
+    std::shared_ptr<SeriesSurvey> survey_;
+    bool adds_ = true; // survey() adds the chunks to survey_ (not where it is shared)
     std::size_t counted_ = 0;
     std::unique_ptr<Binning> bins_;
     BlockPlan plan_;

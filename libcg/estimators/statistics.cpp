@@ -75,6 +75,11 @@ void SeriesSurvey::add(const mapping::Series& chunk) {
 }
 
 BlockPlan SeriesSurvey::plan() {
+    if (!planned_) planned_ = plan_once();
+    return *planned_;
+}
+
+BlockPlan SeriesSurvey::plan_once() {
     if (!tau_) throw std::logic_error("SeriesSurvey::plan before any chunk");
     total_ = frames_;
     first_ = 0;

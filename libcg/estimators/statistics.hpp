@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -74,7 +75,8 @@ class SeriesSurvey {
     /// After plan(): each component's range, over every rank's frames.
     const std::vector<double>& lo() const { return lo_; }
     const std::vector<double>& hi() const { return hi_; }
-    /// The blocks of plan_blocks() for the whole series (once: it finishes tau_int).
+    /// The blocks of plan_blocks() for the whole series (the first call finishes tau_int, a
+    /// collective under mpirun; later ones give the same plan).
     BlockPlan plan();
     /// After plan(): the bins an estimator's options give on the series' range (bin_axes), the
     /// same on every rank; under mpirun only dense ones (an InputError for more than 2^22).
@@ -99,6 +101,8 @@ class SeriesSurvey {
     std::vector<std::string> components_;
     std::vector<double> lo_, hi_;
     std::unique_ptr<IntegratedTimeStream> tau_;
+    std::optional<BlockPlan> planned_;
+    BlockPlan plan_once();
 };
 
 /// The jackknife error sqrt((u - 1)/u sum (v - mean)^2) of a statistic from its u leave-one-out

@@ -948,9 +948,8 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
                 reader.path()));
         }
     }
-    if (chunks && (is_modes || is_cells || spec.also_wrapped))
-        throw std::logic_error("map_trajectory: cells, modes and x_wrapped are not handed over in "
-                               "chunks");
+    if (chunks && (is_modes || is_cells))
+        throw std::logic_error("map_trajectory: cells and modes are not handed over in chunks");
     if (is_modes) {
         Series modes = map_modes(frames, f, reader, spec, mass, members[0], warn);
         modes.source = reader.path();
@@ -1067,6 +1066,7 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         const std::size_t per_frame = members.size() * out.dim;
         if (positions) out.x.reserve(chunks->frames * per_frame);
         if (velocities) out.xdot.reserve(chunks->frames * per_frame);
+        if (keep_wrapped) out.x_wrapped.reserve(chunks->frames * per_frame);
     } else if (const auto p = reader.progress(); p.done > 0 && p.total > 0) {
         // The first selected frame is frame `first` of the file: the bytes read so far cover
         // first + 1 frames.
@@ -1098,9 +1098,11 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
         piece.xdot_route = out.xdot_route, piece.even = out.even, piece.a_names = out.a_names;
         piece.time.assign(out.time.end() - static_cast<std::ptrdiff_t>(n), out.time.end());
         piece.x.swap(out.x), piece.xdot.swap(out.xdot), piece.a.swap(out.a);
+        piece.x_wrapped.swap(out.x_wrapped);
         chunks->take(piece);
         piece.x.swap(out.x), piece.xdot.swap(out.xdot), piece.a.swap(out.a);
-        out.x.clear(), out.xdot.clear(), out.a.clear();
+        piece.x_wrapped.swap(out.x_wrapped);
+        out.x.clear(), out.xdot.clear(), out.a.clear(), out.x_wrapped.clear();
         handed = nframes;
     };
     FrameSequence sequence(f, reader, warn,

@@ -3,6 +3,8 @@
 // key and its line.
 #include "command.hpp"
 #include "options.hpp"
+#include "parallel.hpp"
+#include "read_twice.hpp"
 
 #include "core/strings.hpp"
 #include "estimators/canonical.hpp"
@@ -22,8 +24,11 @@
 #include <toml++/toml.h>
 
 #include <filesystem>
+#include <limits>
 #include <map>
+#include <memory>
 #include <set>
+#include <tuple>
 
 namespace cg::cli {
 
@@ -57,6 +62,116 @@ const std::map<std::string, std::set<std::string>>& analyze_sections() {
     }();
     return known;
 }
+
+// A scene's estimators over a series too large to hold, read twice in chunks (read_twice.hpp):
+// Omega(x), the drift and <A>^x by their streams on X folded into the box where the mapping
+// kept it so, Kramers-Moyal on X as mapped, each surveying the first reading and counting the
+// second; the self-diffusion preset's Green-Kubo takes the first reading alone (a scene of it
+// alone reads once). Under mpirun (no green_kubo) each rank takes its share of the frames, the
+// Kramers-Moyal displacements reading on past it.
+class SceneStream {
+  public:
+    struct Named { // the estimators the scene names (null: not named)
+        const estimators::HistogramOptions* histogram = nullptr;
+        const estimators::ConditionalOptions *drift = nullptr, *average = nullptr;
+        const estimators::KramersMoyalOptions* km = nullptr;
+        const estimators::TransportOptions* gk = nullptr;
+    };
+    SceneStream(const Named& named, std::size_t frames, const estimators::Ranks* ranks) {
+        using namespace estimators;
+        // The binned estimators share the survey of X as they bin it (its range and tau_int:
+        // summed once, in one budget of lags).
+        if (named.histogram || named.drift || named.average)
+            binned_survey_ = std::make_shared<SeriesSurvey>(frames, 256, ranks);
+        if (named.histogram)
+            histogram_ = std::make_unique<HistogramStream>(*named.histogram, binned_survey_);
+        if (named.drift)
+            drift_ = std::make_unique<ConditionalStream>(*named.drift, true, binned_survey_);
+        if (named.average)
+            average_ = std::make_unique<ConditionalStream>(*named.average, false, binned_survey_);
+        if (named.km) km_ = std::make_unique<KramersMoyalStream>(*named.km, frames, 256, ranks);
+        if (named.gk) {
+            if (ranks && ranks->parallel())
+                throw std::logic_error("SceneStream: green_kubo on one process only");
+            gk_ = std::make_unique<TransportStream>(*named.gk);
+            gk_->start(frames);
+        }
+        share_ = ranks && ranks->parallel()
+                     ? frames * (ranks->rank + 1) / ranks->size - frames * ranks->rank / ranks->size
+                     : frames;
+    }
+    void survey(const mapping::Series& chunk) {
+        const mapping::Series& b = binned(chunk);
+        if (binned_survey_) binned_survey_->add(b);
+        if (histogram_) histogram_->survey(b);
+        if (drift_) drift_->survey(b);
+        if (average_) average_->survey(b);
+        if (km_) km_->survey(chunk);
+        if (gk_) gk_->add(chunk);
+    }
+    void count(const mapping::Series& chunk) {
+        if (km_) km_->count(chunk);
+        // The binned estimators count this rank's share, not the frames read past it.
+        const std::size_t take = std::min(chunk.frames, share_ - counted_);
+        counted_ += take;
+        if (take == 0 || (!histogram_ && !drift_ && !average_)) return;
+        const mapping::Series& b = binned(take == chunk.frames ? chunk : head(chunk, take));
+        if (histogram_) histogram_->count(b);
+        if (drift_) drift_->count(b);
+        if (average_) average_->count(b);
+    }
+    /// The frames read past this rank's share (the Kramers-Moyal lags).
+    std::size_t reach() const { return km_ ? km_->reach() : 0; }
+    /// Whether the first reading did all (Green-Kubo alone).
+    bool once() const { return !histogram_ && !drift_ && !average_ && !km_; }
+    /// The results in the order of the scene held whole.
+    std::vector<results::Result> finish(const mapping::Series& header) {
+        std::vector<results::Result> out;
+        if (histogram_) out.push_back(histogram_->finish());
+        if (drift_) out.push_back(drift_->finish());
+        if (average_) out.push_back(average_->finish());
+        if (wrapped_)
+            for (auto& r : out)
+                r.info.emplace_back("unwrapping", "wrapped into the box (each centre folded after "
+                                                  "its group is made whole)");
+        if (km_) out.push_back(km_->finish(header));
+        if (gk_)
+            for (auto& r : gk_->finish(header))
+                out.push_back(std::move(r));
+        return out;
+    }
+
+  private:
+    // The chunk the binned estimators take: X folded into the box where the mapping kept it.
+    const mapping::Series& binned(const mapping::Series& chunk) {
+        if (chunk.x_wrapped.empty()) return chunk;
+        wrapped_ = true;
+        view_ = chunk;
+        view_.x.swap(view_.x_wrapped);
+        view_.x_wrapped.clear();
+        return view_;
+    }
+    // The chunk's first `n` frames.
+    const mapping::Series& head(const mapping::Series& chunk, std::size_t n) {
+        head_ = chunk;
+        head_.frames = n;
+        const std::size_t per = chunk.replicas * chunk.dim;
+        for (auto* v : {&head_.x, &head_.xdot, &head_.x_wrapped})
+            if (!v->empty()) v->resize(n * per);
+        if (!head_.a.empty()) head_.a.resize(n * chunk.replicas * chunk.a_names.size());
+        if (!head_.time.empty()) head_.time.resize(n);
+        return head_;
+    }
+
+    std::shared_ptr<estimators::SeriesSurvey> binned_survey_;
+    std::unique_ptr<estimators::HistogramStream> histogram_;
+    std::unique_ptr<estimators::ConditionalStream> drift_, average_;
+    std::unique_ptr<estimators::KramersMoyalStream> km_;
+    std::unique_ptr<estimators::TransportStream> gk_;
+    std::size_t share_ = 0, counted_ = 0;
+    bool wrapped_ = false;
+    mapping::Series view_, head_;
+};
 
 } // namespace
 
@@ -137,7 +252,14 @@ Command analyze_command() {
                     estimators::transport_schema().make(values(estimators::transport_schema()));
                 gk.window_source = o->scene + ": [green_kubo] window";
                 var.averaged = avo.of;
-                if (s.has("green_kubo")) gk.prepare(var.spec, !var.columns.empty());
+                if (s.has("green_kubo")) {
+                    gk.prepare(var.spec, !var.columns.empty());
+                    // The self-diffusion preset's velocity route keeps no positions; the other
+                    // estimators of the scene need them.
+                    for (const auto* d : scene_estimators())
+                        if (d->name != "green_kubo" && s.has(d->name.c_str()))
+                            var.spec.positions = true;
+                }
                 std::string prefix = o->output.empty()
                                          ? s.get<std::string>("output", "prefix").value_or("")
                                          : o->output;
@@ -153,45 +275,94 @@ Command analyze_command() {
                 } catch (const InputError& e) {
                     throw InputError(o->scene + ": " + e.what());
                 }
-                auto series = var.series(files, in, common, prov);
-                // The series the equilibrium estimators bin: X folded into the box when the
-                // mapping kept it so.
-                mapping::Series binned_copy;
-                if (!series.x_wrapped.empty()) {
-                    binned_copy = series;
-                    binned_copy.x = std::move(binned_copy.x_wrapped);
-                    binned_copy.unwrapping =
-                        "wrapped into the box for the distributions; unwrapped (" +
-                        series.unwrapping + ") for the displacements";
-                    series.x_wrapped.clear();
-                }
-                const mapping::Series& binned = binned_copy.x.empty() ? series : binned_copy;
+                // The scene held whole: X folded into the box for the equilibrium estimators
+                // where the mapping kept it so.
+                auto held = [&](mapping::Series& series) {
+                    mapping::Series binned_copy;
+                    if (!series.x_wrapped.empty()) {
+                        binned_copy = series;
+                        binned_copy.x = std::move(binned_copy.x_wrapped);
+                        series.x_wrapped.clear();
+                    }
+                    const mapping::Series& binned = binned_copy.x.empty() ? series : binned_copy;
+                    std::vector<results::Result> out;
+                    if (s.has("histogram") || s.has("canonical"))
+                        out.push_back(estimators::histogram(binned, ho));
+                    if (s.has("canonical")) {
+                        auto hist = out.front();
+                        out.push_back(estimators::canonical(binned, co, &hist));
+                    }
+                    if (s.has("drift")) out.push_back(estimators::drift(binned, dro));
+                    if (s.has("average")) {
+                        out.push_back(estimators::conditional_average(
+                            binned, series.a, series.a_names.size(), series.a_names, avo));
+                        if (avo.canonical) {
+                            estimators::CanonicalOptions cao;
+                            cao.at = out.back().columns.front().second;
+                            out.push_back(estimators::canonical(binned, cao));
+                        }
+                    }
+                    if (&binned != &series)
+                        for (auto& r : out)
+                            r.info.emplace_back("unwrapping",
+                                                "wrapped into the box (each centre folded after "
+                                                "its group is made whole)");
+                    if (s.has("kramers_moyal"))
+                        out.push_back(estimators::kramers_moyal(series, ko));
+                    if (s.has("propagator")) out.push_back(estimators::propagator(series, po));
+                    if (s.has("green_kubo"))
+                        for (auto& r : estimators::transport(series, gk, !var.columns.empty()))
+                            out.push_back(std::move(r));
+                    return out;
+                };
+                // Read twice in chunks where the series is large and every estimator named
+                // streams: not the canonical route or the propagator, and Green-Kubo only by
+                // the self-diffusion preset (on one process). Above the smallest stream_above
+                // of the sections named.
+                const auto* ranks = parallel::ranks();
+                const bool parallel = ranks && ranks->parallel();
+                const bool gk_streams =
+                    s.has("green_kubo") &&
+                    estimators::TransportStream::applies(gk, !var.columns.empty()) && !parallel;
+                const bool streams = !s.has("canonical") && !s.has("propagator") &&
+                                     !(s.has("average") && avo.canonical) &&
+                                     (!s.has("green_kubo") || gk_streams) &&
+                                     may_read_twice(var, files, in, true);
                 std::vector<results::Result> out;
-                if (s.has("histogram") || s.has("canonical"))
-                    out.push_back(estimators::histogram(binned, ho));
-                if (s.has("canonical")) {
-                    auto hist = out.front();
-                    out.push_back(estimators::canonical(binned, co, &hist));
-                }
-                if (s.has("drift")) out.push_back(estimators::drift(binned, dro));
-                if (s.has("average")) {
-                    out.push_back(estimators::conditional_average(
-                        binned, series.a, series.a_names.size(), series.a_names, avo));
-                    if (avo.canonical) {
-                        estimators::CanonicalOptions cao;
-                        cao.at = out.back().columns.front().second;
-                        out.push_back(estimators::canonical(binned, cao));
+                mapping::Series series;
+                bool read = false;
+                if (streams) {
+                    SceneStream::Named named;
+                    std::size_t above = std::numeric_limits<std::size_t>::max();
+                    if (s.has("histogram"))
+                        named.histogram = &ho, above = std::min(above, ho.stream_above);
+                    if (s.has("drift"))
+                        named.drift = &dro, above = std::min(above, dro.stream_above);
+                    if (s.has("average"))
+                        named.average = &avo, above = std::min(above, avo.stream_above);
+                    if (s.has("kramers_moyal"))
+                        named.km = &ko, above = std::min(above, ko.stream_above);
+                    if (gk_streams) named.gk = &gk;
+                    if (!named.histogram && !named.drift && !named.average && !named.km)
+                        above = 0; // Green-Kubo alone streams as cg gk does
+                    const bool xdot = s.has("drift") || s.has("kramers_moyal") || gk_streams;
+                    try {
+                        std::tie(out, series) = read_twice<SceneStream>(
+                            var, files, in, common, prov, above, xdot,
+                            [&named](std::size_t n, const estimators::Ranks* r) {
+                                return std::make_unique<SceneStream>(named, n, r);
+                            },
+                            held);
+                        read = true;
+                        if (out.empty()) return 0; // under mpirun, ranks but 0
+                    } catch (const estimators::StreamPlanChanged& e) {
+                        warn(common, fmt::format("{}: read again, whole", e.what()));
                     }
                 }
-                if (&binned != &series)
-                    for (auto& r : out)
-                        r.info.emplace_back("unwrapping", "wrapped into the box (each centre "
-                                                          "folded after its group is made whole)");
-                if (s.has("kramers_moyal")) out.push_back(estimators::kramers_moyal(series, ko));
-                if (s.has("propagator")) out.push_back(estimators::propagator(series, po));
-                if (s.has("green_kubo"))
-                    for (auto& r : estimators::transport(series, gk, !var.columns.empty()))
-                        out.push_back(std::move(r));
+                if (!read) {
+                    series = var.series(files, in, common, prov);
+                    out = held(series);
+                }
                 // Both routes to D on the same variable: they must agree.
                 results::Result *km = nullptr, *gkr = nullptr, *prop = nullptr;
                 for (auto& r : out)

@@ -1,0 +1,187 @@
+// Reading a trajectory twice in chunks (cg omega, drift, average, km, kinetics and analyze): a
+// series too large to hold is surveyed by a stream in its first reading and counted in its
+// second, in memory flat in the number of frames; under mpirun each rank reads its own share.
+#pragma once
+
+#include "command.hpp"
+#include "options.hpp"
+#include "parallel.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <utility>
+#include <vector>
+
+namespace cg::cli {
+
+/// The files' sizes and modification times, to tell whether they changed between two readings.
+std::vector<std::pair<std::uintmax_t, std::filesystem::file_time_type>>
+file_states(const std::vector<std::string>& files);
+
+/// A file rewritten or cut since `before` (a file that only grew, a run still writing it, is read
+/// to its first reading's frames): an InputError naming it.
+void check_unchanged(
+    const std::vector<std::string>& files,
+    const std::vector<std::pair<std::uintmax_t, std::filesystem::file_time_type>>& before);
+
+/// Whether a command reads its trajectory twice where the series is large: not in-situ (a second
+/// reading would run LAMMPS again), and under mpirun only where its stream shares the work among
+/// the ranks (`shared`); else the ranks share one reading (VariableOptions::series).
+bool may_read_twice(const VariableOptions& var, const std::vector<std::string>& files,
+                    const InputOptions& in, bool shared);
+
+/// One result, or several (a scene's), as a list.
+inline std::vector<results::Result> as_results(results::Result r) {
+    std::vector<results::Result> out;
+    out.push_back(std::move(r));
+    return out;
+}
+inline std::vector<results::Result> as_results(std::vector<results::Result> r) {
+    return r;
+}
+
+// An estimator on a trajectory's variable mapped in chunks: held whole where the series takes
+// at most stream_above MB (one reading, `held`), else read twice by the stream that `make` gives
+// for the number of frames (survey() of every chunk, then count(), then finish()), the second
+// reading quiet (its warnings were said by the first). Ẋ is held (and counted in the megabytes)
+// only `with_xdot`. Under mpirun it is always read twice, each rank its own range of the frames
+// (the stream shares its work among them), and rank 0 reports: the results are empty on the
+// others. Returns the results and the series' header.
+template <class Stream, class Held>
+std::pair<std::vector<results::Result>, mapping::Series> read_twice(
+    const VariableOptions& var, const std::vector<std::string>& files, const InputOptions& in,
+    const Common& common, results::Provenance& prov, std::size_t stream_above, bool with_xdot,
+    const std::function<std::unique_ptr<Stream>(std::size_t, const estimators::Ranks*)>& make,
+    const Held& held) {
+    const estimators::Ranks* ranks = parallel::ranks();
+    const bool parallel = ranks && ranks->parallel();
+    // A rank's share: the frames [n k / K, n (k + 1) / K), at least 2 each.
+    auto share = [ranks, parallel, &files](std::size_t n) {
+        if (!parallel) return std::pair<std::size_t, std::size_t>{0, n};
+        if (n < 2 * ranks->size)
+            throw InputError(fmt::format("{}: {} frames selected for {} ranks: each rank needs "
+                                         "at least 2 (run with fewer ranks)",
+                                         files.front(), n, ranks->size));
+        return std::pair<std::size_t, std::size_t>{n * ranks->rank / ranks->size,
+                                                   n * (ranks->rank + 1) / ranks->size};
+    };
+    std::size_t expected = 0;
+    bool decided = false, holding = true, every_xdot = true;
+    std::vector<double> x, xdot, a, wrapped;
+    std::unique_ptr<Stream> stream;
+    double mb = 0;
+    VariableOptions::Stream first{
+        [&expected, &share](std::size_t n) {
+            expected = n;
+            return share(n);
+        },
+        {256,
+         [&](const mapping::Series& c) {
+             if (!decided) { // the first chunk gives the shape
+                 decided = true;
+                 const auto per_frame =
+                     static_cast<double>(c.x.size() + (with_xdot ? c.xdot.size() : 0) + c.a.size() +
+                                         c.x_wrapped.size()) /
+                     static_cast<double>(std::max<std::size_t>(c.frames, 1));
+                 mb = 8e-6 * static_cast<double>(expected) * per_frame;
+                 holding = !parallel && mb <= static_cast<double>(stream_above);
+                 if (!holding) stream = make(expected, ranks);
+             }
+             if (!holding) return stream->survey(c);
+             x.insert(x.end(), c.x.begin(), c.x.end());
+             every_xdot = every_xdot && c.xdot.size() == c.x.size();
+             if (with_xdot) xdot.insert(xdot.end(), c.xdot.begin(), c.xdot.end());
+             a.insert(a.end(), c.a.begin(), c.a.end());
+             wrapped.insert(wrapped.end(), c.x_wrapped.begin(), c.x_wrapped.end());
+         }},
+        false,
+        {},
+        true,
+        true};
+    // Under mpirun each rank's warnings go to rank 0, which says each once.
+    RankWarnings warnings(parallel);
+    const auto states = file_states(files);
+    auto s = var.series(files, in, common, prov, &first);
+    if (first.declined) {
+        // The frames not counted before reading: read once, whole (under mpirun by rank 0
+        // alone, the other ranks ended), said where it matters.
+        warnings.release(common);
+        const double whole =
+            8e-6 * static_cast<double>(s.x.size() + (with_xdot ? s.xdot.size() : 0) + s.a.size() +
+                                       s.x_wrapped.size());
+        if (parallel)
+            warn(common, fmt::format("under mpirun, {}: rank 0 reads it alone", first.why));
+        else if (whole > static_cast<double>(stream_above))
+            warn(common, fmt::format("{}: the series ({:.3g} MB) is held in memory, not streamed",
+                                     first.why, whole));
+        return {as_results(held(s)), std::move(s)};
+    }
+    if (holding) {
+        s.x = std::move(x);
+        // Velocities that stop part way (H5MD) leave no Ẋ, as the series mapped whole.
+        if (with_xdot && every_xdot) s.xdot = std::move(xdot);
+        s.a = std::move(a);
+        s.x_wrapped = std::move(wrapped);
+    }
+    if (holding) return {as_results(held(s)), std::move(s)};
+    // The frames of the first reading: a file that has grown since (a run still writing it) is
+    // read to there again. A stream that looks ahead (km's lags) reads past its rank's share.
+    VariableOptions::Stream second{[&share, &stream, expected](std::size_t) {
+                                       auto range = share(expected);
+                                       if constexpr (requires { stream->reach(); })
+                                           range.second =
+                                               std::min(expected, range.second + stream->reach());
+                                       return range;
+                                   },
+                                   {256, [&stream](const mapping::Series& c) { stream->count(c); }},
+                                   false,
+                                   {}};
+    // A stream that needs the first reading's header before it counts (kinetics: the spacing).
+    if constexpr (requires { stream->between(s); }) stream->between(s);
+    Common quiet = common;
+    quiet.quiet = true;
+    results::Provenance again;
+    // A stream whose first reading did all (a scene of self-diffusion alone) reads once.
+    bool again_needed = true;
+    if constexpr (requires { stream->once(); }) again_needed = !stream->once();
+    if (again_needed) {
+        check_unchanged(files, states);
+        (void)var.series(files, in, quiet, again, &second);
+        check_unchanged(files, states);
+    }
+    if (second.declined)
+        throw InputError(files.front() +
+                         ": the second reading could not be streamed: " + second.why);
+    // The stream's own result, with the header of the reading where it takes one (its times).
+    std::vector<results::Result> out = [&] {
+        if constexpr (requires { stream->finish(s); })
+            return as_results(stream->finish(s));
+        else
+            return as_results(stream->finish());
+    }();
+    if (parallel) {
+        warnings.say(*ranks, common);
+        if (ranks->rank != 0) return {{}, std::move(s)};
+        s.frames = expected;
+        for (auto& r : out)
+            r.info.emplace_back("ranks", fmt::format("{} (MPI): each read its share of the "
+                                                     "frames twice and summed its counts, rank 0 "
+                                                     "reduced them",
+                                                     ranks->size));
+    }
+    for (auto& r : out)
+        if (std::none_of(r.info.begin(), r.info.end(),
+                         [](const auto& kv) { return kv.first == "memory"; }))
+            r.info.emplace_back("memory", fmt::format("streamed: read {} in chunks of 256 frames "
+                                                      "(held whole, the series of {} frames x {} "
+                                                      "copies would take {:.3g} MB)",
+                                                      again_needed ? "twice" : "once", expected,
+                                                      s.replicas, mb));
+    return {std::move(out), std::move(s)};
+}
+
+} // namespace cg::cli
