@@ -8,7 +8,9 @@
 # "scene": cg analyze of a scene of Omega, the drift and Kramers-Moyal on every atom's z (X
 # unwrapped by continuity for km, folded into the box for the other two; every section's
 # stream_above = 0 for the streamed run), compared on the three results' columns.
-# usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene]
+# "propagator": cg km --propagator 10,20,40 (Kramers-Moyal and the propagator, 50 bins, on the
+# same readings), compared on the propagator's D.
+# usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene|propagator]
 #        (default /tmp/cg-bench and omega; bench/memory.sh makes the dumps)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,8 +21,10 @@ case $command in
   drift) columns="drift_z drift_z_error" ;;
   km) columns="D2_zz D2_zz_error" ;;
   kinetics) columns="rho rho_error" ;;
+  propagator) columns="1:D 1:D_error" ;;
   scene) columns="0:density 0:density_error 1:drift_z 1:drift_z_error 2:D2_zz 2:D2_zz_error" ;;
-  *) echo "usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene]" >&2; exit 2 ;;
+  *) echo "usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene|propagator]" >&2
+     exit 2 ;;
 esac
 source bench/common.sh
 printf '%-8s %8s %12s %10s %12s %10s %10s %16s\n' frames MB "held (s)" "held MB" "stream (s)" \
@@ -43,8 +47,9 @@ for n in 2000 20000; do
     held=(analyze "$dir/scene.toml" -q --json)
     streamed=(analyze "$dir/scene0.toml" -q --json)
   else
-    held=("$command" "$dump" --var position --components z -q --json)
+    held=("${command/propagator/km}" "$dump" --var position --components z -q --json)
     if [[ $command == kinetics ]]; then held+=(--states 2,4); else held+=(--bins 50); fi
+    [[ $command != propagator ]] || held+=(--propagator 10,20,40)
     streamed=("${held[@]}" --stream-above 0)
   fi
   /usr/bin/time -f "%M" -o "$dir/t.w" "$cg" "${held[@]}" >"$dir/w.json"

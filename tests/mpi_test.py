@@ -166,6 +166,9 @@ max_lag = 20
 shared = {
     "omega of folded positions": ["omega", p("lj.dump"), "--var", "position", "--components", "z",
                                   "--bins", "16"],
+    "km and the propagator of a distance (the propagator on one reading shared)": [
+        "km", p("lj.dump"), "--var", "distance", "--select", "id 1", "--select-b", "id 2",
+        "--timestep", "0.005", "--bins", "8", "--propagator", "1,2"],
     "km of a distance (continuity)": ["km", p("lj.dump"), "--var", "distance", "--select", "id 1",
                                       "--select-b", "id 2", "--timestep", "0.005", "--bins", "8"],
     "km of a distance of groups (image flags)": [

@@ -196,8 +196,34 @@ check(err.count("cut off") == 1, f"km, cut mid-frame: said once: {err.strip()}")
 _, e1 = run("km", lj, "--lags", "60", "--stream-above", "0", expect=1)
 _, e2 = run("km", lj, "--lags", "60", expect=1)
 check(e1 == e2 and "lag 60 frames" in e1, f"km, a lag past the run: one error: {e1.strip()}")
-s, _ = run("km", lj, "--components", "z", "--propagator", "1,2", "--stream-above", "0")
-check("memory" not in s["info"], "km --propagator: held whole")
+# The propagator beside Kramers-Moyal (--propagator): its transition counts from the frames kept
+# of the second reading, in the order held whole counts them.
+def compare_both(label, *args):
+    s = subprocess.run([binary, "km", *args, "--stream-above", "0", "--json"],
+                       capture_output=True, text=True)
+    w = subprocess.run([binary, "km", *args, "--json"], capture_output=True, text=True)
+    if s.returncode or w.returncode:
+        raise SystemExit(f"cg km {' '.join(args)}: {s.stderr} {w.stderr}")
+    s_r, w_r = json.loads(s.stdout)["results"], json.loads(w.stdout)["results"]
+    info = lambda r: {k: v for k, v in r["info"].items() if k not in ("memory", "tau_int")}  # noqa
+    worst = max(difference(a, b) for a, b in zip(w_r, s_r))
+    check([r["kind"] for r in s_r] == ["kramers-moyal", "propagator"] and worst < 1e-12 and
+          all(info(a) == info(b) and a["warnings"] == b["warnings"] for a, b in zip(s_r, w_r)) and
+          s.stderr == w.stderr and all("read twice" in r["info"]["memory"] for r in s_r) and
+          all("memory" not in r["info"] for r in w_r),
+          f"km --propagator, {label}: streamed = held to {worst:.1e}, flags and warnings the same")
+    return s_r
+
+
+compare_both("tethered x, lags 5 10 20", tethered, "--components", "x", "--unwrap", "none",
+             "--propagator", "5,10,20")
+compare_both("every atom's z, 12 bins, lags 1 2 (a chunk's frames apart)", lj, "--components",
+             "z", "--bins", "12", "--propagator", "1,2")
+r = compare_both("tethered x, lags 300 600 (past a chunk), a range cutting the data", tethered,
+                 "--components", "x", "--unwrap", "none", "--range", "-0.3:0.3",
+                 "--propagator", "300,600")
+check(any("beyond the grid" in w for w in r[1]["warnings"]),
+      f"km --propagator, a cut range: the grid-edge warning streamed: {r[1]['warnings']}")
 
 # Kinetics: rho(t) and the window from the first reading (with 8 replicas or more also the
 # groups of the errors), the transitions and the time blocks of fewer replicas from the second.
@@ -268,7 +294,7 @@ def scene(label, files, variable, sections, stream_above):
     for name, body in sections.items():
         text += f"[{name}]\n{body}\n"
         if stream_above is not None and name in ("histogram", "drift", "average",
-                                                 "kramers_moyal"):
+                                                 "kramers_moyal", "propagator"):
             text += f"stream_above = {stream_above}\n"
     path = p("".join(c if c.isalnum() else "_" for c in label) + f"-{stream_above}.toml")
     with open(path, "w") as f:
@@ -328,11 +354,12 @@ s, _ = scene("self-diffusion alone", [lj3], "",
              {"green_kubo": 'preset = "self-diffusion"\nmax_lag = 20'}, None)
 check(len(s) == 1 and difference(gk, s[0]) == 0 and "velocities held" in s[0]["info"]["memory"],
       f"scene of self-diffusion alone: streamed, one reading, cg gk's D: {s[0]['info']}")
-# What streams not: the canonical route and the propagator hold the scene whole.
+# What streams not: the canonical route holds the scene whole.
 compare_scene("the canonical route", [lj], 'components = "z"',
               {"histogram": "bins = 8", "canonical": ""}, streamed=False)
-compare_scene("the propagator", [lj], 'components = "z"',
-              {"kramers_moyal": "lags = [1, 2]", "propagator": "lags = [1, 2]"}, streamed=False)
+compare_scene("Omega, km and the propagator", [lj], 'components = "z"',
+              {"histogram": "bins = 10", "kramers_moyal": "lags = [1, 2]",
+               "propagator": "lags = [1, 2]"})
 
 # Under the threshold the series is held (0.1 MB under --stream-above 1).
 s, _ = omega(lj, "--components", "z", "--stream-above", "1")

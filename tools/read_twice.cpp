@@ -36,4 +36,103 @@ bool may_read_twice(const VariableOptions& var, const std::vector<std::string>& 
            var.streams(files, in);
 }
 
+EstimatorsStream::EstimatorsStream(const Named& named, std::size_t frames,
+                                   const estimators::Ranks* ranks) {
+    using namespace estimators;
+    const bool parallel = ranks && ranks->parallel();
+    if (parallel && (named.gk || named.propagator))
+        throw std::logic_error("EstimatorsStream: green_kubo and the propagator on one process");
+    // The binned estimators share the survey of X as they bin it (its range and tau_int: summed
+    // once, in one budget of lags).
+    if (named.histogram || named.drift || named.average)
+        binned_survey_ = std::make_shared<SeriesSurvey>(frames, 256, ranks);
+    if (named.histogram)
+        histogram_ = std::make_unique<HistogramStream>(*named.histogram, binned_survey_);
+    if (named.drift)
+        drift_ = std::make_unique<ConditionalStream>(*named.drift, true, binned_survey_);
+    if (named.average)
+        average_ = std::make_unique<ConditionalStream>(*named.average, false, binned_survey_);
+    if (named.km) km_ = std::make_unique<KramersMoyalStream>(*named.km, frames, 256, ranks);
+    if (named.propagator)
+        propagator_ = std::make_unique<PropagatorStream>(*named.propagator, frames);
+    if (named.gk) {
+        gk_ = std::make_unique<TransportStream>(*named.gk);
+        gk_->start(frames);
+    }
+    share_ = parallel
+                 ? frames * (ranks->rank + 1) / ranks->size - frames * ranks->rank / ranks->size
+                 : frames;
+}
+
+EstimatorsStream::~EstimatorsStream() = default;
+
+void EstimatorsStream::survey(const mapping::Series& chunk) {
+    if (binned_survey_) {
+        const mapping::Series& b = binned(chunk);
+        binned_survey_->add(b);
+        if (histogram_) histogram_->survey(b);
+        if (drift_) drift_->survey(b);
+        if (average_) average_->survey(b);
+    }
+    if (km_) km_->survey(chunk);
+    if (propagator_) propagator_->survey(chunk);
+    if (gk_) gk_->add(chunk);
+}
+
+void EstimatorsStream::between(const mapping::Series& header) {
+    if (propagator_) propagator_->between(header);
+}
+
+void EstimatorsStream::count(const mapping::Series& chunk) {
+    if (km_) km_->count(chunk);
+    if (propagator_) propagator_->count(chunk);
+    // The binned estimators count this rank's share, not the frames read past it.
+    const std::size_t take = std::min(chunk.frames, share_ - counted_);
+    counted_ += take;
+    if (take == 0 || !binned_survey_) return;
+    const mapping::Series& b = binned(take == chunk.frames ? chunk : head(chunk, take));
+    if (histogram_) histogram_->count(b);
+    if (drift_) drift_->count(b);
+    if (average_) average_->count(b);
+}
+
+std::vector<results::Result> EstimatorsStream::finish(const mapping::Series& header) {
+    std::vector<results::Result> out;
+    if (histogram_) out.push_back(histogram_->finish());
+    if (drift_) out.push_back(drift_->finish());
+    if (average_) out.push_back(average_->finish());
+    if (wrapped_)
+        for (auto& r : out)
+            r.info.emplace_back("unwrapping", "wrapped into the box (each centre folded after its "
+                                              "group is made whole)");
+    if (km_) out.push_back(km_->finish(header));
+    if (propagator_) out.push_back(propagator_->finish());
+    if (gk_)
+        for (auto& r : gk_->finish(header))
+            out.push_back(std::move(r));
+    return out;
+}
+
+// The chunk the binned estimators take: X folded into the box where the mapping kept it.
+const mapping::Series& EstimatorsStream::binned(const mapping::Series& chunk) {
+    if (chunk.x_wrapped.empty()) return chunk;
+    wrapped_ = true;
+    view_ = chunk;
+    view_.x.swap(view_.x_wrapped);
+    view_.x_wrapped.clear();
+    return view_;
+}
+
+// The chunk's first `n` frames.
+const mapping::Series& EstimatorsStream::head(const mapping::Series& chunk, std::size_t n) {
+    head_ = chunk;
+    head_.frames = n;
+    const std::size_t per = chunk.replicas * chunk.dim;
+    for (auto* v : {&head_.x, &head_.xdot, &head_.x_wrapped})
+        if (!v->empty()) v->resize(n * per);
+    if (!head_.a.empty()) head_.a.resize(n * chunk.replicas * chunk.a_names.size());
+    if (!head_.time.empty()) head_.time.resize(n);
+    return head_;
+}
+
 } // namespace cg::cli

@@ -7,6 +7,12 @@
 #include "options.hpp"
 #include "parallel.hpp"
 
+#include "estimators/conditional.hpp"
+#include "estimators/histogram.hpp"
+#include "estimators/kramers_moyal.hpp"
+#include "estimators/propagator.hpp"
+#include "estimators/transport.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -43,6 +49,50 @@ inline std::vector<results::Result> as_results(results::Result r) {
 inline std::vector<results::Result> as_results(std::vector<results::Result> r) {
     return r;
 }
+
+/// Several estimators of one series in one pair of readings (a scene's, or cg km with
+/// --propagator), for read_twice: Omega(x), the drift and <A>^x by their streams on X folded into
+/// the box where the mapping kept it so (x_wrapped), sharing one survey of it; Kramers-Moyal and
+/// the propagator on X as mapped; each surveys the first reading and counts the second. The
+/// self-diffusion preset's Green-Kubo takes the first reading alone (with nothing else: one
+/// reading). Under mpirun (not with green_kubo or the propagator) each rank takes its share of
+/// the frames, the Kramers-Moyal displacements reading on past it.
+class EstimatorsStream {
+  public:
+    struct Named { // the estimators to run (null: not)
+        const estimators::HistogramOptions* histogram = nullptr;
+        const estimators::ConditionalOptions *drift = nullptr, *average = nullptr;
+        const estimators::KramersMoyalOptions* km = nullptr;
+        const estimators::PropagatorOptions* propagator = nullptr;
+        const estimators::TransportOptions* gk = nullptr;
+    };
+    EstimatorsStream(const Named& named, std::size_t frames, const estimators::Ranks* ranks);
+    ~EstimatorsStream();
+    void survey(const mapping::Series& chunk);
+    void between(const mapping::Series& header);
+    void count(const mapping::Series& chunk);
+    /// The frames read past this rank's share (the Kramers-Moyal lags).
+    std::size_t reach() const { return km_ ? km_->reach() : 0; }
+    /// Whether the first reading did all (Green-Kubo alone).
+    bool once() const { return !binned_survey_ && !km_ && !propagator_; }
+    /// The results in the order of the estimators held whole: Omega, drift, <A>^x,
+    /// Kramers-Moyal, the propagator, Green-Kubo.
+    std::vector<results::Result> finish(const mapping::Series& header);
+
+  private:
+    const mapping::Series& binned(const mapping::Series& chunk);
+    const mapping::Series& head(const mapping::Series& chunk, std::size_t n);
+
+    std::shared_ptr<estimators::SeriesSurvey> binned_survey_;
+    std::unique_ptr<estimators::HistogramStream> histogram_;
+    std::unique_ptr<estimators::ConditionalStream> drift_, average_;
+    std::unique_ptr<estimators::KramersMoyalStream> km_;
+    std::unique_ptr<estimators::PropagatorStream> propagator_;
+    std::unique_ptr<estimators::TransportStream> gk_;
+    std::size_t share_ = 0, counted_ = 0;
+    bool wrapped_ = false;
+    mapping::Series view_, head_;
+};
 
 // An estimator on a trajectory's variable mapped in chunks: held whole where the series takes
 // at most stream_above MB (one reading, `held`), else read twice by the stream that `make` gives

@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 #include "estimators/histogram.hpp"
 #include "estimators/kramers_moyal.hpp"
+#include "estimators/statistics.hpp"
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -180,27 +181,78 @@ bool fit(const Model& m, const std::vector<double>& N, std::vector<double>& u) {
 
 } // namespace
 
-results::Result propagator(const mapping::Series& s, const PropagatorOptions& o) {
-    if (s.dim != 1)
-        throw InputError(fmt::format("{}: the propagator estimate is for a 1-D variable ({} "
-                                     "components given)",
-                                     s.name, s.dim));
-    if (o.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
-    const auto lags = checked_lags(o.lags, s);
-    const double dt = mapping::time_step(s);
-    const Axis axis = bin_axes(s.x, 1, o.bins, o.range, o.axes).front();
-    const std::size_t nb = axis.bins;
-    if (nb < 3) throw InputError("the propagator estimate needs at least 3 bins");
-    const double dx = axis.width();
-    auto bin_of = [&](double v) -> std::size_t {
-        const double u = (v - axis.lo) / dx;
+namespace detail {
+
+// What the propagator is fitted to, counted on the whole axis (the grid of well-filled bins is
+// chosen from the populations afterwards): the samples per bin, and per lag the transitions
+// (N[b * nb + a]: from bin a to bin b) in all and per error block (the block of the start), with
+// their squared displacements. Held whole or streamed, the series is counted in the same order.
+struct PropagatorCounts {
+    Axis axis;
+    std::size_t nb;
+    std::vector<std::size_t> lags;
+    std::vector<double> pop;             // samples whose bin is floor(u), u = (x - lo) / dx < nb
+    double under = 0, top = 0, over = 0; // u < 0 (or not a number), u = nb, u > nb
+    std::vector<std::vector<double>> N, sq;
+    std::vector<std::vector<std::vector<double>>> Nb;
+
+    PropagatorCounts(const Axis& a, std::vector<std::size_t> l, std::size_t blocks)
+        : axis(a), nb(a.bins), lags(std::move(l)), pop(nb, 0.0),
+          N(lags.size(), std::vector<double>(nb * nb, 0.0)), sq(N),
+          Nb(lags.size(), std::vector<std::vector<double>>(blocks, std::vector<double>(nb * nb))) {}
+    double at(double v) const { return (v - axis.lo) / axis.width(); }
+    // The bin of a value, nb outside the axis (its top edge inside).
+    std::size_t bin_of(double v) const {
+        const double u = at(v);
         if (!(u >= 0) || u > static_cast<double>(nb)) return nb;
         return std::min(static_cast<std::size_t>(u), nb - 1);
-    };
+    }
+    void sample(double v) {
+        const double u = at(v);
+        if (!(u >= 0))
+            under += 1;
+        else if (u > static_cast<double>(nb))
+            over += 1;
+        else if (u >= static_cast<double>(nb))
+            top += 1;
+        else
+            pop[static_cast<std::size_t>(u)] += 1;
+    }
+    void pair(std::size_t l, std::size_t block, double x0, double x1) {
+        const std::size_t a = bin_of(x0), b = bin_of(x1);
+        if (a >= nb || b >= nb) return;
+        const std::size_t k = b * nb + a;
+        N[l][k] += 1;
+        Nb[l][block][k] += 1;
+        sq[l][k] += (x1 - x0) * (x1 - x0);
+    }
+};
+
+} // namespace detail
+
+namespace {
+
+using detail::PropagatorCounts;
+
+// The axis of the propagator's bins (at least 3).
+Axis propagator_axis(std::vector<Axis> axes) {
+    if (axes.size() != 1 || axes.front().bins < 3)
+        throw InputError("the propagator estimate needs at least 3 bins");
+    return axes.front();
+}
+
+// The fit of the counts: what propagator() returns, for the series named `name` (dt: its time
+// step, `has_dt` whether it has one).
+results::Result fit_counts(const PropagatorCounts& c, const PropagatorOptions& o,
+                           const BlockPlan& plan, const std::string& name,
+                           const std::vector<std::string>& components, double dt, bool has_dt) {
+    const auto& lags = c.lags;
+    const Axis axis = c.axis;
+    const std::size_t nb = c.nb;
+    const double dx = axis.width();
     // Populations; the grid is the longest run of bins with at least min_count samples each.
-    std::vector<double> pop(nb, 0.0);
-    for (double v : s.x)
-        if (auto b = bin_of(v); b < nb) pop[b] += 1;
+    std::vector<double> pop = c.pop;
+    pop[nb - 1] += c.top;
     std::size_t first = 0, last = 0, best_first = 0, best_len = 0;
     for (std::size_t b = 0; b <= nb; ++b) {
         if (b < nb && pop[b] >= static_cast<double>(o.min_count)) {
@@ -212,18 +264,17 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     if (best_len < 3)
         throw InputError(fmt::format("{}: fewer than 3 neighbouring bins with {} samples each: "
                                      "no propagator",
-                                     s.name, o.min_count));
+                                     name, o.min_count));
     const std::size_t n = best_len, lo = best_first;
     // Samples beyond the grid on either side (a range or trimmed bins that cut the data):
     // transitions that leave the grid are lost, and the outer boundaries come out low.
-    std::size_t below = 0, above = 0;
-    for (double v : s.x) {
-        const double u = (v - axis.lo) / dx;
-        if (!(u >= static_cast<double>(lo)))
-            ++below;
-        else if (u >= static_cast<double>(lo + n))
-            ++above;
-    }
+    double below_sum = c.under, above_sum = c.over + c.top;
+    for (std::size_t k = 0; k < nb; ++k)
+        if (k < lo)
+            below_sum += c.pop[k];
+        else if (k >= lo + n)
+            above_sum += c.pop[k];
+    auto below = static_cast<std::size_t>(below_sum), above = static_cast<std::size_t>(above_sum);
     // What matters is the loss against the outermost bin's own samples (an OU cut at 3 sigma
     // loses 0.2 % of all samples, but its outer boundary comes out 30 % low); a few per cent of
     // them change nothing measurable.
@@ -239,12 +290,11 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     for (std::size_t b = 0; b < n; ++b)
         m.sqrtp[static_cast<Eigen::Index>(b)] = std::sqrt(pop[lo + b] / in_grid);
 
-    BlockPlan plan = plan_blocks(s);
     const std::size_t B = plan.blocks();
     results::Result r;
     r.kind = "propagator";
-    r.variable = s.name;
-    auto& xb = r.add_column(s.components.empty() ? "x" : s.components[0]);
+    r.variable = name;
+    auto& xb = r.add_column(components.empty() ? "x" : components[0]);
     for (std::size_t i = 0; i + 1 < n; ++i)
         xb.push_back(axis.lo + static_cast<double>(lo + i + 1) * dx); // the boundary i+1/2
     std::vector<std::vector<double>> value(lags.size()), error(lags.size());
@@ -259,23 +309,20 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
     std::vector<double> mean(lags.size(), nan), mean_error(lags.size(), nan);
     std::size_t failed = 0;
     for (std::size_t l = 0; l < lags.size(); ++l) {
-        // Transition counts at this lag, in all and per block (the block of the start).
+        // Transition counts at this lag within the grid, in all and per block.
         std::vector<std::vector<double>> Nb(B, std::vector<double>(n * n, 0.0));
         std::vector<double> N(n * n, 0.0);
         double sq = 0, cnt = 0;
-        for (std::size_t t = 0; t + lags[l] < s.frames; ++t)
-            for (std::size_t rep = 0; rep < s.replicas; ++rep) {
-                const std::size_t a = bin_of(s.at(t, rep, 0)),
-                                  b = bin_of(s.at(t + lags[l], rep, 0));
-                if (a < lo || a >= lo + n || b < lo || b >= lo + n) continue;
-                const std::size_t k = (b - lo) * n + (a - lo);
-                N[k] += 1;
-                Nb[plan.block(t, rep)][k] += 1;
+        for (std::size_t b = lo; b < lo + n; ++b)
+            for (std::size_t a = lo; a < lo + n; ++a) {
+                const std::size_t k = (b - lo) * n + (a - lo), full = b * nb + a;
+                N[k] = c.N[l][full];
+                for (std::size_t q = 0; q < B; ++q)
+                    Nb[q][k] = c.Nb[l][q][full];
                 if (l + 1 == lags.size())
                     for (std::size_t i = std::min(a, b); i < std::max(a, b); ++i)
-                        crossings[i - lo] += 1;
-                const double d = s.at(t + lags[l], rep, 0) - s.at(t, rep, 0);
-                sq += d * d, cnt += 1;
+                        crossings[i - lo] += N[k];
+                sq += c.sq[l][full], cnt += N[k];
             }
         m.tau = static_cast<double>(lags[l]) * dt;
         // Start from D = <dX^2> / (2 tau), the same on every boundary.
@@ -472,8 +519,30 @@ results::Result propagator(const mapping::Series& s, const PropagatorOptions& o)
             "value, flag unresolved): the longest lag is long against the time to cross a bin "
             "there; D_uniform, one D for all, is still determined",
             unresolved, n - 1));
-    if (!s.dt) r.warnings.push_back("the series has no time step: D is per frame");
+    if (!has_dt) r.warnings.push_back("the series has no time step: D is per frame");
     return r;
+}
+
+} // namespace
+
+results::Result propagator(const mapping::Series& s, const PropagatorOptions& o) {
+    if (s.dim != 1)
+        throw InputError(fmt::format("{}: the propagator estimate is for a 1-D variable ({} "
+                                     "components given)",
+                                     s.name, s.dim));
+    if (o.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
+    auto lags = checked_lags(o.lags, s);
+    const double dt = mapping::time_step(s);
+    const Axis axis = propagator_axis(bin_axes(s.x, 1, o.bins, o.range, o.axes));
+    const BlockPlan plan = plan_blocks(s);
+    PropagatorCounts c(axis, lags, plan.blocks());
+    for (double v : s.x)
+        c.sample(v);
+    for (std::size_t l = 0; l < lags.size(); ++l)
+        for (std::size_t t = 0; t + lags[l] < s.frames; ++t)
+            for (std::size_t rep = 0; rep < s.replicas; ++rep)
+                c.pair(l, plan.block(t, rep), s.at(t, rep, 0), s.at(t + lags[l], rep, 0));
+    return fit_counts(c, o, plan, s.name, s.components, dt, s.dt.has_value());
 }
 
 void cross_check_propagator(results::Result& prop, const results::Result& gk) {
@@ -497,6 +566,73 @@ void cross_check_propagator(results::Result& prop, const results::Result& gk) {
             "disagree by {:.1f} sigma: the lags may be too short for X to be Markovian, the bins "
             "too coarse for the potential, or the Green-Kubo integral not converged",
             p, pe, d, de, z));
+}
+
+PropagatorStream::PropagatorStream(const PropagatorOptions& o, std::size_t frames,
+                                   std::size_t tau_megabytes)
+    : o_(o), survey_(std::make_unique<SeriesSurvey>(frames, tau_megabytes)) {
+    if (o_.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
+}
+
+PropagatorStream::~PropagatorStream() = default;
+
+void PropagatorStream::survey(const mapping::Series& chunk) {
+    if (counts_) throw std::logic_error("PropagatorStream::survey after count");
+    if (chunk.dim != 1)
+        throw InputError(fmt::format("{}: the propagator estimate is for a 1-D variable ({} "
+                                     "components given)",
+                                     chunk.name, chunk.dim));
+    survey_->add(chunk);
+}
+
+void PropagatorStream::between(const mapping::Series& header) {
+    lags_ = checked_lags(o_.lags, header);
+    dt_ = mapping::time_step(header);
+    has_dt_ = header.dt.has_value();
+}
+
+void PropagatorStream::count(const mapping::Series& chunk) {
+    const std::size_t R = survey_->replicas();
+    if (!counts_) {
+        if (survey_->frames() == 0 || R == 0 || lags_.empty())
+            throw std::logic_error("PropagatorStream::count before the survey and between()");
+        plan_ = survey_->plan();
+        counts_ = std::make_unique<PropagatorCounts>(
+            propagator_axis(survey_->bins(o_.bins, o_.range, o_.axes)->axes()), lags_,
+            plan_.blocks());
+        ring_.assign((lags_.back() + 1) * R, 0.0);
+    }
+    if (chunk.dim != 1 || chunk.replicas != R || chunk.x.size() != chunk.frames * R)
+        throw std::logic_error("PropagatorStream: chunks of another shape");
+    if (counted_ + chunk.frames > survey_->frames())
+        throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
+                                     "the first (the file changed in between?)",
+                                     chunk.source, survey_->frames()));
+    const std::size_t slots = lags_.back() + 1;
+    for (std::size_t f = 0; f < chunk.frames; ++f) {
+        const std::size_t u = counted_ + f;
+        const double* x = &chunk.x[f * R];
+        std::copy(x, x + R, ring_.begin() + static_cast<std::ptrdiff_t>((u % slots) * R));
+        for (std::size_t r = 0; r < R; ++r)
+            counts_->sample(x[r]);
+        // The transitions that end at this frame, each lag's from its origin kept.
+        for (std::size_t l = 0; l < lags_.size(); ++l)
+            if (u >= lags_[l]) {
+                const std::size_t t = u - lags_[l];
+                const double* x0 = &ring_[(t % slots) * R];
+                for (std::size_t r = 0; r < R; ++r)
+                    counts_->pair(l, plan_.block(t, r), x0[r], x[r]);
+            }
+    }
+    counted_ += chunk.frames;
+}
+
+results::Result PropagatorStream::finish() {
+    if (!counts_ || counted_ != survey_->frames())
+        throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
+                                     "{} (the file changed in between?)",
+                                     counted_, survey_->frames()));
+    return fit_counts(*counts_, o_, plan_, survey_->name(), survey_->components(), dt_, has_dt_);
 }
 
 } // namespace cg::estimators

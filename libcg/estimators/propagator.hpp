@@ -11,9 +11,11 @@
 
 #include "estimators/binning.hpp"
 #include "estimators/descriptor.hpp"
+#include "estimators/statistics.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
+#include <memory>
 #include <vector>
 
 namespace cg::estimators {
@@ -24,6 +26,8 @@ struct PropagatorOptions {
     std::vector<double> range;  ///< lo, hi; empty: the data's range
     std::vector<Axis> axes;     ///< explicit axes (before `range`)
     std::size_t min_count = 20; ///< samples below which a bin ends the grid
+    /// MB of series above which a trajectory is read twice (a scene's; cg km's --stream-above)
+    std::size_t stream_above = 1000;
 };
 /// The options of the estimator as the command line, scenes and Python take them.
 inline const Schema<PropagatorOptions>& propagator_schema() {
@@ -39,6 +43,7 @@ inline const Schema<PropagatorOptions>& propagator_schema() {
                   .at_least(1));
         s.add(&PropagatorOptions::min_count,
               opt("min_count", OptionType::count, "Samples below which a bin ends the grid"));
+        add_stream_option(s);
         return s;
     }();
     return schema;
@@ -49,6 +54,39 @@ inline const Schema<PropagatorOptions>& propagator_schema() {
 /// The scalars D_uniform and D_uniform_error are the maximum likelihood of one D for every
 /// boundary, at the longest lag (and per lag); info D_uniform_flag.
 results::Result propagator(const mapping::Series& s, const PropagatorOptions& options);
+
+namespace detail {
+struct PropagatorCounts;
+}
+/// propagator() of a series that comes in chunks, read twice, in memory independent of its
+/// length (as KramersMoyalStream): survey() takes every chunk first (the range, tau_int),
+/// between() the first reading's header (the lags checked against its frames, its time step),
+/// count() takes the chunks again in the same order (the last `longest lag` frames kept for the
+/// transitions), finish() gives propagator()'s result for the whole series, counted in the same
+/// order (the same where Sokal's window falls within the survey's lags). One process.
+class PropagatorStream {
+  public:
+    PropagatorStream(const PropagatorOptions& options, std::size_t frames,
+                     std::size_t tau_megabytes = 256);
+    ~PropagatorStream();
+    PropagatorStream(const PropagatorStream&) = delete;
+    PropagatorStream& operator=(const PropagatorStream&) = delete;
+    void survey(const mapping::Series& chunk);
+    void between(const mapping::Series& header);
+    void count(const mapping::Series& chunk);
+    results::Result finish();
+
+  private:
+    PropagatorOptions o_;
+    std::unique_ptr<SeriesSurvey> survey_;
+    std::vector<std::size_t> lags_;
+    double dt_ = 1;
+    bool has_dt_ = false;
+    BlockPlan plan_;
+    std::unique_ptr<detail::PropagatorCounts> counts_;
+    std::vector<double> ring_; // the last longest-lag + 1 frames
+    std::size_t counted_ = 0;
+};
 
 /// The propagator's D_uniform against the Green-Kubo headline D_value of the same variable: adds
 /// the info "cross_check" to `prop`, and beyond 3 sigma combined a warning and the info

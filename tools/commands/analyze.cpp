@@ -63,116 +63,6 @@ const std::map<std::string, std::set<std::string>>& analyze_sections() {
     return known;
 }
 
-// A scene's estimators over a series too large to hold, read twice in chunks (read_twice.hpp):
-// Omega(x), the drift and <A>^x by their streams on X folded into the box where the mapping
-// kept it so, Kramers-Moyal on X as mapped, each surveying the first reading and counting the
-// second; the self-diffusion preset's Green-Kubo takes the first reading alone (a scene of it
-// alone reads once). Under mpirun (no green_kubo) each rank takes its share of the frames, the
-// Kramers-Moyal displacements reading on past it.
-class SceneStream {
-  public:
-    struct Named { // the estimators the scene names (null: not named)
-        const estimators::HistogramOptions* histogram = nullptr;
-        const estimators::ConditionalOptions *drift = nullptr, *average = nullptr;
-        const estimators::KramersMoyalOptions* km = nullptr;
-        const estimators::TransportOptions* gk = nullptr;
-    };
-    SceneStream(const Named& named, std::size_t frames, const estimators::Ranks* ranks) {
-        using namespace estimators;
-        // The binned estimators share the survey of X as they bin it (its range and tau_int:
-        // summed once, in one budget of lags).
-        if (named.histogram || named.drift || named.average)
-            binned_survey_ = std::make_shared<SeriesSurvey>(frames, 256, ranks);
-        if (named.histogram)
-            histogram_ = std::make_unique<HistogramStream>(*named.histogram, binned_survey_);
-        if (named.drift)
-            drift_ = std::make_unique<ConditionalStream>(*named.drift, true, binned_survey_);
-        if (named.average)
-            average_ = std::make_unique<ConditionalStream>(*named.average, false, binned_survey_);
-        if (named.km) km_ = std::make_unique<KramersMoyalStream>(*named.km, frames, 256, ranks);
-        if (named.gk) {
-            if (ranks && ranks->parallel())
-                throw std::logic_error("SceneStream: green_kubo on one process only");
-            gk_ = std::make_unique<TransportStream>(*named.gk);
-            gk_->start(frames);
-        }
-        share_ = ranks && ranks->parallel()
-                     ? frames * (ranks->rank + 1) / ranks->size - frames * ranks->rank / ranks->size
-                     : frames;
-    }
-    void survey(const mapping::Series& chunk) {
-        const mapping::Series& b = binned(chunk);
-        if (binned_survey_) binned_survey_->add(b);
-        if (histogram_) histogram_->survey(b);
-        if (drift_) drift_->survey(b);
-        if (average_) average_->survey(b);
-        if (km_) km_->survey(chunk);
-        if (gk_) gk_->add(chunk);
-    }
-    void count(const mapping::Series& chunk) {
-        if (km_) km_->count(chunk);
-        // The binned estimators count this rank's share, not the frames read past it.
-        const std::size_t take = std::min(chunk.frames, share_ - counted_);
-        counted_ += take;
-        if (take == 0 || (!histogram_ && !drift_ && !average_)) return;
-        const mapping::Series& b = binned(take == chunk.frames ? chunk : head(chunk, take));
-        if (histogram_) histogram_->count(b);
-        if (drift_) drift_->count(b);
-        if (average_) average_->count(b);
-    }
-    /// The frames read past this rank's share (the Kramers-Moyal lags).
-    std::size_t reach() const { return km_ ? km_->reach() : 0; }
-    /// Whether the first reading did all (Green-Kubo alone).
-    bool once() const { return !histogram_ && !drift_ && !average_ && !km_; }
-    /// The results in the order of the scene held whole.
-    std::vector<results::Result> finish(const mapping::Series& header) {
-        std::vector<results::Result> out;
-        if (histogram_) out.push_back(histogram_->finish());
-        if (drift_) out.push_back(drift_->finish());
-        if (average_) out.push_back(average_->finish());
-        if (wrapped_)
-            for (auto& r : out)
-                r.info.emplace_back("unwrapping", "wrapped into the box (each centre folded after "
-                                                  "its group is made whole)");
-        if (km_) out.push_back(km_->finish(header));
-        if (gk_)
-            for (auto& r : gk_->finish(header))
-                out.push_back(std::move(r));
-        return out;
-    }
-
-  private:
-    // The chunk the binned estimators take: X folded into the box where the mapping kept it.
-    const mapping::Series& binned(const mapping::Series& chunk) {
-        if (chunk.x_wrapped.empty()) return chunk;
-        wrapped_ = true;
-        view_ = chunk;
-        view_.x.swap(view_.x_wrapped);
-        view_.x_wrapped.clear();
-        return view_;
-    }
-    // The chunk's first `n` frames.
-    const mapping::Series& head(const mapping::Series& chunk, std::size_t n) {
-        head_ = chunk;
-        head_.frames = n;
-        const std::size_t per = chunk.replicas * chunk.dim;
-        for (auto* v : {&head_.x, &head_.xdot, &head_.x_wrapped})
-            if (!v->empty()) v->resize(n * per);
-        if (!head_.a.empty()) head_.a.resize(n * chunk.replicas * chunk.a_names.size());
-        if (!head_.time.empty()) head_.time.resize(n);
-        return head_;
-    }
-
-    std::shared_ptr<estimators::SeriesSurvey> binned_survey_;
-    std::unique_ptr<estimators::HistogramStream> histogram_;
-    std::unique_ptr<estimators::ConditionalStream> drift_, average_;
-    std::unique_ptr<estimators::KramersMoyalStream> km_;
-    std::unique_ptr<estimators::TransportStream> gk_;
-    std::size_t share_ = 0, counted_ = 0;
-    bool wrapped_ = false;
-    mapping::Series view_, head_;
-};
-
 } // namespace
 
 Command analyze_command() {
@@ -316,15 +206,15 @@ Command analyze_command() {
                     return out;
                 };
                 // Read twice in chunks where the series is large and every estimator named
-                // streams: not the canonical route or the propagator, and Green-Kubo only by
-                // the self-diffusion preset (on one process). Above the smallest stream_above
-                // of the sections named.
+                // streams: not the canonical route, the propagator on one process only, and
+                // Green-Kubo only by the self-diffusion preset (on one process). Above the
+                // smallest stream_above of the sections named.
                 const auto* ranks = parallel::ranks();
                 const bool parallel = ranks && ranks->parallel();
                 const bool gk_streams =
                     s.has("green_kubo") &&
                     estimators::TransportStream::applies(gk, !var.columns.empty()) && !parallel;
-                const bool streams = !s.has("canonical") && !s.has("propagator") &&
+                const bool streams = !s.has("canonical") && !(s.has("propagator") && parallel) &&
                                      !(s.has("average") && avo.canonical) &&
                                      (!s.has("green_kubo") || gk_streams) &&
                                      may_read_twice(var, files, in, true);
@@ -332,7 +222,7 @@ Command analyze_command() {
                 mapping::Series series;
                 bool read = false;
                 if (streams) {
-                    SceneStream::Named named;
+                    EstimatorsStream::Named named;
                     std::size_t above = std::numeric_limits<std::size_t>::max();
                     if (s.has("histogram"))
                         named.histogram = &ho, above = std::min(above, ho.stream_above);
@@ -342,15 +232,17 @@ Command analyze_command() {
                         named.average = &avo, above = std::min(above, avo.stream_above);
                     if (s.has("kramers_moyal"))
                         named.km = &ko, above = std::min(above, ko.stream_above);
+                    if (s.has("propagator"))
+                        named.propagator = &po, above = std::min(above, po.stream_above);
                     if (gk_streams) named.gk = &gk;
-                    if (!named.histogram && !named.drift && !named.average && !named.km)
+                    if (above == std::numeric_limits<std::size_t>::max())
                         above = 0; // Green-Kubo alone streams as cg gk does
                     const bool xdot = s.has("drift") || s.has("kramers_moyal") || gk_streams;
                     try {
-                        std::tie(out, series) = read_twice<SceneStream>(
+                        std::tie(out, series) = read_twice<EstimatorsStream>(
                             var, files, in, common, prov, above, xdot,
                             [&named](std::size_t n, const estimators::Ranks* r) {
-                                return std::make_unique<SceneStream>(named, n, r);
+                                return std::make_unique<EstimatorsStream>(named, n, r);
                             },
                             held);
                         read = true;

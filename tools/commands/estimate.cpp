@@ -188,47 +188,68 @@ Command km_command() {
         EstimatorArgs km{estimators::kramers_moyal_schema()};
         EstimatorArgs propagator{estimators::propagator_schema()};
     };
-    return {
-        "km", "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
-        [](CLI::App& app, const Common& common) {
-            auto o = std::make_shared<Options>();
-            add_common(app, *o);
-            o->km.add_to(app);
-            // The propagator's lags name the route (--propagator 10,20,40); its bins are km's
-            // when --bins or --range is given, else its own defaults.
-            o->propagator.add_to(app, "propagator-", {"bins", "range"}, {{"lags", "--propagator"}});
-            return [o, &common, &app]() -> int {
-                results::Provenance prov;
-                prov.command = "km";
-                prov.options = given_options(app);
-                auto kv = o->km.values(), pv = o->propagator.values();
-                for (const char* k : {"bins", "range"})
-                    if (kv.contains(k)) pv[k] = kv[k];
-                const auto ko = estimators::kramers_moyal_schema().make(kv);
-                const auto po = estimators::propagator_schema().make(pv);
-                const VariableOptions var = o->var.given();
-                o->km.check_bins(var.components_known());
-                const InputOptions in = o->in.given();
-                if (!o->propagator.given("lags") && may_read_twice(var, o->files, in, true)) {
-                    using estimators::KramersMoyalStream;
-                    auto [out, s] = read_twice<KramersMoyalStream>(
-                        var, o->files, in, common, prov, ko.stream_above, true,
-                        [&ko](std::size_t n, const estimators::Ranks* ranks) {
-                            return std::make_unique<KramersMoyalStream>(ko, n, 256, ranks);
-                        },
-                        [&ko](const mapping::Series& whole) {
-                            return estimators::kramers_moyal(whole, ko);
-                        });
-                    if (!out.empty()) report(out, prov, common, o->output, &s);
+    return {"km",
+            "Kramers-Moyal drift and diffusion from positions only, naive and corrected to lag 0",
+            [](CLI::App& app, const Common& common) {
+                auto o = std::make_shared<Options>();
+                add_common(app, *o);
+                o->km.add_to(app);
+                // The propagator's lags name the route (--propagator 10,20,40); its bins are km's
+                // when --bins or --range is given, else its own defaults.
+                o->propagator.add_to(app, "propagator-", {"bins", "range", "stream_above"},
+                                     {{"lags", "--propagator"}});
+                return [o, &common, &app]() -> int {
+                    results::Provenance prov;
+                    prov.command = "km";
+                    prov.options = given_options(app);
+                    auto kv = o->km.values(), pv = o->propagator.values();
+                    for (const char* k : {"bins", "range"})
+                        if (kv.contains(k)) pv[k] = kv[k];
+                    const auto ko = estimators::kramers_moyal_schema().make(kv);
+                    const auto po = estimators::propagator_schema().make(pv);
+                    const VariableOptions var = o->var.given();
+                    o->km.check_bins(var.components_known());
+                    const InputOptions in = o->in.given();
+                    const bool parallel = parallel::ranks() && parallel::ranks()->parallel();
+                    if (o->propagator.given("lags") && !parallel &&
+                        may_read_twice(var, o->files, in, true)) {
+                        // Kramers-Moyal and the propagator on one pair of readings.
+                        EstimatorsStream::Named named;
+                        named.km = &ko;
+                        named.propagator = &po;
+                        auto [out, s] = read_twice<EstimatorsStream>(
+                            var, o->files, in, common, prov, ko.stream_above, true,
+                            [&named](std::size_t n, const estimators::Ranks* ranks) {
+                                return std::make_unique<EstimatorsStream>(named, n, ranks);
+                            },
+                            [&ko, &po](const mapping::Series& whole) {
+                                return std::vector<results::Result>{
+                                    estimators::kramers_moyal(whole, ko),
+                                    estimators::propagator(whole, po)};
+                            });
+                        report(out, prov, common, o->output, &s);
+                        return 0;
+                    }
+                    if (!o->propagator.given("lags") && may_read_twice(var, o->files, in, true)) {
+                        using estimators::KramersMoyalStream;
+                        auto [out, s] = read_twice<KramersMoyalStream>(
+                            var, o->files, in, common, prov, ko.stream_above, true,
+                            [&ko](std::size_t n, const estimators::Ranks* ranks) {
+                                return std::make_unique<KramersMoyalStream>(ko, n, 256, ranks);
+                            },
+                            [&ko](const mapping::Series& whole) {
+                                return estimators::kramers_moyal(whole, ko);
+                            });
+                        if (!out.empty()) report(out, prov, common, o->output, &s);
+                        return 0;
+                    }
+                    auto s = var.series(o->files, in, common, prov);
+                    std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
+                    if (o->propagator.given("lags")) out.push_back(estimators::propagator(s, po));
+                    report(out, prov, common, o->output, &s);
                     return 0;
-                }
-                auto s = var.series(o->files, in, common, prov);
-                std::vector<results::Result> out{estimators::kramers_moyal(s, ko)};
-                if (o->propagator.given("lags")) out.push_back(estimators::propagator(s, po));
-                report(out, prov, common, o->output, &s);
-                return 0;
-            };
-        }};
+                };
+            }};
 }
 
 Command kinetics_command() {
