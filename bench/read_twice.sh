@@ -10,7 +10,9 @@
 # stream_above = 0 for the streamed run), compared on the three results' columns.
 # "propagator": cg km --propagator 10,20,40 (Kramers-Moyal and the propagator, 50 bins, on the
 # same readings), compared on the propagator's D.
-# usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene|propagator]
+# "canonical": cg omega --canonical (the histogram and the canonical route, read three times),
+# compared on the density and ln Omega with their errors.
+# usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene|propagator|canonical]
 #        (default /tmp/cg-bench and omega; bench/memory.sh makes the dumps)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,8 +24,9 @@ case $command in
   km) columns="D2_zz D2_zz_error" ;;
   kinetics) columns="rho rho_error" ;;
   propagator) columns="1:D 1:D_error" ;;
+  canonical) columns="0:density 0:density_error 1:ln_omega 1:ln_omega_error" ;;
   scene) columns="0:density 0:density_error 1:drift_z 1:drift_z_error 2:D2_zz 2:D2_zz_error" ;;
-  *) echo "usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene|propagator]" >&2
+  *) echo "usage: bench/read_twice.sh [DATA_DIR] [omega|drift|km|kinetics|scene|propagator|canonical]" >&2
      exit 2 ;;
 esac
 source bench/common.sh
@@ -48,8 +51,10 @@ for n in 2000 20000; do
     streamed=(analyze "$dir/scene0.toml" -q --json)
   else
     held=("${command/propagator/km}" "$dump" --var position --components z -q --json)
+    held[0]=${held[0]/canonical/omega}
     if [[ $command == kinetics ]]; then held+=(--states 2,4); else held+=(--bins 50); fi
     [[ $command != propagator ]] || held+=(--propagator 10,20,40)
+    [[ $command != canonical ]] || held+=(--canonical)
     streamed=("${held[@]}" --stream-above 0)
   fi
   /usr/bin/time -f "%M" -o "$dir/t.w" "$cg" "${held[@]}" >"$dir/w.json"

@@ -196,34 +196,61 @@ check(err.count("cut off") == 1, f"km, cut mid-frame: said once: {err.strip()}")
 _, e1 = run("km", lj, "--lags", "60", "--stream-above", "0", expect=1)
 _, e2 = run("km", lj, "--lags", "60", expect=1)
 check(e1 == e2 and "lag 60 frames" in e1, f"km, a lag past the run: one error: {e1.strip()}")
-# The propagator beside Kramers-Moyal (--propagator): its transition counts from the frames kept
-# of the second reading, in the order held whole counts them.
-def compare_both(label, *args):
-    s = subprocess.run([binary, "km", *args, "--stream-above", "0", "--json"],
+# Two results from one command read twice (or three times), each as held whole.
+def compare_both(label, command, kinds, readings, *args):
+    s = subprocess.run([binary, command, *args, "--stream-above", "0", "--json"],
                        capture_output=True, text=True)
-    w = subprocess.run([binary, "km", *args, "--json"], capture_output=True, text=True)
+    w = subprocess.run([binary, command, *args, "--json"], capture_output=True, text=True)
     if s.returncode or w.returncode:
-        raise SystemExit(f"cg km {' '.join(args)}: {s.stderr} {w.stderr}")
+        raise SystemExit(f"cg {command} {' '.join(args)}: {s.stderr} {w.stderr}")
     s_r, w_r = json.loads(s.stdout)["results"], json.loads(w.stdout)["results"]
     info = lambda r: {k: v for k, v in r["info"].items() if k not in ("memory", "tau_int")}  # noqa
     worst = max(difference(a, b) for a, b in zip(w_r, s_r))
-    check([r["kind"] for r in s_r] == ["kramers-moyal", "propagator"] and worst < 1e-12 and
+    check([r["kind"] for r in s_r] == kinds and worst < 1e-12 and
           all(info(a) == info(b) and a["warnings"] == b["warnings"] for a, b in zip(s_r, w_r)) and
-          s.stderr == w.stderr and all("read twice" in r["info"]["memory"] for r in s_r) and
+          s.stderr == w.stderr and all(f"read {readings}" in r["info"]["memory"] for r in s_r) and
           all("memory" not in r["info"] for r in w_r),
-          f"km --propagator, {label}: streamed = held to {worst:.1e}, flags and warnings the same")
+          f"{command}, {label}: streamed (read {readings}) = held to {worst:.1e}, flags and "
+          f"warnings the same")
     return s_r
 
 
-compare_both("tethered x, lags 5 10 20", tethered, "--components", "x", "--unwrap", "none",
-             "--propagator", "5,10,20")
-compare_both("every atom's z, 12 bins, lags 1 2 (a chunk's frames apart)", lj, "--components",
-             "z", "--bins", "12", "--propagator", "1,2")
-r = compare_both("tethered x, lags 300 600 (past a chunk), a range cutting the data", tethered,
-                 "--components", "x", "--unwrap", "none", "--range", "-0.3:0.3",
-                 "--propagator", "300,600")
+# The propagator beside Kramers-Moyal (--propagator): its transition counts from the frames kept
+# of the second reading, in the order held whole counts them.
+km_prop = ["kramers-moyal", "propagator"]
+compare_both("tethered x, lags 5 10 20", "km", km_prop, "twice", tethered, "--components", "x",
+             "--unwrap", "none", "--propagator", "5,10,20")
+compare_both("every atom's z, 12 bins, lags 1 2", "km", km_prop, "twice", lj, "--components", "z",
+             "--bins", "12", "--propagator", "1,2")
+r = compare_both("tethered x, lags 300 600 (past a chunk), a range cutting the data", "km",
+                 km_prop, "twice", tethered, "--components", "x", "--unwrap", "none", "--range",
+                 "-0.3:0.3", "--propagator", "300,600")
 check(any("beyond the grid" in w for w in r[1]["warnings"]),
       f"km --propagator, a cut range: the grid-edge warning streamed: {r[1]['warnings']}")
+
+# The canonical route (--canonical, 1-D): the mean and spread of X in the first reading, the
+# ends of the lambda grid probed in the second, the grid summed per error block in the third,
+# each step as the series held whole takes it in chunks of 256 frames.
+for label, args in (("tethered x (many error blocks)", [tethered, "--components", "x",
+                                                         "--unwrap", "none"]),
+                    ("every atom's z, 30 bins", [lj, "--components", "z", "--bins", "30"]),
+                    ("a distance", [lj3, "--var", "distance", "--select", "id 1", "--select-b",
+                                    "id 2"]),
+                    ("a run in two parts", [p("part1.dump"), p("part2.dump"), "--components",
+                                            "y"]),
+                    ("a file cut mid-frame", [p("cut.dump"), "--components", "z"]),
+                    ("H5MD, --begin 3 --stride 2", [os.path.join(data, "lj.h5md"),
+                                                    "--components", "x", "--begin", "3",
+                                                    "--stride", "2"])):
+    compare_both(label, "omega", ["histogram", "canonical"], "three times", *args, "--canonical")
+compare_both("<c_pe>^z and by reweighting", "average", ["conditional-average", "canonical"],
+             "three times", lj, "--components", "z", "--of", "c_pe", "--canonical")
+compare_both("<c_ke>^x of the tethered run and by reweighting", "average",
+             ["conditional-average", "canonical"], "three times", tethered, "--components", "x",
+             "--unwrap", "none", "--of", "c_ke", "--canonical", "--bins", "9")
+# n-D: Newton's method over every sample at each point, held whole.
+s, _ = run("omega", lj, "--components", "xy", "--bins", "4", "--canonical", "--stream-above", "0")
+check("memory" not in s["info"], "omega --canonical of x y (n-D): held whole")
 
 # Kinetics: rho(t) and the window from the first reading (with 8 replicas or more also the
 # groups of the errors), the transitions and the time blocks of fewer replicas from the second.
@@ -277,10 +304,6 @@ check(e1 == e2 and "no Ẋ" in e1, f"drift of an xtc, streamed and held: one err
 _, e1 = run("average", lj, "--of", "c_ke", "--stream-above", "0", expect=1)
 _, e2 = run("average", lj, "--of", "c_ke", expect=1)
 check(e1 == e2 and "c_ke" in e1, f"average of a missing column: one error: {e1.strip()}")
-# The canonical route holds the series whole.
-s, _ = run("average", lj, "--of", "c_pe", "--components", "z", "--canonical", "--stream-above",
-           "0")
-check("memory" not in s["info"], "average --canonical: held whole")
 
 # Scenes (cg analyze): every estimator named streams, so the scene is read twice where its
 # series is larger than the smallest stream_above of its sections; Omega, the drift and <A>^x bin
@@ -294,7 +317,8 @@ def scene(label, files, variable, sections, stream_above):
     for name, body in sections.items():
         text += f"[{name}]\n{body}\n"
         if stream_above is not None and name in ("histogram", "drift", "average",
-                                                 "kramers_moyal", "propagator"):
+                                                 "kramers_moyal", "propagator",
+                                                 "canonical"):
             text += f"stream_above = {stream_above}\n"
     path = p("".join(c if c.isalnum() else "_" for c in label) + f"-{stream_above}.toml")
     with open(path, "w") as f:
@@ -354,9 +378,14 @@ s, _ = scene("self-diffusion alone", [lj3], "",
              {"green_kubo": 'preset = "self-diffusion"\nmax_lag = 20'}, None)
 check(len(s) == 1 and difference(gk, s[0]) == 0 and "velocities held" in s[0]["info"]["memory"],
       f"scene of self-diffusion alone: streamed, one reading, cg gk's D: {s[0]['info']}")
-# What streams not: the canonical route holds the scene whole.
-compare_scene("the canonical route", [lj], 'components = "z"',
-              {"histogram": "bins = 8", "canonical": ""}, streamed=False)
+compare_scene("Omega, its canonical route, <A>^x and its canonical route", [lj],
+              'components = "z"', {"histogram": "bins = 8", "canonical": "",
+                                   "average": 'of = ["c_pe"]\ncanonical = true'})
+compare_scene("the canonical route alone (its histogram beside it)", [tethered],
+              'components = "x"\nunwrap = "none"', {"canonical": ""})
+# What streams not: the canonical route of an n-D X holds the scene whole.
+compare_scene("the canonical route of x y", [lj], 'components = "xy"',
+              {"histogram": "bins = [4, 4]", "canonical": ""}, streamed=False)
 compare_scene("Omega, km and the propagator", [lj], 'components = "z"',
               {"histogram": "bins = 10", "kramers_moyal": "lags = [1, 2]",
                "propagator": "lags = [1, 2]"})

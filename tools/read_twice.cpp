@@ -40,21 +40,34 @@ EstimatorsStream::EstimatorsStream(const Named& named, std::size_t frames,
                                    const estimators::Ranks* ranks) {
     using namespace estimators;
     const bool parallel = ranks && ranks->parallel();
-    if (parallel && (named.gk || named.propagator))
-        throw std::logic_error("EstimatorsStream: green_kubo and the propagator on one process");
+    if (parallel && (named.gk || named.propagator || named.canonical || named.average_canonical))
+        throw std::logic_error("EstimatorsStream: green_kubo, the propagator and the canonical "
+                               "routes on one process");
     // The binned estimators share the survey of X as they bin it (its range and tau_int: summed
     // once, in one budget of lags).
     if (named.histogram || named.drift || named.average)
         binned_survey_ = std::make_shared<SeriesSurvey>(frames, 256, ranks);
     if (named.histogram)
         histogram_ = std::make_unique<HistogramStream>(*named.histogram, binned_survey_);
+    if (named.canonical && named.histogram)
+        canonical_ = std::make_unique<CanonicalStream>(*named.canonical, binned_survey_);
+    if (named.average_canonical && named.average)
+        average_canonical_ =
+            std::make_unique<CanonicalStream>(*named.average_canonical, binned_survey_);
     if (named.drift)
         drift_ = std::make_unique<ConditionalStream>(*named.drift, true, binned_survey_);
     if (named.average)
         average_ = std::make_unique<ConditionalStream>(*named.average, false, binned_survey_);
-    if (named.km) km_ = std::make_unique<KramersMoyalStream>(*named.km, frames, 256, ranks);
-    if (named.propagator)
+    // Kramers-Moyal and the propagator share the survey of X as mapped (one process).
+    if (named.km && named.propagator) {
+        km_survey_ = std::make_shared<SeriesSurvey>(frames, 256);
+        km_ = std::make_unique<KramersMoyalStream>(*named.km, frames, km_survey_);
+        propagator_ = std::make_unique<PropagatorStream>(*named.propagator, km_survey_);
+    } else if (named.km) {
+        km_ = std::make_unique<KramersMoyalStream>(*named.km, frames, 256, ranks);
+    } else if (named.propagator) {
         propagator_ = std::make_unique<PropagatorStream>(*named.propagator, frames);
+    }
     if (named.gk) {
         gk_ = std::make_unique<TransportStream>(*named.gk);
         gk_->start(frames);
@@ -71,9 +84,12 @@ void EstimatorsStream::survey(const mapping::Series& chunk) {
         const mapping::Series& b = binned(chunk);
         binned_survey_->add(b);
         if (histogram_) histogram_->survey(b);
+        if (canonical_) canonical_->survey(b);
         if (drift_) drift_->survey(b);
         if (average_) average_->survey(b);
+        if (average_canonical_) average_canonical_->survey(b);
     }
+    if (km_survey_) km_survey_->add(chunk);
     if (km_) km_->survey(chunk);
     if (propagator_) propagator_->survey(chunk);
     if (gk_) gk_->add(chunk);
@@ -84,6 +100,12 @@ void EstimatorsStream::between(const mapping::Series& header) {
 }
 
 void EstimatorsStream::count(const mapping::Series& chunk) {
+    if (reading_ == 3) { // the canonical routes' grid alone
+        const mapping::Series& b = binned(chunk);
+        if (canonical_) canonical_->count(b);
+        if (average_canonical_) average_canonical_->count(b);
+        return;
+    }
     if (km_) km_->count(chunk);
     if (propagator_) propagator_->count(chunk);
     // The binned estimators count this rank's share, not the frames read past it.
@@ -92,15 +114,33 @@ void EstimatorsStream::count(const mapping::Series& chunk) {
     if (take == 0 || !binned_survey_) return;
     const mapping::Series& b = binned(take == chunk.frames ? chunk : head(chunk, take));
     if (histogram_) histogram_->count(b);
+    if (canonical_) canonical_->count(b);
     if (drift_) drift_->count(b);
     if (average_) average_->count(b);
+    if (average_canonical_) average_canonical_->count(b);
+}
+
+bool EstimatorsStream::again() {
+    if (reading_ != 2 || (!canonical_ && !average_canonical_)) return false;
+    if (canonical_) (void)canonical_->again();
+    if (average_canonical_) (void)average_canonical_->again();
+    reading_ = 3;
+    return true;
 }
 
 std::vector<results::Result> EstimatorsStream::finish(const mapping::Series& header) {
     std::vector<results::Result> out;
     if (histogram_) out.push_back(histogram_->finish());
+    if (canonical_) {
+        const auto hist = out.back();
+        out.push_back(canonical_->finish(&hist));
+    }
     if (drift_) out.push_back(drift_->finish());
     if (average_) out.push_back(average_->finish());
+    if (average_canonical_) {
+        const auto at = out.back().columns.front().second;
+        out.push_back(average_canonical_->finish(nullptr, at));
+    }
     if (wrapped_)
         for (auto& r : out)
             r.info.emplace_back("unwrapping", "wrapped into the box (each centre folded after its "

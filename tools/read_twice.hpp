@@ -7,6 +7,7 @@
 #include "options.hpp"
 #include "parallel.hpp"
 
+#include "estimators/canonical.hpp"
 #include "estimators/conditional.hpp"
 #include "estimators/histogram.hpp"
 #include "estimators/kramers_moyal.hpp"
@@ -50,18 +51,23 @@ inline std::vector<results::Result> as_results(std::vector<results::Result> r) {
     return r;
 }
 
-/// Several estimators of one series in one pair of readings (a scene's, or cg km with
-/// --propagator), for read_twice: Omega(x), the drift and <A>^x by their streams on X folded into
-/// the box where the mapping kept it so (x_wrapped), sharing one survey of it; Kramers-Moyal and
-/// the propagator on X as mapped; each surveys the first reading and counts the second. The
-/// self-diffusion preset's Green-Kubo takes the first reading alone (with nothing else: one
-/// reading). Under mpirun (not with green_kubo or the propagator) each rank takes its share of
-/// the frames, the Kramers-Moyal displacements reading on past it.
+/// Several estimators of one series in one pair of readings (a scene's, cg km with --propagator,
+/// cg omega and average with --canonical), for read_twice: Omega(x), its canonical route, the
+/// drift and <A>^x (and its canonical route) by their streams on X folded into the box where the
+/// mapping kept it so (x_wrapped), sharing one survey of it; Kramers-Moyal and the propagator on
+/// X as mapped, sharing another; each surveys the first reading and counts the second (the
+/// canonical routes a third too). The self-diffusion preset's Green-Kubo takes the first
+/// reading alone (with nothing else: one reading). Under mpirun (not with green_kubo, the
+/// propagator or a canonical route) each rank takes its share of the frames, the Kramers-Moyal
+/// displacements reading on past it.
 class EstimatorsStream {
   public:
     struct Named { // the estimators to run (null: not)
         const estimators::HistogramOptions* histogram = nullptr;
+        const estimators::CanonicalOptions* canonical = nullptr; // beside the histogram
         const estimators::ConditionalOptions *drift = nullptr, *average = nullptr;
+        /// <A>^x by canonical reweighting, at the bins of <A>^x (beside `average`).
+        const estimators::CanonicalOptions* average_canonical = nullptr;
         const estimators::KramersMoyalOptions* km = nullptr;
         const estimators::PropagatorOptions* propagator = nullptr;
         const estimators::TransportOptions* gk = nullptr;
@@ -75,8 +81,10 @@ class EstimatorsStream {
     std::size_t reach() const { return km_ ? km_->reach() : 0; }
     /// Whether the first reading did all (Green-Kubo alone).
     bool once() const { return !binned_survey_ && !km_ && !propagator_; }
-    /// The results in the order of the estimators held whole: Omega, drift, <A>^x,
-    /// Kramers-Moyal, the propagator, Green-Kubo.
+    /// After the second reading: whether a third is to come (the canonical routes').
+    bool again();
+    /// The results in the order of the estimators held whole: Omega, its canonical route, the
+    /// drift, <A>^x, its canonical route, Kramers-Moyal, the propagator, Green-Kubo.
     std::vector<results::Result> finish(const mapping::Series& header);
 
   private:
@@ -84,8 +92,11 @@ class EstimatorsStream {
     const mapping::Series& head(const mapping::Series& chunk, std::size_t n);
 
     std::shared_ptr<estimators::SeriesSurvey> binned_survey_;
+    std::shared_ptr<estimators::SeriesSurvey> km_survey_; // X as mapped: km and the propagator
     std::unique_ptr<estimators::HistogramStream> histogram_;
     std::unique_ptr<estimators::ConditionalStream> drift_, average_;
+    std::unique_ptr<estimators::CanonicalStream> canonical_, average_canonical_;
+    int reading_ = 2; // of count()
     std::unique_ptr<estimators::KramersMoyalStream> km_;
     std::unique_ptr<estimators::PropagatorStream> propagator_;
     std::unique_ptr<estimators::TransportStream> gk_;
@@ -198,11 +209,18 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
     // A stream whose first reading did all (a scene of self-diffusion alone) reads once.
     bool again_needed = true;
     if constexpr (requires { stream->once(); }) again_needed = !stream->once();
-    if (again_needed) {
+    std::size_t readings = 1;
+    auto read_again = [&] {
         check_unchanged(files, states);
         (void)var.series(files, in, quiet, again, &second);
         check_unchanged(files, states);
-    }
+        ++readings;
+    };
+    if (again_needed) read_again();
+    // A stream that reads a third time (the canonical route's grid).
+    if constexpr (requires { stream->again(); })
+        while (!second.declined && stream->again())
+            read_again();
     if (second.declined)
         throw InputError(files.front() +
                          ": the second reading could not be streamed: " + second.why);
@@ -229,8 +247,10 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
             r.info.emplace_back("memory", fmt::format("streamed: read {} in chunks of 256 frames "
                                                       "(held whole, the series of {} frames x {} "
                                                       "copies would take {:.3g} MB)",
-                                                      again_needed ? "twice" : "once", expected,
-                                                      s.replicas, mb));
+                                                      readings == 1   ? "once"
+                                                      : readings == 2 ? "twice"
+                                                                      : "three times",
+                                                      expected, s.replicas, mb));
     return {std::move(out), std::move(s)};
 }
 

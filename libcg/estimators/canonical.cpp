@@ -117,14 +117,18 @@ namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
+} // namespace
+
+namespace detail {
+
 // Sums of one set of samples (all, or all but one block) on the lambda grid.
-struct Sums {
+struct CanonicalSums {
     std::vector<double> s0, s1, s2, w2;
     std::vector<double> sa; // sum a_j w, G x a_dim
     double n = 0;
-    explicit Sums(std::size_t g = 0, std::size_t a_dim = 0)
+    explicit CanonicalSums(std::size_t g = 0, std::size_t a_dim = 0)
         : s0(g, 0.0), s1(g, 0.0), s2(g, 0.0), w2(g, 0.0), sa(g * a_dim, 0.0) {}
-    Sums& operator-=(const Sums& o) {
+    CanonicalSums& operator-=(const CanonicalSums& o) {
         for (std::size_t k = 0; k < s0.size(); ++k)
             s0[k] -= o.s0[k], s1[k] -= o.s1[k], s2[k] -= o.s2[k], w2[k] -= o.w2[k];
         for (std::size_t k = 0; k < sa.size(); ++k)
@@ -133,6 +137,12 @@ struct Sums {
         return *this;
     }
 };
+
+} // namespace detail
+
+namespace {
+
+using Sums = detail::CanonicalSums;
 
 struct Point {
     double ln_omega = nan, ln_omega_prefactor = nan, lambda = nan, effective = nan;
@@ -441,80 +451,15 @@ results::Result canonical_nd(const mapping::Series& s, const CanonicalOptions& o
     return r;
 }
 
-results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o) {
-    const std::size_t N = s.samples();
-    if (N < 2) throw InputError(s.name + ": the canonical route needs at least 2 samples");
-    const double* x = s.x.data();
-    double mean = 0, m2 = 0, lo = x[0], hi = x[0];
-    for (std::size_t k = 0; k < N; ++k) {
-        if (!std::isfinite(x[k])) throw NumericalError("the series has a value that is not finite");
-        mean += x[k];
-        lo = std::min(lo, x[k]);
-        hi = std::max(hi, x[k]);
-    }
-    mean /= static_cast<double>(N);
-    for (std::size_t k = 0; k < N; ++k)
-        m2 += (x[k] - mean) * (x[k] - mean);
-    const double var = m2 / static_cast<double>(N);
-    if (!(var > 0))
-        throw NumericalError(s.name + " is constant in every sample: the canonical route's "
-                                      "Z(lambda) carries no information");
-    // The lambda grid must reach x* = lo (lambda > 0) and x* = hi (lambda < 0). Start from twice
-    // what a Gaussian of this variance needs and widen each end until x* gets within 1 % of the
-    // range of the extreme sample, or the effective sample size has collapsed there.
-    auto probe = [&](double lambda, double& xstar) {
-        double sh = std::max(-lambda * lo, -lambda * hi), s0 = 0, s1 = 0, s2 = 0, w2 = 0;
-        canonical_sums(x, N, {lambda}, {sh}, &s0, &s1, &s2, &w2);
-        xstar = s1 / s0;
-        return s0 * s0 / w2;
-    };
-    double lmin = -2 * (hi - mean) / var, lmax = 2 * (mean - lo) / var;
-    const double reach = 0.01 * (hi - lo);
-    for (int it = 0; it < 20; ++it) {
-        double xs_;
-        if (probe(lmax, xs_) < 1.5 || xs_ <= lo + reach) break;
-        lmax *= 2;
-    }
-    for (int it = 0; it < 20; ++it) {
-        double xs_;
-        if (probe(lmin, xs_) < 1.5 || xs_ >= hi - reach) break;
-        lmin *= 2;
-    }
-    const std::size_t G = std::max<std::size_t>(o.grid, 11);
-    std::vector<double> lambdas(G), shift(G);
-    for (std::size_t g = 0; g < G; ++g) {
-        lambdas[g] = lmin + (lmax - lmin) * static_cast<double>(g) / static_cast<double>(G - 1);
-        shift[g] =
-            std::max(-lambdas[g] * lo, -lambdas[g] * hi); // the largest exponent: no overflow
-    }
-    BlockPlan plan = plan_blocks(s);
-    const std::size_t B = plan.blocks();
-    const std::size_t A = s.a_names.size();
-    std::vector<Sums> blocks(B, Sums(G, A));
-    {
-        // Gather each block's samples (a time block of a group of replicas) and sum them.
-        std::vector<std::vector<double>> members(B), avals(B);
-        for (std::size_t t = 0; t < s.frames; ++t)
-            for (std::size_t r = 0; r < s.replicas; ++r) {
-                const std::size_t k = t * s.replicas + r, b = plan.block(t, r);
-                members[b].push_back(x[k]);
-                for (std::size_t j = 0; j < A; ++j)
-                    avals[b].push_back(s.a[k * A + j]);
-            }
-        for (std::size_t b = 0; b < B; ++b) {
-            canonical_sums(members[b].data(), members[b].size(), lambdas, shift,
-                           blocks[b].s0.data(), blocks[b].s1.data(), blocks[b].s2.data(),
-                           blocks[b].w2.data());
-            blocks[b].n = static_cast<double>(members[b].size());
-            // <A>^lambda: the weighted sums of the carried quantity (plain exp: not the hot path).
-            for (std::size_t g = 0; g < G && A; ++g)
-                for (std::size_t k = 0; k < members[b].size(); ++k) {
-                    double w = std::exp(std::max(-lambdas[g] * members[b][k] - shift[g], -700.0));
-                    for (std::size_t j = 0; j < A; ++j)
-                        blocks[b].sa[g * A + j] += w * avals[b][k * A + j];
-                }
-        }
-    }
+// The 1-D result from the grid's sums per error block, at the points xs (all in the units of
+// u, the standardised X).
+results::Result canonical_result(const std::string& name, const std::vector<std::string>& comps,
+                                 const std::vector<std::string>& a_names,
+                                 const std::vector<double>& lambdas,
+                                 const std::vector<double>& shift, const std::vector<Sums>& blocks,
+                                 const BlockPlan& plan, double lmin, double lmax,
+                                 const std::vector<double>& xs, const CanonicalOptions& o) {
+    const std::size_t G = lambdas.size(), A = a_names.size();
     Sums all(G, A);
     for (const auto& b : blocks) {
         for (std::size_t g = 0; g < G; ++g)
@@ -525,22 +470,17 @@ results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o
     }
     Curve curve(lambdas, shift, all);
     std::vector<Curve> leave_one_out;
-    if (B >= 2)
-        for (std::size_t b = 0; b < B; ++b) {
+    if (blocks.size() >= 2)
+        for (const auto& b : blocks) {
             Sums part = all;
-            part -= blocks[b];
+            part -= b;
             leave_one_out.emplace_back(lambdas, shift, part);
         }
 
-    std::vector<double> xs = o.at;
-    if (xs.empty())
-        for (int k = 0; k < 50; ++k)
-            xs.push_back(lo + (hi - lo) * (k + 0.5) / 50);
-
     results::Result r;
     r.kind = "canonical";
-    r.variable = s.name;
-    auto& cx = r.add_column(s.components.empty() ? "x" : s.components[0], xs);
+    r.variable = name;
+    auto& cx = r.add_column(comps.empty() ? "x" : comps[0], xs);
     auto& lam = r.add_column("lambda");
     auto& ln = r.add_column("ln_omega");
     auto& lne = r.add_column("ln_omega_error");
@@ -549,8 +489,8 @@ results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o
     auto& ess = r.add_column("effective_samples");
     std::vector<std::vector<double>*> acol(A), aerr(A);
     for (std::size_t j = 0; j < A; ++j) {
-        acol[j] = &r.add_column(s.a_names[j]);
-        aerr[j] = &r.add_column(s.a_names[j] + "_error");
+        acol[j] = &r.add_column(a_names[j]);
+        aerr[j] = &r.add_column(a_names[j] + "_error");
     }
     std::vector<std::string> flags;
     for (double xv : cx) {
@@ -656,9 +596,59 @@ results::Result canonical_1d(const mapping::Series& s, const CanonicalOptions& o
 
 } // namespace
 
+namespace {
+
+// A result in the units of u back in those of x: x = centre + scale u, lambda = lambda_u / scale,
+// and a density in x is the density in u divided by the product of the scales.
+void to_units(results::Result& r, const Scaling& sc, const std::vector<std::string>& components) {
+    const std::size_t d = sc.centre.size();
+    double log_scales = 0;
+    for (std::size_t c = 0; c < d; ++c) {
+        for (auto& v : r.columns[c].second)
+            v = sc.centre[c] + sc.scale[c] * v;
+        for (auto& v : r.column(d > 1 ? "lambda_" + components[c] : "lambda"))
+            v /= sc.scale[c];
+        log_scales += std::log(sc.scale[c]);
+    }
+    for (auto& v : r.column("ln_omega_prefactor"))
+        v -= log_scales;
+    for (auto& [name, value] : r.scalars)
+        if (name == "lambda_min" || name == "lambda_max") value /= sc.scale[0];
+}
+
+} // namespace
+
 results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
                           const results::Result* histogram) {
     const std::size_t d = s.dim;
+    if (d == 1) {
+        // The steps of the stream over the series' chunks of 256 frames, on its error blocks.
+        CanonicalStream st(o, plan_blocks(s));
+        constexpr std::size_t chunk = 256;
+        mapping::Series piece;
+        piece.name = s.name, piece.components = s.components, piece.dim = 1;
+        piece.replicas = s.replicas, piece.a_names = s.a_names;
+        const std::size_t R = s.replicas, A = s.a_names.size();
+        auto each = [&](auto&& take) {
+            for (std::size_t f = 0; f < s.frames; f += chunk) {
+                const std::size_t n = std::min(chunk, s.frames - f);
+                piece.frames = n;
+                piece.x.assign(s.x.begin() + static_cast<std::ptrdiff_t>(f * R),
+                               s.x.begin() + static_cast<std::ptrdiff_t>((f + n) * R));
+                if (A)
+                    piece.a.assign(s.a.begin() + static_cast<std::ptrdiff_t>(f * R * A),
+                                   s.a.begin() + static_cast<std::ptrdiff_t>((f + n) * R * A));
+                take(piece);
+            }
+        };
+        if (s.samples() < 2)
+            throw InputError(s.name + ": the canonical route needs at least 2 samples");
+        each([&](const mapping::Series& c) { st.survey(c); });
+        do
+            each([&](const mapping::Series& c) { st.count(c); });
+        while (st.again());
+        return st.finish(histogram);
+    }
     // Work on (x - mean) / spread: Z(lambda)'s moments then neither cancel (an offset of 1e8)
     // nor overflow (1e300 x), and the results are mapped back below.
     const Scaling sc = scaling_of(s.x.data(), s.samples(), d, d);
@@ -673,41 +663,174 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
     u.a_names = s.a_names;
     auto to_unit = [&](double v, std::size_t c) { return (v - sc.centre[c]) / sc.scale[c]; };
     CanonicalOptions uo = o;
-    if (d == 1) {
-        if (uo.at.empty() && histogram && !histogram->columns.empty())
-            uo.at = histogram->columns.front().second;
-        for (auto& v : uo.at)
-            v = to_unit(v, 0);
-    } else {
-        if (histogram && histogram->columns.size() >= d) {
-            uo.points.clear();
-            for (std::size_t k = 0; k < histogram->rows(); ++k) {
-                std::vector<double> t(d);
-                for (std::size_t c = 0; c < d; ++c)
-                    t[c] = histogram->columns[c].second[k];
-                uo.points.push_back(t);
-            }
+    if (histogram && histogram->columns.size() >= d) {
+        uo.points.clear();
+        for (std::size_t k = 0; k < histogram->rows(); ++k) {
+            std::vector<double> t(d);
+            for (std::size_t c = 0; c < d; ++c)
+                t[c] = histogram->columns[c].second[k];
+            uo.points.push_back(t);
         }
-        for (auto& p : uo.points)
-            for (std::size_t c = 0; c < d && c < p.size(); ++c)
-                p[c] = to_unit(p[c], c);
     }
-    results::Result r = d > 1 ? canonical_nd(u, uo) : canonical_1d(u, uo);
-    // Back to the units of x: x = centre + scale u, lambda = lambda_u / scale, and a density in x
-    // is the density in u divided by the product of the scales.
-    double log_scales = 0;
-    for (std::size_t c = 0; c < d; ++c) {
-        for (auto& v : r.columns[c].second)
-            v = sc.centre[c] + sc.scale[c] * v;
-        for (auto& v : r.column(d > 1 ? "lambda_" + s.components[c] : "lambda"))
-            v /= sc.scale[c];
-        log_scales += std::log(sc.scale[c]);
+    for (auto& p : uo.points)
+        for (std::size_t c = 0; c < d && c < p.size(); ++c)
+            p[c] = to_unit(p[c], c);
+    results::Result r = canonical_nd(u, uo);
+    to_units(r, sc, s.components);
+    return r;
+}
+
+CanonicalStream::CanonicalStream(const CanonicalOptions& o, std::size_t frames,
+                                 std::size_t tau_megabytes)
+    : o_(o), survey_(std::make_shared<SeriesSurvey>(frames, tau_megabytes)) {}
+
+CanonicalStream::CanonicalStream(const CanonicalOptions& o, std::shared_ptr<SeriesSurvey> shared)
+    : o_(o), survey_(std::move(shared)), adds_(false) {}
+
+CanonicalStream::CanonicalStream(const CanonicalOptions& o, const BlockPlan& plan)
+    : o_(o), plan_(plan), planned_(true), adds_(false) {}
+
+CanonicalStream::~CanonicalStream() = default;
+
+void CanonicalStream::survey(const mapping::Series& chunk) {
+    if (reading_ != 1) throw std::logic_error("CanonicalStream::survey after count");
+    if (chunk.dim != 1) throw std::logic_error("CanonicalStream: 1-D variables (n-D: canonical())");
+    if (n_ == 0) name_ = chunk.name, components_ = chunk.components, a_names_ = chunk.a_names;
+    if (adds_) survey_->add(chunk);
+    for (double v : chunk.x) {
+        if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
+        if (n_ == 0) {
+            // A power of two near the first value's size: the mean and deviations in its units
+            // neither overflow (1e300 x) nor lose an offset (1e8 x) to cancellation.
+            int e = 0;
+            (void)std::frexp(v, &e);
+            unit_ = std::ldexp(1.0, -e);
+            lo_ = hi_ = v;
+        }
+        lo_ = std::min(lo_, v), hi_ = std::max(hi_, v);
+        // Welford's recurrence for the mean and the sum of squared deviations.
+        const double y = v * unit_, delta = y - mean_;
+        ++n_;
+        mean_ += delta / static_cast<double>(n_);
+        m2_ += delta * (y - mean_);
     }
-    for (auto& v : r.column("ln_omega_prefactor"))
-        v -= log_scales;
-    for (auto& [name, value] : r.scalars)
-        if (name == "lambda_min" || name == "lambda_max") value /= sc.scale[0];
-    if (d == 1 && histogram) compare_with_histogram(r, *histogram);
+}
+
+void CanonicalStream::standardise(const mapping::Series& chunk) {
+    u_.resize(chunk.x.size());
+    for (std::size_t k = 0; k < u_.size(); ++k)
+        u_[k] = (chunk.x[k] - centre_) / scale_;
+}
+
+void CanonicalStream::count(const mapping::Series& chunk) {
+    if (reading_ == 1) {
+        // After the survey: the standardisation, the error blocks, and the lambdas that probe
+        // the grid's ends: those that reach x* = lo (lambda > 0) and x* = hi (lambda < 0) within
+        // 1 % of the range, from twice what a Gaussian needs, doubled up to 20 times each way.
+        if (n_ < 2) throw InputError(name_ + ": the canonical route needs at least 2 samples");
+        if (!(m2_ > 0))
+            throw NumericalError(name_ + " is constant in every sample: the canonical route's "
+                                         "Z(lambda) carries no information");
+        centre_ = mean_ / unit_;
+        scale_ = std::sqrt(m2_ / static_cast<double>(n_)) / unit_;
+        lo_u_ = (lo_ - centre_) / scale_, hi_u_ = (hi_ - centre_) / scale_;
+        if (!planned_) plan_ = survey_->plan(), planned_ = true;
+        probes_.clear();
+        for (int side = 0; side < 2; ++side)
+            for (int k = 0; k < 20; ++k)
+                probes_.push_back(std::ldexp(side == 0 ? -2 * lo_u_ : -2 * hi_u_, k));
+        for (double l : probes_)
+            probe_shift_.push_back(std::max(-l * lo_u_, -l * hi_u_));
+        probe_sums_.assign(4 * probes_.size(), 0.0);
+        reading_ = 2;
+    }
+    if (chunk.dim != 1 || chunk.x.size() != chunk.frames * chunk.replicas)
+        throw std::logic_error("CanonicalStream: chunks of another shape");
+    standardise(chunk);
+    const std::size_t P = probes_.size();
+    if (reading_ == 2) {
+        canonical_sums(u_.data(), u_.size(), probes_, probe_shift_, &probe_sums_[0],
+                       &probe_sums_[P], &probe_sums_[2 * P], &probe_sums_[3 * P]);
+        counted_ += chunk.frames;
+        return;
+    }
+    // The third reading: the grid's sums, each error block's samples of the chunk at once.
+    const std::size_t R = chunk.replicas, A = a_names_.size(), G = lambdas_.size();
+    std::vector<std::vector<double>>& members = members_;
+    std::vector<std::vector<double>>& avals = avals_;
+    members.resize(plan_.blocks()), avals.resize(plan_.blocks());
+    std::vector<std::size_t> met;
+    for (std::size_t f = 0; f < chunk.frames; ++f)
+        for (std::size_t r = 0; r < R; ++r) {
+            const std::size_t k = f * R + r, b = plan_.block(counted_ + f, r);
+            if (members[b].empty()) met.push_back(b);
+            members[b].push_back(u_[k]);
+            for (std::size_t j = 0; j < A; ++j)
+                avals[b].push_back(chunk.a[k * A + j]);
+        }
+    for (std::size_t b : met) {
+        auto& m = members[b];
+        canonical_sums(m.data(), m.size(), lambdas_, shift_, blocks_[b].s0.data(),
+                       blocks_[b].s1.data(), blocks_[b].s2.data(), blocks_[b].w2.data());
+        blocks_[b].n += static_cast<double>(m.size());
+        // <A>^lambda: the weighted sums of the carried quantity (plain exp: not the hot path).
+        for (std::size_t g = 0; g < G && A; ++g)
+            for (std::size_t k = 0; k < m.size(); ++k) {
+                double w = std::exp(std::max(-lambdas_[g] * m[k] - shift_[g], -700.0));
+                for (std::size_t j = 0; j < A; ++j)
+                    blocks_[b].sa[g * A + j] += w * avals[b][k * A + j];
+            }
+        m.clear(), avals[b].clear();
+    }
+    counted_ += chunk.frames;
+}
+
+bool CanonicalStream::again() {
+    if (reading_ != 2) return false;
+    // The probes: each end of the grid at the first lambda whose x* gets within 1 % of the
+    // range of the extreme sample, or whose effective sample size has collapsed.
+    const std::size_t P = probes_.size();
+    const double reach = 0.01 * (hi_u_ - lo_u_);
+    auto end_at = [&](std::size_t first, bool low) {
+        for (std::size_t k = first; k < first + 20; ++k) {
+            const double s0 = probe_sums_[k], s1 = probe_sums_[P + k], w2 = probe_sums_[3 * P + k];
+            const double xs = s1 / s0;
+            if (s0 * s0 / w2 < 1.5 || (low ? xs <= lo_u_ + reach : xs >= hi_u_ - reach))
+                return probes_[k];
+        }
+        return 2 * probes_[first + 19];
+    };
+    lmax_ = end_at(0, true), lmin_ = end_at(20, false);
+    const std::size_t G = std::max<std::size_t>(o_.grid, 11);
+    lambdas_.resize(G), shift_.resize(G);
+    for (std::size_t g = 0; g < G; ++g) {
+        lambdas_[g] = lmin_ + (lmax_ - lmin_) * static_cast<double>(g) / static_cast<double>(G - 1);
+        shift_[g] = std::max(-lambdas_[g] * lo_u_, -lambdas_[g] * hi_u_); // no overflow
+    }
+    blocks_.assign(plan_.blocks(), Sums(G, a_names_.size()));
+    counted_ = 0;
+    reading_ = 3;
+    return true;
+}
+
+results::Result CanonicalStream::finish(const results::Result* histogram,
+                                        const std::vector<double>& at) {
+    if (reading_ != 3 || counted_ * plan_.replicas != n_)
+        throw InputError(fmt::format("{}: the canonical route's readings of the series gave other "
+                                     "frames (the file changed in between?)",
+                                     name_));
+    std::vector<double> xs = !at.empty() ? at : o_.at;
+    if (xs.empty() && histogram && !histogram->columns.empty())
+        xs = histogram->columns.front().second;
+    for (auto& v : xs)
+        v = (v - centre_) / scale_;
+    if (xs.empty())
+        for (int k = 0; k < 50; ++k)
+            xs.push_back(lo_u_ + (hi_u_ - lo_u_) * (k + 0.5) / 50);
+    auto r = canonical_result(name_, components_, a_names_, lambdas_, shift_, blocks_, plan_, lmin_,
+                              lmax_, xs, o_);
+    to_units(r, Scaling{{centre_}, {scale_}}, components_);
+    if (histogram) compare_with_histogram(r, *histogram);
     return r;
 }
 

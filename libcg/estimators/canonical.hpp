@@ -13,10 +13,13 @@
 #pragma once
 
 #include "estimators/descriptor.hpp"
+#include "estimators/statistics.hpp"
 #include "mapping/series.hpp"
 #include "results/result.hpp"
 
+#include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace cg::estimators {
@@ -26,6 +29,9 @@ struct CanonicalOptions {
     double min_effective = 100; ///< effective sample size below which a point is cut
     std::vector<double> at; ///< 1-D x values; empty: the bin centres of `histogram`, else 50 points
     std::vector<std::vector<double>> points; ///< n-D x values when there is no histogram
+    /// MB of series above which a trajectory is read in chunks (a scene's; cg omega's
+    /// --stream-above)
+    std::size_t stream_above = 1000;
 };
 /// The options of the estimator as the command line, scenes and Python take them.
 inline const Schema<CanonicalOptions>& canonical_schema() {
@@ -38,6 +44,7 @@ inline const Schema<CanonicalOptions>& canonical_schema() {
               opt("min_effective", OptionType::number,
                   "Effective sample size below which a lambda point is cut")
                   .above_zero());
+        add_stream_option(s);
         return s;
     }();
     return schema;
@@ -47,6 +54,55 @@ inline const Schema<CanonicalOptions>& canonical_schema() {
 /// supplies the x values when none are given and the comparison flags.
 results::Result canonical(const mapping::Series& s, const CanonicalOptions& options,
                           const results::Result* histogram = nullptr);
+
+namespace detail {
+struct CanonicalSums;
+}
+/// canonical() of a 1-D series that comes in chunks, read three times, in memory independent of
+/// its length: survey() takes every chunk first (the mean and spread of X by Welford's
+/// recurrence, its range, and tau_int for the error blocks); count() takes them again twice, the
+/// second reading to probe the ends of the lambda grid (the sums at 20 lambdas each way) and the
+/// third to sum the grid per error block; again(), after the second, says that the third is to
+/// come (false after the third). finish() gives the result. canonical() runs these steps over a
+/// held 1-D series in chunks of 256 frames, so the two agree to the last digit where their error
+/// blocks do (the series mapped in chunks comes in chunks of 256 frames too).
+class CanonicalStream {
+  public:
+    /// `frames`: how many will come.
+    CanonicalStream(const CanonicalOptions& options, std::size_t frames,
+                    std::size_t tau_megabytes = 256);
+    /// With a survey shared by the streams of one series (a scene's): the caller adds each chunk
+    /// of the first reading to it once, before survey().
+    CanonicalStream(const CanonicalOptions& options, std::shared_ptr<SeriesSurvey> shared);
+    /// With the error blocks given (the series held whole: plan_blocks()).
+    CanonicalStream(const CanonicalOptions& options, const BlockPlan& plan);
+    ~CanonicalStream();
+    CanonicalStream(const CanonicalStream&) = delete;
+    CanonicalStream& operator=(const CanonicalStream&) = delete;
+    void survey(const mapping::Series& chunk);
+    void count(const mapping::Series& chunk);
+    bool again();
+    /// `histogram`: the histogram result of the same series (the x values where none are given,
+    /// and the comparison flags); `at`: the x values, before the options' and the histogram's.
+    results::Result finish(const results::Result* histogram = nullptr,
+                           const std::vector<double>& at = {});
+
+  private:
+    void standardise(const mapping::Series& chunk);
+    CanonicalOptions o_;
+    std::shared_ptr<SeriesSurvey> survey_;
+    BlockPlan plan_;
+    bool planned_ = false, adds_ = true;
+    int reading_ = 1;
+    std::string name_;
+    std::vector<std::string> components_, a_names_;
+    std::size_t n_ = 0, counted_ = 0;
+    double unit_ = 1, mean_ = 0, m2_ = 0, lo_ = 0, hi_ = 0;
+    double centre_ = 0, scale_ = 1, lo_u_ = 0, hi_u_ = 0, lmin_ = 0, lmax_ = 0;
+    std::vector<double> u_, probes_, probe_shift_, probe_sums_, lambdas_, shift_;
+    std::vector<detail::CanonicalSums> blocks_;
+    std::vector<std::vector<double>> members_, avals_;
+};
 
 /// The kernel: for each lambda of `lambdas`, sum_k exp(-lambda x_k - shift) and the moments
 /// sum x w, sum x^2 w, sum w^2 over n samples, into s0, s1, s2, w2 (added to). shift[g] must be

@@ -540,7 +540,15 @@ results::Result kramers_moyal(const mapping::Series& s, const KramersMoyalOption
 KramersMoyalStream::KramersMoyalStream(const KramersMoyalOptions& o, std::size_t frames,
                                        std::size_t tau_megabytes, const Ranks* ranks)
     : o_(o), expected_(frames), tau_megabytes_(tau_megabytes),
-      survey_(frames, tau_megabytes, ranks) {
+      survey_(std::make_shared<SeriesSurvey>(frames, tau_megabytes, ranks)) {
+    if (o_.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
+}
+
+KramersMoyalStream::KramersMoyalStream(const KramersMoyalOptions& o, std::size_t frames,
+                                       std::shared_ptr<SeriesSurvey> shared,
+                                       std::size_t tau_megabytes)
+    : o_(o), expected_(frames), tau_megabytes_(tau_megabytes), survey_(std::move(shared)),
+      adds_(false) {
     if (o_.lags.empty()) throw InputError("Kramers-Moyal moments need at least one lag");
 }
 
@@ -554,14 +562,15 @@ KramersMoyalStream::~KramersMoyalStream() = default;
 
 void KramersMoyalStream::survey(const mapping::Series& chunk) {
     if (sums_) throw std::logic_error("KramersMoyalStream::survey after count");
-    const bool first = survey_.frames() == 0;
-    survey_.add(chunk);
+    const bool first = !surveyed_;
+    surveyed_ = true;
+    if (adds_) survey_->add(chunk);
     for (double v : chunk.x)
         sum_ += v;
     // velocity_time's series: exact velocities, of every frame.
     const bool exact = chunk.xdot.size() == chunk.x.size() &&
                        chunk.xdot_route.find("velocities") != std::string::npos;
-    if (first && survey_.parallel()) {
+    if (first && survey_->parallel()) {
         // Under mpirun the ranks take velocities where rank 0 has them (each rank's first
         // chunk, a collective), shifted by its first frame's, so that their sums add up.
         const std::size_t copies = chunk.replicas * chunk.dim;
@@ -571,7 +580,7 @@ void KramersMoyalStream::survey(const mapping::Series& chunk) {
             std::copy(chunk.xdot.begin(), chunk.xdot.begin() + static_cast<std::ptrdiff_t>(copies),
                       shift.begin() + 1);
         }
-        survey_.ranks()->broadcast(shift);
+        survey_->ranks()->broadcast(shift);
         if (shift[0] != 0) {
             make_velocity_stream(chunk);
             vel_->shift_by(shift.data() + 1);
@@ -597,35 +606,35 @@ void KramersMoyalStream::make_velocity_stream(const mapping::Series& chunk) {
 }
 
 const double* KramersMoyalStream::kept(std::size_t t) const {
-    const std::size_t per = survey_.replicas() * survey_.dim();
+    const std::size_t per = survey_->replicas() * survey_->dim();
     return &ring_[(t % (lags_.back() + 1)) * per];
 }
 
 void KramersMoyalStream::origin(std::size_t t, std::size_t within) {
-    const std::size_t R = survey_.replicas(), D = survey_.dim();
+    const std::size_t R = survey_->replicas(), D = survey_->dim();
     for (std::size_t r = 0; r < R; ++r)
         sums_->add(*bins_, plan_.block(t, r), kept(t) + r * D, within,
                    [&](std::size_t l) { return kept(t + lags_[l]) + r * D; });
 }
 
 void KramersMoyalStream::count(const mapping::Series& chunk) {
-    const std::size_t dim = survey_.dim(), replicas = survey_.replicas();
+    const std::size_t dim = survey_->dim(), replicas = survey_->replicas();
     const std::size_t per = replicas * dim;
     if (!sums_) {
-        if (survey_.frames() == 0 || replicas == 0)
+        if (survey_->frames() == 0 || replicas == 0)
             throw InputError("Kramers-Moyal moments of an empty series");
-        plan_ = survey_.plan(); // under mpirun also every rank's frames
-        const std::size_t n = survey_.total_frames();
-        lags_ = checked_lags(o_.lags, n, chunk.source, survey_.name());
-        first_ = survey_.first_frame(), own_ = first_ + survey_.frames();
+        plan_ = survey_->plan(); // under mpirun also every rank's frames
+        const std::size_t n = survey_->total_frames();
+        lags_ = checked_lags(o_.lags, n, chunk.source, survey_->name());
+        first_ = survey_->first_frame(), own_ = first_ + survey_->frames();
         end_ = std::min(n, own_ + lags_.back());
-        if (survey_.parallel()) { // the mean of X over every rank's frames
+        if (survey_->parallel()) { // the mean of X over every rank's frames
             std::vector<double> sum{sum_};
-            survey_.ranks()->sum(sum);
-            survey_.ranks()->broadcast(sum);
+            survey_->ranks()->sum(sum);
+            survey_->ranks()->broadcast(sum);
             sum_ = sum[0];
         }
-        bins_ = survey_.bins(o_.bins, o_.range, o_.axes);
+        bins_ = survey_->bins(o_.bins, o_.range, o_.axes);
         sums_ = std::make_unique<detail::MomentSums>(plan_.blocks(), dim, lags_.size(), *bins_);
         ring_.assign((lags_.back() + 1) * per, 0.0);
     }
@@ -635,12 +644,12 @@ void KramersMoyalStream::count(const mapping::Series& chunk) {
     // Past end_ (a rank that reads into the next ranks' frames for its last origins' lags):
     // frames it does not need.
     const std::size_t needed = first_ + counted_ >= end_ ? 0 : end_ - first_ - counted_;
-    if (chunk.frames > needed && end_ == survey_.total_frames())
+    if (chunk.frames > needed && end_ == survey_->total_frames())
         throw InputError(fmt::format("{}: the second reading gives more than the {} frames of "
                                      "the first (the file changed in between?)",
                                      chunk.source, end_ - first_));
     const std::size_t frames = std::min(chunk.frames, needed);
-    const std::size_t n = survey_.total_frames();
+    const std::size_t n = survey_->total_frames();
     const double nall = static_cast<double>(n * per), mean = sum_ / nall;
     const std::size_t l0 = lags_.front(), longest = lags_.back(), L = lags_.size();
     const double m = static_cast<double>((n - l0) * per);
@@ -672,12 +681,12 @@ results::Result KramersMoyalStream::finish(const mapping::Series& header) {
         throw InputError(fmt::format("{}the second reading of the series gave {} frames, the "
                                      "first {} (the file changed in between?{})",
                                      source_.empty() ? "" : source_ + ": ", counted_,
-                                     sums_ ? end_ - first_ : survey_.frames(),
-                                     end_ < survey_.total_frames()
+                                     sums_ ? end_ - first_ : survey_->frames(),
+                                     end_ < survey_->total_frames()
                                          ? ", or more than 64 repeated steps left out after this "
                                            "rank's frames"
                                          : ""));
-    const std::size_t n = survey_.total_frames();
+    const std::size_t n = survey_->total_frames();
     // The origins whose longest lag falls beyond the end: the lags that do not.
     for (std::size_t t = std::max(first_, n > lags_.back() ? n - lags_.back() : 0); t < own_; ++t) {
         std::size_t within = 0;
@@ -687,10 +696,10 @@ results::Result KramersMoyalStream::finish(const mapping::Series& header) {
     }
     std::vector<double> vel_cov;
     bool with_vel = vel_ && !vel_lost_;
-    if (survey_.parallel()) {
+    if (survey_->parallel()) {
         // Every rank's sums added at rank 0 (dense bins: the same on every rank), with the
         // velocities' where no rank lost them.
-        const Ranks& ranks = *survey_.ranks();
+        const Ranks& ranks = *survey_->ranks();
         auto& c = *sums_;
         c.grow(bins_->size());
         const bool sparse = !bins_->dense();
@@ -723,7 +732,7 @@ results::Result KramersMoyalStream::finish(const mapping::Series& header) {
     } else if (with_vel && n >= 8) {
         vel_cov = vel_->summed_autocovariance();
     }
-    MomentsOf of{survey_.name(), header.unwrapping, survey_.components(),
+    MomentsOf of{survey_->name(), header.unwrapping, survey_->components(),
                  mapping::time_step(header), header.dt.has_value()};
     // Summed to its first zero: fewer lags than the series held whole would take matter only
     // where it has none within them.
@@ -736,7 +745,7 @@ results::Result KramersMoyalStream::finish(const mapping::Series& header) {
     }
     of.too_long = var_ > 0 && msd_ > var_;
     auto r = moments_result(of, lags_, *bins_, plan_, *sums_, o_);
-    if (auto note = survey_.tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
+    if (auto note = survey_->tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
     if (short_of_zero)
         r.info.emplace_back("velocity_correlation",
                             fmt::format("summed to at most {} lags (streamed), not to the {} of "

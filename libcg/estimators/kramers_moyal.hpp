@@ -67,6 +67,10 @@ class KramersMoyalStream {
     /// adds the ranks' sums at rank 0, which alone has the result.
     KramersMoyalStream(const KramersMoyalOptions& options, std::size_t frames,
                        std::size_t tau_megabytes = 256, const Ranks* ranks = nullptr);
+    /// With a survey shared by the streams of one series (the propagator's): the caller adds
+    /// each chunk of the first reading to it once, before survey().
+    KramersMoyalStream(const KramersMoyalOptions& options, std::size_t frames,
+                       std::shared_ptr<SeriesSurvey> shared, std::size_t tau_megabytes = 256);
     ~KramersMoyalStream();
     KramersMoyalStream(const KramersMoyalStream&) = delete;
     KramersMoyalStream& operator=(const KramersMoyalStream&) = delete;
@@ -82,7 +86,8 @@ class KramersMoyalStream {
     void make_velocity_stream(const mapping::Series& chunk);
     KramersMoyalOptions o_;
     std::size_t expected_, tau_megabytes_;
-    SeriesSurvey survey_;
+    std::shared_ptr<SeriesSurvey> survey_;
+    bool adds_ = true, surveyed_ = false;       // survey() adds to survey_; a chunk came
     double sum_ = 0, var_ = 0, msd_ = 0;        // of X: lags_beyond_relaxation's sums
     std::unique_ptr<IntegratedTimeStream> vel_; // of Ẋ from velocities, else none
     bool vel_lost_ = false;                     // a chunk without them after one with

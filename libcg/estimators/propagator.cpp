@@ -570,7 +570,12 @@ void cross_check_propagator(results::Result& prop, const results::Result& gk) {
 
 PropagatorStream::PropagatorStream(const PropagatorOptions& o, std::size_t frames,
                                    std::size_t tau_megabytes)
-    : o_(o), survey_(std::make_unique<SeriesSurvey>(frames, tau_megabytes)) {
+    : o_(o), survey_(std::make_shared<SeriesSurvey>(frames, tau_megabytes)) {
+    if (o_.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
+}
+
+PropagatorStream::PropagatorStream(const PropagatorOptions& o, std::shared_ptr<SeriesSurvey> shared)
+    : o_(o), survey_(std::move(shared)), adds_(false) {
     if (o_.lags.empty()) throw InputError("the propagator estimate needs at least one lag");
 }
 
@@ -582,7 +587,7 @@ void PropagatorStream::survey(const mapping::Series& chunk) {
         throw InputError(fmt::format("{}: the propagator estimate is for a 1-D variable ({} "
                                      "components given)",
                                      chunk.name, chunk.dim));
-    survey_->add(chunk);
+    if (adds_) survey_->add(chunk);
 }
 
 void PropagatorStream::between(const mapping::Series& header) {

@@ -68,6 +68,9 @@ class PropagatorStream {
   public:
     PropagatorStream(const PropagatorOptions& options, std::size_t frames,
                      std::size_t tau_megabytes = 256);
+    /// With a survey shared by the streams of one series (Kramers-Moyal's): the caller adds each
+    /// chunk of the first reading to it once, before survey().
+    PropagatorStream(const PropagatorOptions& options, std::shared_ptr<SeriesSurvey> shared);
     ~PropagatorStream();
     PropagatorStream(const PropagatorStream&) = delete;
     PropagatorStream& operator=(const PropagatorStream&) = delete;
@@ -78,7 +81,8 @@ class PropagatorStream {
 
   private:
     PropagatorOptions o_;
-    std::unique_ptr<SeriesSurvey> survey_;
+    std::shared_ptr<SeriesSurvey> survey_;
+    bool adds_ = true; // survey() adds the chunks to survey_ (not where it is shared)
     std::vector<std::size_t> lags_;
     double dt_ = 1;
     bool has_dt_ = false;

@@ -205,17 +205,20 @@ Command analyze_command() {
                             out.push_back(std::move(r));
                     return out;
                 };
-                // Read twice in chunks where the series is large and every estimator named
-                // streams: not the canonical route, the propagator on one process only, and
-                // Green-Kubo only by the self-diffusion preset (on one process). Above the
-                // smallest stream_above of the sections named.
+                // Read in chunks (twice, three times for a canonical route) where the series is
+                // large and every estimator named streams: the canonical routes and the
+                // propagator on one process (the canonical routes of a 1-D X), and Green-Kubo
+                // only by the self-diffusion preset (on one process). Above the smallest
+                // stream_above of the sections named.
                 const auto* ranks = parallel::ranks();
                 const bool parallel = ranks && ranks->parallel();
                 const bool gk_streams =
                     s.has("green_kubo") &&
                     estimators::TransportStream::applies(gk, !var.columns.empty()) && !parallel;
-                const bool streams = !s.has("canonical") && !(s.has("propagator") && parallel) &&
-                                     !(s.has("average") && avo.canonical) &&
+                // The canonical routes on one process, of a 1-D X.
+                const bool canonical = s.has("canonical") || (s.has("average") && avo.canonical);
+                const bool streams = (!canonical || (!parallel && var.components_known() == 1)) &&
+                                     !(s.has("propagator") && parallel) &&
                                      (!s.has("green_kubo") || gk_streams) &&
                                      may_read_twice(var, files, in, true);
                 std::vector<results::Result> out;
@@ -224,8 +227,12 @@ Command analyze_command() {
                 if (streams) {
                     EstimatorsStream::Named named;
                     std::size_t above = std::numeric_limits<std::size_t>::max();
-                    if (s.has("histogram"))
+                    const estimators::CanonicalOptions cao; // at the bins of <A>^x
+                    if (s.has("histogram") || s.has("canonical"))
                         named.histogram = &ho, above = std::min(above, ho.stream_above);
+                    if (s.has("canonical"))
+                        named.canonical = &co, above = std::min(above, co.stream_above);
+                    if (s.has("average") && avo.canonical) named.average_canonical = &cao;
                     if (s.has("drift"))
                         named.drift = &dro, above = std::min(above, dro.stream_above);
                     if (s.has("average"))

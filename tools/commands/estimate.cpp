@@ -57,7 +57,7 @@ Command omega_command() {
                 o->histogram.add_to(app);
                 app.add_flag("--canonical", o->canonical,
                              "Also the canonical route Z(lambda) (1-D variables)");
-                o->lambda.add_to(app, "lambda-");
+                o->lambda.add_to(app, "lambda-", {"stream_above"});
                 return [o, &common, &app]() -> int {
                     results::Provenance prov;
                     prov.command = "omega";
@@ -68,6 +68,26 @@ Command omega_command() {
                     var.wrap_by_default = true;
                     o->histogram.check_bins(var.components_known());
                     const InputOptions in = o->in.given();
+                    const bool parallel = parallel::ranks() && parallel::ranks()->parallel();
+                    if (o->canonical && !parallel && var.components_known() == 1 &&
+                        may_read_twice(var, o->files, in, true)) {
+                        // The histogram and the canonical route: read three times.
+                        EstimatorsStream::Named named;
+                        named.histogram = &ho;
+                        named.canonical = &co;
+                        auto [out, s] = read_twice<EstimatorsStream>(
+                            var, o->files, in, common, prov, ho.stream_above, false,
+                            [&named](std::size_t n, const estimators::Ranks* ranks) {
+                                return std::make_unique<EstimatorsStream>(named, n, ranks);
+                            },
+                            [&ho, &co](const mapping::Series& whole) {
+                                std::vector<results::Result> out{estimators::histogram(whole, ho)};
+                                out.push_back(estimators::canonical(whole, co, &out.front()));
+                                return out;
+                            });
+                        report(out, prov, common, o->output, &s);
+                        return 0;
+                    }
                     if (!o->canonical && may_read_twice(var, o->files, in, true)) {
                         using estimators::HistogramStream;
                         auto [out, s] = read_twice<HistogramStream>(
@@ -155,6 +175,30 @@ Command average_command() {
                 var.wrap_by_default = true;
                 o->average.check_bins(var.components_known());
                 const InputOptions in = o->in.given();
+                const bool parallel = parallel::ranks() && parallel::ranks()->parallel();
+                const estimators::CanonicalOptions cao; // at the bins of <A>^x
+                if (co.canonical && !parallel && var.components_known() == 1 &&
+                    may_read_twice(var, o->files, in, true)) {
+                    // <A>^x and its canonical route: read three times.
+                    EstimatorsStream::Named named;
+                    named.average = &co;
+                    named.average_canonical = &cao;
+                    auto [out, s] = read_twice<EstimatorsStream>(
+                        var, o->files, in, common, prov, co.stream_above, false,
+                        [&named](std::size_t n, const estimators::Ranks* ranks) {
+                            return std::make_unique<EstimatorsStream>(named, n, ranks);
+                        },
+                        [&co](const mapping::Series& whole) {
+                            std::vector<results::Result> out{estimators::conditional_average(
+                                whole, whole.a, whole.a_names.size(), whole.a_names, co)};
+                            estimators::CanonicalOptions at;
+                            at.at = out.front().columns.front().second;
+                            out.push_back(estimators::canonical(whole, at));
+                            return out;
+                        });
+                    report(out, prov, common, o->output, &s);
+                    return 0;
+                }
                 if (!co.canonical && may_read_twice(var, o->files, in, true)) {
                     using estimators::ConditionalStream;
                     auto [out, s] = read_twice<ConditionalStream>(
