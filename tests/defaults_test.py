@@ -115,7 +115,8 @@ except ImportError as e:
 if cg is not None:
     flags = {  # command: [(descriptor, key, flag)], as the command line declares them
         "omega": [("histogram", k, None) for k in d["histogram"]] +
-                 [("canonical", k, "lambda_" + k) for k in d["canonical"]],
+                 [("canonical", k, "lambda_" + k) for k in d["canonical"]
+                  if k != "stream_above"],  # --stream-above is the histogram's
         "drift": [("drift", k, None) for k in d["drift"]],
         "average": [("average", k, None) for k in d["average"]],
         "km": [("kramers_moyal", k, None) for k in d["kramers_moyal"]] +
