@@ -112,6 +112,16 @@ check("unevenly spaced" in p.stderr, f"omega of uneven steps warns: {p.stderr[:3
 with open(d("lj.gro"), "rb") as f:
     open(s("cut.gro"), "wb").write(f.read(9000))
 error(["info", s("cut.gro")], "cut.gro", "frame 0", "no complete frame")
+# The analyses say the same of a file cut within its first frame (they said "no frame
+# selected"), held or streamed; a selection past the end says how many frames there are.
+open(s("cut-first.dump"), "w").write(text[:3000])
+for extra in ([], ["--stream-above", "0"], ["--begin", "3"]):
+    error(["omega", s("cut-first.dump"), "--components", "z", *extra], "cut-first.dump",
+          "frame 0", "no complete frame")
+error(["km", s("cut-first.dump"), "--lags", "1"], "cut-first.dump", "no complete frame")
+for extra in ([], ["--stream-above", "0"]):
+    error(["omega", d("lj.dump"), "--begin", "5000", *extra], "lj.dump", "no frame selected",
+          "51 frames")
 
 # Values that are no numbers: a range to infinity, a scene's time step.
 error(["omega", d("lj.dump"), "--range", "0:inf"], "--range 0:inf", "finite")

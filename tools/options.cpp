@@ -708,7 +708,11 @@ mapping::Series VariableOptions::series(const std::vector<std::string>& files,
         const std::size_t b = selection.begin.value_or(0),
                           e = std::min(selection.end.value_or(n), n);
         const std::size_t count = e > b ? (e - b + stride - 1) / stride : 0;
-        if (count == 0) throw InputError(file + ": no frame selected");
+        if (count == 0 && n == 0)
+            throw FormatError(Place{file, 0, -1, 0},
+                              "no complete frame: the file is cut off within its first frame");
+        if (count == 0)
+            throw InputError(fmt::format("{}: no frame selected (the run has {} frames)", file, n));
         if (split && count < 2 * ranks->size)
             throw InputError(fmt::format("{}: {} frames selected for {} ranks: each rank needs "
                                          "at least 2 (run with fewer ranks)",

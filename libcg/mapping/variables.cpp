@@ -848,7 +848,15 @@ Series map_trajectory(io::Reader& reader, const io::FrameSelection& selection,
     if (!spec.index_file.empty()) groups = io::read_index(spec.index_file);
     io::SelectedFrames frames(reader, selection);
     Frame f;
-    if (!frames.next(f)) throw InputError(reader.path() + ": no frame selected");
+    if (!frames.next(f)) {
+        // Nothing from the first frame on: the file has no complete frame (a run cut off in its
+        // first, which the reader warned of), not a selection that missed them.
+        if (selection.begin.value_or(0) == 0 && selection.end.value_or(1) > 0 &&
+            !selection.time_begin && !selection.time_end)
+            throw FormatError(Place{reader.path(), 0, -1, 0},
+                              "no complete frame: the file is cut off within its first frame");
+        throw InputError(reader.path() + ": no frame selected");
+    }
     std::optional<io::Topology> subset;
     if (topology && topology->natoms != f.natoms) {
         subset =
