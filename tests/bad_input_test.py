@@ -123,6 +123,11 @@ for extra in ([], ["--stream-above", "0"]):
     error(["omega", d("lj.dump"), "--begin", "5000", *extra], "lj.dump", "no frame selected",
           "51 frames")
 
+# An option the command has not, with a value: named, with the nearest one (CLI11 took the value
+# for a file: "File does not exist: 5").
+error(["omega", d("lj.dump"), "--bin", "5"], "cg omega has no option --bin", "--bins")
+error(["gk", d("lj.dump"), "--max-lags=5"], "cg gk has no option --max-lags", "--max-lag")
+
 # Values that are no numbers: a range to infinity, a scene's time step.
 error(["omega", d("lj.dump"), "--range", "0:inf"], "--range 0:inf", "finite")
 for bad in ("-0.005", "0", "nan", "inf"):

@@ -2,6 +2,7 @@
 
 #include "command.hpp"
 #include "core/error.hpp"
+#include "core/strings.hpp"
 #include "options.hpp"
 #include "parallel.hpp"
 
@@ -116,9 +117,29 @@ int run(const std::vector<std::string>& args, bool print) {
         if (print) return a.app.exit(e);
         throw InputError(CG_VERSION);
     } catch (const CLI::ParseError& e) {
-        // One line and exit 1 like every other input error (CLI11's own codes are 100+).
-        const std::string message =
+        // One line and exit 1 like every other input error (CLI11's own codes are 100+). An
+        // option the subcommand does not have is named first: CLI11 would take its value for a
+        // file ("File does not exist: 5" for --bin 5).
+        std::string message =
             fmt::format("{} ({} --help lists the options)", e.what(), a.subcommand());
+        if (const CLI::App* sub = known ? a.app.get_subcommand(args.front()) : nullptr) {
+            std::vector<std::string> flags;
+            for (const auto* opt : sub->get_options())
+                for (const auto& name : opt->get_lnames())
+                    flags.push_back("--" + name);
+            for (std::size_t k = 1; k < args.size(); ++k) {
+                if (args[k] == "--") break;
+                const std::string flag = args[k].substr(0, args[k].find('='));
+                if (flag.size() > 2 && flag.compare(0, 2, "--") == 0 &&
+                    std::find(flags.begin(), flags.end(), flag) == flags.end()) {
+                    const std::string near = nearest(flag, flags);
+                    message = fmt::format(
+                        "{} has no option {}{} ({} --help lists the options)", a.subcommand(), flag,
+                        near.empty() ? "" : " (did you mean " + near + "?)", a.subcommand());
+                    break;
+                }
+            }
+        }
         if (!print) throw InputError(message);
         say_error(message);
         return 1;
