@@ -343,6 +343,12 @@ with h5py.File(p("open.h5md"), "w") as f:
     box.attrs["boundary"] = np.array([b"none"] * 3, dtype="S4")
     pos = f.create_group("particles/all/position")
     pos["value"], pos["step"], pos["time"] = walk, np.arange(400), 0.5 * np.arange(400)
+# --timestep in place of the stored times (0.5 a step): the note once, naming the run's first
+# frame that differs, as one process says it (each rank said it of its own first frame).
+_, e1 = run(0, "omega", p("open.h5md"), "--components", "x", "--timestep", "0.25")
+_, e2 = run(3, "omega", p("open.h5md"), "--components", "x", "--timestep", "0.25")
+check(e1.count("in place of the stored times") == 1 and e1 == e2,
+      f"the --timestep note once under 3 ranks, as one process: {e2.strip()[:400]}")
 one, _ = run(0, "km", p("open.h5md"), "--components", "x", "--lags", "1,2")
 rs, err = run(2, "km", p("open.h5md"), "--components", "x", "--lags", "1,2")
 check(one[0]["info"]["unwrapping"] == "none (no periodic direction)" and

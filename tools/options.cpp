@@ -319,10 +319,20 @@ void RankWarnings::say(const estimators::Ranks& ranks, const Common& common,
                        const std::function<bool(const std::string&)>& drop) {
     if (!on_) return;
     set_warning_sink(before_), on_ = false;
+    // A note a run gives once, which each rank gives at its own first frame (--timestep's
+    // times in place of the stored ones): rank 0's, the one process's, alone.
+    auto once_a_run = [](const std::string& m) {
+        const auto k = m.find("in place of the stored times (");
+        return k == std::string::npos ? std::string() : m.substr(0, k);
+    };
     std::vector<std::string> said;
-    for (const auto& m : ranks.gather_text(held_))
-        if (!(drop && drop(m)) && std::find(said.begin(), said.end(), m) == said.end())
-            said.push_back(m), warn(common, m);
+    for (const auto& m : ranks.gather_text(held_)) {
+        const std::string key = once_a_run(m);
+        const bool again = std::any_of(said.begin(), said.end(), [&](const std::string& t) {
+            return t == m || (!key.empty() && once_a_run(t) == key);
+        });
+        if (!(drop && drop(m)) && !again) said.push_back(m), warn(common, m);
+    }
 }
 
 namespace {
