@@ -390,6 +390,39 @@ compare_scene("Omega, km and the propagator", [lj], 'components = "z"',
               {"histogram": "bins = 10", "kramers_moyal": "lags = [1, 2]",
                "propagator": "lags = [1, 2]"})
 
+# Frozen atoms, each at its own z (a wall): no copy moves, so X never decorrelates in time and
+# tau_int does not converge, the errors coming from groups of atoms, streamed as held (streamed,
+# each copy's own autocovariance was exactly 0 and tau_int 0.5: 100 time blocks, errors of 0).
+lines, atom = [], None
+for line in text.splitlines():
+    if line.startswith("ITEM: ATOMS"):
+        cols = line.split()[2:]
+        atom = (cols.index("id"), cols.index("z"))
+        lines.append(line)
+    elif line.startswith("ITEM:"):
+        atom = None
+        lines.append(line)
+    elif atom:
+        f = line.split()
+        f[atom[1]] = f"{0.02 * int(f[atom[0]]):.4f}"
+        lines.append(" ".join(f))
+    else:
+        lines.append(line)
+with open(p("frozen.dump"), "w") as f:
+    f.write("\n".join(lines) + "\n")
+for command, extra in (("omega", ["--canonical"]), ("drift", []),
+                       ("km", ["--unwrap", "none", "--propagator", "2,4", "--lags", "1,2"])):
+    r = compare_both("frozen atoms", command, {"omega": ["histogram", "canonical"],
+                                               "drift": ["drift"],
+                                               "km": ["kramers-moyal", "propagator"]}[command],
+                     "three times" if command == "omega" else "twice", p("frozen.dump"),
+                     "--components", "z", *extra)
+    check(r[0]["scalars"]["tau_int_frames"] == 25.5 and
+          r[0]["info"]["error_blocks"].startswith("1 time blocks x "),
+          f"{command}, frozen atoms: tau_int not converged (25.5 frames, half the run), the "
+          f"errors from groups of atoms: {r[0]['scalars'].get('tau_int_frames')}, "
+          f"{r[0]['info'].get('error_blocks')}")
+
 # Under the threshold the series is held (0.1 MB under --stream-above 1).
 s, _ = omega(lj, "--components", "z", "--stream-above", "1")
 check("memory" not in s["info"], f"0.1 MB under --stream-above 1: held: {s['info']}")

@@ -333,15 +333,42 @@ IntegratedTime integrated_time(const std::vector<double>& rho, double c) {
 }
 
 namespace {
-// tau_int of one component's autocovariance `cov` (normalised here), kept in `worst` where it is
-// the slowest so far (or the first that did not converge): the slowest decides the error bars.
-void take_slowest(std::vector<double>& cov, IntegratedTime& worst) {
+// tau_int of one component's autocovariance `cov` (summed over the copies, each about its own
+// mean; normalised here), kept in `worst` where it is the slowest so far (or the first that did
+// not converge): the slowest decides the error bars. `between`: the copies' means' squared
+// deviations from their mean, summed (0 where the means are all one value). Copies that differ
+// but none of which moves (frozen atoms, each at its own place) never decorrelate: tau_int does
+// not converge within the lags, and the errors come from groups of copies. (Their own
+// autocovariance is zero, or the rounding of their means.)
+void take_slowest(std::vector<double>& cov, IntegratedTime& worst, double between) {
     const double c0 = cov[0];
+    if (between > 0 && !(c0 > 1e-20 * between)) {
+        IntegratedTime it;
+        it.window = cov.size() - 1;
+        it.tau = 0.5 + static_cast<double>(it.window);
+        it.converged = false;
+        if (it.tau > worst.tau || worst.converged) worst = it;
+        return;
+    }
     if (!(c0 > 0)) return; // constant: no correlation to speak of
     for (auto& v : cov)
         v /= c0;
     auto it = integrated_time(cov);
     if (it.tau > worst.tau || (!it.converged && worst.converged)) worst = it;
+}
+
+// The squared deviations of the copies' means from their mean, summed; 0 where they are one.
+double spread_of_means(const std::vector<double>& means) {
+    if (means.empty() || *std::min_element(means.begin(), means.end()) ==
+                             *std::max_element(means.begin(), means.end()))
+        return 0;
+    double m = 0, s = 0;
+    for (double v : means)
+        m += v;
+    m /= static_cast<double>(means.size());
+    for (double v : means)
+        s += (v - m) * (v - m);
+    return s;
 }
 } // namespace
 
@@ -358,15 +385,18 @@ IntegratedTime integrated_time(const std::vector<double>& x, std::size_t frames,
         // In units of the component's spread about its mean: the same tau for x, x + 1e8 and
         // 1e300 x (products of raw values would cancel, overflow or underflow).
         const Scaling sc = scaling_of(x.data() + c, frames * replicas, 1, dim);
-        std::vector<double> cov(max_lag + 1, 0.0);
+        std::vector<double> cov(max_lag + 1, 0.0), means(replicas, 0.0);
         for (std::size_t r = 0; r < replicas; ++r) {
-            for (std::size_t t = 0; t < frames; ++t)
+            for (std::size_t t = 0; t < frames; ++t) {
                 one_replica[t] = (x[(t * replicas + r) * dim + c] - sc.centre[0]) / sc.scale[0];
+                means[r] += one_replica[t];
+            }
+            means[r] /= static_cast<double>(frames);
             auto one = autocovariance(one_replica.data(), frames, max_lag, 1);
             for (std::size_t t = 0; t <= max_lag; ++t)
                 cov[t] += one[t];
         }
-        take_slowest(cov, worst);
+        take_slowest(cov, worst, spread_of_means(means));
     }
     return worst;
 }
@@ -515,8 +545,13 @@ IntegratedTime IntegratedTimeStream::finish() {
         worst.converged = false;
         return worst;
     }
-    for (auto& cov : covariances()) {
-        take_slowest(cov, worst);
+    auto all = covariances();
+    for (std::size_t c = 0; c < all.size(); ++c) {
+        // The copies' means, for copies that differ but do not move.
+        std::vector<double> means(R_);
+        for (std::size_t r = 0; r < R_; ++r)
+            means[r] = shift_[r * d_ + c] + total_[r * d_ + c] / static_cast<double>(n_);
+        take_slowest(all[c], worst, spread_of_means(means));
     }
     return worst;
 }

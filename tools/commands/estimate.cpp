@@ -81,9 +81,9 @@ Command omega_command() {
                                 return std::make_unique<EstimatorsStream>(named, n, ranks);
                             },
                             [&ho, &co](const mapping::Series& whole) {
-                                std::vector<results::Result> out{estimators::histogram(whole, ho)};
-                                out.push_back(estimators::canonical(whole, co, &out.front()));
-                                return out;
+                                std::vector<results::Result> rs{estimators::histogram(whole, ho)};
+                                rs.push_back(estimators::canonical(whole, co, &rs.front()));
+                                return rs;
                             });
                         report(out, prov, common, o->output, &s);
                         return 0;
@@ -189,12 +189,12 @@ Command average_command() {
                             return std::make_unique<EstimatorsStream>(named, n, ranks);
                         },
                         [&co](const mapping::Series& whole) {
-                            std::vector<results::Result> out{estimators::conditional_average(
+                            std::vector<results::Result> rs{estimators::conditional_average(
                                 whole, whole.a, whole.a_names.size(), whole.a_names, co)};
                             estimators::CanonicalOptions at;
-                            at.at = out.front().columns.front().second;
-                            out.push_back(estimators::canonical(whole, at));
-                            return out;
+                            at.at = rs.front().columns.front().second;
+                            rs.push_back(estimators::canonical(whole, at));
+                            return rs;
                         });
                     report(out, prov, common, o->output, &s);
                     return 0;
@@ -217,9 +217,9 @@ Command average_command() {
                 std::vector<results::Result> out{
                     estimators::conditional_average(s, s.a, s.a_names.size(), s.a_names, co)};
                 if (co.canonical) {
-                    estimators::CanonicalOptions cao;
-                    cao.at = out.front().columns.front().second;
-                    out.push_back(estimators::canonical(s, cao));
+                    estimators::CanonicalOptions at;
+                    at.at = out.front().columns.front().second;
+                    out.push_back(estimators::canonical(s, at));
                 }
                 report(out, prov, common, o->output, &s);
                 return 0;
