@@ -128,6 +128,15 @@ for extra in ([], ["--stream-above", "0"]):
 error(["omega", d("lj.dump"), "--bin", "5"], "cg omega has no option --bin", "--bins")
 error(["gk", d("lj.dump"), "--max-lags=5"], "cg gk has no option --max-lags", "--max-lag")
 
+# The propagator's bins (at least 3) checked before the input is read, on the command line and
+# in a scene (it failed after reading, naming no option).
+error(["km", d("lj.dump"), "--components", "z", "--propagator", "5,10", "--bins", "2"],
+      "--bins 2", "at least 3 bins")
+with open(s("prop.toml"), "w") as f:
+    f.write(f"[input]\nfile = '{d('lj.dump')}'\n[variable]\ncomponents = 'z'\n"
+            "[propagator]\nbins = 2\nlags = [1]\n")
+error(["analyze", s("prop.toml")], "prop.toml", "[propagator] bins = 2", "at least 3 bins")
+
 # Values that are no numbers: a range to infinity, a scene's time step.
 error(["omega", d("lj.dump"), "--range", "0:inf"], "--range 0:inf", "finite")
 for bad in ("-0.005", "0", "nan", "inf"):

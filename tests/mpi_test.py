@@ -109,9 +109,11 @@ def same(a, b):
         # it carries their rounding (a few 1e-16 apart when the ranks sum a time block in two
         # parts) amplified some 200 times. It is judged on the scale of the lag values it is
         # made from.
-        lagged = [c for c in a["columns"] if c.startswith(name + "_lag") and
-                  not c.endswith("_error")]
-        if lagged and name.startswith(("D1_", "D2_")) and not name.endswith("_error"):
+        # Its error likewise, on the scale of the lag values' errors.
+        base, tail = (name[:-6], "_error") if name.endswith("_error") else (name, "")
+        lagged = [c for c in a["columns"] if c.startswith(base + "_lag") and
+                  c.endswith("_error") == bool(tail)]
+        if lagged and base.startswith(("D1_", "D2_")) and "_lag" not in base:
             y = b["columns"][name]
             if len(x) != len(y) or [u is None for u in x] != [v is None for v in y]:
                 return float("inf")

@@ -390,6 +390,24 @@ compare_scene("Omega, km and the propagator", [lj], 'components = "z"',
               {"histogram": "bins = 10", "kramers_moyal": "lags = [1, 2]",
                "propagator": "lags = [1, 2]"})
 
+# A lag past the run: Kramers-Moyal's error first, held or streamed (streamed, the propagator's
+# lags were checked first).
+with open(p("two.dump"), "w") as f:
+    f.write("".join(frames[:2]))
+_, e1 = run("km", p("two.dump"), "--lags", "1,2", "--propagator", "5", "--stream-above", "0",
+            expect=1)
+_, e2 = run("km", p("two.dump"), "--lags", "1,2", "--propagator", "5", expect=1)
+check(e1 == e2 and "lag 2 frames" in e1, f"km --propagator, a lag past the run: one error: {e1}")
+# cg analyze --stream-above overrides the sections'.
+r, _ = scene("stream-above on the command line", [lj], 'components = "z"',
+             {"histogram": "bins = 5"}, None)
+check("memory" not in r[0]["info"], "a scene under its threshold: held")
+path = p("stream_above_on_the_command_line-None.toml")
+out = subprocess.run([binary, "analyze", path, "--stream-above", "0", "--json"],
+                     capture_output=True, text=True)
+check(out.returncode == 0 and "read twice" in json.loads(out.stdout)["results"][0]["info"].get(
+    "memory", ""), f"cg analyze --stream-above 0: streamed: {out.stderr[:200]}")
+
 # Frozen atoms, each at its own z (a wall): no copy moves, so X never decorrelates in time and
 # tau_int does not converge, the errors coming from groups of atoms, streamed as held (streamed,
 # each copy's own autocovariance was exactly 0 and tau_int 0.5: 100 time blocks, errors of 0).

@@ -72,6 +72,7 @@ EstimatorsStream::EstimatorsStream(const Named& named, std::size_t frames,
         gk_ = std::make_unique<TransportStream>(*named.gk);
         gk_->start(frames);
     }
+    km_lags_ = named.km && !parallel ? named.km->lags : std::vector<std::size_t>{};
     share_ = parallel
                  ? frames * (ranks->rank + 1) / ranks->size - frames * ranks->rank / ranks->size
                  : frames;
@@ -96,6 +97,8 @@ void EstimatorsStream::survey(const mapping::Series& chunk) {
 }
 
 void EstimatorsStream::between(const mapping::Series& header) {
+    // Kramers-Moyal's lags checked first, as held whole (its stream checks them later).
+    if (!km_lags_.empty()) (void)estimators::checked_lags(km_lags_, header);
     if (propagator_) propagator_->between(header);
 }
 

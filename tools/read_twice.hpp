@@ -101,6 +101,7 @@ class EstimatorsStream {
     std::unique_ptr<estimators::PropagatorStream> propagator_;
     std::unique_ptr<estimators::TransportStream> gk_;
     std::size_t share_ = 0, counted_ = 0;
+    std::vector<std::size_t> km_lags_; // checked in between() on one process
     bool wrapped_ = false;
     mapping::Series view_, head_;
 };

@@ -27,6 +27,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <tuple>
 
@@ -68,6 +69,7 @@ const std::map<std::string, std::set<std::string>>& analyze_sections() {
 Command analyze_command() {
     struct Options {
         std::string scene, output;
+        std::optional<std::size_t> stream_above;
     };
     return {
         "analyze",
@@ -78,6 +80,9 @@ Command analyze_command() {
                 ->required()
                 ->check(CLI::ExistingFile);
             app.add_option("-o,--output", o->output, "Output prefix (overrides [output] prefix)");
+            app.add_option("--stream-above", o->stream_above,
+                           "Megabytes of series above which the scene is read in chunks "
+                           "(overrides the sections' stream_above; 0: always)");
             return [o, &common]() -> int {
                 Scene s(o->scene, analyze_sections(), "input");
                 results::Provenance prov;
@@ -159,6 +164,12 @@ Command analyze_command() {
                         check_bin_counts(values(*d), var.components_known(),
                                          fmt::format("{}: [{}] bins", o->scene, d->name),
                                          fmt::format("{}: [{}] range", o->scene, d->name));
+                if (s.has("propagator") && po.axes.empty() &&
+                    std::any_of(po.bins.begin(), po.bins.end(),
+                                [](std::size_t b) { return b < 3; }))
+                    throw InputError(fmt::format("{}: [propagator] bins = {}: the propagator "
+                                                 "needs at least 3 bins",
+                                                 o->scene, po.bins.front()));
 
                 try { // the scene's variable, checked before its input is opened
                     mapping::check(var.spec);
@@ -244,6 +255,7 @@ Command analyze_command() {
                     if (gk_streams) named.gk = &gk;
                     if (above == std::numeric_limits<std::size_t>::max())
                         above = 0; // Green-Kubo alone streams as cg gk does
+                    if (o->stream_above) above = *o->stream_above;
                     const bool xdot = s.has("drift") || s.has("kramers_moyal") || gk_streams;
                     try {
                         std::tie(out, series) = read_twice<EstimatorsStream>(

@@ -88,6 +88,11 @@ Command omega_command() {
                         report(out, prov, common, o->output, &s);
                         return 0;
                     }
+                    if (o->canonical && o->histogram.given("stream_above") &&
+                        var.components_known() != 1)
+                        warn(common, "--stream-above: the canonical route of an X of several "
+                                     "components (Newton's method at each point, over every "
+                                     "sample) holds the series whole");
                     if (!o->canonical && may_read_twice(var, o->files, in, true)) {
                         using estimators::HistogramStream;
                         auto [out, s] = read_twice<HistogramStream>(
@@ -199,6 +204,10 @@ Command average_command() {
                     report(out, prov, common, o->output, &s);
                     return 0;
                 }
+                if (co.canonical && o->average.given("stream_above") && var.components_known() != 1)
+                    warn(common, "--stream-above: the canonical route of an X of several "
+                                 "components (Newton's method at each point, over every "
+                                 "sample) holds the series whole");
                 if (!co.canonical && may_read_twice(var, o->files, in, true)) {
                     using estimators::ConditionalStream;
                     auto [out, s] = read_twice<ConditionalStream>(
@@ -251,6 +260,12 @@ Command km_command() {
                         if (kv.contains(k)) pv[k] = kv[k];
                     const auto ko = estimators::kramers_moyal_schema().make(kv);
                     const auto po = estimators::propagator_schema().make(pv);
+                    if (o->propagator.given("lags") && po.axes.empty() &&
+                        std::any_of(po.bins.begin(), po.bins.end(),
+                                    [](std::size_t b) { return b < 3; }))
+                        throw InputError(fmt::format("--bins {}: the propagator (--propagator) "
+                                                     "needs at least 3 bins",
+                                                     po.bins.front()));
                     const VariableOptions var = o->var.given();
                     o->km.check_bins(var.components_known());
                     const InputOptions in = o->in.given();
