@@ -255,4 +255,19 @@ std::pair<std::vector<results::Result>, mapping::Series> read_twice(
     return {std::move(out), std::move(s)};
 }
 
+/// read_twice of the estimators `named` on one set of readings (EstimatorsStream).
+template <class Held>
+std::pair<std::vector<results::Result>, mapping::Series>
+read_estimators(const EstimatorsStream::Named& named, const VariableOptions& var,
+                const std::vector<std::string>& files, const InputOptions& in, const Common& common,
+                results::Provenance& prov, std::size_t stream_above, bool with_xdot,
+                const Held& held) {
+    return read_twice<EstimatorsStream>(
+        var, files, in, common, prov, stream_above, with_xdot,
+        [&named](std::size_t n, const estimators::Ranks* ranks) {
+            return std::make_unique<EstimatorsStream>(named, n, ranks);
+        },
+        held);
+}
+
 } // namespace cg::cli

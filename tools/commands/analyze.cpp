@@ -258,12 +258,8 @@ Command analyze_command() {
                     if (o->stream_above) above = *o->stream_above;
                     const bool xdot = s.has("drift") || s.has("kramers_moyal") || gk_streams;
                     try {
-                        std::tie(out, series) = read_twice<EstimatorsStream>(
-                            var, files, in, common, prov, above, xdot,
-                            [&named](std::size_t n, const estimators::Ranks* r) {
-                                return std::make_unique<EstimatorsStream>(named, n, r);
-                            },
-                            held);
+                        std::tie(out, series) =
+                            read_estimators(named, var, files, in, common, prov, above, xdot, held);
                         read = true;
                         if (out.empty()) return 0; // under mpirun, ranks but 0
                     } catch (const estimators::StreamPlanChanged& e) {

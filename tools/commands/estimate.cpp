@@ -75,11 +75,8 @@ Command omega_command() {
                         EstimatorsStream::Named named;
                         named.histogram = &ho;
                         named.canonical = &co;
-                        auto [out, s] = read_twice<EstimatorsStream>(
-                            var, o->files, in, common, prov, ho.stream_above, false,
-                            [&named](std::size_t n, const estimators::Ranks* ranks) {
-                                return std::make_unique<EstimatorsStream>(named, n, ranks);
-                            },
+                        auto [out, s] = read_estimators(
+                            named, var, o->files, in, common, prov, ho.stream_above, false,
                             [&ho, &co](const mapping::Series& whole) {
                                 std::vector<results::Result> rs{estimators::histogram(whole, ho)};
                                 rs.push_back(estimators::canonical(whole, co, &rs.front()));
@@ -188,11 +185,8 @@ Command average_command() {
                     EstimatorsStream::Named named;
                     named.average = &co;
                     named.average_canonical = &cao;
-                    auto [out, s] = read_twice<EstimatorsStream>(
-                        var, o->files, in, common, prov, co.stream_above, false,
-                        [&named](std::size_t n, const estimators::Ranks* ranks) {
-                            return std::make_unique<EstimatorsStream>(named, n, ranks);
-                        },
+                    auto [out, s] = read_estimators(
+                        named, var, o->files, in, common, prov, co.stream_above, false,
                         [&co](const mapping::Series& whole) {
                             std::vector<results::Result> rs{estimators::conditional_average(
                                 whole, whole.a, whole.a_names.size(), whole.a_names, co)};
@@ -276,16 +270,13 @@ Command km_command() {
                         EstimatorsStream::Named named;
                         named.km = &ko;
                         named.propagator = &po;
-                        auto [out, s] = read_twice<EstimatorsStream>(
-                            var, o->files, in, common, prov, ko.stream_above, true,
-                            [&named](std::size_t n, const estimators::Ranks* ranks) {
-                                return std::make_unique<EstimatorsStream>(named, n, ranks);
-                            },
-                            [&ko, &po](const mapping::Series& whole) {
-                                return std::vector<results::Result>{
-                                    estimators::kramers_moyal(whole, ko),
-                                    estimators::propagator(whole, po)};
-                            });
+                        auto [out, s] =
+                            read_estimators(named, var, o->files, in, common, prov, ko.stream_above,
+                                            true, [&ko, &po](const mapping::Series& whole) {
+                                                return std::vector<results::Result>{
+                                                    estimators::kramers_moyal(whole, ko),
+                                                    estimators::propagator(whole, po)};
+                                            });
                         report(out, prov, common, o->output, &s);
                         return 0;
                     }
