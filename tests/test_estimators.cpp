@@ -735,3 +735,42 @@ TEST(IntegratedTimeStream, EqualsTheWholeSeriesForAnyChunks) {
             EXPECT_NEAR(streamed[m], sum[m], 1e-11 * sum[0]) << lags << " lags, lag " << m;
     }
 }
+
+// Copies that differ but none of which moves (frozen atoms, each at its own place) never
+// decorrelate: tau_int does not converge, held and streamed alike (streamed, each copy's own
+// autocovariance was exactly zero and tau_int 1/2; held it was the rounding of the copies'
+// means). One copy that moves beside them decides as usual; a constant series is no correlation.
+TEST(IntegratedTimeStream, FrozenCopiesDoNotConverge) {
+    using estimators::IntegratedTimeStream;
+    const std::size_t F = 400, R = 8;
+    std::vector<double> frozen(F * R);
+    for (std::size_t t = 0; t < F; ++t)
+        for (std::size_t r = 0; r < R; ++r)
+            frozen[t * R + r] = 0.1 * static_cast<double>(r) + 3.7;
+    const auto held = estimators::integrated_time(frozen, F, R, 1);
+    IntegratedTimeStream stream(R, 1, F, F / 2);
+    stream.add(frozen.data(), F);
+    const auto streamed = stream.finish();
+    for (const auto& it : {held, streamed}) {
+        EXPECT_FALSE(it.converged);
+        EXPECT_DOUBLE_EQ(it.tau, 0.5 + static_cast<double>(F / 2));
+    }
+    // One copy moving (an AR(1) series): its own tau_int, converged.
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g;
+    double s = 0;
+    for (std::size_t t = 0; t < F; ++t)
+        frozen[t * R] = s = 0.5 * s + g(rng);
+    const auto moving = estimators::integrated_time(frozen, F, R, 1);
+    IntegratedTimeStream again(R, 1, F, F / 2);
+    again.add(frozen.data(), F);
+    EXPECT_TRUE(moving.converged);
+    EXPECT_LT(moving.tau, 10);
+    EXPECT_NEAR(again.finish().tau, moving.tau, 1e-10);
+    // Every copy at one value: nothing to correlate (tau 1/2), not frozen copies.
+    std::vector<double> constant(F * R, 2.5);
+    EXPECT_DOUBLE_EQ(estimators::integrated_time(constant, F, R, 1).tau, 0.5);
+    IntegratedTimeStream flat(R, 1, F, F / 2);
+    flat.add(constant.data(), F);
+    EXPECT_DOUBLE_EQ(flat.finish().tau, 0.5);
+}
