@@ -109,9 +109,10 @@ class EstimatorsStream {
 // An estimator on a trajectory's variable mapped in chunks: held whole where the series takes
 // at most stream_above MB (one reading, `held`), else read twice by the stream that `make` gives
 // for the number of frames (survey() of every chunk, then count(), then finish()), the second
-// reading quiet (its warnings were said by the first). Ẋ is held (and counted in the megabytes)
-// only `with_xdot`. Under mpirun it is always read twice, each rank its own range of the frames
-// (the stream shares its work among them), and rank 0 reports: the results are empty on the
+// reading quiet (its warnings were said by the first). A stream whose once() says so reads only
+// once; one whose again() says so, a third time (count() again). Ẋ is held (and counted in the
+// megabytes) only `with_xdot`. Under mpirun it is always read twice, each rank its own range of the
+// frames (the stream shares its work among them), and rank 0 reports: the results are empty on the
 // others. Returns the results and the series' header.
 template <class Stream, class Held>
 std::pair<std::vector<results::Result>, mapping::Series> read_twice(

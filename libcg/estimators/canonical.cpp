@@ -680,15 +680,11 @@ results::Result canonical(const mapping::Series& s, const CanonicalOptions& o,
     return r;
 }
 
-CanonicalStream::CanonicalStream(const CanonicalOptions& o, std::size_t frames,
-                                 std::size_t tau_megabytes)
-    : o_(o), survey_(std::make_shared<SeriesSurvey>(frames, tau_megabytes)) {}
-
 CanonicalStream::CanonicalStream(const CanonicalOptions& o, std::shared_ptr<SeriesSurvey> shared)
-    : o_(o), survey_(std::move(shared)), adds_(false) {}
+    : o_(o), survey_(std::move(shared)) {}
 
 CanonicalStream::CanonicalStream(const CanonicalOptions& o, const BlockPlan& plan)
-    : o_(o), plan_(plan), planned_(true), adds_(false) {}
+    : o_(o), plan_(plan), planned_(true) {}
 
 CanonicalStream::~CanonicalStream() = default;
 
@@ -696,7 +692,6 @@ void CanonicalStream::survey(const mapping::Series& chunk) {
     if (reading_ != 1) throw std::logic_error("CanonicalStream::survey after count");
     if (chunk.dim != 1) throw std::logic_error("CanonicalStream: 1-D variables (n-D: canonical())");
     if (n_ == 0) name_ = chunk.name, components_ = chunk.components, a_names_ = chunk.a_names;
-    if (adds_) survey_->add(chunk);
     for (double v : chunk.x) {
         if (!std::isfinite(v)) throw NumericalError("the series has a value that is not finite");
         if (n_ == 0) {
@@ -756,8 +751,7 @@ void CanonicalStream::count(const mapping::Series& chunk) {
     }
     // The third reading: the grid's sums, each error block's samples of the chunk at once.
     const std::size_t R = chunk.replicas, A = a_names_.size(), G = lambdas_.size();
-    std::vector<std::vector<double>>& members = members_;
-    std::vector<std::vector<double>>& avals = avals_;
+    auto &members = members_, &avals = avals_; // per block, this chunk's samples
     members.resize(plan_.blocks()), avals.resize(plan_.blocks());
     std::vector<std::size_t> met;
     for (std::size_t f = 0; f < chunk.frames; ++f)
@@ -787,6 +781,10 @@ void CanonicalStream::count(const mapping::Series& chunk) {
 
 bool CanonicalStream::again() {
     if (reading_ != 2) return false;
+    if (counted_ * plan_.replicas != n_)
+        throw InputError(fmt::format("{}: the canonical route's readings of the series gave other "
+                                     "frames (the file changed in between?)",
+                                     name_));
     // The probes: each end of the grid at the first lambda whose x* gets within 1 % of the
     // range of the extreme sample, or whose effective sample size has collapsed.
     const std::size_t P = probes_.size();
@@ -831,6 +829,8 @@ results::Result CanonicalStream::finish(const results::Result* histogram,
                               lmax_, xs, o_);
     to_units(r, Scaling{{centre_}, {scale_}}, components_);
     if (histogram) compare_with_histogram(r, *histogram);
+    if (survey_)
+        if (auto note = survey_->tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
     return r;
 }
 

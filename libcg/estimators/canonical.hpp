@@ -68,11 +68,8 @@ struct CanonicalSums;
 /// blocks do (the series mapped in chunks comes in chunks of 256 frames too).
 class CanonicalStream {
   public:
-    /// `frames`: how many will come.
-    CanonicalStream(const CanonicalOptions& options, std::size_t frames,
-                    std::size_t tau_megabytes = 256);
-    /// With a survey shared by the streams of one series (a scene's): the caller adds each chunk
-    /// of the first reading to it once, before survey().
+    /// With the survey of the series shared with its other streams (the histogram's, <A>^x's):
+    /// the caller adds each chunk of the first reading to it once, before survey().
     CanonicalStream(const CanonicalOptions& options, std::shared_ptr<SeriesSurvey> shared);
     /// With the error blocks given (the series held whole: plan_blocks()).
     CanonicalStream(const CanonicalOptions& options, const BlockPlan& plan);
@@ -92,7 +89,7 @@ class CanonicalStream {
     CanonicalOptions o_;
     std::shared_ptr<SeriesSurvey> survey_;
     BlockPlan plan_;
-    bool planned_ = false, adds_ = true;
+    bool planned_ = false;
     int reading_ = 1;
     std::string name_;
     std::vector<std::string> components_, a_names_;

@@ -637,7 +637,9 @@ results::Result PropagatorStream::finish() {
         throw InputError(fmt::format("the second reading of the series gave {} frames, the first "
                                      "{} (the file changed in between?)",
                                      counted_, survey_->frames()));
-    return fit_counts(*counts_, o_, plan_, survey_->name(), survey_->components(), dt_, has_dt_);
+    auto r = fit_counts(*counts_, o_, plan_, survey_->name(), survey_->components(), dt_, has_dt_);
+    if (auto note = survey_->tau_note(); !note.empty()) r.info.emplace_back("tau_int", note);
+    return r;
 }
 
 } // namespace cg::estimators
